@@ -1,0 +1,301 @@
+//! The design file (TOML): a mechanism and its tolerances, validated with errors that name the
+//! file, the line and the field.
+//!
+//! ```toml
+//! [mechanism]
+//! rp = 1.0          # platform radius (length unit of the design)
+//! rb = 0.8          # base radius
+//! psi = 0.959931    # joint-1 elevation, rad (0, π/2)
+//! zeta = 0.1        # joint-5 elevation, rad (−π/2, π/2)
+//! l2 = 1.2
+//! l3 = 1.3
+//! elbow = [1, 1, 1] # optional, default all +1
+//!
+//! [tolerance]
+//! angle = 1e-4      # Δθ̄, rad (optional, default 1e-4)
+//! ```
+//!
+//! Unknown sections and keys are errors (a misspelt key must not be silently ignored); later
+//! versions add sections here.
+
+use crate::mechanism::{Elbow, Mechanism, MechanismError};
+use serde::Deserialize;
+use std::ops::Range;
+use std::path::Path;
+use toml::Spanned;
+
+/// Default angular tolerance Δθ̄ (rad) when `[tolerance] angle` is absent.
+pub const DEFAULT_ANGLE_TOLERANCE: f64 = 1e-4;
+
+/// A design file that failed to load: where and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{path}{}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default(), field.as_ref().map(|f| format!(": {f}")).unwrap_or_default())]
+pub struct DesignFileError {
+    /// The file as given.
+    pub path: String,
+    /// 1-based line, where known.
+    pub line: Option<usize>,
+    /// Dotted field name, e.g. `mechanism.psi`, where known.
+    pub field: Option<String>,
+    /// What is wrong, on one line.
+    pub message: String,
+}
+
+/// Tolerances of the error model (SPEC §4, eq. 11).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Tolerance {
+    /// Δθ̄: bound on every virtual-joint angle, rad.
+    pub angle: f64,
+}
+
+/// A loaded, validated design file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DesignFile {
+    /// The kinematic constants.
+    pub mechanism: Mechanism,
+    /// The tolerances.
+    pub tolerance: Tolerance,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFile {
+    mechanism: Spanned<RawMechanism>,
+    tolerance: Option<RawTolerance>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMechanism {
+    rp: Spanned<f64>,
+    rb: Spanned<f64>,
+    psi: Spanned<f64>,
+    zeta: Spanned<f64>,
+    l2: Spanned<f64>,
+    l3: Spanned<f64>,
+    elbow: Option<Spanned<Vec<i64>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTolerance {
+    angle: Option<Spanned<f64>>,
+}
+
+fn line_of(text: &str, span: &Range<usize>) -> usize {
+    text[..span.start.min(text.len())].matches('\n').count() + 1
+}
+
+/// Guess the dotted field a toml error refers to from the text at its span.
+fn field_at(text: &str, span: &Range<usize>) -> Option<String> {
+    let start = span.start.min(text.len());
+    let line_start = text[..start].rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let line_end = text[start..]
+        .find('\n')
+        .map(|i| start + i)
+        .unwrap_or(text.len());
+    let line = text[line_start..line_end].trim();
+    let key = line.split('=').next()?.trim();
+    if line.contains('=') && !key.is_empty() {
+        // Find the enclosing [section].
+        let section = text[..line_start].lines().rev().find_map(|l| {
+            let l = l.trim();
+            (l.starts_with('[') && l.ends_with(']'))
+                .then(|| l.trim_matches(['[', ']']).trim().to_string())
+        });
+        Some(match section {
+            Some(s) => format!("{s}.{key}"),
+            None => key.to_string(),
+        })
+    } else {
+        None
+    }
+}
+
+impl DesignFile {
+    /// Read and validate a design file.
+    pub fn load(path: &Path) -> Result<Self, DesignFileError> {
+        let text = std::fs::read_to_string(path).map_err(|e| DesignFileError {
+            path: path.display().to_string(),
+            line: None,
+            field: None,
+            message: format!("cannot read the design file: {e}"),
+        })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parse and validate design-file text; `path` is used in error messages only.
+    pub fn parse(text: &str, path: &str) -> Result<Self, DesignFileError> {
+        let err =
+            |span: Option<&Range<usize>>, field: Option<String>, message: String| DesignFileError {
+                path: path.to_string(),
+                line: span.map(|s| line_of(text, s)),
+                field,
+                message,
+            };
+        let raw: RawFile = toml::from_str(text).map_err(|e| {
+            let span = e.span();
+            let field = span.as_ref().and_then(|s| field_at(text, s));
+            err(span.as_ref(), field, e.message().trim().replace('\n', " "))
+        })?;
+        let m = raw.mechanism.get_ref();
+        let elbows = match &m.elbow {
+            None => [Elbow::Plus; 3],
+            Some(e) => {
+                let v = e.get_ref();
+                let bad = || {
+                    err(
+                        Some(&e.span()),
+                        Some("mechanism.elbow".into()),
+                        format!("must be three values each +1 or -1, got {v:?}"),
+                    )
+                };
+                if v.len() != 3 {
+                    return Err(bad());
+                }
+                let mut out = [Elbow::Plus; 3];
+                for (o, s) in out.iter_mut().zip(v) {
+                    *o = Elbow::from_sign(*s).ok_or_else(bad)?;
+                }
+                out
+            }
+        };
+        let mechanism = Mechanism::try_new(
+            *m.rp.get_ref(),
+            *m.rb.get_ref(),
+            *m.psi.get_ref(),
+            *m.zeta.get_ref(),
+            *m.l2.get_ref(),
+            *m.l3.get_ref(),
+            elbows,
+        )
+        .map_err(|e| {
+            let name = match &e {
+                MechanismError::NotFinite { name, .. }
+                | MechanismError::OutOfRange { name, .. } => *name,
+            };
+            let span = match name {
+                "rp" => m.rp.span(),
+                "rb" => m.rb.span(),
+                "psi" => m.psi.span(),
+                "zeta" => m.zeta.span(),
+                "l2" => m.l2.span(),
+                _ => m.l3.span(),
+            };
+            err(
+                Some(&span),
+                Some(format!("mechanism.{name}")),
+                e.to_string(),
+            )
+        })?;
+        let angle = match raw.tolerance.and_then(|t| t.angle) {
+            None => DEFAULT_ANGLE_TOLERANCE,
+            Some(a) => {
+                let v = *a.get_ref();
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(err(
+                        Some(&a.span()),
+                        Some("tolerance.angle".into()),
+                        format!("angle = {v} must be a finite number > 0 (rad)"),
+                    ));
+                }
+                v
+            }
+        };
+        Ok(Self {
+            mechanism,
+            tolerance: Tolerance { angle },
+        })
+    }
+
+    /// The design as TOML text that [`DesignFile::parse`] reads back to the same values
+    /// (floats printed in shortest round-trip form).
+    pub fn to_toml(&self) -> String {
+        let m = &self.mechanism;
+        let e = m
+            .elbows()
+            .map(|e| if e == Elbow::Plus { "1" } else { "-1" });
+        format!(
+            "[mechanism]\nrp = {:?}\nrb = {:?}\npsi = {:?}\nzeta = {:?}\nl2 = {:?}\nl3 = {:?}\nelbow = [{}, {}, {}]\n\n[tolerance]\nangle = {:?}\n",
+            m.rp(),
+            m.rb(),
+            m.psi(),
+            m.zeta(),
+            m.l2(),
+            m.l3(),
+            e[0],
+            e[1],
+            e[2],
+            self.tolerance.angle
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = "[mechanism]\nrp = 1\nrb = 0.8\npsi = 0.9599310885968813\nzeta = 0.1\nl2 = 1.2\nl3 = 1.3\nelbow = [1, -1, 1]\n\n[tolerance]\nangle = 2e-4\n";
+
+    #[test]
+    fn reads_a_good_file_and_round_trips() {
+        let d = DesignFile::parse(GOOD, "d.toml").unwrap();
+        assert_eq!(d.mechanism.rp(), 1.0);
+        assert_eq!(
+            d.mechanism.elbows(),
+            [Elbow::Plus, Elbow::Minus, Elbow::Plus]
+        );
+        assert_eq!(d.tolerance.angle, 2e-4);
+        assert_eq!(DesignFile::parse(&d.to_toml(), "x").unwrap(), d);
+    }
+
+    #[test]
+    fn default_tolerance_and_elbows() {
+        let text = "[mechanism]\nrp = 1\nrb = 0.8\npsi = 0.9\nzeta = 0.1\nl2 = 1.2\nl3 = 1.3\n";
+        let d = DesignFile::parse(text, "d.toml").unwrap();
+        assert_eq!(d.tolerance.angle, DEFAULT_ANGLE_TOLERANCE);
+        assert_eq!(d.mechanism.elbows(), [Elbow::Plus; 3]);
+    }
+
+    #[test]
+    fn out_of_range_names_file_line_and_field() {
+        let text = GOOD.replace("psi = 0.9599310885968813", "psi = 2.0");
+        let e = DesignFile::parse(&text, "d.toml").unwrap_err();
+        assert_eq!(e.line, Some(4));
+        assert_eq!(e.field.as_deref(), Some("mechanism.psi"));
+        assert!(
+            e.to_string()
+                .starts_with("d.toml:4: mechanism.psi: psi = 2 is out of range"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn malformed_and_unknown_keys() {
+        let e =
+            DesignFile::parse(&GOOD.replace("rb = 0.8", "rb = \"wide\""), "d.toml").unwrap_err();
+        assert_eq!(e.line, Some(3));
+        assert_eq!(e.field.as_deref(), Some("mechanism.rb"));
+        let e =
+            DesignFile::parse(&GOOD.replace("l3 = 1.3", "l3 = 1.3\nl4 = 2"), "d.toml").unwrap_err();
+        assert!(e.message.contains("l4"), "{e}");
+        assert_eq!(e.line, Some(8));
+        let e = DesignFile::parse(&GOOD.replace("rp = 1\n", ""), "d.toml").unwrap_err();
+        assert!(e.message.contains("rp"), "{e}");
+        let e = DesignFile::parse(&GOOD.replace("[1, -1, 1]", "[1, 0, 1]"), "d.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("mechanism.elbow"));
+        let e = DesignFile::parse(&GOOD.replace("2e-4", "-1.0"), "d.toml").unwrap_err();
+        assert_eq!(
+            (e.line, e.field.as_deref()),
+            (Some(11), Some("tolerance.angle"))
+        );
+        let e = DesignFile::parse(&GOOD.replace("zeta = 0.1", "zeta = nan"), "d.toml").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("mechanism.zeta: zeta = NaN is not a finite number"),
+            "{e}"
+        );
+        let e = DesignFile::parse("[mechanism\nrp = 1", "d.toml").unwrap_err();
+        assert_eq!(e.line, Some(1));
+    }
+}

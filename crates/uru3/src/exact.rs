@@ -1,0 +1,398 @@
+//! Exact (nonlinear) check of the error model: perturb the geometry, re-close the three loops
+//! with the actuators locked, and measure where the platform goes (SPEC §4, last paragraph).
+//!
+//! Each limb is a serial chain written as a product of exponentials about its nominal pose
+//! (Modern Robotics ch. 4): with `ξ_k` the unit twists of its elements at the nominal
+//! configuration (about O, axes of B), the platform's displacement from its nominal pose is
+//! `g = Π_k exp(ξ_k θ_k)`, the product taken from the base to the platform. The elements of limb
+//! i are joint 1 (locked at 0), the passive joints 2–5 (unknown), and any number of error
+//! elements inserted in the **slots** between them: slot s lies between joint s and joint s + 1
+//! (slot 0 before joint 1, slot 5 after joint 5). An error element is a virtual joint, revolute
+//! or prismatic, displaced by a fixed amount. The paper's source m sits in slot m.
+//!
+//! Unknowns: the platform displacement `g ∈ SE(3)` and the twelve passive joint displacements.
+//! Equations: `log(g_i(θ_i) g⁻¹) = 0` for the three limbs (18 equations). Newton on the group:
+//! `g ← exp(δ) g`, `θ ← θ + δθ`, from `J_i δθ_i − δ = −r_i` with `J_i` the limb's space Jacobian.
+
+use crate::error_model::limb_joint_twists;
+use crate::ik::Configuration;
+use crate::screw::{skew, Twist};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
+
+/// A rigid transform `x ↦ R x + p` (points relative to O, axes of B).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transform {
+    /// Rotation.
+    pub rotation: Matrix3<f64>,
+    /// Translation: where the point at O goes.
+    pub translation: Vector3<f64>,
+}
+
+impl Transform {
+    /// The identity.
+    pub fn identity() -> Self {
+        Self {
+            rotation: Matrix3::identity(),
+            translation: Vector3::zeros(),
+        }
+    }
+
+    /// `exp([ξ] θ)`.
+    pub fn exp(twist: &Twist, theta: f64) -> Self {
+        let (rotation, translation) = twist.exp(theta);
+        Self {
+            rotation,
+            translation,
+        }
+    }
+
+    /// `self · other`.
+    pub fn compose(&self, other: &Transform) -> Self {
+        Self {
+            rotation: self.rotation * other.rotation,
+            translation: self.rotation * other.translation + self.translation,
+        }
+    }
+
+    /// `self⁻¹`.
+    pub fn inverse(&self) -> Self {
+        let rt = self.rotation.transpose();
+        Self {
+            rotation: rt,
+            translation: -(rt * self.translation),
+        }
+    }
+
+    /// Adjoint map on twists `[ω; v]` about O: `[Rω; p × Rω + R v]`.
+    pub fn adjoint(&self, t: &Twist) -> Twist {
+        let w = self.rotation * t.angular;
+        Twist::new(w, self.translation.cross(&w) + self.rotation * t.linear)
+    }
+
+    /// The twist coordinates `[ω; v]` of `log(self)`, for rotation angles below π (Modern
+    /// Robotics eq. 3.92, with a Taylor series near the identity).
+    pub fn log(&self) -> Twist {
+        let r = &self.rotation;
+        let cos = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+        let axis_sin = Vector3::new(
+            r[(2, 1)] - r[(1, 2)],
+            r[(0, 2)] - r[(2, 0)],
+            r[(1, 0)] - r[(0, 1)],
+        ) / 2.0;
+        let sin = axis_sin.norm();
+        let angle = sin.atan2(cos);
+        // ω = angle · axis; axis_sin = sin(angle) · axis.
+        let omega = if angle < 1e-8 {
+            axis_sin * (1.0 + angle * angle / 6.0)
+        } else {
+            axis_sin * (angle / sin)
+        };
+        let k = skew(&omega);
+        // V⁻¹ = I − ½[ω] + c [ω]², c = (1 − (θ/2) cot(θ/2)) / θ².
+        let c = if angle < 1e-4 {
+            1.0 / 12.0 + angle * angle / 720.0
+        } else {
+            (1.0 - (angle / 2.0) / (angle / 2.0).tan()) / (angle * angle)
+        };
+        let v_inv = Matrix3::identity() - k * 0.5 + k * k * c;
+        Twist::new(omega, v_inv * self.translation)
+    }
+}
+
+/// One fixed error element in a limb's chain: a unit twist (revolute `[u; p × u]` or prismatic
+/// `[0; u]`) at the nominal configuration, displaced by `value` (rad or length).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorElement {
+    /// Limb, 0-based.
+    pub limb: usize,
+    /// Slot 0..=5: between joint `slot` and joint `slot + 1` (see the module docs).
+    pub slot: usize,
+    /// Unit twist at the nominal configuration, about O.
+    pub twist: Twist,
+    /// Displacement along the twist (rad for revolute, length for prismatic).
+    pub value: f64,
+}
+
+/// Settings of the Newton iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonOptions {
+    /// Stop when the largest residual component is below this (rad and length units).
+    pub tolerance: f64,
+    /// Give up after this many iterations.
+    pub max_iterations: usize,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-15,
+            max_iterations: 50,
+        }
+    }
+}
+
+/// Why the loops could not be re-closed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExactError {
+    /// Newton did not reach the tolerance.
+    #[error(
+        "loop closure did not converge: residual {residual:.3e} after {iterations} iterations"
+    )]
+    NotConverged {
+        /// Iterations done.
+        iterations: usize,
+        /// Largest residual component at the end.
+        residual: f64,
+    },
+    /// The 18×18 Newton matrix is singular (the nominal pose is a singular configuration).
+    #[error("loop-closure Jacobian is singular at iteration {iteration}")]
+    Singular {
+        /// Iteration at which the solve failed.
+        iteration: usize,
+    },
+    /// An error element names a limb or slot that does not exist.
+    #[error(
+        "error element {index}: limb {limb} / slot {slot} does not exist (limbs 0..3, slots 0..=5)"
+    )]
+    BadElement {
+        /// Position in the list.
+        index: usize,
+        /// The limb given.
+        limb: usize,
+        /// The slot given.
+        slot: usize,
+    },
+}
+
+/// The exact platform displacement from the nominal pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExactDisplacement {
+    /// Displacement `g` of the platform (base axes, about O).
+    pub transform: Transform,
+    /// `Δω`: rotation vector of `g` (rad).
+    pub rotation_vector: Vector3<f64>,
+    /// `Δp`: displacement of the platform point at O — the exact uncompensatable error.
+    pub center_displacement: Vector3<f64>,
+    /// Passive joint displacements `θ2..θ5` of each limb (rad).
+    pub passive: [[f64; 4]; 3],
+    /// Newton iterations used.
+    pub iterations: usize,
+    /// Largest residual component at the end.
+    pub residual: f64,
+}
+
+enum Element {
+    Passive(usize),
+    Fixed(f64),
+}
+
+/// Re-close the loops with joint 1 of every limb locked at its nominal angle and the error
+/// elements displaced, and return where the platform goes.
+///
+/// ```
+/// use uru3::{exact::*, error_model::*, ik::inverse_kinematics_at, mechanism::*, pose::Pose};
+/// let m = Mechanism::try_new(1.0, 0.8, 0.96, 0.1, 1.2, 1.3, [Elbow::Plus; 3]).unwrap();
+/// let cfg = inverse_kinematics_at(&m, &Pose::new(0.3, 0.5, 0.9)).unwrap();
+/// // Source 1 of limb 1 off by 1e-6 rad: the exact motion of O matches eq. 10 to first order.
+/// let vj = PaperSource::BaseUJoint.virtual_joint(0, &cfg.limbs[0]);
+/// let err = [ErrorElement { limb: 0, slot: 1, twist: vj.twist(), value: 1e-6 }];
+/// let exact = exact_displacement(&cfg, &err, &NewtonOptions::default()).unwrap();
+/// let linear = linear_displacement(&cfg, &[vj], &[1e-6]).unwrap();
+/// assert!((exact.center_displacement - linear.linear).norm() < 1e-6 * linear.linear.norm());
+/// ```
+pub fn exact_displacement(
+    cfg: &Configuration,
+    errors: &[ErrorElement],
+    opts: &NewtonOptions,
+) -> Result<ExactDisplacement, ExactError> {
+    if let Some((index, e)) = errors
+        .iter()
+        .enumerate()
+        .find(|(_, e)| e.limb > 2 || e.slot > 5)
+    {
+        return Err(ExactError::BadElement {
+            index,
+            limb: e.limb,
+            slot: e.slot,
+        });
+    }
+    // Build each limb's chain: [slot 0 errors] J1 [slot 1] J2 [slot 2] J3 [slot 3] J4 [slot 4] J5 [slot 5].
+    let chains: Vec<Vec<(Twist, Element)>> = (0..3)
+        .map(|i| {
+            let joints = limb_joint_twists(cfg, i);
+            let mut chain = Vec::new();
+            let push_slot = |chain: &mut Vec<(Twist, Element)>, slot: usize| {
+                for e in errors.iter().filter(|e| e.limb == i && e.slot == slot) {
+                    chain.push((e.twist, Element::Fixed(e.value)));
+                }
+            };
+            push_slot(&mut chain, 0);
+            for (j, t) in joints.iter().enumerate() {
+                let kind = if j == 0 {
+                    Element::Fixed(0.0)
+                } else {
+                    Element::Passive(j - 1)
+                };
+                chain.push((*t, kind));
+                push_slot(&mut chain, j + 1);
+            }
+            chain
+        })
+        .collect();
+
+    let mut g = Transform::identity();
+    let mut theta = [[0.0f64; 4]; 3];
+    let mut residual = f64::INFINITY;
+    for iteration in 0..=opts.max_iterations {
+        let mut a = SMatrix::<f64, 18, 18>::zeros();
+        let mut rhs = SVector::<f64, 18>::zeros();
+        let g_inv = g.inverse();
+        residual = 0.0;
+        for (i, chain) in chains.iter().enumerate() {
+            let mut prefix = Transform::identity();
+            for (twist, kind) in chain {
+                let value = match kind {
+                    Element::Passive(k) => {
+                        // Space Jacobian column: Ad_prefix ξ.
+                        let col = prefix.adjoint(twist).to_vector();
+                        for r in 0..6 {
+                            a[(6 * i + r, 6 + 4 * i + k)] = col[r];
+                        }
+                        theta[i][*k]
+                    }
+                    Element::Fixed(v) => *v,
+                };
+                prefix = prefix.compose(&Transform::exp(twist, value));
+            }
+            let r: Vector6<f64> = prefix.compose(&g_inv).log().to_vector();
+            for k in 0..6 {
+                a[(6 * i + k, k)] = -1.0;
+                rhs[6 * i + k] = -r[k];
+            }
+            residual = residual.max(r.amax());
+        }
+        if residual <= opts.tolerance {
+            return Ok(ExactDisplacement {
+                transform: g,
+                rotation_vector: g.log().angular,
+                center_displacement: g.translation,
+                passive: theta,
+                iterations: iteration,
+                residual,
+            });
+        }
+        if iteration == opts.max_iterations {
+            break;
+        }
+        let step = a
+            .lu()
+            .solve(&rhs)
+            .ok_or(ExactError::Singular { iteration })?;
+        let delta = Twist::from_vector(&step.fixed_rows::<6>(0).into_owned());
+        g = Transform::exp(&delta, 1.0).compose(&g);
+        for (i, th) in theta.iter_mut().enumerate() {
+            for (k, t) in th.iter_mut().enumerate() {
+                *t += step[6 + 4 * i + k];
+            }
+        }
+    }
+    Err(ExactError::NotConverged {
+        iterations: opts.max_iterations,
+        residual,
+    })
+}
+
+/// The paper's four sources as error elements: `angles[m][i]` (rad) for source m+1 of limb i,
+/// each in slot m+1 (SPEC §4 table).
+pub fn paper_error_elements(cfg: &Configuration, angles: &[[f64; 3]; 4]) -> Vec<ErrorElement> {
+    crate::error_model::PaperSource::ALL
+        .iter()
+        .enumerate()
+        .flat_map(|(m, s)| {
+            (0..3).map(move |i| ErrorElement {
+                limb: i,
+                slot: m + 1,
+                twist: s.virtual_joint(i, &cfg.limbs[i]).twist(),
+                value: angles[m][i],
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error_model::{linear_displacement, paper_virtual_joints};
+    use crate::ik::inverse_kinematics_at;
+    use crate::test_support::arb_regular_case;
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+
+    #[test]
+    fn log_inverts_exp() {
+        let t = Twist::new(Vector3::new(0.3, -0.2, 0.5), Vector3::new(1.0, 0.4, -0.7));
+        for s in [1e-9, 1e-5, 0.1, 1.0, 2.5] {
+            let back = Transform::exp(&t, s).log();
+            assert_relative_eq!(back.to_vector(), t.to_vector() * s, epsilon = 1e-12);
+        }
+    }
+
+    #[test]
+    fn no_error_means_no_motion() {
+        let m = crate::test_support::reference_mechanism([crate::mechanism::Elbow::Plus; 3]);
+        let cfg = inverse_kinematics_at(&m, &crate::pose::Pose::new(0.3, 0.5, 0.9)).unwrap();
+        let d = exact_displacement(&cfg, &[], &NewtonOptions::default()).unwrap();
+        assert_eq!(d.iterations, 0);
+        assert_eq!(d.center_displacement, Vector3::zeros());
+    }
+
+    #[test]
+    fn link_length_error_leaves_o_in_place() {
+        // Paper §3.1: errors in the limb plane (link lengths) do not move the platform.
+        let m = crate::test_support::reference_mechanism([crate::mechanism::Elbow::Plus; 3]);
+        let cfg = inverse_kinematics_at(&m, &crate::pose::Pose::new(0.3, 0.5, 0.9)).unwrap();
+        let errs: Vec<ErrorElement> = (0..3)
+            .map(|i| ErrorElement {
+                limb: i,
+                slot: 2,
+                twist: Twist::new(Vector3::zeros(), cfg.limbs[i].d2()),
+                value: 1e-3,
+            })
+            .collect();
+        let d = exact_displacement(&cfg, &errs, &NewtonOptions::default()).unwrap();
+        assert!(
+            d.center_displacement.norm() < 1e-13,
+            "{}",
+            d.center_displacement.norm()
+        );
+        // With joint 1 locked the limb plane is fixed, so the whole platform stays put: the
+        // planar joints 2–4 absorb the longer link.
+        assert!(d.rotation_vector.norm() < 1e-13);
+        assert!(d.passive.iter().flatten().any(|t| t.abs() > 1e-4));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        /// Exact over linear tends to 1, the remainder shrinking about linearly with the tolerance.
+        #[test]
+        fn exact_tends_to_linear((m, pose) in arb_regular_case(), raw in proptest::collection::vec(-1.0f64..1.0, 12)) {
+            let cfg = inverse_kinematics_at(&m, &pose).unwrap();
+            let joints = paper_virtual_joints(&cfg);
+            let mut rel = Vec::new();
+            for tol in [1e-3, 1e-4, 1e-5] {
+                let values: Vec<f64> = raw.iter().map(|x| x * tol).collect();
+                let mut angles = [[0.0; 3]; 4];
+                for (c, v) in values.iter().enumerate() { angles[c / 3][c % 3] = *v; }
+                let exact = exact_displacement(&cfg, &paper_error_elements(&cfg, &angles), &NewtonOptions::default()).unwrap();
+                let lin = linear_displacement(&cfg, &joints, &values).unwrap();
+                let n = lin.linear.norm();
+                prop_assume!(n > 1e-3 * tol);
+                rel.push((exact.center_displacement - lin.linear).norm() / n);
+            }
+            // Remainder is second order: relative remainder ~ C·tol.
+            prop_assert!(rel[2] < 1e-3, "relative remainder at 1e-5: {:?}", rel);
+            prop_assert!(rel[1] < rel[0] * 0.3 || rel[1] < 1e-9, "{:?}", rel);
+            prop_assert!(rel[2] < rel[1] * 0.3 || rel[2] < 1e-9, "{:?}", rel);
+        }
+    }
+}

@@ -1,0 +1,301 @@
+//! Closed-form inverse kinematics (SPEC §3): from the platform rotation `R` to every joint axis,
+//! joint centre and joint angle of the three limbs.
+//!
+//! All vectors are in axes parallel to the base frame B with origin at O. Limb indices in this
+//! API are 0-based (`0..3`); error messages and reports number limbs 1–3 as the paper does.
+//!
+//! ## Joint-angle zero references
+//!
+//! Every angle is a right-handed rotation about the joint's own (canonical) axis, in `(−π, π]`:
+//! - `theta1`: about `w1`, from the reference direction `t = (−sin λ, cos λ, 0)` to `w2` (SPEC §3).
+//! - `theta2`: about `w2`, from `w1` to the link direction `d2 = (J3 − U1)/l2`.
+//! - `theta3`: about `w2`, from `d2` to `d3 = (U2 − J3)/l3`.
+//! - `theta4`: about `w2`, from `d3` to `w5`.
+//! - `theta5`: about `w5`, from `w2` to the platform-fixed direction `R·(−sin λ, cos λ, 0)`.
+//!
+//! So `theta2 + theta3 + theta4` is the angle from `w1` to `w5` about `w2`, which lies in
+//! `(0, π)` because `w2` is `w1 × w5` normalised.
+
+use crate::mechanism::{limb_angle, Elbow, Mechanism};
+use crate::pose::{wrap_angle, Pose};
+use nalgebra::{Matrix3, Vector3};
+
+/// Below this `|w1 × w5|` a limb is reported as singular: `w2` is then undefined (SPEC §2).
+pub const LIMB_SINGULAR_TOLERANCE: f64 = 1e-9;
+
+/// Why a pose has no inverse-kinematic solution.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IkError {
+    /// The platform U joint is out of reach of the base U joint:
+    /// `D = |U2 − U1|` outside `[|l2 − l3|, l2 + l3]`.
+    #[error("limb {limb_number} cannot reach: |U2 - U1| = {distance:.6} is outside [{min:.6}, {max:.6}]")]
+    Unreachable {
+        /// Limb number 1–3.
+        limb_number: usize,
+        /// `D = |U2 − U1|`.
+        distance: f64,
+        /// `|l2 − l3|`.
+        min: f64,
+        /// `l2 + l3`.
+        max: f64,
+    },
+    /// `w1 ∥ w5`: the limb plane, and with it `w2`, is undefined (limb singularity, SPEC §2).
+    #[error("limb {limb_number} is singular: |w1 x w5| = {measure:.3e} (w1 parallel to w5)")]
+    LimbSingular {
+        /// Limb number 1–3.
+        limb_number: usize,
+        /// `|w1 × w5|`.
+        measure: f64,
+    },
+    /// The rotation or pose contains NaN or infinity.
+    #[error("the orientation is not finite")]
+    NotFinite,
+}
+
+/// One limb at one pose: axes, centres and joint angles (SPEC §1, §3). Axes at O's axes,
+/// points relative to O, angles in radians.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct LimbConfiguration {
+    /// Unit axis of the actuated joint 1 (fixed in B).
+    pub w1: Vector3<f64>,
+    /// Unit axis of joints 2, 3, 4: `(w1 × w5)/|w1 × w5|` (canonical sign, SPEC §1).
+    pub w2: Vector3<f64>,
+    /// Unit axis of joint 5 (moves with the platform).
+    pub w5: Vector3<f64>,
+    /// Centre of the base U joint: `−rhoB·w1`.
+    pub u1: Vector3<f64>,
+    /// Centre of the middle revolute joint J3.
+    pub j3: Vector3<f64>,
+    /// Centre of the platform U joint: `rhoP·w5`.
+    pub u2: Vector3<f64>,
+    /// Joint angles `theta1..theta5` (see the module docs for their zero references).
+    pub theta: [f64; 5],
+    /// `|w1 × w5|`, the limb's distance to its inverse-kinematic singularity (SPEC §2).
+    pub limb_measure: f64,
+}
+
+impl LimbConfiguration {
+    /// Actuation couple direction `m = w2 × w5` (unit, SPEC §2).
+    pub fn m(&self) -> Vector3<f64> {
+        self.w2.cross(&self.w5)
+    }
+
+    /// Link direction `d2 = (J3 − U1)/l2` (unit).
+    pub fn d2(&self) -> Vector3<f64> {
+        (self.j3 - self.u1).normalize()
+    }
+
+    /// Link direction `d3 = (U2 − J3)/l3` (unit).
+    pub fn d3(&self) -> Vector3<f64> {
+        (self.u2 - self.j3).normalize()
+    }
+}
+
+/// The whole mechanism at one orientation: what inverse kinematics returns.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Configuration {
+    /// Platform rotation `R` (platform → base).
+    pub rotation: Matrix3<f64>,
+    /// The three limbs, 0-based.
+    pub limbs: [LimbConfiguration; 3],
+}
+
+/// Signed angle of the rotation about unit `axis` that carries `from` onto `to`, both
+/// orthogonal to `axis`: `atan2(axis·(from × to), from·to)`.
+fn angle_about(axis: &Vector3<f64>, from: &Vector3<f64>, to: &Vector3<f64>) -> f64 {
+    axis.dot(&from.cross(to)).atan2(from.dot(to))
+}
+
+/// Closed-form inverse kinematics of one limb for platform rotation `r` (SPEC §3).
+pub fn limb_inverse_kinematics(
+    mech: &Mechanism,
+    r: &Matrix3<f64>,
+    limb: usize,
+) -> Result<LimbConfiguration, IkError> {
+    let w1 = mech.w1(limb);
+    let w5 = r * mech.w5_platform(limb);
+    let cross = w1.cross(&w5);
+    let limb_measure = cross.norm();
+    if !limb_measure.is_finite() {
+        return Err(IkError::NotFinite);
+    }
+    if limb_measure < LIMB_SINGULAR_TOLERANCE {
+        return Err(IkError::LimbSingular {
+            limb_number: limb + 1,
+            measure: limb_measure,
+        });
+    }
+    let w2 = cross / limb_measure;
+    let u1 = -mech.rho_b() * w1;
+    let u2 = mech.rho_p() * w5;
+    let d = u2 - u1;
+    let dist = d.norm();
+    let (l2, l3) = (mech.l2(), mech.l3());
+    let (min, max) = ((l2 - l3).abs(), l2 + l3);
+    if dist > max || dist < min || dist == 0.0 {
+        return Err(IkError::Unreachable {
+            limb_number: limb + 1,
+            distance: dist,
+            min,
+            max,
+        });
+    }
+    let dhat = d / dist;
+    let a = (l2 * l2 - l3 * l3 + dist * dist) / (2.0 * dist);
+    // a² ≤ l2² holds inside the reach interval; clamp the rounding at its ends.
+    let b = (l2 * l2 - a * a).max(0.0).sqrt();
+    let e = mech.elbows()[limb].sign();
+    let j3 = u1 + a * dhat + e * b * w2.cross(&dhat);
+
+    let d2 = (j3 - u1) / l2;
+    let d3 = (u2 - j3) / l3;
+    let (sl, cl) = limb_angle(limb).sin_cos();
+    let t_base = Vector3::new(-sl, cl, 0.0);
+    let t_platform = r * Vector3::new(-sl, cl, 0.0);
+    let theta = [
+        angle_about(&w1, &t_base, &w2),
+        angle_about(&w2, &w1, &d2),
+        angle_about(&w2, &d2, &d3),
+        angle_about(&w2, &d3, &w5),
+        angle_about(&w5, &w2, &t_platform),
+    ];
+    Ok(LimbConfiguration {
+        w1,
+        w2,
+        w5,
+        u1,
+        j3,
+        u2,
+        theta: theta.map(wrap_angle),
+        limb_measure,
+    })
+}
+
+/// Closed-form inverse kinematics of all three limbs for platform rotation `r` (SPEC §3).
+/// The first limb (in order 1, 2, 3) that is singular or out of reach is the error.
+pub fn inverse_kinematics(mech: &Mechanism, r: &Matrix3<f64>) -> Result<Configuration, IkError> {
+    if r.iter().any(|x| !x.is_finite()) {
+        return Err(IkError::NotFinite);
+    }
+    Ok(Configuration {
+        rotation: *r,
+        limbs: [
+            limb_inverse_kinematics(mech, r, 0)?,
+            limb_inverse_kinematics(mech, r, 1)?,
+            limb_inverse_kinematics(mech, r, 2)?,
+        ],
+    })
+}
+
+/// Inverse kinematics at the Z-X-Z pose `pose` (paper eq. 1).
+pub fn inverse_kinematics_at(mech: &Mechanism, pose: &Pose) -> Result<Configuration, IkError> {
+    if !pose.is_finite() {
+        return Err(IkError::NotFinite);
+    }
+    inverse_kinematics(mech, &pose.rotation())
+}
+
+/// The elbows `e_i` that reproduce a configuration's J3 positions, read back from geometry:
+/// `sign((J3 − U1)·(w2 × d))` per limb.
+pub fn elbows_of(cfg: &Configuration) -> [Elbow; 3] {
+    cfg.limbs.map(|l| {
+        let d = l.u2 - l.u1;
+        if (l.j3 - l.u1).dot(&l.w2.cross(&d)) >= 0.0 {
+            Elbow::Plus
+        } else {
+            Elbow::Minus
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::{arb_case, reference_mechanism};
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+
+    #[test]
+    fn home_pose_puts_joints_where_spec_says() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let cfg = inverse_kinematics_at(&m, &Pose::new(0.3, 0.5, 0.9)).unwrap();
+        for (i, l) in cfg.limbs.iter().enumerate() {
+            assert_relative_eq!((l.j3 - l.u1).norm(), 1.2, epsilon = 1e-12);
+            assert_relative_eq!((l.u2 - l.j3).norm(), 1.3, epsilon = 1e-12);
+            assert_relative_eq!(l.w1, m.w1(i));
+        }
+    }
+
+    #[test]
+    fn unreachable_names_the_limb() {
+        let m = Mechanism::try_new(1.0, 0.8, 0.96, 0.1, 0.3, 0.3, [Elbow::Plus; 3]).unwrap();
+        match inverse_kinematics_at(&m, &Pose::new(0.3, 0.5, 0.9)) {
+            Err(IkError::Unreachable {
+                limb_number,
+                distance,
+                max,
+                ..
+            }) => {
+                assert_eq!(limb_number, 1);
+                assert!(distance > max);
+            }
+            other => panic!("expected unreachable, got {other:?}"),
+        }
+        let err = inverse_kinematics_at(&m, &Pose::new(f64::NAN, 0.5, 0.9)).unwrap_err();
+        assert_eq!(err, IkError::NotFinite);
+    }
+
+    #[test]
+    fn limb_singularity_is_reported_not_nan() {
+        // Choose R so that w5 of limb 1 equals w1 of limb 1: rotate w5_platform onto w1.
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let a = m.w5_platform(0);
+        let b = m.w1(0);
+        let axis = a.cross(&b).normalize();
+        let ang = a.dot(&b).acos();
+        let r = *nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), ang)
+            .matrix();
+        match inverse_kinematics(&m, &r) {
+            Err(IkError::LimbSingular {
+                limb_number: 1,
+                measure,
+            }) => assert!(measure < 1e-9),
+            other => panic!("expected limb singularity, got {other:?}"),
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn ik_closes_every_loop((m, pose) in arb_case()) {
+            let cfg = match inverse_kinematics_at(&m, &pose) { Ok(c) => c, Err(_) => return Ok(()) };
+            for l in &cfg.limbs {
+                prop_assert!(((l.j3 - l.u1).norm() - m.l2()).abs() < 1e-10);
+                prop_assert!(((l.u2 - l.j3).norm() - m.l3()).abs() < 1e-10);
+                prop_assert!(l.w2.dot(&l.w1).abs() < 1e-12);
+                prop_assert!(l.w2.dot(&l.w5).abs() < 1e-12);
+                prop_assert!((l.w2.norm() - 1.0).abs() < 1e-12);
+                // J3 lies in the limb plane through O (normal w2).
+                prop_assert!(l.w2.dot(&l.j3).abs() < 1e-10);
+                // Joint 1 and joint 5 axes pass through O: U1, U2 on them.
+                prop_assert!(l.u1.cross(&l.w1).norm() < 1e-12);
+                prop_assert!(l.u2.cross(&l.w5).norm() < 1e-12);
+                // The relative angles add up to the angle from w1 to w5 about w2.
+                let total = wrap_angle(l.theta[1] + l.theta[2] + l.theta[3]);
+                prop_assert!((total - l.w1.dot(&l.w5).acos()).abs() < 1e-9);
+            }
+            // Elbows read back from the geometry.
+            prop_assert_eq!(elbows_of(&cfg), m.elbows());
+        }
+
+        #[test]
+        fn theta1_rebuilds_w2((m, pose) in arb_case()) {
+            let cfg = match inverse_kinematics_at(&m, &pose) { Ok(c) => c, Err(_) => return Ok(()) };
+            for (i, l) in cfg.limbs.iter().enumerate() {
+                let (sl, cl) = limb_angle(i).sin_cos();
+                let t = Vector3::new(-sl, cl, 0.0);
+                let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(l.w1), l.theta[0]);
+                prop_assert!((rot * t - l.w2).norm() < 1e-12);
+            }
+        }
+    }
+}

@@ -1,0 +1,50 @@
+//! # uru3
+//!
+//! Kinematics, singularities and the uncompensatable error of the **3-URU pure rotational
+//! parallel mechanism** (Huda, Takeda & Hanagasaki, *Meccanica* 46 (2011) 89–100), following the
+//! conventions of the project's SPEC.
+//!
+//! The model is split the Pinocchio way: a [`mechanism::Mechanism`] is immutable and validated;
+//! per-pose results ([`ik::Configuration`]) are plain values; analyses are free functions.
+//!
+//! | module | what |
+//! | --- | --- |
+//! | [`screw`] | twists, wrenches, the reciprocal product |
+//! | [`mechanism`] | the kinematic constants and fixed geometry (SPEC §1) |
+//! | [`pose`] | Z-X-Z angles and tilt-and-torsion (SPEC §1) |
+//! | [`ik`] | closed-form inverse kinematics (SPEC §3) |
+//! | [`singularity`] | `Q`, `M`, `det Q`, `det M`, `det Jx`, limb measures (SPEC §2) |
+//! | [`error_model`] | `S_m = Jx⁻¹ Jq_m` and the uncompensatable error index (SPEC §4) |
+//! | [`exact`] | loop re-closure with the actuators locked: the exact error (SPEC §4) |
+//! | [`design_file`] | the TOML design file with line-numbered validation errors |
+//!
+//! ```
+//! use uru3::prelude::*;
+//! let m = Mechanism::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, [Elbow::Minus; 3]).unwrap();
+//! let cfg = inverse_kinematics_at(&m, &Pose::new(2.0, 1.1, -0.4)).unwrap();
+//! let s = singularity_measures(&cfg);
+//! approx::assert_relative_eq!(s.det_q, -0.433450901279, epsilon = 1e-11);
+//! approx::assert_relative_eq!(error_index(&m, &cfg).unwrap().total, 15.0130316873, epsilon = 1e-9);
+//! ```
+#![warn(missing_docs)]
+
+pub mod design_file;
+pub mod error_model;
+pub mod exact;
+pub mod ik;
+pub mod mechanism;
+pub mod pose;
+pub mod screw;
+pub mod singularity;
+
+#[cfg(test)]
+mod test_support;
+
+/// The types and functions most programs need.
+pub mod prelude {
+    pub use crate::error_model::{error_index, ErrorIndex, PaperSource};
+    pub use crate::ik::{inverse_kinematics, inverse_kinematics_at, Configuration, IkError};
+    pub use crate::mechanism::{Elbow, Mechanism};
+    pub use crate::pose::{Pose, TiltTorsion};
+    pub use crate::singularity::{singularity_measures, SingularityMeasures};
+}

@@ -1,0 +1,269 @@
+//! The kinematic constants of a 3-URU design (SPEC §1), validated on construction and immutable.
+//!
+//! Frames: base frame B has its origin at the base centre, XY the base plane and X through the
+//! first base U joint. The centre of rotation O lies on B's Z axis at height `h = rb·tan psi`.
+//! Every vector this crate returns is expressed in axes parallel to B with origin at O.
+
+use nalgebra::Vector3;
+use std::f64::consts::{FRAC_PI_2, PI};
+
+/// Which of the two mirror positions the middle joint J3 of a limb takes (SPEC §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Elbow {
+    /// `e_i = +1`.
+    Plus,
+    /// `e_i = −1`.
+    Minus,
+}
+
+impl Elbow {
+    /// `+1.0` or `−1.0`.
+    pub fn sign(self) -> f64 {
+        match self {
+            Elbow::Plus => 1.0,
+            Elbow::Minus => -1.0,
+        }
+    }
+
+    /// From `+1` / `−1`; any other integer is `None`.
+    pub fn from_sign(s: i64) -> Option<Self> {
+        match s {
+            1 => Some(Elbow::Plus),
+            -1 => Some(Elbow::Minus),
+            _ => None,
+        }
+    }
+}
+
+/// A constant of the mechanism that failed validation, with the offending value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MechanismError {
+    /// A constant is NaN or infinite.
+    #[error("{name} = {value} is not a finite number")]
+    NotFinite {
+        /// Constant name as in SPEC §1.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A constant lies outside its admissible range.
+    #[error("{name} = {value} is out of range: it must satisfy {range}")]
+    OutOfRange {
+        /// Constant name as in SPEC §1.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// The admissible range, in words.
+        range: &'static str,
+    },
+}
+
+/// The kinematic constants of one 3-URU design (SPEC §1). Lengths in the user's unit, angles in
+/// radians. Built only through [`Mechanism::try_new`], so every instance is valid.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Mechanism {
+    rp: f64,
+    rb: f64,
+    psi: f64,
+    zeta: f64,
+    l2: f64,
+    l3: f64,
+    elbows: [Elbow; 3],
+}
+
+/// Angle `lambda_i = 2π(i−1)/3` of limb `i` (0-based here: `2π·i/3`) on base and platform.
+pub fn limb_angle(limb: usize) -> f64 {
+    2.0 * PI * limb as f64 / 3.0
+}
+
+impl Mechanism {
+    /// Validate and build: `rp > 0`, `rb > 0`, `0 < psi < π/2`, `|zeta| < π/2`, `l2, l3 > 0`,
+    /// all finite (issue 2).
+    ///
+    /// ```
+    /// use uru3::mechanism::{Elbow, Mechanism};
+    /// let m = Mechanism::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, [Elbow::Plus; 3]).unwrap();
+    /// approx::assert_relative_eq!(m.center_height(), 0.8 * 55f64.to_radians().tan());
+    /// assert!(Mechanism::try_new(1.0, -0.8, 0.9, 0.1, 1.2, 1.3, [Elbow::Plus; 3]).is_err());
+    /// ```
+    pub fn try_new(
+        rp: f64,
+        rb: f64,
+        psi: f64,
+        zeta: f64,
+        l2: f64,
+        l3: f64,
+        elbows: [Elbow; 3],
+    ) -> Result<Self, MechanismError> {
+        let finite = |name, value: f64| {
+            if value.is_finite() {
+                Ok(())
+            } else {
+                Err(MechanismError::NotFinite { name, value })
+            }
+        };
+        let check = |name, value: f64, ok: bool, range| {
+            finite(name, value)?;
+            if ok {
+                Ok(())
+            } else {
+                Err(MechanismError::OutOfRange { name, value, range })
+            }
+        };
+        check("rp", rp, rp > 0.0, "rp > 0")?;
+        check("rb", rb, rb > 0.0, "rb > 0")?;
+        check("psi", psi, psi > 0.0 && psi < FRAC_PI_2, "0 < psi < pi/2")?;
+        check("zeta", zeta, zeta.abs() < FRAC_PI_2, "|zeta| < pi/2")?;
+        check("l2", l2, l2 > 0.0, "l2 > 0")?;
+        check("l3", l3, l3 > 0.0, "l3 > 0")?;
+        Ok(Self {
+            rp,
+            rb,
+            psi,
+            zeta,
+            l2,
+            l3,
+            elbows,
+        })
+    }
+
+    /// Platform radius `rp`.
+    pub fn rp(&self) -> f64 {
+        self.rp
+    }
+    /// Base radius `rb`.
+    pub fn rb(&self) -> f64 {
+        self.rb
+    }
+    /// Elevation `psi` of the joint-1 axes above the base plane, rad.
+    pub fn psi(&self) -> f64 {
+        self.psi
+    }
+    /// Elevation `zeta` of the joint-5 axes above the platform plane, rad.
+    pub fn zeta(&self) -> f64 {
+        self.zeta
+    }
+    /// Length `l2 = |J3 − U1|`.
+    pub fn l2(&self) -> f64 {
+        self.l2
+    }
+    /// Length `l3 = |U2 − J3|`.
+    pub fn l3(&self) -> f64 {
+        self.l3
+    }
+    /// The elbows of limbs 1–3.
+    pub fn elbows(&self) -> [Elbow; 3] {
+        self.elbows
+    }
+
+    /// The same design with other elbows.
+    pub fn with_elbows(&self, elbows: [Elbow; 3]) -> Self {
+        Self { elbows, ..*self }
+    }
+
+    /// `rhoB = rb / cos psi`: distance from O to each base U joint (SPEC §1).
+    pub fn rho_b(&self) -> f64 {
+        self.rb / self.psi.cos()
+    }
+
+    /// `rhoP = rp / cos zeta`: distance from O to each platform U joint (SPEC §1).
+    pub fn rho_p(&self) -> f64 {
+        self.rp / self.zeta.cos()
+    }
+
+    /// Height of O above the base plane, `h = rb·tan psi` (SPEC §1).
+    pub fn center_height(&self) -> f64 {
+        self.rb * self.psi.tan()
+    }
+
+    /// Height of the platform centre above the base plane at the home orientation,
+    /// `h + rp·tan zeta` (SPEC §5, design flow step 3).
+    pub fn platform_center_height(&self) -> f64 {
+        self.center_height() + self.rp * self.zeta.tan()
+    }
+
+    /// Position of O in the base frame B: `(0, 0, h)`.
+    pub fn center_in_base(&self) -> Vector3<f64> {
+        Vector3::new(0.0, 0.0, self.center_height())
+    }
+
+    /// Position of O in the platform frame P: `(0, 0, −rp·tan zeta)` (SPEC §1).
+    pub fn center_in_platform(&self) -> Vector3<f64> {
+        Vector3::new(0.0, 0.0, -self.rp * self.zeta.tan())
+    }
+
+    /// Unit axis of joint 1 of limb `limb` (0-based), fixed in B:
+    /// `w1 = (−cos psi cos λ, −cos psi sin λ, sin psi)` (SPEC §1).
+    pub fn w1(&self, limb: usize) -> Vector3<f64> {
+        let (sl, cl) = limb_angle(limb).sin_cos();
+        let (sp, cp) = self.psi.sin_cos();
+        Vector3::new(-cp * cl, -cp * sl, sp)
+    }
+
+    /// Centre of the base U joint of limb `limb`, relative to O: `U1 = −rhoB·w1` (SPEC §1).
+    pub fn u1(&self, limb: usize) -> Vector3<f64> {
+        -self.rho_b() * self.w1(limb)
+    }
+
+    /// Unit axis of joint 5 of limb `limb` in the platform frame:
+    /// `(cos zeta cos λ, cos zeta sin λ, sin zeta)`; in B it is `R` times this (SPEC §1).
+    pub fn w5_platform(&self, limb: usize) -> Vector3<f64> {
+        let (sl, cl) = limb_angle(limb).sin_cos();
+        let (sz, cz) = self.zeta.sin_cos();
+        Vector3::new(cz * cl, cz * sl, sz)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn reference() -> Mechanism {
+        Mechanism::try_new(
+            1.0,
+            0.8,
+            55f64.to_radians(),
+            0.1,
+            1.2,
+            1.3,
+            [Elbow::Plus; 3],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn base_joints_lie_in_the_base_plane_at_radius_rb() {
+        let m = reference();
+        for i in 0..3 {
+            let u1_in_base = m.u1(i) + m.center_in_base();
+            assert_relative_eq!(u1_in_base.z, 0.0, epsilon = 1e-15);
+            assert_relative_eq!(u1_in_base.xy().norm(), 0.8, epsilon = 1e-15);
+        }
+        // X through the first base joint.
+        assert!(m.u1(0).x > 0.0 && m.u1(0).y.abs() < 1e-15);
+    }
+
+    #[test]
+    fn platform_joints_at_radius_rp_in_the_platform_plane() {
+        let m = reference();
+        for i in 0..3 {
+            let u2 = m.rho_p() * m.w5_platform(i) + m.center_in_platform();
+            assert_relative_eq!(u2.z, 0.0, epsilon = 1e-15);
+            assert_relative_eq!(u2.xy().norm(), 1.0, epsilon = 1e-15);
+        }
+    }
+
+    #[test]
+    fn validation_names_the_constant() {
+        let e = Mechanism::try_new(1.0, 0.8, 1.6, 0.1, 1.2, 1.3, [Elbow::Plus; 3]).unwrap_err();
+        assert!(matches!(e, MechanismError::OutOfRange { name: "psi", .. }));
+        let e =
+            Mechanism::try_new(f64::NAN, 0.8, 0.9, 0.1, 1.2, 1.3, [Elbow::Plus; 3]).unwrap_err();
+        assert!(matches!(e, MechanismError::NotFinite { name: "rp", .. }));
+        let e = Mechanism::try_new(1.0, 0.8, 0.9, -1.6, 1.2, 1.3, [Elbow::Plus; 3]).unwrap_err();
+        assert!(e.to_string().contains("zeta"));
+        assert!(Mechanism::try_new(1.0, 0.8, 0.9, 0.1, 0.0, 1.3, [Elbow::Plus; 3]).is_err());
+        assert!(Mechanism::try_new(1.0, 0.8, 0.9, 0.1, 1.0, -1.0, [Elbow::Plus; 3]).is_err());
+    }
+}
