@@ -1,1 +1,40 @@
-fn main() {}
+//! `uru3`: command-line front end of the uru3 library. Argument parsing lives in [`args`],
+//! validated settings and the work in the command modules; the binary only maps errors to exit
+//! statuses: 2 for bad input (one line naming file, line and field), 1 for anything else.
+
+mod args;
+mod eval;
+mod input;
+
+use clap::Parser;
+use input::InputError;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = args::Cli::parse();
+    let result = match cli.command {
+        args::Command::Eval(a) => eval::run(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            if let Some(io) = e.downcast_ref::<std::io::Error>() {
+                if io.kind() == std::io::ErrorKind::BrokenPipe {
+                    return ExitCode::SUCCESS;
+                }
+            }
+            let code = if e.downcast_ref::<InputError>().is_some() {
+                2
+            } else {
+                1
+            };
+            eprintln!("error: {}", one_line(&format!("{e:#}")));
+            ExitCode::from(code)
+        }
+    }
+}
+
+/// Collapse a message onto one line.
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}

@@ -17,6 +17,7 @@
 //! | [`error_model`] | `S_m = Jx⁻¹ Jq_m` and the uncompensatable error index (SPEC §4) |
 //! | [`exact`] | loop re-closure with the actuators locked: the exact error (SPEC §4) |
 //! | [`design_file`] | the TOML design file with line-numbered validation errors |
+//! | [`report`] | one pose's full evaluation as a serialisable record |
 //!
 //! ```
 //! use uru3::prelude::*;
@@ -34,6 +35,7 @@ pub mod exact;
 pub mod ik;
 pub mod mechanism;
 pub mod pose;
+pub mod report;
 pub mod screw;
 pub mod singularity;
 

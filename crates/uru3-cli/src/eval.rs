@@ -1,0 +1,170 @@
+//! `uru3 eval`: one pose as a table or JSON, or a CSV of poses streamed to CSV.
+
+use crate::args::EvalArgs;
+use crate::input::{load_design, parse_pose, InputError, PoseReader};
+use anyhow::{Context, Result};
+use std::io::Write;
+use uru3::design_file::DesignFile;
+use uru3::report::{evaluate_pose, Detail, PoseEvaluation, Status};
+
+/// Run `uru3 eval`.
+pub fn run(args: &EvalArgs) -> Result<()> {
+    let design = load_design(&args.design)?;
+    match (&args.pose, &args.poses) {
+        (Some(p), None) => {
+            let pose = parse_pose(p)?;
+            let e = evaluate_pose(
+                &design.mechanism,
+                design.tolerance.angle,
+                &pose,
+                Detail::Full,
+            );
+            let mut out = std::io::stdout().lock();
+            if args.json {
+                serde_json::to_writer_pretty(&mut out, &e)?;
+                writeln!(out)?;
+            } else {
+                write_table(&mut out, &design, &e)?;
+            }
+            Ok(())
+        }
+        (None, Some(path)) => batch(&design, path),
+        _ => Err(InputError("eval: give exactly one of --pose or --poses".into()).into()),
+    }
+}
+
+/// The CSV columns of batch mode, in order.
+pub const CSV_HEADER: [&str; 14] = [
+    "xi_z",
+    "xi_x",
+    "phi",
+    "status",
+    "error_index",
+    "det_q",
+    "det_m",
+    "e1",
+    "e2",
+    "e3",
+    "e4",
+    "det_jx",
+    "min_limb_measure",
+    "reason",
+];
+
+fn num(v: Option<f64>, ok: bool) -> String {
+    match v {
+        Some(x) if ok => format!("{x:?}"),
+        _ => String::new(),
+    }
+}
+
+/// The batch row of one evaluation; number columns are empty unless the status is ok.
+pub fn csv_row(e: &PoseEvaluation) -> [String; 14] {
+    let ok = e.status == Status::Ok;
+    let src = |m: usize| num(e.per_source.map(|p| p[m]), ok);
+    [
+        format!("{:?}", e.pose.xi_z),
+        format!("{:?}", e.pose.xi_x),
+        format!("{:?}", e.pose.phi),
+        e.status.as_str().to_string(),
+        num(e.error_index, ok),
+        num(e.det_q, ok),
+        num(e.det_m, ok),
+        src(0),
+        src(1),
+        src(2),
+        src(3),
+        num(e.det_jx, ok),
+        num(e.min_limb_measure, ok),
+        e.reason.clone().unwrap_or_default(),
+    ]
+}
+
+fn batch(design: &DesignFile, path: &std::path::Path) -> Result<()> {
+    let mut reader = PoseReader::open(path)?;
+    let stdout = std::io::stdout().lock();
+    let mut w = csv::Writer::from_writer(std::io::BufWriter::with_capacity(1 << 16, stdout));
+    w.write_record(CSV_HEADER)?;
+    while let Some(pose) = reader.next_pose()? {
+        let e = evaluate_pose(
+            &design.mechanism,
+            design.tolerance.angle,
+            &pose,
+            Detail::Summary,
+        );
+        w.write_record(csv_row(&e))
+            .context("writing the CSV output")?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+fn write_table(out: &mut impl Write, design: &DesignFile, e: &PoseEvaluation) -> Result<()> {
+    let m = &design.mechanism;
+    writeln!(
+        out,
+        "design   rp = {}, rb = {}, psi = {} rad, zeta = {} rad, l2 = {}, l3 = {}, tolerance = {} rad",
+        m.rp(),
+        m.rb(),
+        m.psi(),
+        m.zeta(),
+        m.l2(),
+        m.l3(),
+        design.tolerance.angle
+    )?;
+    writeln!(
+        out,
+        "pose     xi_z = {}, xi_x = {}, phi = {} rad (torsion {:.6})",
+        e.pose.xi_z,
+        e.pose.xi_x,
+        e.pose.phi,
+        e.pose.torsion()
+    )?;
+    writeln!(out, "status   {}", e.status.as_str())?;
+    if let Some(r) = &e.reason {
+        writeln!(out, "reason   {r}")?;
+    }
+    let f = |v: Option<f64>| v.map(|x| format!("{x:.10}")).unwrap_or_else(|| "-".into());
+    writeln!(out)?;
+    writeln!(out, "error index  ΔEmax/(rp·Δθ̄) = {}", f(e.error_index))?;
+    if let Some(p) = e.per_source {
+        writeln!(
+            out,
+            "  per source  m=1 {:.6}  m=2 {:.6}  m=3 {:.6}  m=4 {:.6}",
+            p[0], p[1], p[2], p[3]
+        )?;
+    }
+    if let Some(x) = e.error_max {
+        writeln!(
+            out,
+            "  ΔEmax = {x:.6e} (length unit, at Δθ̄ = {})",
+            design.tolerance.angle
+        )?;
+    }
+    writeln!(
+        out,
+        "det Q = {}   det M = {}   det Jx = {}",
+        f(e.det_q),
+        f(e.det_m),
+        f(e.det_jx)
+    )?;
+    if let Some(limbs) = &e.limbs {
+        writeln!(out)?;
+        writeln!(
+            out,
+            "limb   theta1     theta2     theta3     theta4     theta5    |w1×w5|    k1        k2        k3        k4"
+        )?;
+        for l in limbs {
+            write!(out, "{:>4}", l.limb)?;
+            for t in l.theta {
+                write!(out, " {t:>10.6}")?;
+            }
+            write!(out, " {:>9.6}", l.limb_measure)?;
+            for k in l.k {
+                write!(out, " {k:>9.5}")?;
+            }
+            writeln!(out)?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,133 @@
+//! Bad input: the error type that the binary turns into exit status 2, and the readers that
+//! produce it (design file, `--pose`, pose CSV).
+
+use std::fmt;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use uru3::design_file::DesignFile;
+use uru3::pose::Pose;
+
+/// Bad user input: a one-line message naming the file, line and field where known.
+#[derive(Debug)]
+pub struct InputError(pub String);
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// Load and validate a design file.
+pub fn load_design(path: &Path) -> Result<DesignFile, InputError> {
+    DesignFile::load(path).map_err(|e| InputError(e.to_string()))
+}
+
+/// Parse one finite number; `what` names the field in the message.
+fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputError> {
+    let t = text.trim();
+    match t.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) => Err(InputError(format!(
+            "{}: {v} is not a finite number",
+            what()
+        ))),
+        Err(_) => Err(InputError(format!("{}: '{t}' is not a number", what()))),
+    }
+}
+
+/// Parse `--pose XI_Z,XI_X,PHI` (radians).
+pub fn parse_pose(text: &str) -> Result<Pose, InputError> {
+    let parts: Vec<&str> = text.split(',').collect();
+    if parts.len() != 3 {
+        return Err(InputError(format!(
+            "--pose: expected three numbers XI_Z,XI_X,PHI (radians), got '{text}'"
+        )));
+    }
+    let names = ["xi_z", "xi_x", "phi"];
+    let mut v = [0.0; 3];
+    for i in 0..3 {
+        v[i] = parse_number(parts[i], &|| format!("--pose: {}", names[i]))?;
+    }
+    Ok(Pose::new(v[0], v[1], v[2]))
+}
+
+/// Streaming reader of a pose CSV with the header `xi_z,xi_x,phi` (any column order; other
+/// columns are ignored). Holds one record at a time.
+pub struct PoseReader {
+    path: PathBuf,
+    reader: csv::Reader<File>,
+    columns: [usize; 3],
+    record: csv::StringRecord,
+}
+
+impl PoseReader {
+    /// Open the file and check its header.
+    pub fn open(path: &Path) -> Result<Self, InputError> {
+        let shown = path.display().to_string();
+        let file = File::open(path)
+            .map_err(|e| InputError(format!("{shown}: cannot read the pose file: {e}")))?;
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(file);
+        let header = reader
+            .headers()
+            .map_err(|e| InputError(format!("{shown}:1: cannot read the header: {e}")))?
+            .clone();
+        let mut columns = [0usize; 3];
+        for (c, name) in ["xi_z", "xi_x", "phi"].iter().enumerate() {
+            columns[c] = header.iter().position(|h| h == *name).ok_or_else(|| {
+                InputError(format!(
+                    "{shown}:1: header: column '{name}' is missing (expected xi_z,xi_x,phi, got '{}')",
+                    header.iter().collect::<Vec<_>>().join(",")
+                ))
+            })?;
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            reader,
+            columns,
+            record: csv::StringRecord::new(),
+        })
+    }
+
+    /// The next pose, `None` at the end of the file.
+    pub fn next_pose(&mut self) -> Result<Option<Pose>, InputError> {
+        let shown = || self.path.display().to_string();
+        match self.reader.read_record(&mut self.record) {
+            Ok(false) => Ok(None),
+            Ok(true) => {
+                let line = self.record.position().map(|p| p.line()).unwrap_or(0);
+                let names = ["xi_z", "xi_x", "phi"];
+                let mut v = [0.0; 3];
+                for i in 0..3 {
+                    let field = self.record.get(self.columns[i]).ok_or_else(|| {
+                        InputError(format!(
+                            "{}:{line}: {}: the field is missing",
+                            shown(),
+                            names[i]
+                        ))
+                    })?;
+                    v[i] = parse_number(field, &|| format!("{}:{line}: {}", shown(), names[i]))?;
+                }
+                Ok(Some(Pose::new(v[0], v[1], v[2])))
+            }
+            Err(e) => {
+                let line = e
+                    .position()
+                    .map(|p| p.line().to_string())
+                    .unwrap_or_else(|| "?".into());
+                let msg = match e.kind() {
+                    csv::ErrorKind::UnequalLengths {
+                        expected_len, len, ..
+                    } => {
+                        format!("row has {len} fields, the header has {expected_len}")
+                    }
+                    _ => e.to_string(),
+                };
+                Err(InputError(format!("{}:{line}: {msg}", shown())))
+            }
+        }
+    }
+}

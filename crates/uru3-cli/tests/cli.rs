@@ -1,0 +1,300 @@
+//! The `uru3` binary end to end: reference rows through `eval`, batch CSV, and the messages and
+//! exit statuses for bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const REFERENCE: &str = "[mechanism]\nrp = 1.0\nrb = 0.8\npsi = 0.9599310885968813\nzeta = 0.1\nl2 = 1.2\nl3 = 1.3\nelbow = [1, 1, 1]\n\n[tolerance]\nangle = 1e-4\n";
+
+fn uru3(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_uru3"))
+        .args(args)
+        .output()
+        .expect("run uru3")
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Bad input: status 2, exactly one line on stderr, no panic, and the message contains `want`.
+fn assert_bad_input(o: &Output, want: &str) {
+    let e = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {e}");
+    assert_eq!(e.trim_end().lines().count(), 1, "not one line: {e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(e.contains(want), "expected '{want}' in: {e}");
+}
+
+#[test]
+fn reference_rows_through_eval_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let plus = write(dir.path(), "plus.toml", REFERENCE);
+    let minus = write(
+        dir.path(),
+        "minus.toml",
+        &REFERENCE.replace("[1, 1, 1]", "[-1, -1, -1]"),
+    );
+    let rows = [
+        (
+            &plus,
+            "0.3,0.5,0.9",
+            10.1660735361,
+            -0.876999862118,
+            -0.576694030315,
+        ),
+        (
+            &minus,
+            "2.0,1.1,-0.4",
+            15.0130316873,
+            -0.433450901279,
+            -0.569399226761,
+        ),
+        (
+            &plus,
+            "4.5,0.05,1.2",
+            13.4118506961,
+            0.784600705257,
+            -0.307131997878,
+        ),
+    ];
+    for (design, pose, index, det_q, det_m) in rows {
+        let o = uru3(&[
+            "eval",
+            "--design",
+            design.to_str().unwrap(),
+            "--pose",
+            pose,
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["status"], "ok");
+        assert!((v["error_index"].as_f64().unwrap() - index).abs() < 1e-9);
+        assert!((v["det_q"].as_f64().unwrap() - det_q).abs() < 1e-9);
+        assert!((v["det_m"].as_f64().unwrap() - det_m).abs() < 1e-9);
+        let det_jx = v["det_jx"].as_f64().unwrap();
+        assert!((det_jx - det_q * det_m).abs() < 1e-9);
+        assert_eq!(v["per_source"].as_array().unwrap().len(), 4);
+        assert_eq!(v["limbs"].as_array().unwrap().len(), 3);
+        let s = v["sensitivities"].as_array().unwrap();
+        assert_eq!(s.len(), 4);
+        assert_eq!(s[0]["s"].as_array().unwrap().len(), 6);
+        // Per-source shares never exceed the total, and the total is at most their sum.
+        let per: Vec<f64> = v["per_source"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert!(per.iter().all(|p| *p <= index + 1e-9));
+        assert!(per.iter().sum::<f64>() >= index - 1e-9);
+    }
+    // The table names the index too.
+    let o = uru3(&[
+        "eval",
+        "--design",
+        plus.to_str().unwrap(),
+        "--pose",
+        "0.3,0.5,0.9",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("10.1660735361"));
+}
+
+#[test]
+fn singular_pose_is_named_never_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = write(dir.path(), "d.toml", REFERENCE);
+    let o = uru3(&[
+        "eval",
+        "--design",
+        d.to_str().unwrap(),
+        "--pose",
+        "0,0,0",
+        "--json",
+    ]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["status"], "singular");
+    assert!(v["error_index"].is_null());
+    // Out of reach: a design with short links.
+    let short = write(
+        dir.path(),
+        "short.toml",
+        &REFERENCE
+            .replace("l2 = 1.2", "l2 = 0.1")
+            .replace("l3 = 1.3", "l3 = 0.1"),
+    );
+    let o = uru3(&[
+        "eval",
+        "--design",
+        short.to_str().unwrap(),
+        "--pose",
+        "0.3,0.5,0.9",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["status"], "unreachable");
+    assert!(v["reason"].as_str().unwrap().contains("limb 1"));
+}
+
+#[test]
+fn batch_csv_keeps_order_and_empties_failed_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = write(dir.path(), "d.toml", REFERENCE);
+    let poses = write(
+        dir.path(),
+        "p.csv",
+        "xi_z,xi_x,phi\n0.3,0.5,0.9\n0,0,0\n4.5,0.05,1.2\n",
+    );
+    let o = uru3(&[
+        "eval",
+        "--design",
+        d.to_str().unwrap(),
+        "--poses",
+        poses.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut r = csv::Reader::from_reader(o.stdout.as_slice());
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    for col in [
+        "xi_z",
+        "xi_x",
+        "phi",
+        "status",
+        "error_index",
+        "det_q",
+        "det_m",
+        "e1",
+        "e2",
+        "e3",
+        "e4",
+    ] {
+        assert!(header.iter().any(|h| h == col), "missing column {col}");
+    }
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 3);
+    assert_eq!(&rows[0][col("status")], "ok");
+    let idx: f64 = rows[0][col("error_index")].parse().unwrap();
+    assert!((idx - 10.1660735361).abs() < 1e-9);
+    assert_eq!(&rows[1][col("status")], "singular");
+    for c in ["error_index", "det_q", "det_m", "e1", "e2", "e3", "e4"] {
+        assert_eq!(&rows[1][col(c)], "", "column {c} of a failed row");
+    }
+    let idx: f64 = rows[2][col("error_index")].parse().unwrap();
+    assert!((idx - 13.4118506961).abs() < 1e-9);
+    let e_sum: f64 = ["e1", "e2", "e3", "e4"]
+        .iter()
+        .map(|c| rows[2][col(c)].parse::<f64>().unwrap())
+        .sum();
+    assert!(e_sum >= idx);
+}
+
+#[test]
+fn bad_design_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |text: &str| {
+        let d = write(dir.path(), "bad.toml", text);
+        uru3(&[
+            "eval",
+            "--design",
+            d.to_str().unwrap(),
+            "--pose",
+            "0.3,0.5,0.9",
+        ])
+    };
+    assert_bad_input(
+        &run(&REFERENCE.replace("psi = 0.9599310885968813", "psi = 1.7")),
+        "bad.toml:4: mechanism.psi: psi = 1.7 is out of range",
+    );
+    assert_bad_input(
+        &run(&REFERENCE.replace("rb = 0.8", "rb = -0.8")),
+        "bad.toml:3: mechanism.rb",
+    );
+    assert_bad_input(
+        &run(&REFERENCE.replace("l2 = 1.2", "l2 = \"long\"")),
+        "bad.toml:6: mechanism.l2",
+    );
+    assert_bad_input(
+        &run(&REFERENCE.replace("zeta = 0.1", "zeta = inf")),
+        "mechanism.zeta: zeta = inf is not a finite number",
+    );
+    assert_bad_input(
+        &run(&REFERENCE.replace("[1, 1, 1]", "[1, 2, 1]")),
+        "bad.toml:8: mechanism.elbow",
+    );
+    assert_bad_input(
+        &run(&REFERENCE.replace("angle = 1e-4", "angle = 0")),
+        "bad.toml:11: tolerance.angle",
+    );
+    assert_bad_input(
+        &run(&REFERENCE.replace("l3 = 1.3", "l3 = 1.3\nradius = 2")),
+        "bad.toml:8",
+    );
+    assert_bad_input(&run("[mechanism]\nrp = 1.0\nrb = \n"), "bad.toml:3");
+    assert_bad_input(&run(""), "mechanism");
+    let o = uru3(&[
+        "eval",
+        "--design",
+        dir.path().join("none.toml").to_str().unwrap(),
+        "--pose",
+        "0,0.5,1",
+    ]);
+    assert_bad_input(&o, "none.toml: cannot read the design file");
+}
+
+#[test]
+fn bad_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = write(dir.path(), "d.toml", REFERENCE);
+    let ds = d.to_str().unwrap();
+    let batch = |text: &str| {
+        let p = write(dir.path(), "p.csv", text);
+        uru3(&["eval", "--design", ds, "--poses", p.to_str().unwrap()])
+    };
+    assert_bad_input(
+        &batch("xi_z,xi_x,phi\n0.3,0.5,0.9\n0.1,abc,0\n"),
+        "p.csv:3: xi_x: 'abc' is not a number",
+    );
+    assert_bad_input(
+        &batch("xi_z,xi_x,phi\n0.3,NaN,0.9\n"),
+        "p.csv:2: xi_x: NaN is not a finite number",
+    );
+    assert_bad_input(&batch("xi_z,xi_x,phi\n0.3,0.5\n"), "p.csv:2");
+    assert_bad_input(
+        &batch("xi_z,tilt,phi\n0.3,0.5,0.9\n"),
+        "p.csv:1: header: column 'xi_x' is missing",
+    );
+    assert_bad_input(&batch("xi_z,xi_x,phi\n0.3,,0.9\n"), "p.csv:2: xi_x");
+    let o = uru3(&[
+        "eval",
+        "--design",
+        ds,
+        "--poses",
+        dir.path().join("none.csv").to_str().unwrap(),
+    ]);
+    assert_bad_input(&o, "none.csv: cannot read the pose file");
+    assert_bad_input(
+        &uru3(&["eval", "--design", ds, "--pose", "0.3,0.5"]),
+        "--pose",
+    );
+    assert_bad_input(
+        &uru3(&["eval", "--design", ds, "--pose", "0.3,x,1"]),
+        "--pose: xi_x: 'x' is not a number",
+    );
+    // Negative values are numbers, not flags.
+    assert!(uru3(&["eval", "--design", ds, "--pose", "-1.0,0.5,-0.2"])
+        .status
+        .success());
+    // Usage errors (clap) also exit with 2.
+    assert_eq!(uru3(&["eval", "--design", ds]).status.code(), Some(2));
+}

@@ -1,0 +1,222 @@
+//! One pose's complete evaluation as a serialisable record: what `uru3 eval --json` prints and
+//! what every other front end (batch CSV, server) reads from. Numbers that cannot be computed are
+//! `None` (JSON `null`) with a [`Status`] and a reason, never NaN or infinity.
+
+use crate::error_model::{error_index, k_values, paper_sensitivities};
+use crate::ik::{inverse_kinematics_at, IkError};
+use crate::mechanism::Mechanism;
+use crate::pose::Pose;
+use crate::singularity::singularity_measures;
+
+/// Outcome of evaluating one pose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Every number was computed.
+    Ok,
+    /// Some limb cannot reach its platform joint.
+    Unreachable,
+    /// Limb singularity (`w1 ∥ w5`) or `Jx` singular (`det Q` or `det M` ≈ 0).
+    Singular,
+}
+
+impl Status {
+    /// `ok`, `unreachable` or `singular`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Unreachable => "unreachable",
+            Status::Singular => "singular",
+        }
+    }
+}
+
+/// One limb at the pose; vectors relative to O in base axes, angles in rad.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LimbReport {
+    /// Limb number 1–3.
+    pub limb: usize,
+    /// `theta1..theta5` (zero references in [`crate::ik`]).
+    pub theta: [f64; 5],
+    /// Joint-1 axis.
+    pub w1: [f64; 3],
+    /// Joints 2–4 axis (canonical sign).
+    pub w2: [f64; 3],
+    /// Joint-5 axis.
+    pub w5: [f64; 3],
+    /// Base U-joint centre.
+    pub u1: [f64; 3],
+    /// Middle joint centre.
+    pub j3: [f64; 3],
+    /// Platform U-joint centre.
+    pub u2: [f64; 3],
+    /// `|w1 × w5|`.
+    pub limb_measure: f64,
+    /// `k_1..k_4` of this limb (length unit): `w2·(p_V × u_V)`, SPEC §4.
+    pub k: [f64; 4],
+}
+
+/// The sensitivity matrix of one paper source, eq. 9.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SensitivityReport {
+    /// Source m = 1..4.
+    pub source: usize,
+    /// `S_m`, 6 rows `[Δω (rad); Δp (length)]` × 3 columns (limbs 1–3), per radian of error.
+    pub s: [[f64; 3]; 6],
+}
+
+/// The full evaluation of one pose.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PoseEvaluation {
+    /// The pose evaluated (rad).
+    pub pose: Pose,
+    /// ok / unreachable / singular.
+    pub status: Status,
+    /// Why the status is not ok, on one line.
+    pub reason: Option<String>,
+    /// `ΔEmax / (rp Δθ̄)`, all twelve tolerances at once.
+    pub error_index: Option<f64>,
+    /// Each paper source's own normalised index, m = 1..4.
+    pub per_source: Option<[f64; 4]>,
+    /// `ΔEmax` in the design's length unit for its tolerance Δθ̄.
+    pub error_max: Option<f64>,
+    /// `det Q`.
+    pub det_q: Option<f64>,
+    /// `det M`.
+    pub det_m: Option<f64>,
+    /// `det Jx = det M det Q`.
+    pub det_jx: Option<f64>,
+    /// Smallest `|w1 × w5|` over the limbs.
+    pub min_limb_measure: Option<f64>,
+    /// Per-limb geometry and joint angles.
+    pub limbs: Option<Vec<LimbReport>>,
+    /// The four `S_m`.
+    pub sensitivities: Option<Vec<SensitivityReport>>,
+}
+
+fn arr(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// How much of the evaluation to fill in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Detail {
+    /// Status, index, per-source indices, determinants, limb measure.
+    Summary,
+    /// Also per-limb geometry and the four `S_m` (general path).
+    Full,
+}
+
+/// Evaluate one pose. `angle_tolerance` is Δθ̄ (rad), used only for `error_max`.
+pub fn evaluate_pose(
+    mech: &Mechanism,
+    angle_tolerance: f64,
+    pose: &Pose,
+    detail: Detail,
+) -> PoseEvaluation {
+    let mut out = PoseEvaluation {
+        pose: *pose,
+        status: Status::Ok,
+        reason: None,
+        error_index: None,
+        per_source: None,
+        error_max: None,
+        det_q: None,
+        det_m: None,
+        det_jx: None,
+        min_limb_measure: None,
+        limbs: None,
+        sensitivities: None,
+    };
+    let cfg = match inverse_kinematics_at(mech, pose) {
+        Ok(c) => c,
+        Err(e) => {
+            out.status = match e {
+                IkError::Unreachable { .. } => Status::Unreachable,
+                IkError::LimbSingular { .. } => Status::Singular,
+                IkError::NotFinite => Status::Unreachable,
+            };
+            out.reason = Some(e.to_string());
+            return out;
+        }
+    };
+    let s = singularity_measures(&cfg);
+    out.det_q = Some(s.det_q);
+    out.det_m = Some(s.det_m);
+    out.det_jx = Some(s.det_jx);
+    out.min_limb_measure = Some(s.min_limb_measure());
+    let idx = match error_index(mech, &cfg) {
+        Ok(idx) => idx,
+        Err(e) => {
+            out.status = Status::Singular;
+            out.reason = Some(e.to_string());
+            return out;
+        }
+    };
+    out.error_index = Some(idx.total);
+    out.per_source = Some(idx.per_source);
+    out.error_max = Some(idx.total * mech.rp() * angle_tolerance);
+    if detail == Detail::Summary {
+        return out;
+    }
+    let k = k_values(&cfg);
+    out.limbs = Some(
+        cfg.limbs
+            .iter()
+            .enumerate()
+            .map(|(i, l)| LimbReport {
+                limb: i + 1,
+                theta: l.theta,
+                w1: arr(&l.w1),
+                w2: arr(&l.w2),
+                w5: arr(&l.w5),
+                u1: arr(&l.u1),
+                j3: arr(&l.j3),
+                u2: arr(&l.u2),
+                limb_measure: l.limb_measure,
+                k: k[i],
+            })
+            .collect(),
+    );
+    // Same regularity test as the index above, so this succeeds whenever it did.
+    if let Ok(sm) = paper_sensitivities(&cfg) {
+        out.sensitivities = Some(
+            sm.iter()
+                .enumerate()
+                .map(|(m, s)| SensitivityReport {
+                    source: m + 1,
+                    s: std::array::from_fn(|r| std::array::from_fn(|c| s[(r, c)])),
+                })
+                .collect(),
+        );
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mechanism::Elbow;
+    use crate::test_support::reference_mechanism;
+
+    #[test]
+    fn reference_pose_is_ok_and_complete() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let e = evaluate_pose(&m, 1e-4, &Pose::new(0.3, 0.5, 0.9), Detail::Full);
+        assert_eq!(e.status, Status::Ok);
+        assert!((e.error_index.unwrap() - 10.1660735361).abs() < 1e-9);
+        assert!((e.error_max.unwrap() - 10.1660735361e-4).abs() < 1e-13);
+        assert_eq!(e.sensitivities.as_ref().unwrap().len(), 4);
+        let json = serde_json::to_string(&e);
+        assert!(json.is_ok());
+    }
+
+    #[test]
+    fn singular_home_is_named_not_nan() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let e = evaluate_pose(&m, 1e-4, &Pose::new(0.0, 0.0, 0.0), Detail::Full);
+        assert_eq!(e.status, Status::Singular);
+        assert!(e.error_index.is_none());
+        assert!(e.reason.unwrap().contains("det Q"));
+    }
+}
