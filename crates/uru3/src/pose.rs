@@ -189,7 +189,7 @@ mod tests {
 
     proptest! {
         #[test]
-        fn zxz_round_trip(z in -3.1f64..3.1, x in 1e-3f64..3.14, p in -3.1f64..3.1) {
+        fn zxz_round_trip(z in -3.1f64..3.1, x in 1e-3f64..(PI - 1e-3), p in -3.1f64..3.1) {
             let pose = Pose::new(z, x, p);
             let back = Pose::from_rotation(&pose.rotation());
             prop_assert!((back.xi_x - x).abs() < 1e-9);

@@ -131,17 +131,16 @@ mod tests {
             let plus = match inverse_kinematics(&m, &rot(h)) { Ok(c) => c, Err(_) => return Ok(()) };
             let minus = match inverse_kinematics(&m, &rot(-h)) { Ok(c) => c, Err(_) => return Ok(()) };
             let rates = actuator_rates(&cfg, &omega);
-            for i in 0..3 {
+            for (i, rate) in rates.iter().enumerate() {
                 let fd = crate::pose::wrap_angle(plus.limbs[i].theta[0] - minus.limbs[i].theta[0]) / (2.0 * h);
-                prop_assert!((fd - rates[i]).abs() < 1e-6 * (1.0 + rates[i].abs()), "limb {}: fd {} vs eq13 {}", i + 1, fd, rates[i]);
+                prop_assert!((fd - rate).abs() < 1e-6 * (1.0 + rate.abs()), "limb {}: fd {} vs eq13 {}", i + 1, fd, rate);
             }
             // Pure rotation about O: the constraint rows see no velocity of O (v = 0).
             let jx = jacobian_x(&cfg);
             let twist = nalgebra::Vector6::new(wx, wy, wz, 0.0, 0.0, 0.0);
             let out = jx * twist;
-            for i in 0..3 {
-                let l = &cfg.limbs[i];
-                prop_assert!((out[i] - l.m().dot(&l.w1) * rates[i]).abs() < 1e-12);
+            for (i, (l, rate)) in cfg.limbs.iter().zip(rates).enumerate() {
+                prop_assert!((out[i] - l.m().dot(&l.w1) * rate).abs() < 1e-12);
                 prop_assert!(out[3 + i].abs() < 1e-15);
             }
         }

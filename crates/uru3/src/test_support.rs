@@ -28,7 +28,11 @@ pub fn arb_case() -> impl Strategy<Value = (Mechanism, Pose)> {
             0.8f64..2.5,
         ),
         [arb_elbow(), arb_elbow(), arb_elbow()],
-        (0.0f64..std::f64::consts::TAU, 0.0f64..1.3, -3.14f64..3.14),
+        (
+            0.0f64..std::f64::consts::TAU,
+            0.0f64..1.3,
+            -std::f64::consts::PI..std::f64::consts::PI,
+        ),
     )
         .prop_map(|((rp, rb, psi, zeta, l2, l3), elbows, (z, x, p))| {
             let m = Mechanism::try_new(rp, rb * rp, psi, zeta, l2 * rp, l3 * rp, elbows).unwrap();

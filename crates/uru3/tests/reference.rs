@@ -4,7 +4,10 @@
 use uru3::error_model::{error_index, error_index_general, k_values};
 use uru3::prelude::*;
 
-const ROWS: [((f64, f64, f64), Elbow, f64, f64, f64); 3] = [
+/// (pose, elbow of all limbs, index, det Q, det M).
+type Row = ((f64, f64, f64), Elbow, f64, f64, f64);
+
+const ROWS: [Row; 3] = [
     (
         (0.3, 0.5, 0.9),
         Elbow::Plus,
