@@ -14,12 +14,47 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Evaluate a design at one pose (--pose) or at every pose of a CSV file (--poses).
+    /// Evaluate a design at one pose (--pose), at every pose of a CSV file (--poses), or over
+    /// its saved workspace and field (--grid).
     Eval(EvalArgs),
+    /// Find the optimum design for a specification (default: the paper's case, xi_x_max = 1.3,
+    /// zeta = 0) and write design.toml, summary.json and report.html.
+    Design(DesignArgs),
 }
 
 #[derive(Debug, Args)]
-#[command(group(clap::ArgGroup::new("input").required(true).args(["pose", "poses"])))]
+pub struct DesignArgs {
+    /// Specification file (TOML, section [spec]); without it, the paper's case.
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long, value_name = "DIR", default_value = "out/design")]
+    pub out: PathBuf,
+    /// Field form: torsion (continuous, default) or paper (eq. 12).
+    #[arg(long, value_name = "torsion|paper")]
+    pub field: Option<String>,
+    /// Largest inclination of the workspace (rad); overrides the spec file.
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
+    pub xi_x_max: Option<f64>,
+    /// Elevation of the joint-5 axes (rad), fixed; overrides the spec file.
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
+    pub zeta: Option<f64>,
+    /// Random seed of the optimiser.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Objective evaluations of each global search.
+    #[arg(long)]
+    pub budget: Option<usize>,
+    /// Exit with status 1 when the specification cannot be met.
+    #[arg(long)]
+    pub strict: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["pose", "poses", "grid"])))]
 pub struct EvalArgs {
     /// Design file (TOML, sections [mechanism] and [tolerance]).
     #[arg(long, value_name = "FILE")]
@@ -30,6 +65,10 @@ pub struct EvalArgs {
     /// CSV of poses with the header xi_z,xi_x,phi; results go to stdout as CSV, in order.
     #[arg(long, value_name = "POSES.csv")]
     pub poses: Option<PathBuf>,
+    /// Evaluate the design's saved [workspace] and [field] on an NXxNZ grid (xi_x from 0 to
+    /// xi_x_max, xi_z over [0, 2π)), CSV on stdout as with --poses.
+    #[arg(long, value_name = "NXxNZ")]
+    pub grid: Option<String>,
     /// With --pose: print one JSON object instead of the table.
     #[arg(long, requires = "pose")]
     pub json: bool,

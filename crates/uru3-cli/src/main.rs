@@ -3,8 +3,11 @@
 //! statuses: 2 for bad input (one line naming file, line and field), 1 for anything else.
 
 mod args;
+mod design_cmd;
 mod eval;
 mod input;
+mod output;
+mod report_html;
 
 use clap::Parser;
 use input::InputError;
@@ -13,10 +16,11 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let cli = args::Cli::parse();
     let result = match cli.command {
-        args::Command::Eval(a) => eval::run(&a),
+        args::Command::Eval(a) => eval::run(&a).map(|()| 0),
+        args::Command::Design(a) => design_cmd::run_design(&a),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => ExitCode::from(code as u8),
         Err(e) => {
             if let Some(io) = e.downcast_ref::<std::io::Error>() {
                 if io.kind() == std::io::ErrorKind::BrokenPipe {

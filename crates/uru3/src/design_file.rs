@@ -18,7 +18,9 @@
 //! Unknown sections and keys are errors (a misspelt key must not be silently ignored); later
 //! versions add sections here.
 
+use crate::field::{Field, FieldError, FieldKind};
 use crate::mechanism::{Elbow, Mechanism, MechanismError};
+use crate::workspace::Margins;
 use serde::Deserialize;
 use std::ops::Range;
 use std::path::Path;
@@ -48,13 +50,26 @@ pub struct Tolerance {
     pub angle: f64,
 }
 
+/// The prescribed workspace of a saved design.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct WorkspaceSection {
+    /// Largest inclination, rad.
+    pub xi_x_max: f64,
+    /// Margins the design was made for.
+    pub margins: Margins,
+}
+
 /// A loaded, validated design file.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct DesignFile {
     /// The kinematic constants.
     pub mechanism: Mechanism,
     /// The tolerances.
     pub tolerance: Tolerance,
+    /// The workspace (`[workspace]`), if saved.
+    pub workspace: Option<WorkspaceSection>,
+    /// The redundant-angle field (`[field]`), if saved.
+    pub field: Option<Field>,
 }
 
 #[derive(Deserialize)]
@@ -62,6 +77,26 @@ pub struct DesignFile {
 struct RawFile {
     mechanism: Spanned<RawMechanism>,
     tolerance: Option<RawTolerance>,
+    workspace: Option<Spanned<RawWorkspace>>,
+    field: Option<Spanned<RawField>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWorkspace {
+    xi_x_max: Spanned<f64>,
+    margin_det_q: Option<Spanned<f64>>,
+    margin_det_m: Option<Spanned<f64>>,
+    margin_limb: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawField {
+    kind: Spanned<String>,
+    order: Spanned<i64>,
+    knots: Spanned<Vec<f64>>,
+    coefficients: Spanned<Vec<Vec<f64>>>,
 }
 
 #[derive(Deserialize)]
@@ -202,9 +237,97 @@ impl DesignFile {
                 v
             }
         };
+        let workspace = match &raw.workspace {
+            None => None,
+            Some(w) => {
+                let w = w.get_ref();
+                let x = *w.xi_x_max.get_ref();
+                if !(x.is_finite() && x > 0.0 && x < std::f64::consts::FRAC_PI_2) {
+                    return Err(err(
+                        Some(&w.xi_x_max.span()),
+                        Some("workspace.xi_x_max".into()),
+                        format!("xi_x_max = {x} must satisfy 0 < xi_x_max < pi/2 (rad)"),
+                    ));
+                }
+                let margin =
+                    |m: &Option<Spanned<f64>>, name: &str| -> Result<f64, DesignFileError> {
+                        match m {
+                            None => Ok(0.05),
+                            Some(v) => {
+                                let x = *v.get_ref();
+                                if x.is_finite() && (0.0..1.0).contains(&x) {
+                                    Ok(x)
+                                } else {
+                                    Err(err(
+                                        Some(&v.span()),
+                                        Some(format!("workspace.{name}")),
+                                        format!("{name} = {x} must satisfy 0 <= {name} < 1"),
+                                    ))
+                                }
+                            }
+                        }
+                    };
+                Some(WorkspaceSection {
+                    xi_x_max: x,
+                    margins: Margins {
+                        det_q: margin(&w.margin_det_q, "margin_det_q")?,
+                        det_m: margin(&w.margin_det_m, "margin_det_m")?,
+                        limb: margin(&w.margin_limb, "margin_limb")?,
+                    },
+                })
+            }
+        };
+        let field = match &raw.field {
+            None => None,
+            Some(f) => {
+                let f = f.get_ref();
+                let kind = match f.kind.get_ref().as_str() {
+                    "torsion" => FieldKind::Torsion,
+                    "paper" => FieldKind::Paper,
+                    other => {
+                        return Err(err(
+                            Some(&f.kind.span()),
+                            Some("field.kind".into()),
+                            format!("kind = '{other}' must be 'torsion' or 'paper'"),
+                        ))
+                    }
+                };
+                let order = *f.order.get_ref();
+                if !(0..=32).contains(&order) {
+                    return Err(err(
+                        Some(&f.order.span()),
+                        Some("field.order".into()),
+                        format!("order = {order} must be an integer in 0..=32"),
+                    ));
+                }
+                let field = Field::try_new(
+                    kind,
+                    order as usize,
+                    f.knots.get_ref().clone(),
+                    f.coefficients.get_ref().clone(),
+                )
+                .map_err(|e| {
+                    let (span, name) = match e {
+                        FieldError::BadKnots(_) => (f.knots.span(), "field.knots"),
+                        _ => (f.coefficients.span(), "field.coefficients"),
+                    };
+                    err(Some(&span), Some(name.into()), e.to_string())
+                })?;
+                Some(field)
+            }
+        };
+        if field.is_some() != workspace.is_some() {
+            return Err(err(
+                None,
+                None,
+                "a saved design needs both [workspace] and [field], or neither".into(),
+            ));
+        }
         Ok(Self {
             mechanism,
             tolerance: Tolerance { angle },
+            workspace,
+            field,
         })
     }
 
@@ -215,7 +338,7 @@ impl DesignFile {
         let e = m
             .elbows()
             .map(|e| if e == Elbow::Plus { "1" } else { "-1" });
-        format!(
+        let mut out = format!(
             "[mechanism]\nrp = {:?}\nrb = {:?}\npsi = {:?}\nzeta = {:?}\nl2 = {:?}\nl3 = {:?}\nelbow = [{}, {}, {}]\n\n[tolerance]\nangle = {:?}\n",
             m.rp(),
             m.rb(),
@@ -227,7 +350,30 @@ impl DesignFile {
             e[1],
             e[2],
             self.tolerance.angle
-        )
+        );
+        if let (Some(w), Some(f)) = (&self.workspace, &self.field) {
+            out.push_str(&format!(
+                "\n[workspace]\nxi_x_max = {:?}\nmargin_det_q = {:?}\nmargin_det_m = {:?}\nmargin_limb = {:?}\n",
+                w.xi_x_max, w.margins.det_q, w.margins.det_m, w.margins.limb
+            ));
+            let list = |v: &[f64]| {
+                v.iter()
+                    .map(|x| format!("{x:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            out.push_str(&format!(
+                "\n[field]\n# torsion: sigma = c0 + sum a_k cos(k xi_z) + b_k sin(k xi_z); paper: the same series is phi.\n# One row per knot: [c0, a1, b1, a2, b2, ...], coefficients are natural cubic splines in xi_x.\nkind = \"{}\"\norder = {}\nknots = [{}]\ncoefficients = [\n",
+                f.kind().as_str(),
+                f.order(),
+                list(f.knots())
+            ));
+            for row in f.coefficients() {
+                out.push_str(&format!("  [{}],\n", list(row)));
+            }
+            out.push_str("]\n");
+        }
+        out
     }
 }
 
@@ -247,6 +393,38 @@ mod tests {
         );
         assert_eq!(d.tolerance.angle, 2e-4);
         assert_eq!(DesignFile::parse(&d.to_toml(), "x").unwrap(), d);
+    }
+
+    #[test]
+    fn field_and_workspace_round_trip() {
+        let field = Field::try_new(
+            FieldKind::Torsion,
+            1,
+            vec![0.0, 0.5, 1.0],
+            vec![
+                vec![0.7, 0.0, 0.0],
+                vec![0.8, 0.1, -0.2],
+                vec![0.9, 0.3, 0.05],
+            ],
+        )
+        .unwrap();
+        let mut d = DesignFile::parse(GOOD, "d.toml").unwrap();
+        d.workspace = Some(WorkspaceSection {
+            xi_x_max: 1.0,
+            margins: Margins::default(),
+        });
+        d.field = Some(field);
+        let text = d.to_toml();
+        assert_eq!(DesignFile::parse(&text, "x").unwrap(), d);
+        let bad = text.replace("kind = \"torsion\"", "kind = \"spiral\"");
+        let e = DesignFile::parse(&bad, "x.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.kind"));
+        let bad = text.replace("[0.8, 0.1, -0.2]", "[0.8, 0.1]");
+        let e = DesignFile::parse(&bad, "x.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.coefficients"));
+        let bad = text.replace("xi_x_max = 1.0", "xi_x_max = 2.0");
+        let e = DesignFile::parse(&bad, "x.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("workspace.xi_x_max"));
     }
 
     #[test]

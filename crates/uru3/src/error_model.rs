@@ -164,6 +164,48 @@ pub fn k_values(cfg: &Configuration) -> [[f64; 4]; 3] {
     k
 }
 
+/// The same `k` values as [`k_values`] by their closed forms (SPEC §4):
+/// `k_1 = rhoB`, `k_2 = w2·(U1 × (J3 − U1))/l2`, `k_3 = w2·(J3 × (U2 − J3))/l3`, `k_4 = rhoP`.
+/// Cheaper (no normalisations); the tests check it against the definition.
+pub fn k_values_closed_form(mech: &Mechanism, cfg: &Configuration) -> [[f64; 4]; 3] {
+    cfg.limbs
+        .map(|l| limb_k_closed_form(mech, &l.w2, &l.u1, &l.j3, &l.u2))
+}
+
+/// One limb's `k_1..k_4` in closed form (see [`k_values_closed_form`]), from its joint-2 axis
+/// and its three joint centres (relative to O).
+pub fn limb_k_closed_form(
+    mech: &Mechanism,
+    w2: &Vector3<f64>,
+    u1: &Vector3<f64>,
+    j3: &Vector3<f64>,
+    u2: &Vector3<f64>,
+) -> [f64; 4] {
+    [
+        mech.rho_b(),
+        w2.dot(&u1.cross(&(j3 - u1))) / mech.l2(),
+        w2.dot(&j3.cross(&(u2 - j3))) / mech.l3(),
+        mech.rho_p(),
+    ]
+}
+
+/// The normalised total index from the three constraint directions `w2` and the limbs'
+/// `K_i = Σ_m |k_mi|`: `max_s |Σ_i s_i K_i c_i| / (|det Q| rp)` with `c_i` the cofactor columns
+/// of `Q` (SPEC §4). `None` if `|det Q|` is below [`DETERMINANT_SINGULAR_TOLERANCE`].
+pub fn total_index_from_axes(
+    mech: &Mechanism,
+    w2: &[Vector3<f64>; 3],
+    k_sum: [f64; 3],
+) -> Option<f64> {
+    let q = crate::singularity::constraint_matrix_of(w2);
+    let c = cofactor_columns(&q);
+    let det = w2[0].dot(&c[0]);
+    if det.abs() < DETERMINANT_SINGULAR_TOLERANCE {
+        return None;
+    }
+    Some(worst_over_signs(&c, k_sum) / (det.abs() * mech.rp()))
+}
+
 fn check_regular(cfg: &Configuration) -> Result<(), ErrorModelError> {
     let s = singularity_measures(cfg);
     if s.det_q.abs() < DETERMINANT_SINGULAR_TOLERANCE
@@ -388,17 +430,44 @@ fn worst_over_signs(c: &[Vector3<f64>; 3], k: [f64; 3]) -> f64 {
 pub fn error_index(mech: &Mechanism, cfg: &Configuration) -> Result<ErrorIndex, ErrorModelError> {
     check_regular(cfg)?;
     let q = constraint_matrix(cfg);
-    let det = q.determinant();
     let c = cofactor_columns(&q);
     let k = k_values(cfg);
-    let scale = 1.0 / (det.abs() * mech.rp());
-    let total = worst_over_signs(&c, [0, 1, 2].map(|i| k[i].iter().map(|x| x.abs()).sum()));
+    let scale = 1.0 / (q.determinant().abs() * mech.rp());
     let per_source =
         [0, 1, 2, 3].map(|m| worst_over_signs(&c, [0, 1, 2].map(|i| k[i][m].abs())) * scale);
     Ok(ErrorIndex {
-        total: total * scale,
+        total: total_index(&c, &k, scale),
         per_source,
     })
+}
+
+/// `max_s |Σ_i s_i K_i c_i| · scale` with `K_i = Σ_m |k_mi|`: the one home of the total.
+fn total_index(c: &[Vector3<f64>; 3], k: &[[f64; 4]; 3], scale: f64) -> f64 {
+    worst_over_signs(c, [0, 1, 2].map(|i| k[i].iter().map(|x| x.abs()).sum())) * scale
+}
+
+/// Only the total of [`error_index`], for inner loops: `det_q` and `det_m` are the
+/// configuration's (already computed by the caller), used for the same regularity test.
+pub fn error_index_total(
+    mech: &Mechanism,
+    cfg: &Configuration,
+    det_q: f64,
+    det_m: f64,
+) -> Result<f64, ErrorModelError> {
+    if det_q.abs() < DETERMINANT_SINGULAR_TOLERANCE || det_m.abs() < DETERMINANT_SINGULAR_TOLERANCE
+    {
+        return Err(ErrorModelError::Singular {
+            det_q,
+            det_m,
+            tolerance: DETERMINANT_SINGULAR_TOLERANCE,
+        });
+    }
+    let q = constraint_matrix(cfg);
+    Ok(total_index(
+        &cofactor_columns(&q),
+        &k_values_closed_form(mech, cfg),
+        1.0 / (det_q.abs() * mech.rp()),
+    ))
 }
 
 /// General-path index: `S` from [`sensitivity`] for the paper's twelve joints, its position rows
@@ -494,6 +563,7 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(crate::test_support::proptest_config(256))]
         #[test]
         fn worst_case_norm_equals_brute_force(cols in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0), 1..12)) {
             let t = Matrix3xX::from_columns(&cols.iter().map(|&(a, b, c)| Vector3::new(a, b, c)).collect::<Vec<_>>());
@@ -521,6 +591,15 @@ mod tests {
                 prop_assert!((row[0] - m.rho_b()).abs() < 1e-12);
                 prop_assert!((row[3] - m.rho_p()).abs() < 1e-12);
             }
+            let kc = k_values_closed_form(&m, &cfg);
+            for i in 0..3 {
+                for j in 0..4 {
+                    prop_assert!((k[i][j] - kc[i][j]).abs() < 1e-12 * (1.0 + k[i][j].abs()));
+                }
+            }
+            let s = crate::singularity::singularity_measures(&cfg);
+            let total = error_index_total(&m, &cfg, s.det_q, s.det_m).unwrap();
+            prop_assert!((total - fast.total).abs() < 1e-12 * fast.total);
             // Q^T ST_m = diag(k_m): only the constraint rows reach Δx.
             let q = constraint_matrix(&cfg);
             for src in 0..4 {

@@ -372,7 +372,7 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(48))]
+        #![proptest_config(crate::test_support::proptest_config(48))]
         /// Exact over linear tends to 1, the remainder shrinking about linearly with the tolerance.
         #[test]
         fn exact_tends_to_linear((m, pose) in arb_regular_case(), raw in proptest::collection::vec(-1.0f64..1.0, 12)) {

@@ -52,7 +52,8 @@ pub enum IkError {
     NotFinite,
 }
 
-/// One limb at one pose: axes, centres and joint angles (SPEC §1, §3). Axes at O's axes,
+/// One limb at one pose: axes and centres (SPEC §1, §3); joint angles come from
+/// [`limb_joint_angles`]. Axes at O's axes,
 /// points relative to O, angles in radians.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct LimbConfiguration {
@@ -68,8 +69,6 @@ pub struct LimbConfiguration {
     pub j3: Vector3<f64>,
     /// Centre of the platform U joint: `rhoP·w5`.
     pub u2: Vector3<f64>,
-    /// Joint angles `theta1..theta5` (see the module docs for their zero references).
-    pub theta: [f64; 5],
     /// `|w1 × w5|`, the limb's distance to its inverse-kinematic singularity (SPEC §2).
     pub limb_measure: f64,
 }
@@ -89,6 +88,15 @@ impl LimbConfiguration {
     pub fn d3(&self) -> Vector3<f64> {
         (self.u2 - self.j3).normalize()
     }
+
+    /// `|d2 × d3| = |sin theta3|`: distance of the passive planar chain (joints 2–4) from its
+    /// elbow singularity, where the limb is stretched (`D = l2 + l3`) or folded
+    /// (`D = |l2 − l3|`). There the three parallel joints lose a freedom, the limb's wrench
+    /// system grows to three, and the first-order error model no longer holds (the exact
+    /// re-closure may have no solution). Independent of the elbow sign.
+    pub fn elbow_measure(&self) -> f64 {
+        self.d2().cross(&self.d3()).norm()
+    }
 }
 
 /// The whole mechanism at one orientation: what inverse kinematics returns.
@@ -106,12 +114,27 @@ fn angle_about(axis: &Vector3<f64>, from: &Vector3<f64>, to: &Vector3<f64>) -> f
     axis.dot(&from.cross(to)).atan2(from.dot(to))
 }
 
-/// Closed-form inverse kinematics of one limb for platform rotation `r` (SPEC §3).
-pub fn limb_inverse_kinematics(
-    mech: &Mechanism,
-    r: &Matrix3<f64>,
-    limb: usize,
-) -> Result<LimbConfiguration, IkError> {
+/// The elbow-independent part of one limb's inverse kinematics: its three axis directions and
+/// the two U-joint centres (SPEC §1, §3). Relative to O, base axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimbAxes {
+    /// Joint-1 axis.
+    pub w1: Vector3<f64>,
+    /// Joints 2–4 axis, `(w1 × w5)/|w1 × w5|`.
+    pub w2: Vector3<f64>,
+    /// Joint-5 axis.
+    pub w5: Vector3<f64>,
+    /// Base U-joint centre `−rhoB·w1`.
+    pub u1: Vector3<f64>,
+    /// Platform U-joint centre `rhoP·w5`.
+    pub u2: Vector3<f64>,
+    /// `|w1 × w5|`.
+    pub limb_measure: f64,
+}
+
+/// Axes and U-joint centres of limb `limb` at platform rotation `r`; fails only at a limb
+/// singularity (`w1 ∥ w5`) or for a non-finite rotation.
+pub fn limb_axes(mech: &Mechanism, r: &Matrix3<f64>, limb: usize) -> Result<LimbAxes, IkError> {
     let w1 = mech.w1(limb);
     let w5 = r * mech.w5_platform(limb);
     let cross = w1.cross(&w5);
@@ -125,10 +148,26 @@ pub fn limb_inverse_kinematics(
             measure: limb_measure,
         });
     }
-    let w2 = cross / limb_measure;
-    let u1 = -mech.rho_b() * w1;
-    let u2 = mech.rho_p() * w5;
-    let d = u2 - u1;
+    Ok(LimbAxes {
+        w1,
+        w2: cross / limb_measure,
+        w5,
+        u1: -mech.rho_b() * w1,
+        u2: mech.rho_p() * w5,
+        limb_measure,
+    })
+}
+
+/// The middle joint J3 of a limb with the given axes for both elbows, `[e = +1, e = −1]`
+/// (SPEC §3): `J3 = U1 + a·d/D + e·b·(w2 × d/D)`, `a = (l2² − l3² + D²)/(2D)`,
+/// `b = sqrt(l2² − a²)`. Out of reach when `D` is outside `[|l2 − l3|, l2 + l3]`, whatever the
+/// elbow.
+pub fn middle_joints(
+    mech: &Mechanism,
+    axes: &LimbAxes,
+    limb: usize,
+) -> Result<[Vector3<f64>; 2], IkError> {
+    let d = axes.u2 - axes.u1;
     let dist = d.norm();
     let (l2, l3) = (mech.l2(), mech.l3());
     let (min, max) = ((l2 - l3).abs(), l2 + l3);
@@ -144,31 +183,72 @@ pub fn limb_inverse_kinematics(
     let a = (l2 * l2 - l3 * l3 + dist * dist) / (2.0 * dist);
     // a² ≤ l2² holds inside the reach interval; clamp the rounding at its ends.
     let b = (l2 * l2 - a * a).max(0.0).sqrt();
-    let e = mech.elbows()[limb].sign();
-    let j3 = u1 + a * dhat + e * b * w2.cross(&dhat);
+    let base = axes.u1 + a * dhat;
+    let side = b * axes.w2.cross(&dhat);
+    Ok([base + side, base - side])
+}
 
-    let d2 = (j3 - u1) / l2;
-    let d3 = (u2 - j3) / l3;
+/// The middle joint J3 for one elbow (see [`middle_joints`]).
+pub fn middle_joint(
+    mech: &Mechanism,
+    axes: &LimbAxes,
+    limb: usize,
+    elbow: Elbow,
+) -> Result<Vector3<f64>, IkError> {
+    let [plus, minus] = middle_joints(mech, axes, limb)?;
+    Ok(match elbow {
+        Elbow::Plus => plus,
+        Elbow::Minus => minus,
+    })
+}
+
+impl LimbConfiguration {
+    /// A limb from its axes and middle joint.
+    pub fn from_axes(axes: &LimbAxes, j3: Vector3<f64>) -> Self {
+        Self {
+            w1: axes.w1,
+            w2: axes.w2,
+            w5: axes.w5,
+            u1: axes.u1,
+            j3,
+            u2: axes.u2,
+            limb_measure: axes.limb_measure,
+        }
+    }
+}
+
+/// Closed-form inverse kinematics of one limb for platform rotation `r` (SPEC §3).
+pub fn limb_inverse_kinematics(
+    mech: &Mechanism,
+    r: &Matrix3<f64>,
+    limb: usize,
+) -> Result<LimbConfiguration, IkError> {
+    let axes = limb_axes(mech, r, limb)?;
+    let j3 = middle_joint(mech, &axes, limb, mech.elbows()[limb])?;
+    Ok(LimbConfiguration::from_axes(&axes, j3))
+}
+
+/// Joint angles `theta1..theta5` of one limb (zero references in the module docs), rad in
+/// `(−π, π]`. `r` is the platform rotation the limb was solved for.
+pub fn limb_joint_angles(r: &Matrix3<f64>, limb: usize, l: &LimbConfiguration) -> [f64; 5] {
+    let d2 = l.d2();
+    let d3 = l.d3();
     let (sl, cl) = limb_angle(limb).sin_cos();
     let t_base = Vector3::new(-sl, cl, 0.0);
     let t_platform = r * Vector3::new(-sl, cl, 0.0);
-    let theta = [
-        angle_about(&w1, &t_base, &w2),
-        angle_about(&w2, &w1, &d2),
-        angle_about(&w2, &d2, &d3),
-        angle_about(&w2, &d3, &w5),
-        angle_about(&w5, &w2, &t_platform),
-    ];
-    Ok(LimbConfiguration {
-        w1,
-        w2,
-        w5,
-        u1,
-        j3,
-        u2,
-        theta: theta.map(wrap_angle),
-        limb_measure,
-    })
+    [
+        angle_about(&l.w1, &t_base, &l.w2),
+        angle_about(&l.w2, &l.w1, &d2),
+        angle_about(&l.w2, &d2, &d3),
+        angle_about(&l.w2, &d3, &l.w5),
+        angle_about(&l.w5, &l.w2, &t_platform),
+    ]
+    .map(wrap_angle)
+}
+
+/// Joint angles of all three limbs, `[limb][joint]`, rad.
+pub fn joint_angles(cfg: &Configuration) -> [[f64; 5]; 3] {
+    [0, 1, 2].map(|i| limb_joint_angles(&cfg.rotation, i, &cfg.limbs[i]))
 }
 
 /// Closed-form inverse kinematics of all three limbs for platform rotation `r` (SPEC §3).
@@ -265,10 +345,12 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(crate::test_support::proptest_config(256))]
         #[test]
         fn ik_closes_every_loop((m, pose) in arb_case()) {
             let cfg = match inverse_kinematics_at(&m, &pose) { Ok(c) => c, Err(_) => return Ok(()) };
-            for l in &cfg.limbs {
+            let theta = joint_angles(&cfg);
+            for (l, th) in cfg.limbs.iter().zip(theta) {
                 prop_assert!(((l.j3 - l.u1).norm() - m.l2()).abs() < 1e-10);
                 prop_assert!(((l.u2 - l.j3).norm() - m.l3()).abs() < 1e-10);
                 prop_assert!(l.w2.dot(&l.w1).abs() < 1e-12);
@@ -280,7 +362,7 @@ mod tests {
                 prop_assert!(l.u1.cross(&l.w1).norm() < 1e-12);
                 prop_assert!(l.u2.cross(&l.w5).norm() < 1e-12);
                 // The relative angles add up to the angle from w1 to w5 about w2.
-                let total = wrap_angle(l.theta[1] + l.theta[2] + l.theta[3]);
+                let total = wrap_angle(th[1] + th[2] + th[3]);
                 prop_assert!((total - l.w1.dot(&l.w5).acos()).abs() < 1e-9);
             }
             // Elbows read back from the geometry.
@@ -290,10 +372,11 @@ mod tests {
         #[test]
         fn theta1_rebuilds_w2((m, pose) in arb_case()) {
             let cfg = match inverse_kinematics_at(&m, &pose) { Ok(c) => c, Err(_) => return Ok(()) };
+            let theta = joint_angles(&cfg);
             for (i, l) in cfg.limbs.iter().enumerate() {
                 let (sl, cl) = limb_angle(i).sin_cos();
                 let t = Vector3::new(-sl, cl, 0.0);
-                let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(l.w1), l.theta[0]);
+                let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(l.w1), theta[i][0]);
                 prop_assert!((rot * t - l.w2).norm() < 1e-12);
             }
         }

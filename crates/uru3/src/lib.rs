@@ -18,6 +18,13 @@
 //! | [`exact`] | loop re-closure with the actuators locked: the exact error (SPEC §4) |
 //! | [`design_file`] | the TOML design file with line-numbered validation errors |
 //! | [`report`] | one pose's full evaluation as a serialisable record |
+//! | [`field`] | redundant-angle fields: torsion (continuous) and the paper's eq. 12 (SPEC §5) |
+//! | [`workspace`] | working modes, margins, evaluation of a field over the workspace |
+//! | [`torus`] | sublevel loops on periodic grids (union-find with winding offsets) |
+//! | [`bounds`] | pointwise and continuity lower bounds, best working mode, reach (SPEC §5) |
+//! | [`optimisation`] | the design problem and its solver (differential evolution + compass) |
+//! | [`field_fit`] | fitting a field to a design |
+//! | [`design`] | the design flow end to end |
 //!
 //! ```
 //! use uru3::prelude::*;
@@ -29,15 +36,23 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod bounds;
+pub mod design;
 pub mod design_file;
 pub mod error_model;
 pub mod exact;
+pub mod field;
+pub mod field_fit;
 pub mod ik;
 pub mod mechanism;
+pub mod optimisation;
 pub mod pose;
 pub mod report;
 pub mod screw;
 pub mod singularity;
+pub mod spec_file;
+pub mod torus;
+pub mod workspace;
 
 #[cfg(test)]
 mod test_support;

@@ -69,6 +69,18 @@ pub struct Mechanism {
     l2: f64,
     l3: f64,
     elbows: [Elbow; 3],
+    /// Derived on construction: the joint-1 axes (fixed in B).
+    #[serde(skip)]
+    w1_axes: [Vector3<f64>; 3],
+    /// Derived on construction: the joint-5 axes in the platform frame.
+    #[serde(skip)]
+    w5_axes: [Vector3<f64>; 3],
+    /// Derived: `rb / cos psi`.
+    #[serde(skip)]
+    rho_b: f64,
+    /// Derived: `rp / cos zeta`.
+    #[serde(skip)]
+    rho_p: f64,
 }
 
 /// Angle `lambda_i = 2π(i−1)/3` of limb `i` (0-based here: `2π·i/3`) on base and platform.
@@ -116,6 +128,17 @@ impl Mechanism {
         check("zeta", zeta, zeta.abs() < FRAC_PI_2, "|zeta| < pi/2")?;
         check("l2", l2, l2 > 0.0, "l2 > 0")?;
         check("l3", l3, l3 > 0.0, "l3 > 0")?;
+        let (sp, cp) = psi.sin_cos();
+        let (sz, cz) = zeta.sin_cos();
+        let at = |limb: usize| limb_angle(limb).sin_cos();
+        let w1_axes = [0, 1, 2].map(|i| {
+            let (sl, cl) = at(i);
+            Vector3::new(-cp * cl, -cp * sl, sp)
+        });
+        let w5_axes = [0, 1, 2].map(|i| {
+            let (sl, cl) = at(i);
+            Vector3::new(cz * cl, cz * sl, sz)
+        });
         Ok(Self {
             rp,
             rb,
@@ -124,6 +147,10 @@ impl Mechanism {
             l2,
             l3,
             elbows,
+            w1_axes,
+            w5_axes,
+            rho_b: rb / cp,
+            rho_p: rp / cz,
         })
     }
 
@@ -163,12 +190,12 @@ impl Mechanism {
 
     /// `rhoB = rb / cos psi`: distance from O to each base U joint (SPEC §1).
     pub fn rho_b(&self) -> f64 {
-        self.rb / self.psi.cos()
+        self.rho_b
     }
 
     /// `rhoP = rp / cos zeta`: distance from O to each platform U joint (SPEC §1).
     pub fn rho_p(&self) -> f64 {
-        self.rp / self.zeta.cos()
+        self.rho_p
     }
 
     /// Height of O above the base plane, `h = rb·tan psi` (SPEC §1).
@@ -195,9 +222,7 @@ impl Mechanism {
     /// Unit axis of joint 1 of limb `limb` (0-based), fixed in B:
     /// `w1 = (−cos psi cos λ, −cos psi sin λ, sin psi)` (SPEC §1).
     pub fn w1(&self, limb: usize) -> Vector3<f64> {
-        let (sl, cl) = limb_angle(limb).sin_cos();
-        let (sp, cp) = self.psi.sin_cos();
-        Vector3::new(-cp * cl, -cp * sl, sp)
+        self.w1_axes[limb]
     }
 
     /// Centre of the base U joint of limb `limb`, relative to O: `U1 = −rhoB·w1` (SPEC §1).
@@ -208,9 +233,7 @@ impl Mechanism {
     /// Unit axis of joint 5 of limb `limb` in the platform frame:
     /// `(cos zeta cos λ, cos zeta sin λ, sin zeta)`; in B it is `R` times this (SPEC §1).
     pub fn w5_platform(&self, limb: usize) -> Vector3<f64> {
-        let (sl, cl) = limb_angle(limb).sin_cos();
-        let (sz, cz) = self.zeta.sin_cos();
-        Vector3::new(cz * cl, cz * sl, sz)
+        self.w5_axes[limb]
     }
 }
 

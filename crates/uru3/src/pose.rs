@@ -188,6 +188,7 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(crate::test_support::proptest_config(256))]
         #[test]
         fn zxz_round_trip(z in -3.1f64..3.1, x in 1e-3f64..(PI - 1e-3), p in -3.1f64..3.1) {
             let pose = Pose::new(z, x, p);

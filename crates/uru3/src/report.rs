@@ -3,7 +3,7 @@
 //! `None` (JSON `null`) with a [`Status`] and a reason, never NaN or infinity.
 
 use crate::error_model::{error_index, k_values, paper_sensitivities};
-use crate::ik::{inverse_kinematics_at, IkError};
+use crate::ik::{inverse_kinematics_at, joint_angles, IkError};
 use crate::mechanism::Mechanism;
 use crate::pose::Pose;
 use crate::singularity::singularity_measures;
@@ -52,6 +52,8 @@ pub struct LimbReport {
     pub u2: [f64; 3],
     /// `|w1 × w5|`.
     pub limb_measure: f64,
+    /// `|d2 × d3|`, distance from the elbow singularity (limb stretched or folded).
+    pub elbow_measure: f64,
     /// `k_1..k_4` of this limb (length unit): `w2·(p_V × u_V)`, SPEC §4.
     pub k: [f64; 4],
 }
@@ -160,13 +162,14 @@ pub fn evaluate_pose(
         return out;
     }
     let k = k_values(&cfg);
+    let theta = joint_angles(&cfg);
     out.limbs = Some(
         cfg.limbs
             .iter()
             .enumerate()
             .map(|(i, l)| LimbReport {
                 limb: i + 1,
-                theta: l.theta,
+                theta: theta[i],
                 w1: arr(&l.w1),
                 w2: arr(&l.w2),
                 w5: arr(&l.w5),
@@ -174,6 +177,7 @@ pub fn evaluate_pose(
                 j3: arr(&l.j3),
                 u2: arr(&l.u2),
                 limb_measure: l.limb_measure,
+                elbow_measure: l.elbow_measure(),
                 k: k[i],
             })
             .collect(),

@@ -11,8 +11,8 @@
 //! All vectors are unit, so both determinants lie in `[−1, 1]` and are dimensionless distances to
 //! singularity.
 
-use crate::ik::Configuration;
-use nalgebra::{Matrix3, Matrix6};
+use crate::ik::{Configuration, LimbAxes};
+use nalgebra::{Matrix3, Matrix6, Vector3};
 
 /// The singularity measures of one configuration.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -37,14 +37,51 @@ impl SingularityMeasures {
     }
 }
 
+/// `Q = [w21 w22 w23]` from the three joint-2 axes: columns = constraint-force directions
+/// (eq. 14). The one home of this formula.
+pub fn constraint_matrix_of(w2: &[Vector3<f64>; 3]) -> Matrix3<f64> {
+    Matrix3::from_columns(w2)
+}
+
+/// `M` with rows `m_i^T = (w2i × w5i)^T` from the joint-2 and joint-5 axes: the actuation-couple
+/// directions. The one home of this formula.
+pub fn actuation_matrix_of(w2: &[Vector3<f64>; 3], w5: &[Vector3<f64>; 3]) -> Matrix3<f64> {
+    Matrix3::from_rows(&[0, 1, 2].map(|i| w2[i].cross(&w5[i]).transpose()))
+}
+
 /// `Q = [w21 w22 w23]`, columns = constraint-force directions (eq. 14).
 pub fn constraint_matrix(cfg: &Configuration) -> Matrix3<f64> {
-    Matrix3::from_columns(&cfg.limbs.map(|l| l.w2))
+    constraint_matrix_of(&cfg.limbs.map(|l| l.w2))
 }
 
 /// `M` with rows `m_i^T = (w2i × w5i)^T`, the actuation-couple directions.
 pub fn actuation_matrix(cfg: &Configuration) -> Matrix3<f64> {
-    Matrix3::from_rows(&cfg.limbs.map(|l| l.m().transpose()))
+    actuation_matrix_of(&cfg.limbs.map(|l| l.w2), &cfg.limbs.map(|l| l.w5))
+}
+
+/// The singularity measures from the limbs' axes alone (they do not depend on the elbows or on
+/// `l2`, `l3`).
+pub fn axes_measures(axes: &[LimbAxes; 3]) -> SingularityMeasures {
+    measures_of(
+        &axes.map(|a| a.w2),
+        &axes.map(|a| a.w5),
+        axes.map(|a| a.limb_measure),
+    )
+}
+
+fn measures_of(
+    w2: &[Vector3<f64>; 3],
+    w5: &[Vector3<f64>; 3],
+    limb: [f64; 3],
+) -> SingularityMeasures {
+    let det_q = constraint_matrix_of(w2).determinant();
+    let det_m = actuation_matrix_of(w2, w5).determinant();
+    SingularityMeasures {
+        det_q,
+        det_m,
+        det_jx: det_q * det_m,
+        limb_measures: limb,
+    }
 }
 
 /// `Jx = [[M, 0], [0, Q^T]]` (eq. 13) acting on the twist `[ω; v]`.
@@ -63,14 +100,11 @@ pub fn jacobian_x(cfg: &Configuration) -> Matrix6<f64> {
 
 /// `det Q`, `det M`, `det Jx` and the limb measures.
 pub fn singularity_measures(cfg: &Configuration) -> SingularityMeasures {
-    let det_q = constraint_matrix(cfg).determinant();
-    let det_m = actuation_matrix(cfg).determinant();
-    SingularityMeasures {
-        det_q,
-        det_m,
-        det_jx: det_q * det_m,
-        limb_measures: cfg.limbs.map(|l| l.limb_measure),
-    }
+    measures_of(
+        &cfg.limbs.map(|l| l.w2),
+        &cfg.limbs.map(|l| l.w5),
+        cfg.limbs.map(|l| l.limb_measure),
+    )
 }
 
 /// Actuator rates for a platform angular velocity `omega` (rad per unit time, base axes):
@@ -117,6 +151,7 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(crate::test_support::proptest_config(256))]
         /// Eq. 13 against numerically differentiated inverse kinematics: rotate the platform by
         /// `exp(t ω)` and difference theta1 of every limb (central, step 1e-6).
         #[test]
@@ -132,7 +167,7 @@ mod tests {
             let minus = match inverse_kinematics(&m, &rot(-h)) { Ok(c) => c, Err(_) => return Ok(()) };
             let rates = actuator_rates(&cfg, &omega);
             for (i, rate) in rates.iter().enumerate() {
-                let fd = crate::pose::wrap_angle(plus.limbs[i].theta[0] - minus.limbs[i].theta[0]) / (2.0 * h);
+                let fd = crate::pose::wrap_angle(crate::ik::joint_angles(&plus)[i][0] - crate::ik::joint_angles(&minus)[i][0]) / (2.0 * h);
                 prop_assert!((fd - rate).abs() < 1e-6 * (1.0 + rate.abs()), "limb {}: fd {} vs eq13 {}", i + 1, fd, rate);
             }
             // Pure rotation about O: the constraint rows see no velocity of O (v = 0).

@@ -7,6 +7,17 @@ use crate::pose::Pose;
 use crate::singularity::singularity_measures;
 use proptest::prelude::*;
 
+/// A proptest configuration with a fixed seed (the same command gives the same cases) and no
+/// failure-persistence files.
+pub fn proptest_config(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        cases,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x0075_7233),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
+}
+
 /// SPEC §6: `rp = 1, rb = 0.8, psi = 55°, zeta = 0.1, l2 = 1.2, l3 = 1.3`.
 pub fn reference_mechanism(elbows: [Elbow; 3]) -> Mechanism {
     Mechanism::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, elbows).unwrap()
@@ -40,14 +51,18 @@ pub fn arb_case() -> impl Strategy<Value = (Mechanism, Pose)> {
         })
 }
 
-/// Like [`arb_case`], but reachable and at least 0.05 from every singularity.
+/// Like [`arb_case`], but reachable and at least 0.05 from every singularity, the elbow
+/// singularity of the passive chain (limb stretched or folded) included.
 pub fn arb_regular_case() -> impl Strategy<Value = (Mechanism, Pose)> {
     arb_case().prop_filter(
         "reachable and regular",
         |(m, pose)| match inverse_kinematics_at(m, pose) {
             Ok(cfg) => {
                 let s = singularity_measures(&cfg);
-                s.det_q.abs() > 0.05 && s.det_m.abs() > 0.05 && s.min_limb_measure() > 0.05
+                s.det_q.abs() > 0.05
+                    && s.det_m.abs() > 0.05
+                    && s.min_limb_measure() > 0.05
+                    && cfg.limbs.iter().all(|l| l.elbow_measure() > 0.05)
             }
             Err(_) => false,
         },

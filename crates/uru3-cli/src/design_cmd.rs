@@ -1,0 +1,336 @@
+//! `uru3 design`: the optimum design for a specification, written to a folder.
+
+use crate::args::DesignArgs;
+use crate::input::InputError;
+use crate::output::write_atomically;
+use anyhow::Result;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde_json::{json, Value};
+use std::io::IsTerminal;
+use std::path::Path;
+use std::sync::Mutex;
+use std::time::Instant;
+use uru3::design::{run, DesignOutcome, Designed, FlowSettings};
+use uru3::design_file::{DesignFile, Tolerance, WorkspaceSection, DEFAULT_ANGLE_TOLERANCE};
+use uru3::field::FieldKind;
+use uru3::optimisation::{Observer, Spec};
+use uru3::spec_file::parse_spec;
+
+/// The paper's optimum Max(ΔEmax)/(rp·Δθ̄) for xi_x_max = 1.3, zeta = 0 (Huda et al. 2011, §5.3).
+pub const PAPER_MAX_ERROR_INDEX: f64 = 37.5;
+
+/// Progress on stderr through indicatif; hidden when stderr is not a terminal or with --quiet.
+struct Progress {
+    bar: ProgressBar,
+    stage: Mutex<String>,
+}
+
+impl Progress {
+    fn new(quiet: bool) -> Self {
+        let target = if quiet || !std::io::stderr().is_terminal() {
+            ProgressDrawTarget::hidden()
+        } else {
+            ProgressDrawTarget::stderr()
+        };
+        let bar = ProgressBar::with_draw_target(Some(0), target);
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{spinner} {elapsed_precise} [{bar:30}] {pos}/{len} {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        Self {
+            bar,
+            stage: Mutex::new(String::new()),
+        }
+    }
+}
+
+impl Observer for Progress {
+    fn stage(&self, name: &str) {
+        if let Ok(mut s) = self.stage.lock() {
+            *s = name.to_string();
+        }
+        self.bar.set_position(0);
+        self.bar.set_message(name.to_string());
+    }
+    fn observe(&self, done: usize, total: usize, best: f64) {
+        self.bar.set_length(total as u64);
+        self.bar.set_position(done.min(total) as u64);
+        let stage = self.stage.lock().map(|s| s.clone()).unwrap_or_default();
+        self.bar.set_message(format!("{stage}: best {best:.4}"));
+    }
+}
+
+/// The spec from the file (if any) and the flags that override it.
+fn settle_spec(args: &DesignArgs) -> Result<Spec> {
+    let mut spec = match &args.spec {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                InputError(format!(
+                    "{}: cannot read the spec file: {e}",
+                    path.display()
+                ))
+            })?;
+            parse_spec(&text, &path.display().to_string()).map_err(|e| InputError(e.to_string()))?
+        }
+        None => Spec::default(),
+    };
+    let bad = |flag: &str, v: f64, range: &str| {
+        InputError(format!(
+            "--{flag}: {v} is out of range: it must satisfy {range}"
+        ))
+    };
+    if let Some(x) = args.xi_x_max {
+        if !(x.is_finite() && x > 0.0 && x < std::f64::consts::FRAC_PI_2) {
+            return Err(bad("xi-x-max", x, "0 < xi_x_max < pi/2").into());
+        }
+        spec.xi_x_max = x;
+    }
+    if let Some(z) = args.zeta {
+        if !(z.is_finite() && z.abs() < std::f64::consts::FRAC_PI_2) {
+            return Err(bad("zeta", z, "|zeta| < pi/2").into());
+        }
+        spec.zeta = z;
+        spec.zeta_range = None;
+    }
+    if let Some(f) = &args.field {
+        spec.field = match f.as_str() {
+            "torsion" => FieldKind::Torsion,
+            "paper" => FieldKind::Paper,
+            other => {
+                return Err(
+                    InputError(format!("--field: '{other}' must be 'torsion' or 'paper'")).into(),
+                )
+            }
+        };
+    }
+    if let Some(s) = args.seed {
+        spec.seed = s;
+    }
+    if let Some(b) = args.budget {
+        if !(10..=10_000_000).contains(&b) {
+            return Err(InputError(format!("--budget: {b} must be in 10..=10000000")).into());
+        }
+        spec.budget = b;
+    }
+    Ok(spec)
+}
+
+fn opt(v: Option<f64>) -> Value {
+    match v {
+        Some(x) if x.is_finite() => json!(x),
+        _ => Value::Null,
+    }
+}
+
+fn design_json(d: &Designed) -> Value {
+    let m = &d.mechanism;
+    let e = &d.evaluation;
+    json!({
+        "xi_x_max": d.xi_x_max,
+        "mechanism": {
+            "rp": m.rp(), "rb": m.rb(), "psi": m.psi(), "zeta": m.zeta(), "l2": m.l2(), "l3": m.l3(),
+            "rb_over_rp": m.rb() / m.rp(), "l2_over_rp": m.l2() / m.rp(), "l3_over_rp": m.l3() / m.rp(),
+            "elbow": m.elbows().map(|x| x.sign() as i32),
+            "platform_center_height_over_rp": m.platform_center_height() / m.rp(),
+        },
+        "working_mode": { "elbow": d.mode.elbows().map(|x| x.sign() as i32), "sign_det_q": d.mode.signs.det_q, "sign_det_m": d.mode.signs.det_m },
+        "max_error_index": opt(e.max_error_index.map(|x| x.value)),
+        "max_error_index_at": e.max_error_index.map(|x| json!({"xi_x": x.xi_x, "xi_z": x.xi_z})),
+        "grid_max_error_index": opt(e.grid_max_error_index),
+        "refinement": { "levels": e.refinement_levels, "relative_change": opt(e.refinement_change), "stable_to": 0.005,
+            "stable": e.refinement_change.is_some_and(|c| c < 0.005), "grid": format!("{}x{}", e.resolution.n_x, e.resolution.n_z) },
+        "lower_bound": opt(d.bounds.pointwise),
+        "continuity_bound": opt(d.bounds.continuity),
+        "field_over_continuity_bound": opt(match (e.max_error_index, d.bounds.continuity) { (Some(a), Some(b)) => Some(a.value / b), _ => None }),
+        "min_abs_det_q": opt(e.min_abs_det_q.map(|x| x.value)),
+        "min_abs_det_m": opt(e.min_abs_det_m.map(|x| x.value)),
+        "min_limb_measure": opt(e.min_limb_measure),
+        "margins_met": e.margins_met,
+        "unreachable_samples": e.unreachable,
+        "singular_samples": e.singular,
+        "det_q_changes_sign": e.det_q_changes_sign,
+        "det_m_changes_sign": e.det_m_changes_sign,
+        "field": { "kind": d.field.kind().as_str(), "order": d.field.order(), "knots": d.field.knots().len() },
+        "evaluations": d.evaluations,
+    })
+}
+
+/// The summary object written to summary.json.
+pub fn summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Value {
+    let d = outcome.design.as_ref();
+    let design = d.map(design_json);
+    let pick = |k: &str| design.as_ref().map(|v| v[k].clone()).unwrap_or(Value::Null);
+    json!({
+        "spec_met": outcome.spec_met,
+        "verdict": verdict(outcome, spec),
+        "largest_feasible_xi_x_max": outcome.largest_feasible_xi_x_max,
+        "max_error_index": pick("max_error_index"),
+        "lower_bound": pick("lower_bound"),
+        "continuity_bound": pick("continuity_bound"),
+        "min_abs_det_q": pick("min_abs_det_q"),
+        "min_abs_det_m": pick("min_abs_det_m"),
+        "mechanism": pick("mechanism"),
+        "design": design,
+        "best_zeta": outcome.best_zeta,
+        "paper_max_error_index": PAPER_MAX_ERROR_INDEX,
+        "spec": {
+            "xi_x_max": spec.xi_x_max, "zeta": spec.zeta, "zeta_range": spec.zeta_range,
+            "min_base_ratio": spec.min_base_ratio, "min_height_ratio": spec.min_height_ratio,
+            "margin_det_q": spec.margins.det_q, "margin_det_m": spec.margins.det_m, "margin_limb": spec.margins.limb,
+            "separate_l3": spec.separate_l3, "field": spec.field.as_str(), "budget": spec.budget, "seed": spec.seed,
+        },
+        "seconds": seconds,
+        "stage_seconds": outcome.stages.iter().map(|(n, t)| json!({"stage": n, "seconds": t})).collect::<Vec<_>>(),
+    })
+}
+
+/// One or two sentences saying whether the spec is met and what was delivered instead.
+pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> String {
+    if outcome.spec_met {
+        return format!(
+            "spec met: a continuous singularity-free field exists up to xi_x_max = {} rad at zeta = {} rad.",
+            spec.xi_x_max, spec.zeta
+        );
+    }
+    let mut v = format!(
+        "spec NOT met: no design keeps a continuous singularity-free field (margins {}/{}/{}) up to xi_x_max = {} rad at zeta = {} rad; the largest feasible inclination is {:.2} rad",
+        spec.margins.det_q, spec.margins.det_m, spec.margins.limb, spec.xi_x_max, spec.zeta, outcome.largest_feasible_xi_x_max
+    );
+    match &outcome.best_zeta {
+        Some(z) if z.feasible => v.push_str(&format!(
+            "; at xi_x_max = {} rad the best zeta is {:.3} rad (continuity bound {:.3}).",
+            spec.xi_x_max,
+            z.zeta,
+            z.continuity_bound.unwrap_or(f64::NAN)
+        )),
+        Some(z) => v.push_str(&format!(
+            "; no zeta in the searched range meets xi_x_max = {} rad either (best zeta {:.3} rad reaches {:.2} rad).",
+            spec.xi_x_max, z.zeta, z.reach
+        )),
+        None => v.push('.'),
+    }
+    v
+}
+
+fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) {
+    println!("{}", verdict(outcome, spec));
+    let stages: Vec<String> = outcome
+        .stages
+        .iter()
+        .map(|(n, t)| format!("{n} {t:.1} s"))
+        .collect();
+    println!("stages: {}", stages.join(", "));
+    let Some(d) = &outcome.design else {
+        println!("no design delivered");
+        return;
+    };
+    let m = &d.mechanism;
+    let e = &d.evaluation;
+    println!();
+    println!(
+        "design for xi_x_max = {} rad, zeta = {} rad:",
+        d.xi_x_max,
+        m.zeta()
+    );
+    println!(
+        "  rb/rp = {:.4}   psi = {:.4} rad ({:.2}°)   l2/rp = {:.4}   l3/rp = {:.4}   elbows {:?}   signs det Q {:+}, det M {:+}",
+        m.rb() / m.rp(),
+        m.psi(),
+        m.psi().to_degrees(),
+        m.l2() / m.rp(),
+        m.l3() / m.rp(),
+        m.elbows().map(|x| x.sign() as i32),
+        d.mode.signs.det_q,
+        d.mode.signs.det_m
+    );
+    let f = |v: Option<f64>| {
+        v.map(|x| format!("{x:.4}"))
+            .unwrap_or_else(|| "none (singular or unreachable)".into())
+    };
+    println!(
+        "  Max(ΔEmax)/(rp·Δθ̄) = {}   (paper: {PAPER_MAX_ERROR_INDEX} for xi_x_max = 1.3, zeta = 0)",
+        f(e.max_error_index.map(|x| x.value))
+    );
+    if let (Some(x), Some(c)) = (e.max_error_index, e.refinement_change) {
+        println!(
+            "    at xi_x = {:.4}, xi_z = {:.4} rad; grid max {:.4}, stable to {:.2} % after {} refinement levels",
+            x.xi_x,
+            x.xi_z,
+            e.grid_max_error_index.unwrap_or(f64::NAN),
+            100.0 * c,
+            e.refinement_levels
+        );
+    }
+    println!(
+        "  pointwise bound = {}   continuity bound = {}",
+        f(d.bounds.pointwise),
+        f(d.bounds.continuity)
+    );
+    println!(
+        "  margins: min |det Q| = {}   min |det M| = {}   min limb measure = {}   (required {}/{}/{}; {})",
+        f(e.min_abs_det_q.map(|x| x.value)),
+        f(e.min_abs_det_m.map(|x| x.value)),
+        f(e.min_limb_measure),
+        spec.margins.det_q,
+        spec.margins.det_m,
+        spec.margins.limb,
+        if e.margins_met { "met" } else { "NOT met" }
+    );
+    println!("  time {seconds:.1} s");
+}
+
+/// Run `uru3 design`.
+pub fn run_design(args: &DesignArgs) -> Result<i32> {
+    let spec = settle_spec(args)?;
+    let out = args.out.clone();
+    std::fs::create_dir_all(&out).map_err(|e| {
+        InputError(format!(
+            "{}: cannot create the output folder: {e}",
+            out.display()
+        ))
+    })?;
+    let settings = FlowSettings::default();
+    let progress = Progress::new(args.quiet);
+    let t0 = Instant::now();
+    let outcome = run(&spec, &settings, &progress)?;
+    let seconds = t0.elapsed().as_secs_f64();
+    progress.bar.finish_and_clear();
+    print_summary(&outcome, &spec, seconds);
+    write_outputs(&out, &outcome, &spec, seconds)?;
+    println!("\nwrote {}", out.display());
+    Ok(if args.strict && !outcome.spec_met {
+        1
+    } else {
+        0
+    })
+}
+
+fn write_outputs(out: &Path, outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Result<()> {
+    let summary = summary(outcome, spec, seconds);
+    let summary_text = serde_json::to_string_pretty(&summary)?;
+    if let Some(d) = &outcome.design {
+        let file = DesignFile {
+            mechanism: d.mechanism,
+            tolerance: Tolerance {
+                angle: DEFAULT_ANGLE_TOLERANCE,
+            },
+            workspace: Some(WorkspaceSection {
+                xi_x_max: d.xi_x_max,
+                margins: spec.margins,
+            }),
+            field: Some(d.field.clone()),
+        };
+        let header = format!(
+            "# uru3 design, seed {}: {}\n",
+            spec.seed,
+            verdict(outcome, spec)
+        );
+        write_atomically(&out.join("design.toml"), &(header + &file.to_toml()))?;
+    }
+    write_atomically(&out.join("summary.json"), &(summary_text.clone() + "\n"))?;
+    let html = crate::report_html::render_report(outcome, spec, seconds, &summary_text)?;
+    write_atomically(&out.join("report.html"), &html)?;
+    Ok(())
+}

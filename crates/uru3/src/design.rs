@@ -1,0 +1,367 @@
+//! The paper's design flow end to end (SPEC §5, issue 3): search the constants and working mode
+//! by their continuity bound, fit the field to the best design, evaluate it over the
+//! workspace, and, when the specification cannot be met, find how far it can be met.
+
+use crate::bounds::{best_mode, fine_reach, workspace_bounds, BoundResolution, Bounds, Mode};
+use crate::field::{Field, FieldKind};
+use crate::field_fit::{fit_paper_field, fit_torsion_field, FitError, FitSettings};
+use crate::mechanism::Mechanism;
+use crate::optimisation::{
+    minimise, DesignProblem, Goal, Observer, SolverSettings, Spec, INFEASIBLE,
+};
+use crate::workspace::{evaluate_workspace, Resolution, WorkspaceEvaluation};
+
+/// Resolutions and budgets of a design run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlowSettings {
+    /// Bound grid used inside the search.
+    pub search: BoundResolution,
+    /// Bound grid of the final design's reported bounds.
+    pub fine: BoundResolution,
+    /// Workspace grid of the final evaluation (refined further to 0.5 %).
+    pub workspace: Resolution,
+    /// Solver settings of each search (the seed is the spec's).
+    pub population: usize,
+    /// Evaluations of the global stage of each search.
+    pub budget: usize,
+    /// Evaluations of each compass refinement.
+    pub local_budget: usize,
+    /// Field fit.
+    pub fit: FitSettings,
+    /// Search for the best `zeta` at the requested inclination when the spec is not met.
+    pub search_zeta: bool,
+    /// Range of that `zeta` search (rad).
+    pub zeta_range: (f64, f64),
+}
+
+impl Default for FlowSettings {
+    fn default() -> Self {
+        Self {
+            search: BoundResolution {
+                n_rings: 8,
+                n_z: 36,
+                n_s: 72,
+            },
+            fine: BoundResolution {
+                n_rings: 14,
+                n_z: 72,
+                n_s: 144,
+            },
+            workspace: Resolution { n_x: 14, n_z: 72 },
+            population: 24,
+            budget: 1200,
+            local_budget: 120,
+            fit: FitSettings {
+                order: 6,
+                knots: 7,
+                n_z: 72,
+                n_s: 144,
+                polish_grid: Resolution { n_x: 27, n_z: 72 },
+                polish_budget: 4000,
+                seed: 1,
+                margin_factor: 1.0,
+                solver: crate::field_fit::PolishSolver::CmaEs,
+            },
+            search_zeta: true,
+            zeta_range: (-0.87, 0.87),
+        }
+    }
+}
+
+/// One finished design at one inclination.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Designed {
+    /// Workspace inclination it was designed for.
+    pub xi_x_max: f64,
+    /// The design (rp = 1), elbows of its mode.
+    pub mechanism: Mechanism,
+    /// Its working mode.
+    pub mode: Mode,
+    /// Both bounds on the fine grid, for its mode.
+    pub bounds: Bounds,
+    /// The fitted field (for `xi_x_max`, which the fine-grid check may have lowered below the
+    /// search's by a few hundredths).
+    pub field: Field,
+    /// The field evaluated over the workspace.
+    pub evaluation: WorkspaceEvaluation,
+    /// Objective evaluations of the search that found it.
+    pub evaluations: usize,
+}
+
+/// How a requested `zeta` search came out.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ZetaFinding {
+    /// The best `zeta` found (rad).
+    pub zeta: f64,
+    /// Whether a continuous singularity-free field exists there up to the requested inclination.
+    pub feasible: bool,
+    /// Its continuity bound if feasible.
+    pub continuity_bound: Option<f64>,
+    /// Its reach if not (rad).
+    pub reach: f64,
+}
+
+/// The outcome of the flow.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignOutcome {
+    /// Whether a design meets the spec at its `xi_x_max` and `zeta` with a continuous field.
+    pub spec_met: bool,
+    /// The delivered design: at the requested inclination if met, else at the largest feasible.
+    pub design: Option<Designed>,
+    /// The largest inclination (to 0.01 rad) that admits a continuous singularity-free field at
+    /// the requested `zeta` (equal to the request when met).
+    pub largest_feasible_xi_x_max: f64,
+    /// Best `zeta` for the requested inclination (searched only when the spec is not met).
+    pub best_zeta: Option<ZetaFinding>,
+    /// Wall-clock seconds of each stage, in order.
+    pub stages: Vec<(String, f64)>,
+}
+
+/// Records stage timings and forwards stage names to the observer.
+struct Stages<'a> {
+    observer: &'a dyn Observer,
+    current: Option<(String, std::time::Instant)>,
+    done: Vec<(String, f64)>,
+}
+
+impl Stages<'_> {
+    fn begin(&mut self, name: &str) {
+        self.end();
+        self.observer.stage(name);
+        self.current = Some((name.to_string(), std::time::Instant::now()));
+    }
+    fn end(&mut self) {
+        if let Some((name, t)) = self.current.take() {
+            self.done.push((name, t.elapsed().as_secs_f64()));
+        }
+    }
+    fn finish(mut self) -> Vec<(String, f64)> {
+        self.end();
+        self.done
+    }
+}
+
+/// Why the flow failed outright.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    /// The field could not be fitted to the best design.
+    #[error(transparent)]
+    Fit(#[from] FitError),
+    /// Not even a small inclination admits a continuous singularity-free field.
+    #[error("no design admits a continuous singularity-free field even near the vertical (reach {reach:.3} rad)")]
+    NothingFeasible {
+        /// Best reach found.
+        reach: f64,
+    },
+}
+
+/// Relative safety on the margins while searching and fitting (not in what is reported): an
+/// optimum sits on its margin constraint, and the margins are checked on grids, so without it the
+/// refined least determinant between grid samples falls just short of the margin.
+pub const MARGIN_SAFETY: f64 = 1.005;
+
+fn safe_margins(m: &crate::workspace::Margins) -> crate::workspace::Margins {
+    crate::workspace::Margins {
+        det_q: m.det_q * MARGIN_SAFETY,
+        det_m: m.det_m * MARGIN_SAFETY,
+        limb: m.limb * MARGIN_SAFETY,
+    }
+}
+
+/// The spec the searches see: margins with [`MARGIN_SAFETY`].
+fn search_spec(spec: &Spec) -> Spec {
+    Spec {
+        margins: safe_margins(&spec.margins),
+        ..spec.clone()
+    }
+}
+
+fn solver(settings: &FlowSettings, seed: u64) -> SolverSettings {
+    SolverSettings {
+        population: settings.population,
+        budget: settings.budget,
+        local_budget: settings.local_budget,
+        seed,
+    }
+}
+
+/// Finish a design: mode and bounds on the fine grid, field fit, workspace evaluation.
+pub fn finish(
+    mech: &Mechanism,
+    spec: &Spec,
+    settings: &FlowSettings,
+    evaluations: usize,
+    observer: &dyn Observer,
+) -> Result<Option<Designed>, DesignError> {
+    // The search grid found the design feasible; check on the fine grid, and step the
+    // inclination down to the fine grid's reach if it disagrees.
+    let mut spec = spec.clone();
+    let mut found = None;
+    for _ in 0..4 {
+        if let Some(b) = best_mode(
+            mech,
+            spec.xi_x_max,
+            &settings.fine,
+            &safe_margins(&spec.margins),
+        )
+        .best
+        {
+            found = Some(b);
+            break;
+        }
+        let tol = crate::optimisation::REACH_TOLERANCE;
+        let reach = fine_reach(
+            mech,
+            spec.xi_x_max,
+            &settings.fine,
+            &safe_margins(&spec.margins),
+            tol,
+        );
+        let next = ((reach / tol + 1e-9).floor() * tol).min(spec.xi_x_max - tol);
+        if next <= 0.0 {
+            return Ok(None);
+        }
+        spec.xi_x_max = next;
+    }
+    let Some((mode, _)) = found else {
+        return Ok(None);
+    };
+    let spec = &spec;
+    let m = mech.with_elbows(mode.elbows());
+    let bounds = workspace_bounds(
+        &m,
+        spec.xi_x_max,
+        &settings.fine,
+        &spec.margins,
+        mode.signs,
+        f64::INFINITY,
+    );
+    let fit = FitSettings {
+        seed: spec.seed,
+        ..settings.fit
+    };
+    // Fit, evaluate, and if the refined margins fall short between grid samples, fit again
+    // against more inflated margins; keep the first field that meets them (else the last).
+    let mut attempt = None;
+    let safe = safe_margins(&spec.margins);
+    for factor in [1.0, 1.005, 1.01] {
+        let fit = FitSettings {
+            margin_factor: factor,
+            ..fit
+        };
+        let field = match spec.field {
+            FieldKind::Torsion => {
+                fit_torsion_field(&m, mode.signs, spec.xi_x_max, &safe, &fit, observer)?
+            }
+            FieldKind::Paper => {
+                fit_paper_field(&m, mode.signs, spec.xi_x_max, &safe, &fit, observer)?
+            }
+        };
+        let evaluation = evaluate_workspace(
+            &m,
+            &field,
+            spec.xi_x_max,
+            settings.workspace,
+            &spec.margins,
+            0.005,
+            3,
+        );
+        let met = evaluation.margins_met;
+        attempt = Some((field, evaluation));
+        if met || spec.field == FieldKind::Paper {
+            break;
+        }
+    }
+    let Some((field, evaluation)) = attempt else {
+        return Ok(None);
+    };
+    Ok(Some(Designed {
+        xi_x_max: spec.xi_x_max,
+        mechanism: m,
+        mode,
+        bounds,
+        field,
+        evaluation,
+        evaluations,
+    }))
+}
+
+/// Run the whole flow for a spec.
+pub fn run(
+    spec: &Spec,
+    settings: &FlowSettings,
+    observer: &dyn Observer,
+) -> Result<DesignOutcome, DesignError> {
+    let mut st = Stages {
+        observer,
+        current: None,
+        done: Vec::new(),
+    };
+    st.begin("search by continuity bound");
+    let p = DesignProblem::new(search_spec(spec), settings.search, Goal::Bound);
+    let m = minimise(&p, &solver(settings, spec.seed), observer, None);
+    let best = p.evaluate(&m.x);
+    if best.objective < INFEASIBLE {
+        if let Some(mech) = best.mechanism {
+            st.begin("field fit and evaluation");
+            if let Some(d) = finish(&mech, spec, settings, m.evaluations, observer)?
+                .filter(|d| d.xi_x_max >= spec.xi_x_max)
+            {
+                return Ok(DesignOutcome {
+                    spec_met: true,
+                    largest_feasible_xi_x_max: spec.xi_x_max,
+                    design: Some(d),
+                    best_zeta: None,
+                    stages: st.finish(),
+                });
+            }
+        }
+    }
+    // Not met. Every candidate was infeasible, so the search maximised the reach: its best
+    // design reaches furthest. Design for that inclination, starting from it.
+    let tol = crate::optimisation::REACH_TOLERANCE;
+    let largest = (best.reach / tol + 1e-9).floor() * tol;
+    if largest <= 0.0 {
+        return Err(DesignError::NothingFeasible { reach: best.reach });
+    }
+    let reduced = Spec {
+        xi_x_max: largest,
+        ..spec.clone()
+    };
+    st.begin("search at the largest feasible inclination");
+    let p2 = DesignProblem::new(search_spec(&reduced), settings.search, Goal::Bound);
+    let m2 = minimise(&p2, &solver(settings, spec.seed), observer, Some(&m.x));
+    let c2 = p2.evaluate(&m2.x);
+    st.begin("field fit and evaluation");
+    let design = match (c2.mechanism, c2.objective < INFEASIBLE) {
+        (Some(mech), true) => finish(&mech, &reduced, settings, m2.evaluations, observer)?,
+        _ => None,
+    };
+    // The fine grid may have stepped the inclination down: that is the verified largest.
+    let largest = design.as_ref().map_or(largest, |d| d.xi_x_max);
+    let best_zeta = if settings.search_zeta && spec.zeta_range.is_none() {
+        st.begin("search for the best zeta");
+        let free = Spec {
+            zeta_range: Some(settings.zeta_range),
+            ..spec.clone()
+        };
+        let p3 = DesignProblem::new(search_spec(&free), settings.search, Goal::Bound);
+        let m3 = minimise(&p3, &solver(settings, spec.seed), observer, None);
+        let c3 = p3.evaluate(&m3.x);
+        Some(ZetaFinding {
+            zeta: c3.mechanism.map(|m| m.zeta()).unwrap_or(spec.zeta),
+            feasible: c3.objective < INFEASIBLE,
+            continuity_bound: c3.continuity_bound,
+            reach: c3.reach,
+        })
+    } else {
+        None
+    };
+    Ok(DesignOutcome {
+        spec_met: false,
+        design,
+        largest_feasible_xi_x_max: largest,
+        best_zeta,
+        stages: st.finish(),
+    })
+}

@@ -1,0 +1,366 @@
+//! Fitting a redundant-angle field to a design (issue 3: "fit the field to the best design").
+//!
+//! 1. On every knot ring, the minimax torsion loop that is a graph over `xi_z`
+//!    ([`crate::torus::bottleneck_graph_loop`]) on the design's cost torus: the best a
+//!    continuous field can do on that ring, up to the grid.
+//! 2. Its Fourier series of the field's order (the samples are uniform in `xi_z`, so this is the
+//!    discrete Fourier transform, the least-squares fit). The constant terms of successive rings
+//!    are put on the same branch (multiples of 2π) so the rings join continuously; at the
+//!    vertical the torsion is the best constant.
+//! 3. A polish of all coefficients together by the optimiser of [`crate::optimisation`] on the
+//!    field's own worst index over a workspace grid, with margins as penalties.
+
+use crate::bounds::ring_torus;
+use crate::field::{Field, FieldError, FieldKind};
+use crate::mechanism::Mechanism;
+use crate::optimisation::{minimise, Observer, SolverSettings};
+use crate::pose::Pose;
+use crate::torus::{bottleneck_graph_loop, TorusGrid};
+use crate::workspace::{evaluate_pose, Margins, PointValue, Resolution, Signs};
+use metaheuristics_nature as mh;
+use std::f64::consts::TAU;
+
+/// Which optimiser polishes the field's coefficients (compared in the README: CMA-ES wins on
+/// this many-variable, continuous minimax problem).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PolishSolver {
+    /// CMA-ES (`cmaes` crate) from the fitted start.
+    CmaEs,
+    /// Differential evolution (`metaheuristics-nature`) in a box around the fitted start.
+    DifferentialEvolution,
+}
+
+/// Settings of the fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitSettings {
+    /// Fourier order n.
+    pub order: usize,
+    /// Knots in `xi_x` (≥ 2), uniform on `[0, xi_x_max]`.
+    pub knots: usize,
+    /// Torus grid of the per-ring loops: tilt directions.
+    pub n_z: usize,
+    /// Torus grid: torsions.
+    pub n_s: usize,
+    /// Workspace grid of the polish objective.
+    pub polish_grid: Resolution,
+    /// Objective evaluations of the polish (0 = none).
+    pub polish_budget: usize,
+    /// Seed of the polish.
+    pub seed: u64,
+    /// Solver of the polish.
+    pub solver: PolishSolver,
+    /// Factor (≥ 1) on the margins inside the polish objective: the evaluation refines the
+    /// least determinants between grid samples, so a field that only just meets the margins on
+    /// the polish grid may not meet them there.
+    pub margin_factor: f64,
+}
+
+/// Why no field could be fitted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitError {
+    /// Some knot ring has no admissible graph loop.
+    #[error("no continuous admissible torsion loop on the ring xi_x = {xi_x:.4} rad")]
+    NoLoop {
+        /// The ring.
+        xi_x: f64,
+    },
+    /// The coefficients did not make a valid field.
+    #[error(transparent)]
+    Field(#[from] FieldError),
+}
+
+/// Penalised worst index of a field over a grid: the largest index if every sample is
+/// admissible, else `1e3 + 1e3 · (largest margin deficit)` (1e4 for unreachable or singular
+/// samples), so that the optimiser is drawn back into the admissible set.
+pub fn field_objective(
+    mech: &Mechanism,
+    field: &Field,
+    xi_x_max: f64,
+    grid: Resolution,
+    margins: &Margins,
+    signs: Signs,
+) -> f64 {
+    let mut worst: f64 = 0.0;
+    let mut deficit: f64 = 0.0;
+    for i in 0..grid.n_x {
+        let x = grid.xi_x(xi_x_max, i);
+        for j in 0..grid.n_z {
+            match evaluate_pose(mech, &field.pose(x, grid.xi_z(j))) {
+                PointValue::Ok(d) => {
+                    worst = worst.max(d.index);
+                    deficit = deficit
+                        .max(margins.det_q - d.det_q * signs.det_q as f64)
+                        .max(margins.det_m - d.det_m * signs.det_m as f64)
+                        .max(margins.limb - d.min_limb)
+                        .max(margins.limb - d.min_elbow);
+                }
+                _ => return 1e4,
+            }
+        }
+    }
+    if deficit > 0.0 {
+        1e3 + 1e3 * deficit
+    } else {
+        worst
+    }
+}
+
+/// Least-squares Fourier coefficients `[c0, a1, b1, …]` of uniform samples `v[j]` at
+/// `xi_z = 2πj/N`.
+fn fourier(v: &[f64], order: usize) -> Vec<f64> {
+    let n = v.len() as f64;
+    let mut out = vec![v.iter().sum::<f64>() / n];
+    for k in 1..=order {
+        let (mut a, mut b) = (0.0, 0.0);
+        for (j, x) in v.iter().enumerate() {
+            let (s, c) = (k as f64 * TAU * j as f64 / n).sin_cos();
+            a += x * c;
+            b += x * s;
+        }
+        // The Nyquist harmonic (2k = N) has half weight in the DFT's least-squares fit.
+        let w = if 2 * k == v.len() { 1.0 } else { 2.0 };
+        out.push(w * a / n);
+        out.push(w * b / n);
+    }
+    out
+}
+
+/// The initial (unpolished) torsion field from the per-ring minimax loops.
+pub fn initial_torsion_field(
+    mech: &Mechanism,
+    signs: Signs,
+    xi_x_max: f64,
+    margins: &Margins,
+    s: &FitSettings,
+) -> Result<Field, FitError> {
+    let knots = Field::uniform_knots(xi_x_max, s.knots.max(2));
+    let width = 1 + 2 * s.order;
+    let step_cells = (2 * s.n_s).div_ceil(s.n_z).max(1);
+    let mut coeffs: Vec<Vec<f64>> = Vec::with_capacity(knots.len());
+    for (r, &x) in knots.iter().enumerate() {
+        let torus = ring_torus(mech, x, s.n_z, s.n_s, margins, signs);
+        let lp = bottleneck_graph_loop(&torus, step_cells).ok_or(FitError::NoLoop { xi_x: x })?;
+        let mut row = vec![0.0; width];
+        if r == 0 {
+            // The vertical: torsion is one constant; take the best admissible one.
+            let best = (0..s.n_s)
+                .min_by(|&a, &b| torus.value(0, a).total_cmp(&torus.value(0, b)))
+                .ok_or(FitError::NoLoop { xi_x: x })?;
+            if !torus.value(0, best).is_finite() {
+                return Err(FitError::NoLoop { xi_x: x });
+            }
+            row[0] = TAU * best as f64 / s.n_s as f64;
+        } else {
+            let sigma: Vec<f64> = lp
+                .lift
+                .iter()
+                .map(|&l| TAU * l as f64 / s.n_s as f64)
+                .collect();
+            row = fourier(&sigma, s.order);
+            let prev = coeffs[r - 1][0];
+            row[0] -= TAU * ((row[0] - prev) / TAU).round();
+        }
+        coeffs.push(row);
+    }
+    Ok(Field::try_new(FieldKind::Torsion, s.order, knots, coeffs)?)
+}
+
+/// The paper's field (eq. 12) fitted the same way, ring by ring in `(xi_z, phi)`: the loops
+/// have zero net turn in `phi`, so the torsion turns once per ring. At the vertical no such
+/// loop is admissible (the torsion sweeps through the constraint singularity `sigma = 0`), so
+/// the innermost knot takes the next ring's coefficients and the evaluation reports the
+/// vertical as singular: the paper's form cannot be continuous and singularity-free there.
+pub fn fit_paper_field(
+    mech: &Mechanism,
+    signs: Signs,
+    xi_x_max: f64,
+    margins: &Margins,
+    s: &FitSettings,
+    _observer: &dyn Observer,
+) -> Result<Field, FitError> {
+    let knots = Field::uniform_knots(xi_x_max, s.knots.max(2));
+    let step_cells = (2 * s.n_s).div_ceil(s.n_z).max(1);
+    let mut coeffs: Vec<Vec<f64>> = Vec::with_capacity(knots.len());
+    for &x in knots.iter().skip(1) {
+        let torus = TorusGrid::from_fn(s.n_z, s.n_s, |j, p| {
+            let z = TAU * j as f64 / s.n_z as f64;
+            let phi = TAU * p as f64 / s.n_s as f64;
+            match evaluate_pose(mech, &Pose::new(z, x, phi)) {
+                PointValue::Ok(d) if d.admissible(margins, signs) => d.index,
+                _ => f64::INFINITY,
+            }
+        });
+        let lp = bottleneck_graph_loop(&torus, step_cells).ok_or(FitError::NoLoop { xi_x: x })?;
+        let phi: Vec<f64> = lp
+            .lift
+            .iter()
+            .map(|&l| TAU * l as f64 / s.n_s as f64)
+            .collect();
+        let mut row = fourier(&phi, s.order);
+        if let Some(prev) = coeffs.last() {
+            row[0] -= TAU * ((row[0] - prev[0]) / TAU).round();
+        }
+        coeffs.push(row);
+    }
+    let first = coeffs
+        .first()
+        .cloned()
+        .ok_or(FitError::NoLoop { xi_x: 0.0 })?;
+    coeffs.insert(0, first);
+    Ok(Field::try_new(FieldKind::Paper, s.order, knots, coeffs)?)
+}
+
+/// The polish problem: all free coefficients of a torsion field in a box around a start.
+struct Polish<'a> {
+    mech: &'a Mechanism,
+    signs: Signs,
+    xi_x_max: f64,
+    margins: Margins,
+    grid: Resolution,
+    template: &'a Field,
+    bounds: Vec<[f64; 2]>,
+}
+
+impl Polish<'_> {
+    /// The free coefficients: every c0, and the harmonics of every knot but the vertical one.
+    fn to_field(&self, x: &[f64]) -> Option<Field> {
+        let width = 1 + 2 * self.template.order();
+        let n = self.template.knots().len();
+        let mut coeffs = vec![vec![0.0; width]; n];
+        let mut k = 0;
+        for (r, row) in coeffs.iter_mut().enumerate() {
+            let cols = if r == 0 { 1 } else { width };
+            row[..cols].copy_from_slice(&x[k..k + cols]);
+            k += cols;
+        }
+        Field::try_new(
+            FieldKind::Torsion,
+            self.template.order(),
+            self.template.knots().to_vec(),
+            coeffs,
+        )
+        .ok()
+    }
+
+    fn start(field: &Field) -> Vec<f64> {
+        field
+            .coefficients()
+            .iter()
+            .enumerate()
+            .flat_map(|(r, row)| {
+                if r == 0 {
+                    row[..1].to_vec()
+                } else {
+                    row.clone()
+                }
+            })
+            .collect()
+    }
+}
+
+impl mh::Bounded for Polish<'_> {
+    fn bound(&self) -> &[[f64; 2]] {
+        &self.bounds
+    }
+}
+
+impl mh::ObjFunc for Polish<'_> {
+    type Ys = f64;
+    fn fitness(&self, x: &[f64]) -> f64 {
+        match self.to_field(x) {
+            Some(f) => field_objective(
+                self.mech,
+                &f,
+                self.xi_x_max,
+                self.grid,
+                &self.margins,
+                self.signs,
+            ),
+            None => 1e5,
+        }
+    }
+}
+
+/// Fit a continuous torsion field to a design in the given working mode.
+pub fn fit_torsion_field(
+    mech: &Mechanism,
+    signs: Signs,
+    xi_x_max: f64,
+    margins: &Margins,
+    s: &FitSettings,
+    observer: &dyn Observer,
+) -> Result<Field, FitError> {
+    let start = initial_torsion_field(mech, signs, xi_x_max, margins, s)?;
+    if s.polish_budget == 0 {
+        return Ok(start);
+    }
+    let x0 = Polish::start(&start);
+    let half = 0.35;
+    let safe = Margins {
+        det_q: margins.det_q * s.margin_factor,
+        det_m: margins.det_m * s.margin_factor,
+        limb: margins.limb * s.margin_factor,
+    };
+    let problem = Polish {
+        mech,
+        signs,
+        xi_x_max,
+        margins: safe,
+        grid: s.polish_grid,
+        template: &start,
+        bounds: x0.iter().map(|v| [v - half, v + half]).collect(),
+    };
+    let f0 = mh::ObjFunc::fitness(&problem, &x0);
+    let settings = SolverSettings {
+        population: 24,
+        budget: s.polish_budget,
+        local_budget: s.polish_budget / 4,
+        seed: s.seed,
+    };
+    let (x, value) = match s.solver {
+        PolishSolver::CmaEs => {
+            // CMA-ES from the fitted start, step 0.03 rad, population evaluated in parallel.
+            let f = |x: &cmaes::DVector<f64>| mh::ObjFunc::fitness(&problem, x.as_slice());
+            let run = cmaes::CMAESOptions::new(x0.clone(), 0.03)
+                .max_function_evals(s.polish_budget)
+                .seed(s.seed)
+                .build(f)
+                .ok()
+                .map(|mut c| c.run_parallel());
+            match run.and_then(|r| r.overall_best) {
+                Some(best) => (best.point.as_slice().to_vec(), best.value),
+                None => (x0.clone(), f0),
+            }
+        }
+        PolishSolver::DifferentialEvolution => {
+            let m = minimise(&problem, &settings, observer, Some(&x0));
+            (m.x, m.value)
+        }
+    };
+    if value < f0 {
+        Ok(problem.to_field(&x).unwrap_or(start))
+    } else {
+        Ok(start)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fourier_recovers_a_trigonometric_polynomial() {
+        let n = 24;
+        let v: Vec<f64> = (0..n)
+            .map(|j| {
+                let z = TAU * j as f64 / n as f64;
+                0.4 + 0.3 * z.cos() - 0.2 * (2.0 * z).sin() + 0.05 * (3.0 * z).cos()
+            })
+            .collect();
+        let c = fourier(&v, 4);
+        let want = [0.4, 0.3, 0.0, 0.0, -0.2, 0.05, 0.0, 0.0, 0.0];
+        for (a, b) in c.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{c:?}");
+        }
+    }
+}

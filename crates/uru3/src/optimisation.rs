@@ -1,0 +1,435 @@
+//! Optimum design (SPEC §5 design flow; issue 3): the kinematic constants and working mode whose
+//! continuity bound — the least Max(ΔEmax) any continuous singularity-free field can reach — is
+//! smallest, subject to the specification.
+//!
+//! The problem ([`DesignProblem`]), the solver (differential evolution from the
+//! `metaheuristics-nature` crate, population evaluated in parallel through rayon, then a
+//! deterministic compass refinement) and the observer ([`Observer`], for progress) are kept
+//! apart. Every run is reproducible: a fixed seed, per-individual random streams, and objective
+//! values that do not depend on thread timing.
+//!
+//! Design variables (rp = 1): `rb/rp`, `psi`, `l2/rp` (and `l3/rp` when asked, else `l3 = l2`),
+//! and `zeta` when it is free. The working mode is searched exhaustively inside the objective
+//! ([`crate::bounds::best_mode`]).
+
+use crate::bounds::{best_mode_or_reach, fine_reach, BoundResolution, Mode};
+use crate::field::FieldKind;
+use crate::mechanism::{Elbow, Mechanism};
+use crate::workspace::Margins;
+use metaheuristics_nature as mh;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The application's specification (issue 3, `[spec]` of a spec file). Angles in radians.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Spec {
+    /// Largest inclination of the workspace.
+    pub xi_x_max: f64,
+    /// Elevation of the joint-5 axes (places O relative to the platform).
+    pub zeta: f64,
+    /// When given, `zeta` is free within this range instead of fixed.
+    pub zeta_range: Option<(f64, f64)>,
+    /// Least `rb/rp` (default 0.5).
+    pub min_base_ratio: f64,
+    /// Least platform-centre height over `rp` (default 1).
+    pub min_height_ratio: f64,
+    /// Margins on `|det Q|`, `|det M|`, `|w1 × w5|` (default 0.05 each).
+    pub margins: Margins,
+    /// Optimise `l3/rp` separately from `l2/rp` (default: `l3 = l2`).
+    pub separate_l3: bool,
+    /// Field form.
+    pub field: FieldKind,
+    /// Objective evaluations of the global search.
+    pub budget: usize,
+    /// Random seed.
+    pub seed: u64,
+}
+
+impl Default for Spec {
+    /// The paper's case: `xi_x_max = 1.3`, `zeta = 0`, `rb/rp ≥ 0.5`, height ≥ rp.
+    fn default() -> Self {
+        Self {
+            xi_x_max: 1.3,
+            zeta: 0.0,
+            zeta_range: None,
+            min_base_ratio: 0.5,
+            min_height_ratio: 1.0,
+            margins: Margins::default(),
+            separate_l3: false,
+            field: FieldKind::Torsion,
+            budget: 1200,
+            seed: 1,
+        }
+    }
+}
+
+/// Upper limits of the search box (lower limits come from the spec where it sets them).
+const MAX_BASE_RATIO: f64 = 3.0;
+const PSI_RANGE: [f64; 2] = [0.05, 1.52];
+const LINK_RANGE: [f64; 2] = [0.3, 4.0];
+
+/// Resolution of the reach (rad), the issue's 0.01 rad.
+pub const REACH_TOLERANCE: f64 = 0.01;
+
+/// Objective values above this are infeasible designs (penalties).
+pub const INFEASIBLE: f64 = 1e3;
+
+/// A candidate's evaluation.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Candidate {
+    /// The design (rp = 1), with the elbows of its best mode.
+    pub mechanism: Option<Mechanism>,
+    /// Its best working mode.
+    pub mode: Option<Mode>,
+    /// Continuity bound at the search resolution; `None` if infeasible.
+    pub continuity_bound: Option<f64>,
+    /// When infeasible, how far a continuous field reaches (rad).
+    pub reach: f64,
+    /// The objective value (the bound, or a penalty ≥ [`INFEASIBLE`]).
+    pub objective: f64,
+}
+
+/// What to minimise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Goal {
+    /// The continuity bound at `xi_x_max`; an infeasible design scores
+    /// `INFEASIBLE·(2 − reach/xi_x_max)`, so a search that finds no feasible design maximises
+    /// the reach of a continuous field instead.
+    Bound,
+    /// Maximise the reach of a continuous field, to [`REACH_TOLERANCE`] (objective
+    /// `xi_x_max − reach`, 0 when the whole workspace is reached).
+    Reach,
+}
+
+/// The design problem: spec, search box, bound grid and goal.
+#[derive(Debug, Clone)]
+pub struct DesignProblem {
+    spec: Spec,
+    resolution: BoundResolution,
+    goal: Goal,
+    bounds: Vec<[f64; 2]>,
+}
+
+impl DesignProblem {
+    /// Set up the problem.
+    pub fn new(spec: Spec, resolution: BoundResolution, goal: Goal) -> Self {
+        let mut bounds = vec![
+            [
+                spec.min_base_ratio,
+                MAX_BASE_RATIO.max(2.0 * spec.min_base_ratio),
+            ],
+            PSI_RANGE,
+            LINK_RANGE,
+        ];
+        if spec.separate_l3 {
+            bounds.push(LINK_RANGE);
+        }
+        if let Some((lo, hi)) = spec.zeta_range {
+            bounds.push([lo, hi]);
+        }
+        Self {
+            spec,
+            resolution,
+            goal,
+            bounds,
+        }
+    }
+
+    /// The spec.
+    pub fn spec(&self) -> &Spec {
+        &self.spec
+    }
+
+    /// The search box, one `[lower, upper]` per variable.
+    pub fn search_box(&self) -> &[[f64; 2]] {
+        &self.bounds
+    }
+
+    /// The mechanism (rp = 1, elbows +1) of variable vector `u`, and its height shortfall
+    /// `max(0, min_height − (rb tan psi + tan zeta))`.
+    pub fn decode(&self, u: &[f64]) -> (Option<Mechanism>, f64) {
+        let rb = u[0];
+        let psi = u[1];
+        let l2 = u[2];
+        let mut k = 3;
+        let l3 = if self.spec.separate_l3 {
+            k += 1;
+            u[3]
+        } else {
+            l2
+        };
+        let zeta = if self.spec.zeta_range.is_some() {
+            u[k]
+        } else {
+            self.spec.zeta
+        };
+        let height = rb * psi.tan() + zeta.tan();
+        let shortfall = (self.spec.min_height_ratio - height).max(0.0);
+        (
+            Mechanism::try_new(1.0, rb, psi, zeta, l2, l3, [Elbow::Plus; 3]).ok(),
+            shortfall,
+        )
+    }
+
+    /// Evaluate one variable vector.
+    pub fn evaluate(&self, u: &[f64]) -> Candidate {
+        let (mech, shortfall) = self.decode(u);
+        let infeasible_geometry = Candidate {
+            mechanism: mech,
+            mode: None,
+            continuity_bound: None,
+            reach: 0.0,
+            objective: 2.0 * INFEASIBLE * (1.0 + shortfall),
+        };
+        let Some(mech) = mech else {
+            return infeasible_geometry;
+        };
+        if shortfall > 0.0 {
+            return infeasible_geometry;
+        }
+        if self.goal == Goal::Reach {
+            let reach = fine_reach(
+                &mech,
+                self.spec.xi_x_max,
+                &self.resolution,
+                &self.spec.margins,
+                REACH_TOLERANCE,
+            );
+            return Candidate {
+                mechanism: Some(mech),
+                mode: None,
+                continuity_bound: None,
+                reach,
+                objective: self.spec.xi_x_max - reach,
+            };
+        }
+        let search = best_mode_or_reach(
+            &mech,
+            self.spec.xi_x_max,
+            &self.resolution,
+            &self.spec.margins,
+            REACH_TOLERANCE,
+        );
+        match search.best {
+            Some((mode, bound)) => Candidate {
+                mechanism: Some(mech.with_elbows(mode.elbows())),
+                mode: Some(mode),
+                continuity_bound: Some(bound),
+                reach: self.spec.xi_x_max,
+                objective: bound,
+            },
+            None => {
+                // Infeasible: how far does a continuous field reach? (to REACH_TOLERANCE)
+                let reach = search.reach;
+                Candidate {
+                    mechanism: Some(mech),
+                    mode: None,
+                    continuity_bound: None,
+                    reach,
+                    objective: INFEASIBLE * (2.0 - reach / self.spec.xi_x_max),
+                }
+            }
+        }
+    }
+}
+
+impl mh::Bounded for DesignProblem {
+    fn bound(&self) -> &[[f64; 2]] {
+        &self.bounds
+    }
+}
+
+impl mh::ObjFunc for DesignProblem {
+    type Ys = f64;
+    fn fitness(&self, xs: &[f64]) -> f64 {
+        self.evaluate(xs).objective
+    }
+}
+
+/// Told about progress of a search; called from the solver's thread.
+pub trait Observer: Sync {
+    /// A new stage of the run begins (a short name for progress displays).
+    fn stage(&self, _name: &str) {}
+    /// `done` of `total` evaluations so far, best objective `best`.
+    fn observe(&self, done: usize, total: usize, best: f64);
+}
+
+/// An observer that ignores everything.
+pub struct Silent;
+
+impl Observer for Silent {
+    fn observe(&self, _: usize, _: usize, _: f64) {}
+}
+
+/// Settings of the solver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSettings {
+    /// Population of differential evolution.
+    pub population: usize,
+    /// Objective evaluations of the global stage (population × generations, rounded up).
+    pub budget: usize,
+    /// Evaluations of the local compass refinement after it.
+    pub local_budget: usize,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// The outcome of a search.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Minimum {
+    /// Best variable vector.
+    pub x: Vec<f64>,
+    /// Its objective value.
+    pub value: f64,
+    /// Objective evaluations used.
+    pub evaluations: usize,
+}
+
+/// A problem with its evaluations counted (the count never feeds back into the search).
+struct Counted<'a, P> {
+    inner: &'a P,
+    count: std::sync::Arc<AtomicUsize>,
+}
+
+impl<P> Clone for Counted<'_, P> {
+    fn clone(&self) -> Self {
+        Self {
+            inner: self.inner,
+            count: self.count.clone(),
+        }
+    }
+}
+
+impl<P: mh::Bounded> mh::Bounded for Counted<'_, P> {
+    fn bound(&self) -> &[[f64; 2]] {
+        self.inner.bound()
+    }
+}
+
+impl<P: mh::ObjFunc<Ys = f64>> mh::ObjFunc for Counted<'_, P> {
+    type Ys = f64;
+    fn fitness(&self, xs: &[f64]) -> f64 {
+        self.count.fetch_add(1, Ordering::Relaxed);
+        self.inner.fitness(xs)
+    }
+}
+
+/// Minimise a bounded objective: differential evolution (the crate's DE/best/1, F = 0.6,
+/// CR = 0.9) over the box, population evaluated in parallel, then a deterministic compass search
+/// from its best point with step halving. With `start`, the first population is drawn around it
+/// (normal, 10 % of the box width) instead of uniformly over the box.
+pub fn minimise<P>(
+    problem: &P,
+    settings: &SolverSettings,
+    observer: &dyn Observer,
+    start: Option<&[f64]>,
+) -> Minimum
+where
+    P: mh::ObjFunc<Ys = f64>,
+{
+    let pop = settings.population.max(5);
+    let generations = settings.budget.div_ceil(pop).saturating_sub(1) as u64;
+    let total = pop * (generations as usize + 1) + settings.local_budget;
+    let count = std::sync::Arc::new(AtomicUsize::new(0));
+    let counted = Counted {
+        inner: problem,
+        count: count.clone(),
+    };
+    let spread: Vec<f64> = problem
+        .bound()
+        .iter()
+        .map(|[lo, hi]| 0.1 * (hi - lo))
+        .collect();
+    let pool = match start {
+        Some(mean) => mh::Pool::Func(mh::gaussian_pool(mean, &spread)),
+        None => mh::Pool::Func(mh::uniform_pool()),
+    };
+    let solver = mh::Solver::build(mh::De::default(), counted.clone())
+        .seed(settings.seed)
+        .pop_num(pop)
+        .init_pool(pool)
+        .task(move |ctx| ctx.gen >= generations)
+        .callback(|ctx| observer.observe(count.load(Ordering::Relaxed), total, ctx.best.get_eval()))
+        .solve();
+    let mut x = solver.as_best_xs().to_vec();
+    let mut best = *solver.as_best_fit();
+    let bounds = problem.bound().to_vec();
+    let mut step: Vec<f64> = bounds.iter().map(|[lo, hi]| (hi - lo) * 0.02).collect();
+    let mut used = 0;
+    while used < settings.local_budget && step.iter().any(|s| *s > 1e-6) {
+        let mut improved = false;
+        'dirs: for d in 0..x.len() {
+            for sign in [1.0, -1.0] {
+                if used >= settings.local_budget {
+                    break 'dirs;
+                }
+                let mut y = x.clone();
+                y[d] = (y[d] + sign * step[d]).clamp(bounds[d][0], bounds[d][1]);
+                if y[d] == x[d] {
+                    continue;
+                }
+                used += 1;
+                let v = mh::ObjFunc::fitness(&counted, &y);
+                if v < best {
+                    x = y;
+                    best = v;
+                    improved = true;
+                    break 'dirs;
+                }
+            }
+        }
+        if !improved {
+            step.iter_mut().for_each(|s| *s *= 0.5);
+        }
+        observer.observe(count.load(Ordering::Relaxed), total, best);
+    }
+    Minimum {
+        x,
+        value: best,
+        evaluations: count.load(Ordering::Relaxed),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The solver (global stage and compass refinement) finds the known minimum of a small
+    /// synthetic problem: a shifted, scaled sphere plus a kink.
+    #[test]
+    fn minimise_finds_known_minimum_of_synthetic_problem() {
+        struct Bowl {
+            b: Vec<[f64; 2]>,
+        }
+        impl mh::Bounded for Bowl {
+            fn bound(&self) -> &[[f64; 2]] {
+                &self.b
+            }
+        }
+        impl mh::ObjFunc for Bowl {
+            type Ys = f64;
+            fn fitness(&self, x: &[f64]) -> f64 {
+                2.0 + (x[0] - 0.7).powi(2) + (x[1] - 1.1).abs() + 3.0 * (x[2] - 2.0).powi(2)
+            }
+        }
+        let p = Bowl {
+            b: vec![[0.5, 3.0], PSI_RANGE, LINK_RANGE],
+        };
+        let settings = SolverSettings {
+            population: 16,
+            budget: 800,
+            local_budget: 300,
+            seed: 3,
+        };
+        let m = minimise(&p, &settings, &Silent, None);
+        assert!((m.value - 2.0).abs() < 1e-6, "{m:?}");
+        assert!(
+            (m.x[0] - 0.7).abs() < 1e-3
+                && (m.x[1] - 1.1).abs() < 1e-6
+                && (m.x[2] - 2.0).abs() < 1e-3,
+            "{m:?}"
+        );
+        assert!(m.evaluations <= 800 + 300);
+        // Same seed, same answer to the last digit.
+        assert_eq!(minimise(&p, &settings, &Silent, None), m);
+    }
+}

@@ -1,0 +1,237 @@
+//! The design specification file (TOML, section `[spec]`, issue 3), validated with errors that
+//! name the file, the line and the field.
+//!
+//! ```toml
+//! [spec]
+//! xi_x_max = 1.3          # rad, 0 < xi_x_max < π/2
+//! zeta = 0.0              # rad, |zeta| < π/2 (fixed)
+//! # zeta_min = -0.3       # both given: zeta is free in [zeta_min, zeta_max]
+//! # zeta_max = 0.3
+//! min_base_ratio = 0.5
+//! min_height_ratio = 1.0
+//! margin_det_q = 0.05
+//! margin_det_m = 0.05
+//! margin_limb = 0.05
+//! separate_l3 = false
+//! field = "torsion"       # or "paper"
+//! budget = 1200           # objective evaluations of each global search
+//! seed = 1
+//! ```
+//!
+//! Every key is optional; absent keys take the paper's case ([`Spec::default`]).
+
+use crate::design_file::DesignFileError;
+use crate::field::FieldKind;
+use crate::optimisation::Spec;
+use serde::Deserialize;
+use std::f64::consts::FRAC_PI_2;
+use std::ops::Range;
+use toml::Spanned;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFile {
+    spec: Option<RawSpec>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSpec {
+    xi_x_max: Option<Spanned<f64>>,
+    zeta: Option<Spanned<f64>>,
+    zeta_min: Option<Spanned<f64>>,
+    zeta_max: Option<Spanned<f64>>,
+    min_base_ratio: Option<Spanned<f64>>,
+    min_height_ratio: Option<Spanned<f64>>,
+    margin_det_q: Option<Spanned<f64>>,
+    margin_det_m: Option<Spanned<f64>>,
+    margin_limb: Option<Spanned<f64>>,
+    separate_l3: Option<bool>,
+    field: Option<Spanned<String>>,
+    budget: Option<Spanned<i64>>,
+    seed: Option<Spanned<i64>>,
+}
+
+fn line_of(text: &str, span: &Range<usize>) -> usize {
+    text[..span.start.min(text.len())].matches('\n').count() + 1
+}
+
+/// Parse and validate spec-file text; `path` is used in messages only.
+pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
+    let err = |span: Option<Range<usize>>, field: &str, message: String| DesignFileError {
+        path: path.to_string(),
+        line: span.map(|s| line_of(text, &s)),
+        field: Some(format!("spec.{field}")).filter(|_| !field.is_empty()),
+        message,
+    };
+    let raw: RawFile = toml::from_str(text).map_err(|e| {
+        let span = e.span();
+        err(span, "", e.message().trim().replace('\n', " "))
+    })?;
+    let r = raw.spec.unwrap_or_default();
+    let mut spec = Spec::default();
+    let number = |v: &Option<Spanned<f64>>,
+                  name: &str,
+                  ok: &dyn Fn(f64) -> bool,
+                  range: &str,
+                  default: f64| {
+        match v {
+            None => Ok(default),
+            Some(s) => {
+                let x = *s.get_ref();
+                if x.is_finite() && ok(x) {
+                    Ok(x)
+                } else {
+                    Err(err(
+                        Some(s.span()),
+                        name,
+                        format!("{name} = {x} is out of range: it must satisfy {range}"),
+                    ))
+                }
+            }
+        }
+    };
+    spec.xi_x_max = number(
+        &r.xi_x_max,
+        "xi_x_max",
+        &|x| x > 0.0 && x < FRAC_PI_2,
+        "0 < xi_x_max < pi/2",
+        spec.xi_x_max,
+    )?;
+    spec.zeta = number(
+        &r.zeta,
+        "zeta",
+        &|x| x.abs() < FRAC_PI_2,
+        "|zeta| < pi/2",
+        spec.zeta,
+    )?;
+    let zmin = number(
+        &r.zeta_min,
+        "zeta_min",
+        &|x| x.abs() < FRAC_PI_2,
+        "|zeta_min| < pi/2",
+        f64::NAN,
+    )?;
+    let zmax = number(
+        &r.zeta_max,
+        "zeta_max",
+        &|x| x.abs() < FRAC_PI_2,
+        "|zeta_max| < pi/2",
+        f64::NAN,
+    )?;
+    match (&r.zeta_min, &r.zeta_max) {
+        (None, None) => {}
+        (Some(_), Some(s)) => {
+            if zmax <= zmin {
+                return Err(err(
+                    Some(s.span()),
+                    "zeta_max",
+                    format!("zeta_max = {zmax} must exceed zeta_min = {zmin}"),
+                ));
+            }
+            spec.zeta_range = Some((zmin, zmax));
+        }
+        (Some(s), None) | (None, Some(s)) => {
+            return Err(err(
+                Some(s.span()),
+                "zeta_min",
+                "give both zeta_min and zeta_max, or neither".into(),
+            ))
+        }
+    }
+    spec.min_base_ratio = number(
+        &r.min_base_ratio,
+        "min_base_ratio",
+        &|x| x > 0.0 && x < 3.0,
+        "0 < min_base_ratio < 3",
+        spec.min_base_ratio,
+    )?;
+    spec.min_height_ratio = number(
+        &r.min_height_ratio,
+        "min_height_ratio",
+        &|x| (0.0..20.0).contains(&x),
+        "0 <= min_height_ratio < 20",
+        spec.min_height_ratio,
+    )?;
+    let margin = |v, name| {
+        number(
+            v,
+            name,
+            &|x| (0.0..1.0).contains(&x),
+            "0 <= margin < 1",
+            0.05,
+        )
+    };
+    spec.margins.det_q = margin(&r.margin_det_q, "margin_det_q")?;
+    spec.margins.det_m = margin(&r.margin_det_m, "margin_det_m")?;
+    spec.margins.limb = margin(&r.margin_limb, "margin_limb")?;
+    spec.separate_l3 = r.separate_l3.unwrap_or(false);
+    if let Some(f) = &r.field {
+        spec.field = match f.get_ref().as_str() {
+            "torsion" => FieldKind::Torsion,
+            "paper" => FieldKind::Paper,
+            other => {
+                return Err(err(
+                    Some(f.span()),
+                    "field",
+                    format!("field = '{other}' must be 'torsion' or 'paper'"),
+                ))
+            }
+        };
+    }
+    if let Some(b) = &r.budget {
+        let v = *b.get_ref();
+        if !(10..=10_000_000).contains(&v) {
+            return Err(err(
+                Some(b.span()),
+                "budget",
+                format!("budget = {v} must be in 10..=10000000"),
+            ));
+        }
+        spec.budget = v as usize;
+    }
+    if let Some(s) = &r.seed {
+        let v = *s.get_ref();
+        if v < 0 {
+            return Err(err(
+                Some(s.span()),
+                "seed",
+                format!("seed = {v} must be >= 0"),
+            ));
+        }
+        spec.seed = v as u64;
+    }
+    Ok(spec)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_and_overrides() {
+        assert_eq!(parse_spec("", "s.toml").unwrap(), Spec::default());
+        let s = parse_spec("[spec]\nxi_x_max = 0.9\nzeta_min = -0.2\nzeta_max = 0.3\nfield = \"paper\"\nseed = 7\n", "s.toml").unwrap();
+        assert_eq!(s.xi_x_max, 0.9);
+        assert_eq!(s.zeta_range, Some((-0.2, 0.3)));
+        assert_eq!(s.field, FieldKind::Paper);
+        assert_eq!(s.seed, 7);
+    }
+
+    #[test]
+    fn errors_name_line_and_field() {
+        let e = parse_spec("[spec]\nzeta = 0.1\nxi_x_max = 2.0\n", "s.toml").unwrap_err();
+        assert_eq!(
+            (e.line, e.field.as_deref()),
+            (Some(3), Some("spec.xi_x_max"))
+        );
+        let e = parse_spec("[spec]\nfield = \"spiral\"\n", "s.toml").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("spec.field")));
+        let e = parse_spec("[spec]\nmargin_det_q = -1\n", "s.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("spec.margin_det_q"));
+        let e = parse_spec("[spec]\nzeta_min = 0.1\n", "s.toml").unwrap_err();
+        assert!(e.message.contains("both"));
+        let e = parse_spec("[spec]\nbogus = 1\n", "s.toml").unwrap_err();
+        assert!(e.to_string().starts_with("s.toml:2"), "{e}");
+    }
+}

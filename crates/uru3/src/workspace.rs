@@ -1,0 +1,659 @@
+//! The prescribed workspace and its evaluation (SPEC §5, design-flow steps 3–5).
+//!
+//! The workspace is `0 ≤ xi_x ≤ xi_x_max`, `0 ≤ xi_z < 2π`, with the redundant angle given by a
+//! [`Field`]. A design works in one **working mode**: its elbows, and the signs that `det Q` and
+//! `det M` keep over the whole workspace. Margins are the smallest admissible `|det Q|`, `|det M|`
+//! and limb measure `|w1 × w5|`.
+
+use crate::error_model::{
+    error_index, limb_k_closed_form, total_index_from_axes, DETERMINANT_SINGULAR_TOLERANCE,
+};
+use crate::field::Field;
+use crate::ik::{
+    inverse_kinematics, limb_axes, middle_joints, Configuration, IkError, LimbConfiguration,
+};
+use crate::mechanism::{Elbow, Mechanism};
+use crate::pose::Pose;
+use crate::singularity::{axes_measures, singularity_measures};
+use nalgebra::Matrix3;
+use std::f64::consts::TAU;
+
+/// Smallest admissible distances to singularity (SPEC §5 design flow, step 4). Dimensionless.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Margins {
+    /// Least `|det Q|`.
+    pub det_q: f64,
+    /// Least `|det M|`.
+    pub det_m: f64,
+    /// Least `|w1 × w5|` of every limb.
+    pub limb: f64,
+}
+
+impl Default for Margins {
+    /// 0.05 each (issue 3).
+    fn default() -> Self {
+        Self {
+            det_q: 0.05,
+            det_m: 0.05,
+            limb: 0.05,
+        }
+    }
+}
+
+/// Signs kept by `det Q` and `det M` over the workspace (the elbows live in the mechanism).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub struct Signs {
+    /// Sign of `det Q`: +1 or −1.
+    pub det_q: i8,
+    /// Sign of `det M`: +1 or −1.
+    pub det_m: i8,
+}
+
+impl Signs {
+    /// The four sign pairs.
+    pub const ALL: [Signs; 4] = [
+        Signs { det_q: 1, det_m: 1 },
+        Signs {
+            det_q: 1,
+            det_m: -1,
+        },
+        Signs {
+            det_q: -1,
+            det_m: 1,
+        },
+        Signs {
+            det_q: -1,
+            det_m: -1,
+        },
+    ];
+}
+
+/// The four elbow classes up to the 120° symmetry of the mechanism: all +1, all −1, two +1 and
+/// one −1, one +1 and two −1. (A limb permutation is a rotation of the workspace by 120° in
+/// `xi_z`, which leaves every workspace maximum unchanged.)
+pub const ELBOW_CLASSES: [[Elbow; 3]; 4] = [
+    [Elbow::Plus, Elbow::Plus, Elbow::Plus],
+    [Elbow::Minus, Elbow::Minus, Elbow::Minus],
+    [Elbow::Plus, Elbow::Plus, Elbow::Minus],
+    [Elbow::Plus, Elbow::Minus, Elbow::Minus],
+];
+
+/// What one pose gives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PointValue {
+    /// Everything computed.
+    Ok(PointData),
+    /// Out of reach (limb number 1–3).
+    Unreachable(usize),
+    /// Limb singular (`w1 ∥ w5`) or `Jx` singular.
+    Singular,
+}
+
+/// The numbers at one regular pose.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PointData {
+    /// Normalised index `ΔEmax/(rp Δθ̄)`.
+    pub index: f64,
+    /// Each source's own normalised index.
+    pub per_source: [f64; 4],
+    /// `det Q`.
+    pub det_q: f64,
+    /// `det M`.
+    pub det_m: f64,
+    /// Smallest limb measure `|w1 × w5|`.
+    pub min_limb: f64,
+    /// Smallest elbow measure `|d2 × d3|` (see [`LimbConfiguration::elbow_measure`]).
+    pub min_elbow: f64,
+}
+
+impl PointData {
+    /// Whether the margins hold with the given signs. The limb margin applies to both the
+    /// limb measure and the elbow measure.
+    pub fn admissible(&self, margins: &Margins, signs: Signs) -> bool {
+        admissible(
+            self.det_q,
+            self.det_m,
+            self.min_limb,
+            self.min_elbow,
+            margins,
+            signs,
+        )
+    }
+}
+
+/// The one home of the admissibility test: signed determinants at least their margins, limb
+/// and elbow measures at least the limb margin.
+fn admissible(
+    det_q: f64,
+    det_m: f64,
+    min_limb: f64,
+    min_elbow: f64,
+    margins: &Margins,
+    signs: Signs,
+) -> bool {
+    det_q * signs.det_q as f64 >= margins.det_q
+        && det_m * signs.det_m as f64 >= margins.det_m
+        && min_limb >= margins.limb
+        && min_elbow >= margins.limb
+}
+
+fn min_elbow(cfg: &Configuration) -> f64 {
+    cfg.limbs
+        .iter()
+        .map(|l| l.elbow_measure())
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Evaluate the index and the singularity measures at rotation `r`.
+pub fn evaluate_rotation(mech: &Mechanism, r: &Matrix3<f64>) -> PointValue {
+    let cfg = match inverse_kinematics(mech, r) {
+        Ok(c) => c,
+        Err(IkError::Unreachable { limb_number, .. }) => {
+            return PointValue::Unreachable(limb_number)
+        }
+        Err(_) => return PointValue::Singular,
+    };
+    let s = singularity_measures(&cfg);
+    match error_index(mech, &cfg) {
+        Ok(idx) => PointValue::Ok(PointData {
+            index: idx.total,
+            per_source: idx.per_source,
+            det_q: s.det_q,
+            det_m: s.det_m,
+            min_limb: s.min_limb_measure(),
+            min_elbow: min_elbow(&cfg),
+        }),
+        Err(_) => PointValue::Singular,
+    }
+}
+
+/// The numbers at one rotation for every elbow class of [`ELBOW_CLASSES`] at once: the
+/// elbow-independent axes, determinants and limb measures are computed once, the middle joints
+/// and the index once per class. The mechanism's own elbows are ignored.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassValues {
+    /// `det Q`.
+    pub det_q: f64,
+    /// `det M`.
+    pub det_m: f64,
+    /// Smallest limb measure.
+    pub min_limb: f64,
+    /// Smallest elbow measure (the same for every elbow class: mirrored J3).
+    pub min_elbow: f64,
+    /// Normalised index per elbow class.
+    pub index: [f64; 4],
+}
+
+impl ClassValues {
+    /// Whether the margins hold with the given signs (limb margin on both limb and elbow
+    /// measures, as [`PointData::admissible`]).
+    pub fn admissible(&self, margins: &Margins, signs: Signs) -> bool {
+        admissible(
+            self.det_q,
+            self.det_m,
+            self.min_limb,
+            self.min_elbow,
+            margins,
+            signs,
+        )
+    }
+}
+
+/// [`ClassValues`] at rotation `r`; `None` where a limb is singular or out of reach, or `Jx` is
+/// singular (the same outcomes as [`evaluate_rotation`] for every elbow class), and, when
+/// `margins` is given, also where they fail whatever the signs (the index is then not computed).
+pub fn evaluate_rotation_classes(
+    mech: &Mechanism,
+    r: &Matrix3<f64>,
+    margins: Option<&Margins>,
+) -> Option<ClassValues> {
+    let axes = [
+        limb_axes(mech, r, 0).ok()?,
+        limb_axes(mech, r, 1).ok()?,
+        limb_axes(mech, r, 2).ok()?,
+    ];
+    let measures = axes_measures(&axes);
+    if let Some(m) = margins {
+        let s = &measures;
+        if s.det_q.abs() < m.det_q || s.det_m.abs() < m.det_m || s.min_limb_measure() < m.limb {
+            return None;
+        }
+    }
+    if measures.det_q.abs() < DETERMINANT_SINGULAR_TOLERANCE
+        || measures.det_m.abs() < DETERMINANT_SINGULAR_TOLERANCE
+    {
+        return None;
+    }
+    let joints = [
+        middle_joints(mech, &axes[0], 0).ok()?,
+        middle_joints(mech, &axes[1], 1).ok()?,
+        middle_joints(mech, &axes[2], 2).ok()?,
+    ];
+    // |d2 × d3| is the same for both elbows (mirror images); take e = +1.
+    let elbow = (0..3)
+        .map(|i| {
+            let l = LimbConfiguration::from_axes(&axes[i], joints[i][0]);
+            l.elbow_measure()
+        })
+        .fold(f64::INFINITY, f64::min);
+    if margins.is_some_and(|m| elbow < m.limb) {
+        return None;
+    }
+    // K_i for both elbows of every limb, then the four classes.
+    let k_sum = |i: usize, e: usize| {
+        let k = limb_k_closed_form(mech, &axes[i].w2, &axes[i].u1, &joints[i][e], &axes[i].u2);
+        k[0].abs() + k[1].abs() + k[2].abs() + k[3].abs()
+    };
+    let ks = [0, 1, 2].map(|i| [k_sum(i, 0), k_sum(i, 1)]);
+    let w2 = axes.map(|a| a.w2);
+    let mut index = [0.0; 4];
+    for (c, elbows) in ELBOW_CLASSES.iter().enumerate() {
+        let e = elbows.map(|x| usize::from(x == Elbow::Minus));
+        index[c] = total_index_from_axes(mech, &w2, [ks[0][e[0]], ks[1][e[1]], ks[2][e[2]]])?;
+    }
+    Some(ClassValues {
+        det_q: measures.det_q,
+        det_m: measures.det_m,
+        min_limb: measures.min_limb_measure(),
+        min_elbow: elbow,
+        index,
+    })
+}
+
+/// Evaluate at a Z-X-Z pose.
+pub fn evaluate_pose(mech: &Mechanism, pose: &Pose) -> PointValue {
+    evaluate_rotation(mech, &pose.rotation())
+}
+
+/// Grid resolution over the workspace.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Resolution {
+    /// Samples in `xi_x`, both ends included (≥ 2).
+    pub n_x: usize,
+    /// Samples in `xi_z` over `[0, 2π)` (≥ 3).
+    pub n_z: usize,
+}
+
+impl Resolution {
+    /// The `xi_x` of sample `i`.
+    pub fn xi_x(&self, xi_x_max: f64, i: usize) -> f64 {
+        xi_x_max * i as f64 / (self.n_x - 1).max(1) as f64
+    }
+    /// The `xi_z` of sample `j`.
+    pub fn xi_z(&self, j: usize) -> f64 {
+        TAU * j as f64 / self.n_z as f64
+    }
+}
+
+/// One workspace sample under a field.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Sample {
+    /// Inclination, rad.
+    pub xi_x: f64,
+    /// Direction of tilt, rad.
+    pub xi_z: f64,
+    /// Redundant angle from the field, rad.
+    pub phi: f64,
+    /// What the pose gives.
+    #[serde(skip)]
+    pub value: PointValue,
+}
+
+/// Where and how large the worst index is, after refinement.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Extremum {
+    /// The value.
+    pub value: f64,
+    /// At `xi_x`, rad.
+    pub xi_x: f64,
+    /// At `xi_z`, rad.
+    pub xi_z: f64,
+}
+
+/// The result of evaluating a design and field over the workspace.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct WorkspaceEvaluation {
+    /// The grid the samples are on.
+    pub resolution: Resolution,
+    /// Inclination limit, rad.
+    pub xi_x_max: f64,
+    /// Max(ΔEmax)/(rp Δθ̄) after refinement; `None` if some pose is unreachable or singular.
+    pub max_error_index: Option<Extremum>,
+    /// The largest value on the grid alone.
+    pub grid_max_error_index: Option<f64>,
+    /// Relative change of the maximum between the last two refinement levels.
+    pub refinement_change: Option<f64>,
+    /// Refinement levels used (grid doublings after the first).
+    pub refinement_levels: usize,
+    /// Least `|det Q|` over the regular samples, refined.
+    pub min_abs_det_q: Option<Extremum>,
+    /// Least `|det M|` over the regular samples, refined.
+    pub min_abs_det_m: Option<Extremum>,
+    /// Least limb measure over the regular samples.
+    pub min_limb_measure: Option<f64>,
+    /// Least elbow measure over the regular samples.
+    pub min_elbow_measure: Option<f64>,
+    /// Samples out of reach.
+    pub unreachable: usize,
+    /// Singular samples.
+    pub singular: usize,
+    /// Whether `det Q` takes both signs over the samples.
+    pub det_q_changes_sign: bool,
+    /// Whether `det M` takes both signs over the samples.
+    pub det_m_changes_sign: bool,
+    /// Whether the margins hold everywhere with one sign of each determinant.
+    pub margins_met: bool,
+    /// The grid samples, row-major in (`xi_x`, `xi_z`), for plots.
+    #[serde(skip)]
+    pub samples: Vec<Sample>,
+}
+
+fn sample_grid(mech: &Mechanism, field: &Field, xi_x_max: f64, res: Resolution) -> Vec<Sample> {
+    let mut out = Vec::with_capacity(res.n_x * res.n_z);
+    for i in 0..res.n_x {
+        let x = res.xi_x(xi_x_max, i);
+        for j in 0..res.n_z {
+            let z = res.xi_z(j);
+            let pose = field.pose(x, z);
+            out.push(Sample {
+                xi_x: x,
+                xi_z: z,
+                phi: pose.phi,
+                value: evaluate_pose(mech, &pose),
+            });
+        }
+    }
+    out
+}
+
+/// Local refinement: a shrinking compass (pattern) search in `(xi_x, xi_z)`
+/// for the largest `f`, `xi_x` kept in `[0, xi_x_max]`. `f` returns `None` where undefined.
+/// Converges to a local optimum to about 1e-7 rad in position; used only to polish grid optima.
+/// Hand-written because it is twenty lines and must respect the workspace's periodic `xi_z` and
+/// bounded `xi_x`, which the general-purpose Nelder–Mead of the optimiser crates does not.
+fn compass_max(
+    f: &dyn Fn(f64, f64) -> Option<f64>,
+    start: (f64, f64, f64),
+    step: (f64, f64),
+    xi_x_max: f64,
+) -> (f64, f64, f64) {
+    let (mut x, mut z, mut best) = start;
+    let (mut hx, mut hz) = step;
+    while hx > 1e-7 || hz > 1e-7 {
+        let mut moved = false;
+        for (dx, dz) in [
+            (hx, 0.0),
+            (-hx, 0.0),
+            (0.0, hz),
+            (0.0, -hz),
+            (hx, hz),
+            (-hx, -hz),
+            (hx, -hz),
+            (-hx, hz),
+        ] {
+            let nx = (x + dx).clamp(0.0, xi_x_max);
+            let nz = (z + dz).rem_euclid(TAU);
+            if let Some(v) = f(nx, nz) {
+                if v > best {
+                    best = v;
+                    x = nx;
+                    z = nz;
+                    moved = true;
+                    break;
+                }
+            }
+        }
+        if !moved {
+            hx *= 0.5;
+            hz *= 0.5;
+        }
+    }
+    (x, z, best)
+}
+
+/// Refine the best `count` grid values of `key` (larger is worse) by local search.
+fn refine_top(
+    samples: &[Sample],
+    key: &dyn Fn(&PointData) -> f64,
+    f: &dyn Fn(f64, f64) -> Option<f64>,
+    res: Resolution,
+    xi_x_max: f64,
+    count: usize,
+) -> Option<Extremum> {
+    let mut cand: Vec<(f64, f64, f64)> = samples
+        .iter()
+        .filter_map(|s| match s.value {
+            PointValue::Ok(d) => Some((s.xi_x, s.xi_z, key(&d))),
+            _ => None,
+        })
+        .collect();
+    if cand.is_empty() {
+        return None;
+    }
+    cand.sort_by(|a, b| b.2.total_cmp(&a.2));
+    let step = (
+        xi_x_max / (res.n_x - 1).max(1) as f64 * 0.5,
+        TAU / res.n_z as f64 * 0.5,
+    );
+    cand.iter()
+        .take(count)
+        .map(|&c| compass_max(f, c, step, xi_x_max))
+        .map(|(x, z, v)| Extremum {
+            value: v,
+            xi_x: x,
+            xi_z: z,
+        })
+        .max_by(|a, b| a.value.total_cmp(&b.value))
+}
+
+/// Evaluate a design and field over the workspace: Max(ΔEmax) and where, the least
+/// determinants and limb measure, reachability and sign changes (issue 3).
+///
+/// The maximum is not a grid artefact: the worst grid cells are refined by local search, then
+/// the grid is doubled and refined again until the refined maximum changes by less than
+/// `stable_to` (relative; 0.005 is the issue's 0.5 %) or `max_levels` doublings are done. The
+/// samples returned are those of the first grid.
+pub fn evaluate_workspace(
+    mech: &Mechanism,
+    field: &Field,
+    xi_x_max: f64,
+    res: Resolution,
+    margins: &Margins,
+    stable_to: f64,
+    max_levels: usize,
+) -> WorkspaceEvaluation {
+    let samples = sample_grid(mech, field, xi_x_max, res);
+    let mut unreachable = 0;
+    let mut singular = 0;
+    let mut grid_max: Option<f64> = None;
+    let (mut q_pos, mut q_neg, mut m_pos, mut m_neg) = (false, false, false, false);
+    let mut min_limb: Option<f64> = None;
+    let mut min_elb: Option<f64> = None;
+    for s in &samples {
+        match s.value {
+            PointValue::Ok(d) => {
+                grid_max = Some(grid_max.map_or(d.index, |g: f64| g.max(d.index)));
+                q_pos |= d.det_q > 0.0;
+                q_neg |= d.det_q < 0.0;
+                m_pos |= d.det_m > 0.0;
+                m_neg |= d.det_m < 0.0;
+                min_limb = Some(min_limb.map_or(d.min_limb, |g: f64| g.min(d.min_limb)));
+                min_elb = Some(min_elb.map_or(d.min_elbow, |g: f64| g.min(d.min_elbow)));
+            }
+            PointValue::Unreachable(_) => unreachable += 1,
+            PointValue::Singular => singular += 1,
+        }
+    }
+    let all_ok = unreachable == 0 && singular == 0;
+    let at = |x: f64, z: f64| match evaluate_pose(mech, &field.pose(x, z)) {
+        PointValue::Ok(d) => Some(d),
+        _ => None,
+    };
+    let index_at = |x: f64, z: f64| at(x, z).map(|d| d.index);
+    let neg_abs_q = |x: f64, z: f64| at(x, z).map(|d| -d.det_q.abs());
+    let neg_abs_m = |x: f64, z: f64| at(x, z).map(|d| -d.det_m.abs());
+
+    let mut max_error_index = None;
+    let mut refinement_change = None;
+    let mut levels = 0;
+    if all_ok {
+        let mut current = refine_top(&samples, &|d| d.index, &index_at, res, xi_x_max, 6);
+        let mut r = res;
+        while levels < max_levels {
+            r = Resolution {
+                n_x: 2 * r.n_x - 1,
+                n_z: 2 * r.n_z,
+            };
+            let finer = sample_grid(mech, field, xi_x_max, r);
+            let next = refine_top(&finer, &|d| d.index, &index_at, r, xi_x_max, 6);
+            levels += 1;
+            let (Some(a), Some(b)) = (current, next) else {
+                break;
+            };
+            let change = (b.value - a.value).abs() / b.value.abs().max(1e-300);
+            refinement_change = Some(change);
+            current = Some(if b.value >= a.value { b } else { a });
+            if finer.iter().any(|s| !matches!(s.value, PointValue::Ok(_))) {
+                break;
+            }
+            if change < stable_to {
+                break;
+            }
+        }
+        max_error_index = current;
+    }
+    let flip = |e: Option<Extremum>| {
+        e.map(|e| Extremum {
+            value: -e.value,
+            ..e
+        })
+    };
+    let min_abs_det_q = flip(refine_top(
+        &samples,
+        &|d| -d.det_q.abs(),
+        &neg_abs_q,
+        res,
+        xi_x_max,
+        4,
+    ));
+    let min_abs_det_m = flip(refine_top(
+        &samples,
+        &|d| -d.det_m.abs(),
+        &neg_abs_m,
+        res,
+        xi_x_max,
+        4,
+    ));
+    let det_q_changes_sign = q_pos && q_neg;
+    let det_m_changes_sign = m_pos && m_neg;
+    let margins_met = all_ok
+        && !det_q_changes_sign
+        && !det_m_changes_sign
+        && min_abs_det_q.is_some_and(|e| e.value >= margins.det_q)
+        && min_abs_det_m.is_some_and(|e| e.value >= margins.det_m)
+        && min_limb.is_some_and(|v| v >= margins.limb)
+        && min_elb.is_some_and(|v| v >= margins.limb);
+    WorkspaceEvaluation {
+        resolution: res,
+        xi_x_max,
+        max_error_index,
+        grid_max_error_index: grid_max,
+        refinement_change,
+        refinement_levels: levels,
+        min_abs_det_q,
+        min_abs_det_m,
+        min_limb_measure: min_limb,
+        min_elbow_measure: min_elb,
+        unreachable,
+        singular,
+        det_q_changes_sign,
+        det_m_changes_sign,
+        margins_met,
+        samples,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::Field;
+    use crate::test_support::reference_mechanism;
+
+    #[test]
+    fn refined_max_matches_a_fine_brute_force() {
+        // A constant-torsion field on the reference design: the refined maximum must equal the
+        // maximum of a 4× finer grid to within its resolution, and never fall below the coarse
+        // grid's.
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let field = Field::constant_torsion(1.0, 2, Field::uniform_knots(0.6, 3)).unwrap();
+        let res = Resolution { n_x: 7, n_z: 24 };
+        let ev = evaluate_workspace(&m, &field, 0.6, res, &Margins::default(), 0.005, 3);
+        let refined = ev.max_error_index.unwrap();
+        assert!(refined.value >= ev.grid_max_error_index.unwrap());
+        let fine = Resolution { n_x: 121, n_z: 720 };
+        let brute = (0..fine.n_x)
+            .flat_map(|i| (0..fine.n_z).map(move |j| (i, j)))
+            .filter_map(|(i, j)| {
+                match evaluate_pose(&m, &field.pose(fine.xi_x(0.6, i), fine.xi_z(j))) {
+                    PointValue::Ok(d) => Some(d.index),
+                    _ => None,
+                }
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            refined.value >= brute - 1e-9,
+            "refined {} < brute {}",
+            refined.value,
+            brute
+        );
+        assert!(
+            (refined.value - brute) / brute < 1e-3,
+            "refined {} vs brute {}",
+            refined.value,
+            brute
+        );
+        assert!(ev.refinement_change.unwrap() < 0.005);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(crate::test_support::proptest_config(256))]
+        /// The all-classes kernel equals the scalar path for each elbow class.
+        #[test]
+        fn class_kernel_equals_scalar_path((m, pose) in crate::test_support::arb_case()) {
+            let r = pose.rotation();
+            let k = evaluate_rotation_classes(&m, &r, None);
+            for (c, elbows) in ELBOW_CLASSES.iter().enumerate() {
+                let scalar = evaluate_rotation(&m.with_elbows(*elbows), &r);
+                match (k, scalar) {
+                    (Some(kv), PointValue::Ok(d)) => {
+                        proptest::prop_assert!((kv.index[c] - d.index).abs() <= 1e-11 * d.index);
+                        proptest::prop_assert_eq!(kv.det_q, d.det_q);
+                        proptest::prop_assert!((kv.min_elbow - d.min_elbow).abs() < 1e-12);
+                    }
+                    (None, PointValue::Ok(_)) => proptest::prop_assert!(false, "kernel failed where the scalar path did not"),
+                    (Some(_), _) => proptest::prop_assert!(false, "kernel succeeded where the scalar path failed"),
+                    (None, _) => {}
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn home_crossing_field_is_singular() {
+        // Torsion 0 at the vertical is the constraint singularity: the evaluation says so.
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let field = Field::constant_torsion(0.0, 1, Field::uniform_knots(0.5, 2)).unwrap();
+        let ev = evaluate_workspace(
+            &m,
+            &field,
+            0.5,
+            Resolution { n_x: 5, n_z: 12 },
+            &Margins::default(),
+            0.005,
+            1,
+        );
+        assert!(ev.singular > 0);
+        assert!(ev.max_error_index.is_none());
+        assert!(!ev.margins_met);
+    }
+}
