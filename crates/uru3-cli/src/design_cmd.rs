@@ -117,6 +117,18 @@ fn settle_spec(args: &DesignArgs) -> Result<Spec> {
     Ok(spec)
 }
 
+/// What the user must know about the delivered field, if anything.
+fn field_note(d: &Designed) -> Option<String> {
+    (d.field.kind() == FieldKind::Paper).then(|| {
+        let e = &d.evaluation;
+        format!(
+            "paper's field form (eq. 12): its torsion xi_z + phi turns once on every ring, so it is discontinuous at the vertical xi_x = 0 and crosses the constraint singularity there; {} singular samples, margins {}",
+            e.singular,
+            if e.margins_met { "met" } else { "NOT met" }
+        )
+    })
+}
+
 fn opt(v: Option<f64>) -> Value {
     match v {
         Some(x) if x.is_finite() => json!(x),
@@ -152,7 +164,9 @@ fn design_json(d: &Designed) -> Value {
         "singular_samples": e.singular,
         "det_q_changes_sign": e.det_q_changes_sign,
         "det_m_changes_sign": e.det_m_changes_sign,
-        "field": { "kind": d.field.kind().as_str(), "order": d.field.order(), "knots": d.field.knots().len() },
+        "field": { "kind": d.field.kind().as_str(), "order": d.field.order(), "knots": d.field.knots().len(),
+            "continuous_at_vertical": d.field.kind() == FieldKind::Torsion, "note": field_note(d) },
+        "max_error_index_over_regular_samples": opt(e.grid_max_error_index),
         "evaluations": d.evaluations,
     })
 }
@@ -262,6 +276,18 @@ fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) {
             100.0 * c,
             e.refinement_levels
         );
+    }
+    if e.singular + e.unreachable > 0 {
+        println!(
+            "    {} of {} samples are singular and {} unreachable; the largest index over the regular samples is {}",
+            e.singular,
+            e.samples.len(),
+            e.unreachable,
+            f(e.grid_max_error_index)
+        );
+    }
+    if let Some(note) = field_note(d) {
+        println!("  {note}");
     }
     println!(
         "  pointwise bound = {}   continuity bound = {}",

@@ -4,8 +4,9 @@
 //! margins and the working mode's signs hold and `+∞` elsewhere, sampled on a torus grid
 //! (`n_z` tilt directions × `n_s` torsions, both periodic).
 //!
-//! - **Pointwise bound**: `max_{xi_z} min_{sigma} c` on every ring, then the maximum over rings.
-//!   No field, continuous or not, can do better.
+//! - **Pointwise bound**: `max_{xi_z} min_{sigma} c` on every ring (the minimum over `sigma`
+//!   refined off the grid by golden section), then the maximum over rings. No field, continuous
+//!   or not, can do better at those samples.
 //! - **Continuity bound**: a field continuous on the whole workspace has constant torsion at the
 //!   vertical, so on every ring its torsion is a closed loop around `xi_z` with zero net turn,
 //!   homology class (1, 0) on the torus. The least level whose sublevel set holds such a loop
@@ -18,7 +19,7 @@
 use crate::mechanism::Elbow;
 use crate::mechanism::Mechanism;
 use crate::pose::TiltTorsion;
-use crate::torus::{min_level_with_cycle, pointwise_level, TorusGrid};
+use crate::torus::{min_level_with_cycle, TorusGrid};
 use crate::workspace::{
     evaluate_rotation, evaluate_rotation_classes, ClassValues, Margins, PointValue, Signs,
     ELBOW_CLASSES,
@@ -68,6 +69,64 @@ pub fn ring_torus(
     })
 }
 
+/// The pointwise bound of one ring with each direction's least admissible index refined off
+/// the torsion grid: golden-section search on the two cells around the grid's best torsion, so
+/// that the bound does not sit above a field that passes between grid torsions. `None` if some
+/// direction has no admissible torsion.
+fn refined_pointwise(
+    mech: &Mechanism,
+    xi_x: f64,
+    t: &TorusGrid,
+    margins: &Margins,
+    signs: Signs,
+) -> Option<f64> {
+    let h = TAU / t.n_s as f64;
+    let cost = |z: f64, sigma: f64| {
+        let tt = TiltTorsion {
+            azimuth: z,
+            tilt: xi_x,
+            torsion: sigma,
+        };
+        match evaluate_rotation(mech, &tt.rotation()) {
+            PointValue::Ok(d) if d.admissible(margins, signs) => d.index,
+            _ => f64::INFINITY,
+        }
+    };
+    let mut worst = f64::NEG_INFINITY;
+    for j in 0..t.n_z {
+        let (s_best, v_best) = (0..t.n_s)
+            .map(|s| (s, t.value(j, s)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        if !v_best.is_finite() {
+            return None;
+        }
+        let z = TAU * j as f64 / t.n_z as f64;
+        let (mut a, mut b) = (s_best as f64 * h - h, s_best as f64 * h + h);
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+        let (mut fc, mut fd) = (cost(z, c), cost(z, d));
+        let mut best = v_best;
+        for _ in 0..40 {
+            best = best.min(fc).min(fd);
+            if fc < fd {
+                b = d;
+                d = c;
+                fd = fc;
+                c = b - g * (b - a);
+                fc = cost(z, c);
+            } else {
+                a = c;
+                c = d;
+                fc = fd;
+                d = a + g * (b - a);
+                fd = cost(z, d);
+            }
+        }
+        worst = worst.max(best.min(fc).min(fd));
+    }
+    Some(worst)
+}
+
 /// Both bounds on one ring.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct RingBound {
@@ -103,7 +162,7 @@ pub fn ring_bound(
     let t = ring_torus(mech, xi_x, res.n_z, res.n_s, margins, signs);
     RingBound {
         xi_x,
-        pointwise: pointwise_level(&t),
+        pointwise: refined_pointwise(mech, xi_x, &t, margins, signs),
         continuity: min_level_with_cycle(&t, (1, 0)),
     }
 }

@@ -22,8 +22,6 @@ pub struct FlowSettings {
     pub workspace: Resolution,
     /// Solver settings of each search (the seed is the spec's).
     pub population: usize,
-    /// Evaluations of the global stage of each search.
-    pub budget: usize,
     /// Evaluations of each compass refinement.
     pub local_budget: usize,
     /// Field fit.
@@ -49,7 +47,6 @@ impl Default for FlowSettings {
             },
             workspace: Resolution { n_x: 14, n_z: 72 },
             population: 24,
-            budget: 1200,
             local_budget: 120,
             fit: FitSettings {
                 order: 6,
@@ -176,12 +173,12 @@ fn search_spec(spec: &Spec) -> Spec {
     }
 }
 
-fn solver(settings: &FlowSettings, seed: u64) -> SolverSettings {
+fn solver(settings: &FlowSettings, spec: &Spec) -> SolverSettings {
     SolverSettings {
         population: settings.population,
-        budget: settings.budget,
-        local_budget: settings.local_budget,
-        seed,
+        budget: spec.budget,
+        local_budget: settings.local_budget.min(spec.budget / 4),
+        seed: spec.seed,
     }
 }
 
@@ -299,7 +296,7 @@ pub fn run(
     };
     st.begin("search by continuity bound");
     let p = DesignProblem::new(search_spec(spec), settings.search, Goal::Bound);
-    let m = minimise(&p, &solver(settings, spec.seed), observer, None);
+    let m = minimise(&p, &solver(settings, spec), observer, None);
     let best = p.evaluate(&m.x);
     if best.objective < INFEASIBLE {
         if let Some(mech) = best.mechanism {
@@ -330,7 +327,7 @@ pub fn run(
     };
     st.begin("search at the largest feasible inclination");
     let p2 = DesignProblem::new(search_spec(&reduced), settings.search, Goal::Bound);
-    let m2 = minimise(&p2, &solver(settings, spec.seed), observer, Some(&m.x));
+    let m2 = minimise(&p2, &solver(settings, spec), observer, Some(&m.x));
     let c2 = p2.evaluate(&m2.x);
     st.begin("field fit and evaluation");
     let design = match (c2.mechanism, c2.objective < INFEASIBLE) {
@@ -346,7 +343,7 @@ pub fn run(
             ..spec.clone()
         };
         let p3 = DesignProblem::new(search_spec(&free), settings.search, Goal::Bound);
-        let m3 = minimise(&p3, &solver(settings, spec.seed), observer, None);
+        let m3 = minimise(&p3, &solver(settings, spec), observer, None);
         let c3 = p3.evaluate(&m3.x);
         Some(ZetaFinding {
             zeta: c3.mechanism.map(|m| m.zeta()).unwrap_or(spec.zeta),

@@ -166,10 +166,11 @@ pub fn initial_torsion_field(
 }
 
 /// The paper's field (eq. 12) fitted the same way, ring by ring in `(xi_z, phi)`: the loops
-/// have zero net turn in `phi`, so the torsion turns once per ring. At the vertical no such
-/// loop is admissible (the torsion sweeps through the constraint singularity `sigma = 0`), so
-/// the innermost knot takes the next ring's coefficients and the evaluation reports the
-/// vertical as singular: the paper's form cannot be continuous and singularity-free there.
+/// have zero net turn in `phi`, so the torsion turns once per ring. Near the vertical no such
+/// loop is admissible (the torsion must sweep through the constraint singularity `sigma = 0`),
+/// so there the least-bad loop is taken, and at the vertical itself the innermost knot takes the
+/// next ring's coefficients; the evaluation then reports the singular and margin-violating
+/// samples: the paper's form cannot be continuous and singularity-free there.
 pub fn fit_paper_field(
     mech: &Mechanism,
     signs: Signs,
@@ -182,12 +183,16 @@ pub fn fit_paper_field(
     let step_cells = (2 * s.n_s).div_ceil(s.n_z).max(1);
     let mut coeffs: Vec<Vec<f64>> = Vec::with_capacity(knots.len());
     for &x in knots.iter().skip(1) {
+        // Inadmissible cells are allowed at a price (the paper's form must cross the
+        // constraint singularity near the vertical); singular or unreachable ones at a higher
+        // one, so a loop always exists and is as good as the form allows.
         let torus = TorusGrid::from_fn(s.n_z, s.n_s, |j, p| {
             let z = TAU * j as f64 / s.n_z as f64;
             let phi = TAU * p as f64 / s.n_s as f64;
             match evaluate_pose(mech, &Pose::new(z, x, phi)) {
                 PointValue::Ok(d) if d.admissible(margins, signs) => d.index,
-                _ => f64::INFINITY,
+                PointValue::Ok(d) => 1e3 + d.index.min(1e3),
+                _ => 1e6,
             }
         });
         let lp = bottleneck_graph_loop(&torus, step_cells).ok_or(FitError::NoLoop { xi_x: x })?;
