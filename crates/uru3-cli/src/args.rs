@@ -20,6 +20,43 @@ pub enum Command {
     /// Find the optimum design for a specification (default: the paper's case, xi_x_max = 1.3,
     /// zeta = 0) and write design.toml, summary.json and report.html.
     Design(DesignArgs),
+    /// Design charts: one optimum design per point of a sweep (presets fig8, fig9; reach;
+    /// merge of shards), resumable and shardable.
+    Chart(ChartArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ChartArgs {
+    /// fig8 (zeta = 0, xi_x_max = 0.1..1.3), fig9 (xi_x_max 0.6 and 1.3, zeta = -0.87..0.87),
+    /// reach (largest inclination with a continuous field against --zeta), merge (join the
+    /// shards given after --out); none: the sweep of --xi-x-max and --zeta.
+    pub what: Option<String>,
+    /// With merge: the shards' chart.csv files or their folders.
+    pub inputs: Vec<PathBuf>,
+    /// Output folder (chart.csv, SVG charts, chart.html); re-running resumes.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Inclinations: a list a,b,c or start:stop:step (rad).
+    #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
+    pub xi_x_max: Option<String>,
+    /// Joint-5 elevations: a list or start:stop:step (rad).
+    #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
+    pub zeta: Option<String>,
+    /// Specification file (TOML [spec]) for everything else.
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
+    /// Run only every N-th point starting at K (0 <= K < N).
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Objective evaluations of each design search.
+    #[arg(long)]
+    pub budget: Option<usize>,
+    /// Random seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 #[derive(Debug, Args)]

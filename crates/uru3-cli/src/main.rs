@@ -3,6 +3,7 @@
 //! statuses: 2 for bad input (one line naming file, line and field), 1 for anything else.
 
 mod args;
+mod chart_cmd;
 mod design_cmd;
 mod eval;
 mod input;
@@ -18,6 +19,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         args::Command::Eval(a) => eval::run(&a).map(|()| 0),
         args::Command::Design(a) => design_cmd::run_design(&a),
+        args::Command::Chart(a) => chart_cmd::run_chart(&a),
     };
     match result {
         Ok(code) => ExitCode::from(code as u8),

@@ -28,6 +28,9 @@ pub struct FlowSettings {
     pub fit: FitSettings,
     /// Search for the best `zeta` at the requested inclination when the spec is not met.
     pub search_zeta: bool,
+    /// When the spec is not met, design for the largest feasible inclination (else only report
+    /// that inclination: design charts do this).
+    pub deliver_when_unmet: bool,
     /// Range of that `zeta` search (rad).
     pub zeta_range: (f64, f64),
 }
@@ -60,6 +63,7 @@ impl Default for FlowSettings {
                 solver: crate::field_fit::PolishSolver::CmaEs,
             },
             search_zeta: true,
+            deliver_when_unmet: true,
             zeta_range: (-0.87, 0.87),
         }
     }
@@ -298,21 +302,36 @@ pub fn run(
     let p = DesignProblem::new(search_spec(spec), settings.search, Goal::Bound);
     let m = minimise(&p, &solver(settings, spec), observer, None);
     let best = p.evaluate(&m.x);
+    let mut fine_largest = None;
     if best.objective < INFEASIBLE {
         if let Some(mech) = best.mechanism {
             st.begin("field fit and evaluation");
-            if let Some(d) = finish(&mech, spec, settings, m.evaluations, observer)?
-                .filter(|d| d.xi_x_max >= spec.xi_x_max)
-            {
-                return Ok(DesignOutcome {
-                    spec_met: true,
-                    largest_feasible_xi_x_max: spec.xi_x_max,
-                    design: Some(d),
-                    best_zeta: None,
-                    stages: st.finish(),
-                });
+            let d = finish(&mech, spec, settings, m.evaluations, observer)?;
+            match d {
+                Some(d) if d.xi_x_max >= spec.xi_x_max => {
+                    return Ok(DesignOutcome {
+                        spec_met: true,
+                        largest_feasible_xi_x_max: spec.xi_x_max,
+                        design: Some(d),
+                        best_zeta: None,
+                        stages: st.finish(),
+                    });
+                }
+                Some(d) => fine_largest = Some(d.xi_x_max),
+                None => {}
             }
         }
+    }
+    if !settings.deliver_when_unmet {
+        let tol = crate::optimisation::REACH_TOLERANCE;
+        let largest = fine_largest.unwrap_or((best.reach / tol + 1e-9).floor() * tol);
+        return Ok(DesignOutcome {
+            spec_met: false,
+            design: None,
+            largest_feasible_xi_x_max: largest,
+            best_zeta: None,
+            stages: st.finish(),
+        });
     }
     // Not met. Every candidate was infeasible, so the search maximised the reach: its best
     // design reaches furthest. Design for that inclination, starting from it.

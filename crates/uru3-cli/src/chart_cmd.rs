@@ -1,0 +1,731 @@
+//! `uru3 chart`: design charts (the paper's Figs. 8 and 9, and a reach chart), one optimum
+//! design per point of a sweep; rows are appended to `chart.csv` as points finish, so an
+//! interrupted run resumes where it stopped; `--shard K/N` and `merge` spread a sweep over
+//! machines.
+
+use crate::args::ChartArgs;
+use crate::input::InputError;
+use crate::output::write_atomically;
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use plotters::prelude::*;
+use std::collections::BTreeMap;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use uru3::design::{run, FlowSettings};
+use uru3::optimisation::{Silent, Spec};
+use uru3::spec_file::parse_spec;
+
+/// Columns of `chart.csv`, in order.
+pub const CHART_HEADER: [&str; 18] = [
+    "xi_x_max",
+    "zeta",
+    "status",
+    "rb_over_rp",
+    "psi",
+    "l2_over_rp",
+    "l3_over_rp",
+    "max_error_index",
+    "lower_bound",
+    "continuity_bound",
+    "min_abs_det_q",
+    "min_abs_det_m",
+    "min_limb_measure",
+    "largest_feasible_xi_x_max",
+    "elbow",
+    "seed",
+    "budget",
+    "seconds",
+];
+
+/// Columns of `reach.csv`, in order.
+pub const REACH_HEADER: [&str; 8] = [
+    "zeta",
+    "largest_feasible_xi_x_max",
+    "max_error_index",
+    "lower_bound",
+    "continuity_bound",
+    "seed",
+    "budget",
+    "seconds",
+];
+
+/// The highest inclination the reach chart looks at (rad).
+const REACH_LIMIT: f64 = 1.5;
+
+/// `0.3,0.9,1.3` or `start:stop:step` (stop included), in radians.
+pub fn parse_list(flag: &str, text: &str) -> Result<Vec<f64>, InputError> {
+    let bad = |why: &str| {
+        InputError(format!(
+            "--{flag}: {why} in '{text}' (give a list a,b,c or start:stop:step)"
+        ))
+    };
+    let num = |s: &str| -> Result<f64, InputError> {
+        match s.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(bad(&format!("'{}' is not a finite number", s.trim()))),
+        }
+    };
+    let parts: Vec<&str> = text.split(':').collect();
+    let v = match parts.len() {
+        1 => text.split(',').map(num).collect::<Result<Vec<_>, _>>()?,
+        3 => {
+            let (a, b, h) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
+            if h <= 0.0 || b < a {
+                return Err(bad("the step must be > 0 and stop >= start"));
+            }
+            let n = ((b - a) / h + 1e-9).floor() as usize;
+            if n > 100_000 {
+                return Err(bad("too many points"));
+            }
+            (0..=n).map(|k| round9(a + h * k as f64)).collect()
+        }
+        _ => return Err(bad("malformed range")),
+    };
+    if v.is_empty() {
+        return Err(bad("empty list"));
+    }
+    Ok(v)
+}
+
+fn round9(x: f64) -> f64 {
+    (x * 1e9).round() / 1e9
+}
+
+/// The key of a point: its two coordinates as printed in the CSV.
+fn key(xi: f64, zeta: f64) -> (String, String) {
+    (format!("{xi:.6}"), format!("{zeta:.6}"))
+}
+
+/// Points of the sweep, in canonical order (by `xi_x_max`, then `zeta`).
+fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
+    let (xs, zs) = match args.what.as_deref() {
+        Some("fig8") => (parse_list("xi-x-max", "0.1:1.3:0.1")?, vec![0.0]),
+        Some("fig9") => (vec![0.6, 1.3], parse_list("zeta", "-0.87:0.87:0.087")?),
+        None | Some("reach") => (
+            match &args.xi_x_max {
+                Some(t) => parse_list("xi-x-max", t)?,
+                None => vec![spec.xi_x_max],
+            },
+            match &args.zeta {
+                Some(t) => parse_list("zeta", t)?,
+                None => vec![spec.zeta],
+            },
+        ),
+        Some(other) => {
+            return Err(InputError(format!("chart: unknown chart '{other}' (fig8, fig9, reach, merge, or none with --xi-x-max/--zeta)")).into())
+        }
+    };
+    for &x in &xs {
+        if !(x > 0.0 && x < std::f64::consts::FRAC_PI_2) {
+            return Err(InputError(format!(
+                "--xi-x-max: {x} is out of range: it must satisfy 0 < xi_x_max < pi/2"
+            ))
+            .into());
+        }
+    }
+    for &z in &zs {
+        if z.abs() >= std::f64::consts::FRAC_PI_2 {
+            return Err(InputError(format!(
+                "--zeta: {z} is out of range: it must satisfy |zeta| < pi/2"
+            ))
+            .into());
+        }
+    }
+    let mut pts: Vec<(f64, f64)> = xs
+        .iter()
+        .flat_map(|&x| zs.iter().map(move |&z| (x, z)))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    pts.dedup_by(|a, b| key(a.0, a.1) == key(b.0, b.1));
+    Ok(pts)
+}
+
+/// `K/N` with `0 ≤ K < N`.
+fn parse_shard(text: &str) -> Result<(usize, usize), InputError> {
+    let bad = || {
+        InputError(format!(
+            "--shard: expected K/N with 0 <= K < N, got '{text}'"
+        ))
+    };
+    let (k, n) = text.split_once('/').ok_or_else(bad)?;
+    let k: usize = k.trim().parse().map_err(|_| bad())?;
+    let n: usize = n.trim().parse().map_err(|_| bad())?;
+    if n == 0 || k >= n {
+        return Err(bad());
+    }
+    Ok((k, n))
+}
+
+fn cell(v: Option<f64>) -> String {
+    match v {
+        Some(x) if x.is_finite() => format!("{x:?}"),
+        _ => String::new(),
+    }
+}
+
+/// One chart point: the optimum design of `uru3 design` for it alone (same flow and seed,
+/// without the `zeta` search), or the largest feasible inclination when it cannot be met.
+fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> Result<Vec<String>> {
+    let s = Spec {
+        xi_x_max: xi,
+        zeta,
+        zeta_range: None,
+        ..spec.clone()
+    };
+    let settings = FlowSettings {
+        search_zeta: false,
+        deliver_when_unmet: false,
+        ..FlowSettings::default()
+    };
+    let t = Instant::now();
+    let outcome = run(&s, &settings, &Silent);
+    let seconds = t.elapsed().as_secs_f64();
+    let (k_x, k_z) = key(xi, zeta);
+    let mut row = vec![k_x, k_z];
+    match outcome {
+        Ok(o) if o.spec_met && o.design.is_some() => {
+            let d = o.design.as_ref().expect("checked above");
+            let m = &d.mechanism;
+            let e = &d.evaluation;
+            row.extend([
+                "ok".to_string(),
+                cell(Some(m.rb() / m.rp())),
+                cell(Some(m.psi())),
+                cell(Some(m.l2() / m.rp())),
+                cell(Some(m.l3() / m.rp())),
+                cell(e.max_error_index.map(|x| x.value)),
+                cell(d.bounds.pointwise),
+                cell(d.bounds.continuity),
+                cell(e.min_abs_det_q.map(|x| x.value)),
+                cell(e.min_abs_det_m.map(|x| x.value)),
+                cell(e.min_limb_measure),
+                cell(Some(xi)),
+                m.elbows()
+                    .map(|x| if x.sign() > 0.0 { "+" } else { "-" })
+                    .concat(),
+            ]);
+        }
+        Ok(o) => {
+            row.push("no continuous singularity-free field".to_string());
+            row.extend(std::iter::repeat_n(String::new(), 9));
+            row.push(cell(Some(o.largest_feasible_xi_x_max)));
+            row.push(String::new());
+        }
+        Err(e) => {
+            row.push(format!("no design: {e}").replace(',', ";"));
+            row.extend(std::iter::repeat_n(String::new(), 9));
+            row.push(cell(Some(0.0)));
+            row.push(String::new());
+        }
+    }
+    row.extend([
+        spec.seed.to_string(),
+        spec.budget.to_string(),
+        format!("{seconds:.3}"),
+    ]);
+    Ok(row)
+}
+
+/// The reach chart's point: how far a continuous field reaches at this `zeta`, and the optimum
+/// design there.
+fn reach_row(spec: &Spec, zeta: f64) -> Result<Vec<String>> {
+    let t = Instant::now();
+    let s = Spec {
+        xi_x_max: REACH_LIMIT,
+        zeta,
+        zeta_range: None,
+        ..spec.clone()
+    };
+    let settings = FlowSettings {
+        search_zeta: false,
+        ..FlowSettings::default()
+    };
+    let o = run(&s, &settings, &Silent);
+    let seconds = t.elapsed().as_secs_f64();
+    let mut row = vec![key(0.0, zeta).1];
+    match o {
+        Ok(o) => {
+            let d = o.design.as_ref();
+            row.extend([
+                cell(Some(o.largest_feasible_xi_x_max)),
+                cell(d.and_then(|d| d.evaluation.max_error_index.map(|x| x.value))),
+                cell(d.and_then(|d| d.bounds.pointwise)),
+                cell(d.and_then(|d| d.bounds.continuity)),
+            ]);
+        }
+        Err(_) => row.extend([cell(Some(0.0)), String::new(), String::new(), String::new()]),
+    }
+    row.extend([
+        spec.seed.to_string(),
+        spec.budget.to_string(),
+        format!("{seconds:.3}"),
+    ]);
+    Ok(row)
+}
+
+/// Read the complete rows of an existing CSV (a torn last line from an interrupted run is
+/// dropped and the file truncated to its last complete line). Keyed by the first `key_cols`.
+fn read_rows(
+    path: &Path,
+    header: &[&str],
+    key_cols: usize,
+) -> Result<BTreeMap<Vec<String>, Vec<String>>> {
+    let mut out = BTreeMap::new();
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(out);
+    };
+    let complete = match text.rfind('\n') {
+        Some(i) => &text[..=i],
+        None => "",
+    };
+    if complete.len() != text.len() {
+        std::fs::write(path, complete).with_context(|| format!("truncating {}", path.display()))?;
+    }
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(complete.as_bytes());
+    let h: Vec<String> = r
+        .headers()
+        .map_err(|e| InputError(format!("{}:1: {e}", path.display())))?
+        .iter()
+        .map(String::from)
+        .collect();
+    if h != header {
+        return Err(InputError(format!(
+            "{}:1: header: not a uru3 chart file (expected {})",
+            path.display(),
+            header.join(",")
+        ))
+        .into());
+    }
+    for rec in r.records() {
+        let rec = rec.map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+        let row: Vec<String> = rec.iter().map(String::from).collect();
+        if row.len() == header.len() {
+            out.insert(row[..key_cols].to_vec(), row);
+        }
+    }
+    Ok(out)
+}
+
+fn csv_line(row: &[String]) -> Result<String> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(vec![]);
+    w.write_record(row)?;
+    Ok(String::from_utf8(w.into_inner()?)?)
+}
+
+fn sort_key(row: &[String]) -> Vec<f64> {
+    row.iter()
+        .take(2)
+        .map(|s| s.parse::<f64>().unwrap_or(f64::NAN))
+        .collect()
+}
+
+/// Write the sorted table atomically.
+fn write_table(
+    path: &Path,
+    header: &[&str],
+    rows: &BTreeMap<Vec<String>, Vec<String>>,
+) -> Result<()> {
+    let mut v: Vec<&Vec<String>> = rows.values().collect();
+    v.sort_by(|a, b| {
+        let (ka, kb) = (sort_key(a), sort_key(b));
+        ka.iter()
+            .zip(&kb)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let mut text = csv_line(&header.iter().map(|s| s.to_string()).collect::<Vec<_>>())?;
+    for r in v {
+        text.push_str(&csv_line(r)?);
+    }
+    write_atomically(path, &text)
+}
+
+fn progress(quiet: bool, n: usize) -> ProgressBar {
+    let target = if quiet || !std::io::stderr().is_terminal() {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    };
+    let bar = ProgressBar::with_draw_target(Some(n as u64), target);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} points, ETA {eta} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+fn settle_spec(args: &ChartArgs) -> Result<Spec> {
+    let mut spec = match &args.spec {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| {
+                InputError(format!("{}: cannot read the spec file: {e}", p.display()))
+            })?;
+            parse_spec(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))?
+        }
+        None => Spec::default(),
+    };
+    if let Some(b) = args.budget {
+        if !(10..=10_000_000).contains(&b) {
+            return Err(InputError(format!("--budget: {b} must be in 10..=10000000")).into());
+        }
+        spec.budget = b;
+    }
+    if let Some(s) = args.seed {
+        spec.seed = s;
+    }
+    Ok(spec)
+}
+
+/// Run `uru3 chart`.
+pub fn run_chart(args: &ChartArgs) -> Result<i32> {
+    std::fs::create_dir_all(&args.out).map_err(|e| {
+        InputError(format!(
+            "{}: cannot create the output folder: {e}",
+            args.out.display()
+        ))
+    })?;
+    if args.what.as_deref() == Some("merge") {
+        return merge(args);
+    }
+    let spec = settle_spec(args)?;
+    let reach = args.what.as_deref() == Some("reach");
+    let mut points = sweep(args, &spec)?;
+    if reach {
+        // The reach chart sweeps zeta only.
+        let first = points[0].0;
+        points.retain(|p| p.0 == first);
+    }
+    if let Some(s) = &args.shard {
+        let (k, n) = parse_shard(s)?;
+        points = points
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| i % n == k)
+            .map(|(_, p)| p)
+            .collect();
+    }
+    let (name, header, key_cols): (&str, &[&str], usize) = if reach {
+        ("reach.csv", &REACH_HEADER, 1)
+    } else {
+        ("chart.csv", &CHART_HEADER, 2)
+    };
+    let path = args.out.join(name);
+    let mut rows = read_rows(&path, header, key_cols)?;
+    let todo: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|&(x, z)| {
+            let (kx, kz) = key(x, z);
+            let k = if reach { vec![kz] } else { vec![kx, kz] };
+            !rows.contains_key(&k)
+        })
+        .collect();
+    if !path.exists() {
+        std::fs::write(
+            &path,
+            csv_line(&header.iter().map(|s| s.to_string()).collect::<Vec<_>>())?,
+        )?;
+    }
+    let computing = todo.len();
+    let bar = progress(args.quiet, points.len());
+    bar.set_position((points.len() - todo.len()) as u64);
+    let t0 = Instant::now();
+    let mut best: Option<f64> = None;
+    for (x, z) in todo {
+        bar.set_message(if reach {
+            format!("zeta = {z}")
+        } else {
+            format!("xi_x_max = {x}, zeta = {z}")
+        });
+        let row = if reach {
+            reach_row(&spec, z)?
+        } else {
+            chart_row(&spec, x, z)?
+        };
+        // Append the finished row at once, so an interruption loses at most the current point.
+        let mut f = std::fs::OpenOptions::new().append(true).open(&path)?;
+        f.write_all(csv_line(&row)?.as_bytes())?;
+        f.sync_data()?;
+        let value: Option<f64> = row[if reach { 2 } else { 7 }].parse().ok();
+        if let Some(v) = value {
+            best = Some(best.map_or(v, |b: f64| b.min(v)));
+        }
+        rows.insert(row[..key_cols].to_vec(), row);
+        bar.inc(1);
+        if let Some(b) = best {
+            bar.set_message(format!("best Max(ΔEmax) so far {b:.3}"));
+        }
+    }
+    bar.finish_and_clear();
+    write_table(&path, header, &rows)?;
+    if reach {
+        write_reach_page(&args.out, &rows)?;
+    } else {
+        write_chart_page(&args.out, &rows)?;
+    }
+    println!(
+        "{} points in {} ({} computed now in {:.1} s); wrote {}",
+        rows.len(),
+        path.display(),
+        computing,
+        t0.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    Ok(0)
+}
+
+/// `uru3 chart merge --out DIR SHARD...`: join shards' CSVs (files or folders holding
+/// chart.csv) into one table and its charts.
+fn merge(args: &ChartArgs) -> Result<i32> {
+    if args.inputs.is_empty() {
+        return Err(
+            InputError("chart merge: give the shards' chart.csv files or folders".into()).into(),
+        );
+    }
+    let mut rows = BTreeMap::new();
+    for p in &args.inputs {
+        let file: PathBuf = if p.is_dir() {
+            p.join("chart.csv")
+        } else {
+            p.clone()
+        };
+        if !file.exists() {
+            return Err(InputError(format!("{}: no such chart file", file.display())).into());
+        }
+        for (k, v) in read_rows(&file, &CHART_HEADER, 2)? {
+            rows.entry(k).or_insert(v);
+        }
+    }
+    write_table(&args.out.join("chart.csv"), &CHART_HEADER, &rows)?;
+    write_chart_page(&args.out, &rows)?;
+    println!(
+        "merged {} points into {}",
+        rows.len(),
+        args.out.join("chart.csv").display()
+    );
+    Ok(0)
+}
+
+/// One series of a chart: a label and `(x, y)` points.
+type Series = (String, Vec<(f64, f64)>);
+
+fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (640, 400)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let pts: Vec<(f64, f64)> = series.iter().flat_map(|s| s.1.iter().copied()).collect();
+        let (mut x0, mut x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+            (a.0.min(p.0), a.1.max(p.0))
+        });
+        let (mut y0, mut y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+            (a.0.min(p.1), a.1.max(p.1))
+        });
+        if !x0.is_finite() {
+            (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+        }
+        if x1 - x0 < 1e-9 {
+            x0 -= 0.5;
+            x1 += 0.5;
+        }
+        let pad = ((y1 - y0) * 0.08).max(1e-3);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, (y0 - pad).min(0.0_f64.max(y0 - pad))..(y1 + pad))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .draw()?;
+        let colours = [RED, BLUE, GREEN, MAGENTA, CYAN, BLACK];
+        for (i, (name, p)) in series.iter().enumerate() {
+            let c = colours[i % colours.len()];
+            chart
+                .draw_series(LineSeries::new(p.iter().copied(), c.stroke_width(2)))?
+                .label(name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2))
+                });
+            chart.draw_series(p.iter().map(|&q| Circle::new(q, 3, c.filled())))?;
+        }
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()?;
+        root.present()?;
+    }
+    Ok(svg.replace(" xmlns=\"http://www.w3.org/2000/svg\"", ""))
+}
+
+fn num(s: &str) -> Option<f64> {
+    s.parse().ok()
+}
+
+fn write_chart_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
+    let mut v: Vec<&Vec<String>> = rows.values().collect();
+    v.sort_by(|a, b| {
+        sort_key(a)
+            .partial_cmp(&sort_key(b))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let xs: std::collections::BTreeSet<String> = v.iter().map(|r| r[0].clone()).collect();
+    let zs: std::collections::BTreeSet<String> = v.iter().map(|r| r[1].clone()).collect();
+    // The swept variable is the one with more values; series are the other's values.
+    let by_zeta = zs.len() > xs.len();
+    let (x_label, series_name) = if by_zeta {
+        ("zeta (rad)", "xi_x_max")
+    } else {
+        ("xi_x_max (rad)", "zeta")
+    };
+    let col = |name: &str| CHART_HEADER.iter().position(|h| *h == name).unwrap_or(0);
+    let series_for = |c: usize| -> Vec<Series> {
+        let mut m: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+        for r in &v {
+            let (sx, sk) = if by_zeta {
+                (&r[1], &r[0])
+            } else {
+                (&r[0], &r[1])
+            };
+            if let (Some(x), Some(y)) = (num(sx), num(&r[c])) {
+                m.entry(format!("{series_name} = {sk}"))
+                    .or_default()
+                    .push((x, y));
+            }
+        }
+        m.into_iter().collect()
+    };
+    let mut figures = String::new();
+    for (file, title, c) in [
+        (
+            "max_error_index.svg",
+            "Max(ΔEmax)/(rp·Δθ̄) of the optimum",
+            col("max_error_index"),
+        ),
+        (
+            "continuity_bound.svg",
+            "continuity bound",
+            col("continuity_bound"),
+        ),
+        ("rb_over_rp.svg", "optimum rb/rp", col("rb_over_rp")),
+        ("psi.svg", "optimum psi (rad)", col("psi")),
+        (
+            "l2_over_rp.svg",
+            "optimum l2/rp (= l3/rp)",
+            col("l2_over_rp"),
+        ),
+        (
+            "largest_feasible.svg",
+            "largest inclination with a continuous field",
+            col("largest_feasible_xi_x_max"),
+        ),
+    ] {
+        let svg = line_chart(title, x_label, title, &series_for(c))?;
+        write_atomically(&out.join(file), &svg)?;
+        figures.push_str(&format!(
+            "<figure>{svg}<figcaption>{title}</figcaption></figure>\n"
+        ));
+    }
+    let mut table = String::from("<table><tr>");
+    for h in CHART_HEADER {
+        table.push_str(&format!("<th>{h}</th>"));
+    }
+    table.push_str("</tr>\n");
+    for r in &v {
+        table.push_str("<tr>");
+        for c in r.iter() {
+            table.push_str(&format!("<td>{}</td>", html_escape(c)));
+        }
+        table.push_str("</tr>\n");
+    }
+    table.push_str("</table>");
+    let html = format!(
+        "<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 design chart</title><style>body{{font-family:sans-serif;margin:2em}}figure{{display:inline-block;margin:0.5em}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:right}}</style></head><body>\
+<h1>uru3 design chart</h1><p>One optimum design per point (the same flow and seed as <code>uru3 design</code> for that point alone). \
+A point whose status is not <code>ok</code> admits no continuous singularity-free redundant-angle field at the given margins; its \
+<code>largest_feasible_xi_x_max</code> says how far one reaches. Normalised index ΔEmax/(rp·Δθ̄).</p>{figures}<h2>Table</h2>{table}</body></html>\n"
+    );
+    write_atomically(&out.join("chart.html"), &html)
+}
+
+fn write_reach_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
+    let mut v: Vec<&Vec<String>> = rows.values().collect();
+    v.sort_by(|a, b| {
+        num(&a[0])
+            .unwrap_or(0.0)
+            .total_cmp(&num(&b[0]).unwrap_or(0.0))
+    });
+    let pick = |c: usize| -> Vec<(f64, f64)> {
+        v.iter()
+            .filter_map(|r| Some((num(&r[0])?, num(&r[c])?)))
+            .collect()
+    };
+    let reach = line_chart(
+        "largest inclination with a continuous singularity-free field",
+        "zeta (rad)",
+        "xi_x_max (rad)",
+        &[("reach".into(), pick(1))],
+    )?;
+    let err = line_chart(
+        "Max(ΔEmax)/(rp·Δθ̄) of the optimum at that inclination",
+        "zeta (rad)",
+        "index",
+        &[
+            ("field".into(), pick(2)),
+            ("continuity bound".into(), pick(4)),
+        ],
+    )?;
+    write_atomically(&out.join("reach.svg"), &reach)?;
+    write_atomically(&out.join("reach_error.svg"), &err)?;
+    let mut table = String::from("<table><tr>");
+    for h in REACH_HEADER {
+        table.push_str(&format!("<th>{h}</th>"));
+    }
+    table.push_str("</tr>");
+    for r in &v {
+        table.push_str("<tr>");
+        for c in r.iter() {
+            table.push_str(&format!("<td>{}</td>", html_escape(c)));
+        }
+        table.push_str("</tr>");
+    }
+    table.push_str("</table>");
+    let html = format!("<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 reach chart</title></head><body><h1>Reach of a continuous field against zeta</h1>{reach}{err}{table}</body></html>\n");
+    write_atomically(&out.join("reach.html"), &html)
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lists_and_ranges() {
+        assert_eq!(parse_list("x", "0.3,0.9,1.3").unwrap(), vec![0.3, 0.9, 1.3]);
+        let r = parse_list("x", "0.1:1.3:0.1").unwrap();
+        assert_eq!(r.len(), 13);
+        assert_eq!(r[12], 1.3);
+        assert_eq!(parse_list("z", "-0.87:0.87:0.087").unwrap().len(), 21);
+        assert!(parse_list("x", "0.1:0.0:0.1").is_err());
+        assert!(parse_list("x", "a,b").is_err());
+        assert_eq!(parse_shard("1/4").unwrap(), (1, 4));
+        assert!(parse_shard("4/4").is_err());
+    }
+}

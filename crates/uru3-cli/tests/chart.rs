@@ -1,0 +1,151 @@
+//! `uru3 chart`: an interrupted sweep resumes to the same table and charts as an uninterrupted
+//! one; shards merge to the same table.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const SWEEP: [&str; 6] = ["--xi-x-max", "0.2:0.4:0.1", "--zeta", "0", "--budget", "48"];
+
+fn uru3(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_uru3"))
+        .args(args)
+        .output()
+        .expect("run uru3")
+}
+
+fn chart(out: &Path, extra: &[&str]) -> Output {
+    let mut a = vec!["chart", "--quiet", "--out", out.to_str().unwrap()];
+    a.extend_from_slice(&SWEEP);
+    a.extend_from_slice(extra);
+    uru3(&a)
+}
+
+/// The table without its timing column (the only column that differs between runs).
+fn table(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("chart.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            l.rsplit_once(',')
+                .map(|(a, _)| a.to_string())
+                .unwrap_or_default()
+        })
+        .collect()
+}
+
+#[test]
+fn interrupted_sweep_resumes_to_the_same_files_and_shards_merge() {
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("full");
+    let o = chart(&full, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let reference = table(&full);
+    assert_eq!(reference.len(), 4, "{reference:?}");
+    assert!(
+        reference[1..].iter().all(|r| r.contains(",ok,")),
+        "{reference:?}"
+    );
+
+    // Interrupt after the first point is written, then tear the file as a crash mid-write would.
+    let part = dir.path().join("part");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_uru3"))
+        .args(["chart", "--quiet", "--out", part.to_str().unwrap()])
+        .args(SWEEP)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    loop {
+        let lines = std::fs::read_to_string(part.join("chart.csv"))
+            .map(|s| s.lines().count())
+            .unwrap_or(0);
+        if lines >= 2 || t.elapsed() > Duration::from_secs(120) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = std::fs::read_to_string(part.join("chart.csv")).unwrap();
+    assert!(
+        before.lines().count() < 4,
+        "the run finished before it could be interrupted"
+    );
+    std::fs::write(part.join("chart.csv"), before + "0.400000,0.0000").unwrap();
+    let o = chart(&part, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(table(&part), reference);
+    for svg in [
+        "max_error_index.svg",
+        "rb_over_rp.svg",
+        "psi.svg",
+        "l2_over_rp.svg",
+    ] {
+        assert_eq!(
+            std::fs::read_to_string(part.join(svg)).unwrap(),
+            std::fs::read_to_string(full.join(svg)).unwrap(),
+            "{svg} differs after resume"
+        );
+    }
+
+    // Two shards and a merge give the same table.
+    let (s0, s1, merged) = (
+        dir.path().join("s0"),
+        dir.path().join("s1"),
+        dir.path().join("merged"),
+    );
+    assert!(chart(&s0, &["--shard", "0/2"]).status.success());
+    assert!(chart(&s1, &["--shard", "1/2"]).status.success());
+    assert_eq!(table(&s0).len() + table(&s1).len(), 2 + 3);
+    let o = uru3(&[
+        "chart",
+        "merge",
+        "--out",
+        merged.to_str().unwrap(),
+        s0.to_str().unwrap(),
+        s1.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(table(&merged), reference);
+    assert!(std::fs::read_to_string(merged.join("chart.html"))
+        .unwrap()
+        .contains("<svg"));
+}
+
+#[test]
+fn bad_chart_input_is_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = uru3(&[
+        "chart",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--xi-x-max",
+        "0.2:0.1:0.1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = uru3(&[
+        "chart",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--xi-x-max",
+        "0.2",
+        "--shard",
+        "2/2",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = uru3(&["chart", "fig10", "--out", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let not_chart = dir.path().join("x.csv");
+    std::fs::write(&not_chart, "a,b\n1,2\n").unwrap();
+    let o = uru3(&[
+        "chart",
+        "merge",
+        "--out",
+        dir.path().join("m").to_str().unwrap(),
+        not_chart.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("x.csv:1: header"));
+}
