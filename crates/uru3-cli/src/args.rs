@@ -23,6 +23,27 @@ pub enum Command {
     /// Design charts: one optimum design per point of a sweep (presets fig8, fig9; reach;
     /// merge of shards), resumable and shardable.
     Chart(ChartArgs),
+    /// Time the batch evaluation kernel on a pose file; prints one JSON object.
+    Bench(BenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Design file.
+    #[arg(long, value_name = "FILE")]
+    pub design: PathBuf,
+    /// Poses (CSV with the header xi_z,xi_x,phi), read before timing.
+    #[arg(long, value_name = "POSES.csv")]
+    pub poses: PathBuf,
+    /// Evaluate the whole file this many times.
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
+    /// Threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Also compute the four per-source shares.
+    #[arg(long)]
+    pub per_source: bool,
 }
 
 #[derive(Debug, Args)]

@@ -185,12 +185,17 @@ fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> Result<Vec<String>> {
     let (k_x, k_z) = key(xi, zeta);
     let mut row = vec![k_x, k_z];
     match outcome {
-        Ok(o) if o.spec_met && o.design.is_some() => {
+        Ok(o) if o.design.is_some() => {
             let d = o.design.as_ref().expect("checked above");
             let m = &d.mechanism;
             let e = &d.evaluation;
+            let status = if o.spec_met {
+                "ok"
+            } else {
+                "field misses a margin"
+            };
             row.extend([
-                "ok".to_string(),
+                status.to_string(),
                 cell(Some(m.rb() / m.rp())),
                 cell(Some(m.psi())),
                 cell(Some(m.l2() / m.rp())),
@@ -654,8 +659,9 @@ fn write_chart_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Re
     let html = format!(
         "<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 design chart</title><style>body{{font-family:sans-serif;margin:2em}}figure{{display:inline-block;margin:0.5em}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:right}}</style></head><body>\
 <h1>uru3 design chart</h1><p>One optimum design per point (the same flow and seed as <code>uru3 design</code> for that point alone). \
-A point whose status is not <code>ok</code> admits no continuous singularity-free redundant-angle field at the given margins; its \
-<code>largest_feasible_xi_x_max</code> says how far one reaches. Normalised index ΔEmax/(rp·Δθ̄).</p>{figures}<h2>Table</h2>{table}</body></html>\n"
+A point whose status says <i>no continuous singularity-free field</i> admits none at the given margins; its \
+<code>largest_feasible_xi_x_max</code> says how far one reaches. A point whose status says <i>field misses a margin</i> has a finite \
+continuity bound, but the fitted field does not keep every margin (its numbers are shown for what they are). Normalised index ΔEmax/(rp·Δθ̄).</p>{figures}<h2>Table</h2>{table}</body></html>\n"
     );
     write_atomically(&out.join("chart.html"), &html)
 }

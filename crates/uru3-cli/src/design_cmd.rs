@@ -208,6 +208,20 @@ pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> String {
             spec.xi_x_max, spec.zeta
         );
     }
+    if let Some(d) = outcome
+        .design
+        .as_ref()
+        .filter(|d| d.xi_x_max >= spec.xi_x_max)
+    {
+        return format!(
+            "spec NOT met: a continuous singularity-free field exists up to xi_x_max = {} rad at zeta = {} rad (continuity bound {}), but the fitted field misses a margin (min |det Q| {}, min |det M| {}); the design is delivered as it is.",
+            spec.xi_x_max,
+            spec.zeta,
+            d.bounds.continuity.map(|c| format!("{c:.3}")).unwrap_or_else(|| "none".into()),
+            d.evaluation.min_abs_det_q.map(|e| format!("{:.4}", e.value)).unwrap_or_else(|| "none".into()),
+            d.evaluation.min_abs_det_m.map(|e| format!("{:.4}", e.value)).unwrap_or_else(|| "none".into()),
+        );
+    }
     let mut v = format!(
         "spec NOT met: no design keeps a continuous singularity-free field (margins {}/{}/{}) up to xi_x_max = {} rad at zeta = {} rad; the largest feasible inclination is {:.2} rad",
         spec.margins.det_q, spec.margins.det_m, spec.margins.limb, spec.xi_x_max, spec.zeta, outcome.largest_feasible_xi_x_max

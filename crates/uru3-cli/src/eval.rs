@@ -5,6 +5,8 @@ use crate::input::{load_design, parse_pose, InputError, PoseReader};
 use anyhow::{Context, Result};
 use std::io::Write;
 use uru3::design_file::DesignFile;
+use uru3::kernel::{evaluate_batch, Code, KernelOut, Poses};
+use uru3::pose::Pose;
 use uru3::report::{evaluate_pose, Detail, PoseEvaluation, Status};
 use uru3::workspace::Resolution;
 
@@ -131,20 +133,83 @@ pub fn csv_row(e: &PoseEvaluation) -> [String; 14] {
     ]
 }
 
+/// Poses per chunk of batch mode: bounded memory, enough work to spread over the cores.
+const CHUNK: usize = 8192;
+
 fn batch(design: &DesignFile, path: &std::path::Path) -> Result<()> {
     let mut reader = PoseReader::open(path)?;
     let stdout = std::io::stdout().lock();
     let mut w = csv::Writer::from_writer(std::io::BufWriter::with_capacity(1 << 16, stdout));
     w.write_record(CSV_HEADER)?;
-    while let Some(pose) = reader.next_pose()? {
-        let e = evaluate_pose(
+    let (mut z, mut x, mut p) = (
+        Vec::with_capacity(CHUNK),
+        Vec::with_capacity(CHUNK),
+        Vec::with_capacity(CHUNK),
+    );
+    let mut out = vec![KernelOut::default(); CHUNK];
+    loop {
+        z.clear();
+        x.clear();
+        p.clear();
+        while z.len() < CHUNK {
+            match reader.next_pose()? {
+                Some(pose) => {
+                    z.push(pose.xi_z);
+                    x.push(pose.xi_x);
+                    p.push(pose.phi);
+                }
+                None => break,
+            }
+        }
+        if z.is_empty() {
+            break;
+        }
+        let n = z.len();
+        evaluate_batch(
             &design.mechanism,
-            design.tolerance.angle,
-            &pose,
-            Detail::Summary,
+            Poses {
+                xi_z: &z,
+                xi_x: &x,
+                phi: &p,
+            },
+            true,
+            &mut out[..n],
         );
-        w.write_record(csv_row(&e))
-            .context("writing the CSV output")?;
+        for i in 0..n {
+            let k = &out[i];
+            if k.code == Code::Ok {
+                let f = |v: f64| format!("{v:?}");
+                w.write_record([
+                    f(z[i]),
+                    f(x[i]),
+                    f(p[i]),
+                    "ok".to_string(),
+                    f(k.index),
+                    f(k.det_q),
+                    f(k.det_m),
+                    f(k.per_source[0]),
+                    f(k.per_source[1]),
+                    f(k.per_source[2]),
+                    f(k.per_source[3]),
+                    f(k.det_q * k.det_m),
+                    f(k.min_limb),
+                    String::new(),
+                ])?;
+            } else {
+                // Failed rows are rare: the scalar path names the limb and the reason.
+                let e = evaluate_pose(
+                    &design.mechanism,
+                    design.tolerance.angle,
+                    &Pose::new(z[i], x[i], p[i]),
+                    Detail::Summary,
+                );
+                w.write_record(csv_row(&e))
+                    .context("writing the CSV output")?;
+            }
+        }
+        if n < CHUNK {
+            break;
+        }
     }
     w.flush()?;
     Ok(())

@@ -3,6 +3,7 @@
 //! statuses: 2 for bad input (one line naming file, line and field), 1 for anything else.
 
 mod args;
+mod bench_cmd;
 mod chart_cmd;
 mod design_cmd;
 mod eval;
@@ -20,6 +21,7 @@ fn main() -> ExitCode {
         args::Command::Eval(a) => eval::run(&a).map(|()| 0),
         args::Command::Design(a) => design_cmd::run_design(&a),
         args::Command::Chart(a) => chart_cmd::run_chart(&a),
+        args::Command::Bench(a) => bench_cmd::run_bench(&a),
     };
     match result {
         Ok(code) => ExitCode::from(code as u8),

@@ -16,12 +16,13 @@
 //!
 //! Both are computed on grids: their accuracy is that of the grid (refine it to check).
 
+use crate::kernel::KernelDesign;
 use crate::mechanism::Elbow;
 use crate::mechanism::Mechanism;
 use crate::pose::TiltTorsion;
 use crate::torus::{min_level_with_cycle, TorusGrid};
 use crate::workspace::{
-    evaluate_rotation, evaluate_rotation_classes, ClassValues, Margins, PointValue, Signs,
+    evaluate_rotation, evaluate_rotation_classes_with, ClassValues, Margins, PointValue, Signs,
     ELBOW_CLASSES,
 };
 use std::f64::consts::TAU;
@@ -285,6 +286,7 @@ fn ring_values(
     res: &BoundResolution,
     margins: &Margins,
 ) -> RingValues {
+    let k = KernelDesign::new(mech);
     let mut v = Vec::with_capacity(res.n_z * res.n_s);
     for j in 0..res.n_z {
         for s in 0..res.n_s {
@@ -293,8 +295,8 @@ fn ring_values(
                 tilt: xi_x,
                 torsion: TAU * s as f64 / res.n_s as f64,
             };
-            v.push(evaluate_rotation_classes(
-                mech,
+            v.push(evaluate_rotation_classes_with(
+                &k,
                 &tt.rotation(),
                 Some(margins),
             ));
@@ -449,6 +451,30 @@ fn best_mode_in(rings: &mut Rings) -> ModeSearch {
         }
     }
     ModeSearch { best: None, reach }
+}
+
+/// Every working mode that admits a continuous field up to `xi_x_max`, with its continuity
+/// bound, best first (ties in the order of [`Mode::all`]).
+pub fn ranked_modes(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+) -> Vec<(Mode, f64)> {
+    let mut rings = Rings::new(mech, xi_x_max, res, margins);
+    let n = rings.n;
+    let mut out: Vec<(Mode, f64)> = Mode::all()
+        .into_iter()
+        .filter_map(|mode| {
+            let mut run = f64::NEG_INFINITY;
+            for i in (0..n).rev() {
+                run = run.max(rings.level(i, mode)?);
+            }
+            Some((mode, run))
+        })
+        .collect();
+    out.sort_by(|a, b| a.1.total_cmp(&b.1));
+    out
 }
 
 /// [`best_mode`], and when no mode works, the reach refined to `tolerance` by

@@ -2,7 +2,7 @@
 //! by their continuity bound, fit the field to the best design, evaluate it over the
 //! workspace, and, when the specification cannot be met, find how far it can be met.
 
-use crate::bounds::{best_mode, fine_reach, workspace_bounds, BoundResolution, Bounds, Mode};
+use crate::bounds::{fine_reach, ranked_modes, workspace_bounds, BoundResolution, Bounds, Mode};
 use crate::field::{Field, FieldKind};
 use crate::field_fit::{fit_paper_field, fit_torsion_field, FitError, FitSettings};
 use crate::mechanism::Mechanism;
@@ -56,7 +56,7 @@ impl Default for FlowSettings {
                 knots: 7,
                 n_z: 72,
                 n_s: 144,
-                polish_grid: Resolution { n_x: 27, n_z: 72 },
+                polish_grid: Resolution { n_x: 27, n_z: 144 },
                 polish_budget: 4000,
                 seed: 1,
                 margin_factor: 1.0,
@@ -105,7 +105,10 @@ pub struct ZetaFinding {
 /// The outcome of the flow.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignOutcome {
-    /// Whether a design meets the spec at its `xi_x_max` and `zeta` with a continuous field.
+    /// Whether the delivered design meets the spec at its `xi_x_max` and `zeta` with a
+    /// continuous field that keeps every margin. (When the continuity bound is finite but the
+    /// fitted field misses a margin, this is false and the design is delivered as it is, with
+    /// `largest_feasible_xi_x_max` equal to the request.)
     pub spec_met: bool,
     /// The delivered design: at the requested inclination if met, else at the largest feasible.
     pub design: Option<Designed>,
@@ -186,6 +189,27 @@ fn solver(settings: &FlowSettings, spec: &Spec) -> SolverSettings {
     }
 }
 
+/// How well an evaluated field keeps its margins: the least of `|det Q|/margin`,
+/// `|det M|/margin` and limb measure/margin (≥ 1 when met); −1 when some sample is not regular.
+fn margin_ratio(e: &WorkspaceEvaluation, m: &crate::workspace::Margins) -> f64 {
+    if e.max_error_index.is_none() {
+        return -1.0;
+    }
+    let r = |v: Option<f64>, margin: f64| {
+        v.map_or(-1.0, |v| {
+            if margin > 0.0 {
+                v / margin
+            } else {
+                f64::INFINITY
+            }
+        })
+    };
+    r(e.min_abs_det_q.map(|x| x.value), m.det_q)
+        .min(r(e.min_abs_det_m.map(|x| x.value), m.det_m))
+        .min(r(e.min_limb_measure, m.limb))
+        .min(r(e.min_elbow_measure, m.limb))
+}
+
 /// Finish a design: mode and bounds on the fine grid, field fit, workspace evaluation.
 pub fn finish(
     mech: &Mechanism,
@@ -197,17 +221,15 @@ pub fn finish(
     // The search grid found the design feasible; check on the fine grid, and step the
     // inclination down to the fine grid's reach if it disagrees.
     let mut spec = spec.clone();
-    let mut found = None;
+    let mut modes = Vec::new();
     for _ in 0..4 {
-        if let Some(b) = best_mode(
+        modes = ranked_modes(
             mech,
             spec.xi_x_max,
             &settings.fine,
             &safe_margins(&spec.margins),
-        )
-        .best
-        {
-            found = Some(b);
+        );
+        if !modes.is_empty() {
             break;
         }
         let tol = crate::optimisation::REACH_TOLERANCE;
@@ -224,10 +246,67 @@ pub fn finish(
         }
         spec.xi_x_max = next;
     }
-    let Some((mode, _)) = found else {
+    if modes.is_empty() {
+        return Ok(None);
+    }
+    let spec = &spec;
+    let best_bound = modes[0].1;
+    let fit = FitSettings {
+        seed: spec.seed,
+        ..settings.fit
+    };
+    // Fit, evaluate, and if the refined margins fall short between grid samples, fit again
+    // against more inflated margins; modes whose bound is within 5 % of the best are tried in
+    // turn (equal bounds do not mean equally fittable fields). The first field that meets the
+    // margins is kept; otherwise the one with the smallest index among the last attempts.
+    let mut attempt: Option<(Mode, Field, WorkspaceEvaluation)> = None;
+    let safe = safe_margins(&spec.margins);
+    'modes: for &(mode, bound) in modes.iter().take(4) {
+        if bound > best_bound * 1.05 {
+            break;
+        }
+        let m = mech.with_elbows(mode.elbows());
+        for (attempt_no, factor) in [1.0, 1.01, 1.03].into_iter().enumerate() {
+            let fit = FitSettings {
+                margin_factor: factor,
+                seed: fit.seed + attempt_no as u64,
+                ..fit
+            };
+            let field = match spec.field {
+                FieldKind::Torsion => {
+                    fit_torsion_field(&m, mode.signs, spec.xi_x_max, &safe, &fit, observer)?
+                }
+                FieldKind::Paper => {
+                    fit_paper_field(&m, mode.signs, spec.xi_x_max, &safe, &fit, observer)?
+                }
+            };
+            let evaluation = evaluate_workspace(
+                &m,
+                &field,
+                spec.xi_x_max,
+                settings.workspace,
+                &spec.margins,
+                0.005,
+                3,
+            );
+            let met = evaluation.margins_met;
+            let better = attempt.as_ref().is_none_or(|(_, _, e)| {
+                margin_ratio(&evaluation, &spec.margins) > margin_ratio(e, &spec.margins)
+            });
+            if met || better {
+                attempt = Some((mode, field, evaluation));
+            }
+            if met {
+                break 'modes;
+            }
+            if spec.field == FieldKind::Paper {
+                break 'modes;
+            }
+        }
+    }
+    let Some((mode, field, evaluation)) = attempt else {
         return Ok(None);
     };
-    let spec = &spec;
     let m = mech.with_elbows(mode.elbows());
     let bounds = workspace_bounds(
         &m,
@@ -237,45 +316,6 @@ pub fn finish(
         mode.signs,
         f64::INFINITY,
     );
-    let fit = FitSettings {
-        seed: spec.seed,
-        ..settings.fit
-    };
-    // Fit, evaluate, and if the refined margins fall short between grid samples, fit again
-    // against more inflated margins; keep the first field that meets them (else the last).
-    let mut attempt = None;
-    let safe = safe_margins(&spec.margins);
-    for factor in [1.0, 1.005, 1.01] {
-        let fit = FitSettings {
-            margin_factor: factor,
-            ..fit
-        };
-        let field = match spec.field {
-            FieldKind::Torsion => {
-                fit_torsion_field(&m, mode.signs, spec.xi_x_max, &safe, &fit, observer)?
-            }
-            FieldKind::Paper => {
-                fit_paper_field(&m, mode.signs, spec.xi_x_max, &safe, &fit, observer)?
-            }
-        };
-        let evaluation = evaluate_workspace(
-            &m,
-            &field,
-            spec.xi_x_max,
-            settings.workspace,
-            &spec.margins,
-            0.005,
-            3,
-        );
-        let met = evaluation.margins_met;
-        attempt = Some((field, evaluation));
-        if met || spec.field == FieldKind::Paper {
-            break;
-        }
-    }
-    let Some((field, evaluation)) = attempt else {
-        return Ok(None);
-    };
     Ok(Some(Designed {
         xi_x_max: spec.xi_x_max,
         mechanism: m,
@@ -308,7 +348,7 @@ pub fn run(
             st.begin("field fit and evaluation");
             let d = finish(&mech, spec, settings, m.evaluations, observer)?;
             match d {
-                Some(d) if d.xi_x_max >= spec.xi_x_max => {
+                Some(d) if d.xi_x_max >= spec.xi_x_max && d.evaluation.margins_met => {
                     return Ok(DesignOutcome {
                         spec_met: true,
                         largest_feasible_xi_x_max: spec.xi_x_max,
@@ -317,14 +357,37 @@ pub fn run(
                         stages: st.finish(),
                     });
                 }
-                Some(d) => fine_largest = Some(d.xi_x_max),
+                Some(d) if d.xi_x_max < spec.xi_x_max => fine_largest = Some(d.xi_x_max),
+                Some(d) => {
+                    // A continuous field exists (finite bound) but the fitted one misses the
+                    // margins: deliver it, marked, rather than pretend the spec is met.
+                    return Ok(DesignOutcome {
+                        spec_met: false,
+                        largest_feasible_xi_x_max: spec.xi_x_max,
+                        design: Some(d),
+                        best_zeta: None,
+                        stages: st.finish(),
+                    });
+                }
                 None => {}
             }
         }
     }
     if !settings.deliver_when_unmet {
+        // Report the reach of the best design as checked on the fine grid (denser rings than
+        // the search's), so that it does not depend on where the search's rings fell.
         let tol = crate::optimisation::REACH_TOLERANCE;
-        let largest = fine_largest.unwrap_or((best.reach / tol + 1e-9).floor() * tol);
+        let fine = best.mechanism.map(|m| {
+            fine_reach(
+                &m,
+                spec.xi_x_max,
+                &settings.fine,
+                &safe_margins(&spec.margins),
+                tol,
+            )
+        });
+        let reach = fine.unwrap_or(best.reach);
+        let largest = fine_largest.unwrap_or((reach / tol + 1e-9).floor() * tol);
         return Ok(DesignOutcome {
             spec_met: false,
             design: None,

@@ -12,6 +12,7 @@
 
 use crate::bounds::ring_torus;
 use crate::field::{Field, FieldError, FieldKind};
+use crate::kernel::{Code, KernelDesign};
 use crate::mechanism::Mechanism;
 use crate::optimisation::{minimise, Observer, SolverSettings};
 use crate::pose::Pose;
@@ -70,8 +71,9 @@ pub enum FitError {
 }
 
 /// Penalised worst index of a field over a grid: the largest index if every sample is
-/// admissible, else `1e3 + 1e3 · (largest margin deficit)` (1e4 for unreachable or singular
-/// samples), so that the optimiser is drawn back into the admissible set.
+/// admissible, else `1e3 + 1e3 · (largest margin deficit)`, `1e4 · (1 + reach excess)` at the
+/// first unreachable sample, `1e5` at a singular one, so that the optimiser is drawn back into
+/// the admissible set.
 pub fn field_objective(
     mech: &Mechanism,
     field: &Field,
@@ -80,22 +82,26 @@ pub fn field_objective(
     margins: &Margins,
     signs: Signs,
 ) -> f64 {
+    let k = KernelDesign::new(mech);
     let mut worst: f64 = 0.0;
     let mut deficit: f64 = 0.0;
     for i in 0..grid.n_x {
         let x = grid.xi_x(xi_x_max, i);
         for j in 0..grid.n_z {
-            match evaluate_pose(mech, &field.pose(x, grid.xi_z(j))) {
-                PointValue::Ok(d) => {
-                    worst = worst.max(d.index);
-                    deficit = deficit
-                        .max(margins.det_q - d.det_q * signs.det_q as f64)
-                        .max(margins.det_m - d.det_m * signs.det_m as f64)
-                        .max(margins.limb - d.min_limb)
-                        .max(margins.limb - d.min_elbow);
-                }
-                _ => return 1e4,
+            let pose = field.pose(x, grid.xi_z(j));
+            let d = k.evaluate(pose.xi_z, pose.xi_x, pose.phi, false);
+            match d.code {
+                Code::Ok => {}
+                // Graded, so the optimiser is led back into reach.
+                Code::Unreachable => return 1e4 * (1.0 + d.reach_excess),
+                _ => return 1e5,
             }
+            worst = worst.max(d.index);
+            deficit = deficit
+                .max(margins.det_q - d.det_q * signs.det_q as f64)
+                .max(margins.det_m - d.det_m * signs.det_m as f64)
+                .max(margins.limb - d.min_limb)
+                .max(margins.limb - d.min_elbow);
         }
     }
     if deficit > 0.0 {

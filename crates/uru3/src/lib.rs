@@ -25,6 +25,7 @@
 //! | [`optimisation`] | the design problem and its solver (differential evolution + compass) |
 //! | [`field_fit`] | fitting a field to a design |
 //! | [`design`] | the design flow end to end |
+//! | [`kernel`] | the batch evaluation kernel (index, determinants, shares of many poses) |
 //!
 //! ```
 //! use uru3::prelude::*;
@@ -44,6 +45,7 @@ pub mod exact;
 pub mod field;
 pub mod field_fit;
 pub mod ik;
+pub mod kernel;
 pub mod mechanism;
 pub mod optimisation;
 pub mod pose;

@@ -5,16 +5,13 @@
 //! `det M` keep over the whole workspace. Margins are the smallest admissible `|det Q|`, `|det M|`
 //! and limb measure `|w1 × w5|`.
 
-use crate::error_model::{
-    error_index, limb_k_closed_form, total_index_from_axes, DETERMINANT_SINGULAR_TOLERANCE,
-};
+use crate::error_model::error_index;
 use crate::field::Field;
-use crate::ik::{
-    inverse_kinematics, limb_axes, middle_joints, Configuration, IkError, LimbConfiguration,
-};
+use crate::ik::{inverse_kinematics, Configuration, IkError};
+use crate::kernel::KernelDesign;
 use crate::mechanism::{Elbow, Mechanism};
 use crate::pose::Pose;
-use crate::singularity::{axes_measures, singularity_measures};
+use crate::singularity::singularity_measures;
 use nalgebra::Matrix3;
 use std::f64::consts::TAU;
 
@@ -207,55 +204,31 @@ pub fn evaluate_rotation_classes(
     r: &Matrix3<f64>,
     margins: Option<&Margins>,
 ) -> Option<ClassValues> {
-    let axes = [
-        limb_axes(mech, r, 0).ok()?,
-        limb_axes(mech, r, 1).ok()?,
-        limb_axes(mech, r, 2).ok()?,
-    ];
-    let measures = axes_measures(&axes);
+    evaluate_rotation_classes_with(&KernelDesign::new(mech), r, margins)
+}
+
+/// [`evaluate_rotation_classes`] with the design already in the kernel's layout (inner loops).
+pub fn evaluate_rotation_classes_with(
+    k: &KernelDesign,
+    r: &Matrix3<f64>,
+    margins: Option<&Margins>,
+) -> Option<ClassValues> {
+    let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
+    let (o, index) = k.evaluate_classes(&rows)?;
     if let Some(m) = margins {
-        let s = &measures;
-        if s.det_q.abs() < m.det_q || s.det_m.abs() < m.det_m || s.min_limb_measure() < m.limb {
+        if o.det_q.abs() < m.det_q
+            || o.det_m.abs() < m.det_m
+            || o.min_limb < m.limb
+            || o.min_elbow < m.limb
+        {
             return None;
         }
     }
-    if measures.det_q.abs() < DETERMINANT_SINGULAR_TOLERANCE
-        || measures.det_m.abs() < DETERMINANT_SINGULAR_TOLERANCE
-    {
-        return None;
-    }
-    let joints = [
-        middle_joints(mech, &axes[0], 0).ok()?,
-        middle_joints(mech, &axes[1], 1).ok()?,
-        middle_joints(mech, &axes[2], 2).ok()?,
-    ];
-    // |d2 × d3| is the same for both elbows (mirror images); take e = +1.
-    let elbow = (0..3)
-        .map(|i| {
-            let l = LimbConfiguration::from_axes(&axes[i], joints[i][0]);
-            l.elbow_measure()
-        })
-        .fold(f64::INFINITY, f64::min);
-    if margins.is_some_and(|m| elbow < m.limb) {
-        return None;
-    }
-    // K_i for both elbows of every limb, then the four classes.
-    let k_sum = |i: usize, e: usize| {
-        let k = limb_k_closed_form(mech, &axes[i].w2, &axes[i].u1, &joints[i][e], &axes[i].u2);
-        k[0].abs() + k[1].abs() + k[2].abs() + k[3].abs()
-    };
-    let ks = [0, 1, 2].map(|i| [k_sum(i, 0), k_sum(i, 1)]);
-    let w2 = axes.map(|a| a.w2);
-    let mut index = [0.0; 4];
-    for (c, elbows) in ELBOW_CLASSES.iter().enumerate() {
-        let e = elbows.map(|x| usize::from(x == Elbow::Minus));
-        index[c] = total_index_from_axes(mech, &w2, [ks[0][e[0]], ks[1][e[1]], ks[2][e[2]]])?;
-    }
     Some(ClassValues {
-        det_q: measures.det_q,
-        det_m: measures.det_m,
-        min_limb: measures.min_limb_measure(),
-        min_elbow: elbow,
+        det_q: o.det_q,
+        det_m: o.det_m,
+        min_limb: o.min_limb,
+        min_elbow: o.min_elbow,
         index,
     })
 }
@@ -627,7 +600,8 @@ mod tests {
                 match (k, scalar) {
                     (Some(kv), PointValue::Ok(d)) => {
                         proptest::prop_assert!((kv.index[c] - d.index).abs() <= 1e-11 * d.index);
-                        proptest::prop_assert_eq!(kv.det_q, d.det_q);
+                        proptest::prop_assert!((kv.det_q - d.det_q).abs() < 1e-13);
+                        proptest::prop_assert!((kv.det_m - d.det_m).abs() < 1e-13);
                         proptest::prop_assert!((kv.min_elbow - d.min_elbow).abs() < 1e-12);
                     }
                     (None, PointValue::Ok(_)) => proptest::prop_assert!(false, "kernel failed where the scalar path did not"),

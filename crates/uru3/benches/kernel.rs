@@ -1,0 +1,151 @@
+//! Criterion benchmarks of the evaluation paths (issue 5). `cargo bench -p uru3 --bench kernel`.
+//! Figures and how to read them: PERFORMANCE.md.
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use std::hint::black_box;
+use uru3::bounds::BoundResolution;
+use uru3::error_model::error_index;
+use uru3::field::Field;
+use uru3::ik::inverse_kinematics_at;
+use uru3::kernel::{evaluate_batch, KernelDesign, KernelOut, Poses};
+use uru3::mechanism::{Elbow, Mechanism};
+use uru3::optimisation::{DesignProblem, Goal, Spec};
+use uru3::pose::Pose;
+use uru3::workspace::{evaluate_workspace, Margins, Resolution};
+
+fn reference() -> Mechanism {
+    Mechanism::try_new(
+        1.0,
+        0.8,
+        55f64.to_radians(),
+        0.1,
+        1.2,
+        1.3,
+        [Elbow::Plus; 3],
+    )
+    .unwrap()
+}
+
+/// A million poses spread over a 1.3 rad workspace (deterministic).
+fn poses(n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let z = (0..n)
+        .map(|i| (i as f64 * 0.618_034).rem_euclid(std::f64::consts::TAU))
+        .collect();
+    let x = (0..n)
+        .map(|i| (i as f64 * 0.414_214).rem_euclid(1.3))
+        .collect();
+    let p = (0..n)
+        .map(|i| (i as f64 * 0.732_051).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI)
+        .collect();
+    (z, x, p)
+}
+
+fn single(c: &mut Criterion) {
+    let m = reference();
+    let pose = Pose::new(0.3, 0.5, 0.9);
+    c.bench_function("ik_one_pose", |b| {
+        b.iter(|| inverse_kinematics_at(black_box(&m), black_box(&pose)))
+    });
+    let cfg = inverse_kinematics_at(&m, &pose).unwrap();
+    c.bench_function("index_one_pose_scalar_path", |b| {
+        b.iter(|| error_index(black_box(&m), black_box(&cfg)))
+    });
+    let k = KernelDesign::new(&m);
+    c.bench_function("index_one_pose_kernel", |b| {
+        b.iter(|| k.evaluate(black_box(0.3), black_box(0.5), black_box(0.9), false))
+    });
+}
+
+fn batch(c: &mut Criterion) {
+    let m = reference();
+    let n = 1_000_000;
+    let (z, x, p) = poses(n);
+    let mut out = vec![KernelOut::default(); n];
+    let mut g = c.benchmark_group("batch_1e6");
+    g.throughput(Throughput::Elements(n as u64));
+    g.sample_size(10);
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        g.bench_function(format!("threads_{threads}"), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    evaluate_batch(
+                        &m,
+                        Poses {
+                            xi_z: &z,
+                            xi_x: &x,
+                            phi: &p,
+                        },
+                        false,
+                        &mut out,
+                    )
+                })
+            })
+        });
+    }
+    g.finish();
+}
+
+fn workspace(c: &mut Criterion) {
+    let m = reference().with_elbows([Elbow::Minus; 3]);
+    let field = Field::constant_torsion(1.0, 6, Field::uniform_knots(0.9, 7)).unwrap();
+    let mut g = c.benchmark_group("workspace");
+    g.sample_size(10);
+    g.bench_function("evaluate_14x72_refined", |b| {
+        b.iter(|| {
+            evaluate_workspace(
+                &m,
+                &field,
+                0.9,
+                Resolution { n_x: 14, n_z: 72 },
+                &Margins::default(),
+                0.005,
+                3,
+            )
+        })
+    });
+    let problem = DesignProblem::new(
+        Spec {
+            xi_x_max: 0.9,
+            ..Spec::default()
+        },
+        BoundResolution {
+            n_rings: 8,
+            n_z: 36,
+            n_s: 72,
+        },
+        Goal::Bound,
+    );
+    g.bench_function("design_objective_one_evaluation", |b| {
+        b.iter(|| problem.evaluate(black_box(&[0.5, 1.107, 1.05])))
+    });
+    g.bench_function("design_step_one_generation_of_24", |b| {
+        b.iter_batched(
+            || {
+                (0..24)
+                    .map(|i| {
+                        vec![
+                            0.5 + 0.02 * i as f64,
+                            1.0 + 0.005 * i as f64,
+                            1.0 + 0.01 * i as f64,
+                        ]
+                    })
+                    .collect::<Vec<_>>()
+            },
+            |xs| {
+                use rayon::prelude::*;
+                xs.par_iter()
+                    .map(|x| problem.evaluate(x).objective)
+                    .sum::<f64>()
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(benches, single, batch, workspace);
+criterion_main!(benches);
