@@ -214,13 +214,13 @@ fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> Result<Vec<String>> {
         }
         Ok(o) => {
             row.push("no continuous singularity-free field".to_string());
-            row.extend(std::iter::repeat_n(String::new(), 9));
+            row.extend(std::iter::repeat_n(String::new(), 10));
             row.push(cell(Some(o.largest_feasible_xi_x_max)));
             row.push(String::new());
         }
         Err(e) => {
             row.push(format!("no design: {e}").replace(',', ";"));
-            row.extend(std::iter::repeat_n(String::new(), 9));
+            row.extend(std::iter::repeat_n(String::new(), 10));
             row.push(cell(Some(0.0)));
             row.push(String::new());
         }
@@ -643,6 +643,7 @@ fn write_chart_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Re
             "<figure>{svg}<figcaption>{title}</figcaption></figure>\n"
         ));
     }
+    let findings = findings(&v, by_zeta);
     let mut table = String::from("<table><tr>");
     for h in CHART_HEADER {
         table.push_str(&format!("<th>{h}</th>"));
@@ -661,9 +662,116 @@ fn write_chart_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Re
 <h1>uru3 design chart</h1><p>One optimum design per point (the same flow and seed as <code>uru3 design</code> for that point alone). \
 A point whose status says <i>no continuous singularity-free field</i> admits none at the given margins; its \
 <code>largest_feasible_xi_x_max</code> says how far one reaches. A point whose status says <i>field misses a margin</i> has a finite \
-continuity bound, but the fitted field does not keep every margin (its numbers are shown for what they are). Normalised index ΔEmax/(rp·Δθ̄).</p>{figures}<h2>Table</h2>{table}</body></html>\n"
+continuity bound, but the fitted field does not keep every margin (its numbers are shown for what they are). Normalised index ΔEmax/(rp·Δθ̄).</p><h2>Findings against the paper</h2>{findings}{figures}<h2>Table</h2>{table}</body></html>\n"
     );
     write_atomically(&out.join("chart.html"), &html)
+}
+
+/// What the sweep says about the paper's statements (Huda et al. 2011, §5.2), computed from
+/// the rows, as an HTML list.
+fn findings(all: &[&Vec<String>], by_zeta: bool) -> String {
+    let col = |name: &str| CHART_HEADER.iter().position(|h| *h == name).unwrap_or(0);
+    // Only points whose field keeps every margin count as numbers.
+    let v: Vec<&Vec<String>> = all.to_vec();
+    let ok = |r: &Vec<String>| r[2] == "ok";
+    let (ci, cr, cl) = (
+        col("max_error_index"),
+        col("rb_over_rp"),
+        col("largest_feasible_xi_x_max"),
+    );
+    let mut items = Vec::new();
+    if !by_zeta {
+        let mut groups: BTreeMap<String, Vec<&Vec<String>>> = BTreeMap::new();
+        for r in v {
+            groups.entry(r[1].clone()).or_default().push(r);
+        }
+        for (zeta, rows) in groups {
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| ok(r))
+                .filter_map(|r| Some((num(&r[0])?, num(&r[ci])?)))
+                .collect();
+            let rising = pts.windows(2).all(|w| w[1].1 >= w[0].1 - 1e-9);
+            items.push(format!(
+                "zeta = {zeta}: Max(ΔEmax) {} with xi_x_max over the points with a field ({}); the paper: it grows.",
+                if rising { "rises monotonically" } else { "does <b>not</b> rise monotonically" },
+                pts.iter().map(|(x, y)| format!("{x:.2} → {y:.2}")).collect::<Vec<_>>().join(", ")
+            ));
+            let mean = |f: &dyn Fn(f64) -> bool| {
+                let r: Vec<f64> = rows
+                    .iter()
+                    .filter(|r| num(&r[0]).is_some_and(f))
+                    .filter_map(|r| num(&r[cr]))
+                    .collect();
+                (!r.is_empty()).then(|| r.iter().sum::<f64>() / r.len() as f64)
+            };
+            if let (Some(lo), Some(hi)) = (mean(&|x| x <= 1.0), mean(&|x| x > 1.0)) {
+                items.push(format!("mean optimum rb/rp {hi:.3} for xi_x_max > 1 against {lo:.3} for ≤ 1; the paper: a small rb/rp is better above 1."));
+            }
+            for r in rows.iter().filter(|r| !ok(r)) {
+                items.push(format!(
+                    "xi_x_max = {}: no continuous singularity-free field; one reaches {} rad.",
+                    r[0],
+                    if r[cl].is_empty() { "?" } else { &r[cl] }
+                ));
+            }
+        }
+    } else {
+        let mut groups: BTreeMap<String, Vec<&Vec<String>>> = BTreeMap::new();
+        for r in v {
+            groups.entry(r[0].clone()).or_default().push(r);
+        }
+        for (xi, rows) in groups {
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| ok(r))
+                .filter_map(|r| Some((num(&r[1])?, num(&r[ci])?)))
+                .collect();
+            let Some(&(zbest, best)) = pts.iter().min_by(|a, b| a.1.total_cmp(&b.1)) else {
+                let cc = col("continuity_bound");
+                let bounds: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter_map(|r| Some((num(&r[1])?, num(&r[cc])?)))
+                    .collect();
+                match bounds.iter().min_by(|a, b| a.1.total_cmp(&b.1)) {
+                    Some(&(z, c)) => items.push(format!(
+                        "xi_x_max = {xi}: no point has a fitted field that keeps the margins; {} of {} points have a finite continuity bound (least {c:.3} at zeta = {z:.3}), the others admit no continuous singularity-free field (zeta = 0 among them: {}).",
+                        bounds.len(),
+                        rows.len(),
+                        if bounds.iter().any(|b| b.0.abs() < 1e-9) { "no" } else { "yes" }
+                    )),
+                    None => items.push(format!("xi_x_max = {xi}: no zeta admits a continuous singularity-free field.")),
+                }
+                continue;
+            };
+            let near: Vec<f64> = pts
+                .iter()
+                .filter(|p| p.1 <= 1.25 * best)
+                .map(|p| p.0)
+                .collect();
+            let at0 = rows
+                .iter()
+                .find(|r| num(&r[1]).is_some_and(|z| z.abs() < 1e-9));
+            let at0 = match at0.filter(|r| ok(r)).and_then(|r| num(&r[ci])) {
+                Some(v) => format!("{v:.3}"),
+                None => "no continuous field".into(),
+            };
+            let infeasible = rows.iter().filter(|r| !ok(r)).count();
+            items.push(format!(
+                "xi_x_max = {xi}: least Max(ΔEmax) {best:.3} at zeta = {zbest:.3}; at zeta = 0: {at0}; within 25 % of the least for zeta in [{:.3}, {:.3}] (not necessarily contiguous); {infeasible} of {} points have no field that keeps the margins. The paper: a flat valley for −0.4 ≤ zeta ≤ 0.4 at 0.6 rad, a sharp minimum at zeta = 0 at 1.3 rad.",
+                near.iter().copied().fold(f64::INFINITY, f64::min),
+                near.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                rows.len()
+            ));
+        }
+    }
+    format!(
+        "<ul>{}</ul>",
+        items
+            .iter()
+            .map(|i| format!("<li>{i}</li>"))
+            .collect::<String>()
+    )
 }
 
 fn write_reach_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {

@@ -115,6 +115,33 @@ fn interrupted_sweep_resumes_to_the_same_files_and_shards_merge() {
 }
 
 #[test]
+fn infeasible_point_names_its_largest_feasible_inclination() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = uru3(&[
+        "chart",
+        "--quiet",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--xi-x-max",
+        "1.5",
+        "--zeta",
+        "0",
+        "--budget",
+        "48",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut r = csv::Reader::from_path(dir.path().join("chart.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let rec = r.records().next().unwrap().unwrap();
+    assert_eq!(rec.len(), h.len());
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    assert_eq!(&rec[col("status")], "no continuous singularity-free field");
+    assert_eq!(&rec[col("max_error_index")], "");
+    let largest: f64 = rec[col("largest_feasible_xi_x_max")].parse().unwrap();
+    assert!(largest > 0.0 && largest < 1.5, "{largest}");
+}
+
+#[test]
 fn bad_chart_input_is_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let o = uru3(&[

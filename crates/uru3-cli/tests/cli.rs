@@ -298,3 +298,81 @@ fn bad_poses() {
     // Usage errors (clap) also exit with 2.
     assert_eq!(uru3(&["eval", "--design", ds]).status.code(), Some(2));
 }
+
+#[test]
+fn bench_checksum_equals_eval_sum() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = write(dir.path(), "d.toml", REFERENCE);
+    let mut text = String::from("xi_z,xi_x,phi\n");
+    for i in 0..500 {
+        let f = i as f64;
+        text.push_str(&format!(
+            "{},{},{}\n",
+            (f * 0.618) % std::f64::consts::TAU,
+            (f * 0.377) % 1.3,
+            (f * 0.911) % std::f64::consts::TAU - std::f64::consts::PI
+        ));
+    }
+    let p = write(dir.path(), "p.csv", &text);
+    let o = uru3(&[
+        "eval",
+        "--design",
+        d.to_str().unwrap(),
+        "--poses",
+        p.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let mut r = csv::Reader::from_reader(o.stdout.as_slice());
+    let h = r.headers().unwrap().clone();
+    let (st, ix) = (
+        h.iter().position(|x| x == "status").unwrap(),
+        h.iter().position(|x| x == "error_index").unwrap(),
+    );
+    let mut sum = 0.0;
+    let mut ok = 0;
+    for rec in r.records() {
+        let rec = rec.unwrap();
+        if &rec[st] == "ok" {
+            sum += rec[ix].parse::<f64>().unwrap();
+            ok += 1;
+        }
+    }
+    assert!(ok > 100, "too few regular poses to mean anything: {ok}");
+    for threads in ["1", "2"] {
+        let o = uru3(&[
+            "bench",
+            "--design",
+            d.to_str().unwrap(),
+            "--poses",
+            p.to_str().unwrap(),
+            "--repeat",
+            "3",
+            "--threads",
+            threads,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["poses"], 500);
+        assert_eq!(v["ok"], ok);
+        let c = v["checksum"].as_f64().unwrap();
+        assert!(
+            (c - sum).abs() <= 1e-9 * sum,
+            "bench checksum {c} vs eval sum {sum}"
+        );
+        assert!(v["poses_per_second"].as_f64().unwrap() > 0.0);
+    }
+    assert_eq!(
+        uru3(&[
+            "bench",
+            "--design",
+            d.to_str().unwrap(),
+            "--poses",
+            p.to_str().unwrap(),
+            "--threads",
+            "0"
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+}

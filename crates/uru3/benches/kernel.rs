@@ -120,7 +120,7 @@ fn workspace(c: &mut Criterion) {
         Goal::Bound,
     );
     g.bench_function("design_objective_one_evaluation", |b| {
-        b.iter(|| problem.evaluate(black_box(&[0.5, 1.107, 1.05])))
+        b.iter(|| problem.evaluate(black_box(&[0.55, 1.1, 1.05])))
     });
     g.bench_function("design_step_one_generation_of_24", |b| {
         b.iter_batched(

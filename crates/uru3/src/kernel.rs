@@ -140,7 +140,7 @@ impl KernelDesign {
             [sx * sp, sx * cp, cx],
         ];
         let mut out = KernelOut::default();
-        let Some(limbs) = self.limbs(&r, &mut out) else {
+        let Some(limbs) = self.limbs(&r, &mut out, false) else {
             return out;
         };
         let (e0, e1, e2) = (self.elbow_slot(0), self.elbow_slot(1), self.elbow_slot(2));
@@ -169,7 +169,7 @@ impl KernelDesign {
     /// a limb is singular or out of reach or `Jx` is singular.
     pub fn evaluate_classes(&self, r: &[[f64; 3]; 3]) -> Option<(KernelOut, [f64; 4])> {
         let mut out = KernelOut::default();
-        let limbs = self.limbs(r, &mut out)?;
+        let limbs = self.limbs(r, &mut out, true)?;
         out.min_elbow = limbs.min_elbow;
         let mut idx = [0.0; 4];
         for (c, elbows) in crate::workspace::ELBOW_CLASSES.iter().enumerate() {
@@ -186,10 +186,11 @@ impl KernelDesign {
         Some((out, idx))
     }
 
-    /// The elbow-independent geometry and both elbows' `k` of every limb at rotation `r`;
-    /// sets `out.code`, `det_q`, `det_m`, `min_limb`, and returns `None` unless regular.
+    /// The elbow-independent geometry and the `k` of every limb at rotation `r`, for both
+    /// elbows (`both`) or only the design's own; sets `out.code`, `det_q`, `det_m`, `min_limb`,
+    /// and returns `None` unless regular.
     #[inline(always)]
-    fn limbs(&self, r: &[[f64; 3]; 3], out: &mut KernelOut) -> Option<Limbs> {
+    fn limbs(&self, r: &[[f64; 3]; 3], out: &mut KernelOut, both: bool) -> Option<Limbs> {
         let mut w2 = [[0.0; 3]; 3];
         let mut w5 = [[0.0; 3]; 3];
         let mut l = Limbs::default();
@@ -227,13 +228,16 @@ impl KernelDesign {
             let side = cross(n, d);
             let base = axpy(a / dist, d, u1);
             for (e, sign) in [(0, 1.0), (1, -1.0)] {
+                if !both && e != self.elbow_slot(i) {
+                    continue;
+                }
                 let j3 = axpy(sign * b / dist, side, base);
                 let k2 = dot(n, cross(u1, j3)) * self.inv_l2;
                 let k3 = dot(n, cross(j3, u2)) * self.inv_l3;
                 l.k2[i][e] = k2;
                 l.k3[i][e] = k3;
                 l.ksum[i][e] = self.rho_b + self.rho_p + k2.abs() + k3.abs();
-                if e == 0 {
+                {
                     // |d2 × d3| = |(J3 − U1) × (U2 − J3)| / (l2 l3), the same for both elbows.
                     let x = cross(
                         [j3[0] - u1[0], j3[1] - u1[1], j3[2] - u1[2]],
