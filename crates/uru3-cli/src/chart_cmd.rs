@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use uru3::design::{run, FlowSettings};
 use uru3::optimisation::{Silent, Spec};
-use uru3::spec_file::parse_spec;
+use uru3::spec_file::{parse_chart_sweep, parse_spec};
 
 /// Columns of `chart.csv`, in order.
 pub const CHART_HEADER: [&str; 18] = [
@@ -103,16 +103,35 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
     let (xs, zs) = match args.what.as_deref() {
         Some("fig8") => (parse_list("xi-x-max", "0.1:1.3:0.1")?, vec![0.0]),
         Some("fig9") => (vec![0.6, 1.3], parse_list("zeta", "-0.87:0.87:0.087")?),
-        None | Some("reach") => (
-            match &args.xi_x_max {
+        None | Some("reach") => {
+            // Flags first, then the spec file's [chart] section, then the spec's own values.
+            let (fx, fz) = match &args.spec {
+                Some(p) => {
+                    let text = std::fs::read_to_string(p)
+                        .map_err(|e| InputError(format!("{}: cannot read the spec file: {e}", p.display())))?;
+                    parse_chart_sweep(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))?
+                }
+                None => (None, None),
+            };
+            let from_file = |v: Option<(String, usize)>, flag: &str| -> Result<Option<Vec<f64>>, InputError> {
+                match v {
+                    None => Ok(None),
+                    Some((t, line)) => parse_list(flag, &t).map(Some).map_err(|e| {
+                        let file = args.spec.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+                        InputError(format!("{file}:{line}: chart.{}: {}", flag.replace('-', "_"), e.0))
+                    }),
+                }
+            };
+            let xs = match &args.xi_x_max {
                 Some(t) => parse_list("xi-x-max", t)?,
-                None => vec![spec.xi_x_max],
-            },
-            match &args.zeta {
+                None => from_file(fx, "xi-x-max")?.unwrap_or_else(|| vec![spec.xi_x_max]),
+            };
+            let zs = match &args.zeta {
                 Some(t) => parse_list("zeta", t)?,
-                None => vec![spec.zeta],
-            },
-        ),
+                None => from_file(fz, "zeta")?.unwrap_or_else(|| vec![spec.zeta]),
+            };
+            (xs, zs)
+        }
         Some(other) => {
             return Err(InputError(format!("chart: unknown chart '{other}' (fig8, fig9, reach, merge, or none with --xi-x-max/--zeta)")).into())
         }
@@ -255,7 +274,11 @@ fn reach_row(spec: &Spec, zeta: f64) -> Result<Vec<String>> {
             let d = o.design.as_ref();
             row.extend([
                 cell(Some(o.largest_feasible_xi_x_max)),
-                cell(d.and_then(|d| d.evaluation.max_error_index.map(|x| x.value))),
+                // Only a field that keeps every margin gives a number.
+                cell(
+                    d.filter(|d| d.evaluation.margins_met)
+                        .and_then(|d| d.evaluation.max_error_index.map(|x| x.value)),
+                ),
                 cell(d.and_then(|d| d.bounds.pointwise)),
                 cell(d.and_then(|d| d.bounds.continuity)),
             ]);

@@ -164,6 +164,25 @@ fn bad_chart_input_is_exit_2() {
     assert_eq!(o.status.code(), Some(2));
     let o = uru3(&["chart", "fig10", "--out", dir.path().to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
+    let spec = dir.path().join("spec.toml");
+    std::fs::write(
+        &spec,
+        "[spec]\nbudget = 48\n\n[chart]\nxi_x_max = \"0.3:0.1:0.1\"\n",
+    )
+    .unwrap();
+    let o = uru3(&[
+        "chart",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--spec",
+        spec.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("spec.toml:5: chart.xi_x_max"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let not_chart = dir.path().join("x.csv");
     std::fs::write(&not_chart, "a,b\n1,2\n").unwrap();
     let o = uru3(&[

@@ -18,7 +18,9 @@
 //! seed = 1
 //! ```
 //!
-//! Every key is optional; absent keys take the paper's case ([`Spec::default`]).
+//! Every key is optional; absent keys take the paper's case ([`Spec::default`]). An optional
+//! `[chart]` section gives `uru3 chart` its sweep: `xi_x_max = "0.3,0.9,1.3"`,
+//! `zeta = "-0.2:0.2:0.1"`.
 
 use crate::design_file::DesignFileError;
 use crate::field::FieldKind;
@@ -32,6 +34,33 @@ use toml::Spanned;
 #[serde(deny_unknown_fields)]
 struct RawFile {
     spec: Option<RawSpec>,
+    /// A sweep for `uru3 chart` (read there, see [`parse_chart_sweep`]).
+    #[allow(dead_code)]
+    chart: Option<RawChart>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawChart {
+    xi_x_max: Option<Spanned<String>>,
+    zeta: Option<Spanned<String>>,
+}
+
+/// The `[chart]` section of a spec file: the sweep lists of `uru3 chart` as written
+/// (`"0.3,0.9,1.3"` or `"start:stop:step"`), each with its line for messages.
+pub fn parse_chart_sweep(
+    text: &str,
+    path: &str,
+) -> Result<(Option<(String, usize)>, Option<(String, usize)>), DesignFileError> {
+    let raw: RawFile = toml::from_str(text).map_err(|e| DesignFileError {
+        path: path.to_string(),
+        line: e.span().map(|s| line_of(text, &s)),
+        field: None,
+        message: e.message().trim().replace('\n', " "),
+    })?;
+    let c = raw.chart.unwrap_or_default();
+    let f = |v: Option<Spanned<String>>| v.map(|s| (s.get_ref().clone(), line_of(text, &s.span())));
+    Ok((f(c.xi_x_max), f(c.zeta)))
 }
 
 #[derive(Deserialize, Default)]
