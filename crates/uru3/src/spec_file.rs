@@ -46,12 +46,15 @@ struct RawChart {
     zeta: Option<Spanned<String>>,
 }
 
+/// A sweep list as written, with its 1-based line.
+pub type SweepText = Option<(String, usize)>;
+
 /// The `[chart]` section of a spec file: the sweep lists of `uru3 chart` as written
 /// (`"0.3,0.9,1.3"` or `"start:stop:step"`), each with its line for messages.
 pub fn parse_chart_sweep(
     text: &str,
     path: &str,
-) -> Result<(Option<(String, usize)>, Option<(String, usize)>), DesignFileError> {
+) -> Result<(SweepText, SweepText), DesignFileError> {
     let raw: RawFile = toml::from_str(text).map_err(|e| DesignFileError {
         path: path.to_string(),
         line: e.span().map(|s| line_of(text, &s)),
