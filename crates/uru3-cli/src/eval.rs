@@ -138,9 +138,15 @@ const CHUNK: usize = 8192;
 
 fn batch(design: &DesignFile, path: &std::path::Path) -> Result<()> {
     let mut reader = PoseReader::open(path)?;
-    let stdout = std::io::stdout().lock();
-    let mut w = csv::Writer::from_writer(std::io::BufWriter::with_capacity(1 << 16, stdout));
-    w.write_record(CSV_HEADER)?;
+    let mut sink = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
+    {
+        let mut hw = csv::Writer::from_writer(Vec::new());
+        hw.write_record(CSV_HEADER)?;
+        sink.write_all(
+            &hw.into_inner()
+                .map_err(|e| anyhow::anyhow!("formatting the CSV header: {e}"))?,
+        )?;
+    }
     let (mut z, mut x, mut p) = (
         Vec::with_capacity(CHUNK),
         Vec::with_capacity(CHUNK),
@@ -175,43 +181,58 @@ fn batch(design: &DesignFile, path: &std::path::Path) -> Result<()> {
             true,
             &mut out[..n],
         );
-        for i in 0..n {
-            let k = &out[i];
-            if k.code == Code::Ok {
-                let f = |v: f64| format!("{v:?}");
-                w.write_record([
-                    f(z[i]),
-                    f(x[i]),
-                    f(p[i]),
-                    "ok".to_string(),
-                    f(k.index),
-                    f(k.det_q),
-                    f(k.det_m),
-                    f(k.per_source[0]),
-                    f(k.per_source[1]),
-                    f(k.per_source[2]),
-                    f(k.per_source[3]),
-                    f(k.det_q * k.det_m),
-                    f(k.min_limb),
-                    String::new(),
-                ])?;
-            } else {
-                // Failed rows are rare: the scalar path names the limb and the reason.
-                let e = evaluate_pose(
-                    &design.mechanism,
-                    design.tolerance.angle,
-                    &Pose::new(z[i], x[i], p[i]),
-                    Detail::Summary,
-                );
-                w.write_record(csv_row(&e))
-                    .context("writing the CSV output")?;
-            }
+        // Format the rows in parallel, in blocks, then write them in order.
+        use rayon::prelude::*;
+        let blocks: Vec<Result<Vec<u8>>> = (0..n)
+            .collect::<Vec<usize>>()
+            .par_chunks(1024)
+            .map(|idx| {
+                let mut bw = csv::WriterBuilder::new()
+                    .has_headers(false)
+                    .from_writer(Vec::with_capacity(idx.len() * 200));
+                for &i in idx {
+                    let k = &out[i];
+                    if k.code == Code::Ok {
+                        let f = |v: f64| format!("{v:?}");
+                        bw.write_record([
+                            f(z[i]),
+                            f(x[i]),
+                            f(p[i]),
+                            "ok".to_string(),
+                            f(k.index),
+                            f(k.det_q),
+                            f(k.det_m),
+                            f(k.per_source[0]),
+                            f(k.per_source[1]),
+                            f(k.per_source[2]),
+                            f(k.per_source[3]),
+                            f(k.det_q * k.det_m),
+                            f(k.min_limb),
+                            String::new(),
+                        ])?;
+                    } else {
+                        // Failed rows are rare: the scalar path names the limb and the reason.
+                        let e = evaluate_pose(
+                            &design.mechanism,
+                            design.tolerance.angle,
+                            &Pose::new(z[i], x[i], p[i]),
+                            Detail::Summary,
+                        );
+                        bw.write_record(csv_row(&e))?;
+                    }
+                }
+                bw.into_inner()
+                    .map_err(|e| anyhow::anyhow!("formatting the CSV output: {e}"))
+            })
+            .collect();
+        for b in blocks {
+            sink.write_all(&b?).context("writing the CSV output")?;
         }
         if n < CHUNK {
             break;
         }
     }
-    w.flush()?;
+    sink.flush()?;
     Ok(())
 }
 
