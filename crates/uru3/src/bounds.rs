@@ -206,50 +206,6 @@ pub fn workspace_bounds(
     }
 }
 
-/// The largest inclination (to `tolerance` rad, at most `limit`) up to which every ring admits
-/// a (1, 0) loop: how far a continuous singularity-free field can reach for this design and
-/// mode. Rings are checked at `step` spacing, then the first failing interval is bisected.
-/// Returns 0 if even the vertical fails.
-pub fn continuous_reach(
-    mech: &Mechanism,
-    limit: f64,
-    step: f64,
-    tolerance: f64,
-    res: &BoundResolution,
-    margins: &Margins,
-    signs: Signs,
-) -> f64 {
-    let feasible = |x: f64| {
-        let t = ring_torus(mech, x, res.n_z, res.n_s, margins, signs);
-        min_level_with_cycle(&t, (1, 0)).is_some()
-    };
-    if !feasible(0.0) {
-        return 0.0;
-    }
-    let mut lo = 0.0;
-    let mut x = step.min(limit);
-    loop {
-        if !feasible(x) {
-            break;
-        }
-        lo = x;
-        if x >= limit {
-            return limit;
-        }
-        x = (x + step).min(limit);
-    }
-    let mut hi = x;
-    while hi - lo > tolerance {
-        let mid = 0.5 * (lo + hi);
-        if feasible(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    lo
-}
-
 /// A working mode: an elbow class of [`ELBOW_CLASSES`] and the signs of the determinants.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
 pub struct Mode {

@@ -189,23 +189,6 @@ pub fn limb_k_closed_form(
     ]
 }
 
-/// The normalised total index from the three constraint directions `w2` and the limbs'
-/// `K_i = Σ_m |k_mi|`: `max_s |Σ_i s_i K_i c_i| / (|det Q| rp)` with `c_i` the cofactor columns
-/// of `Q` (SPEC §4). `None` if `|det Q|` is below [`DETERMINANT_SINGULAR_TOLERANCE`].
-pub fn total_index_from_axes(
-    mech: &Mechanism,
-    w2: &[Vector3<f64>; 3],
-    k_sum: [f64; 3],
-) -> Option<f64> {
-    let q = crate::singularity::constraint_matrix_of(w2);
-    let c = cofactor_columns(&q);
-    let det = w2[0].dot(&c[0]);
-    if det.abs() < DETERMINANT_SINGULAR_TOLERANCE {
-        return None;
-    }
-    Some(worst_over_signs(&c, k_sum) / (det.abs() * mech.rp()))
-}
-
 fn check_regular(cfg: &Configuration) -> Result<(), ErrorModelError> {
     let s = singularity_measures(cfg);
     if s.det_q.abs() < DETERMINANT_SINGULAR_TOLERANCE
@@ -404,16 +387,10 @@ fn cofactor_columns(q: &Matrix3<f64>) -> [Vector3<f64>; 3] {
     [b.cross(&c), c.cross(&a), a.cross(&b)]
 }
 
-/// `max_s |Σ_i s_i K_i c_i|` over sign patterns with `s_0 = +1` (the norm is even).
+/// `max_s |Σ_i s_i K_i c_i|` over sign patterns with `s_0 = +1` (the norm is even); the formula
+/// lives in [`crate::kernel`], shared by both paths.
 fn worst_over_signs(c: &[Vector3<f64>; 3], k: [f64; 3]) -> f64 {
-    let a = c[0] * k[0];
-    let b = c[1] * k[1];
-    let d = c[2] * k[2];
-    let n1 = (a + b + d).norm_squared();
-    let n2 = (a + b - d).norm_squared();
-    let n3 = (a - b + d).norm_squared();
-    let n4 = (a - b - d).norm_squared();
-    n1.max(n2).max(n3).max(n4).sqrt()
+    crate::kernel::worst_over_signs(&c.map(|v| [v.x, v.y, v.z]), k)
 }
 
 /// Closed-form index (SPEC §4): `ΔEmax/(rp Δθ̄) = max_s |Q^{-T} diag(K) s| / rp` with

@@ -68,8 +68,11 @@ fn axpy(s: f64, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [s * a[0] + b[0], s * a[1] + b[1], s * a[2] + b[2]]
 }
 
+/// `max_s |Σ_i s_i K_i c_i|` over the four sign patterns with `s_0 = +1` (the norm is even):
+/// the worst case of SPEC §4 once `Q^T Δx = g` has been solved by cofactors. The one home of
+/// this formula.
 #[inline(always)]
-fn worst(c: &[[f64; 3]; 3], k: [f64; 3]) -> f64 {
+pub(crate) fn worst_over_signs(c: &[[f64; 3]; 3], k: [f64; 3]) -> f64 {
     let a = [c[0][0] * k[0], c[0][1] * k[0], c[0][2] * k[0]];
     let b = [c[1][0] * k[1], c[1][1] * k[1], c[1][2] * k[1]];
     let d = [c[2][0] * k[2], c[2][1] * k[2], c[2][2] * k[2]];
@@ -146,15 +149,15 @@ impl KernelDesign {
         let (e0, e1, e2) = (self.elbow_slot(0), self.elbow_slot(1), self.elbow_slot(2));
         let ksum = [limbs.ksum[0][e0], limbs.ksum[1][e1], limbs.ksum[2][e2]];
         out.min_elbow = limbs.min_elbow;
-        out.index = worst(&limbs.c, ksum) * limbs.scale;
+        out.index = worst_over_signs(&limbs.c, ksum) * limbs.scale;
         if per_source {
             let k2 = [limbs.k2[0][e0], limbs.k2[1][e1], limbs.k2[2][e2]];
             let k3 = [limbs.k3[0][e0], limbs.k3[1][e1], limbs.k3[2][e2]];
             out.per_source = [
-                worst(&limbs.c, [self.rho_b; 3]) * limbs.scale,
-                worst(&limbs.c, k2.map(f64::abs)) * limbs.scale,
-                worst(&limbs.c, k3.map(f64::abs)) * limbs.scale,
-                worst(&limbs.c, [self.rho_p; 3]) * limbs.scale,
+                worst_over_signs(&limbs.c, [self.rho_b; 3]) * limbs.scale,
+                worst_over_signs(&limbs.c, k2.map(f64::abs)) * limbs.scale,
+                worst_over_signs(&limbs.c, k3.map(f64::abs)) * limbs.scale,
+                worst_over_signs(&limbs.c, [self.rho_p; 3]) * limbs.scale,
             ];
         }
         out
@@ -174,7 +177,7 @@ impl KernelDesign {
         let mut idx = [0.0; 4];
         for (c, elbows) in crate::workspace::ELBOW_CLASSES.iter().enumerate() {
             let e = elbows.map(|x| usize::from(x.sign() < 0.0));
-            idx[c] = worst(
+            idx[c] = worst_over_signs(
                 &limbs.c,
                 [
                     limbs.ksum[0][e[0]],

@@ -11,7 +11,7 @@
 //! All vectors are unit, so both determinants lie in `[−1, 1]` and are dimensionless distances to
 //! singularity.
 
-use crate::ik::{Configuration, LimbAxes};
+use crate::ik::Configuration;
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
 /// The singularity measures of one configuration.
@@ -57,16 +57,6 @@ pub fn constraint_matrix(cfg: &Configuration) -> Matrix3<f64> {
 /// `M` with rows `m_i^T = (w2i × w5i)^T`, the actuation-couple directions.
 pub fn actuation_matrix(cfg: &Configuration) -> Matrix3<f64> {
     actuation_matrix_of(&cfg.limbs.map(|l| l.w2), &cfg.limbs.map(|l| l.w5))
-}
-
-/// The singularity measures from the limbs' axes alone (they do not depend on the elbows or on
-/// `l2`, `l3`).
-pub fn axes_measures(axes: &[LimbAxes; 3]) -> SingularityMeasures {
-    measures_of(
-        &axes.map(|a| a.w2),
-        &axes.map(|a| a.w5),
-        axes.map(|a| a.limb_measure),
-    )
 }
 
 fn measures_of(
