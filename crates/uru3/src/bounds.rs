@@ -16,15 +16,12 @@
 //!
 //! Both are computed on grids: their accuracy is that of the grid (refine it to check).
 
-use crate::kernel::KernelDesign;
+use crate::kernel::{KernelDesign, Poses};
 use crate::mechanism::Elbow;
 use crate::mechanism::Mechanism;
 use crate::pose::TiltTorsion;
-use crate::torus::{min_level_with_cycle, TorusGrid};
-use crate::workspace::{
-    evaluate_rotation, evaluate_rotation_classes_with, ClassValues, Margins, PointValue, Signs,
-    ELBOW_CLASSES,
-};
+use crate::torus::{has_cycle_of, min_level_with_cycle, min_level_with_cycle_of, TorusGrid};
+use crate::workspace::{evaluate_rotation, ClassValues, Margins, PointValue, Signs, ELBOW_CLASSES};
 use std::f64::consts::TAU;
 
 /// Grid of the bounds: rings in `xi_x` (both ends included) × tilt directions × torsions.
@@ -243,34 +240,42 @@ fn ring_values(
     margins: &Margins,
 ) -> RingValues {
     let k = KernelDesign::new(mech);
-    let mut v = Vec::with_capacity(res.n_z * res.n_s);
-    for j in 0..res.n_z {
-        for s in 0..res.n_s {
-            let tt = TiltTorsion {
-                azimuth: TAU * j as f64 / res.n_z as f64,
-                tilt: xi_x,
-                torsion: TAU * s as f64 / res.n_s as f64,
-            };
-            v.push(evaluate_rotation_classes_with(
-                &k,
-                &tt.rotation(),
-                Some(margins),
-            ));
+    let n = res.n_z * res.n_s;
+    // Node (j, s): azimuth 2πj/n_z, torsion 2πs/n_s, so phi = torsion − azimuth (paper eq. 1
+    // angles); in blocks, so the intermediate arrays stay small.
+    const BLOCK: usize = 256;
+    let mut values = Vec::with_capacity(n);
+    let (mut z, x, mut p) = (
+        Vec::with_capacity(BLOCK),
+        vec![xi_x; BLOCK],
+        Vec::with_capacity(BLOCK),
+    );
+    let mut out = vec![None; BLOCK];
+    for from in (0..n).step_by(BLOCK) {
+        z.clear();
+        p.clear();
+        for node in from..(from + BLOCK).min(n) {
+            let (j, s) = (node / res.n_s, node % res.n_s);
+            let azimuth = TAU * j as f64 / res.n_z as f64;
+            z.push(azimuth);
+            p.push(TAU * s as f64 / res.n_s as f64 - azimuth);
         }
+        let m = z.len();
+        let out = &mut out[..m];
+        k.evaluate_classes_poses(
+            Poses {
+                xi_z: &z,
+                xi_x: &x[..m],
+                phi: &p,
+            },
+            out,
+        );
+        values.extend(out.iter().map(|o| {
+            o.as_ref()
+                .and_then(|(o, idx)| ClassValues::from_kernel(o, *idx, Some(margins)))
+        }));
     }
-    v
-}
-
-fn mode_torus(
-    values: &RingValues,
-    res: &BoundResolution,
-    mode: Mode,
-    margins: &Margins,
-) -> TorusGrid {
-    TorusGrid::from_fn(res.n_z, res.n_s, |j, s| match &values[j * res.n_s + s] {
-        Some(c) if c.admissible(margins, mode.signs) => c.index[mode.elbow_class],
-        _ => f64::INFINITY,
-    })
+    values
 }
 
 /// The best working mode of a design by its continuity bound.
@@ -284,6 +289,72 @@ pub struct ModeSearch {
     pub reach: f64,
 }
 
+/// One ring's node values, its torus shape, and per sign pair of [`Signs::ALL`] the cells
+/// admissible with it.
+#[derive(Debug, Clone)]
+struct Ring {
+    values: RingValues,
+    shape: TorusGrid,
+    by_signs: [Vec<u32>; 4],
+    loops: [std::cell::OnceCell<bool>; 4],
+}
+
+impl Ring {
+    /// The admissible cells of `mode` with their index.
+    fn cells(&self, mode: Mode) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let p = Signs::ALL
+            .iter()
+            .position(|&s| s == mode.signs)
+            .unwrap_or(4);
+        let c = mode.elbow_class;
+        self.by_signs
+            .get(p)
+            .into_iter()
+            .flatten()
+            .map(move |&cell| {
+                let v = self.values[cell as usize]
+                    .as_ref()
+                    .map_or(f64::INFINITY, |v| v.index[c]);
+                (cell as usize, v)
+            })
+    }
+
+    /// Least (1, 0) level of `mode` if below `cap`. Only the cells admissible with the mode's
+    /// signs are sorted (a cell admits at most one sign pair), and only those below the cap.
+    fn level_below(&self, mode: Mode, cap: f64) -> Option<f64> {
+        min_level_with_cycle_of(&self.shape, self.cells(mode), (1, 0), cap)
+    }
+
+    /// Whether `mode` has a (1, 0) loop at all (no sorting needed). That depends only on which
+    /// cells are admissible, so only on the mode's signs: computed once per sign pair.
+    fn has_loop(&self, mode: Mode) -> bool {
+        let p = Signs::ALL
+            .iter()
+            .position(|&s| s == mode.signs)
+            .unwrap_or(0);
+        *self.loops[p].get_or_init(|| has_cycle_of(&self.shape, self.cells(mode), (1, 0)))
+    }
+
+    fn new(values: RingValues, res: &BoundResolution, margins: &Margins) -> Self {
+        let mut by_signs: [Vec<u32>; 4] = Default::default();
+        for (cell, v) in values.iter().enumerate() {
+            if let Some(v) = v {
+                for (p, &signs) in Signs::ALL.iter().enumerate() {
+                    if v.admissible(margins, signs) {
+                        by_signs[p].push(cell as u32);
+                    }
+                }
+            }
+        }
+        Self {
+            values,
+            shape: TorusGrid::from_fn(res.n_z, res.n_s, |_, _| 0.0),
+            by_signs,
+            loops: Default::default(),
+        }
+    }
+}
+
 /// The ring values of one design, computed lazily and kept: rings `i·xi_x_max/(n_rings − 1)`.
 struct Rings<'a> {
     mech: &'a Mechanism,
@@ -291,7 +362,7 @@ struct Rings<'a> {
     margins: &'a Margins,
     xi_x_max: f64,
     n: usize,
-    grid: Vec<Option<RingValues>>,
+    grid: Vec<Option<Ring>>,
 }
 
 impl<'a> Rings<'a> {
@@ -318,31 +389,37 @@ impl<'a> Rings<'a> {
 
     /// Least (1, 0) level of mode `mode` on ring `i`.
     fn level(&mut self, i: usize, mode: Mode) -> Option<f64> {
+        self.level_below(i, mode, f64::INFINITY)
+    }
+
+    fn ring(&mut self, i: usize) -> &Ring {
         let x = self.ring_x(i);
         let (mech, res, margins) = (self.mech, self.res, self.margins);
-        let values = self.grid[i].get_or_insert_with(|| ring_values(mech, x, res, margins));
-        min_level_with_cycle(&mode_torus(values, res, mode, margins), (1, 0))
+        self.grid[i]
+            .get_or_insert_with(|| Ring::new(ring_values(mech, x, res, margins), res, margins))
+    }
+
+    /// [`Self::level`] if it is below `cap`, else `None`.
+    fn level_below(&mut self, i: usize, mode: Mode, cap: f64) -> Option<f64> {
+        self.ring(i).level_below(mode, cap)
     }
 
     /// Which modes have a (1, 0) loop on the ring at `x` (cached when `x` is a grid ring).
     fn loops_at(&mut self, x: f64) -> Vec<bool> {
         let step = self.xi_x_max / (self.n - 1) as f64;
         let i = (x / step).round();
-        if (x - i * step).abs() < 1e-12 && (i as usize) < self.n {
-            let i = i as usize;
-            return Mode::all()
-                .into_iter()
-                .map(|m| self.level(i, m).is_some())
-                .collect();
-        }
-        let values = ring_values(self.mech, x, self.res, self.margins);
-        Mode::all()
-            .into_iter()
-            .map(|m| {
-                min_level_with_cycle(&mode_torus(&values, self.res, m, self.margins), (1, 0))
-                    .is_some()
-            })
-            .collect()
+        let fresh;
+        let ring = if (x - i * step).abs() < 1e-12 && (i as usize) < self.n {
+            self.ring(i as usize)
+        } else {
+            fresh = Ring::new(
+                ring_values(self.mech, x, self.res, self.margins),
+                self.res,
+                self.margins,
+            );
+            &fresh
+        };
+        Mode::all().into_iter().map(|m| ring.has_loop(m)).collect()
     }
 }
 
@@ -372,8 +449,10 @@ fn best_mode_in(rings: &mut Rings) -> ModeSearch {
         }
         let mut run = outer;
         let mut complete = true;
+        // Only levels below the best complete bound matter.
+        let cap = best.map_or(f64::INFINITY, |(_, b)| b);
         for i in (0..n - 1).rev() {
-            match rings.level(i, mode) {
+            match rings.level_below(i, mode, cap) {
                 Some(c) if best.is_none_or(|(_, b)| c.max(run) < b) => run = run.max(c),
                 _ => {
                     complete = false;
@@ -396,7 +475,7 @@ fn best_mode_in(rings: &mut Rings) -> ModeSearch {
     for mode in Mode::all() {
         let mut last = None;
         for i in 0..n {
-            if rings.level(i, mode).is_some() {
+            if rings.ring(i).has_loop(mode) {
                 last = Some(i);
             } else {
                 break;
@@ -512,6 +591,71 @@ mod tests {
     use crate::test_support::reference_mechanism;
     use crate::workspace::{evaluate_workspace, Resolution};
 
+    const MARGINS: Margins = Margins {
+        det_q: 0.02,
+        det_m: 0.02,
+        limb: 0.02,
+    };
+
+    /// The ring's batched node values equal the one-rotation path at every node (to rounding:
+    /// the batch builds the rotation from angles in the kernel), and each mode's level from
+    /// the per-sign cell lists equals the level of the mode's masked torus.
+    #[test]
+    fn ring_values_and_levels_match_direct_routes() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let res = BoundResolution {
+            n_rings: 3,
+            n_z: 24,
+            n_s: 48,
+        };
+        let margins = MARGINS;
+        for xi_x in [0.0, 0.4, 0.9] {
+            let values = ring_values(&m, xi_x, &res, &margins);
+            let mut some = 0;
+            for j in 0..res.n_z {
+                for s in 0..res.n_s {
+                    let r = TiltTorsion {
+                        azimuth: TAU * j as f64 / res.n_z as f64,
+                        tilt: xi_x,
+                        torsion: TAU * s as f64 / res.n_s as f64,
+                    }
+                    .rotation();
+                    let direct =
+                        crate::workspace::evaluate_rotation_classes(&m, &r, Some(&margins));
+                    let got = &values[j * res.n_s + s];
+                    assert_eq!(got.is_some(), direct.is_some(), "node ({j}, {s}) at {xi_x}");
+                    if let (Some(a), Some(b)) = (got, direct) {
+                        some += 1;
+                        assert!((a.det_q - b.det_q).abs() < 1e-12);
+                        assert!((a.det_m - b.det_m).abs() < 1e-12);
+                        for c in 0..4 {
+                            assert!((a.index[c] - b.index[c]).abs() <= 1e-11 * b.index[c]);
+                        }
+                    }
+                }
+            }
+            assert!(some > res.n_z * res.n_s / 4, "only {some} admissible nodes");
+            let ring = Ring::new(values.clone(), &res, &margins);
+            let mut with_loop = 0;
+            for mode in Mode::all() {
+                let grid =
+                    TorusGrid::from_fn(res.n_z, res.n_s, |j, s| match &values[j * res.n_s + s] {
+                        Some(c) if c.admissible(&margins, mode.signs) => c.index[mode.elbow_class],
+                        _ => f64::INFINITY,
+                    });
+                let want = min_level_with_cycle(&grid, (1, 0));
+                assert_eq!(
+                    ring.level_below(mode, f64::INFINITY),
+                    want,
+                    "{mode:?} at {xi_x}"
+                );
+                assert_eq!(ring.has_loop(mode), want.is_some());
+                with_loop += usize::from(want.is_some());
+            }
+            assert!(with_loop > 0, "no mode has a loop at {xi_x}");
+        }
+    }
+
     #[test]
     fn pointwise_le_continuity_le_field() {
         let m = reference_mechanism([Elbow::Plus; 3]);
@@ -520,11 +664,7 @@ mod tests {
             n_z: 36,
             n_s: 72,
         };
-        let margins = Margins {
-            det_q: 0.02,
-            det_m: 0.02,
-            limb: 0.02,
-        };
+        let margins = MARGINS;
         let signs = Signs {
             det_q: 1,
             det_m: -1,

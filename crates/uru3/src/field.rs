@@ -262,12 +262,7 @@ impl Field {
     /// The Fourier series value at `(xi_x, xi_z)`: `sigma` for a torsion field, `phi` for the
     /// paper's.
     pub fn series(&self, xi_x: f64, xi_z: f64) -> f64 {
-        let mut v = self.splines[0].eval(xi_x);
-        for k in 1..=self.order {
-            let (s, c) = (k as f64 * xi_z).sin_cos();
-            v += self.splines[2 * k - 1].eval(xi_x) * c + self.splines[2 * k].eval(xi_x) * s;
-        }
-        v
+        series_sum(self.order, |i| self.splines[i].eval(xi_x), xi_z, None)
     }
 
     /// Torsion `sigma = xi_z + phi` at `(xi_x, xi_z)`.
@@ -280,16 +275,84 @@ impl Field {
 
     /// The redundant angle `phi` at `(xi_x, xi_z)`.
     pub fn phi(&self, xi_x: f64, xi_z: f64) -> f64 {
-        match self.kind {
-            FieldKind::Torsion => self.series(xi_x, xi_z) - xi_z,
-            FieldKind::Paper => self.series(xi_x, xi_z),
-        }
+        phi_of(self.kind, self.series(xi_x, xi_z), xi_z)
     }
 
     /// The full pose the field prescribes at the tilt `(xi_x, xi_z)`.
     pub fn pose(&self, xi_x: f64, xi_z: f64) -> Pose {
         Pose::new(xi_z, xi_x, self.phi(xi_x, xi_z))
     }
+
+    /// The field along the ring `xi_x`: its Fourier coefficients there, the splines evaluated
+    /// once (for evaluating many `xi_z` of one inclination; the same numbers as [`Self::phi`]).
+    pub fn row(&self, xi_x: f64) -> FieldRow {
+        FieldRow {
+            kind: self.kind,
+            order: self.order,
+            coeffs: self.splines.iter().map(|s| s.eval(xi_x)).collect(),
+        }
+    }
+}
+
+/// `c0 + Σ_k (a_k cos k·xi_z + b_k sin k·xi_z)`, `coef(0) = c0`, `coef(2k−1) = a_k`,
+/// `coef(2k) = b_k`; `trig[k−1] = (sin, cos)(k·xi_z)` when given. The one home of the series.
+#[inline]
+fn series_sum(
+    order: usize,
+    coef: impl Fn(usize) -> f64,
+    xi_z: f64,
+    trig: Option<&[(f64, f64)]>,
+) -> f64 {
+    let mut v = coef(0);
+    for k in 1..=order {
+        let (s, c) = match trig {
+            Some(t) => t[k - 1],
+            None => (k as f64 * xi_z).sin_cos(),
+        };
+        v += coef(2 * k - 1) * c + coef(2 * k) * s;
+    }
+    v
+}
+
+fn phi_of(kind: FieldKind, series: f64, xi_z: f64) -> f64 {
+    match kind {
+        FieldKind::Torsion => series - xi_z,
+        FieldKind::Paper => series,
+    }
+}
+
+/// A field's coefficients on one ring ([`Field::row`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldRow {
+    kind: FieldKind,
+    order: usize,
+    coeffs: Vec<f64>,
+}
+
+impl FieldRow {
+    /// The redundant angle `phi` at `xi_z` on this ring.
+    pub fn phi(&self, xi_z: f64) -> f64 {
+        phi_of(
+            self.kind,
+            series_sum(self.order, |i| self.coeffs[i], xi_z, None),
+            xi_z,
+        )
+    }
+
+    /// [`Self::phi`] with `trig[k − 1] = (k·xi_z).sin_cos()` for `k = 1..=order` precomputed
+    /// (see [`harmonics`]).
+    pub fn phi_with(&self, xi_z: f64, trig: &[(f64, f64)]) -> f64 {
+        phi_of(
+            self.kind,
+            series_sum(self.order, |i| self.coeffs[i], xi_z, Some(trig)),
+            xi_z,
+        )
+    }
+}
+
+/// `(k·xi_z).sin_cos()` for `k = 1..=order`, for [`FieldRow::phi_with`].
+pub fn harmonics(order: usize, xi_z: f64) -> Vec<(f64, f64)> {
+    (1..=order).map(|k| (k as f64 * xi_z).sin_cos()).collect()
 }
 
 #[cfg(test)]
@@ -365,6 +428,40 @@ mod tests {
         let a = p.pose(1e-9, 0.0).rotation();
         let b = p.pose(1e-9, TAU / 2.0).rotation();
         assert!((a - b).norm() > 1.0);
+    }
+
+    /// A ring's coefficients give the same bits as the field itself.
+    #[test]
+    fn row_equals_field() {
+        let knots = Field::uniform_knots(1.2, 5);
+        let coeffs: Vec<Vec<f64>> = (0..5)
+            .map(|r| {
+                // The vertical carries only the constant (continuity there).
+                (0..7)
+                    .map(|c| {
+                        if r == 0 && c > 0 {
+                            0.0
+                        } else {
+                            ((r * 7 + c) as f64 * 0.37).sin()
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        for kind in [FieldKind::Torsion, FieldKind::Paper] {
+            let f = Field::try_new(kind, 3, knots.clone(), coeffs.clone()).unwrap();
+            for x in [0.0, 0.13, 0.6, 1.2, 1.3] {
+                let row = f.row(x);
+                for j in 0..40 {
+                    let z = TAU * j as f64 / 40.0;
+                    assert_eq!(row.phi(z).to_bits(), f.phi(x, z).to_bits());
+                    assert_eq!(
+                        row.phi_with(z, &harmonics(3, z)).to_bits(),
+                        f.phi(x, z).to_bits()
+                    );
+                }
+            }
+        }
     }
 
     #[test]

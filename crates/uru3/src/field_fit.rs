@@ -11,8 +11,9 @@
 //!    field's own worst index over a workspace grid, with margins as penalties.
 
 use crate::bounds::ring_torus;
+use crate::field::harmonics;
 use crate::field::{Field, FieldError, FieldKind};
-use crate::kernel::{Code, KernelDesign};
+use crate::kernel::{Code, KernelDesign, KernelOut, Poses};
 use crate::mechanism::Mechanism;
 use crate::optimisation::{minimise, Observer, SolverSettings};
 use crate::pose::Pose;
@@ -83,13 +84,30 @@ pub fn field_objective(
     signs: Signs,
 ) -> f64 {
     let k = KernelDesign::new(mech);
+    let xi_z: Vec<f64> = (0..grid.n_z).map(|j| grid.xi_z(j)).collect();
+    let trig: Vec<Vec<(f64, f64)>> = xi_z.iter().map(|&z| harmonics(field.order(), z)).collect();
+    let mut xi_x = vec![0.0; grid.n_z];
+    let mut phi = vec![0.0; grid.n_z];
+    let mut out = vec![KernelOut::default(); grid.n_z];
     let mut worst: f64 = 0.0;
     let mut deficit: f64 = 0.0;
     for i in 0..grid.n_x {
         let x = grid.xi_x(xi_x_max, i);
+        let row = field.row(x);
         for j in 0..grid.n_z {
-            let pose = field.pose(x, grid.xi_z(j));
-            let d = k.evaluate(pose.xi_z, pose.xi_x, pose.phi, false);
+            xi_x[j] = x;
+            phi[j] = row.phi_with(xi_z[j], &trig[j]);
+        }
+        k.evaluate_many(
+            Poses {
+                xi_z: &xi_z,
+                xi_x: &xi_x,
+                phi: &phi,
+            },
+            false,
+            &mut out,
+        );
+        for d in &out {
             match d.code {
                 Code::Ok => {}
                 // Graded, so the optimiser is led back into reach.

@@ -1,15 +1,26 @@
 //! The batch evaluation kernel (issue 5): the normalised uncompensatable error index, `det Q`,
 //! `det M` and the per-source shares of many poses of one design, with no heap allocation per
-//! pose, plain `f64` arithmetic on fixed-size arrays, and rayon across cores.
+//! pose, SIMD across poses, and rayon across cores.
 //!
 //! It computes exactly what [`crate::report::evaluate_pose`] reports for the summary columns, by
 //! the same formulas (SPEC §3 inverse kinematics, SPEC §4 closed form), rewritten without the
 //! general-purpose types: per pose, three `sin_cos`, the three limbs' axes and middle joints,
 //! `k_2`, `k_3` in closed form (`k_1 = rhoB`, `k_4 = rhoP`), the cofactors of `Q`, and the four
 //! sign patterns of the worst case. The tests check it against the scalar path.
+//!
+//! The arithmetic is written once, on [`V<N>`](crate::lanes::V) lanes: `N = 1` for one pose,
+//! `N = 8` for the batch, compiled for AVX2 + FMA when the CPU has them (checked at run time) and
+//! for the baseline instruction set otherwise. Every lane runs the whole computation; what fails
+//! (out of reach, singular) is decided per lane afterwards, in the same order as the scalar path
+//! (limb by limb: singular, then out of reach; then the determinants). One pose and a batch give
+//! identical bits.
+
+// Lane loops index several arrays by the lane number; iterators would hide that.
+#![allow(clippy::needless_range_loop)]
 
 use crate::error_model::DETERMINANT_SINGULAR_TOLERANCE;
 use crate::ik::LIMB_SINGULAR_TOLERANCE;
+use crate::lanes::{axpy, cross, dot, scale, sin_cos, splat3, sub, V, V3};
 use crate::mechanism::Mechanism;
 use rayon::prelude::*;
 
@@ -49,44 +60,53 @@ pub struct KernelOut {
     pub reach_excess: f64,
 }
 
-#[inline(always)]
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-#[inline(always)]
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-#[inline(always)]
-fn axpy(s: f64, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [s * a[0] + b[0], s * a[1] + b[1], s * a[2] + b[2]]
-}
-
 /// `max_s |Σ_i s_i K_i c_i|` over the four sign patterns with `s_0 = +1` (the norm is even):
-/// the worst case of SPEC §4 once `Q^T Δx = g` has been solved by cofactors. The one home of
-/// this formula.
+/// the worst case of SPEC §4 once `Q^T Δx = g` has been solved by cofactors (`c_i`, columns of
+/// the cofactor matrix). The one home of this formula.
 #[inline(always)]
-pub(crate) fn worst_over_signs(c: &[[f64; 3]; 3], k: [f64; 3]) -> f64 {
-    let a = [c[0][0] * k[0], c[0][1] * k[0], c[0][2] * k[0]];
-    let b = [c[1][0] * k[1], c[1][1] * k[1], c[1][2] * k[1]];
-    let d = [c[2][0] * k[2], c[2][1] * k[2], c[2][2] * k[2]];
-    let n = |sb: f64, sd: f64| {
+fn worst_over_signs_lanes<const N: usize>(c: &[V3<N>; 3], k: [V<N>; 3]) -> V<N> {
+    let a = scale(k[0], c[0]);
+    let b = scale(k[1], c[1]);
+    let d = scale(k[2], c[2]);
+    // |a + sb b + sd d|², a nested function (not a closure) so that it inlines into the
+    // caller's `#[target_feature]` context.
+    #[inline(always)]
+    fn n<const N: usize>(a: &V3<N>, b: &V3<N>, d: &V3<N>, sb: f64, sd: f64) -> V<N> {
+        let (sb, sd) = (V::splat(sb), V::splat(sd));
         let x = a[0] + sb * b[0] + sd * d[0];
         let y = a[1] + sb * b[1] + sd * d[1];
         let z = a[2] + sb * b[2] + sd * d[2];
         x * x + y * y + z * z
-    };
-    n(1.0, 1.0)
-        .max(n(1.0, -1.0))
-        .max(n(-1.0, 1.0))
-        .max(n(-1.0, -1.0))
+    }
+    n(&a, &b, &d, 1.0, 1.0)
+        .max(n(&a, &b, &d, 1.0, -1.0))
+        .max(n(&a, &b, &d, -1.0, 1.0))
+        .max(n(&a, &b, &d, -1.0, -1.0))
         .sqrt()
+}
+
+/// [`worst_over_signs_lanes`] for one pose (the closed-form path of [`crate::error_model`]).
+#[inline]
+pub(crate) fn worst_over_signs(c: &[[f64; 3]; 3], k: [f64; 3]) -> f64 {
+    let c = c.map(|v| v.map(|x| V([x])));
+    worst_over_signs_lanes(&c, k.map(|x| V([x]))).0[0]
+}
+
+/// `R = Rz(xi_z) Rx(xi_x) Rz(phi)` (paper eq. 1), rows, per lane: the kernel's one home of it.
+#[inline(always)]
+fn rotation<const N: usize>(xi_z: V<N>, xi_x: V<N>, phi: V<N>) -> [V3<N>; 3] {
+    let (sz, cz) = sin_cos(xi_z);
+    let (sx, cx) = sin_cos(xi_x);
+    let (sp, cp) = sin_cos(phi);
+    [
+        [cz * cp - sz * cx * sp, -(cz * sp) - sz * cx * cp, sz * sx],
+        [
+            sz * cp + cz * cx * sp,
+            -(sz * sp) + cz * cx * cp,
+            -(cz * sx),
+        ],
+        [sx * sp, sx * cp, cx],
+    ]
 }
 
 /// The design's constants in the kernel's layout.
@@ -103,6 +123,24 @@ pub struct KernelDesign {
     inv_l3: f64,
     elbow: [f64; 3],
     inv_rp: f64,
+}
+
+/// Per-lane intermediate of [`KernelDesign`]: what decides the outcome (per limb the limb
+/// measure and `|U2 − U1|²`, the determinants), the cofactor columns of `Q`, the scale, and per
+/// limb and elbow (`[+1, −1]`) the `k_2`, `k_3` and `K = Σ|k|`.
+#[derive(Debug, Clone, Copy)]
+struct Limbs<const N: usize> {
+    measure: [V<N>; 3],
+    dd: [V<N>; 3],
+    det_q: V<N>,
+    det_m: V<N>,
+    min_limb: V<N>,
+    min_elbow: V<N>,
+    c: [V3<N>; 3],
+    scale: V<N>,
+    k2: [[V<N>; 2]; 3],
+    k3: [[V<N>; 2]; 3],
+    ksum: [[V<N>; 2]; 3],
 }
 
 impl KernelDesign {
@@ -127,129 +165,286 @@ impl KernelDesign {
     /// Evaluate one pose `(xi_z, xi_x, phi)` (paper eq. 1); per-source shares when asked.
     #[inline]
     pub fn evaluate(&self, xi_z: f64, xi_x: f64, phi: f64, per_source: bool) -> KernelOut {
-        if !(xi_z.is_finite() && xi_x.is_finite() && phi.is_finite()) {
-            return KernelOut {
-                code: Code::NotFinite,
-                ..KernelOut::default()
-            };
+        let mut out = [KernelOut::default()];
+        self.evaluate_lanes(V([xi_z]), V([xi_x]), V([phi]), per_source, &mut out);
+        out[0]
+    }
+
+    /// Evaluate many poses into `out` (the shortest of the four lengths) on the calling
+    /// thread, with the widest vector unit this CPU has: the same bits as [`Self::evaluate`]
+    /// one by one.
+    pub fn evaluate_many(&self, poses: Poses, per_source: bool, out: &mut [KernelOut]) {
+        let n = out
+            .len()
+            .min(poses.xi_z.len())
+            .min(poses.xi_x.len())
+            .min(poses.phi.len());
+        evaluate_chunk(*SIMD, self, poses.range(0, n), per_source, &mut out[..n]);
+    }
+
+    /// Evaluate `N` poses into `out` (paper eq. 1 angles per lane).
+    #[inline(always)]
+    fn evaluate_lanes<const N: usize>(
+        &self,
+        xi_z: V<N>,
+        xi_x: V<N>,
+        phi: V<N>,
+        per_source: bool,
+        out: &mut [KernelOut; N],
+    ) {
+        // Non-finite lanes compute on zeros and are reported by name.
+        let mut finite = [true; N];
+        let (mut z, mut x, mut p) = (xi_z, xi_x, phi);
+        for l in 0..N {
+            finite[l] = xi_z.0[l].is_finite() && xi_x.0[l].is_finite() && phi.0[l].is_finite();
+            if !finite[l] {
+                (z.0[l], x.0[l], p.0[l]) = (0.0, 0.0, 0.0);
+            }
         }
-        let (sz, cz) = xi_z.sin_cos();
-        let (sx, cx) = xi_x.sin_cos();
-        let (sp, cp) = phi.sin_cos();
-        // R = Rz(xi_z) Rx(xi_x) Rz(phi), rows (paper eq. 1).
-        let r = [
-            [cz * cp - sz * cx * sp, -cz * sp - sz * cx * cp, sz * sx],
-            [sz * cp + cz * cx * sp, -sz * sp + cz * cx * cp, -cz * sx],
-            [sx * sp, sx * cp, cx],
-        ];
-        let mut out = KernelOut::default();
-        let Some(limbs) = self.limbs(&r, &mut out, false) else {
-            return out;
-        };
-        let (e0, e1, e2) = (self.elbow_slot(0), self.elbow_slot(1), self.elbow_slot(2));
-        let ksum = [limbs.ksum[0][e0], limbs.ksum[1][e1], limbs.ksum[2][e2]];
-        out.min_elbow = limbs.min_elbow;
-        out.index = worst_over_signs(&limbs.c, ksum) * limbs.scale;
-        if per_source {
-            let k2 = [limbs.k2[0][e0], limbs.k2[1][e1], limbs.k2[2][e2]];
-            let k3 = [limbs.k3[0][e0], limbs.k3[1][e1], limbs.k3[2][e2]];
-            out.per_source = [
-                worst_over_signs(&limbs.c, [self.rho_b; 3]) * limbs.scale,
-                worst_over_signs(&limbs.c, k2.map(f64::abs)) * limbs.scale,
-                worst_over_signs(&limbs.c, k3.map(f64::abs)) * limbs.scale,
-                worst_over_signs(&limbs.c, [self.rho_p; 3]) * limbs.scale,
+        let l = self.limbs::<N, false>(&rotation(z, x, p));
+        // Plain arrays and `if`, not `array::map` or closures: those would not inline into the
+        // vector context.
+        let e = [self.elbow_slot(0), self.elbow_slot(1), self.elbow_slot(2)];
+        let ksum = [l.ksum[0][e[0]], l.ksum[1][e[1]], l.ksum[2][e[2]]];
+        let index = worst_over_signs_lanes(&l.c, ksum) * l.scale;
+        let shares = if per_source {
+            let k2 = [
+                l.k2[0][e[0]].abs(),
+                l.k2[1][e[1]].abs(),
+                l.k2[2][e[2]].abs(),
             ];
+            let k3 = [
+                l.k3[0][e[0]].abs(),
+                l.k3[1][e[1]].abs(),
+                l.k3[2][e[2]].abs(),
+            ];
+            Some([
+                worst_over_signs_lanes(&l.c, [V::splat(self.rho_b); 3]) * l.scale,
+                worst_over_signs_lanes(&l.c, k2) * l.scale,
+                worst_over_signs_lanes(&l.c, k3) * l.scale,
+                worst_over_signs_lanes(&l.c, [V::splat(self.rho_p); 3]) * l.scale,
+            ])
+        } else {
+            None
+        };
+        for (lane, o) in out.iter_mut().enumerate() {
+            *o = KernelOut::default();
+            if !finite[lane] {
+                o.code = Code::NotFinite;
+                continue;
+            }
+            self.decide(&l, lane, o);
+            if o.code == Code::Ok {
+                o.index = index.at(lane);
+                if let Some(s) = &shares {
+                    o.per_source = [s[0].at(lane), s[1].at(lane), s[2].at(lane), s[3].at(lane)];
+                }
+            }
         }
-        out
     }
 
     fn elbow_slot(&self, i: usize) -> usize {
         usize::from(self.elbow[i] < 0.0)
     }
 
-    /// The normalised index of every elbow class of [`crate::workspace::ELBOW_CLASSES`] at
-    /// rotation `r` (rows), with the determinants, least limb and elbow measures; `None` where
-    /// a limb is singular or out of reach or `Jx` is singular.
-    pub fn evaluate_classes(&self, r: &[[f64; 3]; 3]) -> Option<(KernelOut, [f64; 4])> {
-        let mut out = KernelOut::default();
-        let limbs = self.limbs(r, &mut out, true)?;
-        out.min_elbow = limbs.min_elbow;
-        let mut idx = [0.0; 4];
-        for (c, elbows) in crate::workspace::ELBOW_CLASSES.iter().enumerate() {
-            let e = elbows.map(|x| usize::from(x.sign() < 0.0));
-            idx[c] = worst_over_signs(
-                &limbs.c,
-                [
-                    limbs.ksum[0][e[0]],
-                    limbs.ksum[1][e[1]],
-                    limbs.ksum[2][e[2]],
-                ],
-            ) * limbs.scale;
-        }
-        Some((out, idx))
-    }
-
-    /// The elbow-independent geometry and the `k` of every limb at rotation `r`, for both
-    /// elbows (`both`) or only the design's own; sets `out.code`, `det_q`, `det_m`, `min_limb`,
-    /// and returns `None` unless regular.
+    /// The outcome of lane `l`, as the scalar path decides it: limbs in order (singular, then
+    /// out of reach; the first failure wins), then `det Q`, `det M`. Sets the code, the
+    /// determinants, the least limb and elbow measures, and the reach excess.
     #[inline(always)]
-    fn limbs(&self, r: &[[f64; 3]; 3], out: &mut KernelOut, both: bool) -> Option<Limbs> {
-        let mut w2 = [[0.0; 3]; 3];
-        let mut w5 = [[0.0; 3]; 3];
-        let mut l = Limbs::default();
-        let mut min_limb = f64::INFINITY;
+    fn decide<const N: usize>(&self, g: &Limbs<N>, l: usize, out: &mut KernelOut) {
         let (lo2, hi2) = ((self.l2 - self.l3).powi(2), (self.l2 + self.l3).powi(2));
         for i in 0..3 {
-            let p = self.w5p[i];
-            let w = [dot(r[0], p), dot(r[1], p), dot(r[2], p)];
-            w5[i] = w;
-            let c = cross(self.w1[i], w);
-            let measure = dot(c, c).sqrt();
+            let measure = g.measure[i].at(l);
             if measure < LIMB_SINGULAR_TOLERANCE || !measure.is_finite() {
                 out.code = Code::Singular;
-                return None;
+                return;
             }
-            min_limb = min_limb.min(measure);
-            let inv = 1.0 / measure;
-            let n = [c[0] * inv, c[1] * inv, c[2] * inv];
-            w2[i] = n;
-            let u1 = self.u1[i];
-            let u2 = [self.rho_p * w[0], self.rho_p * w[1], self.rho_p * w[2]];
-            let d = [u2[0] - u1[0], u2[1] - u1[1], u2[2] - u1[2]];
-            let dd = dot(d, d);
+            let dd = g.dd[i].at(l);
             if dd > hi2 || dd < lo2 || dd == 0.0 {
-                // Limbs in order, the first failure wins: as the scalar path.
                 out.code = Code::Unreachable;
                 let dist = dd.sqrt();
                 out.reach_excess =
                     (dist - (self.l2 + self.l3)).max((self.l2 - self.l3).abs() - dist);
-                return None;
+                return;
             }
+        }
+        out.det_q = g.det_q.at(l);
+        out.det_m = g.det_m.at(l);
+        out.min_limb = g.min_limb.at(l);
+        out.min_elbow = g.min_elbow.at(l);
+        if out.det_q.abs() < DETERMINANT_SINGULAR_TOLERANCE
+            || out.det_m.abs() < DETERMINANT_SINGULAR_TOLERANCE
+        {
+            out.code = Code::Singular;
+        }
+    }
+
+    /// The normalised index of every elbow class of [`crate::workspace::ELBOW_CLASSES`] at
+    /// rotation `r` (rows), with the determinants, least limb and elbow measures; `None` where
+    /// a limb is singular or out of reach or `Jx` is singular.
+    pub fn evaluate_classes(&self, r: &[[f64; 3]; 3]) -> Option<(KernelOut, [f64; 4])> {
+        let mut out = [None];
+        self.classes_lanes(&r.map(|row| row.map(|x| V([x]))), &mut out);
+        out[0]
+    }
+
+    /// [`Self::evaluate_classes`] of many rotations (rows), into `out` (same length), on the
+    /// calling thread.
+    pub fn evaluate_classes_batch(
+        &self,
+        r: &[[[f64; 3]; 3]],
+        out: &mut [Option<(KernelOut, [f64; 4])>],
+    ) {
+        classes_chunk(*SIMD, self, r, out)
+    }
+
+    /// [`Self::evaluate_classes_batch`] of the poses' rotations (paper eq. 1), computed in the
+    /// kernel's own arithmetic, on the calling thread. Non-finite angles give `None`.
+    pub fn evaluate_classes_poses(&self, poses: Poses, out: &mut [Option<(KernelOut, [f64; 4])>]) {
+        let n = out
+            .len()
+            .min(poses.xi_z.len())
+            .min(poses.xi_x.len())
+            .min(poses.phi.len());
+        classes_poses_chunk(*SIMD, self, poses.range(0, n), &mut out[..n])
+    }
+
+    #[inline(always)]
+    fn classes_poses_chunk<const L: usize>(
+        &self,
+        poses: Poses,
+        out: &mut [Option<(KernelOut, [f64; 4])>],
+    ) {
+        let n = out.len();
+        for from in (0..n).step_by(L) {
+            let to = (from + L).min(n);
+            let lanes = |s: &[f64]| {
+                let mut v = [0.0; L];
+                for (l, &x) in s[from..to].iter().enumerate() {
+                    v[l] = if x.is_finite() { x } else { f64::NAN };
+                }
+                V(v)
+            };
+            let mut o = [None; L];
+            let r = rotation(lanes(poses.xi_z), lanes(poses.xi_x), lanes(poses.phi));
+            self.classes_lanes(&r, &mut o);
+            out[from..to].copy_from_slice(&o[..to - from]);
+        }
+    }
+
+    /// [`Self::evaluate_classes_batch`] in groups of `L` lanes (the last group padded).
+    #[inline(always)]
+    fn classes_chunk<const L: usize>(
+        &self,
+        r: &[[[f64; 3]; 3]],
+        out: &mut [Option<(KernelOut, [f64; 4])>],
+    ) {
+        let n = r.len().min(out.len());
+        for from in (0..n).step_by(L) {
+            let to = (from + L).min(n);
+            let mut rows = [[V::splat(0.0); 3]; 3];
+            for (l, m) in r[from..to].iter().enumerate() {
+                for a in 0..3 {
+                    for b in 0..3 {
+                        rows[a][b].0[l] = m[a][b];
+                    }
+                }
+            }
+            let mut o = [None; L];
+            self.classes_lanes(&rows, &mut o);
+            out[from..to].copy_from_slice(&o[..to - from]);
+        }
+    }
+
+    #[inline(always)]
+    fn classes_lanes<const N: usize>(
+        &self,
+        r: &[V3<N>; 3],
+        out: &mut [Option<(KernelOut, [f64; 4])>; N],
+    ) {
+        let l = self.limbs::<N, true>(r);
+        // A loop, not `array::map`: its closure would not inline into the vector context.
+        let mut idx = [V::splat(0.0); 4];
+        for (c, elbows) in crate::workspace::ELBOW_CLASSES.iter().enumerate() {
+            let e = |i: usize| usize::from(elbows[i].sign() < 0.0);
+            let k = [l.ksum[0][e(0)], l.ksum[1][e(1)], l.ksum[2][e(2)]];
+            idx[c] = worst_over_signs_lanes(&l.c, k) * l.scale;
+        }
+        for (lane, o) in out.iter_mut().enumerate() {
+            let mut k = KernelOut::default();
+            self.decide(&l, lane, &mut k);
+            *o = if k.code == Code::Ok {
+                let at = [
+                    idx[0].at(lane),
+                    idx[1].at(lane),
+                    idx[2].at(lane),
+                    idx[3].at(lane),
+                ];
+                Some((k, at))
+            } else {
+                None
+            };
+        }
+    }
+
+    /// The elbow-independent geometry and the `k` of every limb at rotation `r` (rows), for
+    /// both elbows (`BOTH`) or only the design's own, computed in every lane whatever its
+    /// outcome (see [`Self::decide`]).
+    #[inline(always)]
+    fn limbs<const N: usize, const BOTH: bool>(&self, r: &[V3<N>; 3]) -> Limbs<N> {
+        let zero = V::splat(0.0);
+        let mut w2 = [[zero; 3]; 3];
+        let mut w5 = [[zero; 3]; 3];
+        let mut l = Limbs {
+            measure: [zero; 3],
+            dd: [zero; 3],
+            det_q: zero,
+            det_m: zero,
+            min_limb: V::splat(f64::INFINITY),
+            min_elbow: V::splat(f64::INFINITY),
+            c: [[zero; 3]; 3],
+            scale: zero,
+            k2: [[zero; 2]; 3],
+            k3: [[zero; 2]; 3],
+            ksum: [[zero; 2]; 3],
+        };
+        let (l2, l3) = (V::splat(self.l2), V::splat(self.l3));
+        for i in 0..3 {
+            let p = splat3(self.w5p[i]);
+            let w = [dot(r[0], p), dot(r[1], p), dot(r[2], p)];
+            w5[i] = w;
+            let c = cross(splat3(self.w1[i]), w);
+            let measure = dot(c, c).sqrt();
+            l.measure[i] = measure;
+            l.min_limb = l.min_limb.min(measure);
+            let n = scale(V::splat(1.0) / measure, c);
+            w2[i] = n;
+            let u1 = splat3(self.u1[i]);
+            let u2 = scale(V::splat(self.rho_p), w);
+            let d = sub(u2, u1);
+            let dd = dot(d, d);
+            l.dd[i] = dd;
             let dist = dd.sqrt();
-            let a = (self.l2 * self.l2 - self.l3 * self.l3 + dd) / (2.0 * dist);
-            let b = (self.l2 * self.l2 - a * a).max(0.0).sqrt();
+            let inv_dist = V::splat(1.0) / dist;
+            let a = (l2 * l2 - l3 * l3 + dd) * V::splat(0.5) * inv_dist;
+            let b = (l2 * l2 - a * a).max(zero).sqrt();
             let side = cross(n, d);
-            let base = axpy(a / dist, d, u1);
+            let base = axpy(a * inv_dist, d, u1);
             for (e, sign) in [(0, 1.0), (1, -1.0)] {
-                if !both && e != self.elbow_slot(i) {
+                if !BOTH && e != self.elbow_slot(i) {
                     continue;
                 }
-                let j3 = axpy(sign * b / dist, side, base);
-                let k2 = dot(n, cross(u1, j3)) * self.inv_l2;
-                let k3 = dot(n, cross(j3, u2)) * self.inv_l3;
+                let j3 = axpy(V::splat(sign) * b * inv_dist, side, base);
+                let k2 = dot(n, cross(u1, j3)) * V::splat(self.inv_l2);
+                let k3 = dot(n, cross(j3, u2)) * V::splat(self.inv_l3);
                 l.k2[i][e] = k2;
                 l.k3[i][e] = k3;
-                l.ksum[i][e] = self.rho_b + self.rho_p + k2.abs() + k3.abs();
-                {
-                    // |d2 × d3| = |(J3 − U1) × (U2 − J3)| / (l2 l3), the same for both elbows.
-                    let x = cross(
-                        [j3[0] - u1[0], j3[1] - u1[1], j3[2] - u1[2]],
-                        [u2[0] - j3[0], u2[1] - j3[1], u2[2] - j3[2]],
-                    );
-                    l.min_elbow = l
-                        .min_elbow
-                        .min(dot(x, x).sqrt() * self.inv_l2 * self.inv_l3);
-                }
+                l.ksum[i][e] = V::splat(self.rho_b + self.rho_p) + k2.abs() + k3.abs();
+                // |d2 × d3| = |(J3 − U1) × (U2 − J3)| / (l2 l3), the same for both elbows.
+                let x = cross(sub(j3, u1), sub(u2, j3));
+                l.min_elbow = l
+                    .min_elbow
+                    .min(dot(x, x).sqrt() * V::splat(self.inv_l2 * self.inv_l3));
             }
         }
         l.c = [
@@ -257,51 +452,115 @@ impl KernelDesign {
             cross(w2[2], w2[0]),
             cross(w2[0], w2[1]),
         ];
-        let det_q = dot(w2[0], l.c[0]);
+        l.det_q = dot(w2[0], l.c[0]);
         let m = [
             cross(w2[0], w5[0]),
             cross(w2[1], w5[1]),
             cross(w2[2], w5[2]),
         ];
-        let det_m = dot(m[0], cross(m[1], m[2]));
-        out.det_q = det_q;
-        out.det_m = det_m;
-        out.min_limb = min_limb;
-        if det_q.abs() < DETERMINANT_SINGULAR_TOLERANCE
-            || det_m.abs() < DETERMINANT_SINGULAR_TOLERANCE
-        {
-            out.code = Code::Singular;
-            return None;
-        }
-        l.scale = self.inv_rp / det_q.abs();
-        Some(l)
+        l.det_m = dot(m[0], cross(m[1], m[2]));
+        l.scale = V::splat(self.inv_rp) / l.det_q.abs();
+        l
     }
-}
 
-/// Per-pose intermediate of [`KernelDesign`]: cofactor columns of `Q`, scale, and per limb and
-/// elbow (`[+1, −1]`) the `k_2`, `k_3` and `K = Σ|k|`.
-#[derive(Debug, Clone, Copy)]
-struct Limbs {
-    c: [[f64; 3]; 3],
-    scale: f64,
-    k2: [[f64; 2]; 3],
-    k3: [[f64; 2]; 3],
-    ksum: [[f64; 2]; 3],
-    min_elbow: f64,
-}
-
-impl Default for Limbs {
-    fn default() -> Self {
-        Self {
-            c: [[0.0; 3]; 3],
-            scale: 0.0,
-            k2: [[0.0; 2]; 3],
-            k3: [[0.0; 2]; 3],
-            ksum: [[0.0; 2]; 3],
-            min_elbow: f64::INFINITY,
+    /// Evaluate a run of poses into `out` on the calling thread, in groups of `L` lanes (the
+    /// last group padded).
+    #[inline(always)]
+    fn evaluate_chunk<const L: usize>(
+        &self,
+        poses: Poses,
+        per_source: bool,
+        out: &mut [KernelOut],
+    ) {
+        let n = out.len();
+        for from in (0..n).step_by(L) {
+            let to = (from + L).min(n);
+            let lanes = |s: &[f64]| {
+                let mut v = [0.0; L];
+                v[..to - from].copy_from_slice(&s[from..to]);
+                V(v)
+            };
+            let mut o = [KernelOut::default(); L];
+            self.evaluate_lanes(
+                lanes(poses.xi_z),
+                lanes(poses.xi_x),
+                lanes(poses.phi),
+                per_source,
+                &mut o,
+            );
+            out[from..to].copy_from_slice(&o[..to - from]);
         }
     }
 }
+
+/// Defines `$name`, which runs `KernelDesign::$body` compiled for the widest vector unit this
+/// CPU has (checked at run time): AVX-512 with 8 lanes (one register per value), AVX2 + FMA
+/// with 4, else the baseline (SSE2 on x86-64) with 2. All compile the same IEEE operations, so
+/// they give the same bits. (A closure passed to a `#[target_feature]` function is not inlined
+/// into it, so each entry point is spelled out.)
+macro_rules! dispatched {
+    ($name:ident, $body:ident, ($($arg:ident: $ty:ty),*)) => {
+        fn $name(simd: Simd, k: &KernelDesign, $($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+                fn avx512(k: &KernelDesign, $($arg: $ty),*) {
+                    k.$body::<8>($($arg),*)
+                }
+                #[target_feature(enable = "avx2,fma")]
+                fn avx2(k: &KernelDesign, $($arg: $ty),*) {
+                    k.$body::<4>($($arg),*)
+                }
+                match simd.min(*SIMD) {
+                    // SAFETY: the CPU has the features the function is compiled for (detected,
+                    // and `simd` is never wider than what was detected).
+                    Simd::Avx512 => return unsafe { avx512(k, $($arg),*) },
+                    Simd::Avx2 => return unsafe { avx2(k, $($arg),*) },
+                    Simd::Baseline => {}
+                }
+            }
+            k.$body::<2>($($arg),*)
+        }
+    };
+}
+dispatched!(evaluate_chunk, evaluate_chunk, (poses: Poses, per_source: bool, out: &mut [KernelOut]));
+dispatched!(classes_chunk, classes_chunk, (r: &[[[f64; 3]; 3]], out: &mut [Option<(KernelOut, [f64; 4])>]));
+dispatched!(classes_poses_chunk, classes_poses_chunk, (poses: Poses, out: &mut [Option<(KernelOut, [f64; 4])>]));
+
+/// The vector unit the batch kernel uses on this CPU (ordered narrow to wide).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Simd {
+    /// The target's baseline: 2 lanes.
+    Baseline,
+    /// AVX2 + FMA: 4 lanes.
+    Avx2,
+    /// AVX-512 (F, DQ, VL): 8 lanes.
+    Avx512,
+}
+
+/// Detected once. `URU3_SIMD=avx2|baseline` narrows it (to compare the paths in benchmarks).
+pub static SIMD: std::sync::LazyLock<Simd> = std::sync::LazyLock::new(|| {
+    #[cfg(target_arch = "x86_64")]
+    let best = if std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512dq")
+        && std::arch::is_x86_feature_detected!("avx512vl")
+    {
+        Simd::Avx512
+    } else if std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+    {
+        Simd::Avx2
+    } else {
+        Simd::Baseline
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let best = Simd::Baseline;
+    match std::env::var("URU3_SIMD").as_deref() {
+        Ok("baseline") => Simd::Baseline,
+        Ok("avx2") if best == Simd::Avx512 => Simd::Avx2,
+        _ => best,
+    }
+});
 
 /// Poses in structure-of-arrays form (rad).
 #[derive(Debug, Clone, Copy)]
@@ -314,8 +573,21 @@ pub struct Poses<'a> {
     pub phi: &'a [f64],
 }
 
-/// Evaluate every pose into `out` (same length), in parallel on the current rayon pool in
-/// chunks of 4096 poses.
+impl<'a> Poses<'a> {
+    fn range(&self, from: usize, to: usize) -> Poses<'a> {
+        Poses {
+            xi_z: &self.xi_z[from..to],
+            xi_x: &self.xi_x[from..to],
+            phi: &self.phi[from..to],
+        }
+    }
+}
+
+/// Poses per rayon task of [`evaluate_batch`].
+const CHUNK: usize = 4096;
+
+/// Evaluate every pose into `out` (the shortest of the four lengths), in parallel on the
+/// current rayon pool in chunks of 4096 poses.
 pub fn evaluate_batch(m: &Mechanism, poses: Poses, per_source: bool, out: &mut [KernelOut]) {
     let k = KernelDesign::new(m);
     let n = out
@@ -324,14 +596,12 @@ pub fn evaluate_batch(m: &Mechanism, poses: Poses, per_source: bool, out: &mut [
         .min(poses.xi_x.len())
         .min(poses.phi.len());
     out[..n]
-        .par_chunks_mut(4096)
+        .par_chunks_mut(CHUNK)
         .enumerate()
         .for_each(|(c, chunk)| {
-            let base = c * 4096;
-            for (j, o) in chunk.iter_mut().enumerate() {
-                let i = base + j;
-                *o = k.evaluate(poses.xi_z[i], poses.xi_x[i], poses.phi[i], per_source);
-            }
+            let from = c * CHUNK;
+            let p = poses.range(from, from + chunk.len());
+            evaluate_chunk(*SIMD, &k, p, per_source, chunk);
         });
 }
 
@@ -374,6 +644,59 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Every vector path this CPU has gives the bits of the one-pose path, also for a padded
+    /// last group, non-finite and far-out angles.
+    #[test]
+    fn every_simd_path_equals_one_pose() {
+        let m = reference_mechanism([crate::mechanism::Elbow::Plus; 3]);
+        let k = KernelDesign::new(&m);
+        let n = 1003;
+        let mut z: Vec<f64> = (0..n).map(|i| i as f64 * 0.0917 - 40.0).collect();
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.377).rem_euclid(1.6)).collect();
+        let p: Vec<f64> = (0..n)
+            .map(|i| (i as f64 * 0.911).rem_euclid(7.0) - 3.5)
+            .collect();
+        z[5] = f64::NAN;
+        z[17] = 3.0e7;
+        z[18] = f64::INFINITY;
+        let poses = Poses {
+            xi_z: &z,
+            xi_x: &x,
+            phi: &p,
+        };
+        let mut rotations = Vec::new();
+        for i in 0..n {
+            let r = crate::pose::Pose::new(z[i], x[i], p[i]).rotation();
+            rotations.push([0, 1, 2].map(|a| [r[(a, 0)], r[(a, 1)], r[(a, 2)]]));
+        }
+        for simd in [Simd::Baseline, Simd::Avx2, Simd::Avx512] {
+            if simd > *SIMD {
+                continue;
+            }
+            for per_source in [false, true] {
+                let mut out = vec![KernelOut::default(); n];
+                evaluate_chunk(simd, &k, poses, per_source, &mut out);
+                for i in 0..n {
+                    assert_eq!(
+                        out[i],
+                        k.evaluate(z[i], x[i], p[i], per_source),
+                        "{simd:?} pose {i}"
+                    );
+                }
+            }
+            let mut classes = vec![None; n];
+            classes_chunk(simd, &k, &rotations, &mut classes);
+            for i in 0..n {
+                assert_eq!(
+                    classes[i],
+                    k.evaluate_classes(&rotations[i]),
+                    "{simd:?} rotation {i}"
+                );
+            }
+        }
+        assert_eq!(k.evaluate(z[5], x[5], p[5], false).code, Code::NotFinite);
     }
 
     #[test]

@@ -46,6 +46,7 @@ pub mod field;
 pub mod field_fit;
 pub mod ik;
 pub mod kernel;
+mod lanes;
 pub mod mechanism;
 pub mod optimisation;
 pub mod pose;

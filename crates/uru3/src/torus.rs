@@ -365,16 +365,92 @@ impl Components {
 /// assert_eq!(min_level_with_cycle(&g, (0, 1)), Some(5.0));
 /// ```
 pub fn min_level_with_cycle(grid: &TorusGrid, class: (i64, i64)) -> Option<f64> {
-    let cells = grid.stored_cells();
-    if cells == 0 {
-        return None;
-    }
+    min_level_with_cycle_below(grid, class, f64::INFINITY)
+}
+
+/// [`min_level_with_cycle`] when only levels below `cap` matter: `None` also when the level is
+/// `≥ cap`. Cells at or above the cap are never sorted, so a tight cap (the best bound found so
+/// far, in a search) saves most of the work.
+///
+/// ```
+/// use uru3::torus::{min_level_with_cycle_below, TorusGrid};
+/// let g = TorusGrid::from_fn(4, 3, |_, s| if s == 1 { 1.0 } else { 5.0 });
+/// assert_eq!(min_level_with_cycle_below(&g, (0, 1), 6.0), Some(5.0));
+/// assert_eq!(min_level_with_cycle_below(&g, (0, 1), 5.0), None);
+/// ```
+pub fn min_level_with_cycle_below(grid: &TorusGrid, class: (i64, i64), cap: f64) -> Option<f64> {
+    let cells = (0..grid.stored_cells()).map(|i| (i, grid.cost(i)));
+    min_level_with_cycle_of(grid, cells, class, cap)
+}
+
+/// [`min_level_with_cycle_below`] on the torus of `shape`'s size whose admissible cells are
+/// `cells` = `(cell, cost)`, in any order (the others, and costs that are not admissible or
+/// not below `cap`, count as forbidden). The costs of `shape` are not read: a search over
+/// several subsets of one grid passes each subset without building a grid for it.
+pub fn min_level_with_cycle_of(
+    shape: &TorusGrid,
+    cells: impl IntoIterator<Item = (usize, f64)>,
+    class: (i64, i64),
+    cap: f64,
+) -> Option<f64> {
+    // Sort by the cost's bits: admissible costs are not NaN, and the bits of non-negative
+    // doubles order like the doubles (negative ones are mapped so that the whole line orders as
+    // by `total_cmp`). Ties may come in any order: the level is the cost at which the class
+    // first appears, which does not depend on it.
+    let key = |v: f64| {
+        let b = v.to_bits();
+        if b >> 63 == 1 {
+            !b
+        } else {
+            b | (1 << 63)
+        }
+    };
+    let n = shape.stored_cells();
+    let mut order: Vec<(u64, usize)> = cells
+        .into_iter()
+        .filter(|&(i, c)| i < n && admissible(c) && c < cap && !c.is_nan())
+        .map(|(i, c)| (key(c), i))
+        .collect();
+    order.sort_unstable();
+    min_level_with_cycle_in_order(shape, order.into_iter().map(|(k, i)| (i, unkey(k))), class)
+}
+
+/// Whether the admissible cells `cells` = `(cell, cost)` of a torus of `shape`'s size, taken
+/// together, contain a cycle of class `class` (`min_level_with_cycle_of(…, ∞).is_some()`,
+/// without sorting: components only merge and their cycle groups only grow, so the order in
+/// which cells are added does not change the answer).
+pub fn has_cycle_of(
+    shape: &TorusGrid,
+    cells: impl IntoIterator<Item = (usize, f64)>,
+    class: (i64, i64),
+) -> bool {
+    let cells = cells
+        .into_iter()
+        .filter(|&(_, c)| admissible(c) && !c.is_nan());
+    min_level_with_cycle_in_order(shape, cells, class).is_some()
+}
+
+/// The inverse of the sort key of [`min_level_with_cycle_of`].
+fn unkey(k: u64) -> f64 {
+    f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
+}
+
+/// [`min_level_with_cycle`] over the cells `cells` = `(cell, cost)` of `grid`'s shape, given
+/// in non-decreasing cost (the others count as forbidden): the cost of the cell at which the
+/// component containing it first contains `class`, or `None`.
+fn min_level_with_cycle_in_order(
+    grid: &TorusGrid,
+    cells: impl IntoIterator<Item = (usize, f64)>,
+    class: (i64, i64),
+) -> Option<f64> {
+    let n = grid.stored_cells();
     let target = (i128::from(class.0), i128::from(class.1));
-    let mut order: Vec<usize> = (0..cells).filter(|&i| admissible(grid.cost(i))).collect();
-    order.sort_by(|&x, &y| grid.cost(x).total_cmp(&grid.cost(y)));
-    let mut added = vec![false; cells];
-    let mut components = Components::new(cells);
-    for &v in &order {
+    let mut added = vec![false; n];
+    let mut components = Components::new(n);
+    for (v, cost) in cells {
+        if v >= n {
+            continue;
+        }
         added[v] = true;
         let (j, s) = (v / grid.n_s, v % grid.n_s);
         for (neighbour, delta) in grid.neighbours(j, s) {
@@ -384,7 +460,7 @@ pub fn min_level_with_cycle(grid: &TorusGrid, class: (i64, i64)) -> Option<f64> 
         }
         let (root, _) = components.find(v);
         if components.lattice[root].contains(target.0, target.1) {
-            return Some(grid.cost(v));
+            return Some(cost);
         }
     }
     None
@@ -1098,6 +1174,46 @@ mod tests {
                     "class {:?}", class
                 );
             }
+        }
+
+        /// A subset of cells, with a cap, equals the brute force on the grid masked to that
+        /// subset and cap; existence equals the uncapped level's.
+        #[test]
+        fn subset_and_cap_match_masked_grid(
+            g in grid_strategy(5, 5),
+            keep in proptest::collection::vec(any::<bool>(), 25),
+            cap_at in 0usize..6,
+        ) {
+            let levels = distinct_levels(&g);
+            let cap = levels.get(cap_at).copied().unwrap_or(f64::INFINITY);
+            let n = g.n_z * g.n_s;
+            let masked = TorusGrid::from_fn(g.n_z, g.n_s, |j, s| {
+                let i = j * g.n_s + s;
+                let c = g.cost(i);
+                if keep[i % keep.len()] && c < cap { c } else { f64::INFINITY }
+            });
+            // Cells given in reverse order: the subset search sorts them itself.
+            let cells: Vec<(usize, f64)> = (0..n)
+                .rev()
+                .filter(|&i| keep[i % keep.len()])
+                .map(|i| (i, g.cost(i)))
+                .collect();
+            for class in CLASSES {
+                let want = bf_cycle_level(&masked, class);
+                prop_assert_eq!(min_level_with_cycle_of(&g, cells.clone(), class, cap), want);
+                let unmasked_cap = TorusGrid::from_fn(g.n_z, g.n_s, |j, s| {
+                    let i = j * g.n_s + s;
+                    if keep[i % keep.len()] { g.cost(i) } else { f64::INFINITY }
+                });
+                prop_assert_eq!(
+                    has_cycle_of(&g, cells.clone(), class),
+                    bf_cycle_level(&unmasked_cap, class).is_some()
+                );
+            }
+            prop_assert_eq!(
+                min_level_with_cycle_below(&g, (1, 0), cap),
+                bf_cycle_level(&g, (1, 0)).filter(|&l| l < cap)
+            );
         }
 
         #[test]

@@ -204,33 +204,36 @@ pub fn evaluate_rotation_classes(
     r: &Matrix3<f64>,
     margins: Option<&Margins>,
 ) -> Option<ClassValues> {
-    evaluate_rotation_classes_with(&KernelDesign::new(mech), r, margins)
+    let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
+    let (o, index) = KernelDesign::new(mech).evaluate_classes(&rows)?;
+    ClassValues::from_kernel(&o, index, margins)
 }
 
-/// [`evaluate_rotation_classes`] with the design already in the kernel's layout (inner loops).
-pub fn evaluate_rotation_classes_with(
-    k: &KernelDesign,
-    r: &Matrix3<f64>,
-    margins: Option<&Margins>,
-) -> Option<ClassValues> {
-    let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
-    let (o, index) = k.evaluate_classes(&rows)?;
-    if let Some(m) = margins {
-        if o.det_q.abs() < m.det_q
-            || o.det_m.abs() < m.det_m
-            || o.min_limb < m.limb
-            || o.min_elbow < m.limb
-        {
-            return None;
+impl ClassValues {
+    /// From the kernel's class evaluation ([`KernelDesign::evaluate_classes`]); `None` where
+    /// `margins` (when given) fail whatever the signs.
+    pub fn from_kernel(
+        o: &crate::kernel::KernelOut,
+        index: [f64; 4],
+        margins: Option<&Margins>,
+    ) -> Option<ClassValues> {
+        if let Some(m) = margins {
+            if o.det_q.abs() < m.det_q
+                || o.det_m.abs() < m.det_m
+                || o.min_limb < m.limb
+                || o.min_elbow < m.limb
+            {
+                return None;
+            }
         }
+        Some(ClassValues {
+            det_q: o.det_q,
+            det_m: o.det_m,
+            min_limb: o.min_limb,
+            min_elbow: o.min_elbow,
+            index,
+        })
     }
-    Some(ClassValues {
-        det_q: o.det_q,
-        det_m: o.det_m,
-        min_limb: o.min_limb,
-        min_elbow: o.min_elbow,
-        index,
-    })
 }
 
 /// Evaluate at a Z-X-Z pose.
