@@ -7,7 +7,7 @@ use uru3::bounds::BoundResolution;
 use uru3::error_model::error_index;
 use uru3::field::Field;
 use uru3::ik::inverse_kinematics_at;
-use uru3::kernel::{evaluate_batch, KernelDesign, KernelOut, Poses};
+use uru3::kernel::{evaluate_batch, KernelDesign, KernelOut, Poses, Simd, SIMD};
 use uru3::mechanism::{Elbow, Mechanism};
 use uru3::optimisation::{DesignProblem, Goal, Spec};
 use uru3::pose::Pose;
@@ -89,6 +89,38 @@ fn batch(c: &mut Criterion) {
     g.finish();
 }
 
+/// The same million poses on the calling thread through each vector path this CPU has.
+fn simd_paths(c: &mut Criterion) {
+    let m = reference();
+    let k = KernelDesign::new(&m);
+    let n = 1_000_000;
+    let (z, x, p) = poses(n);
+    let mut out = vec![KernelOut::default(); n];
+    let mut g = c.benchmark_group("batch_1e6_one_thread");
+    g.throughput(Throughput::Elements(n as u64));
+    g.sample_size(10);
+    for simd in [Simd::Baseline, Simd::Avx2, Simd::Avx512] {
+        if simd > *SIMD {
+            continue;
+        }
+        g.bench_function(format!("{simd:?}"), |b| {
+            b.iter(|| {
+                k.evaluate_many_with(
+                    simd,
+                    Poses {
+                        xi_z: &z,
+                        xi_x: &x,
+                        phi: &p,
+                    },
+                    false,
+                    &mut out,
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
 fn workspace(c: &mut Criterion) {
     let m = reference().with_elbows([Elbow::Minus; 3]);
     let field = Field::constant_torsion(1.0, 6, Field::uniform_knots(0.9, 7)).unwrap();
@@ -147,5 +179,5 @@ fn workspace(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, single, batch, workspace);
+criterion_group!(benches, single, batch, simd_paths, workspace);
 criterion_main!(benches);

@@ -174,12 +174,24 @@ impl KernelDesign {
     /// thread, with the widest vector unit this CPU has: the same bits as [`Self::evaluate`]
     /// one by one.
     pub fn evaluate_many(&self, poses: Poses, per_source: bool, out: &mut [KernelOut]) {
+        self.evaluate_many_with(*SIMD, poses, per_source, out);
+    }
+
+    /// [`Self::evaluate_many`] with at most the vector unit `simd` (never wider than the CPU
+    /// has): to compare the paths. Every path gives the same bits.
+    pub fn evaluate_many_with(
+        &self,
+        simd: Simd,
+        poses: Poses,
+        per_source: bool,
+        out: &mut [KernelOut],
+    ) {
         let n = out
             .len()
             .min(poses.xi_z.len())
             .min(poses.xi_x.len())
             .min(poses.phi.len());
-        evaluate_chunk(*SIMD, self, poses.range(0, n), per_source, &mut out[..n]);
+        evaluate_chunk(simd, self, poses.range(0, n), per_source, &mut out[..n]);
     }
 
     /// Evaluate `N` poses into `out` (paper eq. 1 angles per lane).
