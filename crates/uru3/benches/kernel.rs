@@ -58,8 +58,14 @@ fn single(c: &mut Criterion) {
 
 fn batch(c: &mut Criterion) {
     let m = reference();
+    let k = KernelDesign::new(&m);
     let n = 1_000_000;
     let (z, x, p) = poses(n);
+    let poses = Poses {
+        xi_z: &z,
+        xi_x: &x,
+        phi: &p,
+    };
     let mut out = vec![KernelOut::default(); n];
     let mut g = c.benchmark_group("batch_1e6");
     g.throughput(Throughput::Elements(n as u64));
@@ -70,53 +76,16 @@ fn batch(c: &mut Criterion) {
             .build()
             .unwrap();
         g.bench_function(format!("threads_{threads}"), |b| {
-            b.iter(|| {
-                pool.install(|| {
-                    evaluate_batch(
-                        &m,
-                        Poses {
-                            xi_z: &z,
-                            xi_x: &x,
-                            phi: &p,
-                        },
-                        false,
-                        &mut out,
-                    )
-                })
-            })
+            b.iter(|| pool.install(|| evaluate_batch(&m, poses, false, &mut out)))
         });
     }
-    g.finish();
-}
-
-/// The same million poses on the calling thread through each vector path this CPU has.
-fn simd_paths(c: &mut Criterion) {
-    let m = reference();
-    let k = KernelDesign::new(&m);
-    let n = 1_000_000;
-    let (z, x, p) = poses(n);
-    let mut out = vec![KernelOut::default(); n];
-    let mut g = c.benchmark_group("batch_1e6_one_thread");
-    g.throughput(Throughput::Elements(n as u64));
-    g.sample_size(10);
+    // The same million poses on the calling thread through each vector path this CPU has.
     for simd in [Simd::Baseline, Simd::Avx2, Simd::Avx512] {
-        if simd > *SIMD {
-            continue;
+        if simd <= *SIMD {
+            g.bench_function(format!("one_thread_{simd:?}"), |b| {
+                b.iter(|| k.evaluate_many_with(simd, poses, false, &mut out))
+            });
         }
-        g.bench_function(format!("{simd:?}"), |b| {
-            b.iter(|| {
-                k.evaluate_many_with(
-                    simd,
-                    Poses {
-                        xi_z: &z,
-                        xi_x: &x,
-                        phi: &p,
-                    },
-                    false,
-                    &mut out,
-                )
-            })
-        });
     }
     g.finish();
 }
@@ -179,5 +148,5 @@ fn workspace(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, single, batch, simd_paths, workspace);
+criterion_group!(benches, single, batch, workspace);
 criterion_main!(benches);
