@@ -228,16 +228,45 @@ pub fn limb_inverse_kinematics(
     Ok(LimbConfiguration::from_axes(&axes, j3))
 }
 
+/// The zero reference of the actuated angle of limb `limb`: `t = (−sin λ, cos λ, 0)` (SPEC §3),
+/// base axes. It is orthogonal to `w1`. The same direction fixed in the platform is the zero
+/// reference of theta5.
+pub fn actuator_reference(limb: usize) -> Vector3<f64> {
+    let (sl, cl) = limb_angle(limb).sin_cos();
+    Vector3::new(-sl, cl, 0.0)
+}
+
+/// The actuated angle theta1 of limb `limb` (SPEC §3): the right-handed rotation about `w1` that
+/// carries [`actuator_reference`] onto the joint-2 axis `w2` (canonical sign), rad in `(−π, π]`.
+/// The one home of the theta1 convention; [`joint2_axis_at`] is its inverse.
+pub fn actuated_angle(w1: &Vector3<f64>, w2: &Vector3<f64>, limb: usize) -> f64 {
+    wrap_angle(angle_about(w1, &actuator_reference(limb), w2))
+}
+
+/// The joint-2 axis that the actuated angle `theta1` (rad) sets, base axes:
+/// `w2 = Rot(w1, theta1)·t = cos theta1·t + sin theta1·(w1 × t)` (Rodrigues, `t ⊥ w1`).
+/// Inverse of [`actuated_angle`]; forward kinematics starts from it.
+pub fn joint2_axis_at(mech: &Mechanism, limb: usize, theta1: f64) -> Vector3<f64> {
+    let w1 = mech.w1(limb);
+    let t = actuator_reference(limb);
+    let (s, c) = theta1.sin_cos();
+    c * t + s * w1.cross(&t)
+}
+
+/// The three actuated angles theta1 of a configuration, rad in `(−π, π]` (what forward
+/// kinematics inverts).
+pub fn actuator_angles(cfg: &Configuration) -> [f64; 3] {
+    [0, 1, 2].map(|i| actuated_angle(&cfg.limbs[i].w1, &cfg.limbs[i].w2, i))
+}
+
 /// Joint angles `theta1..theta5` of one limb (zero references in the module docs), rad in
 /// `(−π, π]`. `r` is the platform rotation the limb was solved for.
 pub fn limb_joint_angles(r: &Matrix3<f64>, limb: usize, l: &LimbConfiguration) -> [f64; 5] {
     let d2 = l.d2();
     let d3 = l.d3();
-    let (sl, cl) = limb_angle(limb).sin_cos();
-    let t_base = Vector3::new(-sl, cl, 0.0);
-    let t_platform = r * Vector3::new(-sl, cl, 0.0);
+    let t_platform = r * actuator_reference(limb);
     [
-        angle_about(&l.w1, &t_base, &l.w2),
+        actuated_angle(&l.w1, &l.w2, limb),
         angle_about(&l.w2, &l.w1, &d2),
         angle_about(&l.w2, &d2, &d3),
         angle_about(&l.w2, &d3, &l.w5),
@@ -378,6 +407,9 @@ mod tests {
                 let t = Vector3::new(-sl, cl, 0.0);
                 let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(l.w1), theta[i][0]);
                 prop_assert!((rot * t - l.w2).norm() < 1e-12);
+                // The forward map of the same convention, and the shorthand.
+                prop_assert!((joint2_axis_at(&m, i, theta[i][0]) - l.w2).norm() < 1e-12);
+                prop_assert_eq!(actuator_angles(&cfg)[i], theta[i][0]);
             }
         }
     }
