@@ -26,6 +26,7 @@
 //! | [`field_fit`] | fitting a field to a design |
 //! | [`design`] | the design flow end to end |
 //! | [`kernel`] | the batch evaluation kernel (index, determinants, shares of many poses) |
+//! | [`fk`] | forward kinematics: every assembly of the actuated angles, and path tracking |
 //!
 //! ```
 //! use uru3::prelude::*;
@@ -44,6 +45,7 @@ pub mod error_model;
 pub mod exact;
 pub mod field;
 pub mod field_fit;
+pub mod fk;
 pub mod ik;
 pub mod kernel;
 mod lanes;
