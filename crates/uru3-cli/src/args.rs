@@ -25,6 +25,35 @@ pub enum Command {
     Chart(ChartArgs),
     /// Time the batch evaluation kernel on a pose file; prints one JSON object.
     Bench(BenchArgs),
+    /// Forward kinematics: every orientation that actuated angles assemble (--theta), or one
+    /// assembly mode tracked along a CSV path of actuated angles (--path, --start).
+    Fk(FkArgs),
+}
+
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["theta", "path"])))]
+pub struct FkArgs {
+    /// Design file (TOML, section [mechanism]).
+    #[arg(long, value_name = "FILE")]
+    pub design: PathBuf,
+    /// Actuated angles THETA1,THETA2,THETA3 in radians (SPEC §3).
+    #[arg(long, value_name = "T1,T2,T3", allow_hyphen_values = true)]
+    pub theta: Option<String>,
+    /// CSV of actuated angles with the header theta1,theta2,theta3: follow one assembly mode
+    /// from --start along its rows; CSV on stdout.
+    #[arg(long, value_name = "PATH.csv", requires = "start")]
+    pub path: Option<PathBuf>,
+    /// With --path: the orientation XI_Z,XI_X,PHI (rad) at the first row, to within 1e-3 rad.
+    #[arg(
+        long,
+        value_name = "XI_Z,XI_X,PHI",
+        allow_hyphen_values = true,
+        requires = "path"
+    )]
+    pub start: Option<String>,
+    /// With --theta: print a JSON list of the solutions instead of the table.
+    #[arg(long, requires = "theta")]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]

@@ -37,37 +37,48 @@ fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputError
     }
 }
 
-/// Parse `--pose XI_Z,XI_X,PHI` (radians).
-pub fn parse_pose(text: &str) -> Result<Pose, InputError> {
+/// Parse `FLAG A,B,C`: three finite numbers, named `names` in messages (radians).
+pub fn parse_triple(text: &str, flag: &str, names: [&str; 3]) -> Result<[f64; 3], InputError> {
     let parts: Vec<&str> = text.split(',').collect();
     if parts.len() != 3 {
         return Err(InputError(format!(
-            "--pose: expected three numbers XI_Z,XI_X,PHI (radians), got '{text}'"
+            "{flag}: expected three numbers {} (radians), got '{text}'",
+            names.map(|n| n.to_uppercase()).join(",")
         )));
     }
-    let names = ["xi_z", "xi_x", "phi"];
     let mut v = [0.0; 3];
     for i in 0..3 {
-        v[i] = parse_number(parts[i], &|| format!("--pose: {}", names[i]))?;
+        v[i] = parse_number(parts[i], &|| format!("{flag}: {}", names[i]))?;
     }
-    Ok(Pose::new(v[0], v[1], v[2]))
+    Ok(v)
 }
 
-/// Streaming reader of a pose CSV with the header `xi_z,xi_x,phi` (any column order; other
+/// The columns of a pose: Z-X-Z angles (paper eq. 1).
+pub const POSE_COLUMNS: [&str; 3] = ["xi_z", "xi_x", "phi"];
+
+/// Parse `--pose XI_Z,XI_X,PHI` (radians).
+pub fn parse_pose(text: &str) -> Result<Pose, InputError> {
+    parse_triple(text, "--pose", POSE_COLUMNS).map(|[z, x, p]| Pose::new(z, x, p))
+}
+
+/// Streaming reader of a CSV with three named number columns (any column order; other
 /// columns are ignored). Holds one record at a time.
-pub struct PoseReader {
+pub struct TripleReader {
     path: PathBuf,
     reader: csv::Reader<File>,
+    names: [&'static str; 3],
     columns: [usize; 3],
     record: csv::StringRecord,
+    line: u64,
 }
 
-impl PoseReader {
-    /// Open the file and check its header.
-    pub fn open(path: &Path) -> Result<Self, InputError> {
+impl TripleReader {
+    /// Open the file (`what` names it in messages, e.g. "pose file") and check that its
+    /// header has the three columns `names`.
+    pub fn open(path: &Path, what: &str, names: [&'static str; 3]) -> Result<Self, InputError> {
         let shown = path.display().to_string();
         let file = File::open(path)
-            .map_err(|e| InputError(format!("{shown}: cannot read the pose file: {e}")))?;
+            .map_err(|e| InputError(format!("{shown}: cannot read the {what}: {e}")))?;
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .from_reader(file);
@@ -76,10 +87,11 @@ impl PoseReader {
             .map_err(|e| InputError(format!("{shown}:1: cannot read the header: {e}")))?
             .clone();
         let mut columns = [0usize; 3];
-        for (c, name) in ["xi_z", "xi_x", "phi"].iter().enumerate() {
+        for (c, name) in names.iter().enumerate() {
             columns[c] = header.iter().position(|h| h == *name).ok_or_else(|| {
                 InputError(format!(
-                    "{shown}:1: header: column '{name}' is missing (expected xi_z,xi_x,phi, got '{}')",
+                    "{shown}:1: header: column '{name}' is missing (expected {}, got '{}')",
+                    names.join(","),
                     header.iter().collect::<Vec<_>>().join(",")
                 ))
             })?;
@@ -87,31 +99,35 @@ impl PoseReader {
         Ok(Self {
             path: path.to_path_buf(),
             reader,
+            names,
             columns,
             record: csv::StringRecord::new(),
+            line: 1,
         })
     }
 
-    /// The next pose, `None` at the end of the file.
-    pub fn next_pose(&mut self) -> Result<Option<Pose>, InputError> {
+    /// The file line of the last record read (1 = the header).
+    pub fn line(&self) -> u64 {
+        self.line
+    }
+
+    /// The next row's three numbers, `None` at the end of the file.
+    pub fn next_triple(&mut self) -> Result<Option<[f64; 3]>, InputError> {
         let shown = || self.path.display().to_string();
         match self.reader.read_record(&mut self.record) {
             Ok(false) => Ok(None),
             Ok(true) => {
                 let line = self.record.position().map(|p| p.line()).unwrap_or(0);
-                let names = ["xi_z", "xi_x", "phi"];
+                self.line = line;
                 let mut v = [0.0; 3];
-                for i in 0..3 {
-                    let field = self.record.get(self.columns[i]).ok_or_else(|| {
-                        InputError(format!(
-                            "{}:{line}: {}: the field is missing",
-                            shown(),
-                            names[i]
-                        ))
+                for (slot, (name, column)) in v.iter_mut().zip(self.names.iter().zip(self.columns))
+                {
+                    let field = self.record.get(column).ok_or_else(|| {
+                        InputError(format!("{}:{line}: {name}: the field is missing", shown()))
                     })?;
-                    v[i] = parse_number(field, &|| format!("{}:{line}: {}", shown(), names[i]))?;
+                    *slot = parse_number(field, &|| format!("{}:{line}: {name}", shown()))?;
                 }
-                Ok(Some(Pose::new(v[0], v[1], v[2])))
+                Ok(Some(v))
             }
             Err(e) => {
                 let line = e
@@ -129,5 +145,21 @@ impl PoseReader {
                 Err(InputError(format!("{}:{line}: {msg}", shown())))
             }
         }
+    }
+}
+
+/// Streaming reader of a pose CSV with the header `xi_z,xi_x,phi` (any column order; other
+/// columns are ignored). Holds one record at a time.
+pub struct PoseReader(TripleReader);
+
+impl PoseReader {
+    /// Open the file and check its header.
+    pub fn open(path: &Path) -> Result<Self, InputError> {
+        TripleReader::open(path, "pose file", POSE_COLUMNS).map(Self)
+    }
+
+    /// The next pose, `None` at the end of the file.
+    pub fn next_pose(&mut self) -> Result<Option<Pose>, InputError> {
+        Ok(self.0.next_triple()?.map(|[z, x, p]| Pose::new(z, x, p)))
     }
 }

@@ -7,6 +7,7 @@ mod bench_cmd;
 mod chart_cmd;
 mod design_cmd;
 mod eval;
+mod fk_cmd;
 mod input;
 mod output;
 mod report_html;
@@ -22,6 +23,7 @@ fn main() -> ExitCode {
         args::Command::Design(a) => design_cmd::run_design(&a),
         args::Command::Chart(a) => chart_cmd::run_chart(&a),
         args::Command::Bench(a) => bench_cmd::run_bench(&a),
+        args::Command::Fk(a) => fk_cmd::run_fk(&a),
     };
     match result {
         Ok(code) => ExitCode::from(code as u8),

@@ -1,0 +1,225 @@
+//! `uru3 fk`: forward kinematics. With `--theta`, every orientation that one triple of actuated
+//! angles assembles, with the account of the eight roots that shows none is missing (table or
+//! JSON list). With `--path` and `--start`, one assembly mode followed along a CSV of actuated
+//! angles, streamed to CSV.
+
+use crate::args::FkArgs;
+use crate::input::{load_design, parse_triple, InputError, TripleReader, POSE_COLUMNS};
+use anyhow::{anyhow, Context, Result};
+use serde_json::{json, Value};
+use std::io::Write;
+use std::path::Path;
+use uru3::design_file::DesignFile;
+use uru3::fk::{forward_kinematics, FkSolution, FkSolutions, TrackError, TrackOptions, Tracker};
+use uru3::pose::Pose;
+
+/// The columns of an actuated-angle path, and the names of `--theta`'s values.
+pub const THETA_COLUMNS: [&str; 3] = ["theta1", "theta2", "theta3"];
+
+/// The CSV columns of `--path` output, in order.
+pub const TRACK_HEADER: [&str; 9] = [
+    "step", "theta1", "theta2", "theta3", "xi_z", "xi_x", "phi", "det_q", "det_m",
+];
+
+/// Run `uru3 fk`.
+pub fn run_fk(args: &FkArgs) -> Result<i32> {
+    let design = load_design(&args.design)?;
+    match (&args.theta, &args.path, &args.start) {
+        (Some(t), None, None) => {
+            let theta = parse_triple(t, "--theta", THETA_COLUMNS)?;
+            let fk = forward_kinematics(&design.mechanism, theta)
+                .map_err(|e| anyhow!("fk at theta = {theta:?}: {e}"))?;
+            if let Some(reason) = fk.certificate.incomplete_reason() {
+                eprintln!("warning: the solution count is not certified: {reason}");
+            }
+            let mut out = std::io::stdout().lock();
+            if args.json {
+                let list: Vec<Value> = fk
+                    .solutions
+                    .iter()
+                    .map(|s| solution_json(&design, s))
+                    .collect();
+                serde_json::to_writer_pretty(&mut out, &list)?;
+                writeln!(out)?;
+            } else {
+                write_table(&mut out, &design, theta, &fk)?;
+            }
+            Ok(0)
+        }
+        (None, Some(path), Some(start)) => {
+            track(&design, path, start)?;
+            Ok(0)
+        }
+        _ => Err(InputError(
+            "fk: give --theta T1,T2,T3, or --path FILE.csv with --start XI_Z,XI_X,PHI".into(),
+        )
+        .into()),
+    }
+}
+
+/// The elbows as `±1`.
+fn elbow_signs(design: &DesignFile) -> [i64; 3] {
+    design.mechanism.elbows().map(|e| e.sign() as i64)
+}
+
+/// One solution as JSON: the rotation row-major, its Z-X-Z angles, the determinants and the
+/// working mode (design elbows, signs of det Q and det M).
+fn solution_json(design: &DesignFile, s: &FkSolution) -> Value {
+    let r = &s.rotation;
+    let rows: Vec<[f64; 3]> = (0..3).map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]).collect();
+    json!({
+        "rotation": rows,
+        "xi_z": s.pose.xi_z,
+        "xi_x": s.pose.xi_x,
+        "phi": s.pose.phi,
+        "det_q": s.det_q,
+        "det_m": s.det_m,
+        "elbows": elbow_signs(design),
+        "det_q_sign": s.signs.det_q,
+        "det_m_sign": s.signs.det_m,
+        "limb_measures": s.limb_measures,
+        "elbow_measures": s.elbow_measures,
+        "multiplicity": s.multiplicity,
+        "residual": s.residual,
+    })
+}
+
+fn sign_char(s: i8) -> char {
+    if s < 0 {
+        '-'
+    } else {
+        '+'
+    }
+}
+
+fn write_table(
+    out: &mut impl Write,
+    design: &DesignFile,
+    theta: [f64; 3],
+    fk: &FkSolutions,
+) -> Result<()> {
+    let m = &design.mechanism;
+    let elbows = elbow_signs(design).map(|e| format!("{e:+}")).join(" ");
+    writeln!(
+        out,
+        "design   rp = {}, rb = {}, psi = {} rad, zeta = {} rad, l2 = {}, l3 = {}, elbows {elbows}",
+        m.rp(),
+        m.rb(),
+        m.psi(),
+        m.zeta(),
+        m.l2(),
+        m.l3()
+    )?;
+    writeln!(
+        out,
+        "theta    {:.9} {:.9} {:.9} rad",
+        theta[0], theta[1], theta[2]
+    )?;
+    let c = &fk.certificate;
+    let status = match c.incomplete_reason() {
+        None => "complete: 8 distinct roots account for all of them".to_string(),
+        Some(r) => format!("NOT certified: {r}"),
+    };
+    writeln!(
+        out,
+        "roots    {} of {} (Bezout) refined, min separation {:.2e}, max residual {:.2e}: {status}",
+        c.refined, c.bezout, c.min_separation, c.max_residual
+    )?;
+    writeln!(
+        out,
+        "         {} real: {} assembled, {} assemble theta_i + pi of some limb, {} out of reach, {} limb-singular; {} complex",
+        c.real_roots,
+        fk.solutions.len(),
+        c.other_branch,
+        c.unreachable,
+        c.limb_singular,
+        c.complex_roots
+    )?;
+    if fk.solutions.is_empty() {
+        writeln!(
+            out,
+            "no assembly: the design does not reach these actuated angles"
+        )?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "every elbow triple closes each assembly; the mode is the design's elbows ({elbows}) with the signs of det Q, det M"
+    )?;
+    writeln!(
+        out,
+        "{:>2} {:>13} {:>13} {:>13} {:>11} {:>11} {:>5} {:>9} {:>9}",
+        "#", "xi_z", "xi_x", "phi", "det Q", "det M", "mode", "min limb", "min elbow"
+    )?;
+    for (k, s) in fk.solutions.iter().enumerate() {
+        let min = |v: [f64; 3]| v.iter().copied().fold(f64::INFINITY, f64::min);
+        writeln!(
+            out,
+            "{:>2} {:>13.9} {:>13.9} {:>13.9} {:>11.6} {:>11.6} {:>5} {:>9.4} {:>9.4}{}",
+            k + 1,
+            s.pose.xi_z,
+            s.pose.xi_x,
+            s.pose.phi,
+            s.det_q,
+            s.det_m,
+            format!("{}{}", sign_char(s.signs.det_q), sign_char(s.signs.det_m)),
+            min(s.limb_measures),
+            min(s.elbow_measures),
+            if s.multiplicity > 1 {
+                format!("  (multiplicity {})", s.multiplicity)
+            } else {
+                String::new()
+            }
+        )?;
+    }
+    Ok(())
+}
+
+/// Follow the mode of `--start` along the path file; rows are written as they are tracked.
+fn track(design: &DesignFile, path: &Path, start: &str) -> Result<()> {
+    let [z, x, p] = parse_triple(start, "--start", POSE_COLUMNS)?;
+    let start = Pose::new(z, x, p).rotation();
+    let shown = path.display().to_string();
+    let mut reader = TripleReader::open(path, "path file", THETA_COLUMNS)?;
+    let first = reader
+        .next_triple()?
+        .ok_or_else(|| InputError(format!("{shown}: the path has no rows")))?;
+    let (mut tracker, p0) = Tracker::new(&design.mechanism, first, &start, TrackOptions::default())
+        .map_err(|e| match e {
+            TrackError::Start { .. } | TrackError::StartOtherBranch { .. } => anyhow::Error::from(
+                InputError(format!("{shown}:{}: --start: {e}", reader.line())),
+            ),
+            e => anyhow!("{shown}:{}: tracking stopped: {e}", reader.line()),
+        })?;
+    let stdout = std::io::stdout().lock();
+    let mut w = csv::Writer::from_writer(std::io::BufWriter::new(stdout));
+    w.write_record(TRACK_HEADER)?;
+    let f = |v: f64| format!("{v:?}");
+    let write = |w: &mut csv::Writer<_>, step: usize, t: &uru3::fk::TrackPoint| {
+        w.write_record([
+            step.to_string(),
+            f(t.theta[0]),
+            f(t.theta[1]),
+            f(t.theta[2]),
+            f(t.pose.xi_z),
+            f(t.pose.xi_x),
+            f(t.pose.phi),
+            f(t.det_q),
+            f(t.det_m),
+        ])
+    };
+    write(&mut w, 0, &p0)?;
+    let mut step = 0;
+    while let Some(theta) = reader.next_triple()? {
+        step += 1;
+        match tracker.advance(theta) {
+            Ok(point) => write(&mut w, step, &point)?,
+            Err(e) => {
+                w.flush()?;
+                return Err(anyhow!("{shown}:{}: tracking stopped: {e}", reader.line()));
+            }
+        }
+    }
+    w.flush().context("writing the CSV output")?;
+    Ok(())
+}
