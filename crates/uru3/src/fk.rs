@@ -679,21 +679,30 @@ pub fn forward_kinematics(mech: &Mechanism, theta: [f64; 3]) -> Result<FkSolutio
         unreachable: 0,
         limb_singular: 0,
     };
-    // Roots closer than SEPARATION_TOLERANCE are one root, counted with multiplicity.
-    let mut clusters: Vec<(Vector4<C64>, usize)> = Vec::new();
+    // Roots closer than SEPARATION_TOLERANCE are one root, counted with multiplicity. Each is
+    // scaled so that the largest entry of the cluster's first member is 1; the cluster stands
+    // for the mean. (A real double root comes out as two roots ~1e-8 apart, often a conjugate
+    // pair: their mean is real to rounding.)
+    let mut clusters: Vec<(Vector4<C64>, usize, Vector4<C64>, usize)> = Vec::new();
     for (q, _, _) in &roots.roots {
         match clusters
             .iter_mut()
-            .find(|(c, _)| projective_distance(c, q) <= SEPARATION_TOLERANCE)
+            .find(|c| projective_distance(&c.0, q) <= SEPARATION_TOLERANCE)
         {
-            Some((_, mult)) => *mult += 1,
-            None => clusters.push((*q, 1)),
+            Some((_, mult, sum, big)) => {
+                *mult += 1;
+                *sum += q / q[*big];
+            }
+            None => {
+                let big = q.icamax();
+                clusters.push((*q, 1, q / q[big], big));
+            }
         }
     }
     // Real roots as rotations, polished on SO(3).
     let mut real: Vec<(Corrected, usize)> = Vec::new();
-    for (q, multiplicity) in clusters {
-        let z = q / q[q.icamax()];
+    for (_, multiplicity, sum, _) in clusters {
+        let z = sum / C64::from(multiplicity as f64);
         if z.iter().map(|c| c.im.abs()).fold(0.0, f64::max) > REAL_TOLERANCE {
             cert.complex_roots += multiplicity;
             continue;
@@ -1683,6 +1692,18 @@ mod tests {
         let u = svd.u.unwrap().column(k).into_owned();
         // Normal of the fold in actuator space: ν = diag(w1i·m_i) u with Mᵀu = 0.
         let nu = Vector3::from_fn(|i, _| mm.row(i).transpose().dot(&m.w1(i)) * u[i]).normalize();
+        // At θ* itself the two are one double root: reported once, with multiplicity 2, and
+        // the count is not certified.
+        let at_fold = forward_kinematics(&m, theta_star).unwrap();
+        let double = at_fold
+            .solutions
+            .iter()
+            .find(|s| (s.rotation - r_star).norm() < 1e-6)
+            .expect("the double root at the fold");
+        assert_eq!(double.multiplicity, 2);
+        assert!(double.det_m.abs() < 1e-6);
+        let reason = at_fold.certificate.incomplete_reason().unwrap();
+        assert!(reason.contains("coincide"), "{reason}");
         let eps = 1e-3;
         let near = |theta: [f64; 3]| -> Vec<FkSolution> {
             forward_kinematics(&m, theta)
