@@ -212,23 +212,34 @@ pub fn sensitivity_with_wrenches(
     wrenches: &[(usize, Wrench); 6],
     joints: &[VirtualJoint],
 ) -> Result<DMatrix<f64>, ErrorModelError> {
+    let twists: Vec<(usize, Twist)> = joints.iter().map(|j| (j.limb, j.twist())).collect();
+    twist_sensitivity_with_wrenches(cfg, wrenches, &twists)
+}
+
+/// The general path for any error twists: `twists[c] = (limb, ξ_c)`, each the unit twist (about
+/// O, base axes, at the nominal configuration) of an error element of that limb — a virtual
+/// revolute joint `[u; p × u]`, a prismatic one `[0; u]`, or any screw. Returns `S = Jx⁻¹ Jq`
+/// (6×N, rows `[Δω; Δp]` per unit of each element: rad or length), eq. 9 with
+/// `Jq[r, c] = W_r ∘ ξ_c` for the rows `W_r` of the element's limb. To first order the place of an
+/// element in its limb's chain does not matter, only its twist at the nominal configuration.
+pub fn twist_sensitivity_with_wrenches(
+    cfg: &Configuration,
+    wrenches: &[(usize, Wrench); 6],
+    twists: &[(usize, Twist)],
+) -> Result<DMatrix<f64>, ErrorModelError> {
     check_regular(cfg)?;
-    if let Some((index, j)) = joints.iter().enumerate().find(|(_, j)| j.limb > 2) {
-        return Err(ErrorModelError::BadLimb {
-            index,
-            limb: j.limb,
-        });
+    if let Some((index, (limb, _))) = twists.iter().enumerate().find(|(_, (l, _))| *l > 2) {
+        return Err(ErrorModelError::BadLimb { index, limb: *limb });
     }
     let mut jx = Matrix6::zeros();
     for (r, (_, w)) in wrenches.iter().enumerate() {
         jx.set_row(r, &w.row().transpose());
     }
-    let mut jq = DMatrix::zeros(6, joints.len());
-    for (c, j) in joints.iter().enumerate() {
-        let t = j.twist();
+    let mut jq = DMatrix::zeros(6, twists.len());
+    for (c, (limb_c, t)) in twists.iter().enumerate() {
         for (r, (limb, w)) in wrenches.iter().enumerate() {
-            if *limb == j.limb {
-                jq[(r, c)] = w.reciprocal(&t);
+            if limb == limb_c {
+                jq[(r, c)] = w.reciprocal(t);
             }
         }
     }
@@ -242,8 +253,8 @@ pub fn sensitivity_with_wrenches(
             tolerance: DETERMINANT_SINGULAR_TOLERANCE,
         });
     }
-    let mut s = DMatrix::zeros(6, joints.len());
-    for c in 0..joints.len() {
+    let mut s = DMatrix::zeros(6, twists.len());
+    for c in 0..twists.len() {
         let col = nalgebra::Vector6::from_iterator(jq.column(c).iter().copied());
         // `det` is far from zero here, so the solve exists.
         let x = lu.solve(&col).ok_or_else(|| {
@@ -257,6 +268,14 @@ pub fn sensitivity_with_wrenches(
         s.set_column(c, &x);
     }
     Ok(s)
+}
+
+/// [`twist_sensitivity_with_wrenches`] with the standard wrenches.
+pub fn twist_sensitivity(
+    cfg: &Configuration,
+    twists: &[(usize, Twist)],
+) -> Result<DMatrix<f64>, ErrorModelError> {
+    twist_sensitivity_with_wrenches(cfg, &standard_wrenches(cfg), twists)
 }
 
 /// The standard rows of `Jx`: actuation couples `C_1..C_3`, then constraint forces `F_1..F_3`
@@ -298,9 +317,26 @@ pub fn paper_sensitivities(cfg: &Configuration) -> Result<[Matrix6x3<f64>; 4], E
 /// way. This replaces the `2^N` brute force (4096 for the paper's twelve sources), which the
 /// tests use as the reference.
 pub fn worst_case_norm(t: &Matrix3xX<f64>) -> f64 {
+    worst_case_point(t).norm()
+}
+
+/// The vertex `s* ∈ {−1, 1}^N` of the unit box where `|T s|` is largest (see
+/// [`worst_case_norm`]): `s*_j = sign(t_j · x*)` (`+1` for a zero product) with `x*` the farthest
+/// point of the zonotope. The ball of radius `|x*|` holds the zonotope and touches it at `x*`, so
+/// `x*/|x*|` is a direction in which that vertex is extreme, and its image is a farthest point too.
+pub fn worst_case_vertex(t: &Matrix3xX<f64>) -> Vec<f64> {
+    let x = worst_case_point(t);
+    t.column_iter()
+        .map(|c| if c.dot(&x) >= 0.0 { 1.0 } else { -1.0 })
+        .collect()
+}
+
+/// The farthest point from the centre of the zonotope `T·[−1, 1]^N` (algorithm in
+/// [`worst_case_norm`]).
+fn worst_case_point(t: &Matrix3xX<f64>) -> Vector3<f64> {
     let scale = t.column_iter().map(|c| c.norm()).fold(0.0, f64::max);
     if scale == 0.0 {
-        return 0.0;
+        return Vector3::zeros();
     }
     // Merge (anti)parallel columns: their box is a segment of summed length.
     let mut gens: Vec<Vector3<f64>> = Vec::new();
@@ -325,12 +361,12 @@ pub fn worst_case_norm(t: &Matrix3xX<f64>) -> f64 {
     }
     let n = gens.len();
     if n == 0 {
-        return 0.0;
+        return Vector3::zeros();
     }
     if n == 1 {
-        return gens[0].norm();
+        return gens[0];
     }
-    let mut best = 0.0f64;
+    let mut best = Vector3::zeros();
     let mut signs = vec![0.0f64; n];
     let mut zero_set: Vec<usize> = Vec::with_capacity(n);
     for j in 0..n {
@@ -361,9 +397,11 @@ pub fn worst_case_norm(t: &Matrix3xX<f64>) -> f64 {
                                 part += gens[q] * gens[q].dot(&e).signum();
                             }
                         }
-                        best = best
-                            .max((part + gens[l]).norm())
-                            .max((part - gens[l]).norm());
+                        for candidate in [part + gens[l], part - gens[l]] {
+                            if candidate.norm() > best.norm() {
+                                best = candidate;
+                            }
+                        }
                     }
                 }
             }
@@ -546,6 +584,11 @@ mod tests {
             let t = Matrix3xX::from_columns(&cols.iter().map(|&(a, b, c)| Vector3::new(a, b, c)).collect::<Vec<_>>());
             let (fast, slow) = (worst_case_norm(&t), brute_force(&t));
             prop_assert!((fast - slow).abs() <= 1e-12 * (1.0 + slow), "{} vs {}", fast, slow);
+            // The vertex reaches the same maximum.
+            let s = worst_case_vertex(&t);
+            prop_assert!(s.iter().all(|x| x.abs() == 1.0));
+            let at = (&t * nalgebra::DVector::from_vec(s)).norm();
+            prop_assert!((at - slow).abs() <= 1e-12 * (1.0 + slow), "{} vs {}", at, slow);
         }
 
         /// The closed form, the general path and the 4096-vertex brute force agree; k_1 = rhoB,

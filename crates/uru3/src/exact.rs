@@ -181,9 +181,48 @@ pub struct ExactDisplacement {
     pub residual: f64,
 }
 
-enum Element {
-    Passive(usize),
-    Fixed(f64),
+/// The fixed displacements of every slot of every limb: `slots[i][s]` is the product, in the
+/// order the elements were added, of `exp([ξ] value)` of limb i's error elements in slot s (see
+/// the module docs). Built once per set of errors, so the Newton iteration only evaluates the
+/// twelve passive joints.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlotDisplacements {
+    /// `slots[limb][slot]`, limbs 0..3, slots 0..=5.
+    pub slots: [[Transform; 6]; 3],
+}
+
+impl Default for SlotDisplacements {
+    fn default() -> Self {
+        Self {
+            slots: [[Transform::identity(); 6]; 3],
+        }
+    }
+}
+
+impl SlotDisplacements {
+    /// Append an element to limb `limb`'s slot `slot` (after the ones already there): the slot's
+    /// displacement becomes `slot · exp([ξ] value)`. `limb < 3` and `slot <= 5` (panics
+    /// otherwise; [`SlotDisplacements::from_elements`] checks its input).
+    pub fn push(&mut self, limb: usize, slot: usize, twist: &Twist, value: f64) {
+        let s = &mut self.slots[limb][slot];
+        *s = s.compose(&Transform::exp(twist, value));
+    }
+
+    /// The slots of a list of error elements, each slot's elements in list order.
+    pub fn from_elements(errors: &[ErrorElement]) -> Result<Self, ExactError> {
+        let mut out = Self::default();
+        for (index, e) in errors.iter().enumerate() {
+            if e.limb > 2 || e.slot > 5 {
+                return Err(ExactError::BadElement {
+                    index,
+                    limb: e.limb,
+                    slot: e.slot,
+                });
+            }
+            out.push(e.limb, e.slot, &e.twist, e.value);
+        }
+        Ok(out)
+    }
 }
 
 /// Re-close the loops with joint 1 of every limb locked at its nominal angle and the error
@@ -205,40 +244,20 @@ pub fn exact_displacement(
     errors: &[ErrorElement],
     opts: &NewtonOptions,
 ) -> Result<ExactDisplacement, ExactError> {
-    if let Some((index, e)) = errors
-        .iter()
-        .enumerate()
-        .find(|(_, e)| e.limb > 2 || e.slot > 5)
-    {
-        return Err(ExactError::BadElement {
-            index,
-            limb: e.limb,
-            slot: e.slot,
-        });
-    }
-    // Build each limb's chain: [slot 0 errors] J1 [slot 1] J2 [slot 2] J3 [slot 3] J4 [slot 4] J5 [slot 5].
-    let chains: Vec<Vec<(Twist, Element)>> = (0..3)
-        .map(|i| {
-            let joints = limb_joint_twists(cfg, i);
-            let mut chain = Vec::new();
-            let push_slot = |chain: &mut Vec<(Twist, Element)>, slot: usize| {
-                for e in errors.iter().filter(|e| e.limb == i && e.slot == slot) {
-                    chain.push((e.twist, Element::Fixed(e.value)));
-                }
-            };
-            push_slot(&mut chain, 0);
-            for (j, t) in joints.iter().enumerate() {
-                let kind = if j == 0 {
-                    Element::Fixed(0.0)
-                } else {
-                    Element::Passive(j - 1)
-                };
-                chain.push((*t, kind));
-                push_slot(&mut chain, j + 1);
-            }
-            chain
-        })
-        .collect();
+    exact_displacement_slots(cfg, &SlotDisplacements::from_elements(errors)?, opts)
+}
+
+/// [`exact_displacement`] for errors already gathered per slot. Newton starts from the nominal
+/// configuration (`g = I`, every passive displacement 0) and allocates nothing.
+pub fn exact_displacement_slots(
+    cfg: &Configuration,
+    errors: &SlotDisplacements,
+    opts: &NewtonOptions,
+) -> Result<ExactDisplacement, ExactError> {
+    // Each limb's chain: [slot 0] J1 [slot 1] J2 [slot 2] J3 [slot 3] J4 [slot 4] J5 [slot 5],
+    // with J1 locked at 0, so the chain starts with slot 0 · slot 1.
+    let joints: [[Twist; 5]; 3] = [0, 1, 2].map(|i| limb_joint_twists(cfg, i));
+    let head: [Transform; 3] = [0, 1, 2].map(|i| errors.slots[i][0].compose(&errors.slots[i][1]));
 
     let mut g = Transform::identity();
     let mut theta = [[0.0f64; 4]; 3];
@@ -248,21 +267,18 @@ pub fn exact_displacement(
         let mut rhs = SVector::<f64, 18>::zeros();
         let g_inv = g.inverse();
         residual = 0.0;
-        for (i, chain) in chains.iter().enumerate() {
-            let mut prefix = Transform::identity();
-            for (twist, kind) in chain {
-                let value = match kind {
-                    Element::Passive(k) => {
-                        // Space Jacobian column: Ad_prefix ξ.
-                        let col = prefix.adjoint(twist).to_vector();
-                        for r in 0..6 {
-                            a[(6 * i + r, 6 + 4 * i + k)] = col[r];
-                        }
-                        theta[i][*k]
-                    }
-                    Element::Fixed(v) => *v,
-                };
-                prefix = prefix.compose(&Transform::exp(twist, value));
+        for i in 0..3 {
+            let mut prefix = head[i];
+            for k in 0..4 {
+                let twist = &joints[i][k + 1];
+                // Space Jacobian column: Ad_prefix ξ.
+                let col = prefix.adjoint(twist).to_vector();
+                for r in 0..6 {
+                    a[(6 * i + r, 6 + 4 * i + k)] = col[r];
+                }
+                prefix = prefix
+                    .compose(&Transform::exp(twist, theta[i][k]))
+                    .compose(&errors.slots[i][k + 2]);
             }
             let r: Vector6<f64> = prefix.compose(&g_inv).log().to_vector();
             for k in 0..6 {
