@@ -353,9 +353,7 @@ fn write_outputs(out: &Path, outcome: &DesignOutcome, spec: &Spec, seconds: f64)
     if let Some(d) = &outcome.design {
         let file = DesignFile {
             mechanism: d.mechanism,
-            tolerance: Tolerance {
-                angle: DEFAULT_ANGLE_TOLERANCE,
-            },
+            tolerance: Tolerance::with_angle(DEFAULT_ANGLE_TOLERANCE),
             workspace: Some(WorkspaceSection {
                 xi_x_max: d.xi_x_max,
                 margins: spec.margins,

@@ -13,6 +13,15 @@
 //!
 //! [tolerance]
 //! angle = 1e-4      # Δθ̄, rad (optional, default 1e-4)
+//! # Optional, for `uru3 tolerance` (the full geometric error model, `crate::tolerance`); angles
+//! # in rad default to `angle`, lengths in the design's length unit (that of rp) to rp·angle:
+//! axis_direction = 1e-4    # elevation and azimuth of the joint-1 and joint-5 axes
+//! actuator_zero = 1e-4     # zero of the actuated joint 1
+//! length = 1e-4            # link lengths l2, l3
+//! offset = 1e-4            # offsets between successive joint axes
+//! placement_radius = 1e-4  # radius of each U joint on base and platform
+//! placement_angle = 1e-4   # angle of each U joint on base and platform, rad
+//! placement_height = 1e-4  # height of each U joint off base and platform plane
 //! ```
 //!
 //! Unknown sections and keys are errors (a misspelt key must not be silently ignored); later
@@ -20,6 +29,7 @@
 
 use crate::field::{Field, FieldError, FieldKind};
 use crate::mechanism::{Elbow, Mechanism, MechanismError};
+use crate::tolerance::ToleranceClass;
 use crate::workspace::Margins;
 use serde::Deserialize;
 use std::ops::Range;
@@ -43,11 +53,82 @@ pub struct DesignFileError {
     pub message: String,
 }
 
-/// Tolerances of the error model (SPEC §4, eq. 11).
+/// Tolerances of the error model (SPEC §4, eq. 11) and, for the full geometric model of
+/// [`crate::tolerance`], one per parameter class. `None` is "not given": the class then takes its
+/// default, [`Tolerance::class`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Tolerance {
-    /// Δθ̄: bound on every virtual-joint angle, rad.
+    /// Δθ̄: bound on every virtual-joint angle, rad; also the angle between successive joint
+    /// axes (class `angle`) and the normaliser of every reported index (`rp·Δθ̄`).
     pub angle: f64,
+    /// Elevation and azimuth of the joint-1 (base) and joint-5 (platform) axes, rad.
+    pub axis_direction: Option<f64>,
+    /// Zero of the actuated joint 1, rad.
+    pub actuator_zero: Option<f64>,
+    /// Link lengths `l2`, `l3` (length unit of the design).
+    pub length: Option<f64>,
+    /// Offsets between successive joint axes (length unit).
+    pub offset: Option<f64>,
+    /// Radius of each U joint on base and platform (length unit).
+    pub placement_radius: Option<f64>,
+    /// Angular position of each U joint on base and platform, rad.
+    pub placement_angle: Option<f64>,
+    /// Height of each U joint off the base and platform planes (length unit).
+    pub placement_height: Option<f64>,
+}
+
+impl Tolerance {
+    /// Only Δθ̄ given; every other class at its default.
+    pub fn with_angle(angle: f64) -> Self {
+        Self {
+            angle,
+            axis_direction: None,
+            actuator_zero: None,
+            length: None,
+            offset: None,
+            placement_radius: None,
+            placement_angle: None,
+            placement_height: None,
+        }
+    }
+
+    /// The value given for a class, if any (`angle` is always given).
+    pub fn given(&self, class: ToleranceClass) -> Option<f64> {
+        match class {
+            ToleranceClass::Angle => Some(self.angle),
+            ToleranceClass::AxisDirection => self.axis_direction,
+            ToleranceClass::ActuatorZero => self.actuator_zero,
+            ToleranceClass::Length => self.length,
+            ToleranceClass::Offset => self.offset,
+            ToleranceClass::PlacementRadius => self.placement_radius,
+            ToleranceClass::PlacementAngle => self.placement_angle,
+            ToleranceClass::PlacementHeight => self.placement_height,
+        }
+    }
+
+    fn slot(&mut self, class: ToleranceClass) -> Option<&mut Option<f64>> {
+        match class {
+            ToleranceClass::Angle => None,
+            ToleranceClass::AxisDirection => Some(&mut self.axis_direction),
+            ToleranceClass::ActuatorZero => Some(&mut self.actuator_zero),
+            ToleranceClass::Length => Some(&mut self.length),
+            ToleranceClass::Offset => Some(&mut self.offset),
+            ToleranceClass::PlacementRadius => Some(&mut self.placement_radius),
+            ToleranceClass::PlacementAngle => Some(&mut self.placement_angle),
+            ToleranceClass::PlacementHeight => Some(&mut self.placement_height),
+        }
+    }
+
+    /// The tolerance of a class for a design of platform radius `rp`: the value given, else
+    /// `angle` for an angular class and `rp·angle` for a length class (an angle error Δθ̄ seen at
+    /// the platform radius). Rad or the design's length unit.
+    pub fn class(&self, class: ToleranceClass, rp: f64) -> f64 {
+        self.given(class).unwrap_or(if class.is_length() {
+            rp * self.angle
+        } else {
+            self.angle
+        })
+    }
 }
 
 /// The prescribed workspace of a saved design.
@@ -115,6 +196,28 @@ struct RawMechanism {
 #[serde(deny_unknown_fields)]
 struct RawTolerance {
     angle: Option<Spanned<f64>>,
+    axis_direction: Option<Spanned<f64>>,
+    actuator_zero: Option<Spanned<f64>>,
+    length: Option<Spanned<f64>>,
+    offset: Option<Spanned<f64>>,
+    placement_radius: Option<Spanned<f64>>,
+    placement_angle: Option<Spanned<f64>>,
+    placement_height: Option<Spanned<f64>>,
+}
+
+impl RawTolerance {
+    fn get(&self, class: ToleranceClass) -> &Option<Spanned<f64>> {
+        match class {
+            ToleranceClass::Angle => &self.angle,
+            ToleranceClass::AxisDirection => &self.axis_direction,
+            ToleranceClass::ActuatorZero => &self.actuator_zero,
+            ToleranceClass::Length => &self.length,
+            ToleranceClass::Offset => &self.offset,
+            ToleranceClass::PlacementRadius => &self.placement_radius,
+            ToleranceClass::PlacementAngle => &self.placement_angle,
+            ToleranceClass::PlacementHeight => &self.placement_height,
+        }
+    }
 }
 
 fn line_of(text: &str, span: &Range<usize>) -> usize {
@@ -223,7 +326,7 @@ impl DesignFile {
                 e.to_string(),
             )
         })?;
-        let angle = match raw.tolerance.and_then(|t| t.angle) {
+        let angle = match raw.tolerance.as_ref().and_then(|t| t.angle.as_ref()) {
             None => DEFAULT_ANGLE_TOLERANCE,
             Some(a) => {
                 let v = *a.get_ref();
@@ -237,6 +340,27 @@ impl DesignFile {
                 v
             }
         };
+        let mut tolerance = Tolerance::with_angle(angle);
+        if let Some(t) = &raw.tolerance {
+            for class in ToleranceClass::ALL {
+                let (Some(v), Some(slot)) = (t.get(class), tolerance.slot(class)) else {
+                    continue;
+                };
+                let x = *v.get_ref();
+                if !(x.is_finite() && x >= 0.0) {
+                    let key = class.key();
+                    return Err(err(
+                        Some(&v.span()),
+                        Some(format!("tolerance.{key}")),
+                        format!(
+                            "{key} = {x} must be a finite number >= 0 ({})",
+                            class.unit()
+                        ),
+                    ));
+                }
+                *slot = Some(x);
+            }
+        }
         let workspace = match &raw.workspace {
             None => None,
             Some(w) => {
@@ -325,7 +449,7 @@ impl DesignFile {
         }
         Ok(Self {
             mechanism,
-            tolerance: Tolerance { angle },
+            tolerance,
             workspace,
             field,
         })
@@ -339,7 +463,7 @@ impl DesignFile {
             .elbows()
             .map(|e| if e == Elbow::Plus { "1" } else { "-1" });
         let mut out = format!(
-            "[mechanism]\nrp = {:?}\nrb = {:?}\npsi = {:?}\nzeta = {:?}\nl2 = {:?}\nl3 = {:?}\nelbow = [{}, {}, {}]\n\n[tolerance]\nangle = {:?}\n",
+            "[mechanism]\nrp = {:?}\nrb = {:?}\npsi = {:?}\nzeta = {:?}\nl2 = {:?}\nl3 = {:?}\nelbow = [{}, {}, {}]\n\n[tolerance]\nangle = {:?}\n{}",
             m.rp(),
             m.rb(),
             m.psi(),
@@ -349,7 +473,15 @@ impl DesignFile {
             e[0],
             e[1],
             e[2],
-            self.tolerance.angle
+            self.tolerance.angle,
+            ToleranceClass::ALL
+                .iter()
+                .filter(|c| **c != ToleranceClass::Angle)
+                .filter_map(|c| self
+                    .tolerance
+                    .given(*c)
+                    .map(|v| format!("{} = {v:?}\n", c.key())))
+                .collect::<String>()
         );
         if let (Some(w), Some(f)) = (&self.workspace, &self.field) {
             out.push_str(&format!(
@@ -433,6 +565,50 @@ mod tests {
         let d = DesignFile::parse(text, "d.toml").unwrap();
         assert_eq!(d.tolerance.angle, DEFAULT_ANGLE_TOLERANCE);
         assert_eq!(d.mechanism.elbows(), [Elbow::Plus; 3]);
+    }
+
+    #[test]
+    fn tolerance_classes_parse_default_and_round_trip() {
+        let text = GOOD.replace(
+            "angle = 2e-4\n",
+            "angle = 2e-4\nlength = 0.01\noffset = 0\nplacement_angle = 3e-4\n",
+        );
+        let d = DesignFile::parse(&text, "d.toml").unwrap();
+        let t = d.tolerance;
+        assert_eq!(t.class(ToleranceClass::Length, 2.0), 0.01);
+        assert_eq!(t.class(ToleranceClass::Offset, 2.0), 0.0);
+        assert_eq!(t.class(ToleranceClass::PlacementAngle, 2.0), 3e-4);
+        // Defaults: angle for angles, rp·angle for lengths.
+        assert_eq!(t.class(ToleranceClass::AxisDirection, 2.0), 2e-4);
+        assert_eq!(t.class(ToleranceClass::PlacementHeight, 2.0), 4e-4);
+        assert_eq!(t.given(ToleranceClass::PlacementHeight), None);
+        assert_eq!(DesignFile::parse(&d.to_toml(), "x").unwrap(), d);
+        // A design without the new keys writes none of them.
+        let plain = DesignFile::parse(GOOD, "d.toml").unwrap().to_toml();
+        assert!(!plain.contains("length") && plain.contains("angle = 0.0002"));
+    }
+
+    #[test]
+    fn negative_class_tolerance_names_line_and_field() {
+        let text = GOOD.replace(
+            "angle = 2e-4\n",
+            "angle = 2e-4\noffset = 1e-4\nlength = -1e-3\n",
+        );
+        let e = DesignFile::parse(&text, "d.toml").unwrap_err();
+        assert_eq!(e.line, Some(13));
+        assert_eq!(e.field.as_deref(), Some("tolerance.length"));
+        assert!(
+            e.to_string().starts_with(
+                "d.toml:13: tolerance.length: length = -0.001 must be a finite number >= 0"
+            ),
+            "{e}"
+        );
+        let e = DesignFile::parse(
+            &GOOD.replace("angle = 2e-4", "angle = 2e-4\nwidth = 1"),
+            "d.toml",
+        )
+        .unwrap_err();
+        assert!(e.message.contains("width"), "{e}");
     }
 
     #[test]

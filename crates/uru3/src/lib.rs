@@ -26,6 +26,7 @@
 //! | [`field_fit`] | fitting a field to a design |
 //! | [`design`] | the design flow end to end |
 //! | [`kernel`] | the batch evaluation kernel (index, determinants, shares of many poses) |
+//! | [`tolerance`] | full geometric error model: first-order worst case, exact Monte Carlo, error budget |
 //!
 //! ```
 //! use uru3::prelude::*;
@@ -54,6 +55,7 @@ pub mod report;
 pub mod screw;
 pub mod singularity;
 pub mod spec_file;
+pub mod tolerance;
 pub mod torus;
 pub mod workspace;
 
