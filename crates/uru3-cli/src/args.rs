@@ -25,6 +25,36 @@ pub enum Command {
     Chart(ChartArgs),
     /// Time the batch evaluation kernel on a pose file; prints one JSON object.
     Bench(BenchArgs),
+    /// Tolerance analysis with the full geometric error model at one pose (--pose) or over the
+    /// saved workspace (--grid): first-order worst case, exact Monte Carlo, error budget.
+    Tolerance(ToleranceArgs),
+}
+
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("where").required(true).args(["pose", "grid"])))]
+pub struct ToleranceArgs {
+    /// Design file (TOML; tolerances per parameter class in [tolerance]).
+    #[arg(long, value_name = "FILE")]
+    pub design: PathBuf,
+    /// One pose as XI_Z,XI_X,PHI in radians (paper eq. 1).
+    #[arg(long, value_name = "XI_Z,XI_X,PHI", allow_hyphen_values = true)]
+    pub pose: Option<String>,
+    /// The design's saved [workspace] and [field] on an NXxNZ grid, as in eval --grid.
+    #[arg(long, value_name = "NXxNZ")]
+    pub grid: Option<String>,
+    /// Monte Carlo samples per pose (default 10000).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub samples: Option<String>,
+    /// Distribution of each parameter error: uniform over ±tolerance (default) or normal with
+    /// sigma = tolerance/3.
+    #[arg(long, value_name = "uniform|normal")]
+    pub distribution: Option<String>,
+    /// Random seed (default 1).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub seed: Option<String>,
+    /// JSON: one object per pose (an array with --grid).
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]

@@ -1,14 +1,13 @@
 //! `uru3 eval`: one pose as a table or JSON, or a CSV of poses streamed to CSV.
 
 use crate::args::EvalArgs;
-use crate::input::{load_design, parse_pose, InputError, PoseReader};
+use crate::input::{grid_poses, load_design, parse_pose, InputError, PoseReader};
 use anyhow::{Context, Result};
 use std::io::Write;
 use uru3::design_file::DesignFile;
 use uru3::kernel::{evaluate_batch, Code, KernelOut, Poses};
 use uru3::pose::Pose;
 use uru3::report::{evaluate_pose, Detail, PoseEvaluation, Status};
-use uru3::workspace::Resolution;
 
 /// Run `uru3 eval`.
 pub fn run(args: &EvalArgs) -> Result<()> {
@@ -40,47 +39,21 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     }
 }
 
-/// Parse `NXxNZ` (NX ≥ 2 samples in xi_x including both ends, NZ ≥ 3 in xi_z).
-fn parse_grid(text: &str) -> Result<Resolution, InputError> {
-    let bad = || {
-        InputError(format!(
-            "--grid: expected NXxNZ with NX >= 2 and NZ >= 3, e.g. 14x72, got '{text}'"
-        ))
-    };
-    let (a, b) = text.split_once(['x', 'X']).ok_or_else(bad)?;
-    let n_x: usize = a.trim().parse().map_err(|_| bad())?;
-    let n_z: usize = b.trim().parse().map_err(|_| bad())?;
-    if n_x < 2 || n_z < 3 || n_x * n_z > 100_000_000 {
-        return Err(bad());
-    }
-    Ok(Resolution { n_x, n_z })
-}
-
 /// Evaluate the saved field over the saved workspace: the poses `(xi_z, xi_x, phi(xi_x, xi_z))`
 /// of the grid, row-major in (xi_x, xi_z), as batch CSV rows.
 fn grid(design: &DesignFile, path: &str, text: &str) -> Result<()> {
-    let res = parse_grid(text)?;
-    let (Some(ws), Some(field)) = (&design.workspace, &design.field) else {
-        return Err(InputError(format!(
-            "{path}: --grid needs the design's [workspace] and [field] sections (a design saved by uru3 design)"
-        ))
-        .into());
-    };
+    let poses = grid_poses(design, path, text)?;
     let stdout = std::io::stdout().lock();
     let mut w = csv::Writer::from_writer(std::io::BufWriter::with_capacity(1 << 16, stdout));
     w.write_record(CSV_HEADER)?;
-    for i in 0..res.n_x {
-        let x = res.xi_x(ws.xi_x_max, i);
-        for j in 0..res.n_z {
-            let pose = field.pose(x, res.xi_z(j));
-            let e = evaluate_pose(
-                &design.mechanism,
-                design.tolerance.angle,
-                &pose,
-                Detail::Summary,
-            );
-            w.write_record(csv_row(&e))?;
-        }
+    for pose in poses {
+        let e = evaluate_pose(
+            &design.mechanism,
+            design.tolerance.angle,
+            &pose,
+            Detail::Summary,
+        );
+        w.write_record(csv_row(&e))?;
     }
     w.flush()?;
     Ok(())

@@ -1,11 +1,12 @@
 //! Bad input: the error type that the binary turns into exit status 2, and the readers that
-//! produce it (design file, `--pose`, pose CSV).
+//! produce it (design file, `--pose`, `--grid`, pose CSV).
 
 use std::fmt;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use uru3::design_file::DesignFile;
 use uru3::pose::Pose;
+use uru3::workspace::Resolution;
 
 /// Bad user input: a one-line message naming the file, line and field where known.
 #[derive(Debug)]
@@ -51,6 +52,44 @@ pub fn parse_pose(text: &str) -> Result<Pose, InputError> {
         v[i] = parse_number(parts[i], &|| format!("--pose: {}", names[i]))?;
     }
     Ok(Pose::new(v[0], v[1], v[2]))
+}
+
+/// Parse `--grid NXxNZ` (NX ≥ 2 samples in xi_x including both ends, NZ ≥ 3 in xi_z).
+pub fn parse_grid(text: &str) -> Result<Resolution, InputError> {
+    let bad = || {
+        InputError(format!(
+            "--grid: expected NXxNZ with NX >= 2 and NZ >= 3, e.g. 14x72, got '{text}'"
+        ))
+    };
+    let (a, b) = text.split_once(['x', 'X']).ok_or_else(bad)?;
+    let n_x: usize = a.trim().parse().map_err(|_| bad())?;
+    let n_z: usize = b.trim().parse().map_err(|_| bad())?;
+    if n_x < 2 || n_z < 3 || n_x * n_z > 100_000_000 {
+        return Err(bad());
+    }
+    Ok(Resolution { n_x, n_z })
+}
+
+/// The poses `(xi_z, xi_x, phi(xi_x, xi_z))` of a `--grid NXxNZ` over a saved design's
+/// `[workspace]` and `[field]` (xi_x from 0 to xi_x_max, xi_z over [0, 2π)), row-major in
+/// (xi_x, xi_z), produced one at a time. `path` names the design in the message when those
+/// sections are missing.
+pub fn grid_poses<'a>(
+    design: &'a DesignFile,
+    path: &str,
+    text: &str,
+) -> Result<impl Iterator<Item = Pose> + 'a, InputError> {
+    let res = parse_grid(text)?;
+    let (Some(ws), Some(field)) = (&design.workspace, &design.field) else {
+        return Err(InputError(format!(
+            "{path}: --grid needs the design's [workspace] and [field] sections (a design saved by uru3 design)"
+        )));
+    };
+    let xi_x_max = ws.xi_x_max;
+    Ok((0..res.n_x).flat_map(move |i| {
+        let x = res.xi_x(xi_x_max, i);
+        (0..res.n_z).map(move |j| field.pose(x, res.xi_z(j)))
+    }))
 }
 
 /// Streaming reader of a pose CSV with the header `xi_z,xi_x,phi` (any column order; other

@@ -1,0 +1,270 @@
+//! `uru3 tolerance`: the full geometric error model at one pose (`--pose`) or over a saved
+//! design's workspace (`--grid`): the paper's index, the first-order worst case of every
+//! parameter, the exact error by Monte Carlo, and the error budget (`uru3::tolerance`).
+
+use crate::args::ToleranceArgs;
+use crate::input::{grid_poses, load_design, parse_pose, InputError};
+use anyhow::Result;
+use std::io::Write;
+use uru3::design_file::DesignFile;
+use uru3::pose::Pose;
+use uru3::tolerance::{
+    analyse_pose, Distribution, MonteCarloOptions, ToleranceClass, ToleranceReport,
+};
+
+/// Default number of Monte Carlo samples per pose.
+pub const DEFAULT_SAMPLES: usize = 10_000;
+/// Most samples per pose (the exact errors are kept for the percentiles: 8 bytes each).
+pub const MAX_SAMPLES: usize = 100_000_000;
+
+/// Run `uru3 tolerance`.
+pub fn run(args: &ToleranceArgs) -> Result<()> {
+    let design = load_design(&args.design)?;
+    let opts = MonteCarloOptions {
+        samples: parse_samples(args.samples.as_deref())?,
+        distribution: parse_distribution(args.distribution.as_deref())?,
+        seed: parse_seed(args.seed.as_deref())?,
+    };
+    let path = args.design.display().to_string();
+    let analyse = |pose: &Pose| analyse_pose(&design.mechanism, &design.tolerance, pose, &opts);
+    let mut out = std::io::stdout().lock();
+    match (&args.pose, &args.grid) {
+        (Some(p), None) => {
+            let report = analyse(&parse_pose(p)?);
+            if args.json {
+                serde_json::to_writer_pretty(&mut out, &report)?;
+                writeln!(out)?;
+            } else {
+                write_pose_table(&mut out, &design, &path, &report)?;
+            }
+        }
+        (None, Some(g)) => {
+            let poses: Vec<Pose> = grid_poses(&design, &path, g)?.collect();
+            if args.json {
+                let reports: Vec<ToleranceReport> = poses.iter().map(analyse).collect();
+                serde_json::to_writer_pretty(&mut out, &reports)?;
+                writeln!(out)?;
+            } else {
+                write_grid_header(&mut out, &design, &path, &opts)?;
+                for pose in &poses {
+                    write_grid_row(&mut out, &analyse(pose))?;
+                }
+            }
+        }
+        _ => {
+            return Err(InputError("tolerance: give exactly one of --pose or --grid".into()).into())
+        }
+    }
+    out.flush()?;
+    Ok(())
+}
+
+/// `--samples N`: a whole number from 1 to [`MAX_SAMPLES`]; default [`DEFAULT_SAMPLES`].
+fn parse_samples(text: Option<&str>) -> Result<usize, InputError> {
+    let Some(t) = text else {
+        return Ok(DEFAULT_SAMPLES);
+    };
+    match t.trim().parse::<usize>() {
+        Ok(n) if (1..=MAX_SAMPLES).contains(&n) => Ok(n),
+        _ => Err(InputError(format!(
+            "--samples: expected a whole number of samples from 1 to {MAX_SAMPLES}, got '{t}'"
+        ))),
+    }
+}
+
+/// `--distribution uniform|normal`; default uniform.
+fn parse_distribution(text: Option<&str>) -> Result<Distribution, InputError> {
+    match text.map(str::trim) {
+        None | Some("uniform") => Ok(Distribution::Uniform),
+        Some("normal") => Ok(Distribution::Normal),
+        Some(other) => Err(InputError(format!(
+            "--distribution: expected uniform or normal, got '{other}'"
+        ))),
+    }
+}
+
+/// `--seed S`: a whole number from 0 to 2^64 − 1; default 1.
+fn parse_seed(text: Option<&str>) -> Result<u64, InputError> {
+    let Some(t) = text else {
+        return Ok(1);
+    };
+    t.trim().parse::<u64>().map_err(|_| {
+        InputError(format!(
+            "--seed: expected a whole number from 0 to {}, got '{t}'",
+            u64::MAX
+        ))
+    })
+}
+
+fn tolerance_line(design: &DesignFile) -> String {
+    let t = &design.tolerance;
+    ToleranceClass::ALL
+        .iter()
+        .map(|&c| {
+            let unit = if c.is_length() { "" } else { " rad" };
+            let given = if t.given(c).is_some() { "" } else { "*" };
+            format!(
+                "{} {:e}{unit}{given}",
+                c.key(),
+                t.class(c, design.mechanism.rp())
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn f(v: Option<f64>, digits: usize) -> String {
+    v.map(|x| format!("{x:.digits$}"))
+        .unwrap_or_else(|| "-".into())
+}
+
+/// The Monte Carlo max, p99, p95, mean and rms, formatted.
+fn mc_stats(r: &ToleranceReport, digits: usize) -> [String; 5] {
+    [r.mc_max, r.mc_p99, r.mc_p95, r.mc_mean, r.mc_rms].map(|v| f(v, digits))
+}
+
+fn write_pose_table(
+    out: &mut impl Write,
+    design: &DesignFile,
+    path: &str,
+    r: &ToleranceReport,
+) -> Result<()> {
+    let scale = design.mechanism.rp() * design.tolerance.angle;
+    writeln!(out, "design      {path} (rp = {})", design.mechanism.rp())?;
+    writeln!(
+        out,
+        "pose        xi_z = {}, xi_x = {}, phi = {} rad",
+        r.pose.xi_z, r.pose.xi_x, r.pose.phi
+    )?;
+    writeln!(out, "status      {}", r.status.as_str())?;
+    if let Some(reason) = &r.reason {
+        writeln!(out, "reason      {reason}")?;
+    }
+    writeln!(
+        out,
+        "tolerances  {} (lengths in the design's unit; * = default)",
+        tolerance_line(design)
+    )?;
+    writeln!(out)?;
+    writeln!(
+        out,
+        "errors of O normalised by rp·Δθ̄ = {scale:e} (like the paper's index)"
+    )?;
+    writeln!(
+        out,
+        "  paper index (4 sources, first order)          {}",
+        f(r.paper_index, 6)
+    )?;
+    writeln!(
+        out,
+        "  linear worst case ({} parameters, first order) {}   paper share {}",
+        r.parameters,
+        f(r.linear_worst_case, 6),
+        r.paper_share
+            .map(|s| format!("{:.1} %", 100.0 * s))
+            .unwrap_or_else(|| "-".into())
+    )?;
+    writeln!(
+        out,
+        "  exact at the worst-case errors                {}   exact/linear {}",
+        f(r.exact_worst_case, 6),
+        f(r.exact_over_linear, 6)
+    )?;
+    writeln!(
+        out,
+        "  Monte Carlo, {} samples, {}, seed {} (exact re-closure, {} failed):",
+        r.mc_samples,
+        r.distribution.as_str(),
+        r.seed,
+        r.mc_failed
+            .map(|n| n.to_string())
+            .unwrap_or_else(|| "-".into())
+    )?;
+    let [max, p99, p95, mean, rms] = mc_stats(r, 6);
+    writeln!(
+        out,
+        "    max {max}   p99 {p99}   p95 {p95}   mean {mean}   rms {rms}   largest |exact - linear| {}",
+        f(r.mc_max_remainder, 6)
+    )?;
+    if let Some(classes) = &r.by_class {
+        writeln!(out)?;
+        writeln!(out, "worst case of each class alone (first order)")?;
+        for c in classes {
+            writeln!(
+                out,
+                "  {:<18} {:>10.3e}  {:>10.6}",
+                c.class.key(),
+                c.tolerance,
+                c.linear_worst_case
+            )?;
+        }
+    }
+    if let Some(budget) = &r.budget {
+        writeln!(out)?;
+        writeln!(
+            out,
+            "budget: first-order effect on O of each parameter at its tolerance"
+        )?;
+        writeln!(
+            out,
+            "  rank  parameter                 class               tolerance      effect"
+        )?;
+        for (k, b) in budget.iter().enumerate() {
+            writeln!(
+                out,
+                "  {:>4}  {:<25} {:<18} {:>10.3e}  {:>10.6}",
+                k + 1,
+                b.parameter,
+                b.class.key(),
+                b.tolerance,
+                b.effect
+            )?;
+        }
+    }
+    Ok(())
+}
+
+fn write_grid_header(
+    out: &mut impl Write,
+    design: &DesignFile,
+    path: &str,
+    opts: &MonteCarloOptions,
+) -> Result<()> {
+    writeln!(
+        out,
+        "design {path}; tolerances {}; Monte Carlo {} samples, {}, seed {}; errors of O / (rp·Δθ̄)",
+        tolerance_line(design),
+        opts.samples,
+        opts.distribution.as_str(),
+        opts.seed
+    )?;
+    writeln!(
+        out,
+        "{:>9} {:>9} {:>9} {:<11} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9}  top parameter",
+        "xi_z", "xi_x", "phi", "status", "paper", "linear", "mc_max", "mc_p99", "mc_p95", "mc_mean",
+        "mc_rms", "ex/lin"
+    )?;
+    Ok(())
+}
+
+fn write_grid_row(out: &mut impl Write, r: &ToleranceReport) -> Result<()> {
+    let top = r
+        .budget
+        .as_ref()
+        .and_then(|b| b.first())
+        .map(|b| b.parameter.as_str())
+        .unwrap_or("-");
+    let [max, p99, p95, mean, rms] = mc_stats(r, 4);
+    writeln!(
+        out,
+        "{:>9.5} {:>9.5} {:>9.5} {:<11} {:>10} {:>10} {max:>10} {p99:>10} {p95:>10} {mean:>10} {rms:>10} {:>9}  {top}",
+        r.pose.xi_z,
+        r.pose.xi_x,
+        r.pose.phi,
+        r.status.as_str(),
+        f(r.paper_index, 4),
+        f(r.linear_worst_case, 4),
+        f(r.exact_over_linear, 5)
+    )?;
+    Ok(())
+}
