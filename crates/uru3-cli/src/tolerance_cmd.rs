@@ -152,13 +152,17 @@ fn write_pose_table(
     )?;
     writeln!(
         out,
-        "  paper index (4 sources, first order)          {}",
+        "  {:<48}{}",
+        "paper index (4 sources, first order)",
         f(r.paper_index, 6)
     )?;
     writeln!(
         out,
-        "  linear worst case ({} parameters, first order) {}   paper share {}",
-        r.parameters,
+        "  {:<48}{}   paper share {}",
+        format!(
+            "linear worst case ({} parameters, first order)",
+            r.parameters
+        ),
         f(r.linear_worst_case, 6),
         r.paper_share
             .map(|s| format!("{:.1} %", 100.0 * s))
@@ -166,9 +170,11 @@ fn write_pose_table(
     )?;
     writeln!(
         out,
-        "  exact at the worst-case errors                {}   exact/linear {}",
+        "  {:<48}{}   exact/linear {}   (paper sources alone {})",
+        "exact at the worst-case errors",
         f(r.exact_worst_case, 6),
-        f(r.exact_over_linear, 6)
+        f(r.exact_over_linear, 6),
+        f(r.paper_exact_over_linear, 6)
     )?;
     writeln!(
         out,

@@ -159,7 +159,7 @@ fn singular_pose_is_named_and_table_prints() {
         "--samples",
         "100",
     ]));
-    assert!(table.contains("paper index (4 sources, first order)          10.166074"));
+    assert!(table.contains("paper index (4 sources, first order)            10.166074"));
     assert!(table.contains("budget"), "{table}");
     assert_eq!(table.matches("  limb").count(), 69, "{table}");
 }

@@ -254,13 +254,27 @@ pub fn exact_displacement_slots(
     errors: &SlotDisplacements,
     opts: &NewtonOptions,
 ) -> Result<ExactDisplacement, ExactError> {
+    exact_displacement_from(cfg, errors, None, opts)
+}
+
+/// [`exact_displacement_slots`] started from a nearby solution `start` (its platform
+/// displacement and passive joints) instead of the nominal configuration: the step of a
+/// continuation that follows one assembly branch as the errors grow.
+pub fn exact_displacement_from(
+    cfg: &Configuration,
+    errors: &SlotDisplacements,
+    start: Option<&ExactDisplacement>,
+    opts: &NewtonOptions,
+) -> Result<ExactDisplacement, ExactError> {
     // Each limb's chain: [slot 0] J1 [slot 1] J2 [slot 2] J3 [slot 3] J4 [slot 4] J5 [slot 5],
     // with J1 locked at 0, so the chain starts with slot 0 · slot 1.
     let joints: [[Twist; 5]; 3] = [0, 1, 2].map(|i| limb_joint_twists(cfg, i));
     let head: [Transform; 3] = [0, 1, 2].map(|i| errors.slots[i][0].compose(&errors.slots[i][1]));
 
-    let mut g = Transform::identity();
-    let mut theta = [[0.0f64; 4]; 3];
+    let (mut g, mut theta) = match start {
+        Some(s) => (s.transform, s.passive),
+        None => (Transform::identity(), [[0.0f64; 4]; 3]),
+    };
     let mut residual = f64::INFINITY;
     for iteration in 0..=opts.max_iterations {
         let mut a = SMatrix::<f64, 18, 18>::zeros();
