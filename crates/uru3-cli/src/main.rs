@@ -11,6 +11,7 @@ mod fk_cmd;
 mod input;
 mod output;
 mod report_html;
+mod tolerance_cmd;
 
 use clap::Parser;
 use input::InputError;
@@ -24,6 +25,7 @@ fn main() -> ExitCode {
         args::Command::Chart(a) => chart_cmd::run_chart(&a),
         args::Command::Bench(a) => bench_cmd::run_bench(&a),
         args::Command::Fk(a) => fk_cmd::run_fk(&a),
+        args::Command::Tolerance(a) => tolerance_cmd::run(&a).map(|()| 0),
     };
     match result {
         Ok(code) => ExitCode::from(code as u8),

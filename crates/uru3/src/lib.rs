@@ -27,6 +27,7 @@
 //! | [`design`] | the design flow end to end |
 //! | [`kernel`] | the batch evaluation kernel (index, determinants, shares of many poses) |
 //! | [`fk`] | forward kinematics: every assembly of the actuated angles, and path tracking |
+//! | [`tolerance`] | full geometric error model: first-order worst case, exact Monte Carlo, error budget |
 //!
 //! ```
 //! use uru3::prelude::*;
@@ -56,6 +57,7 @@ pub mod report;
 pub mod screw;
 pub mod singularity;
 pub mod spec_file;
+pub mod tolerance;
 pub mod torus;
 pub mod workspace;
 
