@@ -1,23 +1,24 @@
 //! `uru3 bench`: time the batch kernel on a pose file.
 
 use crate::args::BenchArgs;
-use crate::input::{load_design, InputError, PoseReader};
+use crate::input::{load_design, InputError};
 use anyhow::Result;
 use serde_json::json;
 use std::time::Instant;
 use uru3::kernel::{evaluate_batch, Code, KernelOut, Poses};
+use uru3_cli::pose_csv::{PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 bench`: read the poses (not timed), evaluate them `repeat` times with the batch
 /// kernel on `threads` threads (timed), print one JSON object.
 pub fn run_bench(args: &BenchArgs) -> Result<i32> {
     let design = load_design(&args.design)?;
-    let mut reader = PoseReader::open(&args.poses)?;
     let (mut z, mut x, mut p) = (Vec::new(), Vec::new(), Vec::new());
-    while let Some(pose) = reader.next_pose()? {
-        z.push(pose.xi_z);
-        x.push(pose.xi_x);
-        p.push(pose.phi);
-    }
+    PoseCsv::open(&args.poses)?.for_each_block(BLOCK_BYTES, Ok, |b| {
+        z.extend_from_slice(&b.xi_z);
+        x.extend_from_slice(&b.xi_x);
+        p.extend_from_slice(&b.phi);
+        Ok(())
+    })?;
     let threads = match args.threads {
         Some(0) => return Err(InputError("--threads: must be at least 1".into()).into()),
         Some(t) => t,

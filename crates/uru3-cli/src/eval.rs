@@ -1,14 +1,17 @@
 //! `uru3 eval`: one pose as a table or JSON, or a CSV of poses streamed to CSV.
 
 use crate::args::EvalArgs;
-use crate::input::{load_design, parse_pose, InputError, PoseReader};
+use crate::input::{load_design, parse_pose, InputError};
 use anyhow::{Context, Result};
 use std::io::Write;
+use std::path::Path;
 use uru3::design_file::DesignFile;
-use uru3::kernel::{evaluate_batch, Code, KernelOut, Poses};
+use uru3::kernel::{evaluate_batch, KernelOut};
 use uru3::pose::Pose;
-use uru3::report::{evaluate_pose, Detail, PoseEvaluation, Status};
+use uru3::report::{evaluate_pose, Detail, PoseEvaluation};
 use uru3::workspace::Resolution;
+use uru3_cli::batch_csv::{block_rows, csv_row, header_line, write_record, CSV_HEADER};
+use uru3_cli::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 eval`.
 pub fn run(args: &EvalArgs) -> Result<()> {
@@ -86,154 +89,46 @@ fn grid(design: &DesignFile, path: &str, text: &str) -> Result<()> {
     Ok(())
 }
 
-/// The CSV columns of batch mode, in order.
-pub const CSV_HEADER: [&str; 14] = [
-    "xi_z",
-    "xi_x",
-    "phi",
-    "status",
-    "error_index",
-    "det_q",
-    "det_m",
-    "e1",
-    "e2",
-    "e3",
-    "e4",
-    "det_jx",
-    "min_limb_measure",
-    "reason",
-];
-
-fn num(v: Option<f64>, ok: bool) -> String {
-    match v {
-        Some(x) if ok => format!("{x:?}"),
-        _ => String::new(),
-    }
-}
-
-/// The batch row of one evaluation; number columns are empty unless the status is ok.
-pub fn csv_row(e: &PoseEvaluation) -> [String; 14] {
-    let ok = e.status == Status::Ok;
-    let src = |m: usize| num(e.per_source.map(|p| p[m]), ok);
-    [
-        format!("{:?}", e.pose.xi_z),
-        format!("{:?}", e.pose.xi_x),
-        format!("{:?}", e.pose.phi),
-        e.status.as_str().to_string(),
-        num(e.error_index, ok),
-        num(e.det_q, ok),
-        num(e.det_m, ok),
-        src(0),
-        src(1),
-        src(2),
-        src(3),
-        num(e.det_jx, ok),
-        num(e.min_limb_measure, ok),
-        e.reason.clone().unwrap_or_default(),
-    ]
-}
-
-/// Poses per chunk of batch mode: bounded memory, enough work to spread over the cores.
-const CHUNK: usize = 8192;
-
-fn batch(design: &DesignFile, path: &std::path::Path) -> Result<()> {
-    let mut reader = PoseReader::open(path)?;
+/// Run `uru3 eval --poses`: the batch rows of every pose of the file, in order, on stdout.
+fn batch(design: &DesignFile, path: &Path) -> Result<()> {
     let mut sink = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
-    {
-        let mut hw = csv::Writer::from_writer(Vec::new());
-        hw.write_record(CSV_HEADER)?;
-        sink.write_all(
-            &hw.into_inner()
-                .map_err(|e| anyhow::anyhow!("formatting the CSV header: {e}"))?,
-        )?;
-    }
-    let (mut z, mut x, mut p) = (
-        Vec::with_capacity(CHUNK),
-        Vec::with_capacity(CHUNK),
-        Vec::with_capacity(CHUNK),
-    );
-    let mut out = vec![KernelOut::default(); CHUNK];
-    loop {
-        z.clear();
-        x.clear();
-        p.clear();
-        while z.len() < CHUNK {
-            match reader.next_pose()? {
-                Some(pose) => {
-                    z.push(pose.xi_z);
-                    x.push(pose.xi_x);
-                    p.push(pose.phi);
-                }
-                None => break,
-            }
-        }
-        if z.is_empty() {
-            break;
-        }
-        let n = z.len();
-        evaluate_batch(
-            &design.mechanism,
-            Poses {
-                xi_z: &z,
-                xi_x: &x,
-                phi: &p,
-            },
-            true,
-            &mut out[..n],
-        );
-        // Format the rows in parallel, in blocks, then write them in order.
-        use rayon::prelude::*;
-        let blocks: Vec<Result<Vec<u8>>> = (0..n)
-            .collect::<Vec<usize>>()
-            .par_chunks(1024)
-            .map(|idx| {
-                let mut bw = csv::WriterBuilder::new()
-                    .has_headers(false)
-                    .from_writer(Vec::with_capacity(idx.len() * 200));
-                for &i in idx {
-                    let k = &out[i];
-                    if k.code == Code::Ok {
-                        let f = |v: f64| format!("{v:?}");
-                        bw.write_record([
-                            f(z[i]),
-                            f(x[i]),
-                            f(p[i]),
-                            "ok".to_string(),
-                            f(k.index),
-                            f(k.det_q),
-                            f(k.det_m),
-                            f(k.per_source[0]),
-                            f(k.per_source[1]),
-                            f(k.per_source[2]),
-                            f(k.per_source[3]),
-                            f(k.det_q * k.det_m),
-                            f(k.min_limb),
-                            String::new(),
-                        ])?;
-                    } else {
-                        // Failed rows are rare: the scalar path names the limb and the reason.
-                        let e = evaluate_pose(
-                            &design.mechanism,
-                            design.tolerance.angle,
-                            &Pose::new(z[i], x[i], p[i]),
-                            Detail::Summary,
-                        );
-                        bw.write_record(csv_row(&e))?;
-                    }
-                }
-                bw.into_inner()
-                    .map_err(|e| anyhow::anyhow!("formatting the CSV output: {e}"))
-            })
-            .collect();
-        for b in blocks {
-            sink.write_all(&b?).context("writing the CSV output")?;
-        }
-        if n < CHUNK {
-            break;
-        }
-    }
-    sink.flush()?;
+    batch_to(design, path, BLOCK_BYTES, &mut sink)?;
+    sink.flush().context("writing the CSV output")?;
     Ok(())
+}
+
+/// [`batch`] into `sink`, reading the file in blocks of about `block_bytes` (see
+/// [`uru3_cli::pose_csv`]). The header is checked before anything is written.
+fn batch_to(
+    design: &DesignFile,
+    path: &Path,
+    block_bytes: usize,
+    sink: &mut impl Write,
+) -> Result<()> {
+    let csv = PoseCsv::open(path)?;
+    sink.write_all(&header_line()?)
+        .context("writing the CSV output")?;
+    csv.for_each_block(
+        block_bytes,
+        |poses| batch_rows(design, &poses),
+        |rows| sink.write_all(&rows).context("writing the CSV output"),
+    )
+}
+
+/// The batch rows of one block of poses: the kernel for all of them (on the rayon pool), and
+/// the scalar path for the rare failed rows, which names the limb and the reason.
+fn batch_rows(design: &DesignFile, poses: &PoseBlock) -> Result<Vec<u8>> {
+    let mut out = vec![KernelOut::default(); poses.len()];
+    evaluate_batch(&design.mechanism, poses.poses(), true, &mut out);
+    block_rows(poses, &out, |i, rows| {
+        let e = evaluate_pose(
+            &design.mechanism,
+            design.tolerance.angle,
+            &Pose::new(poses.xi_z[i], poses.xi_x[i], poses.phi[i]),
+            Detail::Summary,
+        );
+        write_record(rows, csv_row(&e))
+    })
 }
 
 fn write_table(out: &mut impl Write, design: &DesignFile, e: &PoseEvaluation) -> Result<()> {
@@ -304,4 +199,121 @@ fn write_table(out: &mut impl Write, design: &DesignFile, e: &PoseEvaluation) ->
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use uru3::kernel::{Code, Poses};
+
+    /// The rows the batch path wrote before it read in parallel blocks, one pose at a time:
+    /// one csv reader over the whole file, the kernel on that pose alone, `{:?}` and the csv
+    /// writer for ok rows, the scalar path's `csv_row` for the others.
+    fn one_pose_at_a_time(design: &DesignFile, text: &str) -> Vec<u8> {
+        let mut r = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let h = r.headers().unwrap().clone();
+        let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+        let c = [col("xi_z"), col("xi_x"), col("phi")];
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(CSV_HEADER).unwrap();
+        for rec in r.records() {
+            let rec = rec.unwrap();
+            let [z, x, p] = c.map(|i| rec[i].parse::<f64>().unwrap());
+            let mut k = [KernelOut::default()];
+            let poses = Poses {
+                xi_z: &[z],
+                xi_x: &[x],
+                phi: &[p],
+            };
+            evaluate_batch(&design.mechanism, poses, true, &mut k);
+            let k = k[0];
+            if k.code == Code::Ok {
+                let f = |v: f64| format!("{v:?}");
+                w.write_record([
+                    f(z),
+                    f(x),
+                    f(p),
+                    "ok".to_string(),
+                    f(k.index),
+                    f(k.det_q),
+                    f(k.det_m),
+                    f(k.per_source[0]),
+                    f(k.per_source[1]),
+                    f(k.per_source[2]),
+                    f(k.per_source[3]),
+                    f(k.det_q * k.det_m),
+                    f(k.min_limb),
+                    String::new(),
+                ])
+                .unwrap();
+            } else {
+                let e = evaluate_pose(
+                    &design.mechanism,
+                    design.tolerance.angle,
+                    &Pose::new(z, x, p),
+                    Detail::Summary,
+                );
+                w.write_record(csv_row(&e)).unwrap();
+            }
+        }
+        w.into_inner().unwrap()
+    }
+
+    /// Poses over the whole workspace and beyond it (singular and unreachable rows among them),
+    /// with CRLF and LF endings, blank lines, quoted fields and reordered columns.
+    fn poses_text(n: usize) -> String {
+        let mut t = String::from("phi,\"xi_z\",xi_x,note\r\n");
+        for i in 0..n {
+            let f = i as f64;
+            let z = (f * 0.618).rem_euclid(std::f64::consts::TAU);
+            let x = (f * 0.377).rem_euclid(2.0);
+            let p = (f * 0.911).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            match i % 5 {
+                0 => t.push_str("0,0,0,singular\n"),
+                1 => t.push_str(&format!("\"{p}\",{z},{x},\"a,\nb\"\r\n")),
+                2 => t.push_str(&format!("\n{p}, {z} ,{x},\r\n")),
+                _ => t.push_str(&format!("{p:e},{z},{x},x\n")),
+            }
+        }
+        t
+    }
+
+    #[test]
+    fn batch_blocks_equal_one_pose_at_a_time() {
+        let dir = tempfile::tempdir().unwrap();
+        let reference = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/reference.toml"),
+        )
+        .unwrap();
+        let short = reference
+            .replace("l2 = 1.2", "l2 = 0.6")
+            .replace("l3 = 1.3", "l3 = 0.7");
+        let text = poses_text(2000);
+        let poses = dir.path().join("poses.csv");
+        std::fs::write(&poses, &text).unwrap();
+        for (name, toml) in [("reference.toml", &reference), ("short.toml", &short)] {
+            let path = dir.path().join(name);
+            std::fs::write(&path, toml).unwrap();
+            let design = load_design(&path).unwrap();
+            let want = one_pose_at_a_time(&design, &text);
+            let body = String::from_utf8_lossy(&want);
+            let statuses: &[&str] = match name {
+                "reference.toml" => &["ok", "singular"],
+                _ => &["ok", "unreachable"],
+            };
+            for status in statuses {
+                assert!(
+                    body.contains(&format!(",{status},")),
+                    "{name}: no {status} rows"
+                );
+            }
+            for block in [50, 333, 4096, BLOCK_BYTES] {
+                let mut got = Vec::new();
+                batch_to(&design, &poses, block, &mut got).unwrap();
+                assert!(got == want, "{name}, block {block}: output differs");
+            }
+        }
+    }
 }

@@ -1,9 +1,8 @@
 //! Bad input: the error type that the binary turns into exit status 2, and the readers that
-//! produce it (design file, `--pose`, pose CSV).
+//! produce it (design file, `--pose`; the pose CSV is read by [`crate::pose_csv`]).
 
 use std::fmt;
-use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use uru3::design_file::DesignFile;
 use uru3::pose::Pose;
 
@@ -24,8 +23,9 @@ pub fn load_design(path: &Path) -> Result<DesignFile, InputError> {
     DesignFile::load(path).map_err(|e| InputError(e.to_string()))
 }
 
-/// Parse one finite number; `what` names the field in the message.
-fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputError> {
+/// Parse one finite number (surrounding whitespace ignored); `what` names the field in the
+/// message.
+pub fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputError> {
     let t = text.trim();
     match t.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
@@ -51,83 +51,4 @@ pub fn parse_pose(text: &str) -> Result<Pose, InputError> {
         v[i] = parse_number(parts[i], &|| format!("--pose: {}", names[i]))?;
     }
     Ok(Pose::new(v[0], v[1], v[2]))
-}
-
-/// Streaming reader of a pose CSV with the header `xi_z,xi_x,phi` (any column order; other
-/// columns are ignored). Holds one record at a time.
-pub struct PoseReader {
-    path: PathBuf,
-    reader: csv::Reader<File>,
-    columns: [usize; 3],
-    record: csv::StringRecord,
-}
-
-impl PoseReader {
-    /// Open the file and check its header.
-    pub fn open(path: &Path) -> Result<Self, InputError> {
-        let shown = path.display().to_string();
-        let file = File::open(path)
-            .map_err(|e| InputError(format!("{shown}: cannot read the pose file: {e}")))?;
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(file);
-        let header = reader
-            .headers()
-            .map_err(|e| InputError(format!("{shown}:1: cannot read the header: {e}")))?
-            .clone();
-        let mut columns = [0usize; 3];
-        for (c, name) in ["xi_z", "xi_x", "phi"].iter().enumerate() {
-            columns[c] = header.iter().position(|h| h == *name).ok_or_else(|| {
-                InputError(format!(
-                    "{shown}:1: header: column '{name}' is missing (expected xi_z,xi_x,phi, got '{}')",
-                    header.iter().collect::<Vec<_>>().join(",")
-                ))
-            })?;
-        }
-        Ok(Self {
-            path: path.to_path_buf(),
-            reader,
-            columns,
-            record: csv::StringRecord::new(),
-        })
-    }
-
-    /// The next pose, `None` at the end of the file.
-    pub fn next_pose(&mut self) -> Result<Option<Pose>, InputError> {
-        let shown = || self.path.display().to_string();
-        match self.reader.read_record(&mut self.record) {
-            Ok(false) => Ok(None),
-            Ok(true) => {
-                let line = self.record.position().map(|p| p.line()).unwrap_or(0);
-                let names = ["xi_z", "xi_x", "phi"];
-                let mut v = [0.0; 3];
-                for i in 0..3 {
-                    let field = self.record.get(self.columns[i]).ok_or_else(|| {
-                        InputError(format!(
-                            "{}:{line}: {}: the field is missing",
-                            shown(),
-                            names[i]
-                        ))
-                    })?;
-                    v[i] = parse_number(field, &|| format!("{}:{line}: {}", shown(), names[i]))?;
-                }
-                Ok(Some(Pose::new(v[0], v[1], v[2])))
-            }
-            Err(e) => {
-                let line = e
-                    .position()
-                    .map(|p| p.line().to_string())
-                    .unwrap_or_else(|| "?".into());
-                let msg = match e.kind() {
-                    csv::ErrorKind::UnequalLengths {
-                        expected_len, len, ..
-                    } => {
-                        format!("row has {len} fields, the header has {expected_len}")
-                    }
-                    _ => e.to_string(),
-                };
-                Err(InputError(format!("{}:{line}: {msg}", shown())))
-            }
-        }
-    }
 }

@@ -7,13 +7,15 @@ mod bench_cmd;
 mod chart_cmd;
 mod design_cmd;
 mod eval;
-mod input;
 mod output;
 mod report_html;
 
 use clap::Parser;
-use input::InputError;
 use std::process::ExitCode;
+// Bad input has one error type, the library's, so that errors of its CSV reader map to status 2
+// like the binary's own; `crate::input` names it for the command modules.
+use uru3_cli::input;
+use uru3_cli::input::InputError;
 
 fn main() -> ExitCode {
     let cli = args::Cli::parse();

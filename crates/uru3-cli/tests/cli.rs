@@ -19,6 +19,19 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// `uru3 eval --poses` on `text` saved as `dir/name`, with the reference design.
+fn eval_poses(dir: &Path, name: &str, text: &str) -> Output {
+    let d = write(dir, "d.toml", REFERENCE);
+    let p = write(dir, name, text);
+    uru3(&[
+        "eval",
+        "--design",
+        d.to_str().unwrap(),
+        "--poses",
+        p.to_str().unwrap(),
+    ])
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -257,10 +270,7 @@ fn bad_poses() {
     let dir = tempfile::tempdir().unwrap();
     let d = write(dir.path(), "d.toml", REFERENCE);
     let ds = d.to_str().unwrap();
-    let batch = |text: &str| {
-        let p = write(dir.path(), "p.csv", text);
-        uru3(&["eval", "--design", ds, "--poses", p.to_str().unwrap()])
-    };
+    let batch = |text: &str| eval_poses(dir.path(), "p.csv", text);
     assert_bad_input(
         &batch("xi_z,xi_x,phi\n0.3,0.5,0.9\n0.1,abc,0\n"),
         "p.csv:3: xi_x: 'abc' is not a number",
@@ -375,4 +385,90 @@ fn bench_checksum_equals_eval_sum() {
         .code(),
         Some(2)
     );
+}
+
+/// `--poses` with a file of several reading blocks (the binary's own block size): the first
+/// bad line is the one reported although a later block has another, the rows before it come out
+/// in order, and nothing after it.
+#[test]
+fn batch_reports_the_first_bad_line_of_a_large_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = String::from("xi_z,xi_x,phi\n");
+    for i in 0..100_000 {
+        match i {
+            30_000 => text.push_str("0.5,0.25,oops\n"),
+            80_000 => text.push_str("0.5,0.25\n"),
+            _ => text.push_str(&format!("{},0.5,0.25\n", i as f64 * 1e-5)),
+        }
+    }
+    assert!(
+        text.len() > 6 * uru3_cli::pose_csv::BLOCK_BYTES,
+        "the file spans several blocks"
+    );
+    let o = eval_poses(dir.path(), "big.csv", &text);
+    assert_bad_input(&o, "big.csv:30002: phi: 'oops' is not a number");
+    let out = String::from_utf8(o.stdout).unwrap();
+    let rows: Vec<&str> = out.lines().skip(1).collect();
+    assert!(rows.len() <= 30_000, "{} rows", rows.len());
+    for (i, row) in rows.iter().enumerate() {
+        assert!(
+            row.starts_with(&format!("{:?},0.5,0.25,", i as f64 * 1e-5)),
+            "{row}"
+        );
+    }
+    // Without the first bad line, the second is reported.
+    let o = eval_poses(dir.path(), "big.csv", &text.replace("oops", "0.1"));
+    assert_bad_input(&o, "big.csv:80002: row has 2 fields, the header has 3");
+}
+
+/// CRLF endings, quoted fields, blank lines, spaces and reordered or extra columns give the
+/// rows of the plain file; bad lines after CRLF endings and blank lines are named by their own
+/// line; a header alone (with or without a line break) gives the header alone.
+#[test]
+fn batch_crlf_quotes_and_header_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, text: &str| eval_poses(dir.path(), name, text);
+    let plain = run(
+        "plain.csv",
+        "xi_z,xi_x,phi\n0.3,0.5,0.9\n0,0,0\n4.5,0.05,1.2\n",
+    );
+    assert!(plain.status.success(), "{}", stderr(&plain));
+    for (name, text) in [
+        ("crlf.csv", "xi_z,xi_x,phi\r\n0.3,0.5,0.9\r\n0,0,0\r\n4.5,0.05,1.2\r\n"),
+        (
+            "quoted.csv",
+            "\"xi_z\",\"xi_x\",\"phi\"\n\"0.3\",\"0.5\",\"0.9\"\n\"0\",0,\"0\"\n4.5,\"0.05\n\",1.2",
+        ),
+        (
+            "mixed.csv",
+            "note, phi ,xi_z,xi_x\r\n\"a, \"\"b\"\"\n\",0.9,0.3,0.5\n\n \t,0 , 0,0\r\n\r\nx, 1.2,4.5,0.05\r",
+        ),
+    ] {
+        let o = run(name, text);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        assert_eq!(
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&plain.stdout),
+            "{name}"
+        );
+    }
+    assert_bad_input(
+        &run("crlf.csv", "xi_z,xi_x,phi\r\n0.3,0.5,0.9\r\n0.1,abc,0\r\n"),
+        "crlf.csv:3: xi_x: 'abc' is not a number",
+    );
+    assert_bad_input(
+        &run("blank.csv", "xi_z,xi_x,phi\n\n0.3,0.5,0.9\n\n\n0.1,0.2,\n"),
+        "blank.csv:6: phi: '' is not a number",
+    );
+    assert_bad_input(
+        &run("q.csv", "xi_z,xi_x,phi\n\"0.3\",\"0.5\n\",0.9\n0.1,abc,0\n"),
+        "q.csv:4: xi_x: 'abc' is not a number",
+    );
+    let header =
+        "xi_z,xi_x,phi,status,error_index,det_q,det_m,e1,e2,e3,e4,det_jx,min_limb_measure,reason\n";
+    for text in ["xi_z,xi_x,phi", "xi_z,xi_x,phi\n", "xi_z,xi_x,phi\r\n\r\n"] {
+        let o = run("header.csv", text);
+        assert!(o.status.success(), "{text:?}: {}", stderr(&o));
+        assert_eq!(String::from_utf8_lossy(&o.stdout), header, "{text:?}");
+    }
 }
