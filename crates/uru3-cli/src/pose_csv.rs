@@ -101,6 +101,8 @@ impl PoseBlock {
 pub struct PoseCsv {
     layout: Layout,
     file: File,
+    /// The bytes after the header that were read with it.
+    ahead: Vec<u8>,
     /// The whole-file reader's position after the header, where the first block starts.
     start: csv::Position,
 }
@@ -116,6 +118,20 @@ struct Layout {
     prefix: Vec<u8>,
 }
 
+/// The file as the header's reader reads it, keeping what it read.
+struct Recorder {
+    file: File,
+    seen: Vec<u8>,
+}
+
+impl Read for Recorder {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.file.read(buf)?;
+        self.seen.extend_from_slice(&buf[..n]);
+        Ok(n)
+    }
+}
+
 fn is_terminator(b: u8) -> bool {
     b == b'\n' || b == b'\r'
 }
@@ -128,7 +144,10 @@ impl PoseCsv {
             .map_err(|e| InputError(format!("{shown}: cannot read the pose file: {e}")))?;
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
-            .from_reader(file);
+            .from_reader(Recorder {
+                file,
+                seen: Vec::new(),
+            });
         let header = reader
             .headers()
             .map_err(|e| InputError(format!("{shown}:1: cannot read the header: {e}")))?
@@ -145,10 +164,14 @@ impl PoseCsv {
         let mut prefix = vec![b','; header.len() - 1];
         prefix.push(b'\n');
         let start = reader.position().clone();
-        // The csv reader has read ahead; go back to where the header ends.
-        let mut file = reader.into_inner();
-        std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(start.byte()))
-            .map_err(|e| InputError(format!("{shown}: cannot read the pose file: {e}")))?;
+        // The csv reader has read ahead of the header: those bytes start the first block (no
+        // seeking, so pipes such as /dev/stdin work).
+        let Recorder { file, seen } = reader.into_inner();
+        let ahead = usize::try_from(start.byte())
+            .ok()
+            .and_then(|b| seen.get(b..))
+            .unwrap_or_default()
+            .to_vec();
         Ok(Self {
             layout: Layout {
                 shown,
@@ -156,6 +179,7 @@ impl PoseCsv {
                 prefix,
             },
             file,
+            ahead,
             start,
         })
     }
@@ -172,13 +196,14 @@ impl PoseCsv {
         let Self {
             layout,
             file,
+            ahead,
             start,
         } = self;
         let mut blocks = Blocks {
             file,
             block_bytes: block_bytes.max(1),
             prefix: &layout.prefix,
-            carry: Vec::new(),
+            carry: ahead,
             eof: false,
         };
         let window = blocks_in_flight();

@@ -1,8 +1,9 @@
 //! The `uru3` binary end to end: reference rows through `eval`, batch CSV, and the messages and
 //! exit statuses for bad input.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 
 const REFERENCE: &str = "[mechanism]\nrp = 1.0\nrb = 0.8\npsi = 0.9599310885968813\nzeta = 0.1\nl2 = 1.2\nl3 = 1.3\nelbow = [1, 1, 1]\n\n[tolerance]\nangle = 1e-4\n";
 
@@ -471,4 +472,36 @@ fn batch_crlf_quotes_and_header_only() {
         assert!(o.status.success(), "{text:?}: {}", stderr(&o));
         assert_eq!(String::from_utf8_lossy(&o.stdout), header, "{text:?}");
     }
+}
+
+/// `--poses /dev/stdin` reads a pipe (no seeking), as before.
+#[test]
+fn batch_reads_a_pipe() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = write(dir.path(), "d.toml", REFERENCE);
+    let text = "xi_z,xi_x,phi\n0.3,0.5,0.9\n0,0,0\n4.5,0.05,1.2\n";
+    let from_file = eval_poses(dir.path(), "p.csv", text);
+    assert!(from_file.status.success(), "{}", stderr(&from_file));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_uru3"))
+        .args([
+            "eval",
+            "--design",
+            d.to_str().unwrap(),
+            "--poses",
+            "/dev/stdin",
+        ])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run uru3");
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(text.as_bytes())
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(o.stdout, from_file.stdout);
 }
