@@ -1,5 +1,6 @@
 //! Bad input: the error type that the binary turns into exit status 2, and the readers that
-//! produce it (design file, `--pose`, `--grid`, pose CSV).
+//! produce it (design file, `--pose`, `--grid`, the actuated-angle CSV of `fk --path`; the pose
+//! CSV is read by [`crate::pose_csv`]).
 
 use std::fmt;
 use std::fs::File;
@@ -25,8 +26,9 @@ pub fn load_design(path: &Path) -> Result<DesignFile, InputError> {
     DesignFile::load(path).map_err(|e| InputError(e.to_string()))
 }
 
-/// Parse one finite number; `what` names the field in the message.
-fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputError> {
+/// Parse one finite number (surrounding whitespace ignored); `what` names the field in the
+/// message.
+pub fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputError> {
     let t = text.trim();
     match t.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
@@ -184,21 +186,5 @@ impl TripleReader {
                 Err(InputError(format!("{}:{line}: {msg}", shown())))
             }
         }
-    }
-}
-
-/// Streaming reader of a pose CSV with the header `xi_z,xi_x,phi` (any column order; other
-/// columns are ignored). Holds one record at a time.
-pub struct PoseReader(TripleReader);
-
-impl PoseReader {
-    /// Open the file and check its header.
-    pub fn open(path: &Path) -> Result<Self, InputError> {
-        TripleReader::open(path, "pose file", POSE_COLUMNS).map(Self)
-    }
-
-    /// The next pose, `None` at the end of the file.
-    pub fn next_pose(&mut self) -> Result<Option<Pose>, InputError> {
-        Ok(self.0.next_triple()?.map(|[z, x, p]| Pose::new(z, x, p)))
     }
 }
