@@ -69,18 +69,14 @@ fn grid(design: &DesignFile, path: &str, text: &str) -> Result<()> {
     let stdout = std::io::stdout().lock();
     let mut w = csv::Writer::from_writer(std::io::BufWriter::with_capacity(1 << 16, stdout));
     w.write_record(CSV_HEADER)?;
-    for i in 0..res.n_x {
-        let x = res.xi_x(ws.xi_x_max, i);
-        for j in 0..res.n_z {
-            let pose = field.pose(x, res.xi_z(j));
-            let e = evaluate_pose(
-                &design.mechanism,
-                design.tolerance.angle,
-                &pose,
-                Detail::Summary,
-            );
-            w.write_record(csv_row(&e))?;
-        }
+    for pose in res.field_poses(field, ws.xi_x_max) {
+        let e = evaluate_pose(
+            &design.mechanism,
+            design.tolerance.angle,
+            &pose,
+            Detail::Summary,
+        );
+        w.write_record(csv_row(&e))?;
     }
     w.flush()?;
     Ok(())

@@ -136,7 +136,7 @@ pub struct LimbAxes {
 /// singularity (`w1 ∥ w5`) or for a non-finite rotation.
 pub fn limb_axes(mech: &Mechanism, r: &Matrix3<f64>, limb: usize) -> Result<LimbAxes, IkError> {
     let w1 = mech.w1(limb);
-    let w5 = r * mech.w5_platform(limb);
+    let (w5, u2) = platform_joint(mech, r, limb);
     let cross = w1.cross(&w5);
     let limb_measure = cross.norm();
     if !limb_measure.is_finite() {
@@ -152,10 +152,17 @@ pub fn limb_axes(mech: &Mechanism, r: &Matrix3<f64>, limb: usize) -> Result<Limb
         w1,
         w2: cross / limb_measure,
         w5,
-        u1: -mech.rho_b() * w1,
-        u2: mech.rho_p() * w5,
+        u1: mech.u1(limb),
+        u2,
         limb_measure,
     })
+}
+
+/// Joint-5 axis `w5 = R·w5_P` and platform U-joint centre `U2 = rhoP·w5` of limb `limb` at
+/// platform rotation `r` (SPEC §1), relative to O in base axes. Defined at every rotation.
+fn platform_joint(mech: &Mechanism, r: &Matrix3<f64>, limb: usize) -> (Vector3<f64>, Vector3<f64>) {
+    let w5 = r * mech.w5_platform(limb);
+    (w5, mech.rho_p() * w5)
 }
 
 /// The middle joint J3 of a limb with the given axes for both elbows, `[e = +1, e = −1]`
@@ -275,6 +282,96 @@ pub fn inverse_kinematics_at(mech: &Mechanism, pose: &Pose) -> Result<Configurat
     inverse_kinematics(mech, &pose.rotation())
 }
 
+/// One limb at a pose as far as the closed form goes, for drawing: the U-joint centres and the
+/// outer axes always, the parallel-joint axis unless the limb is singular, the middle joint unless
+/// the limb also cannot reach. Points relative to O, base axes, design length unit.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LimbGeometry {
+    /// Limb number 1–3.
+    pub limb: usize,
+    /// Joint-1 axis (fixed in B).
+    pub w1: Vector3<f64>,
+    /// Base U-joint centre `U1 = −rhoB·w1`.
+    pub u1: Vector3<f64>,
+    /// Joint-5 axis `R·w5_P`.
+    pub w5: Vector3<f64>,
+    /// Platform U-joint centre `U2 = rhoP·w5`.
+    pub u2: Vector3<f64>,
+    /// Joints 2–4 axis `(w1 × w5)/|w1 × w5|`, which is also the direction of the limb's
+    /// constraint force `F_i = [w2; 0]`, a line through O (SPEC §2; the columns of `Q`).
+    /// `None` at a limb singularity (`w1 ∥ w5`).
+    pub w2: Option<Vector3<f64>>,
+    /// Middle joint J3 for the design's elbow (SPEC §3); `None` when `w2` is undefined or the
+    /// limb cannot reach.
+    pub j3: Option<Vector3<f64>>,
+    /// `|w1 × w5|`.
+    pub limb_measure: f64,
+    /// Why `w2` or `j3` is missing: the [`IkError`] message, which names the limb.
+    pub problem: Option<String>,
+}
+
+/// The whole mechanism at one pose, for drawing, also where the pose is unreachable or singular
+/// (each limb says how far it got). Relative to O in base axes, design length unit.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PoseGeometry {
+    /// The pose (rad).
+    pub pose: Pose,
+    /// The platform frame's axes `x_P, y_P, z_P` in base axes: the columns of `R`.
+    pub platform_axes: [Vector3<f64>; 3],
+    /// Centre of the base, B's origin: `(0, 0, −h)`.
+    pub base_centre: Vector3<f64>,
+    /// Centre of the platform, P's origin: `R·(0, 0, rp·tan zeta)`.
+    pub platform_centre: Vector3<f64>,
+    /// The three limbs, numbered 1–3.
+    pub limbs: [LimbGeometry; 3],
+}
+
+/// The drawing geometry of every limb at `pose` from the closed-form inverse kinematics
+/// ([`limb_axes`], [`middle_joint`]), whatever the pose's status; fails only for a non-finite pose.
+pub fn pose_geometry(mech: &Mechanism, pose: &Pose) -> Result<PoseGeometry, IkError> {
+    if !pose.is_finite() {
+        return Err(IkError::NotFinite);
+    }
+    let r = pose.rotation();
+    let limb = |i: usize| -> Result<LimbGeometry, IkError> {
+        let (w5, u2) = platform_joint(mech, &r, i);
+        let mut g = LimbGeometry {
+            limb: i + 1,
+            w1: mech.w1(i),
+            u1: mech.u1(i),
+            w5,
+            u2,
+            w2: None,
+            j3: None,
+            limb_measure: 0.0,
+            problem: None,
+        };
+        match limb_axes(mech, &r, i) {
+            Ok(axes) => {
+                g.w2 = Some(axes.w2);
+                g.limb_measure = axes.limb_measure;
+                match middle_joint(mech, &axes, i, mech.elbows()[i]) {
+                    Ok(j3) => g.j3 = Some(j3),
+                    Err(e) => g.problem = Some(e.to_string()),
+                }
+            }
+            Err(e @ IkError::LimbSingular { measure, .. }) => {
+                g.limb_measure = measure;
+                g.problem = Some(e.to_string());
+            }
+            Err(e) => return Err(e),
+        }
+        Ok(g)
+    };
+    Ok(PoseGeometry {
+        pose: *pose,
+        platform_axes: [0, 1, 2].map(|c| r.column(c).into_owned()),
+        base_centre: -mech.center_in_base(),
+        platform_centre: -(r * mech.center_in_platform()),
+        limbs: [limb(0)?, limb(1)?, limb(2)?],
+    })
+}
+
 /// The elbows `e_i` that reproduce a configuration's J3 positions, read back from geometry:
 /// `sign((J3 − U1)·(w2 × d))` per limb.
 pub fn elbows_of(cfg: &Configuration) -> [Elbow; 3] {
@@ -344,8 +441,78 @@ mod tests {
         }
     }
 
+    #[test]
+    fn geometry_of_an_unreachable_pose_names_the_limb_and_keeps_the_rest() {
+        // Short limbs (reach 0.6) cannot reach anywhere: every limb's J3 is missing, its
+        // problem names it, and |U2 − U1| exceeds l2 + l3 as the message says.
+        let m = Mechanism::try_new(1.0, 0.8, 0.96, 0.1, 0.3, 0.3, [Elbow::Plus; 3]).unwrap();
+        let g = pose_geometry(&m, &Pose::new(0.3, 0.5, 0.9)).unwrap();
+        for (i, l) in g.limbs.iter().enumerate() {
+            assert_eq!(l.limb, i + 1);
+            assert!(l.j3.is_none() && l.w2.is_some());
+            let p = l.problem.as_deref().unwrap();
+            assert!(
+                p.starts_with(&format!("limb {} cannot reach", i + 1)),
+                "{p}"
+            );
+            assert!((l.u2 - l.u1).norm() > 0.6);
+        }
+        assert!(pose_geometry(&m, &Pose::new(0.0, f64::NAN, 0.0)).is_err());
+    }
+
+    #[test]
+    fn geometry_of_a_limb_singular_pose_keeps_the_joints() {
+        // The rotation that carries w5 of limb 1 onto its w1 (as in the IK test above), as a pose.
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let (a, b) = (m.w5_platform(0), m.w1(0));
+        let axis = nalgebra::Unit::new_normalize(a.cross(&b));
+        let r = *nalgebra::Rotation3::from_axis_angle(&axis, a.dot(&b).acos()).matrix();
+        let pose = Pose::from_rotation(&r);
+        let g = pose_geometry(&m, &pose).unwrap();
+        let l = &g.limbs[0];
+        assert!(l.w2.is_none() && l.j3.is_none() && l.limb_measure < 1e-9);
+        assert!(l
+            .problem
+            .as_deref()
+            .unwrap()
+            .starts_with("limb 1 is singular"));
+        assert!((l.w5 - l.w1).norm() < 1e-9);
+    }
+
     proptest! {
         #![proptest_config(crate::test_support::proptest_config(256))]
+        /// Where the pose is regular, the drawing geometry is the configuration of
+        /// `inverse_kinematics_at`, and the platform frame puts O at `(0, 0, −rp tan zeta)` in P.
+        #[test]
+        fn geometry_equals_the_configuration((m, pose) in arb_case()) {
+            let g = pose_geometry(&m, &pose).unwrap();
+            let r = pose.rotation();
+            for c in 0..3 {
+                prop_assert_eq!(g.platform_axes[c], r.column(c).into_owned());
+            }
+            // Each U2 lies in the platform plane at distance rp from the platform centre.
+            for l in &g.limbs {
+                let v = l.u2 - g.platform_centre;
+                prop_assert!(v.dot(&g.platform_axes[2]).abs() < 1e-12);
+                prop_assert!((v.norm() - m.rp()).abs() < 1e-12);
+            }
+            prop_assert!((g.base_centre + m.center_in_base()).norm() == 0.0);
+            let cfg = match inverse_kinematics_at(&m, &pose) {
+                Ok(c) => c,
+                Err(e) => {
+                    // The first limb that fails is the one the error names, with that message.
+                    let first = g.limbs.iter().find(|l| l.problem.is_some()).unwrap();
+                    prop_assert_eq!(first.problem.clone(), Some(e.to_string()));
+                    return Ok(());
+                }
+            };
+            for (l, c) in g.limbs.iter().zip(cfg.limbs) {
+                prop_assert!(l.problem.is_none());
+                prop_assert_eq!((l.w1, l.u1, l.w5, l.u2), (c.w1, c.u1, c.w5, c.u2));
+                prop_assert_eq!((l.w2, l.j3, l.limb_measure), (Some(c.w2), Some(c.j3), c.limb_measure));
+            }
+        }
+
         #[test]
         fn ik_closes_every_loop((m, pose) in arb_case()) {
             let cfg = match inverse_kinematics_at(&m, &pose) { Ok(c) => c, Err(_) => return Ok(()) };

@@ -259,6 +259,21 @@ impl Resolution {
     pub fn xi_z(&self, j: usize) -> f64 {
         TAU * j as f64 / self.n_z as f64
     }
+
+    /// The poses `(xi_z, xi_x, field.phi(xi_x, xi_z))` of the grid over `[0, xi_x_max] × [0, 2π)`,
+    /// row-major in (`xi_x`, `xi_z`): the one home of the grid order that `uru3 eval --grid`,
+    /// the workspace evaluation and the viewer's heat map share.
+    pub fn field_poses<'a>(
+        &self,
+        field: &'a Field,
+        xi_x_max: f64,
+    ) -> impl Iterator<Item = Pose> + 'a {
+        let res = *self;
+        (0..res.n_x).flat_map(move |i| {
+            let x = res.xi_x(xi_x_max, i);
+            (0..res.n_z).map(move |j| field.pose(x, res.xi_z(j)))
+        })
+    }
 }
 
 /// One workspace sample under a field.
@@ -325,21 +340,14 @@ pub struct WorkspaceEvaluation {
 }
 
 fn sample_grid(mech: &Mechanism, field: &Field, xi_x_max: f64, res: Resolution) -> Vec<Sample> {
-    let mut out = Vec::with_capacity(res.n_x * res.n_z);
-    for i in 0..res.n_x {
-        let x = res.xi_x(xi_x_max, i);
-        for j in 0..res.n_z {
-            let z = res.xi_z(j);
-            let pose = field.pose(x, z);
-            out.push(Sample {
-                xi_x: x,
-                xi_z: z,
-                phi: pose.phi,
-                value: evaluate_pose(mech, &pose),
-            });
-        }
-    }
-    out
+    res.field_poses(field, xi_x_max)
+        .map(|pose| Sample {
+            xi_x: pose.xi_x,
+            xi_z: pose.xi_z,
+            phi: pose.phi,
+            value: evaluate_pose(mech, &pose),
+        })
+        .collect()
 }
 
 /// Local refinement: a shrinking compass (pattern) search in `(xi_x, xi_z)`
