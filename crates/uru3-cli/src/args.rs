@@ -25,6 +25,21 @@ pub enum Command {
     Chart(ChartArgs),
     /// Time the batch evaluation kernel on a pose file; prints one JSON object.
     Bench(BenchArgs),
+    /// Serve an interactive 3-D viewer of a design and its JSON API over HTTP (loopback).
+    Serve(ServeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Design file (TOML); its [workspace] and [field], when saved, drive the heat map.
+    #[arg(long, value_name = "FILE")]
+    pub design: PathBuf,
+    /// TCP port; 0 picks a free one (the address is printed on stdout).
+    #[arg(long, default_value_t = 8080)]
+    pub port: u16,
+    /// Address to bind (default loopback only).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1")]
+    pub bind: String,
 }
 
 #[derive(Debug, Args)]

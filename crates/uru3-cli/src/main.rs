@@ -10,6 +10,7 @@ mod eval;
 mod input;
 mod output;
 mod report_html;
+mod serve_cmd;
 
 use clap::Parser;
 use input::InputError;
@@ -22,6 +23,7 @@ fn main() -> ExitCode {
         args::Command::Design(a) => design_cmd::run_design(&a),
         args::Command::Chart(a) => chart_cmd::run_chart(&a),
         args::Command::Bench(a) => bench_cmd::run_bench(&a),
+        args::Command::Serve(a) => serve_cmd::run_serve(&a),
     };
     match result {
         Ok(code) => ExitCode::from(code as u8),

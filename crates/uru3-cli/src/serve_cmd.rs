@@ -1,0 +1,610 @@
+//! `uru3 serve`: an HTTP server (axum on tokio) for one design that serves the 3-D viewer page
+//! and a small JSON API over the library. Bound to 127.0.0.1 by default; the page and its
+//! bundled JavaScript (three.js, built from `viewer/` by esbuild) are compiled into the binary,
+//! so nothing is fetched at run time.
+//!
+//! | route | answer |
+//! | --- | --- |
+//! | `GET /` | the viewer page |
+//! | `GET /viewer.js` | the page's bundled script |
+//! | `POST /api/eval` `{"xi_z", "xi_x", "phi"}` | the object `uru3 eval --json` prints for that pose |
+//! | `POST /api/geometry` (same body) | [`uru3::ik::PoseGeometry`]: joints, axes, constraint-force lines, per limb, also at unreachable or singular poses |
+//! | `GET /api/field?xi_x=&xi_z=` | the redundant angle the heat map's field gives at that tilt |
+//! | `GET /api/grid?nx=&nz=` | the index over an `nx × nz` workspace grid under that field |
+//! | `GET /api/design` | the mechanism constants, tolerance, workspace, margins and field summary |
+//!
+//! Bad requests get status 400 (413 for a body over [`BODY_LIMIT`]) and `{"error": "..."}`
+//! naming the field; no request can make a handler panic (no `unwrap` on request data).
+
+use crate::args::ServeArgs;
+use crate::input::{load_design, InputError};
+use anyhow::{Context, Result};
+use axum::body::Bytes;
+use axum::extract::rejection::{BytesRejection, QueryRejection};
+use axum::extract::{DefaultBodyLimit, Query, State};
+use axum::http::{header, Method, StatusCode, Uri};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::io::Write;
+use std::net::{IpAddr, SocketAddr};
+use std::sync::Arc;
+use uru3::design_file::DesignFile;
+use uru3::field::Field;
+use uru3::ik::pose_geometry;
+use uru3::pose::Pose;
+use uru3::report::{evaluate_pose, Detail, Status};
+use uru3::workspace::{Margins, Resolution};
+
+/// The page (as written), and the script esbuild bundled from `viewer/src/main.js` and three.js
+/// (`npm run build` in `viewer/`; the bundle is committed so that `cargo build` needs neither npm
+/// nor the network).
+const INDEX_HTML: &str = include_str!("../../../viewer/src/index.html");
+const VIEWER_JS: &str = include_str!("../../../viewer/dist/viewer.js");
+
+/// Largest request body accepted (bytes); a pose needs well under 200.
+pub const BODY_LIMIT: usize = 4096;
+
+/// Admissible pose angles (rad): the inclination `xi_x ∈ [0, π]`; `xi_z` and `phi` within one
+/// turn either way, which covers every orientation.
+const XI_X_RANGE: (f64, f64) = (0.0, PI);
+const TURN_RANGE: (f64, f64) = (-TAU, TAU);
+
+/// Grid sizes the heat-map endpoint accepts, and its default.
+const NX_RANGE: (usize, usize) = (2, 181);
+const NZ_RANGE: (usize, usize) = (3, 720);
+const MAX_CELLS: usize = 40_000;
+const DEFAULT_GRID: Resolution = Resolution { n_x: 25, n_z: 72 };
+
+/// Heat map of a design without a saved `[workspace]`/`[field]`: the paper's inclination range
+/// with a constant torsion of π/2, midway between the constraint singularities `sigma = 0, π`
+/// of the vertical (SPEC §2).
+const DEFAULT_XI_X_MAX: f64 = 1.3;
+const DEFAULT_TORSION: f64 = FRAC_PI_2;
+
+/// The design being served and the field its heat map and "follow the field" use.
+struct App {
+    path: String,
+    design: DesignFile,
+    field: Field,
+    xi_x_max: f64,
+    /// `design` (the saved field) or `constant torsion`.
+    field_source: &'static str,
+    margins: Margins,
+}
+
+/// Run `uru3 serve` until interrupted (Ctrl-C): exit status 0.
+pub fn run_serve(args: &ServeArgs) -> Result<i32> {
+    let design = load_design(&args.design)?;
+    let ip: IpAddr = args.bind.parse().map_err(|_| {
+        InputError(format!(
+            "--bind: '{}' is not an IP address (e.g. 127.0.0.1)",
+            args.bind
+        ))
+    })?;
+    let app = Arc::new(App::new(args.design.display().to_string(), design)?);
+    let listener =
+        std::net::TcpListener::bind(SocketAddr::new(ip, args.port)).with_context(|| {
+            format!(
+                "cannot listen on {ip}:{}; choose another --port (0 picks a free one)",
+                args.port
+            )
+        })?;
+    listener.set_nonblocking(true)?;
+    let addr = listener.local_addr()?;
+    if !ip.is_loopback() {
+        eprintln!("warning: serving on {ip}, which is not a loopback address: the API has no authentication");
+    }
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("starting the tokio runtime")?;
+    runtime.block_on(async move {
+        let listener = tokio::net::TcpListener::from_std(listener)?;
+        {
+            let mut out = std::io::stdout().lock();
+            writeln!(out, "listening on http://{addr}/")?;
+            out.flush()?;
+        }
+        axum::serve(listener, router(app))
+            .with_graceful_shutdown(async {
+                // If the signal handler cannot be installed the server runs until killed.
+                if tokio::signal::ctrl_c().await.is_err() {
+                    std::future::pending::<()>().await;
+                }
+            })
+            .await
+            .context("serving HTTP")
+    })?;
+    Ok(0)
+}
+
+impl App {
+    fn new(path: String, design: DesignFile) -> Result<Self> {
+        let (field, xi_x_max, field_source, margins) = match (&design.workspace, &design.field) {
+            (Some(ws), Some(field)) => (field.clone(), ws.xi_x_max, "design", ws.margins),
+            _ => (
+                Field::constant_torsion(DEFAULT_TORSION, 0, vec![0.0])
+                    .map_err(|e| anyhow::anyhow!("building the default field: {e}"))?,
+                DEFAULT_XI_X_MAX,
+                "constant torsion",
+                Margins::default(),
+            ),
+        };
+        Ok(Self {
+            path,
+            design,
+            field,
+            xi_x_max,
+            field_source,
+            margins,
+        })
+    }
+}
+
+fn router(app: Arc<App>) -> Router {
+    Router::new()
+        .route("/", get(index))
+        .route("/viewer.js", get(script))
+        .route("/api/eval", post(eval))
+        .route("/api/geometry", post(geometry))
+        .route("/api/field", get(field))
+        .route("/api/grid", get(grid))
+        .route("/api/design", get(design))
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(DefaultBodyLimit::max(BODY_LIMIT))
+        .with_state(app)
+}
+
+/// A request the API refuses: status and a one-line message naming the field.
+#[derive(Debug)]
+struct ApiError {
+    status: StatusCode,
+    message: String,
+}
+
+impl ApiError {
+    fn bad(message: impl Into<String>) -> Self {
+        Self {
+            status: StatusCode::BAD_REQUEST,
+            message: message.into(),
+        }
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        (
+            self.status,
+            Json(serde_json::json!({ "error": self.message })),
+        )
+            .into_response()
+    }
+}
+
+type ApiResult<T> = Result<Json<T>, ApiError>;
+
+async fn index() -> impl IntoResponse {
+    (
+        [
+            (header::CONTENT_TYPE, "text/html; charset=utf-8"),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        INDEX_HTML,
+    )
+}
+
+async fn script() -> impl IntoResponse {
+    (
+        [
+            (header::CONTENT_TYPE, "text/javascript; charset=utf-8"),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        VIEWER_JS,
+    )
+}
+
+async fn not_found(method: Method, uri: Uri) -> ApiError {
+    ApiError {
+        status: StatusCode::NOT_FOUND,
+        message: format!("no route {method} {}", uri.path()),
+    }
+}
+
+async fn method_not_allowed(method: Method, uri: Uri) -> ApiError {
+    ApiError {
+        status: StatusCode::METHOD_NOT_ALLOWED,
+        message: format!("{} does not accept {method}", uri.path()),
+    }
+}
+
+/// Check one angle: finite and within `range` (rad).
+fn check_angle(name: &str, v: f64, range: (f64, f64)) -> Result<f64, ApiError> {
+    if !v.is_finite() {
+        return Err(ApiError::bad(format!("{name}: {v} is not a finite number")));
+    }
+    if v < range.0 || v > range.1 {
+        return Err(ApiError::bad(format!(
+            "{name}: {v} is out of range: it must lie in [{}, {}] rad",
+            range.0, range.1
+        )));
+    }
+    Ok(v)
+}
+
+fn range_of(name: &str) -> (f64, f64) {
+    if name == "xi_x" {
+        XI_X_RANGE
+    } else {
+        TURN_RANGE
+    }
+}
+
+/// The name of the JSON key whose value is being read at byte `offset` of `text`, if any: the
+/// field a JSON syntax error such as `1e999` ("number out of range") or `NaN` belongs to. None
+/// when the error lies after that value (a `,` or bracket between).
+fn key_before(text: &str, offset: usize) -> Option<&str> {
+    let head = text.get(..offset.min(text.len()))?;
+    let colon = head.rfind(':')?;
+    if head[colon + 1..].contains([',', '{', '}', '[', ']', '"']) {
+        return None;
+    }
+    let before = head[..colon].trim_end().strip_suffix('"')?;
+    let open = before.rfind('"')?;
+    Some(&before[open + 1..])
+}
+
+/// Byte offset just past the 1-based (line, column) of `text`: a serde_json error's position is
+/// the last character it read.
+fn offset_of(text: &str, line: usize, column: usize) -> usize {
+    let start: usize = text
+        .split_inclusive('\n')
+        .take(line.saturating_sub(1))
+        .map(str::len)
+        .sum();
+    start + column
+}
+
+/// Parse a pose body `{"xi_z": …, "xi_x": …, "phi": …}`: exactly these three finite numbers in
+/// range.
+fn parse_pose_body(body: &[u8]) -> Result<Pose, ApiError> {
+    const SHAPE: &str = r#"{"xi_z": …, "xi_x": …, "phi": …} (rad)"#;
+    let value: serde_json::Value = serde_json::from_slice(body).map_err(|e| {
+        let text = String::from_utf8_lossy(body);
+        let at = offset_of(&text, e.line(), e.column());
+        let field = key_before(&text, at)
+            .filter(|k| ["xi_z", "xi_x", "phi"].contains(k))
+            .map(|k| format!("{k}: "))
+            .unwrap_or_default();
+        ApiError::bad(format!("{field}the request body is not valid JSON: {e}"))
+    })?;
+    let obj = value
+        .as_object()
+        .ok_or_else(|| ApiError::bad(format!("the request body must be a JSON object {SHAPE}")))?;
+    if let Some(k) = obj
+        .keys()
+        .find(|k| !["xi_z", "xi_x", "phi"].contains(&k.as_str()))
+    {
+        return Err(ApiError::bad(format!(
+            "unknown field '{k}': expected {SHAPE}"
+        )));
+    }
+    let get = |name: &str| -> Result<f64, ApiError> {
+        let v = obj
+            .get(name)
+            .ok_or_else(|| ApiError::bad(format!("{name}: missing; expected {SHAPE}")))?;
+        let x = v
+            .as_f64()
+            .ok_or_else(|| ApiError::bad(format!("{name}: expected a number (rad), got {v}")))?;
+        check_angle(name, x, range_of(name))
+    };
+    Ok(Pose::new(get("xi_z")?, get("xi_x")?, get("phi")?))
+}
+
+/// The request body, or the refusal (413 over [`BODY_LIMIT`]) as a JSON error.
+fn body_of(body: Result<Bytes, BytesRejection>) -> Result<Bytes, ApiError> {
+    body.map_err(|r| ApiError {
+        status: r.status(),
+        message: format!("request body: {}", r.body_text()),
+    })
+}
+
+async fn eval(
+    State(app): State<Arc<App>>,
+    body: Result<Bytes, BytesRejection>,
+) -> ApiResult<uru3::report::PoseEvaluation> {
+    let pose = parse_pose_body(&body_of(body)?)?;
+    let d = &app.design;
+    // The same call and serialisation as `uru3 eval --json`.
+    Ok(Json(evaluate_pose(
+        &d.mechanism,
+        d.tolerance.angle,
+        &pose,
+        Detail::Full,
+    )))
+}
+
+async fn geometry(
+    State(app): State<Arc<App>>,
+    body: Result<Bytes, BytesRejection>,
+) -> ApiResult<uru3::ik::PoseGeometry> {
+    let pose = parse_pose_body(&body_of(body)?)?;
+    pose_geometry(&app.design.mechanism, &pose)
+        .map(Json)
+        .map_err(|e| ApiError::bad(e.to_string()))
+}
+
+/// Query parameters as name → text, refusing unknown and repeated names.
+fn query_map(
+    q: Result<Query<Vec<(String, String)>>, QueryRejection>,
+    allowed: &[&str],
+) -> Result<Vec<(String, String)>, ApiError> {
+    let Query(pairs) = q.map_err(|r| ApiError::bad(format!("query: {}", r.body_text())))?;
+    for (i, (k, _)) in pairs.iter().enumerate() {
+        if !allowed.contains(&k.as_str()) {
+            return Err(ApiError::bad(format!(
+                "unknown query parameter '{k}': expected {}",
+                allowed.join(", ")
+            )));
+        }
+        if pairs[..i].iter().any(|(p, _)| p == k) {
+            return Err(ApiError::bad(format!("{k}: given more than once")));
+        }
+    }
+    Ok(pairs)
+}
+
+fn lookup<'a>(pairs: &'a [(String, String)], name: &str) -> Option<&'a str> {
+    pairs
+        .iter()
+        .find(|(k, _)| k == name)
+        .map(|(_, v)| v.as_str())
+}
+
+#[derive(serde::Serialize)]
+struct FieldAnswer {
+    xi_z: f64,
+    xi_x: f64,
+    phi: f64,
+    torsion: f64,
+    source: &'static str,
+}
+
+async fn field(
+    State(app): State<Arc<App>>,
+    q: Result<Query<Vec<(String, String)>>, QueryRejection>,
+) -> ApiResult<FieldAnswer> {
+    let pairs = query_map(q, &["xi_x", "xi_z"])?;
+    let angle = |name: &str| -> Result<f64, ApiError> {
+        let text = lookup(&pairs, name)
+            .ok_or_else(|| ApiError::bad(format!("{name}: missing query parameter (rad)")))?;
+        let v: f64 = text
+            .trim()
+            .parse()
+            .map_err(|_| ApiError::bad(format!("{name}: '{text}' is not a number")))?;
+        check_angle(name, v, range_of(name))
+    };
+    let (xi_x, xi_z) = (angle("xi_x")?, angle("xi_z")?);
+    let pose = app.field.pose(xi_x, xi_z);
+    Ok(Json(FieldAnswer {
+        xi_z,
+        xi_x,
+        phi: pose.phi,
+        torsion: pose.torsion(),
+        source: app.field_source,
+    }))
+}
+
+/// One heat-map cell: the pose the field gives there and its summary evaluation.
+#[derive(serde::Serialize)]
+struct GridCell {
+    xi_x: f64,
+    xi_z: f64,
+    phi: f64,
+    status: Status,
+    error_index: Option<f64>,
+    det_q: Option<f64>,
+    det_m: Option<f64>,
+    min_limb_measure: Option<f64>,
+    reason: Option<String>,
+}
+
+#[derive(serde::Serialize)]
+struct GridAnswer {
+    nx: usize,
+    nz: usize,
+    xi_x_max: f64,
+    source: &'static str,
+    /// Row-major in (`xi_x`, `xi_z`), `xi_x` from 0 to `xi_x_max`, `xi_z` over `[0, 2π)`.
+    cells: Vec<GridCell>,
+}
+
+fn parse_count(
+    pairs: &[(String, String)],
+    name: &str,
+    default: usize,
+    range: (usize, usize),
+) -> Result<usize, ApiError> {
+    let Some(text) = lookup(pairs, name) else {
+        return Ok(default);
+    };
+    let n: usize = text
+        .trim()
+        .parse()
+        .map_err(|_| ApiError::bad(format!("{name}: '{text}' is not a whole number")))?;
+    if n < range.0 || n > range.1 {
+        return Err(ApiError::bad(format!(
+            "{name}: {n} is out of range: it must lie in [{}, {}]",
+            range.0, range.1
+        )));
+    }
+    Ok(n)
+}
+
+async fn grid(
+    State(app): State<Arc<App>>,
+    q: Result<Query<Vec<(String, String)>>, QueryRejection>,
+) -> ApiResult<GridAnswer> {
+    let pairs = query_map(q, &["nx", "nz"])?;
+    let res = Resolution {
+        n_x: parse_count(&pairs, "nx", DEFAULT_GRID.n_x, NX_RANGE)?,
+        n_z: parse_count(&pairs, "nz", DEFAULT_GRID.n_z, NZ_RANGE)?,
+    };
+    if res.n_x * res.n_z > MAX_CELLS {
+        return Err(ApiError::bad(format!(
+            "nx × nz = {} exceeds {MAX_CELLS} cells",
+            res.n_x * res.n_z
+        )));
+    }
+    let cells = tokio::task::spawn_blocking(move || {
+        let d = &app.design;
+        let cells = res
+            .field_poses(&app.field, app.xi_x_max)
+            .map(|pose| {
+                let e = evaluate_pose(&d.mechanism, d.tolerance.angle, &pose, Detail::Summary);
+                GridCell {
+                    xi_x: pose.xi_x,
+                    xi_z: pose.xi_z,
+                    phi: pose.phi,
+                    status: e.status,
+                    error_index: e.error_index,
+                    det_q: e.det_q,
+                    det_m: e.det_m,
+                    min_limb_measure: e.min_limb_measure,
+                    reason: e.reason,
+                }
+            })
+            .collect::<Vec<_>>();
+        (cells, app)
+    })
+    .await
+    .map_err(|e| ApiError {
+        status: StatusCode::INTERNAL_SERVER_ERROR,
+        message: format!("grid evaluation failed: {e}"),
+    })?;
+    let (cells, app) = cells;
+    Ok(Json(GridAnswer {
+        nx: res.n_x,
+        nz: res.n_z,
+        xi_x_max: app.xi_x_max,
+        source: app.field_source,
+        cells,
+    }))
+}
+
+/// Lengths the page needs to size the scene (SPEC §1), design length unit.
+#[derive(serde::Serialize)]
+struct Derived {
+    rho_b: f64,
+    rho_p: f64,
+    center_height: f64,
+    platform_center_height: f64,
+}
+
+#[derive(serde::Serialize)]
+struct FieldSummary {
+    source: &'static str,
+    kind: &'static str,
+    order: usize,
+    knots: Vec<f64>,
+    /// The constant torsion, for the default field of a design without one.
+    torsion: Option<f64>,
+}
+
+#[derive(serde::Serialize)]
+struct Limits {
+    xi_x: (f64, f64),
+    xi_z: (f64, f64),
+    phi: (f64, f64),
+}
+
+#[derive(serde::Serialize)]
+struct DesignAnswer {
+    path: String,
+    /// `rp, rb, psi, zeta, l2, l3` and `elbows` (`Plus`/`Minus`), as the library serialises them.
+    mechanism: uru3::mechanism::Mechanism,
+    derived: Derived,
+    tolerance: f64,
+    /// The design's saved inclination limit, `None` without a `[workspace]`.
+    workspace_xi_x_max: Option<f64>,
+    /// The inclination limit of the heat map (the saved one, else the default).
+    xi_x_max: f64,
+    /// The design's margins, else the defaults (0.05 each).
+    margins: Margins,
+    margins_source: &'static str,
+    field: FieldSummary,
+    /// What `/api/eval` accepts (rad).
+    limits: Limits,
+}
+
+async fn design(State(app): State<Arc<App>>) -> Json<DesignAnswer> {
+    let m = &app.design.mechanism;
+    let saved = app.design.workspace.is_some();
+    Json(DesignAnswer {
+        path: app.path.clone(),
+        mechanism: *m,
+        derived: Derived {
+            rho_b: m.rho_b(),
+            rho_p: m.rho_p(),
+            center_height: m.center_height(),
+            platform_center_height: m.platform_center_height(),
+        },
+        tolerance: app.design.tolerance.angle,
+        workspace_xi_x_max: app.design.workspace.map(|w| w.xi_x_max),
+        xi_x_max: app.xi_x_max,
+        margins: app.margins,
+        margins_source: if saved { "design" } else { "default" },
+        field: FieldSummary {
+            source: app.field_source,
+            kind: app.field.kind().as_str(),
+            order: app.field.order(),
+            knots: app.field.knots().to_vec(),
+            torsion: (!saved).then_some(DEFAULT_TORSION),
+        },
+        limits: Limits {
+            xi_x: XI_X_RANGE,
+            xi_z: TURN_RANGE,
+            phi: TURN_RANGE,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pose_body_validation_names_the_field() {
+        let ok = parse_pose_body(br#"{"xi_z":0.3,"xi_x":0.5,"phi":0.9}"#).unwrap();
+        assert_eq!(ok, Pose::new(0.3, 0.5, 0.9));
+        let msg = |b: &[u8]| parse_pose_body(b).unwrap_err().message;
+        assert!(msg(br#"{"xi_z":0.3,"xi_x":1e999,"phi":0.9}"#).starts_with("xi_x: "));
+        assert!(msg(br#"{"xi_z":0.3,"phi":0.9}"#).starts_with("xi_x: missing"));
+        assert!(
+            msg(br#"{"xi_z":"NaN","xi_x":0.5,"phi":0.9}"#).starts_with("xi_z: expected a number")
+        );
+        assert!(
+            msg(br#"{"xi_z":0.3,"xi_x":-0.1,"phi":0.9}"#).starts_with("xi_x: -0.1 is out of range")
+        );
+        assert!(msg(br#"{"xi_z":0.3,"xi_x":0.5,"phi":7}"#).starts_with("phi: 7 is out of range"));
+        assert!(
+            msg(br#"{"xi_z":0.3,"xi_x":0.5,"phi":0.9,"psi":1}"#).starts_with("unknown field 'psi'")
+        );
+        assert!(msg(b"[1,2,3]").starts_with("the request body must be a JSON object"));
+        assert!(msg(b"{\"xi_z\":0.3,\n\"xi_x\": NaN}")
+            .starts_with("xi_x: the request body is not valid JSON"));
+        assert!(msg(b"\xff\xfe").contains("not valid JSON"));
+    }
+
+    #[test]
+    fn key_before_finds_the_enclosing_key() {
+        let t = r#"{"a": 1, "xi_x" :  1e999}"#;
+        assert_eq!(key_before(t, t.find("1e").unwrap() + 3), Some("xi_x"));
+        assert_eq!(key_before("[1e999]", 4), None);
+        assert_eq!(key_before(r#"{"xi_x": 0.5,"#, 13), None);
+        assert_eq!(offset_of("ab\ncd", 2, 2), 5);
+    }
+}
