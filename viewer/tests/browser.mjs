@@ -151,6 +151,9 @@ async function main() {
     const errors = [];
     page.on('pageerror', (e) => errors.push(e.message));
     page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    // Offline: every request the page makes goes to the server under test.
+    const foreign = [];
+    page.on('request', (r) => { if (!r.url().startsWith(url) && !r.url().startsWith('data:')) foreign.push(r.url()); });
 
     await page.goto(url);
     await page.waitForSelector('body[data-grid="ready"]');
@@ -238,7 +241,8 @@ async function main() {
     s = await shown(page);
     assertMatchesCli(s, 'screenshot pose');
     assert.deepEqual(errors, [], 'no script or console errors');
-    ok('no script or console errors');
+    assert.deepEqual(foreign, [], 'no request leaves the server under test');
+    ok('no script or console errors, no request to any other address');
     await page.screenshot({ path: screenshot });
     ok(`screenshot saved to ${screenshot}`);
   } finally {
