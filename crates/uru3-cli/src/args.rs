@@ -31,6 +31,8 @@ pub enum Command {
     /// Tolerance analysis with the full geometric error model at one pose (--pose) or over the
     /// saved workspace (--grid): first-order worst case, exact Monte Carlo, error budget.
     Tolerance(ToleranceArgs),
+    /// Serve an interactive 3-D viewer of a design and its JSON API over HTTP (loopback).
+    Serve(ServeArgs),
 }
 
 #[derive(Debug, Args)]
@@ -84,6 +86,19 @@ pub struct ToleranceArgs {
     /// JSON: one object per pose (an array with --grid).
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Design file (TOML); its [workspace] and [field], when saved, drive the heat map.
+    #[arg(long, value_name = "FILE")]
+    pub design: PathBuf,
+    /// TCP port; 0 picks a free one (the address is printed on stdout).
+    #[arg(long, default_value_t = 8080)]
+    pub port: u16,
+    /// Address to bind (default loopback only).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1")]
+    pub bind: String,
 }
 
 #[derive(Debug, Args)]

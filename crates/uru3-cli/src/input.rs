@@ -87,11 +87,7 @@ pub fn grid_poses<'a>(
             "{path}: --grid needs the design's [workspace] and [field] sections (a design saved by uru3 design)"
         )));
     };
-    let xi_x_max = ws.xi_x_max;
-    Ok((0..res.n_x).flat_map(move |i| {
-        let x = res.xi_x(xi_x_max, i);
-        (0..res.n_z).map(move |j| field.pose(x, res.xi_z(j)))
-    }))
+    Ok(res.field_poses(field, ws.xi_x_max))
 }
 
 /// The columns of a pose: Z-X-Z angles (paper eq. 1).

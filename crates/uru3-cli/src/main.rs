@@ -10,6 +10,7 @@ mod eval;
 mod fk_cmd;
 mod output;
 mod report_html;
+mod serve_cmd;
 mod tolerance_cmd;
 
 use clap::Parser;
@@ -28,6 +29,7 @@ fn main() -> ExitCode {
         args::Command::Bench(a) => bench_cmd::run_bench(&a),
         args::Command::Fk(a) => fk_cmd::run_fk(&a),
         args::Command::Tolerance(a) => tolerance_cmd::run(&a).map(|()| 0),
+        args::Command::Serve(a) => serve_cmd::run_serve(&a),
     };
     match result {
         Ok(code) => ExitCode::from(code as u8),
