@@ -186,7 +186,8 @@ impl PoseCsv {
 
     /// Read the poses in blocks of about `block_bytes`, run `work` on each block on the rayon
     /// pool, and give the results to `emit` in file order. Bad input stops the run with the
-    /// first bad record of the file, after `emit` has had every block before it.
+    /// first bad record of the file, after `emit` has had every block before it. The calling
+    /// thread reads, waits and emits, so it should not be one of the pool's own threads.
     pub fn for_each_block<T, W, E>(self, block_bytes: usize, work: W, mut emit: E) -> Result<()>
     where
         T: Send,
