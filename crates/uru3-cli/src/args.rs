@@ -1,5 +1,9 @@
 //! Command-line arguments (clap). Only syntax here; meaning and validation are in the commands.
 
+// The doc comments here are the --help text, which names TOML sections as [mechanism] etc.;
+// they are not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 

@@ -8,7 +8,7 @@
 //! `k_2`, `k_3` in closed form (`k_1 = rhoB`, `k_4 = rhoP`), the cofactors of `Q`, and the four
 //! sign patterns of the worst case. The tests check it against the scalar path.
 //!
-//! The arithmetic is written once, on [`V<N>`](crate::lanes::V) lanes: `N = 1` for one pose,
+//! The arithmetic is written once, on `lanes::V<N>` lanes: `N = 1` for one pose,
 //! `N = 8` for the batch, compiled for AVX2 + FMA when the CPU has them (checked at run time) and
 //! for the baseline instruction set otherwise. Every lane runs the whole computation; what fails
 //! (out of reach, singular) is decided per lane afterwards, in the same order as the scalar path

@@ -99,7 +99,7 @@ pub struct PointData {
     pub det_m: f64,
     /// Smallest limb measure `|w1 × w5|`.
     pub min_limb: f64,
-    /// Smallest elbow measure `|d2 × d3|` (see [`LimbConfiguration::elbow_measure`]).
+    /// Smallest elbow measure `|d2 × d3|` (see [`crate::ik::LimbConfiguration::elbow_measure`]).
     pub min_elbow: f64,
 }
 
