@@ -1514,16 +1514,7 @@ mod tests {
 
     /// A small real design: the SPEC's reference mechanism with a constant-torsion field.
     fn designed(xi_x_max: f64, margins: &Margins) -> Designed {
-        let m = Mechanism::try_new(
-            1.0,
-            0.8,
-            55f64.to_radians(),
-            0.1,
-            1.2,
-            1.3,
-            [Elbow::Plus; 3],
-        )
-        .unwrap();
+        let m = Mechanism::spec_reference([Elbow::Plus; 3]);
         let field = Field::constant_torsion(1.0, 2, Field::uniform_knots(xi_x_max, 3)).unwrap();
         let evaluation = evaluate_workspace(
             &m,

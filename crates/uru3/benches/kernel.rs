@@ -14,16 +14,7 @@ use uru3::pose::Pose;
 use uru3::workspace::{evaluate_workspace, Margins, Resolution};
 
 fn reference() -> Mechanism {
-    Mechanism::try_new(
-        1.0,
-        0.8,
-        55f64.to_radians(),
-        0.1,
-        1.2,
-        1.3,
-        [Elbow::Plus; 3],
-    )
-    .unwrap()
+    Mechanism::spec_reference([Elbow::Plus; 3])
 }
 
 /// A million poses spread over a 1.3 rad workspace (deterministic).

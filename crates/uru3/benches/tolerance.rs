@@ -10,16 +10,7 @@ use uru3::pose::Pose;
 use uru3::tolerance::{Distribution, MonteCarloOptions, ToleranceModel};
 
 fn bench(c: &mut Criterion) {
-    let m = Mechanism::try_new(
-        1.0,
-        0.8,
-        55f64.to_radians(),
-        0.1,
-        1.2,
-        1.3,
-        [Elbow::Plus; 3],
-    )
-    .unwrap();
+    let m = Mechanism::spec_reference([Elbow::Plus; 3]);
     let pose = Pose::new(0.3, 0.5, 0.9);
     let tol = Tolerance::with_angle(1e-4);
     let model = ToleranceModel::new(&m, &pose, &tol).unwrap();

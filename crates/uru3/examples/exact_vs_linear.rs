@@ -20,8 +20,7 @@ fn main() {
     ];
     println!("pose               tolerance   exact/linear   |exact-linear|/|linear|  iterations");
     for ((z, x, p), elbow) in rows {
-        let m =
-            Mechanism::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, [elbow; 3]).unwrap();
+        let m = Mechanism::spec_reference([elbow; 3]);
         let cfg = inverse_kinematics_at(&m, &Pose::new(z, x, p)).unwrap();
         let joints = paper_virtual_joints(&cfg);
         let s = sensitivity(&cfg, &joints).unwrap();

@@ -646,7 +646,7 @@ fn classify(mech: &Mechanism, theta: [f64; 3], r: &Matrix3<f64>) -> RootClass {
 /// use uru3::prelude::*;
 /// use uru3::fk::forward_kinematics;
 /// use uru3::ik::actuator_angles;
-/// let m = Mechanism::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, [Elbow::Plus; 3]).unwrap();
+/// let m = Mechanism::spec_reference([Elbow::Plus; 3]);
 /// let r = Pose::new(0.3, 0.5, 0.9).rotation();
 /// let theta = actuator_angles(&inverse_kinematics(&m, &r).unwrap());
 /// let fk = forward_kinematics(&m, theta).unwrap();

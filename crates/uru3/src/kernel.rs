@@ -92,6 +92,14 @@ pub(crate) fn worst_over_signs(c: &[[f64; 3]; 3], k: [f64; 3]) -> f64 {
     worst_over_signs_lanes(&c, k.map(|x| V([x]))).0[0]
 }
 
+/// `s` (at most `L` values) in lanes, the rest zero (a padded last group).
+#[inline(always)]
+fn gather<const L: usize>(s: &[f64]) -> V<L> {
+    let mut v = [0.0; L];
+    v[..s.len()].copy_from_slice(s);
+    V(v)
+}
+
 /// `R = Rz(xi_z) Rx(xi_x) Rz(phi)` (paper eq. 1), rows, per lane: the kernel's one home of it.
 #[inline(always)]
 fn rotation<const N: usize>(xi_z: V<N>, xi_x: V<N>, phi: V<N>) -> [V3<N>; 3] {
@@ -186,11 +194,7 @@ impl KernelDesign {
         per_source: bool,
         out: &mut [KernelOut],
     ) {
-        let n = out
-            .len()
-            .min(poses.xi_z.len())
-            .min(poses.xi_x.len())
-            .min(poses.phi.len());
+        let n = poses.len().min(out.len());
         evaluate_chunk(simd, self, poses.range(0, n), per_source, &mut out[..n]);
     }
 
@@ -300,24 +304,11 @@ impl KernelDesign {
         out[0]
     }
 
-    /// [`Self::evaluate_classes`] of many rotations (rows), into `out` (same length), on the
-    /// calling thread.
-    pub fn evaluate_classes_batch(
-        &self,
-        r: &[[[f64; 3]; 3]],
-        out: &mut [Option<(KernelOut, [f64; 4])>],
-    ) {
-        classes_chunk(*SIMD, self, r, out)
-    }
-
-    /// [`Self::evaluate_classes_batch`] of the poses' rotations (paper eq. 1), computed in the
-    /// kernel's own arithmetic, on the calling thread. Non-finite angles give `None`.
+    /// [`Self::evaluate_classes`] at the rotations of many poses (paper eq. 1, computed in the
+    /// kernel's own arithmetic), into `out` (the shortest length), on the calling thread.
+    /// Non-finite angles give `None`.
     pub fn evaluate_classes_poses(&self, poses: Poses, out: &mut [Option<(KernelOut, [f64; 4])>]) {
-        let n = out
-            .len()
-            .min(poses.xi_z.len())
-            .min(poses.xi_x.len())
-            .min(poses.phi.len());
+        let n = poses.len().min(out.len());
         classes_poses_chunk(*SIMD, self, poses.range(0, n), &mut out[..n])
     }
 
@@ -330,40 +321,12 @@ impl KernelDesign {
         let n = out.len();
         for from in (0..n).step_by(L) {
             let to = (from + L).min(n);
-            let lanes = |s: &[f64]| {
-                let mut v = [0.0; L];
-                for (l, &x) in s[from..to].iter().enumerate() {
-                    v[l] = if x.is_finite() { x } else { f64::NAN };
-                }
-                V(v)
-            };
+            let lanes = |s: &[f64]| gather::<L>(&s[from..to]);
             let mut o = [None; L];
+            // Non-finite angles need no care: their sin_cos is NaN (libm), so the lane is
+            // decided singular.
             let r = rotation(lanes(poses.xi_z), lanes(poses.xi_x), lanes(poses.phi));
             self.classes_lanes(&r, &mut o);
-            out[from..to].copy_from_slice(&o[..to - from]);
-        }
-    }
-
-    /// [`Self::evaluate_classes_batch`] in groups of `L` lanes (the last group padded).
-    #[inline(always)]
-    fn classes_chunk<const L: usize>(
-        &self,
-        r: &[[[f64; 3]; 3]],
-        out: &mut [Option<(KernelOut, [f64; 4])>],
-    ) {
-        let n = r.len().min(out.len());
-        for from in (0..n).step_by(L) {
-            let to = (from + L).min(n);
-            let mut rows = [[V::splat(0.0); 3]; 3];
-            for (l, m) in r[from..to].iter().enumerate() {
-                for a in 0..3 {
-                    for b in 0..3 {
-                        rows[a][b].0[l] = m[a][b];
-                    }
-                }
-            }
-            let mut o = [None; L];
-            self.classes_lanes(&rows, &mut o);
             out[from..to].copy_from_slice(&o[..to - from]);
         }
     }
@@ -487,11 +450,7 @@ impl KernelDesign {
         let n = out.len();
         for from in (0..n).step_by(L) {
             let to = (from + L).min(n);
-            let lanes = |s: &[f64]| {
-                let mut v = [0.0; L];
-                v[..to - from].copy_from_slice(&s[from..to]);
-                V(v)
-            };
+            let lanes = |s: &[f64]| gather::<L>(&s[from..to]);
             let mut o = [KernelOut::default(); L];
             self.evaluate_lanes(
                 lanes(poses.xi_z),
@@ -536,7 +495,6 @@ macro_rules! dispatched {
     };
 }
 dispatched!(evaluate_chunk, evaluate_chunk, (poses: Poses, per_source: bool, out: &mut [KernelOut]));
-dispatched!(classes_chunk, classes_chunk, (r: &[[[f64; 3]; 3]], out: &mut [Option<(KernelOut, [f64; 4])>]));
 dispatched!(classes_poses_chunk, classes_poses_chunk, (poses: Poses, out: &mut [Option<(KernelOut, [f64; 4])>]));
 
 /// The vector unit the batch kernel uses on this CPU (ordered narrow to wide).
@@ -586,6 +544,16 @@ pub struct Poses<'a> {
 }
 
 impl<'a> Poses<'a> {
+    /// Number of complete poses: the shortest of the three slices.
+    pub fn len(&self) -> usize {
+        self.xi_z.len().min(self.xi_x.len()).min(self.phi.len())
+    }
+
+    /// Whether there is no complete pose.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
     fn range(&self, from: usize, to: usize) -> Poses<'a> {
         Poses {
             xi_z: &self.xi_z[from..to],
@@ -602,11 +570,7 @@ const CHUNK: usize = 4096;
 /// current rayon pool in chunks of 4096 poses.
 pub fn evaluate_batch(m: &Mechanism, poses: Poses, per_source: bool, out: &mut [KernelOut]) {
     let k = KernelDesign::new(m);
-    let n = out
-        .len()
-        .min(poses.xi_z.len())
-        .min(poses.xi_x.len())
-        .min(poses.phi.len());
+    let n = poses.len().min(out.len());
     out[..n]
         .par_chunks_mut(CHUNK)
         .enumerate()
@@ -678,11 +642,13 @@ mod tests {
             xi_x: &x,
             phi: &p,
         };
-        let mut rotations = Vec::new();
-        for i in 0..n {
-            let r = crate::pose::Pose::new(z[i], x[i], p[i]).rotation();
-            rotations.push([0, 1, 2].map(|a| [r[(a, 0)], r[(a, 1)], r[(a, 2)]]));
-        }
+        // One pose's classes through one lane.
+        let one = |i: usize| {
+            let r = rotation(V([z[i]]), V([x[i]]), V([p[i]]));
+            let mut o = [None];
+            k.classes_lanes(&r, &mut o);
+            o[0]
+        };
         for simd in [Simd::Baseline, Simd::Avx2, Simd::Avx512] {
             if simd > *SIMD {
                 continue;
@@ -699,13 +665,9 @@ mod tests {
                 }
             }
             let mut classes = vec![None; n];
-            classes_chunk(simd, &k, &rotations, &mut classes);
+            classes_poses_chunk(simd, &k, poses, &mut classes);
             for i in 0..n {
-                assert_eq!(
-                    classes[i],
-                    k.evaluate_classes(&rotations[i]),
-                    "{simd:?} rotation {i}"
-                );
+                assert_eq!(classes[i], one(i), "{simd:?} pose {i}");
             }
         }
         assert_eq!(k.evaluate(z[5], x[5], p[5], false).code, Code::NotFinite);

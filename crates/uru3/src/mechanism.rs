@@ -154,6 +154,13 @@ impl Mechanism {
         })
     }
 
+    /// The design of SPEC §6's reference values: `rp = 1, rb = 0.8, psi = 55°, zeta = 0.1,
+    /// l2 = 1.2, l3 = 1.3`, with the given elbows (benchmarks, examples and tests use it).
+    pub fn spec_reference(elbows: [Elbow; 3]) -> Self {
+        Self::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, elbows)
+            .expect("SPEC §6's design is valid")
+    }
+
     /// Platform radius `rp`.
     pub fn rp(&self) -> f64 {
         self.rp
@@ -243,16 +250,7 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn reference() -> Mechanism {
-        Mechanism::try_new(
-            1.0,
-            0.8,
-            55f64.to_radians(),
-            0.1,
-            1.2,
-            1.3,
-            [Elbow::Plus; 3],
-        )
-        .unwrap()
+        Mechanism::spec_reference([Elbow::Plus; 3])
     }
 
     #[test]

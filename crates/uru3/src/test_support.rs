@@ -20,7 +20,7 @@ pub fn proptest_config(cases: u32) -> ProptestConfig {
 
 /// SPEC §6: `rp = 1, rb = 0.8, psi = 55°, zeta = 0.1, l2 = 1.2, l3 = 1.3`.
 pub fn reference_mechanism(elbows: [Elbow; 3]) -> Mechanism {
-    Mechanism::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, elbows).unwrap()
+    Mechanism::spec_reference(elbows)
 }
 
 fn arb_elbow() -> impl Strategy<Value = Elbow> {

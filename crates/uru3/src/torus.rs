@@ -408,7 +408,7 @@ pub fn min_level_with_cycle_of(
     let n = shape.stored_cells();
     let mut order: Vec<(u64, usize)> = cells
         .into_iter()
-        .filter(|&(i, c)| i < n && admissible(c) && c < cap && !c.is_nan())
+        .filter(|&(i, c)| i < n && admissible(c) && c < cap)
         .map(|(i, c)| (key(c), i))
         .collect();
     order.sort_unstable();
@@ -424,9 +424,7 @@ pub fn has_cycle_of(
     cells: impl IntoIterator<Item = (usize, f64)>,
     class: (i64, i64),
 ) -> bool {
-    let cells = cells
-        .into_iter()
-        .filter(|&(_, c)| admissible(c) && !c.is_nan());
+    let cells = cells.into_iter().filter(|&(_, c)| admissible(c));
     min_level_with_cycle_in_order(shape, cells, class).is_some()
 }
 
