@@ -20,6 +20,7 @@
 //! | [`report`] | one pose's full evaluation as a serialisable record |
 //! | [`field`] | redundant-angle fields: torsion (continuous) and the paper's eq. 12 (SPEC §5) |
 //! | [`workspace`] | working modes, margins, evaluation of a field over the workspace |
+//! | [`surface`] | the surface bound: exact decision of a continuous field with a rate limit (SPEC §5) |
 //! | [`torus`] | sublevel loops on periodic grids (union-find with winding offsets) |
 //! | [`bounds`] | pointwise and continuity lower bounds, best working mode, reach (SPEC §5) |
 //! | [`optimisation`] | the design problem and its solver (differential evolution + compass) |
@@ -57,6 +58,7 @@ pub mod report;
 pub mod screw;
 pub mod singularity;
 pub mod spec_file;
+pub mod surface;
 pub mod tolerance;
 pub mod torus;
 pub mod workspace;
