@@ -20,6 +20,7 @@ use crate::kernel::{KernelDesign, Poses};
 use crate::mechanism::Elbow;
 use crate::mechanism::Mechanism;
 use crate::pose::TiltTorsion;
+use crate::surface::{least_labelling, reach_rings, surface_bound, Surface, SurfaceGrid};
 use crate::torus::{has_cycle_of, min_level_with_cycle, min_level_with_cycle_of, TorusGrid};
 use crate::workspace::{evaluate_rotation, ClassValues, Margins, PointValue, Signs, ELBOW_CLASSES};
 use std::f64::consts::TAU;
@@ -136,13 +137,17 @@ pub struct RingBound {
     pub continuity: Option<f64>,
 }
 
-/// Both bounds over the workspace.
+/// The three bounds over the workspace.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Bounds {
     /// Maximum over rings of the pointwise bound; `None` = infinite.
     pub pointwise: Option<f64>,
-    /// Maximum over rings of the continuity bound; `None` = no continuous field exists.
+    /// Maximum over rings of the ring-wise continuity bound; `None` = no ring-wise loop on some
+    /// ring (then no continuous field exists).
     pub continuity: Option<f64>,
+    /// The surface bound with the rate limit ([`crate::surface`]); `None` = no continuous
+    /// field with that rate (or not computed after an early stop).
+    pub surface: Option<f64>,
     /// Per ring, innermost first. Rings not evaluated after an early stop are absent.
     pub rings: Vec<RingBound>,
     /// True if the evaluation stopped early because a ring exceeded the cut-off.
@@ -157,39 +162,71 @@ pub fn ring_bound(
     margins: &Margins,
     signs: Signs,
 ) -> RingBound {
+    ring_bound_and_torus(mech, xi_x, res, margins, signs).0
+}
+
+fn ring_bound_and_torus(
+    mech: &Mechanism,
+    xi_x: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+    signs: Signs,
+) -> (RingBound, TorusGrid) {
     let t = ring_torus(mech, xi_x, res.n_z, res.n_s, margins, signs);
-    RingBound {
+    let b = RingBound {
         xi_x,
         pointwise: refined_pointwise(mech, xi_x, &t, margins, signs),
         continuity: min_level_with_cycle(&t, (1, 0)),
-    }
+    };
+    (b, t)
 }
 
-/// Both bounds over `0 ≤ xi_x ≤ xi_x_max`. Rings are visited from the outermost in, and the
-/// visit stops as soon as a ring's continuity bound exceeds `cutoff` (or is infinite), since
-/// the workspace bound can then only be worse: pass `f64::INFINITY` for the full answer.
+/// The three bounds over `0 ≤ xi_x ≤ xi_x_max` for the design's own elbows and `signs`, the
+/// surface bound with rate limit `rate`. Rings are visited from the outermost in, and the visit
+/// stops as soon as a ring's continuity bound exceeds `cutoff` (or is infinite), since the
+/// workspace bound can then only be worse (the surface bound is then not computed): pass
+/// `f64::INFINITY` for the full answer.
 pub fn workspace_bounds(
     mech: &Mechanism,
     xi_x_max: f64,
     res: &BoundResolution,
     margins: &Margins,
     signs: Signs,
+    rate: f64,
     cutoff: f64,
 ) -> Bounds {
     let n = res.n_rings.max(2);
     let mut rings = Vec::with_capacity(n);
+    let mut tori = Vec::with_capacity(n);
     let mut stopped_early = false;
     for i in (0..n).rev() {
         let x = xi_x_max * i as f64 / (n - 1) as f64;
-        let rb = ring_bound(mech, x, res, margins, signs);
+        let (rb, t) = ring_bound_and_torus(mech, x, res, margins, signs);
         let stop = rb.continuity.is_none_or(|c| c > cutoff);
         rings.push(rb);
+        tori.push(t);
         if stop && i > 0 {
             stopped_early = true;
             break;
         }
     }
     rings.reverse();
+    tori.reverse();
+    let surface = (!stopped_early)
+        .then(|| {
+            let g = SurfaceGrid {
+                rings: rings.iter().map(|r| r.xi_x).collect(),
+                n_z: res.n_z,
+                n_s: res.n_s,
+                costs: tori.into_iter().flat_map(|t| t.values).collect(),
+            };
+            let lower = rings
+                .iter()
+                .try_fold(f64::NEG_INFINITY, |a, r| r.continuity.map(|c| a.max(c)))?;
+            let steps = g.steps(rate);
+            surface_bound(&g, &steps, lower, f64::INFINITY).map(|s| s.level)
+        })
+        .flatten();
     let fold = |f: &dyn Fn(&RingBound) -> Option<f64>| {
         rings
             .iter()
@@ -198,6 +235,7 @@ pub fn workspace_bounds(
     Bounds {
         pointwise: fold(&|r| r.pointwise),
         continuity: fold(&|r| r.continuity),
+        surface,
         rings,
         stopped_early,
     }
@@ -278,14 +316,26 @@ fn ring_values(
     values
 }
 
-/// The best working mode of a design by its continuity bound.
+/// A working mode's bounds over the workspace: the ring-wise continuity bound (necessary) and
+/// the surface bound (the exact decision on the grid, [`crate::surface`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ModeBound {
+    /// The mode.
+    pub mode: Mode,
+    /// Maximum over rings of the least (1, 0)-loop level.
+    pub ring_wise: f64,
+    /// Least level at which a whole continuous field with the rate limit exists.
+    pub surface: f64,
+}
+
+/// The best working mode of a design by its surface bound.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ModeSearch {
-    /// The mode with the least continuity bound and that bound; `None` if no mode admits a
-    /// continuous singularity-free field up to `xi_x_max`.
-    pub best: Option<(Mode, f64)>,
-    /// When `best` is `None`: the largest ring inclination up to which some single mode admits
-    /// a (1, 0) loop on every ring from the vertical out (0 if the vertical fails).
+    /// The mode with the least surface bound, and its bounds; `None` if no mode admits a
+    /// continuous singularity-free field (with the rate limit) up to `xi_x_max`.
+    pub best: Option<ModeBound>,
+    /// When `best` is `None`: the largest inclination up to which some single mode admits a
+    /// whole continuous field from the vertical out (0 if the vertical fails); else `xi_x_max`.
     pub reach: f64,
 }
 
@@ -335,6 +385,15 @@ impl Ring {
         *self.loops[p].get_or_init(|| has_cycle_of(&self.shape, self.cells(mode), (1, 0)))
     }
 
+    /// The mode's cost of every cell, row-major `(j, s)`, `+∞` where not admissible.
+    fn costs_into(&self, mode: Mode, out: &mut Vec<f64>) {
+        let from = out.len();
+        out.resize(from + self.values.len(), f64::INFINITY);
+        for (cell, v) in self.cells(mode) {
+            out[from + cell] = v;
+        }
+    }
+
     fn new(values: RingValues, res: &BoundResolution, margins: &Margins) -> Self {
         let mut by_signs: [Vec<u32>; 4] = Default::default();
         for (cell, v) in values.iter().enumerate() {
@@ -361,6 +420,8 @@ struct Rings<'a> {
     res: &'a BoundResolution,
     margins: &'a Margins,
     xi_x_max: f64,
+    /// Rate limit of the surface (rad of torsion per rad of tool-axis motion).
+    rate: f64,
     n: usize,
     grid: Vec<Option<Ring>>,
 }
@@ -371,6 +432,7 @@ impl<'a> Rings<'a> {
         xi_x_max: f64,
         res: &'a BoundResolution,
         margins: &'a Margins,
+        rate: f64,
     ) -> Self {
         let n = res.n_rings.max(2);
         Self {
@@ -378,6 +440,7 @@ impl<'a> Rings<'a> {
             res,
             margins,
             xi_x_max,
+            rate,
             n,
             grid: vec![None; n],
         }
@@ -399,40 +462,73 @@ impl<'a> Rings<'a> {
             .get_or_insert_with(|| Ring::new(ring_values(mech, x, res, margins), res, margins))
     }
 
+    fn fresh_ring(&self, x: f64) -> Ring {
+        Ring::new(
+            ring_values(self.mech, x, self.res, self.margins),
+            self.res,
+            self.margins,
+        )
+    }
+
     /// [`Self::level`] if it is below `cap`, else `None`.
     fn level_below(&mut self, i: usize, mode: Mode, cap: f64) -> Option<f64> {
         self.ring(i).level_below(mode, cap)
     }
 
-    /// Which modes have a (1, 0) loop on the ring at `x` (cached when `x` is a grid ring).
-    fn loops_at(&mut self, x: f64) -> Vec<bool> {
-        let step = self.xi_x_max / (self.n - 1) as f64;
-        let i = (x / step).round();
-        let fresh;
-        let ring = if (x - i * step).abs() < 1e-12 && (i as usize) < self.n {
-            self.ring(i as usize)
-        } else {
-            fresh = Ring::new(
-                ring_values(self.mech, x, self.res, self.margins),
-                self.res,
-                self.margins,
-            );
-            &fresh
-        };
-        Mode::all().into_iter().map(|m| ring.has_loop(m)).collect()
+    /// The surface grid of `mode` on rings `0..=last`, and an extra ring at `extra` if given.
+    fn surface_grid(
+        &mut self,
+        mode: Mode,
+        last: usize,
+        extra: Option<(f64, &Ring)>,
+    ) -> SurfaceGrid {
+        let mut rings: Vec<f64> = (0..=last).map(|i| self.ring_x(i)).collect();
+        let mut costs = Vec::new();
+        for i in 0..=last {
+            self.ring(i).costs_into(mode, &mut costs);
+        }
+        if let Some((x, r)) = extra {
+            r.costs_into(mode, &mut costs);
+            rings.push(x);
+        }
+        SurfaceGrid {
+            rings,
+            n_z: self.res.n_z,
+            n_s: self.res.n_s,
+            costs,
+        }
+    }
+
+    /// The mode's surface bound over all rings, between `lower` and `cap`.
+    fn surface(&mut self, mode: Mode, lower: f64, cap: f64) -> Option<(SurfaceGrid, Surface)> {
+        let g = self.surface_grid(mode, self.n - 1, None);
+        let steps = g.steps(self.rate);
+        surface_bound(&g, &steps, lower, cap).map(|s| (g, s))
+    }
+
+    /// The mode's ring-wise bound over all rings if below `cap`.
+    fn ring_wise_below(&mut self, mode: Mode, cap: f64) -> Option<f64> {
+        let mut run = f64::NEG_INFINITY;
+        for i in (0..self.n).rev() {
+            run = run.max(self.level_below(i, mode, cap)?);
+        }
+        Some(run)
     }
 }
 
 /// Search all sixteen working modes of the design (whatever its own elbows) for the least
-/// continuity bound over `0 ≤ xi_x ≤ xi_x_max`. Deterministic: modes are tried in order of
-/// their outermost ring's bound and abandoned as soon as they exceed the best complete one.
+/// surface bound over `0 ≤ xi_x ≤ xi_x_max` with rate limit `rate`. The cheap ring-wise bound
+/// screens: modes are tried in order of their outermost ring's level, and a mode's surface is
+/// decided only when its ring-wise bound is below the best surface so far (ring-wise ≤
+/// surface). Deterministic.
 pub fn best_mode(
     mech: &Mechanism,
     xi_x_max: f64,
     res: &BoundResolution,
     margins: &Margins,
+    rate: f64,
 ) -> ModeSearch {
-    best_mode_in(&mut Rings::new(mech, xi_x_max, res, margins))
+    best_mode_in(&mut Rings::new(mech, xi_x_max, res, margins, rate))
 }
 
 fn best_mode_in(rings: &mut Rings) -> ModeSearch {
@@ -442,74 +538,72 @@ fn best_mode_in(rings: &mut Rings) -> ModeSearch {
         .filter_map(|m| rings.level(n - 1, m).map(|c| (m, c)))
         .collect();
     order.sort_by(|a, b| a.1.total_cmp(&b.1));
-    let mut best: Option<(Mode, f64)> = None;
+    let mut best: Option<ModeBound> = None;
     for (mode, outer) in order {
-        if best.is_some_and(|(_, b)| outer >= b) {
+        let cap = best.map_or(f64::INFINITY, |b| b.surface);
+        if outer >= cap {
             break;
         }
-        let mut run = outer;
-        let mut complete = true;
-        // Only levels below the best complete bound matter.
-        let cap = best.map_or(f64::INFINITY, |(_, b)| b);
-        for i in (0..n - 1).rev() {
-            match rings.level_below(i, mode, cap) {
-                Some(c) if best.is_none_or(|(_, b)| c.max(run) < b) => run = run.max(c),
-                _ => {
-                    complete = false;
-                    break;
-                }
-            }
-        }
-        if complete {
-            best = Some((mode, run));
-        }
-    }
-    if best.is_some() {
-        return ModeSearch {
-            best,
-            reach: rings.xi_x_max,
+        let Some(ring_wise) = rings.ring_wise_below(mode, cap) else {
+            continue;
         };
-    }
-    // No mode works: how far out does some mode work from the vertical (on the grid rings)?
-    let mut reach: f64 = 0.0;
-    for mode in Mode::all() {
-        let mut last = None;
-        for i in 0..n {
-            if rings.ring(i).has_loop(mode) {
-                last = Some(i);
-            } else {
-                break;
-            }
-        }
-        if let Some(i) = last {
-            reach = reach.max(rings.ring_x(i));
+        if let Some((_, s)) = rings.surface(mode, ring_wise, cap) {
+            best = Some(ModeBound {
+                mode,
+                ring_wise,
+                surface: s.level,
+            });
         }
     }
-    ModeSearch { best: None, reach }
+    ModeSearch {
+        best,
+        reach: if best.is_some() { rings.xi_x_max } else { 0.0 },
+    }
 }
 
-/// Every working mode that admits a continuous field up to `xi_x_max`, with its continuity
-/// bound, best first (ties in the order of [`Mode::all`]).
+/// Every working mode that admits a continuous field (with the rate limit) up to `xi_x_max`,
+/// with its bounds, best surface first (ties in the order of [`Mode::all`]).
 pub fn ranked_modes(
     mech: &Mechanism,
     xi_x_max: f64,
     res: &BoundResolution,
     margins: &Margins,
-) -> Vec<(Mode, f64)> {
-    let mut rings = Rings::new(mech, xi_x_max, res, margins);
-    let n = rings.n;
-    let mut out: Vec<(Mode, f64)> = Mode::all()
+    rate: f64,
+) -> Vec<ModeBound> {
+    let mut rings = Rings::new(mech, xi_x_max, res, margins, rate);
+    let mut out: Vec<ModeBound> = Mode::all()
         .into_iter()
         .filter_map(|mode| {
-            let mut run = f64::NEG_INFINITY;
-            for i in (0..n).rev() {
-                run = run.max(rings.level(i, mode)?);
-            }
-            Some((mode, run))
+            let ring_wise = rings.ring_wise_below(mode, f64::INFINITY)?;
+            let (_, s) = rings.surface(mode, ring_wise, f64::INFINITY)?;
+            Some(ModeBound {
+                mode,
+                ring_wise,
+                surface: s.level,
+            })
         })
         .collect();
-    out.sort_by(|a, b| a.1.total_cmp(&b.1));
+    out.sort_by(|a, b| a.surface.total_cmp(&b.surface));
     out
+}
+
+/// The surface grid of one mode over rings `i·xi_x_max/(n_rings − 1)` (kernel values, the
+/// search's margins: the grid to re-decide other rate limits on), and the least labelling at
+/// its surface bound with rate limit `rate`: the discrete field a smooth field is fitted
+/// through.
+pub fn mode_surface(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+    rate: f64,
+    mode: Mode,
+) -> (SurfaceGrid, Option<Surface>) {
+    let mut rings = Rings::new(mech, xi_x_max, res, margins, rate);
+    let g = rings.surface_grid(mode, rings.n - 1, None);
+    let steps = g.steps(rate);
+    let s = surface_bound(&g, &steps, f64::NEG_INFINITY, f64::INFINITY);
+    (g, s)
 }
 
 /// [`best_mode`], and when no mode works, the reach refined to `tolerance` by
@@ -519,9 +613,10 @@ pub fn best_mode_or_reach(
     xi_x_max: f64,
     res: &BoundResolution,
     margins: &Margins,
+    rate: f64,
     tolerance: f64,
 ) -> ModeSearch {
-    let mut rings = Rings::new(mech, xi_x_max, res, margins);
+    let mut rings = Rings::new(mech, xi_x_max, res, margins, rate);
     let search = best_mode_in(&mut rings);
     if search.best.is_some() {
         return search;
@@ -533,55 +628,74 @@ pub fn best_mode_or_reach(
 }
 
 /// The largest inclination `≤ limit`, to `tolerance`, up to which some single working mode
-/// admits a (1, 0) loop on every ring from the vertical out: how far a continuous
-/// singularity-free field can reach for this design. Rings are scanned outward at the
-/// resolution's spacing `limit/(n_rings − 1)`, then the first failing interval is bisected for
-/// the modes that got furthest (the bisection rings only are checked inside that interval).
-/// 0 if the vertical itself fails.
+/// admits a whole continuous field (the surface criterion, rate limit `rate`) from the
+/// vertical out: how far a continuous singularity-free field can reach for this design. On the
+/// resolution's rings `limit·i/(n_rings − 1)` the longest feasible prefix is found per mode
+/// (bounded by its ring-wise reach, which is necessary), then the next interval is bisected
+/// with one extra ring for the modes that got furthest. 0 if the vertical itself fails.
 pub fn fine_reach(
     mech: &Mechanism,
     limit: f64,
     res: &BoundResolution,
     margins: &Margins,
+    rate: f64,
     tolerance: f64,
 ) -> f64 {
-    fine_reach_in(&mut Rings::new(mech, limit, res, margins), tolerance)
+    fine_reach_in(&mut Rings::new(mech, limit, res, margins, rate), tolerance)
 }
 
 fn fine_reach_in(rings: &mut Rings, tolerance: f64) -> f64 {
     let n = rings.n;
-    let mut alive = rings.loops_at(0.0);
-    if !alive.iter().any(|a| *a) {
-        return 0.0;
-    }
-    let and = |a: &[bool], b: &[bool]| {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| *x && *y)
-            .collect::<Vec<bool>>()
-    };
-    let mut lo = 0.0;
-    for i in 1..n {
-        let x = rings.ring_x(i);
-        let next = and(&alive, &rings.loops_at(x));
-        if !next.iter().any(|a| *a) {
-            let mut hi = x;
-            while hi - lo > tolerance {
-                let mid = 0.5 * (lo + hi);
-                let next = and(&alive, &rings.loops_at(mid));
-                if next.iter().any(|a| *a) {
-                    lo = mid;
-                    alive = next;
-                } else {
-                    hi = mid;
-                }
-            }
-            return lo;
+    // Per mode: rings 0..k admit a surface.
+    let mut reach: Vec<(Mode, usize)> = Vec::new();
+    for mode in Mode::all() {
+        let mut ring_wise = 0;
+        while ring_wise < n && rings.ring(ring_wise).has_loop(mode) {
+            ring_wise += 1;
         }
-        alive = next;
-        lo = x;
+        if ring_wise == 0 {
+            continue;
+        }
+        let g = rings.surface_grid(mode, ring_wise - 1, None);
+        let steps = g.steps(rings.rate);
+        let k = reach_rings(&g, &steps);
+        if k > 0 {
+            reach.push((mode, k));
+        }
     }
-    rings.xi_x_max
+    let Some(&k) = reach.iter().map(|(_, k)| k).max() else {
+        return 0.0;
+    };
+    if k == n {
+        return rings.xi_x_max;
+    }
+    let mut alive: Vec<Mode> = reach
+        .iter()
+        .filter(|(_, kk)| *kk == k)
+        .map(|(m, _)| *m)
+        .collect();
+    let (mut lo, mut hi) = (rings.ring_x(k - 1), rings.ring_x(k));
+    while hi - lo > tolerance {
+        let mid = 0.5 * (lo + hi);
+        let extra = rings.fresh_ring(mid);
+        let rate = rings.rate;
+        let next: Vec<Mode> = alive
+            .iter()
+            .copied()
+            .filter(|&mode| {
+                let g = rings.surface_grid(mode, k - 1, Some((mid, &extra)));
+                let steps = g.steps(rate);
+                least_labelling(&g, &steps, f64::INFINITY).is_some()
+            })
+            .collect();
+        if next.is_empty() {
+            hi = mid;
+        } else {
+            lo = mid;
+            alive = next;
+        }
+    }
+    lo
 }
 
 #[cfg(test)]
@@ -669,7 +783,7 @@ mod tests {
             det_q: 1,
             det_m: -1,
         };
-        let b = workspace_bounds(&m, 0.4, &res, &margins, signs, f64::INFINITY);
+        let b = workspace_bounds(&m, 0.4, &res, &margins, signs, 2.0, f64::INFINITY);
         let (p, c) = (b.pointwise.unwrap(), b.continuity.unwrap());
         assert!(p <= c, "{p} > {c}");
         // Any admissible constant-torsion field is a continuous field: its max bounds c from above.

@@ -228,6 +228,7 @@ pub fn finish(
             spec.xi_x_max,
             &settings.fine,
             &safe_margins(&spec.margins),
+            spec.max_torsion_rate,
         );
         if !modes.is_empty() {
             break;
@@ -238,6 +239,7 @@ pub fn finish(
             spec.xi_x_max,
             &settings.fine,
             &safe_margins(&spec.margins),
+            spec.max_torsion_rate,
             tol,
         );
         let next = ((reach / tol + 1e-9).floor() * tol).min(spec.xi_x_max - tol);
@@ -250,7 +252,7 @@ pub fn finish(
         return Ok(None);
     }
     let spec = &spec;
-    let best_bound = modes[0].1;
+    let best_bound = modes[0].surface;
     let fit = FitSettings {
         seed: spec.seed,
         ..settings.fit
@@ -261,8 +263,9 @@ pub fn finish(
     // margins is kept; otherwise the one with the smallest index among the last attempts.
     let mut attempt: Option<(Mode, Field, WorkspaceEvaluation)> = None;
     let safe = safe_margins(&spec.margins);
-    'modes: for &(mode, bound) in modes.iter().take(4) {
-        if bound > best_bound * 1.05 {
+    'modes: for mb in modes.iter().take(4) {
+        let mode = mb.mode;
+        if mb.surface > best_bound * 1.05 {
             break;
         }
         let m = mech.with_elbows(mode.elbows());
@@ -314,6 +317,7 @@ pub fn finish(
         &settings.fine,
         &spec.margins,
         mode.signs,
+        spec.max_torsion_rate,
         f64::INFINITY,
     );
     Ok(Some(Designed {
@@ -383,6 +387,7 @@ pub fn run(
                 spec.xi_x_max,
                 &settings.fine,
                 &safe_margins(&spec.margins),
+                spec.max_torsion_rate,
                 tol,
             )
         });

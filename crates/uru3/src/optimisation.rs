@@ -1,6 +1,7 @@
-//! Optimum design (SPEC §5 design flow; issue 3): the kinematic constants and working mode whose
-//! continuity bound — the least Max(ΔEmax) any continuous singularity-free field can reach — is
-//! smallest, subject to the specification.
+//! Optimum design (SPEC §5 design flow; issues 3 and 11): the kinematic constants and working
+//! mode whose surface bound — the least Max(ΔEmax) any continuous singularity-free field with the
+//! rate limit can reach, decided exactly on the search grid ([`crate::surface`]) — is smallest,
+//! subject to the specification. The ring-wise continuity bound screens the modes.
 //!
 //! The problem ([`DesignProblem`]), the solver (differential evolution from the
 //! `metaheuristics-nature` crate, population evaluated in parallel through rayon, then a
@@ -38,6 +39,9 @@ pub struct Spec {
     pub separate_l3: bool,
     /// Field form.
     pub field: FieldKind,
+    /// Rate limit of the field: largest rate of torsion per radian of tool-axis motion (rad/rad),
+    /// the continuity the surface bound and the delivered field respect.
+    pub max_torsion_rate: f64,
     /// Objective evaluations of the global search.
     pub budget: usize,
     /// Random seed.
@@ -56,6 +60,7 @@ impl Default for Spec {
             margins: Margins::default(),
             separate_l3: false,
             field: FieldKind::Torsion,
+            max_torsion_rate: DEFAULT_MAX_TORSION_RATE,
             budget: 1200,
             seed: 1,
         }
@@ -66,6 +71,10 @@ impl Default for Spec {
 const MAX_BASE_RATIO: f64 = 3.0;
 const PSI_RANGE: [f64; 2] = [0.05, 1.52];
 const LINK_RANGE: [f64; 2] = [0.3, 4.0];
+
+/// Default rate limit of the field, rad of torsion per rad of tool-axis motion (README: the
+/// price of smoothness, measured).
+pub const DEFAULT_MAX_TORSION_RATE: f64 = 2.0;
 
 /// Resolution of the reach (rad), the issue's 0.01 rad.
 pub const REACH_TOLERANCE: f64 = 0.01;
@@ -80,8 +89,10 @@ pub struct Candidate {
     pub mechanism: Option<Mechanism>,
     /// Its best working mode.
     pub mode: Option<Mode>,
-    /// Continuity bound at the search resolution; `None` if infeasible.
+    /// Ring-wise continuity bound of its mode at the search resolution; `None` if infeasible.
     pub continuity_bound: Option<f64>,
+    /// Surface bound at the search resolution (the objective); `None` if infeasible.
+    pub surface_bound: Option<f64>,
     /// When infeasible, how far a continuous field reaches (rad).
     pub reach: f64,
     /// The objective value (the bound, or a penalty ≥ [`INFEASIBLE`]).
@@ -91,7 +102,7 @@ pub struct Candidate {
 /// What to minimise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Goal {
-    /// The continuity bound at `xi_x_max`; an infeasible design scores
+    /// The surface bound at `xi_x_max`; an infeasible design scores
     /// `INFEASIBLE·(2 − reach/xi_x_max)`, so a search that finds no feasible design maximises
     /// the reach of a continuous field instead.
     Bound,
@@ -177,6 +188,7 @@ impl DesignProblem {
             mechanism: mech,
             mode: None,
             continuity_bound: None,
+            surface_bound: None,
             reach: 0.0,
             objective: 2.0 * INFEASIBLE * (1.0 + shortfall),
         };
@@ -192,12 +204,14 @@ impl DesignProblem {
                 self.spec.xi_x_max,
                 &self.resolution,
                 &self.spec.margins,
+                self.spec.max_torsion_rate,
                 REACH_TOLERANCE,
             );
             return Candidate {
                 mechanism: Some(mech),
                 mode: None,
                 continuity_bound: None,
+                surface_bound: None,
                 reach,
                 objective: self.spec.xi_x_max - reach,
             };
@@ -207,15 +221,17 @@ impl DesignProblem {
             self.spec.xi_x_max,
             &self.resolution,
             &self.spec.margins,
+            self.spec.max_torsion_rate,
             REACH_TOLERANCE,
         );
         match search.best {
-            Some((mode, bound)) => Candidate {
-                mechanism: Some(mech.with_elbows(mode.elbows())),
-                mode: Some(mode),
-                continuity_bound: Some(bound),
+            Some(b) => Candidate {
+                mechanism: Some(mech.with_elbows(b.mode.elbows())),
+                mode: Some(b.mode),
+                continuity_bound: Some(b.ring_wise),
+                surface_bound: Some(b.surface),
                 reach: self.spec.xi_x_max,
-                objective: bound,
+                objective: b.surface,
             },
             None => {
                 // Infeasible: how far does a continuous field reach? (to REACH_TOLERANCE)
@@ -224,6 +240,7 @@ impl DesignProblem {
                     mechanism: Some(mech),
                     mode: None,
                     continuity_bound: None,
+                    surface_bound: None,
                     reach,
                     objective: INFEASIBLE * (2.0 - reach / self.spec.xi_x_max),
                 }

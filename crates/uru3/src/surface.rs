@@ -24,22 +24,38 @@
 //! The **surface bound** is the least level `c` for which such a labelling exists with every
 //! node's cost `≤ c`.
 //!
+//! # Staircase
+//!
+//! A step of `k ≥ 1` labels between neighbours must not jump over a wall thinner than the step,
+//! which a continuous field cannot cross. So two neighbours are *compatible* when, besides
+//! `|ℓ_a − ℓ_b| ≤ K`, the step runs as a staircase through admissible cells: up or down in one
+//! column to a torsion admissible in both, across, and on in the other column — equivalently,
+//! the runs of consecutive admissible labels holding `ℓ_a` (in a's column) and `ℓ_b` (in b's)
+//! meet. On every ring a feasible labelling is then a 4-connected (1, 0) cycle of the ring's
+//! torus, so the surface bound is at least the ring-wise continuity bound on the same grid (a
+//! test checks it).
+//!
 //! # Why it is exact, and how it is decided
 //!
-//! This is a labelling problem with hard convex pairwise constraints `|ℓ_a − ℓ_b| ≤ K_ab` and
-//! arbitrary unary ones (`ℓ_a ∈ A_a`, the labels admissible at level `c`): Ishikawa's graph
-//! ("Exact optimization for Markov random fields with convex priors", 2003) decides it with one
-//! minimum s–t cut. With only 0/∞ capacities no flow is needed: the cut is finite iff the
-//! closure of the source side, found by graph search, stays inside every column. That search is
-//! the propagation below, written on labels:
+//! Without the staircase this is a labelling problem with hard convex pairwise constraints
+//! `|ℓ_a − ℓ_b| ≤ K_ab` and arbitrary unary ones (`ℓ_a ∈ A_a`, the labels admissible at level
+//! `c`), which Ishikawa's graph ("Exact optimization for Markov random fields with convex
+//! priors", 2003) decides with one minimum s–t cut; with only 0/∞ capacities no flow is needed,
+//! only the closure of the source side. The closure is the propagation below, and it stays exact
+//! with the staircase, because what it needs is that every pairwise relation is *closed under
+//! pointwise minimum*: if `(x, y)` and `(x', y')` are compatible, so is `(min(x, x'), min(y,
+//! y'))`. `|Δ| ≤ K` is; "the runs meet" is too (runs are ordered intervals: if run(x) meets
+//! run(y) and run(x') meets run(y'), the lower of run(x), run(x') meets the lower of run(y),
+//! run(y')), and so is their conjunction.
 //!
-//! The feasible labellings are closed under pointwise `min` and `max` (both constraint kinds
-//! are), so if any exists there is a least one. Start every node at its least admissible label;
-//! whenever `ℓ_b < ℓ_a − K_ab`, raise `ℓ_b` to its least admissible label `≥ ℓ_a − K_ab`. By
-//! induction every feasible labelling stays `≥` the current labels (a raise only goes to values
-//! every feasible labelling must exceed), labels only rise, and they are bounded, so this stops:
-//! either with all constraints met — the least feasible labelling — or with a label past its
-//! range — no feasible labelling ([`least_labelling`]).
+//! Propagation ([`least_labelling`]): keep a lower bound `L_a` per node, first its least
+//! admissible label; raise `L_a` to the least admissible label `≥ L_a` that has, for every
+//! neighbour `b`, a compatible label `≥ L_b`; repeat until nothing moves. Every feasible
+//! labelling stays `≥ L` (a raise skips only labels no feasible labelling can take, by
+//! induction), and labels only rise within bounded ranges, so this stops. If a label runs out of
+//! its range there is no feasible labelling. Otherwise, at the fixpoint each `L_a` has a
+//! compatible `y ≥ L_b` and each `L_b` a compatible `x ≥ L_a`; min-closedness makes `(L_a, L_b)`
+//! compatible: `L` is the least feasible labelling.
 //!
 //! The ranges lose nothing: a feasible labelling shifted by a multiple of `n_s` (the costs are
 //! `2π`-periodic) is feasible, so the vertical may be taken in `0..n_s`; ring `i` is then within
@@ -261,150 +277,238 @@ fn ranges(g: &SurfaceGrid, steps: &Steps) -> Vec<(i64, i64)> {
     out
 }
 
-/// Per node and residue, the distance to the next admissible residue upward (`gap_up`) and
-/// downward (`gap_down`) at `level`; `u32::MAX` where the node has none.
-struct Gaps {
+/// The admissible labels of every node at one level, as distances on the label circle: to the
+/// next admissible residue upward and downward, and, at an admissible residue, how far its run
+/// of consecutive admissible residues extends up and down (`u32::MAX`: no admissible residue /
+/// the whole column is one run).
+struct Columns {
     n_s: usize,
-    up: Vec<u32>,
-    down: Vec<u32>,
+    next_up: Vec<u32>,
+    next_down: Vec<u32>,
+    run_up: Vec<u32>,
+    run_down: Vec<u32>,
 }
 
-impl Gaps {
+impl Columns {
     fn new(g: &SurfaceGrid, level: f64) -> Self {
         let n_s = g.n_s;
         let nodes = g.nodes();
-        let mut up = vec![u32::MAX; nodes * n_s];
-        let mut down = vec![u32::MAX; nodes * n_s];
+        let mut next_up = vec![u32::MAX; nodes * n_s];
+        let mut next_down = vec![u32::MAX; nodes * n_s];
+        let mut run_up = vec![u32::MAX; nodes * n_s];
+        let mut run_down = vec![u32::MAX; nodes * n_s];
+        let mut ok = vec![false; n_s];
         for node in 0..nodes {
-            let ok = |s: usize| {
+            for (s, o) in ok.iter_mut().enumerate() {
                 let c = g.cost(node, s);
-                c < f64::INFINITY && c <= level
-            };
-            let (u, dn) = (
-                &mut up[node * n_s..(node + 1) * n_s],
-                &mut down[node * n_s..(node + 1) * n_s],
-            );
+                *o = c < f64::INFINITY && c <= level;
+            }
+            let base = node * n_s;
+            let any = ok.iter().any(|o| *o);
+            let all = ok.iter().all(|o| *o);
+            if !any {
+                continue;
+            }
             // Two passes around the circle settle every residue.
-            let mut run = u32::MAX;
+            let (mut gap, mut run) = (u32::MAX, 0u32);
             for t in (0..2 * n_s).rev() {
                 let s = t % n_s;
-                run = if ok(s) { 0 } else { run.saturating_add(1) };
+                if ok[s] {
+                    gap = 0;
+                    run = run.saturating_add(1);
+                } else {
+                    gap = gap.saturating_add(1);
+                    run = 0;
+                }
                 if t < n_s {
-                    u[s] = run;
+                    next_up[base + s] = gap;
+                    run_up[base + s] = if all { u32::MAX } else { run.saturating_sub(1) };
                 }
             }
-            let mut run = u32::MAX;
+            let (mut gap, mut run) = (u32::MAX, 0u32);
             for t in 0..2 * n_s {
                 let s = t % n_s;
-                run = if ok(s) { 0 } else { run.saturating_add(1) };
-                if t >= n_s {
-                    dn[s] = run;
+                if ok[s] {
+                    gap = 0;
+                    run = run.saturating_add(1);
+                } else {
+                    gap = gap.saturating_add(1);
+                    run = 0;
                 }
-            }
-            for s in 0..n_s {
-                if u[s] as usize >= n_s {
-                    u[s] = u32::MAX;
-                    dn[s] = u32::MAX;
+                if t >= n_s {
+                    next_down[base + s] = gap;
+                    run_down[base + s] = if all { u32::MAX } else { run.saturating_sub(1) };
                 }
             }
         }
-        Self { n_s, up, down }
+        Self {
+            n_s,
+            next_up,
+            next_down,
+            run_up,
+            run_down,
+        }
     }
 
-    /// The least admissible label `≥ t` of `node` (`None` if it has none).
+    fn at(&self, node: usize, t: i64) -> usize {
+        node * self.n_s + t.rem_euclid(self.n_s as i64) as usize
+    }
+
+    /// The least admissible label `≥ t` of `node`.
     fn at_or_above(&self, node: usize, t: i64) -> Option<i64> {
-        let r = t.rem_euclid(self.n_s as i64) as usize;
-        let gap = self.up[node * self.n_s + r];
+        let gap = self.next_up[self.at(node, t)];
         (gap != u32::MAX).then(|| t + gap as i64)
     }
 
     /// The greatest admissible label `≤ t` of `node`.
     fn at_or_below(&self, node: usize, t: i64) -> Option<i64> {
-        let r = t.rem_euclid(self.n_s as i64) as usize;
-        let gap = self.down[node * self.n_s + r];
+        let gap = self.next_down[self.at(node, t)];
         (gap != u32::MAX).then(|| t - gap as i64)
+    }
+
+    /// The run `[lo, hi]` of consecutive admissible labels holding the admissible label `t`.
+    fn run(&self, node: usize, t: i64) -> (i64, i64) {
+        let i = self.at(node, t);
+        let (d, u) = (self.run_down[i], self.run_up[i]);
+        (
+            if d == u32::MAX {
+                i64::MIN / 4
+            } else {
+                t - d as i64
+            },
+            if u == u32::MAX {
+                i64::MAX / 4
+            } else {
+                t + u as i64
+            },
+        )
+    }
+
+    /// Whether admissible labels `la` of `a` and `lb` of `b` may be neighbours with step `k`:
+    /// `|la − lb| ≤ k` and their runs meet, so that the step runs as a staircase through
+    /// admissible cells (up or down in one column, across at a torsion admissible in both, on
+    /// in the other).
+    fn compatible(&self, a: usize, la: i64, b: usize, lb: i64, k: i64) -> bool {
+        if (la - lb).abs() > k {
+            return false;
+        }
+        let (p, q) = self.run(a, la);
+        let (r, t) = self.run(b, lb);
+        p <= t && r <= q
+    }
+
+    /// The least label `≥ from` of `a` that has a neighbour label `≥ floor_b` of `b` it is
+    /// [`Self::compatible`] with, or `None` if there is none `≤ hi`.
+    fn least_supported(
+        &self,
+        a: usize,
+        from: i64,
+        b: usize,
+        floor_b: i64,
+        k: i64,
+        hi: i64,
+    ) -> Option<i64> {
+        let mut l = self.at_or_above(a, from)?;
+        while l <= hi {
+            let (p, q) = self.run(a, l);
+            let next_run = |q: i64| {
+                if q >= i64::MAX / 8 {
+                    None
+                } else {
+                    Some(q + 1)
+                }
+            };
+            // b's labels whose run meets [p, q]: admissible labels in [lo*, hi*].
+            let t1 = self.at_or_above(b, p.max(floor_b - 2 * self.n_s as i64 - k));
+            let t1 = t1.filter(|&t| t <= q);
+            let t2 = self
+                .at_or_below(b, q.min(hi + k + self.n_s as i64))
+                .filter(|&t| t >= p);
+            if let (Some(t1), Some(t2)) = (t1, t2) {
+                let lo_star = self.run(b, t1).0;
+                let hi_star = self.run(b, t2).1;
+                // The least candidate partner: admissible, ≥ floor_b, ≥ lo*, ≥ l − k.
+                if let Some(m) = self.at_or_above(b, lo_star.max(floor_b).max(l - k)) {
+                    if m <= hi_star {
+                        if m <= l + k {
+                            return Some(l);
+                        }
+                        // l is too low for the partner m: move up within the run, if it can.
+                        let want = m - k;
+                        if want <= q {
+                            l = want;
+                            continue;
+                        }
+                    }
+                }
+            }
+            l = self.at_or_above(a, next_run(q)?)?;
+        }
+        None
     }
 }
 
 /// The least feasible labelling at `level` (module docs), or `None` if there is none.
 pub fn least_labelling(g: &SurfaceGrid, steps: &Steps, level: f64) -> Option<Vec<i64>> {
-    extreme_labelling(g, steps, level, false)
-}
-
-/// The greatest feasible labelling at `level` with the vertical in `0..n_s` (the mirror image of
-/// [`least_labelling`]), or `None` if there is none.
-pub fn greatest_labelling(g: &SurfaceGrid, steps: &Steps, level: f64) -> Option<Vec<i64>> {
-    extreme_labelling(g, steps, level, true)
-}
-
-fn extreme_labelling(g: &SurfaceGrid, steps: &Steps, level: f64, down: bool) -> Option<Vec<i64>> {
     if g.rings.is_empty() || g.n_z == 0 || g.n_s == 0 {
         return None;
     }
     let nodes = g.nodes();
-    let gaps = Gaps::new(g, level);
+    let cols = Columns::new(g, level);
     let adj = adjacency(g, steps);
     let range = ranges(g, steps);
-    // Work on `dir·ℓ`, so that "down" is the same propagation with labels negated.
-    let dir: i64 = if down { -1 } else { 1 };
-    let lo = |a: usize| {
-        if down {
-            -range[a].1
-        } else {
-            range[a].0
-        }
-    };
-    let hi = |a: usize| {
-        if down {
-            -range[a].0
-        } else {
-            range[a].1
-        }
-    };
-    let next = |a: usize, t: i64| -> Option<i64> {
-        if down {
-            gaps.at_or_below(a, -t).map(|l| -l)
-        } else {
-            gaps.at_or_above(a, t)
-        }
-    };
     let mut lab = Vec::with_capacity(nodes);
-    for a in 0..nodes {
-        let l = next(a, lo(a)).filter(|&l| l <= hi(a))?;
-        lab.push(l);
+    for (a, &(lo, hi)) in range.iter().enumerate() {
+        lab.push(cols.at_or_above(a, lo).filter(|&l| l <= hi)?);
     }
     let mut queue: VecDeque<u32> = (0..nodes as u32).collect();
     let mut queued = vec![true; nodes];
+    // Raise each node to its least label that every neighbour can support from its current
+    // lower bound up (min-closedness makes the fixpoint a solution: module docs).
     while let Some(a) = queue.pop_front() {
         let a = a as usize;
         queued[a] = false;
-        let la = lab[a];
-        for &(b, k) in &adj[a] {
-            let b = b as usize;
-            let need = la - k;
-            if lab[b] < need {
-                let l = next(b, need).filter(|&l| l <= hi(b))?;
-                lab[b] = l;
-                if !queued[b] {
-                    queued[b] = true;
-                    queue.push_back(b as u32);
+        let hi = range[a].1;
+        let mut l = lab[a];
+        loop {
+            let mut moved = false;
+            for &(b, k) in &adj[a] {
+                let b = b as usize;
+                let nl = cols.least_supported(a, l, b, lab[b], k, hi)?;
+                if nl != l {
+                    l = nl;
+                    moved = true;
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+        if l != lab[a] {
+            lab[a] = l;
+            for &(b, _) in &adj[a] {
+                if !queued[b as usize] {
+                    queued[b as usize] = true;
+                    queue.push_back(b);
                 }
             }
         }
     }
-    Some(lab.into_iter().map(|l| dir * l).collect())
+    Some(lab)
 }
 
-/// Whether `labels` is a feasible labelling at `level` (every node admissible at cost `≤
-/// level`, every neighbour pair within its step): the independent check of a result.
+/// Whether `labels` is a feasible labelling at `level` — every node admissible at cost `≤
+/// level`, every neighbour pair within its step and joined by a staircase through admissible
+/// cells — checked directly from the costs: the independent check of a result.
 pub fn is_feasible(g: &SurfaceGrid, steps: &Steps, level: f64, labels: &[i64]) -> bool {
     if labels.len() != g.nodes() {
         return false;
     }
-    let nodes_ok = (0..g.nodes()).all(|a| {
-        let c = g.cost_at(a, labels[a]);
+    let ok = |a: usize, l: i64| {
+        let c = g.cost_at(a, l);
         c < f64::INFINITY && c <= level
-    });
+    };
+    let nodes_ok = (0..g.nodes()).all(|a| ok(a, labels[a]));
     let mut edges_ok = true;
     for_each_edge(g, |a, b, ring, radial| {
         let k = if radial {
@@ -412,7 +516,15 @@ pub fn is_feasible(g: &SurfaceGrid, steps: &Steps, level: f64, labels: &[i64]) -
         } else {
             steps.along[ring]
         };
-        edges_ok &= (labels[a] - labels[b]).abs() <= k;
+        let (la, lb) = (labels[a], labels[b]);
+        // A staircase: up or down in a's column to some t, across, on in b's column.
+        let (lo, hi) = (la.min(lb), la.max(lb));
+        let stair = (lo..=hi).any(|t| {
+            let in_a = (la.min(t)..=la.max(t)).all(|x| ok(a, x));
+            let in_b = (lb.min(t)..=lb.max(t)).all(|x| ok(b, x));
+            in_a && in_b
+        });
+        edges_ok &= (la - lb).abs() <= k && stair;
     });
     nodes_ok && edges_ok
 }
@@ -473,9 +585,9 @@ pub fn reach_rings(g: &SurfaceGrid, steps: &Steps) -> usize {
 }
 
 /// A smoother labelling at `level` from a feasible one: Gauss–Seidel sweeps that move each node
-/// to the admissible label nearest its neighbours' mean within the interval its neighbours
-/// allow, so every step keeps the labelling feasible. For fitting a smooth field through the
-/// discrete optimum (the least labelling hugs its walls).
+/// to the admissible label nearest its neighbours' mean that stays compatible with every
+/// neighbour, so every step keeps the labelling feasible. For fitting a smooth field through
+/// the discrete optimum (the least labelling hugs its walls).
 pub fn smooth_labelling(
     g: &SurfaceGrid,
     steps: &Steps,
@@ -485,11 +597,14 @@ pub fn smooth_labelling(
 ) -> Vec<i64> {
     let adj = adjacency(g, steps);
     let range = ranges(g, steps);
-    let gaps = Gaps::new(g, level);
+    let cols = Columns::new(g, level);
     let mut lab = labels.to_vec();
     for _ in 0..sweeps {
         let mut moved = false;
         for a in 0..lab.len() {
+            if adj[a].is_empty() {
+                continue;
+            }
             let (mut lo, mut hi) = range[a];
             let mut sum = 0i64;
             for &(b, k) in &adj[a] {
@@ -498,27 +613,29 @@ pub fn smooth_labelling(
                 hi = hi.min(lb + k);
                 sum += lb;
             }
-            if adj[a].is_empty() {
-                continue;
-            }
-            let n = adj[a].len() as f64;
-            let target = (sum as f64 / n).round() as i64;
-            let t = target.clamp(lo, hi);
-            let up = gaps.at_or_above(a, t).filter(|&l| l <= hi);
-            let dn = gaps.at_or_below(a, t).filter(|&l| l >= lo);
-            let pick = match (up, dn) {
-                (Some(u), Some(d)) => {
-                    if u - t < t - d {
-                        u
-                    } else {
-                        d
-                    }
-                }
-                (Some(u), None) => u,
-                (None, Some(d)) => d,
-                (None, None) => lab[a],
+            let target = (sum as f64 / adj[a].len() as f64).round() as i64;
+            let fits = |x: i64| {
+                cols.at_or_above(a, x) == Some(x)
+                    && adj[a]
+                        .iter()
+                        .all(|&(b, k)| cols.compatible(a, x, b as usize, lab[b as usize], k))
             };
-            if pick != lab[a] {
+            // Nearest to the target first; the current label always fits.
+            let cur = lab[a];
+            let mut pick = cur;
+            for d in 0..=(hi - lo).max(0) {
+                let cand = [target - d, target + d];
+                if let Some(&x) = cand.iter().find(|&&x| x >= lo && x <= hi && fits(x)) {
+                    if (x - target).abs() < (cur - target).abs() {
+                        pick = x;
+                    }
+                    break;
+                }
+                if (target - d - cur).abs() == 0 || (target + d - cur).abs() == 0 {
+                    break;
+                }
+            }
+            if pick != cur {
                 lab[a] = pick;
                 moved = true;
             }
@@ -628,9 +745,6 @@ mod tests {
             if let Some(s) = got {
                 finite += 1;
                 assert!(is_feasible(&g, &steps, s.level, &s.labels));
-                let top = greatest_labelling(&g, &steps, s.level).unwrap();
-                assert!(is_feasible(&g, &steps, s.level, &top));
-                assert!(top.iter().zip(&s.labels).all(|(a, b)| a >= b));
                 let smooth = smooth_labelling(&g, &steps, s.level, &s.labels, 20);
                 assert!(is_feasible(&g, &steps, s.level, &smooth));
             }
@@ -663,14 +777,25 @@ mod tests {
         let steps = g.steps(2.0);
         assert!(surface_bound(&g, &steps, f64::NEG_INFINITY, f64::INFINITY).is_none());
         assert_eq!(reach_rings(&g, &steps), 3);
-        // Without a rate limit every ring may jump: a field exists at the ring-wise level.
+        // Even without a rate limit no field may jump the wall between the bands.
         let free = g.steps(f64::INFINITY);
-        assert_eq!(
-            surface_bound(&g, &free, f64::NEG_INFINITY, f64::INFINITY)
-                .unwrap()
-                .level,
-            1.0
+        assert!(surface_bound(&g, &free, f64::NEG_INFINITY, f64::INFINITY).is_none());
+        // A bridge on ring 2 (every torsion admissible at cost 5) lets a field cross there.
+        let bridged = SurfaceGrid::from_fn(
+            rings,
+            n_z,
+            n_s,
+            |i, _, s| {
+                if i == 2 {
+                    5.0
+                } else {
+                    band(i, s)
+                }
+            },
         );
+        let s = surface_bound(&bridged, &free, f64::NEG_INFINITY, f64::INFINITY).unwrap();
+        assert_eq!(s.level, 5.0);
+        assert!(is_feasible(&bridged, &free, 5.0, &s.labels));
     }
 
     /// A band whose centre drifts with the direction: the loop must follow it along the ring,
@@ -680,18 +805,14 @@ mod tests {
         let (n_z, n_s) = (12, 48);
         let rings = vec![0.0, 0.5, 1.0];
         let g = SurfaceGrid::from_fn(rings, n_z, n_s, |i, j, s| {
-            // ring 2: admissible torsion band centred on 6·sin(xi_z) labels.
-            let centre = if i == 2 {
-                (6.0 * (TAU * j as f64 / n_z as f64).sin()).round() as i64
-            } else {
-                0
-            };
+            // Ring i: admissible torsion band centred on 3·i·sin(xi_z) labels.
+            let centre = (3.0 * i as f64 * (TAU * j as f64 / n_z as f64).sin()).round() as i64;
             let d = (s as i64 - centre)
                 .rem_euclid(48)
                 .min((centre - s as i64).rem_euclid(48));
             if d == 0 {
                 1.0
-            } else if d <= 1 {
+            } else if d <= 2 {
                 2.0
             } else {
                 f64::INFINITY
@@ -699,11 +820,54 @@ mod tests {
         });
         let tight = g.steps(0.2);
         let loose = g.steps(4.0);
-        let a = surface_bound(&g, &tight, f64::NEG_INFINITY, f64::INFINITY);
+        // At level 1 only the band's centre line is admissible, and its steps between directions
+        // and rings jump walls; at level 2 the band is 5 labels wide and the runs meet.
         let b = surface_bound(&g, &loose, f64::NEG_INFINITY, f64::INFINITY).unwrap();
-        assert!(a.is_none_or(|a| a.level >= b.level));
-        assert_eq!(b.level, 1.0);
+        assert_eq!(b.level, 2.0);
+        assert!(is_feasible(&g, &loose, 2.0, &b.labels));
+        // A tight rate cannot follow the drift at all (ring 1 must then be constant).
+        assert!(surface_bound(&g, &tight, f64::NEG_INFINITY, f64::INFINITY).is_none());
         assert!(g.rate_of(&b.labels) <= 4.0 * 1.5);
+    }
+
+    /// On random grids the surface bound is at least every ring's least (1, 0)-loop
+    /// level (4-connected cycles on the ring's own costs), and its labelling is feasible on
+    /// the original costs.
+    #[test]
+    fn surface_is_at_least_the_ring_wise_bound() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut compared = 0;
+        for case in 0..200 {
+            let (n_r, n_z, n_s) = [(3, 6, 12), (4, 8, 16), (2, 5, 10)][case % 3];
+            let g = SurfaceGrid::from_fn(
+                (0..n_r).map(|i| 0.4 * i as f64).collect(),
+                n_z,
+                n_s,
+                |_, _, _| {
+                    if rng.gen_bool(0.25) {
+                        f64::INFINITY
+                    } else {
+                        rng.gen_range(0.0..10.0)
+                    }
+                },
+            );
+            let steps = g.steps(rng.gen_range(0.5..6.0));
+            let Some(s) = surface_bound(&g, &steps, f64::NEG_INFINITY, f64::INFINITY) else {
+                continue;
+            };
+            assert!(is_feasible(&g, &steps, s.level, &s.labels), "case {case}");
+            for i in 1..n_r {
+                let t = TorusGrid::from_fn(n_z, n_s, |j, k| g.costs[(i * n_z + j) * n_s + k]);
+                let ring = min_level_with_cycle(&t, (1, 0)).expect("a surface has a loop per ring");
+                assert!(
+                    ring <= s.level,
+                    "case {case} ring {i}: {ring} > {}",
+                    s.level
+                );
+                compared += 1;
+            }
+        }
+        assert!(compared > 20, "only {compared} rings compared");
     }
 
     #[test]
