@@ -475,21 +475,12 @@ impl<'a> Rings<'a> {
         self.ring(i).level_below(mode, cap)
     }
 
-    /// The surface grid of `mode` on rings `0..=last`, and an extra ring at `extra` if given.
-    fn surface_grid(
-        &mut self,
-        mode: Mode,
-        last: usize,
-        extra: Option<(f64, &Ring)>,
-    ) -> SurfaceGrid {
-        let mut rings: Vec<f64> = (0..=last).map(|i| self.ring_x(i)).collect();
+    /// The surface grid of `mode` on rings `0..=last`.
+    fn surface_grid(&mut self, mode: Mode, last: usize) -> SurfaceGrid {
+        let rings: Vec<f64> = (0..=last).map(|i| self.ring_x(i)).collect();
         let mut costs = Vec::new();
         for i in 0..=last {
             self.ring(i).costs_into(mode, &mut costs);
-        }
-        if let Some((x, r)) = extra {
-            r.costs_into(mode, &mut costs);
-            rings.push(x);
         }
         SurfaceGrid {
             rings,
@@ -501,7 +492,7 @@ impl<'a> Rings<'a> {
 
     /// The mode's surface bound over all rings, between `lower` and `cap`.
     fn surface(&mut self, mode: Mode, lower: f64, cap: f64) -> Option<(SurfaceGrid, Surface)> {
-        let g = self.surface_grid(mode, self.n - 1, None);
+        let g = self.surface_grid(mode, self.n - 1);
         let steps = g.steps(self.rate);
         surface_bound(&g, &steps, lower, cap).map(|s| (g, s))
     }
@@ -600,7 +591,7 @@ pub fn mode_surface(
     mode: Mode,
 ) -> (SurfaceGrid, Option<Surface>) {
     let mut rings = Rings::new(mech, xi_x_max, res, margins, rate);
-    let g = rings.surface_grid(mode, rings.n - 1, None);
+    let g = rings.surface_grid(mode, rings.n - 1);
     let steps = g.steps(rate);
     let s = surface_bound(&g, &steps, f64::NEG_INFINITY, f64::INFINITY);
     (g, s)
@@ -646,46 +637,61 @@ pub fn fine_reach(
 
 fn fine_reach_in(rings: &mut Rings, tolerance: f64) -> f64 {
     let n = rings.n;
-    // Per mode: rings 0..k admit a surface.
-    let mut reach: Vec<(Mode, usize)> = Vec::new();
-    for mode in Mode::all() {
-        let mut ring_wise = 0;
-        while ring_wise < n && rings.ring(ring_wise).has_loop(mode) {
-            ring_wise += 1;
+    // Per mode, its ring-wise reach (rings 0..r hold a (1, 0) loop), which bounds its surface
+    // reach; modes are decided in decreasing ring-wise reach and skipped once they cannot beat
+    // the best surface reach found.
+    let mut by_ring_wise: Vec<(Mode, usize)> = Mode::all()
+        .into_iter()
+        .map(|mode| {
+            let mut r = 0;
+            while r < n && rings.ring(r).has_loop(mode) {
+                r += 1;
+            }
+            (mode, r)
+        })
+        .filter(|(_, r)| *r > 0)
+        .collect();
+    by_ring_wise.sort_by(|a, b| b.1.cmp(&a.1));
+    let mut best_k = 0;
+    let mut reach: Vec<(Mode, usize, SurfaceGrid)> = Vec::new();
+    for (mode, r) in by_ring_wise {
+        if r < best_k {
+            break;
         }
-        if ring_wise == 0 {
-            continue;
-        }
-        let g = rings.surface_grid(mode, ring_wise - 1, None);
-        let steps = g.steps(rings.rate);
-        let k = reach_rings(&g, &steps);
-        if k > 0 {
-            reach.push((mode, k));
+        let g = rings.surface_grid(mode, r - 1);
+        let k = reach_rings(&g, &g.steps(rings.rate));
+        if k > 0 && k >= best_k {
+            best_k = k;
+            reach.push((mode, k, g));
         }
     }
-    let Some(&k) = reach.iter().map(|(_, k)| k).max() else {
+    if best_k == 0 {
         return 0.0;
-    };
-    if k == n {
+    }
+    if best_k == n {
         return rings.xi_x_max;
     }
-    let mut alive: Vec<Mode> = reach
-        .iter()
-        .filter(|(_, kk)| *kk == k)
-        .map(|(m, _)| *m)
+    // The modes that got furthest, each with its grid on rings 0..best_k (one slot more for
+    // the bisection's extra ring).
+    let k = best_k;
+    let mut alive: Vec<(Mode, SurfaceGrid)> = reach
+        .into_iter()
+        .filter(|(_, kk, _)| *kk == k)
+        .map(|(m, _, g)| (m, g.prefix(k - 1)))
         .collect();
     let (mut lo, mut hi) = (rings.ring_x(k - 1), rings.ring_x(k));
+    let rate = rings.rate;
     while hi - lo > tolerance {
         let mid = 0.5 * (lo + hi);
         let extra = rings.fresh_ring(mid);
-        let rate = rings.rate;
-        let next: Vec<Mode> = alive
+        let next: Vec<(Mode, SurfaceGrid)> = alive
             .iter()
-            .copied()
-            .filter(|&mode| {
-                let g = rings.surface_grid(mode, k - 1, Some((mid, &extra)));
-                let steps = g.steps(rate);
-                least_labelling(&g, &steps, f64::INFINITY).is_some()
+            .filter_map(|(mode, g)| {
+                let mut h = g.clone();
+                h.rings.push(mid);
+                extra.costs_into(*mode, &mut h.costs);
+                let steps = h.steps(rate);
+                least_labelling(&h, &steps, f64::INFINITY).map(|_| (*mode, g.clone()))
             })
             .collect();
         if next.is_empty() {

@@ -80,6 +80,7 @@ struct RawSpec {
     margin_limb: Option<Spanned<f64>>,
     separate_l3: Option<bool>,
     field: Option<Spanned<String>>,
+    max_torsion_rate: Option<Spanned<f64>>,
     budget: Option<Spanned<i64>>,
     seed: Option<Spanned<i64>>,
 }
@@ -198,6 +199,13 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
     spec.margins.det_m = margin(&r.margin_det_m, "margin_det_m")?;
     spec.margins.limb = margin(&r.margin_limb, "margin_limb")?;
     spec.separate_l3 = r.separate_l3.unwrap_or(false);
+    spec.max_torsion_rate = number(
+        &r.max_torsion_rate,
+        "max_torsion_rate",
+        &|x| (0.05..=50.0).contains(&x),
+        "0.05 <= max_torsion_rate <= 50 (rad of torsion per rad of tool-axis motion)",
+        spec.max_torsion_rate,
+    )?;
     if let Some(f) = &r.field {
         spec.field = match f.get_ref().as_str() {
             "torsion" => FieldKind::Torsion,
@@ -263,6 +271,11 @@ mod tests {
         assert_eq!(e.field.as_deref(), Some("spec.margin_det_q"));
         let e = parse_spec("[spec]\nzeta_min = 0.1\n", "s.toml").unwrap_err();
         assert!(e.message.contains("both"));
+        let e = parse_spec("[spec]\nmax_torsion_rate = 0\n", "s.toml").unwrap_err();
+        assert_eq!(
+            (e.line, e.field.as_deref()),
+            (Some(2), Some("spec.max_torsion_rate"))
+        );
         let e = parse_spec("[spec]\nbogus = 1\n", "s.toml").unwrap_err();
         assert!(e.to_string().starts_with("s.toml:2"), "{e}");
     }

@@ -61,8 +61,8 @@
 //! `2π`-periodic) is feasible, so the vertical may be taken in `0..n_s`; ring `i` is then within
 //! `D_i = Σ_{k ≤ i} K_radial(k)` of it along the radial path.
 //!
-//! The decision is monotone in `c`, so the least level is found by bisection over the grid's
-//! distinct cost values ([`surface_bound`]). Relations (tests): on every ring the labels of a
+//! The decision is monotone in `c`, so the least level is found among the grid's distinct cost
+//! values by a doubling search up from the ring-wise bound and a bisection ([`surface_bound`]). Relations (tests): on every ring the labels of a
 //! feasible field form a graph loop of class (1, 0), so `pointwise ≤ ring-wise continuity bound ≤
 //! surface bound`; and any continuous field whose rate stays within the limit, sampled on the
 //! grid, is such a labelling up to the torsion grid's rounding.
@@ -542,10 +542,22 @@ pub fn surface_bound(g: &SurfaceGrid, steps: &Steps, lower: f64, cap: f64) -> Op
         .collect();
     levels.sort_unstable_by(f64::total_cmp);
     levels.dedup();
-    let &top = levels.last()?;
-    let mut best = least_labelling(g, steps, top)?;
-    let (mut lo, mut hi) = (0usize, levels.len() - 1);
-    // Invariant: feasible at levels[hi]; infeasible below levels[lo] (or lo = 0).
+    // The bound is usually at or just above `lower` (the ring-wise bound): search upward from
+    // the bottom with doubling strides, then bisect the last stride. Invariant of the
+    // bisection: infeasible at levels[lo − 1] (or lo = 0), feasible at levels[hi].
+    let n = levels.len();
+    let (mut lo, mut stride) = (0usize, 1usize);
+    let (mut hi, mut best) = loop {
+        let at = (lo + stride - 1).min(n - 1);
+        if let Some(l) = least_labelling(g, steps, levels[at]) {
+            break (at, l);
+        }
+        if at == n - 1 {
+            return None;
+        }
+        lo = at + 1;
+        stride *= 2;
+    };
     while lo < hi {
         let mid = lo + (hi - lo) / 2;
         match least_labelling(g, steps, levels[mid]) {
