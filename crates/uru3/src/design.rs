@@ -273,7 +273,9 @@ pub fn finish(
                 ..fit
             };
             let field = match spec.field {
-                FieldKind::Torsion => {
+                // No spec asks for the surface kind yet (spec_file.rs, --field accept torsion
+                // and paper); the flow fits it as a Fourier torsion field.
+                FieldKind::Torsion | FieldKind::Surface => {
                     fit_torsion_field(&m, mode.signs, spec.xi_x_max, &safe, &fit, observer)?
                 }
                 FieldKind::Paper => {

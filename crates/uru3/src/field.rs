@@ -1,7 +1,7 @@
 //! Redundant-angle fields over the workspace (SPEC §5): how the third angle is chosen at every
 //! tilt `(xi_x, xi_z)`.
 //!
-//! Both forms are a Fourier series in `xi_z` whose coefficients are natural cubic splines in
+//! Two forms are a Fourier series in `xi_z` whose coefficients are natural cubic splines in
 //! `xi_x` on knots `0 = x_0 < … < x_K` (so the coefficient functions are C², as the paper asks
 //! under eq. 12):
 //!
@@ -15,29 +15,67 @@
 //!   takes every value: the field is discontinuous at the vertical and crosses the constraint
 //!   singularity `sigma = 0` there (SPEC §5 pitfall).
 //!
-//! Angles in radians.
+//! The third form is a surface over the tilt plane:
+//!
+//! - [`FieldKind::Surface`]: `sigma(xi_x, xi_z) = S(u, v)` with `u = xi_x·cos xi_z`,
+//!   `v = xi_x·sin xi_z` (rad), and `phi = sigma − xi_z` as for the torsion kind. `S` is a uniform
+//!   bicubic (tensor-product cubic) B-spline on the square `[−extent, extent]²` with
+//!   `cells × cells` cells of side `h = 2·extent/cells` and `(cells + 3)²` control coefficients
+//!   `c[i][j]` (rad; `i` along `u`, `j` along `v`):
+//!   `S(u, v) = Σ_i Σ_j c[i][j]·B_i(u)·B_j(v)`, `B_i` the cubic B-spline on the knots
+//!   `−extent + (i − 3 + m)·h`, `m = 0..4`. Outside the square `(u, v)` is clamped to it (so
+//!   `S` is constant along each clamped direction there). A cubic B-spline space reproduces
+//!   every polynomial of degree ≤ 3 in each variable on the square.
+//!
+//!   *Frame.* `(u, v)` are the components, in the base frame's X and Y axes, of the rotation
+//!   vector of the pure tilt `Rz(xi_z)·Rx(xi_x)·Rz(−xi_z)`: a rotation by `xi_x` about the
+//!   horizontal axis `(cos xi_z, sin xi_z, 0)`. The orientation is then
+//!   `R = Rz(xi_z)·Rx(xi_x)·Rz(phi) = exp([u, v, 0]^)·Rz(S(u, v))`.
+//!
+//!   *Why C² across the vertical.* Both factors are smooth functions of `(u, v)` — the
+//!   exponential map is analytic and `S` is C² inside each cell and across cell borders — so `R`
+//!   is C² on the whole tilt disc, the vertical `u = v = 0` included, although the polar
+//!   coordinates `(xi_x, xi_z)` are singular there. At `xi_x = 0` every `xi_z` gives
+//!   `(u, v) = (0, 0)`, so the torsion is single-valued (`S(0, 0)`) by construction, and on every
+//!   ring `sigma` is a periodic function of `xi_z`: zero net turn, no constraint to impose on the
+//!   coefficients.
+//!
+//! Angles in radians. [`Field::max_torsion_rate`] measures how fast any field's torsion turns
+//! per radian of tool-axis motion.
 
 use crate::pose::Pose;
 
-/// Which quantity the Fourier series describes.
+/// Which form the field takes (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FieldKind {
-    /// The series is the torsion `sigma`; continuous at the vertical.
+    /// The Fourier series is the torsion `sigma`; continuous at the vertical.
     Torsion,
-    /// The series is `phi` (paper eq. 12); discontinuous at the vertical.
+    /// The Fourier series is `phi` (paper eq. 12); discontinuous at the vertical.
     Paper,
+    /// The torsion is a bicubic B-spline over the tilt plane `(u, v)`; C² at the vertical.
+    Surface,
 }
 
 impl FieldKind {
-    /// `torsion` or `paper`.
+    /// `torsion`, `paper` or `surface`.
     pub fn as_str(self) -> &'static str {
         match self {
             FieldKind::Torsion => "torsion",
             FieldKind::Paper => "paper",
+            FieldKind::Surface => "surface",
         }
     }
+
+    /// Whether fields of this kind are continuous on the whole workspace, the vertical
+    /// included (torsion and surface: yes; the paper's form: no).
+    pub fn continuous_at_vertical(self) -> bool {
+        self != FieldKind::Paper
+    }
 }
+
+/// Largest number of cells per side of a [`FieldKind::Surface`] field.
+pub const MAX_SURFACE_CELLS: usize = 64;
 
 /// A field that cannot be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -62,6 +100,81 @@ pub enum FieldError {
         knot: usize,
         /// Coefficient position.
         index: usize,
+    },
+    /// [`Field::try_new`] builds the Fourier kinds only.
+    #[error("a surface field is built from its control grid (Field::try_surface), not from Fourier coefficients")]
+    NotFourier,
+    /// Surface extent not a finite number > 0.
+    #[error("surface extent = {0} must be a finite number > 0 (rad)")]
+    BadExtent(f64),
+    /// Surface cell count out of range.
+    #[error("surface cells = {0} must be in 1..={max}", max = MAX_SURFACE_CELLS)]
+    BadCells(usize),
+    /// Surface control grid with the wrong number of rows.
+    #[error("a surface with {cells} cells needs {expected} rows of control coefficients (cells + 3), got {got}")]
+    BadSurfaceRows {
+        /// Cells per side.
+        cells: usize,
+        /// `cells + 3`.
+        expected: usize,
+        /// Rows given.
+        got: usize,
+    },
+    /// A row of the surface control grid with the wrong length.
+    #[error("a surface with {cells} cells needs {expected} control coefficients per row (cells + 3), row {row} has {got}")]
+    BadSurfaceRow {
+        /// Cells per side.
+        cells: usize,
+        /// Row number (0-based, along `u`).
+        row: usize,
+        /// `cells + 3`.
+        expected: usize,
+        /// Its length.
+        got: usize,
+    },
+    /// A surface control coefficient is NaN or infinite.
+    #[error("surface control coefficient [{row}][{column}] is not finite")]
+    SurfaceNotFinite {
+        /// Row (along `u`).
+        row: usize,
+        /// Column (along `v`).
+        column: usize,
+    },
+    /// A flat parameter vector of the wrong length ([`Field::with_surface_parameters`]).
+    #[error("expected {expected} surface parameters ((cells + 3)²), got {got}")]
+    BadParameterCount {
+        /// `(cells + 3)²`.
+        expected: usize,
+        /// What was given.
+        got: usize,
+    },
+    /// [`Field::with_surface_parameters`] on a field that is not of the surface kind.
+    #[error("the field is of kind '{0}', not 'surface': it has no surface parameters")]
+    NotSurface(&'static str),
+    /// A sample of [`Field::fit_surface`] is not usable.
+    #[error("surface sample {index}: {what} = {value} must be {need}")]
+    BadSample {
+        /// Sample position.
+        index: usize,
+        /// `xi_x`, `xi_z`, `sigma` or `weight`.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        need: &'static str,
+    },
+    /// Smoothing weight not a finite number ≥ 0.
+    #[error("smoothing = {0} must be a finite number >= 0")]
+    BadSmoothing(f64),
+    /// The samples and the smoothing do not determine every control coefficient.
+    #[error("the {samples} samples (weights > 0) and smoothing {smoothing} do not determine the {unknowns} control coefficients: give samples at three or more non-collinear tilts, or smoothing > 0")]
+    Underdetermined {
+        /// Samples with positive weight.
+        samples: usize,
+        /// The smoothing weight.
+        smoothing: f64,
+        /// `(cells + 3)²`.
+        unknowns: usize,
     },
     /// A torsion field has a non-zero `xi_z` term at the vertical.
     #[error("torsion field: the xi_z-dependent coefficients must vanish at xi_x = 0 (continuity at the vertical); coefficient {index} is {value}")]
@@ -148,15 +261,125 @@ impl NaturalSpline {
     }
 }
 
-/// A Fourier-in-`xi_z`, spline-in-`xi_x` redundant-angle field (see the module docs).
+/// The uniform cubic B-spline basis on `[−extent, extent]` with `cells` cells, at `t` (clamped to
+/// the interval): the first of the four non-zero basis functions, their values and their
+/// derivatives in `t` (zero outside the interval, where the clamped spline is constant).
+#[inline]
+fn bspline_basis(t: f64, extent: f64, cells: usize, h: f64) -> (usize, [f64; 4], [f64; 4]) {
+    let inside = (-extent..=extent).contains(&t);
+    let s = (t.clamp(-extent, extent) + extent) / h;
+    // `as usize` saturates (NaN gives 0): never an index out of range.
+    let c = (s.floor().max(0.0) as usize).min(cells - 1);
+    let w = s - c as f64;
+    let w2 = w * w;
+    let w3 = w2 * w;
+    let m = 1.0 - w;
+    let b = [
+        m * m * m / 6.0,
+        (3.0 * w3 - 6.0 * w2 + 4.0) / 6.0,
+        (-3.0 * w3 + 3.0 * w2 + 3.0 * w + 1.0) / 6.0,
+        w3 / 6.0,
+    ];
+    let d = if inside {
+        [
+            -m * m / (2.0 * h),
+            (3.0 * w2 - 4.0 * w) / (2.0 * h),
+            (-3.0 * w2 + 2.0 * w + 1.0) / (2.0 * h),
+            w2 / (2.0 * h),
+        ]
+    } else {
+        [0.0; 4]
+    };
+    (c, b, d)
+}
+
+/// The bicubic B-spline `S(u, v)` of a [`FieldKind::Surface`] field (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+struct Surface {
+    extent: f64,
+    cells: usize,
+    /// Cell side `2·extent/cells`, rad.
+    h: f64,
+    /// `c[i·(cells + 3) + j]`, `i` along `u`, `j` along `v`.
+    c: Vec<f64>,
+}
+
+impl Surface {
+    fn side(&self) -> usize {
+        self.cells + 3
+    }
+
+    /// `S(u, v)`.
+    #[inline]
+    fn eval(&self, u: f64, v: f64) -> f64 {
+        let (iu, bu, _) = bspline_basis(u, self.extent, self.cells, self.h);
+        let (iv, bv, _) = bspline_basis(v, self.extent, self.cells, self.h);
+        let n = self.side();
+        let mut acc = 0.0;
+        for (a, wu) in bu.iter().enumerate() {
+            let row = &self.c[(iu + a) * n + iv..(iu + a) * n + iv + 4];
+            acc += wu * (row[0] * bv[0] + row[1] * bv[1] + row[2] * bv[2] + row[3] * bv[3]);
+        }
+        acc
+    }
+
+    /// `(∂S/∂u, ∂S/∂v)`, rad per rad (zero along a clamped direction outside the square).
+    fn gradient(&self, u: f64, v: f64) -> (f64, f64) {
+        let (iu, bu, du) = bspline_basis(u, self.extent, self.cells, self.h);
+        let (iv, bv, dv) = bspline_basis(v, self.extent, self.cells, self.h);
+        let n = self.side();
+        let (mut gu, mut gv) = (0.0, 0.0);
+        for a in 0..4 {
+            for b in 0..4 {
+                let c = self.c[(iu + a) * n + iv + b];
+                gu += c * du[a] * bv[b];
+                gv += c * bu[a] * dv[b];
+            }
+        }
+        (gu, gv)
+    }
+
+    /// The torsion at the tilt `(xi_x, xi_z)`: `S(xi_x·cos xi_z, xi_x·sin xi_z)`.
+    #[inline]
+    fn torsion(&self, xi_x: f64, xi_z: f64) -> f64 {
+        let (s, c) = xi_z.sin_cos();
+        self.eval(xi_x * c, xi_x * s)
+    }
+}
+
+/// How a field computes its series: Fourier coefficient splines, or the tilt-plane surface.
+#[derive(Debug, Clone, PartialEq)]
+enum Form {
+    Fourier(Vec<NaturalSpline>),
+    Surface(Surface),
+}
+
+/// One sample of a torsion to fit a [`FieldKind::Surface`] field to ([`Field::fit_surface`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SurfaceSample {
+    /// Inclination, rad (≥ 0).
+    pub xi_x: f64,
+    /// Direction of tilt, rad.
+    pub xi_z: f64,
+    /// The torsion `sigma = xi_z + phi` wanted there, rad (on the real line, not wrapped).
+    pub sigma: f64,
+    /// Weight of its squared residual (≥ 0).
+    pub weight: f64,
+}
+
+/// A redundant-angle field: Fourier-in-`xi_z` and spline-in-`xi_x`, or a surface over the tilt
+/// plane (see the module docs).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Field {
     kind: FieldKind,
+    /// Fourier order (0 for the surface kind).
     order: usize,
+    /// Knots in `xi_x` (empty for the surface kind).
     knots: Vec<f64>,
-    /// `coeffs[knot] = [c0, a1, b1, a2, b2, …, an, bn]`.
+    /// Fourier kinds: `coeffs[knot] = [c0, a1, b1, a2, b2, …, an, bn]`; surface kind: the control
+    /// grid `coeffs[i][j]`, `i` along `u`, `j` along `v`.
     coeffs: Vec<Vec<f64>>,
-    splines: Vec<NaturalSpline>,
+    form: Form,
 }
 
 impl Field {
@@ -167,6 +390,9 @@ impl Field {
         knots: Vec<f64>,
         coeffs: Vec<Vec<f64>>,
     ) -> Result<Self, FieldError> {
+        if kind == FieldKind::Surface {
+            return Err(FieldError::NotFourier);
+        }
         let ok_knots = !knots.is_empty()
             && knots[0] == 0.0
             && knots.iter().all(|k| k.is_finite())
@@ -213,7 +439,7 @@ impl Field {
             order,
             knots,
             coeffs,
-            splines,
+            form: Form::Fourier(splines),
         })
     }
 
@@ -242,33 +468,256 @@ impl Field {
             .collect()
     }
 
+    /// A [`FieldKind::Surface`] field: the uniform bicubic B-spline on `[−extent, extent]²`
+    /// (rad) with `cells × cells` cells and the control coefficients `coefficients[i][j]` (rad;
+    /// `cells + 3` rows, `i` along `u = xi_x·cos xi_z`, each of `cells + 3` values, `j` along
+    /// `v = xi_x·sin xi_z`). Needs `extent` finite and > 0, `1 ≤ cells ≤` [`MAX_SURFACE_CELLS`],
+    /// every coefficient finite.
+    pub fn try_surface(
+        extent: f64,
+        cells: usize,
+        coefficients: Vec<Vec<f64>>,
+    ) -> Result<Self, FieldError> {
+        if !(extent.is_finite() && extent > 0.0) {
+            return Err(FieldError::BadExtent(extent));
+        }
+        if !(1..=MAX_SURFACE_CELLS).contains(&cells) {
+            return Err(FieldError::BadCells(cells));
+        }
+        let n = cells + 3;
+        if coefficients.len() != n {
+            return Err(FieldError::BadSurfaceRows {
+                cells,
+                expected: n,
+                got: coefficients.len(),
+            });
+        }
+        for (row, r) in coefficients.iter().enumerate() {
+            if r.len() != n {
+                return Err(FieldError::BadSurfaceRow {
+                    cells,
+                    row,
+                    expected: n,
+                    got: r.len(),
+                });
+            }
+            if let Some(column) = r.iter().position(|v| !v.is_finite()) {
+                return Err(FieldError::SurfaceNotFinite { row, column });
+            }
+        }
+        let surface = Surface {
+            extent,
+            cells,
+            h: 2.0 * extent / cells as f64,
+            c: coefficients.concat(),
+        };
+        Ok(Self {
+            kind: FieldKind::Surface,
+            order: 0,
+            knots: Vec::new(),
+            coeffs: coefficients,
+            form: Form::Surface(surface),
+        })
+    }
+
+    /// Fit a [`FieldKind::Surface`] field (extent and cells as [`Self::try_surface`]) to torsion
+    /// samples: the control grid `c` minimising
+    /// `Σ_s weight_s·(S(u_s, v_s) − sigma_s)² + smoothing·P(c)`, where `P` is the sum of squared
+    /// second differences of the grid, `Σ (Δ_uu c)² + Σ (Δ_vv c)² + 2·Σ (Δ_uv c)²` (the discrete
+    /// thin-plate energy, so the penalty does not prefer a direction). The penalty vanishes
+    /// only on grids affine in `(i, j)`, so with `smoothing > 0` every control coefficient is
+    /// determined as soon as three non-collinear tilts carry weight; control coefficients
+    /// without data are filled in smoothly.
+    ///
+    /// The normal equations are solved densely (Cholesky, nalgebra): `(cells + 3)²` unknowns,
+    /// at most 4489; a fit with the largest grids takes seconds and a few hundred MB.
+    pub fn fit_surface(
+        extent: f64,
+        cells: usize,
+        samples: &[SurfaceSample],
+        smoothing: f64,
+    ) -> Result<Self, FieldError> {
+        if !(extent.is_finite() && extent > 0.0) {
+            return Err(FieldError::BadExtent(extent));
+        }
+        if !(1..=MAX_SURFACE_CELLS).contains(&cells) {
+            return Err(FieldError::BadCells(cells));
+        }
+        if !(smoothing.is_finite() && smoothing >= 0.0) {
+            return Err(FieldError::BadSmoothing(smoothing));
+        }
+        for (index, s) in samples.iter().enumerate() {
+            let bad = |what, value, need| FieldError::BadSample {
+                index,
+                what,
+                value,
+                need,
+            };
+            if !(s.xi_x.is_finite() && s.xi_x >= 0.0) {
+                return Err(bad("xi_x", s.xi_x, "a finite number >= 0 (rad)"));
+            }
+            if !s.xi_z.is_finite() {
+                return Err(bad("xi_z", s.xi_z, "a finite number (rad)"));
+            }
+            if !s.sigma.is_finite() {
+                return Err(bad("sigma", s.sigma, "a finite number (rad)"));
+            }
+            if !(s.weight.is_finite() && s.weight >= 0.0) {
+                return Err(bad("weight", s.weight, "a finite number >= 0"));
+            }
+        }
+        let n = cells + 3;
+        let h = 2.0 * extent / cells as f64;
+        let unknowns = n * n;
+        let mut a = nalgebra::DMatrix::<f64>::zeros(unknowns, unknowns);
+        let mut rhs = nalgebra::DVector::<f64>::zeros(unknowns);
+        let mut used = 0;
+        for s in samples.iter().filter(|s| s.weight > 0.0) {
+            used += 1;
+            let (sz, cz) = s.xi_z.sin_cos();
+            let (iu, bu, _) = bspline_basis(s.xi_x * cz, extent, cells, h);
+            let (iv, bv, _) = bspline_basis(s.xi_x * sz, extent, cells, h);
+            let mut idx = [0usize; 16];
+            let mut val = [0.0; 16];
+            for p in 0..4 {
+                for q in 0..4 {
+                    idx[4 * p + q] = (iu + p) * n + iv + q;
+                    val[4 * p + q] = bu[p] * bv[q];
+                }
+            }
+            for r in 0..16 {
+                rhs[idx[r]] += s.weight * val[r] * s.sigma;
+                for c in 0..16 {
+                    a[(idx[r], idx[c])] += s.weight * val[r] * val[c];
+                }
+            }
+        }
+        if smoothing > 0.0 {
+            // Each second difference is a stencil `Σ w_k c_k`; add `smoothing·g·wwᵀ`.
+            let mut add = |cells: &[(usize, usize, f64)], g: f64| {
+                for &(i1, j1, w1) in cells {
+                    for &(i2, j2, w2) in cells {
+                        a[(i1 * n + j1, i2 * n + j2)] += smoothing * g * w1 * w2;
+                    }
+                }
+            };
+            for i in 0..n {
+                for j in 0..n {
+                    if i + 2 < n {
+                        add(&[(i, j, 1.0), (i + 1, j, -2.0), (i + 2, j, 1.0)], 1.0);
+                    }
+                    if j + 2 < n {
+                        add(&[(i, j, 1.0), (i, j + 1, -2.0), (i, j + 2, 1.0)], 1.0);
+                    }
+                    if i + 1 < n && j + 1 < n {
+                        add(
+                            &[
+                                (i, j, 1.0),
+                                (i + 1, j, -1.0),
+                                (i, j + 1, -1.0),
+                                (i + 1, j + 1, 1.0),
+                            ],
+                            2.0,
+                        );
+                    }
+                }
+            }
+        }
+        let underdetermined = FieldError::Underdetermined {
+            samples: used,
+            smoothing,
+            unknowns,
+        };
+        let chol = nalgebra::linalg::Cholesky::new(a).ok_or(underdetermined.clone())?;
+        // Cholesky succeeds on numerically semi-definite systems too: require a usable pivot.
+        let l = chol.l_dirty();
+        let diag: Vec<f64> = (0..unknowns).map(|k| l[(k, k)]).collect();
+        let largest = diag.iter().cloned().fold(0.0, f64::max);
+        if !diag.iter().all(|d| d.is_finite() && *d > largest * 1e-7) {
+            return Err(underdetermined);
+        }
+        let x = chol.solve(&rhs);
+        let coefficients = (0..n)
+            .map(|i| (0..n).map(|j| x[i * n + j]).collect())
+            .collect();
+        Self::try_surface(extent, cells, coefficients).map_err(|_| underdetermined)
+    }
+
+    /// The control coefficients of a [`FieldKind::Surface`] field flattened row-major
+    /// (`p[i·(cells + 3) + j] = coefficients[i][j]`, rad), for an optimiser; `None` for the
+    /// Fourier kinds.
+    pub fn surface_parameters(&self) -> Option<Vec<f64>> {
+        match &self.form {
+            Form::Surface(s) => Some(s.c.clone()),
+            Form::Fourier(_) => None,
+        }
+    }
+
+    /// The same surface (extent, cells) with the control coefficients `p` in the order of
+    /// [`Self::surface_parameters`].
+    pub fn with_surface_parameters(&self, p: &[f64]) -> Result<Self, FieldError> {
+        let Form::Surface(s) = &self.form else {
+            return Err(FieldError::NotSurface(self.kind.as_str()));
+        };
+        let n = s.side();
+        if p.len() != n * n {
+            return Err(FieldError::BadParameterCount {
+                expected: n * n,
+                got: p.len(),
+            });
+        }
+        Self::try_surface(
+            s.extent,
+            s.cells,
+            p.chunks(n).map(<[f64]>::to_vec).collect(),
+        )
+    }
+
     /// Which form.
     pub fn kind(&self) -> FieldKind {
         self.kind
     }
-    /// Fourier order n.
+    /// Fourier order n (0 for the surface kind, which has no Fourier series).
     pub fn order(&self) -> usize {
         self.order
     }
-    /// Knots in `xi_x`, rad.
+    /// Knots in `xi_x`, rad (empty for the surface kind).
     pub fn knots(&self) -> &[f64] {
         &self.knots
     }
-    /// Per-knot coefficients `[c0, a1, b1, …, an, bn]`.
+    /// Fourier kinds: per-knot coefficients `[c0, a1, b1, …, an, bn]`. Surface kind: the control
+    /// grid `[i][j]` (rad), `i` along `u`, `j` along `v`.
     pub fn coefficients(&self) -> &[Vec<f64>] {
         &self.coeffs
     }
+    /// Half side of the surface's square in the tilt plane, rad (`None` for the Fourier kinds).
+    pub fn extent(&self) -> Option<f64> {
+        match &self.form {
+            Form::Surface(s) => Some(s.extent),
+            Form::Fourier(_) => None,
+        }
+    }
+    /// Cells per side of the surface (`None` for the Fourier kinds).
+    pub fn cells(&self) -> Option<usize> {
+        match &self.form {
+            Form::Surface(s) => Some(s.cells),
+            Form::Fourier(_) => None,
+        }
+    }
 
-    /// The Fourier series value at `(xi_x, xi_z)`: `sigma` for a torsion field, `phi` for the
-    /// paper's.
+    /// The series value at `(xi_x, xi_z)`: the Fourier series (`sigma` for a torsion field,
+    /// `phi` for the paper's), or for a surface field its torsion `S(u, v)`.
     pub fn series(&self, xi_x: f64, xi_z: f64) -> f64 {
-        series_sum(self.order, |i| self.splines[i].eval(xi_x), xi_z, None)
+        match &self.form {
+            Form::Fourier(splines) => series_sum(self.order, |i| splines[i].eval(xi_x), xi_z, None),
+            Form::Surface(s) => s.torsion(xi_x, xi_z),
+        }
     }
 
     /// Torsion `sigma = xi_z + phi` at `(xi_x, xi_z)`.
     pub fn torsion(&self, xi_x: f64, xi_z: f64) -> f64 {
         match self.kind {
-            FieldKind::Torsion => self.series(xi_x, xi_z),
+            FieldKind::Torsion | FieldKind::Surface => self.series(xi_x, xi_z),
             FieldKind::Paper => xi_z + self.series(xi_x, xi_z),
         }
     }
@@ -283,14 +732,90 @@ impl Field {
         Pose::new(xi_z, xi_x, self.phi(xi_x, xi_z))
     }
 
-    /// The field along the ring `xi_x`: its Fourier coefficients there, the splines evaluated
-    /// once (for evaluating many `xi_z` of one inclination; the same numbers as [`Self::phi`]).
-    pub fn row(&self, xi_x: f64) -> FieldRow {
+    /// The field along the ring `xi_x`: for the Fourier kinds its Fourier coefficients there,
+    /// the splines evaluated once (for evaluating many `xi_z` of one inclination); for the
+    /// surface kind the surface and `xi_x`. The same numbers as [`Self::phi`].
+    pub fn row(&self, xi_x: f64) -> FieldRow<'_> {
         FieldRow {
             kind: self.kind,
-            order: self.order,
-            coeffs: self.splines.iter().map(|s| s.eval(xi_x)).collect(),
+            ring: match &self.form {
+                Form::Fourier(splines) => Ring::Fourier {
+                    order: self.order,
+                    coeffs: splines.iter().map(|s| s.eval(xi_x)).collect(),
+                },
+                Form::Surface(surface) => Ring::Surface { surface, xi_x },
+            },
         }
+    }
+
+    /// `(∂σ/∂xi_x, ∂σ/∂xi_z)` at a tilt with `xi_x > 0`: analytic for the surface kind, central
+    /// differences in `xi_x` and the analytic `xi_z` derivative of the series for the Fourier
+    /// kinds.
+    fn torsion_partials(&self, xi_x: f64, xi_z: f64) -> (f64, f64) {
+        match &self.form {
+            Form::Surface(s) => {
+                let (sz, cz) = xi_z.sin_cos();
+                let (gu, gv) = s.gradient(xi_x * cz, xi_x * sz);
+                (gu * cz + gv * sz, xi_x * (gv * cz - gu * sz))
+            }
+            Form::Fourier(splines) => {
+                let h = 1e-6;
+                let dx = (self.series(xi_x + h, xi_z) - self.series(xi_x - h, xi_z)) / (2.0 * h);
+                let mut dz = if self.kind == FieldKind::Paper {
+                    1.0
+                } else {
+                    0.0
+                };
+                for k in 1..=self.order {
+                    let (s, c) = (k as f64 * xi_z).sin_cos();
+                    let (a, b) = (splines[2 * k - 1].eval(xi_x), splines[2 * k].eval(xi_x));
+                    dz += k as f64 * (b * c - a * s);
+                }
+                (dx, dz)
+            }
+        }
+    }
+
+    /// The rate of torsion per radian of tool-axis motion at one tilt, rad/rad:
+    /// `sqrt((∂σ/∂xi_x)² + (∂σ/∂xi_z / sin xi_x)²)`, the gradient's length on the unit sphere of
+    /// tool axes (metric `dxi_x² + sin²xi_x·dxi_z²`). At the vertical (`xi_x ≤ 1e-6`) its limit:
+    /// `|∇S(0, 0)|` for the surface kind, the value at `xi_x = 1e-6` for the Fourier kinds
+    /// (huge for the paper's form, whose torsion turns once on every small ring).
+    pub fn torsion_rate(&self, xi_x: f64, xi_z: f64) -> f64 {
+        const VERTICAL: f64 = 1e-6;
+        if let (Form::Surface(s), true) = (&self.form, xi_x <= 0.0) {
+            let (gu, gv) = s.gradient(0.0, 0.0);
+            return gu.hypot(gv);
+        }
+        let x = if matches!(self.form, Form::Fourier(_)) {
+            xi_x.max(VERTICAL)
+        } else {
+            xi_x
+        };
+        let (dx, dz) = self.torsion_partials(x, xi_z);
+        // xi_x / sin xi_x → 1 at the vertical: for the surface the xi_z partial already carries
+        // the factor xi_x.
+        dx.hypot(dz / x.sin())
+    }
+
+    /// The largest [`Self::torsion_rate`] over the polar grid of rings
+    /// `xi_x = xi_x_max·i/(n_x − 1)`, `i = 0..n_x` (one ring at the vertical if `n_x ≤ 1`), and
+    /// directions `xi_z = 2πj/n_z`, `j = 0..n_z` (at least one), rad of torsion per rad of
+    /// tool-axis motion. NaN if some rate is NaN (a non-finite `xi_x_max`).
+    pub fn max_torsion_rate(&self, xi_x_max: f64, n_x: usize, n_z: usize) -> f64 {
+        let n_z = n_z.max(1);
+        let mut worst: f64 = 0.0;
+        for i in 0..n_x.max(1) {
+            let x = xi_x_max * i as f64 / (n_x.max(2) - 1) as f64;
+            for j in 0..n_z {
+                let r = self.torsion_rate(x, std::f64::consts::TAU * j as f64 / n_z as f64);
+                if r.is_nan() {
+                    return f64::NAN;
+                }
+                worst = worst.max(r);
+            }
+        }
+        worst
     }
 }
 
@@ -316,37 +841,45 @@ fn series_sum(
 
 fn phi_of(kind: FieldKind, series: f64, xi_z: f64) -> f64 {
     match kind {
-        FieldKind::Torsion => series - xi_z,
+        FieldKind::Torsion | FieldKind::Surface => series - xi_z,
         FieldKind::Paper => series,
     }
 }
 
-/// A field's coefficients on one ring ([`Field::row`]).
+/// A field on one ring ([`Field::row`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct FieldRow {
+pub struct FieldRow<'a> {
     kind: FieldKind,
-    order: usize,
-    coeffs: Vec<f64>,
+    ring: Ring<'a>,
 }
 
-impl FieldRow {
+#[derive(Debug, Clone, PartialEq)]
+enum Ring<'a> {
+    /// The Fourier coefficients on the ring.
+    Fourier { order: usize, coeffs: Vec<f64> },
+    /// The surface and the ring's inclination.
+    Surface { surface: &'a Surface, xi_x: f64 },
+}
+
+impl FieldRow<'_> {
     /// The redundant angle `phi` at `xi_z` on this ring.
     pub fn phi(&self, xi_z: f64) -> f64 {
-        phi_of(
-            self.kind,
-            series_sum(self.order, |i| self.coeffs[i], xi_z, None),
-            xi_z,
-        )
+        let series = match &self.ring {
+            Ring::Fourier { order, coeffs } => series_sum(*order, |i| coeffs[i], xi_z, None),
+            Ring::Surface { surface, xi_x } => surface.torsion(*xi_x, xi_z),
+        };
+        phi_of(self.kind, series, xi_z)
     }
 
     /// [`Self::phi`] with `trig[k − 1] = (k·xi_z).sin_cos()` for `k = 1..=order` precomputed
-    /// (see [`harmonics`]).
+    /// (see [`harmonics`]; the field's [`Field::order`] is 0 for the surface kind, which does not
+    /// read `trig`).
     pub fn phi_with(&self, xi_z: f64, trig: &[(f64, f64)]) -> f64 {
-        phi_of(
-            self.kind,
-            series_sum(self.order, |i| self.coeffs[i], xi_z, Some(trig)),
-            xi_z,
-        )
+        let series = match &self.ring {
+            Ring::Fourier { order, coeffs } => series_sum(*order, |i| coeffs[i], xi_z, Some(trig)),
+            Ring::Surface { surface, xi_x } => surface.torsion(*xi_x, xi_z),
+        };
+        phi_of(self.kind, series, xi_z)
     }
 }
 
@@ -492,5 +1025,326 @@ mod tests {
             vec![vec![f64::NAN, 0.0, 0.0], vec![0.0; 3]]
         )
         .is_err());
+    }
+
+    /// Dense samples of `f` on a polar grid over the disc of radius `r`, weight 1.
+    fn polar_samples(r: f64, f: impl Fn(f64, f64) -> f64) -> Vec<SurfaceSample> {
+        let mut out = Vec::new();
+        for i in 0..=20 {
+            let x = r * i as f64 / 20.0;
+            for j in 0..48 {
+                let z = TAU * j as f64 / 48.0;
+                out.push(SurfaceSample {
+                    xi_x: x,
+                    xi_z: z,
+                    sigma: f(x * z.cos(), x * z.sin()),
+                    weight: 1.0,
+                });
+            }
+        }
+        out
+    }
+
+    fn poly(u: f64, v: f64) -> f64 {
+        1.0 + 0.3 * u - 0.2 * v + 0.1 * u * v + 0.05 * u * u
+    }
+
+    #[test]
+    fn surface_fit_reproduces_a_quadratic() {
+        let samples = polar_samples(0.6, poly);
+        for cells in [2, 4, 6] {
+            let f = Field::fit_surface(0.6, cells, &samples, 1e-12).unwrap();
+            assert_eq!(f.kind(), FieldKind::Surface);
+            assert_eq!((f.extent(), f.cells()), (Some(0.6), Some(cells)));
+            // Off the sample points too.
+            for i in 0..=13 {
+                let x = 0.6 * i as f64 / 13.0;
+                for j in 0..37 {
+                    let z = 0.1 + TAU * j as f64 / 37.0;
+                    let want = poly(x * z.cos(), x * z.sin());
+                    let got = f.torsion(x, z);
+                    assert!((got - want).abs() < 1e-8, "cells {cells}: {got} vs {want}");
+                    assert_eq!(f.phi(x, z), got - z);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sparse_samples_still_fit_with_smoothing() {
+        let samples: Vec<SurfaceSample> = [(0.0, 0.0, 1.0), (0.5, 0.3, 1.2), (0.4, 2.5, 0.9)]
+            .iter()
+            .map(|&(xi_x, xi_z, sigma)| SurfaceSample {
+                xi_x,
+                xi_z,
+                sigma,
+                weight: 1.0,
+            })
+            .collect();
+        let f = Field::fit_surface(0.6, 8, &samples, 1e-3).unwrap();
+        let p = f.surface_parameters().unwrap();
+        assert_eq!(p.len(), 121);
+        assert!(p.iter().all(|v| v.is_finite()));
+        // Near the data (smoothing pulls a little).
+        for s in &samples {
+            assert!((f.torsion(s.xi_x, s.xi_z) - s.sigma).abs() < 0.05);
+        }
+        // Without smoothing the control grid is not determined: a typed error, no NaN.
+        let e = Field::fit_surface(0.6, 8, &samples, 0.0).unwrap_err();
+        assert!(matches!(
+            e,
+            FieldError::Underdetermined {
+                samples: 3,
+                unknowns: 121,
+                ..
+            }
+        ));
+        // Two tilts (collinear with nothing else) do not fix the affine part either.
+        let two = &samples[..2];
+        assert!(matches!(
+            Field::fit_surface(0.6, 3, two, 1.0),
+            Err(FieldError::Underdetermined { .. })
+        ));
+        // Bad input is named.
+        let mut bad = samples.clone();
+        bad[1].weight = -1.0;
+        assert_eq!(
+            Field::fit_surface(0.6, 3, &bad, 1.0).unwrap_err(),
+            FieldError::BadSample {
+                index: 1,
+                what: "weight",
+                value: -1.0,
+                need: "a finite number >= 0"
+            }
+        );
+        assert_eq!(
+            Field::fit_surface(0.6, 3, &samples, f64::NAN)
+                .unwrap_err()
+                .to_string(),
+            "smoothing = NaN must be a finite number >= 0"
+        );
+        assert_eq!(
+            Field::fit_surface(0.6, 65, &samples, 1.0).unwrap_err(),
+            FieldError::BadCells(65)
+        );
+    }
+
+    /// The control grid `c[i][j] = a·u_i + b·v_j` at the Greville abscissae
+    /// `−extent + (i − 1)·h` is the linear `S = a·u + b·v`.
+    fn linear_surface(a: f64, b: f64, c0: f64, extent: f64, cells: usize) -> Field {
+        let h = 2.0 * extent / cells as f64;
+        let g = |i: usize| -extent + (i as f64 - 1.0) * h;
+        let coeffs = (0..cells + 3)
+            .map(|i| (0..cells + 3).map(|j| c0 + a * g(i) + b * g(j)).collect())
+            .collect();
+        Field::try_surface(extent, cells, coeffs).unwrap()
+    }
+
+    #[test]
+    fn surface_is_single_valued_and_smooth_at_the_vertical() {
+        let f = Field::fit_surface(
+            0.7,
+            5,
+            &polar_samples(0.7, |u, v| 0.9 + 0.4 * u - 0.3 * v * v + 0.2 * u * u * u),
+            1e-6,
+        )
+        .unwrap();
+        let s0 = f.torsion(0.0, 0.0);
+        for j in 0..1000 {
+            let z = -10.0 + 0.0237 * j as f64;
+            assert_eq!(f.torsion(0.0, z).to_bits(), s0.to_bits(), "xi_z = {z}");
+            assert_eq!(f.row(0.0).phi(z), s0 - z);
+        }
+        // Along a straight line through the vertical (xi_z = 0 on one side, π on the other)
+        // the orientation's second difference stays bounded: no kink at xi_x = 0.
+        let rot = |t: f64| {
+            let z = if t >= 0.0 { 0.0 } else { TAU / 2.0 };
+            f.pose(t.abs(), z).rotation()
+        };
+        let h = 1e-3;
+        let d2 = |t: f64| (rot(t + h) - 2.0 * rot(t) + rot(t - h)).norm() / (h * h);
+        assert!(
+            d2(0.0) < 2.0 * d2(0.01) + 1.0,
+            "{} vs {}",
+            d2(0.0),
+            d2(0.01)
+        );
+        // The paper's form kinks there.
+        let p = Field::try_new(FieldKind::Paper, 0, vec![0.0], vec![vec![0.9]]).unwrap();
+        let prot = |t: f64| {
+            let z = if t >= 0.0 { 0.0 } else { TAU / 2.0 };
+            p.pose(t.abs(), z).rotation()
+        };
+        assert!((prot(h) - 2.0 * prot(0.0) + prot(-h)).norm() / (h * h) > 1e5);
+    }
+
+    #[test]
+    fn surface_row_equals_field_and_parameters_round_trip() {
+        let f = Field::fit_surface(
+            0.6,
+            4,
+            &polar_samples(0.6, |u, v| 1.1 + (3.0 * u).sin() * v),
+            1e-4,
+        )
+        .unwrap();
+        for x in [0.0, 0.1, 0.45, 0.6, 0.8] {
+            let row = f.row(x);
+            for j in 0..30 {
+                let z = TAU * j as f64 / 30.0;
+                assert_eq!(row.phi(z).to_bits(), f.phi(x, z).to_bits());
+                assert_eq!(
+                    row.phi_with(z, &harmonics(f.order(), z)).to_bits(),
+                    f.phi(x, z).to_bits()
+                );
+            }
+        }
+        let p = f.surface_parameters().unwrap();
+        assert_eq!(p[7 + 3], f.coefficients()[1][3]);
+        assert_eq!(f.with_surface_parameters(&p).unwrap(), f);
+        let mut q = p.clone();
+        q[0] += 1.0;
+        let g = f.with_surface_parameters(&q).unwrap();
+        assert_eq!(g.coefficients()[0][0], f.coefficients()[0][0] + 1.0);
+        assert_eq!(
+            f.with_surface_parameters(&p[1..]).unwrap_err(),
+            FieldError::BadParameterCount {
+                expected: 49,
+                got: 48
+            }
+        );
+        q[5] = f64::INFINITY;
+        assert_eq!(
+            f.with_surface_parameters(&q).unwrap_err(),
+            FieldError::SurfaceNotFinite { row: 0, column: 5 }
+        );
+        let t = Field::constant_torsion(1.0, 1, vec![0.0, 1.0]).unwrap();
+        assert_eq!(t.surface_parameters(), None);
+        assert_eq!(
+            t.with_surface_parameters(&p).unwrap_err(),
+            FieldError::NotSurface("torsion")
+        );
+    }
+
+    #[test]
+    fn surface_validation() {
+        let ok = vec![vec![0.0; 5]; 5];
+        assert!(Field::try_surface(0.5, 2, ok.clone()).is_ok());
+        assert_eq!(
+            Field::try_surface(0.0, 2, ok.clone()).unwrap_err(),
+            FieldError::BadExtent(0.0)
+        );
+        assert_eq!(
+            Field::try_surface(f64::INFINITY, 2, ok.clone()).unwrap_err(),
+            FieldError::BadExtent(f64::INFINITY)
+        );
+        assert_eq!(
+            Field::try_surface(0.5, 0, ok.clone()).unwrap_err(),
+            FieldError::BadCells(0)
+        );
+        assert_eq!(
+            Field::try_surface(0.5, usize::MAX, ok.clone()).unwrap_err(),
+            FieldError::BadCells(usize::MAX)
+        );
+        assert_eq!(
+            Field::try_surface(0.5, 3, ok.clone()).unwrap_err(),
+            FieldError::BadSurfaceRows {
+                cells: 3,
+                expected: 6,
+                got: 5
+            }
+        );
+        let mut short = ok.clone();
+        short[2].pop();
+        assert_eq!(
+            Field::try_surface(0.5, 2, short).unwrap_err(),
+            FieldError::BadSurfaceRow {
+                cells: 2,
+                row: 2,
+                expected: 5,
+                got: 4
+            }
+        );
+        let mut nan = ok;
+        nan[4][1] = f64::NAN;
+        assert_eq!(
+            Field::try_surface(0.5, 2, nan).unwrap_err(),
+            FieldError::SurfaceNotFinite { row: 4, column: 1 }
+        );
+        assert_eq!(
+            Field::try_new(FieldKind::Surface, 0, vec![0.0], vec![vec![0.0]]).unwrap_err(),
+            FieldError::NotFourier
+        );
+        // Outside the square (u, v) is clamped: the value on the border.
+        let f = linear_surface(0.3, -0.2, 1.0, 0.5, 3);
+        assert!((f.torsion(0.9, 0.0) - f.torsion(0.5, 0.0)).abs() < 1e-15);
+        assert!((f.torsion(0.5, 0.0) - 1.15).abs() < 1e-14);
+        // NaN in, NaN out, no panic.
+        assert!(f.torsion(f64::NAN, 0.3).is_nan());
+        assert!(f.max_torsion_rate(f64::NAN, 3, 4).is_nan());
+    }
+
+    #[test]
+    fn torsion_rate_of_a_linear_surface_is_its_gradient() {
+        let (a, b) = (0.3, -0.4);
+        let f = linear_surface(a, b, 1.2, 0.8, 4);
+        // S reproduces the linear function.
+        for (x, z) in [(0.0, 0.0), (0.3, 1.0), (0.7, 4.0)] {
+            let want = 1.2 + a * x * f64::cos(z) + b * x * f64::sin(z);
+            assert!((f.torsion(x, z) - want).abs() < 1e-14);
+        }
+        let g = a.hypot(b);
+        assert!((f.torsion_rate(0.0, 1.0) - g).abs() < 1e-14);
+        for z in [0.0, 0.7, 2.0, 5.5] {
+            assert!((f.torsion_rate(1e-4, z) - g).abs() < 1e-8);
+        }
+        assert!((f.max_torsion_rate(1e-3, 2, 8) - g).abs() < 1e-6);
+        // Larger tilts: the sphere's metric (xi_x / sin xi_x > 1 on the xi_z part).
+        let x: f64 = 0.6;
+        let z: f64 = 1.1;
+        let (s, c) = z.sin_cos();
+        let want = (a * c + b * s).hypot(x / x.sin() * (b * c - a * s));
+        assert!((f.torsion_rate(x, z) - want).abs() < 1e-13);
+    }
+
+    #[test]
+    fn torsion_rate_matches_finite_differences() {
+        let f = Field::fit_surface(
+            0.6,
+            6,
+            &polar_samples(0.6, |u, v| 0.8 + (2.0 * u).sin() - 0.5 * v * u + v * v * v),
+            1e-6,
+        )
+        .unwrap();
+        let h = 1e-6;
+        let mut worst: f64 = 0.0;
+        for i in 1..=6 {
+            let x = 0.1 * i as f64 - 0.03;
+            for j in 0..11 {
+                let z = TAU * j as f64 / 11.0 + 0.05;
+                let dx = (f.torsion(x + h, z) - f.torsion(x - h, z)) / (2.0 * h);
+                let dz = (f.torsion(x, z + h) - f.torsion(x, z - h)) / (2.0 * h);
+                let fd = dx.hypot(dz / x.sin());
+                let r = f.torsion_rate(x, z);
+                assert!((r - fd).abs() < 1e-6 * (1.0 + r), "{r} vs {fd} at {x}, {z}");
+                worst = worst.max(r);
+            }
+        }
+        assert!(worst > 0.5);
+        // The Fourier kinds: a torsion whose first harmonic grows linearly, sigma = c0 + k·u.
+        let k = 0.25;
+        let t = Field::try_new(
+            FieldKind::Torsion,
+            1,
+            vec![0.0, 1.0],
+            vec![vec![1.0, 0.0, 0.0], vec![1.0, k, 0.0]],
+        )
+        .unwrap();
+        assert!((t.torsion_rate(0.0, 0.4) - k).abs() < 1e-6);
+        assert!((t.max_torsion_rate(0.5, 6, 12) - k * 0.5 / 0.5f64.sin()).abs() < 1e-6);
+        let c = Field::constant_torsion(0.7, 2, vec![0.0, 1.0]).unwrap();
+        assert!(c.max_torsion_rate(1.0, 5, 8) < 1e-9);
+        // The paper's form turns once on every ring: ~1/sin(1e-6) at the vertical.
+        let p = Field::try_new(FieldKind::Paper, 0, vec![0.0], vec![vec![0.9]]).unwrap();
+        assert!(p.max_torsion_rate(1.0, 3, 4) > 1e5);
     }
 }
