@@ -24,10 +24,29 @@
 //! placement_height = 1e-4  # height of each U joint off base and platform plane
 //! ```
 //!
-//! Unknown sections and keys are errors (a misspelt key must not be silently ignored); later
-//! versions add sections here.
+//! A saved design (`uru3 design`) adds `[workspace]` (`xi_x_max`, margins) and `[field]`, the
+//! redundant-angle field ([`crate::field`]), in one of two shapes:
+//!
+//! ```toml
+//! [field]                 # Fourier kinds: "torsion" (sigma is the series) or "paper" (phi is)
+//! kind = "torsion"
+//! order = 1               # Fourier order n
+//! knots = [0.0, 0.65, 1.3]          # in xi_x, rad
+//! coefficients = [[0.9, 0.0, 0.0], [1.0, 0.1, -0.2], [1.1, 0.2, 0.0]]  # [c0, a1, b1, …] per knot
+//! ```
+//!
+//! ```toml
+//! [field]                 # sigma = S(xi_x cos xi_z, xi_x sin xi_z), S bicubic B-spline
+//! kind = "surface"
+//! extent = 0.6            # S lives on [-extent, extent]², rad
+//! cells = 1               # cells per side (1..=64)
+//! coefficients = [[1, 1, 1, 1], [1, 1, 1, 1], [1, 1, 1, 1], [1, 1, 1, 1]]  # (cells+3)², [i along u][j along v]
+//! ```
+//!
+//! Unknown sections and keys are errors (a misspelt key must not be silently ignored), and so
+//! is a key of the other field shape; later versions add sections here.
 
-use crate::field::{Field, FieldError, FieldKind};
+use crate::field::{Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
 use crate::mechanism::{Elbow, Mechanism, MechanismError};
 use crate::tolerance::ToleranceClass;
 use crate::workspace::Margins;
@@ -175,8 +194,14 @@ struct RawWorkspace {
 #[serde(deny_unknown_fields)]
 struct RawField {
     kind: Spanned<String>,
-    order: Spanned<i64>,
-    knots: Spanned<Vec<f64>>,
+    /// Fourier kinds only.
+    order: Option<Spanned<i64>>,
+    /// Fourier kinds only.
+    knots: Option<Spanned<Vec<f64>>>,
+    /// Surface kind only.
+    extent: Option<Spanned<f64>>,
+    /// Surface kind only.
+    cells: Option<Spanned<i64>>,
     coefficients: Spanned<Vec<Vec<f64>>>,
 }
 
@@ -403,40 +428,95 @@ impl DesignFile {
         };
         let field = match &raw.field {
             None => None,
-            Some(f) => {
-                let f = f.get_ref();
+            Some(table) => {
+                let f = table.get_ref();
                 let kind = match f.kind.get_ref().as_str() {
                     "torsion" => FieldKind::Torsion,
                     "paper" => FieldKind::Paper,
+                    "surface" => FieldKind::Surface,
                     other => {
                         return Err(err(
                             Some(&f.kind.span()),
                             Some("field.kind".into()),
-                            format!("kind = '{other}' must be 'torsion' or 'paper'"),
+                            format!("kind = '{other}' must be 'torsion', 'paper' or 'surface'"),
                         ))
                     }
                 };
-                let order = *f.order.get_ref();
-                if !(0..=32).contains(&order) {
-                    return Err(err(
-                        Some(&f.order.span()),
-                        Some("field.order".into()),
-                        format!("order = {order} must be an integer in 0..=32"),
-                    ));
-                }
-                let field = Field::try_new(
-                    kind,
-                    order as usize,
-                    f.knots.get_ref().clone(),
-                    f.coefficients.get_ref().clone(),
-                )
-                .map_err(|e| {
-                    let (span, name) = match e {
-                        FieldError::BadKnots(_) => (f.knots.span(), "field.knots"),
-                        _ => (f.coefficients.span(), "field.coefficients"),
-                    };
-                    err(Some(&span), Some(name.into()), e.to_string())
-                })?;
+                let name = kind.as_str();
+                let keys = if kind == FieldKind::Surface {
+                    "extent, cells and coefficients"
+                } else {
+                    "order, knots and coefficients"
+                };
+                // A key of the other form is an error at its line, a missing one at the table's.
+                let foreign = |key: &str, span: Option<Range<usize>>| match span {
+                    Some(span) => Err(err(
+                        Some(&span),
+                        Some(format!("field.{key}")),
+                        format!("{key} is not a key of kind = '{name}', which has {keys}"),
+                    )),
+                    None => Ok(()),
+                };
+                let missing = |key: &str| {
+                    err(
+                        Some(&table.span()),
+                        Some(format!("field.{key}")),
+                        format!("missing key '{key}': kind = '{name}' needs {keys}"),
+                    )
+                };
+                let field = if kind == FieldKind::Surface {
+                    foreign("order", f.order.as_ref().map(Spanned::span))?;
+                    foreign("knots", f.knots.as_ref().map(Spanned::span))?;
+                    let extent = f.extent.as_ref().ok_or_else(|| missing("extent"))?;
+                    let cells = f.cells.as_ref().ok_or_else(|| missing("cells"))?;
+                    let n = *cells.get_ref();
+                    if !(1..=MAX_SURFACE_CELLS as i64).contains(&n) {
+                        return Err(err(
+                            Some(&cells.span()),
+                            Some("field.cells".into()),
+                            format!("cells = {n} must be an integer in 1..={MAX_SURFACE_CELLS}"),
+                        ));
+                    }
+                    Field::try_surface(
+                        *extent.get_ref(),
+                        n as usize,
+                        f.coefficients.get_ref().clone(),
+                    )
+                    .map_err(|e| {
+                        let (span, name) = match e {
+                            FieldError::BadExtent(_) => (extent.span(), "field.extent"),
+                            FieldError::BadCells(_) => (cells.span(), "field.cells"),
+                            _ => (f.coefficients.span(), "field.coefficients"),
+                        };
+                        err(Some(&span), Some(name.into()), e.to_string())
+                    })?
+                } else {
+                    foreign("extent", f.extent.as_ref().map(Spanned::span))?;
+                    foreign("cells", f.cells.as_ref().map(Spanned::span))?;
+                    let order = f.order.as_ref().ok_or_else(|| missing("order"))?;
+                    let knots = f.knots.as_ref().ok_or_else(|| missing("knots"))?;
+                    let o = *order.get_ref();
+                    if !(0..=32).contains(&o) {
+                        return Err(err(
+                            Some(&order.span()),
+                            Some("field.order".into()),
+                            format!("order = {o} must be an integer in 0..=32"),
+                        ));
+                    }
+                    Field::try_new(
+                        kind,
+                        o as usize,
+                        knots.get_ref().clone(),
+                        f.coefficients.get_ref().clone(),
+                    )
+                    .map_err(|e| {
+                        let (span, name) = match e {
+                            FieldError::BadKnots(_) => (knots.span(), "field.knots"),
+                            _ => (f.coefficients.span(), "field.coefficients"),
+                        };
+                        err(Some(&span), Some(name.into()), e.to_string())
+                    })?
+                };
                 Some(field)
             }
         };
@@ -494,12 +574,18 @@ impl DesignFile {
                     .collect::<Vec<_>>()
                     .join(", ")
             };
-            out.push_str(&format!(
-                "\n[field]\n# torsion: sigma = c0 + sum a_k cos(k xi_z) + b_k sin(k xi_z); paper: the same series is phi.\n# One row per knot: [c0, a1, b1, a2, b2, ...], coefficients are natural cubic splines in xi_x.\nkind = \"{}\"\norder = {}\nknots = [{}]\ncoefficients = [\n",
-                f.kind().as_str(),
-                f.order(),
-                list(f.knots())
-            ));
+            match (f.extent(), f.cells()) {
+                (Some(extent), Some(cells)) => out.push_str(&format!(
+                    "\n[field]\n# surface: sigma = S(u, v), u = xi_x cos(xi_z), v = xi_x sin(xi_z) (rad); S is the uniform bicubic B-spline\n# on [-extent, extent]^2 with cells x cells cells, (u, v) clamped to the square; phi = sigma - xi_z.\n# coefficients[i][j]: control coefficient i along u, j along v (rad), cells + 3 rows of cells + 3.\nkind = \"{}\"\nextent = {extent:?}\ncells = {cells}\ncoefficients = [\n",
+                    f.kind().as_str(),
+                )),
+                _ => out.push_str(&format!(
+                    "\n[field]\n# torsion: sigma = c0 + sum a_k cos(k xi_z) + b_k sin(k xi_z); paper: the same series is phi.\n# One row per knot: [c0, a1, b1, a2, b2, ...], coefficients are natural cubic splines in xi_x.\nkind = \"{}\"\norder = {}\nknots = [{}]\ncoefficients = [\n",
+                    f.kind().as_str(),
+                    f.order(),
+                    list(f.knots())
+                )),
+            }
             for row in f.coefficients() {
                 out.push_str(&format!("  [{}],\n", list(row)));
             }
@@ -557,6 +643,166 @@ mod tests {
         let bad = text.replace("xi_x_max = 1.0", "xi_x_max = 2.0");
         let e = DesignFile::parse(&bad, "x.toml").unwrap_err();
         assert_eq!(e.field.as_deref(), Some("workspace.xi_x_max"));
+    }
+
+    fn surface_design() -> DesignFile {
+        let samples: Vec<_> = (0..60)
+            .map(|k| {
+                let (xi_x, xi_z) = (0.6 * (k % 6) as f64 / 5.0, 0.37 * k as f64);
+                crate::field::SurfaceSample {
+                    xi_x,
+                    xi_z,
+                    sigma: 1.1 + 0.2 * xi_x * xi_z.cos() - 0.1 * xi_x * xi_x,
+                    weight: 1.0,
+                }
+            })
+            .collect();
+        let mut d = DesignFile::parse(GOOD, "d.toml").unwrap();
+        d.workspace = Some(WorkspaceSection {
+            xi_x_max: 0.6,
+            margins: Margins::default(),
+        });
+        d.field = Some(Field::fit_surface(0.6, 3, &samples, 1e-3).unwrap());
+        d
+    }
+
+    #[test]
+    fn surface_field_round_trips() {
+        let d = surface_design();
+        let text = d.to_toml();
+        assert!(
+            text.contains("kind = \"surface\"\nextent = 0.6\ncells = 3\n"),
+            "{text}"
+        );
+        assert!(!text.contains("order") && !text.contains("knots"), "{text}");
+        let back = DesignFile::parse(&text, "x").unwrap();
+        assert_eq!(back, d);
+        // Bit for bit: the same torsion anywhere.
+        let (f, g) = (d.field.as_ref().unwrap(), back.field.as_ref().unwrap());
+        assert_eq!(
+            f.torsion(0.31, 2.2).to_bits(),
+            g.torsion(0.31, 2.2).to_bits()
+        );
+    }
+
+    #[test]
+    fn bad_surface_field_names_file_line_and_field() {
+        let text = surface_design().to_toml();
+        let line_of_key = |t: &str, key: &str| {
+            t.lines()
+                .position(|l| l.starts_with(key))
+                .map(|i| i + 1)
+                .unwrap()
+        };
+        // A short row of the control grid.
+        let first_row = text
+            .lines()
+            .find(|l| l.starts_with("  ["))
+            .unwrap()
+            .to_string();
+        let short = first_row
+            .trim_end_matches("],")
+            .rsplit_once(',')
+            .unwrap()
+            .0
+            .to_string()
+            + "],";
+        let bad = text.replacen(&first_row, &short, 1);
+        let e = DesignFile::parse(&bad, "s.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.coefficients"));
+        assert_eq!(e.line, Some(line_of_key(&bad, "coefficients")));
+        assert!(
+            e.to_string().starts_with(&format!(
+                "s.toml:{}: field.coefficients: a surface with 3 cells needs 6 control coefficients per row (cells + 3), row 0 has 5",
+                line_of_key(&bad, "coefficients")
+            )),
+            "{e}"
+        );
+        // Too few rows for the cells.
+        let bad = text.replace("cells = 3", "cells = 4");
+        let e = DesignFile::parse(&bad, "s.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.coefficients"));
+        assert!(e.message.contains("needs 7 rows"), "{e}");
+        // Extent and cells out of range.
+        for (from, to, field, msg) in [
+            (
+                "extent = 0.6",
+                "extent = -0.6",
+                "field.extent",
+                "extent = -0.6 must be",
+            ),
+            (
+                "extent = 0.6",
+                "extent = nan",
+                "field.extent",
+                "extent = NaN must be",
+            ),
+            (
+                "cells = 3",
+                "cells = 0",
+                "field.cells",
+                "cells = 0 must be an integer in 1..=64",
+            ),
+            (
+                "cells = 3",
+                "cells = 65",
+                "field.cells",
+                "cells = 65 must be",
+            ),
+        ] {
+            let bad = text.replace(from, to);
+            let e = DesignFile::parse(&bad, "s.toml").unwrap_err();
+            assert_eq!(e.field.as_deref(), Some(field), "{e}");
+            let key = field.trim_start_matches("field.");
+            assert_eq!(e.line, Some(line_of_key(&bad, key)), "{e}");
+            assert!(e.message.contains(msg), "{e}");
+            assert_eq!(e.to_string().lines().count(), 1);
+        }
+        // A coefficient that is not finite.
+        let inf_row = format!("  [inf,{}", first_row.split_once(',').unwrap().1);
+        let bad = text.replacen(&first_row, &inf_row, 1);
+        let e = DesignFile::parse(&bad, "s.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.coefficients"));
+        assert!(
+            e.message
+                .contains("surface control coefficient [0][0] is not finite"),
+            "{e}"
+        );
+        // Keys of the other shape, or missing ones.
+        let bad = text.replace("cells = 3", "cells = 3\norder = 2");
+        let e = DesignFile::parse(&bad, "s.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.order"));
+        assert_eq!(e.line, Some(line_of_key(&bad, "order")));
+        let bad = text.replace("extent = 0.6\n", "");
+        let e = DesignFile::parse(&bad, "s.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.extent"));
+        assert!(e.message.contains("missing key 'extent'"), "{e}");
+        let bad = text.replace("kind = \"surface\"", "kind = \"torsion\"");
+        let e = DesignFile::parse(&bad, "s.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.extent"));
+    }
+
+    #[test]
+    fn old_fourier_files_load_unchanged() {
+        // The [field] of a torsion design exactly as earlier versions wrote it.
+        let text = format!(
+            "{GOOD}\n[workspace]\nxi_x_max = 1.0\nmargin_det_q = 0.05\nmargin_det_m = 0.05\nmargin_limb = 0.05\n\n[field]\nkind = \"paper\"\norder = 1\nknots = [0.0, 1.0]\ncoefficients = [\n  [0.7, 0.1, 0.0],\n  [0.8, 0.1, -0.2],\n]\n"
+        );
+        let d = DesignFile::parse(&text, "old.toml").unwrap();
+        let f = d.field.as_ref().unwrap();
+        assert_eq!(
+            (f.kind(), f.order(), f.knots()),
+            (FieldKind::Paper, 1, &[0.0, 1.0][..])
+        );
+        assert_eq!(DesignFile::parse(&d.to_toml(), "x").unwrap(), d);
+        let e = DesignFile::parse(&text.replace("order = 1\n", ""), "old.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.order"));
+        let e = DesignFile::parse(
+            &text.replace("order = 1", "order = 1\ncells = 2"),
+            "old.toml",
+        )
+        .unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.cells"));
     }
 
     #[test]
