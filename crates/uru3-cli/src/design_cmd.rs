@@ -12,7 +12,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 use uru3::design::{run, DesignOutcome, Designed, FlowSettings};
 use uru3::design_file::{DesignFile, Tolerance, WorkspaceSection, DEFAULT_ANGLE_TOLERANCE};
-use uru3::field::FieldKind;
+use uru3::field::{Field, FieldKind};
 use uru3::optimisation::{Observer, Spec};
 use uru3::spec_file::parse_spec;
 
@@ -136,6 +136,25 @@ fn opt(v: Option<f64>) -> Value {
     }
 }
 
+/// The field's summary: its kind and shape (Fourier order and knot count, or the surface's
+/// extent and cells), whether it is continuous at the vertical, and the note.
+fn field_json(field: &Field, note: Option<String>) -> Value {
+    let mut v = json!({ "kind": field.kind().as_str() });
+    match (field.extent(), field.cells()) {
+        (Some(extent), Some(cells)) => {
+            v["extent"] = json!(extent);
+            v["cells"] = json!(cells);
+        }
+        _ => {
+            v["order"] = json!(field.order());
+            v["knots"] = json!(field.knots().len());
+        }
+    }
+    v["continuous_at_vertical"] = json!(field.kind().continuous_at_vertical());
+    v["note"] = json!(note);
+    v
+}
+
 fn design_json(d: &Designed) -> Value {
     let m = &d.mechanism;
     let e = &d.evaluation;
@@ -164,8 +183,7 @@ fn design_json(d: &Designed) -> Value {
         "singular_samples": e.singular,
         "det_q_changes_sign": e.det_q_changes_sign,
         "det_m_changes_sign": e.det_m_changes_sign,
-        "field": { "kind": d.field.kind().as_str(), "order": d.field.order(), "knots": d.field.knots().len(),
-            "continuous_at_vertical": d.field.kind() == FieldKind::Torsion, "note": field_note(d) },
+        "field": field_json(&d.field, field_note(d)),
         "max_error_index_over_regular_samples": opt(e.grid_max_error_index),
         "evaluations": d.evaluations,
     })
@@ -371,4 +389,34 @@ fn write_outputs(out: &Path, outcome: &DesignOutcome, spec: &Spec, seconds: f64)
     let html = crate::report_html::render_report(outcome, spec, seconds, &summary_text)?;
     write_atomically(&out.join("report.html"), &html)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn field_summary_of_every_kind() {
+        let t = Field::constant_torsion(1.0, 2, Field::uniform_knots(0.6, 3)).unwrap();
+        let v = field_json(&t, None);
+        assert_eq!(v["kind"], "torsion");
+        assert_eq!(
+            (v["order"].as_u64(), v["knots"].as_u64()),
+            (Some(2), Some(3))
+        );
+        assert_eq!(v["continuous_at_vertical"], true);
+        assert!(v.get("extent").is_none() && v["note"].is_null());
+        let p = Field::try_new(FieldKind::Paper, 0, vec![0.0], vec![vec![0.5]]).unwrap();
+        assert_eq!(field_json(&p, None)["continuous_at_vertical"], false);
+        let s = Field::try_surface(0.6, 2, vec![vec![1.0; 5]; 5]).unwrap();
+        let v = field_json(&s, Some("n".into()));
+        assert_eq!(v["kind"], "surface");
+        assert_eq!(
+            (v["extent"].as_f64(), v["cells"].as_u64()),
+            (Some(0.6), Some(2))
+        );
+        assert_eq!(v["continuous_at_vertical"], true);
+        assert!(v.get("order").is_none() && v.get("knots").is_none());
+        assert_eq!(v["note"], "n");
+    }
 }

@@ -11,7 +11,7 @@
 //! | `POST /api/geometry` (same body) | [`uru3::ik::PoseGeometry`]: joints, axes, constraint-force lines, per limb, also at unreachable or singular poses |
 //! | `GET /api/field?xi_x=&xi_z=` | the redundant angle the heat map's field gives at that tilt |
 //! | `GET /api/grid?nx=&nz=` | the index over an `nx × nz` workspace grid under that field |
-//! | `GET /api/design` | the mechanism constants, tolerance, workspace, margins and field summary |
+//! | `GET /api/design` | the mechanism constants, tolerance, workspace, margins and field summary (`source`, `kind`, and `order` and `knots` for the Fourier kinds or `extent` and `cells` for the surface kind) |
 //!
 //! Bad requests get status 400 (413 for a body over [`BODY_LIMIT`]) and `{"error": "..."}`
 //! naming the field; no request can make a handler panic (no `unwrap` on request data).
@@ -508,8 +508,18 @@ struct Derived {
 struct FieldSummary {
     source: &'static str,
     kind: &'static str,
-    order: usize,
-    knots: Vec<f64>,
+    /// Fourier order (Fourier kinds only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    order: Option<usize>,
+    /// Knots in `xi_x`, rad (Fourier kinds only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    knots: Option<Vec<f64>>,
+    /// Half side of the surface's square in the tilt plane, rad (surface kind only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    extent: Option<f64>,
+    /// Cells per side (surface kind only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cells: Option<usize>,
     /// The constant torsion, for the default field of a design without one.
     torsion: Option<f64>,
 }
@@ -560,8 +570,14 @@ async fn design(State(app): State<Arc<App>>) -> Json<DesignAnswer> {
         field: FieldSummary {
             source: app.field_source,
             kind: app.field.kind().as_str(),
-            order: app.field.order(),
-            knots: app.field.knots().to_vec(),
+            order: app.field.extent().is_none().then(|| app.field.order()),
+            knots: app
+                .field
+                .extent()
+                .is_none()
+                .then(|| app.field.knots().to_vec()),
+            extent: app.field.extent(),
+            cells: app.field.cells(),
             torsion: (!saved).then_some(DEFAULT_TORSION),
         },
         limits: Limits {

@@ -480,3 +480,65 @@ fn batch_reads_a_pipe() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(o.stdout, from_file.stdout);
 }
+
+/// `uru3 eval --grid` over a design with a surface field gives, row by row, the grid poses
+/// `field.pose(xi_x, xi_z)` and the library's evaluation of each.
+#[test]
+fn eval_grid_of_a_surface_field_is_the_library_evaluation() {
+    use uru3::workspace::{evaluate_pose, PointValue};
+    let dir = tempfile::tempdir().unwrap();
+    let design = common::surface_design();
+    let text = design.to_toml();
+    assert!(text.contains("kind = \"surface\""), "{text}");
+    let path = write(dir.path(), "surface.toml", &text);
+    let o = uru3(&["eval", "--design", path.to_str().unwrap(), "--grid", "5x12"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut r = csv::Reader::from_reader(o.stdout.as_slice());
+    let h = r.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let field = design.field.as_ref().unwrap();
+    let rows: Vec<csv::StringRecord> = r.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 5 * 12);
+    let mut ok = 0;
+    for (k, rec) in rows.iter().enumerate() {
+        let (i, j) = (k / 12, k % 12);
+        let xi_x = 0.6 * i as f64 / 4.0;
+        let xi_z = std::f64::consts::TAU * j as f64 / 12.0;
+        let pose = field.pose(xi_x, xi_z);
+        let get = |n: &str| rec[col(n)].parse::<f64>().unwrap();
+        assert_eq!(
+            (get("xi_z"), get("xi_x"), get("phi")),
+            (pose.xi_z, pose.xi_x, pose.phi)
+        );
+        // Zero net turn, single-valued at the vertical: sigma = xi_z + phi.
+        assert!((pose.xi_z + pose.phi - field.torsion(xi_x, xi_z)).abs() < 1e-14);
+        match evaluate_pose(&design.mechanism, &pose) {
+            PointValue::Ok(d) => {
+                assert_eq!(&rec[col("status")], "ok", "row {k}");
+                for (name, want) in [
+                    ("error_index", d.index),
+                    ("det_q", d.det_q),
+                    ("det_m", d.det_m),
+                ] {
+                    let got = get(name);
+                    assert!(
+                        (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                        "row {k} {name}: {got} vs {want}"
+                    );
+                }
+                ok += 1;
+            }
+            other => assert_ne!(&rec[col("status")], "ok", "row {k}: library {other:?}"),
+        }
+    }
+    // The field keeps the reference mechanism regular over this workspace.
+    assert_eq!(ok, 60);
+    // At the vertical every direction names the same orientation: one torsion.
+    let s0: Vec<f64> = rows[..12]
+        .iter()
+        .map(|rec| {
+            rec[col("xi_z")].parse::<f64>().unwrap() + rec[col("phi")].parse::<f64>().unwrap()
+        })
+        .collect();
+    assert!(s0.iter().all(|s| (s - s0[0]).abs() < 1e-14), "{s0:?}");
+}

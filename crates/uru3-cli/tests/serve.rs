@@ -3,6 +3,8 @@
 //! against `uru3 eval` run as a separate process (the same numbers to the last digit), against
 //! the design file read by the library, and against SPEC §6.
 
+mod common;
+
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -430,4 +432,36 @@ fn bad_design_or_address_ends_with_a_message() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot listen on 127.0.0.1:"));
+}
+
+#[test]
+fn surface_field_design_summary_grid_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let design = common::surface_design();
+    let path = dir.path().join("surface.toml");
+    std::fs::write(&path, design.to_toml()).unwrap();
+    let server = Server::start(&path);
+    let d = server.json("/api/design");
+    let f = &d["field"];
+    assert_eq!(f["kind"], "surface");
+    assert_eq!(f["source"], "design");
+    assert_eq!(
+        (f["extent"].as_f64(), f["cells"].as_u64()),
+        (Some(0.6), Some(4))
+    );
+    assert!(f.get("order").is_none() && f.get("knots").is_none(), "{f}");
+    let g = server.json("/api/grid?nx=3&nz=5");
+    let cells = g["cells"].as_array().unwrap();
+    let rows = cli_grid(&path, "3x5");
+    assert_eq!((cells.len(), rows.len()), (15, 15));
+    let num = |c: &Value, k: &str| c[k].as_f64().map(|x| format!("{x:?}")).unwrap_or_default();
+    for (c, row) in cells.iter().zip(&rows) {
+        assert_eq!(num(c, "xi_z"), row[0]);
+        assert_eq!(num(c, "xi_x"), row[1]);
+        assert_eq!(num(c, "phi"), row[2]);
+        assert_eq!(num(c, "error_index"), row[4]);
+    }
+    let a = server.json("/api/field?xi_x=0.45&xi_z=4.1");
+    let want = design.field.as_ref().unwrap().pose(0.45, 4.1);
+    assert_eq!(a["phi"].as_f64(), Some(want.phi));
 }

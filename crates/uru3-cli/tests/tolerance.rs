@@ -2,6 +2,8 @@
 //! reproducibility (also across thread counts), `--grid` over a saved design, poses reported by
 //! name, and bad input (exit 2, one line naming the field).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -265,4 +267,35 @@ fn bad_input_exits_2_naming_the_field() {
         &o,
         "neg.toml:12: tolerance.placement_height: placement_height = -0.0002 must be a finite number >= 0",
     );
+}
+
+#[test]
+fn grid_over_a_surface_field_uses_the_field_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let design = common::surface_design();
+    let d = write(dir.path(), "s.toml", &design.to_toml());
+    let o = uru3(&[
+        "tolerance",
+        "--design",
+        d.to_str().unwrap(),
+        "--grid",
+        "3x4",
+        "--samples",
+        "20",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 12);
+    let field = design.field.as_ref().unwrap();
+    for (k, row) in rows.iter().enumerate() {
+        let pose = field.pose(
+            0.6 * (k / 4) as f64 / 2.0,
+            std::f64::consts::TAU * (k % 4) as f64 / 4.0,
+        );
+        assert_eq!(row["pose"]["xi_z"].as_f64(), Some(pose.xi_z));
+        assert_eq!(row["pose"]["xi_x"].as_f64(), Some(pose.xi_x));
+        assert_eq!(row["pose"]["phi"].as_f64(), Some(pose.phi));
+        assert_eq!(row["status"], "ok");
+    }
 }

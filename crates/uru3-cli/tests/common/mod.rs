@@ -32,3 +32,36 @@ pub fn assert_bad_input(o: &Output, want: &str) {
     assert!(!e.contains("panicked"), "{e}");
     assert!(e.contains(want), "expected '{want}' in: {e}");
 }
+
+/// A saved design on the reference mechanism (SPEC §6) with a `kind = "surface"` field over
+/// `xi_x ≤ 0.6`, small margins: the surface fitted to the torsion
+/// `sigma = π/2 + 0.1·u − 0.05·v + 0.08·(u² + v²)`, `(u, v) = xi_x·(cos xi_z, sin xi_z)`.
+pub fn surface_design() -> uru3::design_file::DesignFile {
+    use uru3::design_file::{DesignFile, WorkspaceSection};
+    use uru3::field::{Field, SurfaceSample};
+    let mut d = DesignFile::parse(REFERENCE, "reference.toml").unwrap();
+    let mut samples = Vec::new();
+    for i in 0..=12 {
+        let x = 0.6 * i as f64 / 12.0;
+        for j in 0..36 {
+            let z = std::f64::consts::TAU * j as f64 / 36.0;
+            let (u, v) = (x * z.cos(), x * z.sin());
+            samples.push(SurfaceSample {
+                xi_x: x,
+                xi_z: z,
+                sigma: std::f64::consts::FRAC_PI_2 + 0.1 * u - 0.05 * v + 0.08 * (u * u + v * v),
+                weight: 1.0,
+            });
+        }
+    }
+    d.workspace = Some(WorkspaceSection {
+        xi_x_max: 0.6,
+        margins: uru3::workspace::Margins {
+            det_q: 0.01,
+            det_m: 0.01,
+            limb: 0.01,
+        },
+    });
+    d.field = Some(Field::fit_surface(0.6, 4, &samples, 1e-6).unwrap());
+    d
+}
