@@ -392,4 +392,56 @@ mod tests {
             assert!((a - b).abs() < 1e-12, "{c:?}");
         }
     }
+
+    /// The batch objective takes a surface field: a constant surface scores as the constant
+    /// Fourier torsion, and a tilt-dependent one as the worst index of its own poses.
+    #[test]
+    fn objective_of_a_surface_field() {
+        let mech = Mechanism::spec_reference([crate::mechanism::Elbow::Plus; 3]);
+        let grid = Resolution { n_x: 4, n_z: 10 };
+        let margins = Margins {
+            det_q: 0.01,
+            det_m: 0.01,
+            limb: 0.01,
+        };
+        let sigma = 1.5;
+        let fourier = Field::constant_torsion(sigma, 2, Field::uniform_knots(0.5, 3)).unwrap();
+        let PointValue::Ok(home) = evaluate_pose(&mech, &fourier.pose(0.0, 0.0)) else {
+            panic!("the reference design is regular at torsion {sigma}");
+        };
+        let signs = Signs {
+            det_q: home.det_q.signum() as i8,
+            det_m: home.det_m.signum() as i8,
+        };
+        let flat = Field::try_surface(0.5, 2, vec![vec![sigma; 5]; 5]).unwrap();
+        let a = field_objective(&mech, &fourier, 0.5, grid, &margins, signs);
+        let b = field_objective(&mech, &flat, 0.5, grid, &margins, signs);
+        assert!(a < 1e3, "{a}");
+        assert!((a - b).abs() < 1e-9 * a, "{a} vs {b}");
+        // A tilted surface: the objective is the largest index over its grid poses.
+        let h = 2.0 * 0.5 / 2.0;
+        let coeffs = (0..5)
+            .map(|i| {
+                (0..5)
+                    .map(|j| {
+                        sigma + 0.2 * (-0.5 + (i as f64 - 1.0) * h) - 0.1 * (j as f64 - 2.0) * h
+                    })
+                    .collect()
+            })
+            .collect();
+        let tilted = Field::try_surface(0.5, 2, coeffs).unwrap();
+        let want = grid
+            .field_poses(&tilted, 0.5)
+            .map(|p| match evaluate_pose(&mech, &p) {
+                PointValue::Ok(d) => {
+                    assert!(d.admissible(&margins, signs));
+                    d.index
+                }
+                other => panic!("{other:?}"),
+            })
+            .fold(0.0, f64::max);
+        let got = field_objective(&mech, &tilted, 0.5, grid, &margins, signs);
+        assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+        assert!((got - a).abs() > 1e-6);
+    }
 }
