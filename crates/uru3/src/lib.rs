@@ -18,7 +18,7 @@
 //! | [`exact`] | loop re-closure with the actuators locked: the exact error (SPEC §4) |
 //! | [`design_file`] | the TOML design file with line-numbered validation errors |
 //! | [`report`] | one pose's full evaluation as a serialisable record |
-//! | [`field`] | redundant-angle fields: torsion (continuous) and the paper's eq. 12 (SPEC §5) |
+//! | [`field`] | redundant-angle fields: Fourier torsion (continuous), the paper's eq. 12, and the bicubic tilt-plane surface (C²) (SPEC §5) |
 //! | [`workspace`] | working modes, margins, evaluation of a field over the workspace |
 //! | [`torus`] | sublevel loops on periodic grids (union-find with winding offsets) |
 //! | [`bounds`] | pointwise and continuity lower bounds, best working mode, reach (SPEC §5) |
