@@ -530,7 +530,8 @@ impl Field {
     /// without data are filled in smoothly.
     ///
     /// The normal equations are solved densely (Cholesky, nalgebra): `(cells + 3)²` unknowns,
-    /// at most 4489; a fit with the largest grids takes seconds and a few hundred MB.
+    /// at most 4489. Measured (release, one core): 32 cells 0.2 s; 64 cells about 9 s and a
+    /// 160 MB matrix.
     pub fn fit_surface(
         extent: f64,
         cells: usize,
