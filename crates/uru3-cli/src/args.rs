@@ -166,8 +166,9 @@ pub struct DesignArgs {
     /// Output folder.
     #[arg(long, value_name = "DIR", default_value = "out/design")]
     pub out: PathBuf,
-    /// Field form: torsion (continuous, default) or paper (eq. 12).
-    #[arg(long, value_name = "torsion|paper")]
+    /// Field form: surface (default: a C² spline over the tilt plane through the surface bound's
+    /// discrete field), torsion (Fourier in xi_z) or paper (eq. 12).
+    #[arg(long, value_name = "surface|torsion|paper")]
     pub field: Option<String>,
     /// Largest inclination of the workspace (rad); overrides the spec file.
     #[arg(long, value_name = "RAD", allow_hyphen_values = true)]

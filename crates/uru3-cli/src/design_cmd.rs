@@ -95,15 +95,11 @@ fn settle_spec(args: &DesignArgs) -> Result<Spec> {
         spec.zeta_range = None;
     }
     if let Some(f) = &args.field {
-        spec.field = match f.as_str() {
-            "torsion" => FieldKind::Torsion,
-            "paper" => FieldKind::Paper,
-            other => {
-                return Err(
-                    InputError(format!("--field: '{other}' must be 'torsion' or 'paper'")).into(),
-                )
-            }
-        };
+        spec.field = FieldKind::parse(f).ok_or_else(|| {
+            InputError(format!(
+                "--field: '{f}' must be 'surface', 'torsion' or 'paper'"
+            ))
+        })?;
     }
     if let Some(s) = args.seed {
         spec.seed = s;

@@ -2,9 +2,14 @@
 //! by their continuity bound, fit the field to the best design, evaluate it over the
 //! workspace, and, when the specification cannot be met, find how far it can be met.
 
-use crate::bounds::{fine_reach, ranked_modes, workspace_bounds, BoundResolution, Bounds, Mode};
+use crate::bounds::{
+    fine_reach, mode_surface, ranked_modes, workspace_bounds, BoundResolution, Bounds, Mode,
+};
 use crate::field::{Field, FieldKind};
-use crate::field_fit::{fit_paper_field, fit_torsion_field, FitError, FitSettings};
+use crate::field_fit::{
+    fit_paper_field, fit_surface_field, fit_torsion_field, FitError, FitSettings,
+    SurfaceFitSettings,
+};
 use crate::mechanism::Mechanism;
 use crate::optimisation::{
     minimise, DesignProblem, Goal, Observer, SolverSettings, Spec, INFEASIBLE,
@@ -276,9 +281,34 @@ pub fn finish(
                 ..fit
             };
             let field = match spec.field {
-                // No spec asks for the surface kind yet (spec_file.rs, --field accept torsion
-                // and paper); the flow fits it as a Fourier torsion field.
-                FieldKind::Torsion | FieldKind::Surface => {
+                FieldKind::Surface => {
+                    let (grid, surface) = mode_surface(
+                        &m,
+                        spec.xi_x_max,
+                        &settings.fine,
+                        &safe,
+                        spec.max_torsion_rate,
+                        mode,
+                    );
+                    let Some(surface) = surface else {
+                        continue 'modes;
+                    };
+                    fit_surface_field(
+                        &m,
+                        mode.signs,
+                        spec.xi_x_max,
+                        &safe,
+                        &grid,
+                        surface.level,
+                        spec.max_torsion_rate,
+                        &fit,
+                        &SurfaceFitSettings {
+                            slack: 0.02 * (1 + attempt_no) as f64,
+                            ..SurfaceFitSettings::default()
+                        },
+                    )?
+                }
+                FieldKind::Torsion => {
                     fit_torsion_field(&m, mode.signs, spec.xi_x_max, &safe, &fit, observer)?
                 }
                 FieldKind::Paper => {

@@ -430,16 +430,15 @@ impl DesignFile {
             None => None,
             Some(table) => {
                 let f = table.get_ref();
-                let kind = match f.kind.get_ref().as_str() {
-                    "torsion" => FieldKind::Torsion,
-                    "paper" => FieldKind::Paper,
-                    "surface" => FieldKind::Surface,
-                    other => {
+                let kind = match FieldKind::parse(f.kind.get_ref()) {
+                    Some(k) => k,
+                    None => {
+                        let other = f.kind.get_ref();
                         return Err(err(
                             Some(&f.kind.span()),
                             Some("field.kind".into()),
                             format!("kind = '{other}' must be 'torsion', 'paper' or 'surface'"),
-                        ))
+                        ));
                     }
                 };
                 let name = kind.as_str();

@@ -67,6 +67,13 @@ impl FieldKind {
         }
     }
 
+    /// The kind named `torsion`, `paper` or `surface` (the one parser of these names).
+    pub fn parse(name: &str) -> Option<FieldKind> {
+        [FieldKind::Torsion, FieldKind::Paper, FieldKind::Surface]
+            .into_iter()
+            .find(|k| k.as_str() == name)
+    }
+
     /// Whether fields of this kind are continuous on the whole workspace, the vertical
     /// included (torsion and surface: yes; the paper's form: no).
     pub fn continuous_at_vertical(self) -> bool {

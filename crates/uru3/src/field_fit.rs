@@ -310,6 +310,113 @@ impl mh::ObjFunc for Polish<'_> {
     }
 }
 
+/// Settings of the surface field's fit ([`fit_surface_field`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceFitSettings {
+    /// Spline cells per side of the tilt-plane square `[−xi_x_max, xi_x_max]²`.
+    pub cells: usize,
+    /// Weight of the control grid's second differences in the least-squares fit.
+    pub smoothing: f64,
+    /// Relative slack on the surface bound for the discrete field the spline is fitted
+    /// through: the labelling is smoothed at `bound·(1 + slack)`.
+    pub slack: f64,
+    /// The polish rejects fields whose largest torsion rate exceeds the rate limit by this
+    /// factor (the discrete field's steps round to whole torsion cells).
+    pub rate_tolerance: f64,
+}
+
+impl Default for SurfaceFitSettings {
+    fn default() -> Self {
+        Self {
+            cells: 10,
+            smoothing: 1e-2,
+            slack: 0.02,
+            rate_tolerance: 1.25,
+        }
+    }
+}
+
+/// Fit a surface field (a C² spline of the torsion over the tilt plane, [`FieldKind::Surface`])
+/// through the discrete field of the surface bound: the least labelling at
+/// `bound·(1 + slack)` smoothed inside its feasible set ([`crate::surface::smooth_labelling`]),
+/// fitted by least squares, then polished like the torsion field against the field's own worst
+/// index with the margins as penalties and the rate limit `rate` (times
+/// [`SurfaceFitSettings::rate_tolerance`]) as a constraint. `grid` is the mode's surface grid on
+/// rings `0..=xi_x_max` (from [`crate::bounds::mode_surface`]) and `bound` its surface bound.
+#[allow(clippy::too_many_arguments)]
+pub fn fit_surface_field(
+    mech: &Mechanism,
+    signs: Signs,
+    xi_x_max: f64,
+    margins: &Margins,
+    grid: &crate::surface::SurfaceGrid,
+    bound: f64,
+    rate: f64,
+    s: &FitSettings,
+    fs: &SurfaceFitSettings,
+) -> Result<Field, FitError> {
+    use crate::field::SurfaceSample;
+    use crate::surface::{least_labelling, smooth_labelling};
+    let steps = grid.steps(rate);
+    let level = bound * (1.0 + fs.slack);
+    let start = least_labelling(grid, &steps, level).ok_or(FitError::NoLoop { xi_x: xi_x_max })?;
+    let labels = smooth_labelling(grid, &steps, level, &start, 400);
+    let h = TAU / grid.n_s as f64;
+    let samples: Vec<SurfaceSample> = labels
+        .iter()
+        .enumerate()
+        .map(|(node, &l)| {
+            let (i, j) = grid.node_position(node);
+            SurfaceSample {
+                xi_x: grid.rings[i],
+                xi_z: TAU * j as f64 / grid.n_z as f64,
+                sigma: l as f64 * h,
+                weight: if node == 0 {
+                    grid.n_z as f64 / 4.0
+                } else {
+                    1.0
+                },
+            }
+        })
+        .collect();
+    let start = Field::fit_surface(xi_x_max, fs.cells, &samples, fs.smoothing)?;
+    if s.polish_budget == 0 {
+        return Ok(start);
+    }
+    let safe = Margins {
+        det_q: margins.det_q * s.margin_factor,
+        det_m: margins.det_m * s.margin_factor,
+        limb: margins.limb * s.margin_factor,
+    };
+    let limit = rate * fs.rate_tolerance;
+    let objective = |f: &Field| {
+        let r = f.max_torsion_rate(xi_x_max, 14, 72);
+        if !(r <= limit) {
+            return 1e3 + 1e3 * (r - limit).min(1e3);
+        }
+        field_objective(mech, f, xi_x_max, s.polish_grid, &safe, signs)
+    };
+    let x0 = start.surface_parameters().unwrap_or_default();
+    let f0 = objective(&start);
+    let f = |x: &cmaes::DVector<f64>| {
+        start
+            .with_surface_parameters(x.as_slice())
+            .map_or(1e5, |f| objective(&f))
+    };
+    let run = cmaes::CMAESOptions::new(x0, 0.02)
+        .max_function_evals(s.polish_budget)
+        .seed(s.seed)
+        .build(f)
+        .ok()
+        .map(|mut c| c.run_parallel());
+    match run.and_then(|r| r.overall_best) {
+        Some(best) if best.value < f0 => Ok(start
+            .with_surface_parameters(best.point.as_slice())
+            .unwrap_or(start)),
+        _ => Ok(start),
+    }
+}
+
 /// Fit a continuous torsion field to a design in the given working mode.
 pub fn fit_torsion_field(
     mech: &Mechanism,

@@ -59,7 +59,7 @@ impl Default for Spec {
             min_height_ratio: 1.0,
             margins: Margins::default(),
             separate_l3: false,
-            field: FieldKind::Torsion,
+            field: FieldKind::Surface,
             max_torsion_rate: DEFAULT_MAX_TORSION_RATE,
             budget: 1200,
             seed: 1,

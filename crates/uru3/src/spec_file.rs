@@ -207,17 +207,16 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
         spec.max_torsion_rate,
     )?;
     if let Some(f) = &r.field {
-        spec.field = match f.get_ref().as_str() {
-            "torsion" => FieldKind::Torsion,
-            "paper" => FieldKind::Paper,
-            other => {
-                return Err(err(
-                    Some(f.span()),
-                    "field",
-                    format!("field = '{other}' must be 'torsion' or 'paper'"),
-                ))
-            }
-        };
+        spec.field = FieldKind::parse(f.get_ref()).ok_or_else(|| {
+            err(
+                Some(f.span()),
+                "field",
+                format!(
+                    "field = '{}' must be 'surface', 'torsion' or 'paper'",
+                    f.get_ref()
+                ),
+            )
+        })?;
     }
     if let Some(b) = &r.budget {
         let v = *b.get_ref();
