@@ -170,7 +170,10 @@ fn design_json(d: &Designed) -> Value {
             "stable": e.refinement_change.is_some_and(|c| c < 0.005), "grid": format!("{}x{}", e.resolution.n_x, e.resolution.n_z) },
         "lower_bound": opt(d.bounds.pointwise),
         "continuity_bound": opt(d.bounds.continuity),
+        "surface_bound": opt(d.bounds.surface),
         "field_over_continuity_bound": opt(match (e.max_error_index, d.bounds.continuity) { (Some(a), Some(b)) => Some(a.value / b), _ => None }),
+        "field_over_surface_bound": opt(match (e.max_error_index, d.bounds.surface) { (Some(a), Some(b)) => Some(a.value / b), _ => None }),
+        "field_max_torsion_rate": opt(Some(d.field_rate)),
         "min_abs_det_q": opt(e.min_abs_det_q.map(|x| x.value)),
         "min_abs_det_m": opt(e.min_abs_det_m.map(|x| x.value)),
         "min_limb_measure": opt(e.min_limb_measure),
@@ -197,29 +200,46 @@ pub fn summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Value {
         "max_error_index": pick("max_error_index"),
         "lower_bound": pick("lower_bound"),
         "continuity_bound": pick("continuity_bound"),
+        "surface_bound": pick("surface_bound"),
+        "field_max_torsion_rate": pick("field_max_torsion_rate"),
+        "delivered_zeta": d.map(|d| d.mechanism.zeta()),
         "min_abs_det_q": pick("min_abs_det_q"),
         "min_abs_det_m": pick("min_abs_det_m"),
         "mechanism": pick("mechanism"),
         "design": design,
         "best_zeta": outcome.best_zeta,
+        "alternative": outcome.alternative.as_ref().map(|a| json!({
+            "spec_met": a.spec_met, "xi_x_max": a.design.xi_x_max, "zeta": a.design.mechanism.zeta(),
+            "folder": "alternative", "design": design_json(&a.design),
+        })),
         "paper_max_error_index": PAPER_MAX_ERROR_INDEX,
         "spec": {
             "xi_x_max": spec.xi_x_max, "zeta": spec.zeta, "zeta_range": spec.zeta_range,
             "min_base_ratio": spec.min_base_ratio, "min_height_ratio": spec.min_height_ratio,
             "margin_det_q": spec.margins.det_q, "margin_det_m": spec.margins.det_m, "margin_limb": spec.margins.limb,
-            "separate_l3": spec.separate_l3, "field": spec.field.as_str(), "budget": spec.budget, "seed": spec.seed,
+            "separate_l3": spec.separate_l3, "field": spec.field.as_str(), "max_torsion_rate": spec.max_torsion_rate,
+            "budget": spec.budget, "seed": spec.seed,
         },
         "seconds": seconds,
         "stage_seconds": outcome.stages.iter().map(|(n, t)| json!({"stage": n, "seconds": t})).collect::<Vec<_>>(),
     })
 }
 
-/// One or two sentences saying whether the spec is met and what was delivered instead.
+/// One or two sentences saying whether the spec is met and what was delivered instead. "Met"
+/// only when the delivered field keeps every margin on the refined evaluation; every claim names
+/// the zeta it is about.
 pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> String {
-    if outcome.spec_met {
+    let fmt = |v: Option<f64>| v.map_or_else(|| "none".into(), |c| format!("{c:.3}"));
+    let rate = spec.max_torsion_rate;
+    if let (true, Some(d)) = (outcome.spec_met, &outcome.design) {
         return format!(
-            "spec met: a continuous singularity-free field exists up to xi_x_max = {} rad at zeta = {} rad.",
-            spec.xi_x_max, spec.zeta
+            "spec met: the delivered {} field keeps every margin (refined evaluation) up to xi_x_max = {} rad at zeta = {} rad, Max(ΔEmax)/(rp·Δθ̄) = {} (surface bound {} at torsion rate ≤ {rate}; field rate {:.2}).",
+            d.field.kind().as_str(),
+            d.xi_x_max,
+            d.mechanism.zeta(),
+            fmt(d.evaluation.max_error_index.map(|x| x.value)),
+            fmt(d.bounds.surface),
+            d.field_rate,
         );
     }
     if let Some(d) = outcome
@@ -228,28 +248,59 @@ pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> String {
         .filter(|d| d.xi_x_max >= spec.xi_x_max)
     {
         return format!(
-            "spec NOT met: a continuous singularity-free field exists up to xi_x_max = {} rad at zeta = {} rad (continuity bound {}), but the fitted field misses a margin (min |det Q| {}, min |det M| {}); the design is delivered as it is.",
+            "spec NOT met: at zeta = {} rad the surface bound ({}, rate ≤ {rate}) finds a continuous field on its grid up to xi_x_max = {} rad, but the delivered field misses a margin (min |det Q| {}, min |det M| {}); delivered as it is, no field is claimed.",
+            d.mechanism.zeta(),
+            fmt(d.bounds.surface),
             spec.xi_x_max,
-            spec.zeta,
-            d.bounds.continuity.map(|c| format!("{c:.3}")).unwrap_or_else(|| "none".into()),
-            d.evaluation.min_abs_det_q.map(|e| format!("{:.4}", e.value)).unwrap_or_else(|| "none".into()),
-            d.evaluation.min_abs_det_m.map(|e| format!("{:.4}", e.value)).unwrap_or_else(|| "none".into()),
+            fmt(d.evaluation.min_abs_det_q.map(|e| e.value)),
+            fmt(d.evaluation.min_abs_det_m.map(|e| e.value)),
         );
     }
+    let zeta_text = match spec.zeta_range {
+        Some((lo, hi)) => format!("zeta in [{lo}, {hi}] rad"),
+        None => format!("zeta = {} rad", spec.zeta),
+    };
     let mut v = format!(
-        "spec NOT met: no design keeps a continuous singularity-free field (margins {}/{}/{}) up to xi_x_max = {} rad at zeta = {} rad; the largest feasible inclination is {:.2} rad",
-        spec.margins.det_q, spec.margins.det_m, spec.margins.limb, spec.xi_x_max, spec.zeta, outcome.largest_feasible_xi_x_max
+        "spec NOT met: no design admits a continuous singularity-free field (surface criterion, torsion rate ≤ {rate}, margins {}/{}/{}) up to xi_x_max = {} rad at {zeta_text}; the largest feasible inclination is {:.2} rad",
+        spec.margins.det_q, spec.margins.det_m, spec.margins.limb, spec.xi_x_max, outcome.largest_feasible_xi_x_max
     );
+    if let Some(d) = &outcome.design {
+        v.push_str(&format!(
+            " (delivered: the design for {} rad at zeta = {} rad)",
+            d.xi_x_max,
+            d.mechanism.zeta()
+        ));
+    }
+    let alt = outcome.alternative.as_ref();
     match &outcome.best_zeta {
         Some(z) if z.feasible => v.push_str(&format!(
-            "; at xi_x_max = {} rad the best zeta is {:.3} rad (continuity bound {:.3}).",
-            spec.xi_x_max,
+            "; with zeta free, zeta = {:.3} rad admits one at xi_x_max = {} rad on the search grid (surface bound {})",
             z.zeta,
-            z.continuity_bound.unwrap_or(f64::NAN)
+            spec.xi_x_max,
+            fmt(z.surface_bound)
         )),
         Some(z) => v.push_str(&format!(
-            "; no zeta in the searched range meets xi_x_max = {} rad either (best zeta {:.3} rad reaches {:.2} rad).",
+            "; with zeta free no zeta meets xi_x_max = {} rad either (best zeta {:.3} rad reaches {:.2} rad)",
             spec.xi_x_max, z.zeta, z.reach
+        )),
+        None => {}
+    }
+    match alt {
+        Some(a) if a.spec_met => v.push_str(&format!(
+            "; that design meets the spec and is delivered in alternative/ (Max(ΔEmax)/(rp·Δθ̄) = {}).",
+            fmt(a.design.evaluation.max_error_index.map(|x| x.value))
+        )),
+        Some(a) => v.push_str(&format!(
+            "; its design for xi_x_max = {} rad at zeta = {:.3} rad is delivered in alternative/{}.",
+            a.design.xi_x_max,
+            a.design.mechanism.zeta(),
+            if a.design.evaluation.margins_met && a.design.xi_x_max >= spec.xi_x_max {
+                ""
+            } else if a.design.evaluation.margins_met {
+                " (margins met at that inclination)"
+            } else {
+                " (its field misses a margin)"
+            }
         )),
         None => v.push('.'),
     }
@@ -318,9 +369,12 @@ fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) {
         println!("  {note}");
     }
     println!(
-        "  pointwise bound = {}   continuity bound = {}",
+        "  pointwise bound = {}   ring-wise bound = {}   surface bound = {} (torsion rate ≤ {})   field rate = {:.3}",
         f(d.bounds.pointwise),
-        f(d.bounds.continuity)
+        f(d.bounds.continuity),
+        f(d.bounds.surface),
+        spec.max_torsion_rate,
+        d.field_rate
     );
     println!(
         "  margins: min |det Q| = {}   min |det M| = {}   min limb measure = {}   (required {}/{}/{}; {})",
@@ -384,6 +438,26 @@ fn write_outputs(out: &Path, outcome: &DesignOutcome, spec: &Spec, seconds: f64)
     write_atomically(&out.join("summary.json"), &(summary_text.clone() + "\n"))?;
     let html = crate::report_html::render_report(outcome, spec, seconds, &summary_text)?;
     write_atomically(&out.join("report.html"), &html)?;
+    if let Some(a) = &outcome.alternative {
+        // The free-zeta design, as a run of its own: its zeta fixed, the requested inclination.
+        let alt_spec = Spec {
+            zeta: a.design.mechanism.zeta(),
+            zeta_range: None,
+            ..spec.clone()
+        };
+        let alt = DesignOutcome {
+            spec_met: a.spec_met,
+            largest_feasible_xi_x_max: a.design.xi_x_max,
+            design: Some(a.design.clone()),
+            best_zeta: None,
+            alternative: None,
+            stages: Vec::new(),
+        };
+        let dir = out.join("alternative");
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| InputError(format!("{}: cannot create the folder: {e}", dir.display())))?;
+        write_outputs(&dir, &alt, &alt_spec, seconds)?;
+    }
     Ok(())
 }
 

@@ -217,9 +217,9 @@ fn verdict(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> String {
             Some(z) if z.feasible => {
                 let _ = write!(
                     p,
-                    "Freeing ζ, the requested inclination becomes feasible at ζ = {} (continuity bound {}). ",
+                    "Freeing ζ, the requested inclination becomes feasible at ζ = {} on the search grid (surface bound {}). ",
                     angle(z.zeta),
-                    opt_num(z.continuity_bound, 2, "not computed")
+                    opt_num(z.surface_bound, 2, "not computed")
                 );
             }
             Some(z) => {
@@ -231,6 +231,15 @@ fn verdict(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> String {
                 );
             }
             None => p.push_str("No search over ζ was made. "),
+        }
+        if let Some(a) = &outcome.alternative {
+            let _ = write!(
+                p,
+                "The free-ζ design (ζ = {}, ξx_max = {}) is delivered in <code>alternative/</code> with                  its own report; it {} the requested inclination with a field that keeps every margin. ",
+                angle(a.design.mechanism.zeta()),
+                angle(a.design.xi_x_max),
+                if a.spec_met { "meets" } else { "does not meet" }
+            );
         }
     }
     match &outcome.design {
@@ -279,13 +288,20 @@ fn verdict(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> String {
             }
             let _ = write!(
                 p,
-                "Lower bounds for any field: pointwise {}, continuity {}{}. ",
+                "Lower bounds for any field: pointwise {}, ring-wise continuity {}, surface {}                  (fields whose torsion rate stays ≤ {} rad/rad); the delivered field's largest                  torsion rate is {} rad/rad{}. ",
                 opt_num(d.bounds.pointwise, 2, "∞"),
                 opt_num(
                     d.bounds.continuity,
                     2,
                     "∞ (no continuous singularity-free field)"
                 ),
+                opt_num(
+                    d.bounds.surface,
+                    2,
+                    "∞ (no continuous singularity-free field with that rate)"
+                ),
+                num(spec.max_torsion_rate, 2),
+                num(d.field_rate, 2),
                 if d.bounds.stopped_early {
                     " (ring evaluation stopped early)"
                 } else {
@@ -1540,7 +1556,7 @@ mod tests {
             n_z: 24,
             n_s: 48,
         };
-        let bounds = workspace_bounds(&m, xi_x_max, &res, margins, signs, f64::INFINITY);
+        let bounds = workspace_bounds(&m, xi_x_max, &res, margins, signs, 2.0, f64::INFINITY);
         Designed {
             xi_x_max,
             mechanism: m,
@@ -1549,6 +1565,7 @@ mod tests {
                 signs,
             },
             bounds,
+            field_rate: field.max_torsion_rate(xi_x_max, 5, 12),
             field,
             evaluation,
             evaluations: 0,
@@ -1608,6 +1625,7 @@ mod tests {
             design: Some(d),
             largest_feasible_xi_x_max: 0.4,
             best_zeta: None,
+            alternative: None,
             stages: vec![],
         };
         let page = render_report(&outcome, &spec(0.4), 12.34, SUMMARY).unwrap();
@@ -1646,9 +1664,10 @@ mod tests {
             best_zeta: Some(ZetaFinding {
                 zeta: 0.3,
                 feasible: false,
-                continuity_bound: None,
+                surface_bound: None,
                 reach: 0.5,
             }),
+            alternative: None,
             stages: vec![
                 ("search".to_string(), 0.75),
                 ("fit <field>".to_string(), 0.25),
@@ -1687,6 +1706,7 @@ mod tests {
             design: Some(d),
             largest_feasible_xi_x_max: 0.4,
             best_zeta: None,
+            alternative: None,
             stages: vec![],
         };
         let page = render_report(&outcome, &spec(0.4), 0.5, SUMMARY).unwrap();
@@ -1708,15 +1728,16 @@ mod tests {
             best_zeta: Some(ZetaFinding {
                 zeta: 0.5,
                 feasible: true,
-                continuity_bound: Some(40.0),
+                surface_bound: Some(40.0),
                 reach: 1.3,
             }),
+            alternative: None,
             stages: vec![],
         };
         let page = render_report(&outcome, &spec(1.3), 2.0, SUMMARY).unwrap();
         check_common(&page);
         assert!(page.contains("No design was delivered"));
-        assert!(page.contains("continuity bound 40.00"));
+        assert!(page.contains("surface bound 40.00"));
         assert_eq!(svg_count(&page), 0);
     }
 

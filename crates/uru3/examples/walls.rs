@@ -98,11 +98,21 @@ fn main() {
             },
         ),
     ] {
-        let s = best_mode(&m, a[3], &res, &mg);
+        let s = best_mode(
+            &m,
+            a[3],
+            &res,
+            &mg,
+            uru3::optimisation::DEFAULT_MAX_TORSION_RATE,
+        );
         println!(
             "{name:>18}: best {:?} reach {:.3}",
-            s.best
-                .map(|(mo, v)| (mo.elbow_class, mo.signs.det_q, mo.signs.det_m, v)),
+            s.best.map(|b| (
+                b.mode.elbow_class,
+                b.mode.signs.det_q,
+                b.mode.signs.det_m,
+                b.surface
+            )),
             s.reach
         );
     }

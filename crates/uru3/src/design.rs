@@ -83,8 +83,11 @@ pub struct Designed {
     pub mechanism: Mechanism,
     /// Its working mode.
     pub mode: Mode,
-    /// Both bounds on the fine grid, for its mode.
+    /// The three bounds on the fine grid, for its mode (pointwise ≤ ring-wise ≤ surface).
     pub bounds: Bounds,
+    /// The delivered field's largest rate of torsion per radian of tool-axis motion (rad/rad)
+    /// over a 27 × 144 polar grid of its workspace.
+    pub field_rate: f64,
     /// The fitted field (for `xi_x_max`, which the fine-grid check may have lowered below the
     /// search's by a few hundredths).
     pub field: Field,
@@ -99,10 +102,11 @@ pub struct Designed {
 pub struct ZetaFinding {
     /// The best `zeta` found (rad).
     pub zeta: f64,
-    /// Whether a continuous singularity-free field exists there up to the requested inclination.
+    /// Whether a continuous singularity-free field (the surface criterion, on the search grid)
+    /// exists there up to the requested inclination.
     pub feasible: bool,
-    /// Its continuity bound if feasible.
-    pub continuity_bound: Option<f64>,
+    /// Its surface bound on the search grid if feasible.
+    pub surface_bound: Option<f64>,
     /// Its reach if not (rad).
     pub reach: f64,
 }
@@ -122,8 +126,21 @@ pub struct DesignOutcome {
     pub largest_feasible_xi_x_max: f64,
     /// Best `zeta` for the requested inclination (searched only when the spec is not met).
     pub best_zeta: Option<ZetaFinding>,
+    /// When the spec is not met at the requested `zeta` and freeing `zeta` (in
+    /// [`FlowSettings::zeta_range`]) reaches further: that design, finished at the requested
+    /// inclination if it meets it, else at its own largest feasible inclination.
+    pub alternative: Option<Box<Alternative>>,
     /// Wall-clock seconds of each stage, in order.
     pub stages: Vec<(String, f64)>,
+}
+
+/// The design delivered beside the main one when freeing `zeta` reaches further.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Alternative {
+    /// Whether it meets the requested inclination with a field that keeps every margin.
+    pub spec_met: bool,
+    /// The design (its `zeta` is the mechanism's).
+    pub design: Designed,
 }
 
 /// Records stage timings and forwards stage names to the observer.
@@ -352,11 +369,13 @@ pub fn finish(
         spec.max_torsion_rate,
         f64::INFINITY,
     );
+    let field_rate = field.max_torsion_rate(spec.xi_x_max, 27, 144);
     Ok(Some(Designed {
         xi_x_max: spec.xi_x_max,
         mechanism: m,
         mode,
         bounds,
+        field_rate,
         field,
         evaluation,
         evaluations,
@@ -374,7 +393,7 @@ pub fn run(
         current: None,
         done: Vec::new(),
     };
-    st.begin("search by continuity bound");
+    st.begin("search by surface bound");
     let p = DesignProblem::new(search_spec(spec), settings.search, Goal::Bound);
     let m = minimise(&p, &solver(settings, spec), observer, None);
     let best = p.evaluate(&m.x);
@@ -390,6 +409,7 @@ pub fn run(
                         largest_feasible_xi_x_max: spec.xi_x_max,
                         design: Some(d),
                         best_zeta: None,
+                        alternative: None,
                         stages: st.finish(),
                     });
                 }
@@ -402,6 +422,7 @@ pub fn run(
                         largest_feasible_xi_x_max: spec.xi_x_max,
                         design: Some(d),
                         best_zeta: None,
+                        alternative: None,
                         stages: st.finish(),
                     });
                 }
@@ -430,6 +451,7 @@ pub fn run(
             design: None,
             largest_feasible_xi_x_max: largest,
             best_zeta: None,
+            alternative: None,
             stages: st.finish(),
         });
     }
@@ -455,6 +477,7 @@ pub fn run(
     };
     // The fine grid may have stepped the inclination down: that is the verified largest.
     let largest = design.as_ref().map_or(largest, |d| d.xi_x_max);
+    let mut alternative = None;
     let best_zeta = if settings.search_zeta && spec.zeta_range.is_none() {
         st.begin("search for the best zeta");
         let free = Spec {
@@ -464,12 +487,34 @@ pub fn run(
         let p3 = DesignProblem::new(search_spec(&free), settings.search, Goal::Bound);
         let m3 = minimise(&p3, &solver(settings, spec), observer, None);
         let c3 = p3.evaluate(&m3.x);
-        Some(ZetaFinding {
+        let finding = ZetaFinding {
             zeta: c3.mechanism.map(|m| m.zeta()).unwrap_or(spec.zeta),
             feasible: c3.objective < INFEASIBLE,
-            continuity_bound: c3.continuity_bound,
+            surface_bound: c3.surface_bound,
             reach: c3.reach,
-        })
+        };
+        // Deliver it too when it reaches further than the requested zeta does.
+        if let Some(mech) = c3.mechanism.filter(|_| finding.reach > largest + 1e-9) {
+            st.begin("field fit of the free-zeta design");
+            let x = if finding.feasible {
+                spec.xi_x_max
+            } else {
+                (finding.reach / tol + 1e-9).floor() * tol
+            };
+            let fixed = Spec {
+                xi_x_max: x,
+                zeta: mech.zeta(),
+                zeta_range: None,
+                ..spec.clone()
+            };
+            alternative = finish(&mech, &fixed, settings, m3.evaluations, observer)?.map(|d| {
+                Box::new(Alternative {
+                    spec_met: d.xi_x_max >= spec.xi_x_max && d.evaluation.margins_met,
+                    design: d,
+                })
+            });
+        }
+        Some(finding)
     } else {
         None
     };
@@ -478,6 +523,7 @@ pub fn run(
         design,
         largest_feasible_xi_x_max: largest,
         best_zeta,
+        alternative,
         stages: st.finish(),
     })
 }
