@@ -18,7 +18,7 @@ use uru3::optimisation::{Silent, Spec};
 use uru3::spec_file::{parse_chart_sweep, parse_spec};
 
 /// Columns of `chart.csv`, in order.
-pub const CHART_HEADER: [&str; 18] = [
+pub const CHART_HEADER: [&str; 20] = [
     "xi_x_max",
     "zeta",
     "status",
@@ -29,6 +29,8 @@ pub const CHART_HEADER: [&str; 18] = [
     "max_error_index",
     "lower_bound",
     "continuity_bound",
+    "surface_bound",
+    "field_max_torsion_rate",
     "min_abs_det_q",
     "min_abs_det_m",
     "min_limb_measure",
@@ -40,12 +42,13 @@ pub const CHART_HEADER: [&str; 18] = [
 ];
 
 /// Columns of `reach.csv`, in order.
-pub const REACH_HEADER: [&str; 8] = [
+pub const REACH_HEADER: [&str; 9] = [
     "zeta",
     "largest_feasible_xi_x_max",
     "max_error_index",
     "lower_bound",
     "continuity_bound",
+    "surface_bound",
     "seed",
     "budget",
     "seconds",
@@ -222,6 +225,8 @@ fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> Result<Vec<String>> {
                 cell(e.max_error_index.map(|x| x.value)),
                 cell(d.bounds.pointwise),
                 cell(d.bounds.continuity),
+                cell(d.bounds.surface),
+                cell(Some(d.field_rate)),
                 cell(e.min_abs_det_q.map(|x| x.value)),
                 cell(e.min_abs_det_m.map(|x| x.value)),
                 cell(e.min_limb_measure),
@@ -233,13 +238,13 @@ fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> Result<Vec<String>> {
         }
         Ok(o) => {
             row.push("no continuous singularity-free field".to_string());
-            row.extend(std::iter::repeat_n(String::new(), 10));
+            row.extend(std::iter::repeat_n(String::new(), 12));
             row.push(cell(Some(o.largest_feasible_xi_x_max)));
             row.push(String::new());
         }
         Err(e) => {
             row.push(format!("no design: {e}").replace(',', ";"));
-            row.extend(std::iter::repeat_n(String::new(), 10));
+            row.extend(std::iter::repeat_n(String::new(), 12));
             row.push(cell(Some(0.0)));
             row.push(String::new());
         }
@@ -281,9 +286,16 @@ fn reach_row(spec: &Spec, zeta: f64) -> Result<Vec<String>> {
                 ),
                 cell(d.and_then(|d| d.bounds.pointwise)),
                 cell(d.and_then(|d| d.bounds.continuity)),
+                cell(d.and_then(|d| d.bounds.surface)),
             ]);
         }
-        Err(_) => row.extend([cell(Some(0.0)), String::new(), String::new(), String::new()]),
+        Err(_) => row.extend([
+            cell(Some(0.0)),
+            String::new(),
+            String::new(),
+            String::new(),
+            String::new(),
+        ]),
     }
     row.extend([
         spec.seed.to_string(),
@@ -644,8 +656,13 @@ fn write_chart_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Re
         ),
         (
             "continuity_bound.svg",
-            "continuity bound",
+            "ring-wise continuity bound",
             col("continuity_bound"),
+        ),
+        (
+            "surface_bound.svg",
+            "surface bound (continuous field with the rate limit)",
+            col("surface_bound"),
         ),
         ("rb_over_rp.svg", "optimum rb/rp", col("rb_over_rp")),
         ("psi.svg", "optimum psi (rad)", col("psi")),

@@ -174,6 +174,7 @@ fn design_json(d: &Designed) -> Value {
         "field_over_continuity_bound": opt(match (e.max_error_index, d.bounds.continuity) { (Some(a), Some(b)) => Some(a.value / b), _ => None }),
         "field_over_surface_bound": opt(match (e.max_error_index, d.bounds.surface) { (Some(a), Some(b)) => Some(a.value / b), _ => None }),
         "field_max_torsion_rate": opt(Some(d.field_rate)),
+        "surface_bound_rate": opt(Some(d.surface_rate)),
         "min_abs_det_q": opt(e.min_abs_det_q.map(|x| x.value)),
         "min_abs_det_m": opt(e.min_abs_det_m.map(|x| x.value)),
         "min_limb_measure": opt(e.min_limb_measure),
@@ -233,13 +234,13 @@ pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> String {
     let rate = spec.max_torsion_rate;
     if let (true, Some(d)) = (outcome.spec_met, &outcome.design) {
         return format!(
-            "spec met: the delivered {} field keeps every margin (refined evaluation) up to xi_x_max = {} rad at zeta = {} rad, Max(ΔEmax)/(rp·Δθ̄) = {} (surface bound {} at torsion rate ≤ {rate}; field rate {:.2}).",
+            "spec met: the delivered {} field keeps every margin (refined evaluation) up to xi_x_max = {} rad at zeta = {} rad, Max(ΔEmax)/(rp·Δθ̄) = {} (surface bound {} for torsion rates ≤ {:.2}, the field's; limit {rate}).",
             d.field.kind().as_str(),
             d.xi_x_max,
             d.mechanism.zeta(),
             fmt(d.evaluation.max_error_index.map(|x| x.value)),
             fmt(d.bounds.surface),
-            d.field_rate,
+            d.surface_rate,
         );
     }
     if let Some(d) = outcome
@@ -369,12 +370,13 @@ fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) {
         println!("  {note}");
     }
     println!(
-        "  pointwise bound = {}   ring-wise bound = {}   surface bound = {} (torsion rate ≤ {})   field rate = {:.3}",
+        "  pointwise bound = {}   ring-wise bound = {}   surface bound = {} (fields with torsion rate ≤ {:.3})   field rate = {:.3} (limit {})",
         f(d.bounds.pointwise),
         f(d.bounds.continuity),
         f(d.bounds.surface),
-        spec.max_torsion_rate,
-        d.field_rate
+        d.surface_rate,
+        d.field_rate,
+        spec.max_torsion_rate
     );
     println!(
         "  margins: min |det Q| = {}   min |det M| = {}   min limb measure = {}   (required {}/{}/{}; {})",

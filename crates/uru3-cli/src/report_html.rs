@@ -288,7 +288,7 @@ fn verdict(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> String {
             }
             let _ = write!(
                 p,
-                "Lower bounds for any field: pointwise {}, ring-wise continuity {}, surface {}                  (fields whose torsion rate stays ≤ {} rad/rad); the delivered field's largest                  torsion rate is {} rad/rad{}. ",
+                "Lower bounds for any field: pointwise {}, ring-wise continuity {}, surface {} (fields whose torsion rate stays ≤ {} rad/rad); the delivered field's largest torsion rate is {} rad/rad{}. ",
                 opt_num(d.bounds.pointwise, 2, "∞"),
                 opt_num(
                     d.bounds.continuity,
@@ -300,7 +300,7 @@ fn verdict(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> String {
                     2,
                     "∞ (no continuous singularity-free field with that rate)"
                 ),
-                num(spec.max_torsion_rate, 2),
+                num(d.surface_rate, 2),
                 num(d.field_rate, 2),
                 if d.bounds.stopped_early {
                     " (ring evaluation stopped early)"
@@ -1566,6 +1566,7 @@ mod tests {
             },
             bounds,
             field_rate: field.max_torsion_rate(xi_x_max, 5, 12),
+            surface_rate: 2.0,
             field,
             evaluation,
             evaluations: 0,

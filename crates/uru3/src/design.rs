@@ -23,6 +23,9 @@ pub struct FlowSettings {
     pub search: BoundResolution,
     /// Bound grid of the final design's reported bounds.
     pub fine: BoundResolution,
+    /// Grid of the reported surface bound (finer than `fine`: on 14 × 72 × 144 the discrete
+    /// torsions can miss a narrow admissible window by up to 5 %, README).
+    pub surface_check: BoundResolution,
     /// Workspace grid of the final evaluation (refined further to 0.5 %).
     pub workspace: Resolution,
     /// Solver settings of each search (the seed is the spec's).
@@ -52,6 +55,11 @@ impl Default for FlowSettings {
                 n_rings: 14,
                 n_z: 72,
                 n_s: 144,
+            },
+            surface_check: BoundResolution {
+                n_rings: 27,
+                n_z: 144,
+                n_s: 288,
             },
             workspace: Resolution { n_x: 14, n_z: 72 },
             population: 24,
@@ -88,6 +96,9 @@ pub struct Designed {
     /// The delivered field's largest rate of torsion per radian of tool-axis motion (rad/rad)
     /// over a 27 × 144 polar grid of its workspace.
     pub field_rate: f64,
+    /// The rate limit `bounds.surface` is computed for: the larger of the spec's and
+    /// `field_rate`, so that the surface bound bounds the delivered field as well.
+    pub surface_rate: f64,
     /// The fitted field (for `xi_x_max`, which the fine-grid check may have lowered below the
     /// search's by a few hundredths).
     pub field: Field,
@@ -360,22 +371,37 @@ pub fn finish(
         return Ok(None);
     };
     let m = mech.with_elbows(mode.elbows());
-    let bounds = workspace_bounds(
+    // The reported surface bound is for every field at most as steep as the delivered one (the
+    // spec's rate or, where the polish's tolerance let the field be steeper, its own), so that it
+    // bounds the delivered field too: pointwise ≤ ring-wise ≤ surface ≤ delivered.
+    let field_rate = field.max_torsion_rate(spec.xi_x_max, 27, 144);
+    let surface_rate = spec.max_torsion_rate.max(field_rate);
+    let mut bounds = workspace_bounds(
         &m,
         spec.xi_x_max,
         &settings.fine,
         &spec.margins,
         mode.signs,
-        spec.max_torsion_rate,
+        surface_rate,
         f64::INFINITY,
     );
-    let field_rate = field.max_torsion_rate(spec.xi_x_max, 27, 144);
+    bounds.surface = mode_surface(
+        &m,
+        spec.xi_x_max,
+        &settings.surface_check,
+        &spec.margins,
+        surface_rate,
+        mode,
+    )
+    .1
+    .map(|s| s.level);
     Ok(Some(Designed {
         xi_x_max: spec.xi_x_max,
         mechanism: m,
         mode,
         bounds,
         field_rate,
+        surface_rate,
         field,
         evaluation,
         evaluations,
