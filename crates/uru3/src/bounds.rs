@@ -651,7 +651,7 @@ fn fine_reach_in(rings: &mut Rings, tolerance: f64) -> f64 {
         })
         .filter(|(_, r)| *r > 0)
         .collect();
-    by_ring_wise.sort_by(|a, b| b.1.cmp(&a.1));
+    by_ring_wise.sort_by_key(|b| std::cmp::Reverse(b.1));
     let mut best_k = 0;
     let mut reach: Vec<(Mode, usize, SurfaceGrid)> = Vec::new();
     for (mode, r) in by_ring_wise {

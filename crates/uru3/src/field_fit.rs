@@ -391,7 +391,7 @@ pub fn fit_surface_field(
     let limit = rate * fs.rate_tolerance;
     let objective = |f: &Field| {
         let r = f.max_torsion_rate(xi_x_max, 14, 72);
-        if !(r <= limit) {
+        if r.is_nan() || r > limit {
             return 1e3 + 1e3 * (r - limit).min(1e3);
         }
         field_objective(mech, f, xi_x_max, s.polish_grid, &safe, signs)
