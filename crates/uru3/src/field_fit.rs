@@ -383,11 +383,7 @@ pub fn fit_surface_field(
     if s.polish_budget == 0 {
         return Ok(start);
     }
-    let safe = Margins {
-        det_q: margins.det_q * s.margin_factor,
-        det_m: margins.det_m * s.margin_factor,
-        limb: margins.limb * s.margin_factor,
-    };
+    let safe = inflated(margins, s);
     let limit = rate * fs.rate_tolerance;
     let objective = |f: &Field| {
         let r = f.max_torsion_rate(xi_x_max, 14, 72);
@@ -403,17 +399,36 @@ pub fn fit_surface_field(
             .with_surface_parameters(x.as_slice())
             .map_or(1e5, |f| objective(&f))
     };
-    let run = cmaes::CMAESOptions::new(x0, 0.02)
+    match cmaes_minimise(x0, 0.02, s, f) {
+        Some((x, value)) if value < f0 => Ok(start.with_surface_parameters(&x).unwrap_or(start)),
+        _ => Ok(start),
+    }
+}
+
+/// CMA-ES (`cmaes` crate) from `x0` with step `sigma`, the polish's budget and seed, the
+/// population evaluated in parallel: the best point and value, `None` if it could not run.
+fn cmaes_minimise(
+    x0: Vec<f64>,
+    sigma: f64,
+    s: &FitSettings,
+    f: impl Fn(&cmaes::DVector<f64>) -> f64 + Sync,
+) -> Option<(Vec<f64>, f64)> {
+    let run = cmaes::CMAESOptions::new(x0, sigma)
         .max_function_evals(s.polish_budget)
         .seed(s.seed)
         .build(f)
         .ok()
-        .map(|mut c| c.run_parallel());
-    match run.and_then(|r| r.overall_best) {
-        Some(best) if best.value < f0 => Ok(start
-            .with_surface_parameters(best.point.as_slice())
-            .unwrap_or(start)),
-        _ => Ok(start),
+        .map(|mut c| c.run_parallel())?;
+    run.overall_best
+        .map(|best| (best.point.as_slice().to_vec(), best.value))
+}
+
+/// The margins times the polish's [`FitSettings::margin_factor`].
+fn inflated(margins: &Margins, s: &FitSettings) -> Margins {
+    Margins {
+        det_q: margins.det_q * s.margin_factor,
+        det_m: margins.det_m * s.margin_factor,
+        limb: margins.limb * s.margin_factor,
     }
 }
 
@@ -432,11 +447,7 @@ pub fn fit_torsion_field(
     }
     let x0 = Polish::start(&start);
     let half = 0.35;
-    let safe = Margins {
-        det_q: margins.det_q * s.margin_factor,
-        det_m: margins.det_m * s.margin_factor,
-        limb: margins.limb * s.margin_factor,
-    };
+    let safe = inflated(margins, s);
     let problem = Polish {
         mech,
         signs,
@@ -455,18 +466,9 @@ pub fn fit_torsion_field(
     };
     let (x, value) = match s.solver {
         PolishSolver::CmaEs => {
-            // CMA-ES from the fitted start, step 0.03 rad, population evaluated in parallel.
+            // CMA-ES from the fitted start, step 0.03 rad.
             let f = |x: &cmaes::DVector<f64>| mh::ObjFunc::fitness(&problem, x.as_slice());
-            let run = cmaes::CMAESOptions::new(x0.clone(), 0.03)
-                .max_function_evals(s.polish_budget)
-                .seed(s.seed)
-                .build(f)
-                .ok()
-                .map(|mut c| c.run_parallel());
-            match run.and_then(|r| r.overall_best) {
-                Some(best) => (best.point.as_slice().to_vec(), best.value),
-                None => (x0.clone(), f0),
-            }
+            cmaes_minimise(x0.clone(), 0.03, s, f).unwrap_or((x0.clone(), f0))
         }
         PolishSolver::DifferentialEvolution => {
             let m = minimise(&problem, &settings, observer, Some(&x0));

@@ -277,6 +277,30 @@ fn ranges(g: &SurfaceGrid, steps: &Steps) -> Vec<(i64, i64)> {
     out
 }
 
+/// One column's distances on the label circle, walking `up` (towards larger labels) or down:
+/// `gap[s]` to the nearest admissible residue in that direction, `run[s]` how far the run of
+/// admissible residues holding `s` extends that way (`u32::MAX` when the whole column is one run).
+fn scan_circle(ok: &[bool], up: bool, all: bool, gap_out: &mut [u32], run_out: &mut [u32]) {
+    let n_s = ok.len();
+    let (mut gap, mut run) = (u32::MAX, 0u32);
+    for step in 0..2 * n_s {
+        // Walking against the direction, so that each residue sees what lies ahead of it.
+        let t = if up { 2 * n_s - 1 - step } else { step };
+        let s = t % n_s;
+        if ok[s] {
+            gap = 0;
+            run = run.saturating_add(1);
+        } else {
+            gap = gap.saturating_add(1);
+            run = 0;
+        }
+        if step >= n_s {
+            gap_out[s] = gap;
+            run_out[s] = if all { u32::MAX } else { run.saturating_sub(1) };
+        }
+    }
+}
+
 /// The admissible labels of every node at one level, as distances on the label circle: to the
 /// next admissible residue upward and downward, and, at an admissible residue, how far its run
 /// of consecutive admissible residues extends up and down (`u32::MAX`: no admissible residue /
@@ -309,37 +333,16 @@ impl Columns {
             if !any {
                 continue;
             }
-            // Two passes around the circle settle every residue.
-            let (mut gap, mut run) = (u32::MAX, 0u32);
-            for t in (0..2 * n_s).rev() {
-                let s = t % n_s;
-                if ok[s] {
-                    gap = 0;
-                    run = run.saturating_add(1);
-                } else {
-                    gap = gap.saturating_add(1);
-                    run = 0;
-                }
-                if t < n_s {
-                    next_up[base + s] = gap;
-                    run_up[base + s] = if all { u32::MAX } else { run.saturating_sub(1) };
-                }
-            }
-            let (mut gap, mut run) = (u32::MAX, 0u32);
-            for t in 0..2 * n_s {
-                let s = t % n_s;
-                if ok[s] {
-                    gap = 0;
-                    run = run.saturating_add(1);
-                } else {
-                    gap = gap.saturating_add(1);
-                    run = 0;
-                }
-                if t >= n_s {
-                    next_down[base + s] = gap;
-                    run_down[base + s] = if all { u32::MAX } else { run.saturating_sub(1) };
-                }
-            }
+            // Two passes around the circle settle every residue, upward then downward.
+            let r = base..base + n_s;
+            scan_circle(
+                &ok,
+                true,
+                all,
+                &mut next_up[r.clone()],
+                &mut run_up[r.clone()],
+            );
+            scan_circle(&ok, false, all, &mut next_down[r.clone()], &mut run_down[r]);
         }
         Self {
             n_s,
