@@ -277,113 +277,114 @@ fn ranges(g: &SurfaceGrid, steps: &Steps) -> Vec<(i64, i64)> {
     out
 }
 
-/// One column's distances on the label circle, walking `up` (towards larger labels) or down:
-/// `gap[s]` to the nearest admissible residue in that direction, `run[s]` how far the run of
-/// admissible residues holding `s` extends that way (`u32::MAX` when the whole column is one run).
-fn scan_circle(ok: &[bool], up: bool, all: bool, gap_out: &mut [u32], run_out: &mut [u32]) {
-    let n_s = ok.len();
-    let (mut gap, mut run) = (u32::MAX, 0u32);
-    for step in 0..2 * n_s {
-        // Walking against the direction, so that each residue sees what lies ahead of it.
-        let t = if up { 2 * n_s - 1 - step } else { step };
-        let s = t % n_s;
-        if ok[s] {
-            gap = 0;
-            run = run.saturating_add(1);
-        } else {
-            gap = gap.saturating_add(1);
-            run = 0;
-        }
-        if step >= n_s {
-            gap_out[s] = gap;
-            run_out[s] = if all { u32::MAX } else { run.saturating_sub(1) };
-        }
-    }
-}
-
-/// The admissible labels of every node at one level, as distances on the label circle: to the
-/// next admissible residue upward and downward, and, at an admissible residue, how far its run
-/// of consecutive admissible residues extends up and down (`u32::MAX`: no admissible residue /
-/// the whole column is one run).
+/// The admissible labels of every node at one level: one bit per torsion residue, so that the
+/// set-up is one comparison per cell and every query (next admissible label up or down, the run
+/// of consecutive admissible labels) skips 64 residues at a time.
 struct Columns {
     n_s: usize,
-    next_up: Vec<u32>,
-    next_down: Vec<u32>,
-    run_up: Vec<u32>,
-    run_down: Vec<u32>,
+    /// Words per node.
+    words: usize,
+    bits: Vec<u64>,
 }
 
 impl Columns {
     fn new(g: &SurfaceGrid, level: f64) -> Self {
         let n_s = g.n_s;
-        let nodes = g.nodes();
-        let mut next_up = vec![u32::MAX; nodes * n_s];
-        let mut next_down = vec![u32::MAX; nodes * n_s];
-        let mut run_up = vec![u32::MAX; nodes * n_s];
-        let mut run_down = vec![u32::MAX; nodes * n_s];
-        let mut ok = vec![false; n_s];
-        for node in 0..nodes {
-            for (s, o) in ok.iter_mut().enumerate() {
+        let words = n_s.div_ceil(64);
+        let mut bits = vec![0u64; g.nodes() * words];
+        for node in 0..g.nodes() {
+            let w = &mut bits[node * words..(node + 1) * words];
+            for s in 0..n_s {
                 let c = g.cost(node, s);
-                *o = c < f64::INFINITY && c <= level;
+                if c < f64::INFINITY && c <= level {
+                    w[s / 64] |= 1 << (s % 64);
+                }
             }
-            let base = node * n_s;
-            let any = ok.iter().any(|o| *o);
-            let all = ok.iter().all(|o| *o);
-            if !any {
-                continue;
-            }
-            // Two passes around the circle settle every residue, upward then downward.
-            let r = base..base + n_s;
-            scan_circle(
-                &ok,
-                true,
-                all,
-                &mut next_up[r.clone()],
-                &mut run_up[r.clone()],
-            );
-            scan_circle(&ok, false, all, &mut next_down[r.clone()], &mut run_down[r]);
         }
-        Self {
-            n_s,
-            next_up,
-            next_down,
-            run_up,
-            run_down,
-        }
+        Self { n_s, words, bits }
     }
 
-    fn at(&self, node: usize, t: i64) -> usize {
-        node * self.n_s + t.rem_euclid(self.n_s as i64) as usize
+    fn column(&self, node: usize) -> &[u64] {
+        &self.bits[node * self.words..(node + 1) * self.words]
+    }
+
+    /// The first residue in `lo..hi` whose bit is `want`.
+    fn first_in(&self, node: usize, lo: usize, hi: usize, want: bool) -> Option<usize> {
+        let w = self.column(node);
+        let mut p = lo;
+        while p < hi {
+            let (i, off) = (p / 64, p % 64);
+            let word = (if want { w[i] } else { !w[i] }) & (!0u64 << off);
+            if word != 0 {
+                let q = i * 64 + word.trailing_zeros() as usize;
+                return (q < hi).then_some(q);
+            }
+            p = (i + 1) * 64;
+        }
+        None
+    }
+
+    /// The last residue in `lo..hi` whose bit is `want`.
+    fn last_in(&self, node: usize, lo: usize, hi: usize, want: bool) -> Option<usize> {
+        let w = self.column(node);
+        let mut p = hi;
+        while p > lo {
+            let (i, off) = ((p - 1) / 64, (p - 1) % 64);
+            let mask = if off == 63 {
+                !0
+            } else {
+                (1u64 << (off + 1)) - 1
+            };
+            let word = (if want { w[i] } else { !w[i] }) & mask;
+            if word != 0 {
+                let q = i * 64 + 63 - word.leading_zeros() as usize;
+                return (q >= lo).then_some(q);
+            }
+            p = i * 64;
+        }
+        None
+    }
+
+    /// Distance `d ∈ 0..n_s` upward on the circle from residue `r` to the first bit `want`.
+    fn up(&self, node: usize, r: usize, want: bool) -> Option<i64> {
+        let n = self.n_s;
+        self.first_in(node, r, n, want)
+            .map(|q| q - r)
+            .or_else(|| self.first_in(node, 0, r, want).map(|q| q + n - r))
+            .map(|d| d as i64)
+    }
+
+    /// Distance `d ∈ 0..n_s` downward on the circle from residue `r` to the first bit `want`.
+    fn down(&self, node: usize, r: usize, want: bool) -> Option<i64> {
+        let n = self.n_s;
+        self.last_in(node, 0, r + 1, want)
+            .map(|q| r - q)
+            .or_else(|| self.last_in(node, r + 1, n, want).map(|q| r + n - q))
+            .map(|d| d as i64)
+    }
+
+    fn residue(&self, t: i64) -> usize {
+        t.rem_euclid(self.n_s as i64) as usize
     }
 
     /// The least admissible label `≥ t` of `node`.
     fn at_or_above(&self, node: usize, t: i64) -> Option<i64> {
-        let gap = self.next_up[self.at(node, t)];
-        (gap != u32::MAX).then(|| t + gap as i64)
+        self.up(node, self.residue(t), true).map(|d| t + d)
     }
 
     /// The greatest admissible label `≤ t` of `node`.
     fn at_or_below(&self, node: usize, t: i64) -> Option<i64> {
-        let gap = self.next_down[self.at(node, t)];
-        (gap != u32::MAX).then(|| t - gap as i64)
+        self.down(node, self.residue(t), true).map(|d| t - d)
     }
 
-    /// The run `[lo, hi]` of consecutive admissible labels holding the admissible label `t`.
+    /// The run `[lo, hi]` of consecutive admissible labels holding the admissible label `t`
+    /// (unbounded when the whole column is admissible).
     fn run(&self, node: usize, t: i64) -> (i64, i64) {
-        let i = self.at(node, t);
-        let (d, u) = (self.run_down[i], self.run_up[i]);
+        let r = self.residue(t);
         (
-            if d == u32::MAX {
-                i64::MIN / 4
-            } else {
-                t - d as i64
-            },
-            if u == u32::MAX {
-                i64::MAX / 4
-            } else {
-                t + u as i64
-            },
+            self.down(node, r, false)
+                .map_or(i64::MIN / 4, |d| t - d + 1),
+            self.up(node, r, false).map_or(i64::MAX / 4, |u| t + u - 1),
         )
     }
 
