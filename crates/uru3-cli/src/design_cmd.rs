@@ -175,6 +175,7 @@ fn design_json(d: &Designed) -> Value {
         "field_over_surface_bound": opt(match (e.max_error_index, d.bounds.surface) { (Some(a), Some(b)) => Some(a.value / b), _ => None }),
         "field_max_torsion_rate": opt(Some(d.field_rate)),
         "surface_bound_rate": opt(Some(d.surface_rate)),
+        "surface_bound_against_rate": d.rate_curve.iter().map(|(r, b)| json!({"max_torsion_rate": r, "surface_bound": opt(*b)})).collect::<Vec<_>>(),
         "min_abs_det_q": opt(e.min_abs_det_q.map(|x| x.value)),
         "min_abs_det_m": opt(e.min_abs_det_m.map(|x| x.value)),
         "min_limb_measure": opt(e.min_limb_measure),

@@ -79,6 +79,7 @@ pub fn render_report(
             page.push_str(&figure_error_index(d)?);
             page.push_str(&figure_sources(d)?);
             page.push_str(&figure_bounds(d)?);
+            page.push_str(&figure_rate(d, spec)?);
             if !outcome.spec_met {
                 page.push_str(&figure_walls(outcome, d, spec)?);
             }
@@ -1431,6 +1432,98 @@ fn figure_bounds(d: &Designed) -> Result<String> {
 }
 
 // ---------------------------------------------------------------------------------------------
+// The price of smoothness
+
+fn figure_rate(d: &Designed, spec: &Spec) -> Result<String> {
+    let curve = &d.rate_curve;
+    let finite: Vec<f64> = curve.iter().filter_map(|r| r.1).collect();
+    let (lo, hi) = finite
+        .iter()
+        .fold((f64::INFINITY, 0.0_f64), |(a, b), &v| (a.min(v), b.max(v)));
+    let (y_bottom, y_top) = if finite.is_empty() {
+        (0.0, 1.0)
+    } else {
+        let pad = 0.15 * (hi - lo).max(0.02 * hi).max(1e-9);
+        ((lo - pad).max(0.0), hi + pad)
+    };
+    let x_max = curve
+        .iter()
+        .map(|r| r.0)
+        .fold(spec.max_torsion_rate, f64::max)
+        * 1.05;
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (900, 380)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption("surface bound against the torsion-rate limit", (FONT, 18))
+            .margin(10)
+            .x_label_area_size(44)
+            .y_label_area_size(62)
+            .build_cartesian_2d(0.0..x_max, y_bottom..y_top)?;
+        chart
+            .configure_mesh()
+            .light_line_style(BLACK.mix(0.06))
+            .x_desc("max torsion rate (rad of torsion per rad of tool-axis motion)")
+            .y_desc("surface bound (normalised index)")
+            .label_style((FONT, 13))
+            .draw()?;
+        let colour = RGBColor(214, 39, 40);
+        for seg in segments(curve) {
+            chart.draw_series(LineSeries::new(seg, colour.stroke_width(2)))?;
+        }
+        chart
+            .draw_series(
+                curve
+                    .iter()
+                    .filter_map(|&(x, v)| v.map(|v| Circle::new((x, v), 4, colour.filled()))),
+            )?
+            .label("surface bound (14 × 72 × 144 grid)")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2)));
+        let top = y_top * 0.985 + y_bottom * 0.015;
+        chart
+            .draw_series(
+                curve
+                    .iter()
+                    .filter(|r| r.1.is_none())
+                    .map(|&(x, _)| TriangleMarker::new((x, top), 6, BLACK.filled())),
+            )?
+            .label("no continuous field with this rate")
+            .legend(|(x, y)| TriangleMarker::new((x + 8, y), 5, BLACK.filled()));
+        let limit = spec.max_torsion_rate;
+        chart
+            .draw_series(LineSeries::new(
+                [(limit, y_bottom), (limit, y_top)],
+                BLACK.mix(0.5).stroke_width(1),
+            ))?
+            .label("the spec's limit")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLACK.mix(0.5)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font((FONT, 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.3))
+            .draw()?;
+        root.present()?;
+    }
+    let caption = format!(
+        "The price of smoothness: the least Max(ΔE<sub>max</sub>)/(r<sub>p</sub>·Δθ̄) any continuous field \
+         can reach when its torsion may change by at most the given rate, for the delivered design and \
+         working mode (surface bound on the 14 × 72 × 144 grid, exact margins). The spec's limit is {} \
+         rad/rad; the delivered field's largest rate is {} rad/rad.",
+        num(spec.max_torsion_rate, 2),
+        num(d.field_rate, 2)
+    );
+    Ok(figure(
+        "rate",
+        "Surface bound against the rate limit",
+        &finish_svg(buf),
+        &caption,
+    ))
+}
+
+// ---------------------------------------------------------------------------------------------
 // Singularity walls over the requested workspace
 
 fn figure_walls(outcome: &DesignOutcome, d: &Designed, spec: &Spec) -> Result<String> {
@@ -1567,6 +1660,7 @@ mod tests {
             bounds,
             field_rate: field.max_torsion_rate(xi_x_max, 5, 12),
             surface_rate: 2.0,
+            rate_curve: vec![(1.0, Some(5.0)), (2.0, Some(4.0)), (4.0, None)],
             field,
             evaluation,
             evaluations: 0,
@@ -1646,8 +1740,10 @@ mod tests {
             !page.contains("id=\"walls\""),
             "walls are only drawn when the spec is not met"
         );
-        // 1 (mechanism) + 2 (det Q, det M) + 2 (phi, sigma) + 1 (index) + 1 + 4 (sources) + 1 (bounds).
-        assert_eq!(svg_count(&page), 12);
+        // 1 (mechanism) + 2 (det Q, det M) + 2 (phi, sigma) + 1 (index) + 1 + 4 (sources) + 1
+        // (bounds) + 1 (rate).
+        assert_eq!(svg_count(&page), 13);
+        assert!(section(&page, "rate").contains("<svg"));
         assert!(section(&page, "sources").contains("<table>"));
         // Plotters wrote the text as SVG text elements.
         assert!(section(&page, "fig14").contains("<text"));
@@ -1682,7 +1778,7 @@ mod tests {
         let walls = section(&page, "walls");
         assert!(walls.contains("<svg"));
         assert!(walls.contains("largest feasible ξx_max = 0.400"));
-        assert_eq!(svg_count(&page), 13);
+        assert_eq!(svg_count(&page), 14);
     }
 
     #[test]

@@ -597,6 +597,28 @@ pub fn mode_surface(
     (g, s)
 }
 
+/// The price of smoothness: the surface bound of one mode for each rate limit of `rates`
+/// (rad of torsion per rad of tool-axis motion), `None` where no continuous field with that rate
+/// exists. The cost grid is built once; the bound is non-increasing in the rate.
+pub fn surface_against_rate(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+    mode: Mode,
+    rates: &[f64],
+) -> Vec<(f64, Option<f64>)> {
+    let mut rings = Rings::new(mech, xi_x_max, res, margins, f64::INFINITY);
+    let g = rings.surface_grid(mode, rings.n - 1);
+    rates
+        .iter()
+        .map(|&rate| {
+            let s = surface_bound(&g, &g.steps(rate), f64::NEG_INFINITY, f64::INFINITY);
+            (rate, s.map(|s| s.level))
+        })
+        .collect()
+}
+
 /// [`best_mode`], and when no mode works, the reach refined to `tolerance` by
 /// [`fine_reach`]'s bisection, sharing the ring evaluations between the two.
 pub fn best_mode_or_reach(

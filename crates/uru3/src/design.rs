@@ -3,7 +3,8 @@
 //! workspace, and, when the specification cannot be met, find how far it can be met.
 
 use crate::bounds::{
-    fine_reach, mode_surface, ranked_modes, workspace_bounds, BoundResolution, Bounds, Mode,
+    fine_reach, mode_surface, ranked_modes, surface_against_rate, workspace_bounds,
+    BoundResolution, Bounds, Mode,
 };
 use crate::field::{Field, FieldKind};
 use crate::field_fit::{
@@ -99,6 +100,9 @@ pub struct Designed {
     /// The rate limit `bounds.surface` is computed for: the larger of the spec's and
     /// `field_rate`, so that the surface bound bounds the delivered field as well.
     pub surface_rate: f64,
+    /// The price of smoothness: the surface bound on the fine grid for each rate of
+    /// [`RATE_CURVE`] (`None`: no continuous field with that rate).
+    pub rate_curve: Vec<(f64, Option<f64>)>,
     /// The fitted field (for `xi_x_max`, which the fine-grid check may have lowered below the
     /// search's by a few hundredths).
     pub field: Field,
@@ -191,6 +195,9 @@ pub enum DesignError {
         reach: f64,
     },
 }
+
+/// Rate limits (rad/rad) of [`Designed::rate_curve`].
+pub const RATE_CURVE: [f64; 10] = [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0];
 
 /// Relative safety on the margins while searching and fitting (not in what is reported): an
 /// optimum sits on its margin constraint, and the margins are checked on grids, so without it the
@@ -395,6 +402,14 @@ pub fn finish(
     )
     .1
     .map(|s| s.level);
+    let rate_curve = surface_against_rate(
+        &m,
+        spec.xi_x_max,
+        &settings.fine,
+        &spec.margins,
+        mode,
+        &RATE_CURVE,
+    );
     Ok(Some(Designed {
         xi_x_max: spec.xi_x_max,
         mechanism: m,
@@ -402,6 +417,7 @@ pub fn finish(
         bounds,
         field_rate,
         surface_rate,
+        rate_curve,
         field,
         evaluation,
         evaluations,
