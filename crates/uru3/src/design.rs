@@ -309,6 +309,17 @@ pub fn finish(
             break;
         }
         let m = mech.with_elbows(mode.elbows());
+        // The mode's discrete field, decided once for all attempts (surface kind only).
+        let discrete = (spec.field == FieldKind::Surface).then(|| {
+            mode_surface(
+                &m,
+                spec.xi_x_max,
+                &settings.fine,
+                &safe,
+                spec.max_torsion_rate,
+                mode,
+            )
+        });
         for (attempt_no, factor) in [1.0, 1.01, 1.03].into_iter().enumerate() {
             let fit = FitSettings {
                 margin_factor: factor,
@@ -317,15 +328,7 @@ pub fn finish(
             };
             let field = match spec.field {
                 FieldKind::Surface => {
-                    let (grid, surface) = mode_surface(
-                        &m,
-                        spec.xi_x_max,
-                        &settings.fine,
-                        &safe,
-                        spec.max_torsion_rate,
-                        mode,
-                    );
-                    let Some(surface) = surface else {
+                    let Some((grid, Some(surface))) = &discrete else {
                         continue 'modes;
                     };
                     fit_surface_field(
@@ -333,7 +336,7 @@ pub fn finish(
                         mode.signs,
                         spec.xi_x_max,
                         &safe,
-                        &grid,
+                        grid,
                         surface.level,
                         spec.max_torsion_rate,
                         &fit,

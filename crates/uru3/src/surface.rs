@@ -636,21 +636,13 @@ pub fn smooth_labelling(
                         .iter()
                         .all(|&(b, k)| cols.compatible(a, x, b as usize, lab[b as usize], k))
             };
-            // Nearest to the target first; the current label always fits.
+            // The nearest label to the target that fits, if nearer than the current one (which
+            // always fits).
             let cur = lab[a];
-            let mut pick = cur;
-            for d in 0..=(hi - lo).max(0) {
-                let cand = [target - d, target + d];
-                if let Some(&x) = cand.iter().find(|&&x| x >= lo && x <= hi && fits(x)) {
-                    if (x - target).abs() < (cur - target).abs() {
-                        pick = x;
-                    }
-                    break;
-                }
-                if (target - d - cur).abs() == 0 || (target + d - cur).abs() == 0 {
-                    break;
-                }
-            }
+            let pick = (0..(cur - target).abs().min((hi - lo).max(0) + 1))
+                .flat_map(|d| [target - d, target + d])
+                .find(|&x| x >= lo && x <= hi && fits(x))
+                .unwrap_or(cur);
             if pick != cur {
                 lab[a] = pick;
                 moved = true;
