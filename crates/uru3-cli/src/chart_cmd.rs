@@ -768,14 +768,14 @@ fn findings(all: &[&Vec<String>], by_zeta: bool) -> String {
                 .filter_map(|r| Some((num(&r[1])?, num(&r[ci])?)))
                 .collect();
             let Some(&(zbest, best)) = pts.iter().min_by(|a, b| a.1.total_cmp(&b.1)) else {
-                let cc = col("continuity_bound");
+                let cc = col("surface_bound");
                 let bounds: Vec<(f64, f64)> = rows
                     .iter()
                     .filter_map(|r| Some((num(&r[1])?, num(&r[cc])?)))
                     .collect();
                 match bounds.iter().min_by(|a, b| a.1.total_cmp(&b.1)) {
                     Some(&(z, c)) => items.push(format!(
-                        "xi_x_max = {xi}: no point has a fitted field that keeps the margins; {} of {} points have a finite continuity bound (least {c:.3} at zeta = {z:.3}), the others admit no continuous singularity-free field (zeta = 0 among them: {}).",
+                        "xi_x_max = {xi}: no point has a fitted field that keeps the margins; {} of {} points have a finite surface bound (least {c:.3} at zeta = {z:.3}), the others admit no continuous singularity-free field (zeta = 0 among them: {}).",
                         bounds.len(),
                         rows.len(),
                         if bounds.iter().any(|b| b.0.abs() < 1e-9) { "no" } else { "yes" }
