@@ -127,8 +127,9 @@ pub struct BenchArgs {
 #[derive(Debug, Args)]
 pub struct ChartArgs {
     /// fig8 (zeta = 0, xi_x_max = 0.1..1.3), fig9 (xi_x_max 0.6 and 1.3, zeta = -0.87..0.87),
-    /// reach (largest inclination with a continuous field against --zeta), merge (join the
-    /// shards given after --out); none: the sweep of --xi-x-max and --zeta.
+    /// reach (largest inclination with a continuous field against --zeta), margin (largest
+    /// inclination against the singularity margin, at --zeta fixed and with zeta free), merge
+    /// (join the shards given after --out); none: the sweep of --xi-x-max and --zeta.
     pub what: Option<String>,
     /// With merge: the shards' chart.csv files or their folders.
     pub inputs: Vec<PathBuf>,
@@ -141,6 +142,10 @@ pub struct ChartArgs {
     /// Joint-5 elevations: a list or start:stop:step (rad).
     #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
     pub zeta: Option<String>,
+    /// Margin chart: margins on |det Q|, |det M| and the limb measures (one value for all
+    /// three per point), a list or start:stop:step (default 0.01:0.1:0.01).
+    #[arg(long, value_name = "LIST")]
+    pub margin: Option<String>,
     /// Specification file (TOML [spec]) for everything else.
     #[arg(long, value_name = "FILE")]
     pub spec: Option<PathBuf>,

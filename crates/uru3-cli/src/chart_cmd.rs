@@ -1,7 +1,8 @@
-//! `uru3 chart`: design charts (the paper's Figs. 8 and 9, and a reach chart), one optimum
-//! design per point of a sweep; rows are appended to `chart.csv` as points finish, so an
-//! interrupted run resumes where it stopped; `--shard K/N` and `merge` spread a sweep over
-//! machines.
+//! `uru3 chart`: design charts (the paper's Figs. 8 and 9), one optimum design per point of a
+//! sweep, and two reach charts: the largest inclination with a continuous singularity-free field
+//! against `zeta` (`reach`) and against the singularity margin (`margin`). Rows are appended to
+//! the table as points finish, so an interrupted run resumes where it stopped; `--shard K/N` and
+//! `merge` spread a sweep over machines.
 
 use crate::args::ChartArgs;
 use crate::input::InputError;
@@ -13,9 +14,10 @@ use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use uru3::design::{run, FlowSettings};
-use uru3::optimisation::{Silent, Spec};
+use uru3::design::{run, FlowSettings, MARGIN_SAFETY};
+use uru3::optimisation::{search_reach, Silent, SolverSettings, Spec};
 use uru3::spec_file::{parse_chart_sweep, parse_spec};
+use uru3::workspace::Margins;
 
 /// Columns of `chart.csv`, in order.
 pub const CHART_HEADER: [&str; 20] = [
@@ -54,8 +56,24 @@ pub const REACH_HEADER: [&str; 9] = [
     "seconds",
 ];
 
-/// The highest inclination the reach chart looks at (rad).
+/// Columns of `margin.csv`, in order.
+pub const MARGIN_HEADER: [&str; 9] = [
+    "margin",
+    "largest_xi_x_max_fixed_zeta",
+    "largest_xi_x_max_free_zeta",
+    "best_zeta",
+    "zeta",
+    "max_torsion_rate",
+    "seed",
+    "budget",
+    "seconds",
+];
+
+/// The highest inclination the reach charts look at (rad).
 const REACH_LIMIT: f64 = 1.5;
+
+/// The margin chart's default sweep.
+const MARGIN_SWEEP: &str = "0.01:0.1:0.01";
 
 /// `0.3,0.9,1.3` or `start:stop:step` (stop included), in radians.
 pub fn parse_list(flag: &str, text: &str) -> Result<Vec<f64>, InputError> {
@@ -136,7 +154,7 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
             (xs, zs)
         }
         Some(other) => {
-            return Err(InputError(format!("chart: unknown chart '{other}' (fig8, fig9, reach, merge, or none with --xi-x-max/--zeta)")).into())
+            return Err(InputError(format!("chart: unknown chart '{other}' (fig8, fig9, reach, margin, merge, or none with --xi-x-max/--zeta)")).into())
         }
     };
     for &x in &xs {
@@ -305,6 +323,52 @@ fn reach_row(spec: &Spec, zeta: f64) -> Result<Vec<String>> {
     Ok(row)
 }
 
+/// The margin chart's point: with every margin (`|det Q|`, `|det M|`, limb measures) set to
+/// `margin`, the largest inclination up to [`REACH_LIMIT`] that some design admits a continuous
+/// singularity-free field for, at the spec's `zeta` and with `zeta` free in the design flow's
+/// range, each found by a reach search (the flow's search grid, solver, seed and budget, margins
+/// × [`MARGIN_SAFETY`] as the flow searches them) and confirmed on the flow's fine grid.
+fn margin_row(spec: &Spec, margin: f64) -> Result<Vec<String>> {
+    let t = Instant::now();
+    let flow = FlowSettings::default();
+    let safe = margin * MARGIN_SAFETY;
+    let fixed = Spec {
+        xi_x_max: REACH_LIMIT,
+        zeta_range: None,
+        margins: Margins {
+            det_q: safe,
+            det_m: safe,
+            limb: safe,
+        },
+        ..spec.clone()
+    };
+    let free = Spec {
+        zeta_range: Some(flow.zeta_range),
+        ..fixed.clone()
+    };
+    let solver = SolverSettings::for_spec(flow.population, flow.local_budget, spec);
+    let a = search_reach(&fixed, flow.search, &flow.fine, &solver, &Silent);
+    let b = search_reach(&free, flow.search, &flow.fine, &solver, &Silent);
+    // The fixed-zeta design belongs to the free family when its zeta lies in the range, so the
+    // free column is the better of the two designs (a heuristic search need not find it again).
+    let (lo, hi) = flow.zeta_range;
+    let witness = a.reach.filter(|_| (lo..=hi).contains(&spec.zeta));
+    let (free_reach, best_zeta) = match (witness, b.reach) {
+        (Some(ra), rb) if rb.is_none_or(|rb| ra > rb) => (Some(ra), Some(spec.zeta)),
+        (_, rb) => (rb, b.mechanism.map(|m| m.zeta())),
+    };
+    let seconds = t.elapsed().as_secs_f64();
+    let mut row = vec![
+        key(margin, 0.0).0,
+        cell(a.reach),
+        cell(free_reach),
+        cell(best_zeta),
+    ];
+    row.extend(margin_settings(spec));
+    row.push(format!("{seconds:.3}"));
+    Ok(row)
+}
+
 /// Read the complete rows of an existing CSV (a torn last line from an interrupted run is
 /// dropped and the file truncated to its last complete line). Keyed by the first `key_cols`.
 fn read_rows(
@@ -425,6 +489,185 @@ fn settle_spec(args: &ChartArgs) -> Result<Spec> {
     Ok(spec)
 }
 
+/// The three tables `uru3 chart` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// One optimum design per (`xi_x_max`, `zeta`): `chart.csv`.
+    Chart,
+    /// The largest feasible inclination against `zeta`: `reach.csv`.
+    Reach,
+    /// The largest feasible inclination against the margin: `margin.csv`.
+    Margin,
+}
+
+impl Kind {
+    const ALL: [Kind; 3] = [Kind::Chart, Kind::Reach, Kind::Margin];
+
+    fn file(self) -> &'static str {
+        match self {
+            Kind::Chart => "chart.csv",
+            Kind::Reach => "reach.csv",
+            Kind::Margin => "margin.csv",
+        }
+    }
+
+    fn header(self) -> &'static [&'static str] {
+        match self {
+            Kind::Chart => &CHART_HEADER,
+            Kind::Reach => &REACH_HEADER,
+            Kind::Margin => &MARGIN_HEADER,
+        }
+    }
+
+    /// Leading columns that identify a point.
+    fn key_cols(self) -> usize {
+        match self {
+            Kind::Chart => 2,
+            Kind::Reach | Kind::Margin => 1,
+        }
+    }
+
+    fn write_page(self, out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
+        match self {
+            Kind::Chart => write_chart_page(out, rows),
+            Kind::Reach => write_reach_page(out, rows),
+            Kind::Margin => write_margin_page(out, rows),
+        }
+    }
+}
+
+/// One point of a sweep.
+#[derive(Debug, Clone, Copy)]
+enum Point {
+    Design { xi: f64, zeta: f64 },
+    Reach { zeta: f64 },
+    Margin { margin: f64 },
+}
+
+impl Point {
+    /// The point's key columns as printed in its table.
+    fn key(self) -> Vec<String> {
+        match self {
+            Point::Design { xi, zeta } => {
+                let (a, b) = key(xi, zeta);
+                vec![a, b]
+            }
+            Point::Reach { zeta } => vec![key(0.0, zeta).1],
+            Point::Margin { margin } => vec![key(margin, 0.0).0],
+        }
+    }
+
+    fn label(self) -> String {
+        match self {
+            Point::Design { xi, zeta } => format!("xi_x_max = {xi}, zeta = {zeta}"),
+            Point::Reach { zeta } => format!("zeta = {zeta}"),
+            Point::Margin { margin } => format!("margin = {margin}"),
+        }
+    }
+
+    fn compute(self, spec: &Spec) -> Result<Vec<String>> {
+        match self {
+            Point::Design { xi, zeta } => chart_row(spec, xi, zeta),
+            Point::Reach { zeta } => reach_row(spec, zeta),
+            Point::Margin { margin } => margin_row(spec, margin),
+        }
+    }
+}
+
+/// The margin chart's sweep (`--margin`, default 0.01:0.1:0.01), sorted, and its spec: `zeta`
+/// from `--zeta` (one value) or the spec's.
+fn margin_sweep(args: &ChartArgs, spec: &mut Spec) -> Result<Vec<Point>> {
+    if args.xi_x_max.is_some() {
+        return Err(InputError(format!(
+            "--xi-x-max: the margin chart searches every inclination up to {REACH_LIMIT} rad; drop the flag"
+        ))
+        .into());
+    }
+    if let Some(t) = &args.zeta {
+        let z = parse_list("zeta", t)?;
+        let [z] = z[..] else {
+            return Err(InputError(format!(
+                "--zeta: the margin chart takes one value, got {} in '{t}'",
+                z.len()
+            ))
+            .into());
+        };
+        if z.abs() >= std::f64::consts::FRAC_PI_2 {
+            return Err(InputError(format!(
+                "--zeta: {z} is out of range: it must satisfy |zeta| < pi/2"
+            ))
+            .into());
+        }
+        spec.zeta = z;
+    }
+    let mut ms = parse_list("margin", args.margin.as_deref().unwrap_or(MARGIN_SWEEP))?;
+    if let Some(m) = ms.iter().find(|m| !(0.0..1.0).contains(*m)) {
+        return Err(InputError(format!(
+            "--margin: {m} is out of range: it must satisfy 0 <= margin < 1"
+        ))
+        .into());
+    }
+    ms.sort_by(f64::total_cmp);
+    let mut points: Vec<Point> = ms
+        .into_iter()
+        .map(|margin| Point::Margin { margin })
+        .collect();
+    points.dedup_by(|a, b| a.key() == b.key());
+    Ok(points)
+}
+
+/// Columns of `margin.csv` that must agree between rows of one table: the settings the points
+/// were computed with.
+const MARGIN_SETTINGS: [&str; 4] = ["zeta", "max_torsion_rate", "seed", "budget"];
+
+/// The settings columns of a margin row computed now with `spec`.
+fn margin_settings(spec: &Spec) -> Vec<String> {
+    vec![
+        key(0.0, spec.zeta).1,
+        cell(Some(spec.max_torsion_rate)),
+        spec.seed.to_string(),
+        spec.budget.to_string(),
+    ]
+}
+
+/// Every row of a margin table was computed with `expected` (else resuming or merging would mix
+/// charts); the first row sets it when `expected` is `None`.
+fn check_margin_rows(
+    path: &Path,
+    rows: &BTreeMap<Vec<String>, Vec<String>>,
+    expected: Option<&[String]>,
+) -> Result<()> {
+    let cols: Vec<usize> = MARGIN_SETTINGS
+        .iter()
+        .map(|n| MARGIN_HEADER.iter().position(|h| h == n).unwrap_or(0))
+        .collect();
+    let settings = |r: &[String]| cols.iter().map(|&c| r[c].clone()).collect::<Vec<_>>();
+    let mut want: Option<Vec<String>> = expected.map(<[String]>::to_vec);
+    for r in rows.values() {
+        let got = settings(r);
+        let w = want.get_or_insert_with(|| got.clone());
+        if *w != got {
+            let show = |v: &[String]| {
+                MARGIN_SETTINGS
+                    .iter()
+                    .zip(v)
+                    .map(|(n, x)| format!("{n} = {x}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            return Err(InputError(format!(
+                "{}: the row for margin {} was computed with {}, not {} (use another --out)",
+                path.display(),
+                r[0],
+                show(&got),
+                show(w)
+            ))
+            .into());
+        }
+    }
+    Ok(())
+}
+
 /// Run `uru3 chart`.
 pub fn run_chart(args: &ChartArgs) -> Result<i32> {
     std::fs::create_dir_all(&args.out).map_err(|e| {
@@ -436,14 +679,31 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
     if args.what.as_deref() == Some("merge") {
         return merge(args);
     }
-    let spec = settle_spec(args)?;
-    let reach = args.what.as_deref() == Some("reach");
-    let mut points = sweep(args, &spec)?;
-    if reach {
-        // The reach chart sweeps zeta only.
-        let first = points[0].0;
-        points.retain(|p| p.0 == first);
-    }
+    let mut spec = settle_spec(args)?;
+    let (kind, mut points) = if args.what.as_deref() == Some("margin") {
+        (Kind::Margin, margin_sweep(args, &mut spec)?)
+    } else {
+        if args.margin.is_some() {
+            return Err(InputError(
+                "--margin: only the margin chart takes it (uru3 chart margin); set margins in the spec file"
+                    .into(),
+            )
+            .into());
+        }
+        let pts = sweep(args, &spec)?;
+        if args.what.as_deref() == Some("reach") {
+            // The reach chart sweeps zeta only.
+            let first = pts[0].0;
+            let zs = pts.into_iter().filter(|p| p.0 == first);
+            (
+                Kind::Reach,
+                zs.map(|(_, zeta)| Point::Reach { zeta }).collect(),
+            )
+        } else {
+            let pts = pts.into_iter().map(|(xi, zeta)| Point::Design { xi, zeta });
+            (Kind::Chart, pts.collect())
+        }
+    };
     if let Some(s) = &args.shard {
         let (k, n) = parse_shard(s)?;
         points = points
@@ -453,21 +713,16 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
             .map(|(_, p)| p)
             .collect();
     }
-    let (name, header, key_cols): (&str, &[&str], usize) = if reach {
-        ("reach.csv", &REACH_HEADER, 1)
-    } else {
-        ("chart.csv", &CHART_HEADER, 2)
-    };
-    let path = args.out.join(name);
+    let (header, key_cols) = (kind.header(), kind.key_cols());
+    let path = args.out.join(kind.file());
     let mut rows = read_rows(&path, header, key_cols)?;
-    let todo: Vec<(f64, f64)> = points
+    if kind == Kind::Margin {
+        check_margin_rows(&path, &rows, Some(&margin_settings(&spec)))?;
+    }
+    let todo: Vec<Point> = points
         .iter()
         .copied()
-        .filter(|&(x, z)| {
-            let (kx, kz) = key(x, z);
-            let k = if reach { vec![kz] } else { vec![kx, kz] };
-            !rows.contains_key(&k)
-        })
+        .filter(|p| !rows.contains_key(&p.key()))
         .collect();
     if !path.exists() {
         std::fs::write(
@@ -480,38 +735,34 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
     bar.set_position((points.len() - todo.len()) as u64);
     let t0 = Instant::now();
     let mut best: Option<f64> = None;
-    for (x, z) in todo {
-        bar.set_message(if reach {
-            format!("zeta = {z}")
-        } else {
-            format!("xi_x_max = {x}, zeta = {z}")
-        });
-        let row = if reach {
-            reach_row(&spec, z)?
-        } else {
-            chart_row(&spec, x, z)?
-        };
+    for p in todo {
+        bar.set_message(p.label());
+        let row = p.compute(&spec)?;
         // Append the finished row at once, so an interruption loses at most the current point.
         let mut f = std::fs::OpenOptions::new().append(true).open(&path)?;
         f.write_all(csv_line(&row)?.as_bytes())?;
         f.sync_data()?;
-        let value: Option<f64> = row[if reach { 2 } else { 7 }].parse().ok();
-        if let Some(v) = value {
-            best = Some(best.map_or(v, |b: f64| b.min(v)));
-        }
-        rows.insert(row[..key_cols].to_vec(), row);
+        rows.insert(row[..key_cols].to_vec(), row.clone());
         bar.inc(1);
-        if let Some(b) = best {
-            bar.set_message(format!("best Max(ΔEmax) so far {b:.3}"));
+        match kind {
+            Kind::Chart | Kind::Reach => {
+                let value: Option<f64> = row[if kind == Kind::Reach { 2 } else { 7 }].parse().ok();
+                if let Some(v) = value {
+                    best = Some(best.map_or(v, |b: f64| b.min(v)));
+                }
+                if let Some(b) = best {
+                    bar.set_message(format!("best Max(ΔEmax) so far {b:.3}"));
+                }
+            }
+            Kind::Margin => bar.set_message(format!(
+                "margin {}: reach {} rad at zeta fixed, {} rad with zeta free",
+                row[0], row[1], row[2]
+            )),
         }
     }
     bar.finish_and_clear();
     write_table(&path, header, &rows)?;
-    if reach {
-        write_reach_page(&args.out, &rows)?;
-    } else {
-        write_chart_page(&args.out, &rows)?;
-    }
+    kind.write_page(&args.out, &rows)?;
     println!(
         "{} points in {} ({} computed now in {:.1} s); wrote {}",
         rows.len(),
@@ -523,35 +774,86 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
     Ok(0)
 }
 
-/// `uru3 chart merge --out DIR SHARD...`: join shards' CSVs (files or folders holding
-/// chart.csv) into one table and its charts.
+/// Which table a shard given to `merge` is, and its file: a folder holding one of chart.csv,
+/// reach.csv, margin.csv, or such a file (recognised by its header, else by its name).
+fn shard_table(p: &Path) -> Result<(Kind, PathBuf)> {
+    if p.is_dir() {
+        let found: Vec<Kind> = Kind::ALL
+            .into_iter()
+            .filter(|k| p.join(k.file()).exists())
+            .collect();
+        return match found[..] {
+            [k] => Ok((k, p.join(k.file()))),
+            [] => Err(InputError(format!(
+                "{}: no chart file in this folder (chart.csv, reach.csv or margin.csv)",
+                p.display()
+            ))
+            .into()),
+            _ => Err(InputError(format!(
+                "{}: this folder holds more than one chart table; give the file",
+                p.display()
+            ))
+            .into()),
+        };
+    }
+    if !p.exists() {
+        return Err(InputError(format!("{}: no such chart file", p.display())).into());
+    }
+    let first = std::fs::read_to_string(p)
+        .map_err(|e| InputError(format!("{}: cannot read: {e}", p.display())))?
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .trim_end()
+        .to_string();
+    let by_header = Kind::ALL
+        .into_iter()
+        .find(|k| k.header().join(",") == first);
+    let by_name = Kind::ALL
+        .into_iter()
+        .find(|k| p.file_name().and_then(|n| n.to_str()) == Some(k.file()));
+    // An unknown header is reported by `read_rows` against the chart table's.
+    let kind = by_header.or(by_name).unwrap_or(Kind::Chart);
+    Ok((kind, p.to_path_buf()))
+}
+
+/// `uru3 chart merge --out DIR SHARD...`: join shards' tables (files or folders holding
+/// chart.csv, reach.csv or margin.csv, all of one kind) into one table and its charts.
 fn merge(args: &ChartArgs) -> Result<i32> {
     if args.inputs.is_empty() {
-        return Err(
-            InputError("chart merge: give the shards' chart.csv files or folders".into()).into(),
-        );
+        return Err(InputError(
+            "chart merge: give the shards' chart.csv, reach.csv or margin.csv files or folders"
+                .into(),
+        )
+        .into());
     }
     let mut rows = BTreeMap::new();
+    let mut kind: Option<(Kind, PathBuf)> = None;
     for p in &args.inputs {
-        let file: PathBuf = if p.is_dir() {
-            p.join("chart.csv")
-        } else {
-            p.clone()
-        };
-        if !file.exists() {
-            return Err(InputError(format!("{}: no such chart file", file.display())).into());
+        let (k, file) = shard_table(p)?;
+        let (k0, f0) = kind.get_or_insert_with(|| (k, file.clone()));
+        if *k0 != k {
+            return Err(InputError(format!(
+                "chart merge: {} is a {} table but {} is a {} table",
+                file.display(),
+                k.file(),
+                f0.display(),
+                k0.file()
+            ))
+            .into());
         }
-        for (k, v) in read_rows(&file, &CHART_HEADER, 2)? {
-            rows.entry(k).or_insert(v);
+        for (key, v) in read_rows(&file, k.header(), k.key_cols())? {
+            rows.entry(key).or_insert(v);
+        }
+        if k == Kind::Margin {
+            check_margin_rows(&file, &rows, None)?;
         }
     }
-    write_table(&args.out.join("chart.csv"), &CHART_HEADER, &rows)?;
-    write_chart_page(&args.out, &rows)?;
-    println!(
-        "merged {} points into {}",
-        rows.len(),
-        args.out.join("chart.csv").display()
-    );
+    let kind = kind.map_or(Kind::Chart, |k| k.0);
+    let path = args.out.join(kind.file());
+    write_table(&path, kind.header(), &rows)?;
+    kind.write_page(&args.out, &rows)?;
+    println!("merged {} points into {}", rows.len(), path.display());
     Ok(0)
 }
 
@@ -843,12 +1145,58 @@ fn write_reach_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Re
     )?;
     write_atomically(&out.join("reach.svg"), &reach)?;
     write_atomically(&out.join("reach_error.svg"), &err)?;
+    let table = html_table(&REACH_HEADER, &v);
+    let html = format!("<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 reach chart</title></head><body><h1>Reach of a continuous field against zeta</h1>{reach}{err}{table}</body></html>\n");
+    write_atomically(&out.join("reach.html"), &html)
+}
+
+/// The margin chart's page: both reach curves against the margin, and the table.
+fn write_margin_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
+    let mut v: Vec<&Vec<String>> = rows.values().collect();
+    v.sort_by(|a, b| {
+        num(&a[0])
+            .unwrap_or(0.0)
+            .total_cmp(&num(&b[0]).unwrap_or(0.0))
+    });
+    let pick = |c: usize| -> Vec<(f64, f64)> {
+        v.iter()
+            .filter_map(|r| Some((num(&r[0])?, num(&r[c])?)))
+            .collect()
+    };
+    let zeta = v.first().map_or(String::new(), |r| r[4].clone());
+    let rate = v.first().map_or(String::new(), |r| r[5].clone());
+    let (lo, hi) = FlowSettings::default().zeta_range;
+    let svg = line_chart(
+        "largest inclination with a continuous singularity-free field",
+        "margin on |det Q|, |det M| and limb measures (dimensionless, rp = 1)",
+        "largest xi_x_max (rad)",
+        &[
+            (format!("zeta = {zeta} rad fixed"), pick(1)),
+            (format!("zeta free in [{lo}, {hi}] rad"), pick(2)),
+        ],
+    )?;
+    write_atomically(&out.join("margin.svg"), &svg)?;
+    let table = html_table(&MARGIN_HEADER, &v);
+    let html = format!(
+        "<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 margin chart</title><style>body{{font-family:sans-serif;margin:2em}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:right}}</style></head><body>\
+<h1>Reach of a continuous field against the singularity margin</h1><p>For each margin (one value for |det Q|, |det M| and the limb measures), \
+the largest inclination xi_x_max (to 0.01 rad, searched up to {REACH_LIMIT} rad) up to which some design admits a continuous singularity-free \
+field with torsion rate ≤ {rate} (the surface criterion): at zeta = {zeta} rad fixed, and with zeta free in [{lo}, {hi}] rad \
+(<code>best_zeta</code> is that design's). Each value is the best design of a heuristic search, confirmed on the fine grid; \
+when the fixed zeta lies in the free range, the free-zeta value is the better of the free search&#39;s design and the fixed-zeta one (which that range contains), so it is never below the fixed value. An empty cell: no design was found.</p>\
+<figure>{svg}</figure><h2>Table</h2>{table}</body></html>\n"
+    );
+    write_atomically(&out.join("margin.html"), &html)
+}
+
+/// An HTML table of rows under a header.
+fn html_table(header: &[&str], rows: &[&Vec<String>]) -> String {
     let mut table = String::from("<table><tr>");
-    for h in REACH_HEADER {
+    for h in header {
         table.push_str(&format!("<th>{h}</th>"));
     }
     table.push_str("</tr>");
-    for r in &v {
+    for r in rows {
         table.push_str("<tr>");
         for c in r.iter() {
             table.push_str(&format!("<td>{}</td>", html_escape(c)));
@@ -856,8 +1204,7 @@ fn write_reach_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Re
         table.push_str("</tr>");
     }
     table.push_str("</table>");
-    let html = format!("<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 reach chart</title></head><body><h1>Reach of a continuous field against zeta</h1>{reach}{err}{table}</body></html>\n");
-    write_atomically(&out.join("reach.html"), &html)
+    table
 }
 
 fn html_escape(s: &str) -> String {

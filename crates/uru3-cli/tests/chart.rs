@@ -195,3 +195,121 @@ fn bad_chart_input_is_exit_2() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("x.csv:1: header"));
 }
+
+/// The margin chart: two margins at a tiny budget; the table, its chart and page; values in
+/// range and consistent; a re-run resumes without recomputing.
+#[test]
+fn margin_chart_writes_both_reaches_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("margin");
+    let args = [
+        "chart",
+        "margin",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+        "--margin",
+        "0.02,0.08",
+        "--budget",
+        "48",
+    ];
+    let o = uru3(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["margin.csv", "margin.svg", "margin.html"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let svg = std::fs::read_to_string(out.join("margin.svg")).unwrap();
+    assert!(svg.contains("largest xi_x_max (rad)") && svg.contains("margin on"));
+    assert!(std::fs::read_to_string(out.join("margin.html"))
+        .unwrap()
+        .contains("<svg"));
+    let first = std::fs::read_to_string(out.join("margin.csv")).unwrap();
+    let mut r = csv::Reader::from_reader(first.as_bytes());
+    let h = r.headers().unwrap().clone();
+    assert_eq!(
+        h.iter().collect::<Vec<_>>(),
+        [
+            "margin",
+            "largest_xi_x_max_fixed_zeta",
+            "largest_xi_x_max_free_zeta",
+            "best_zeta",
+            "zeta",
+            "max_torsion_rate",
+            "seed",
+            "budget",
+            "seconds"
+        ]
+    );
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 2, "{first}");
+    let v = |rec: &csv::StringRecord, c: usize| -> f64 { rec[c].parse().unwrap() };
+    assert_eq!(v(&rows[0], 0), 0.02);
+    assert_eq!(v(&rows[1], 0), 0.08);
+    for rec in &rows {
+        assert_eq!(rec.len(), h.len());
+        let (fixed, free, zeta) = (v(rec, 1), v(rec, 2), v(rec, 3));
+        for x in [fixed, free] {
+            assert!((0.0..=1.5).contains(&x), "{first}");
+            // Whole hundredths.
+            assert!(((x * 100.0).round() - x * 100.0).abs() < 1e-9, "{first}");
+        }
+        // The fixed-zeta design (zeta = 0) is in the free range, so free >= fixed.
+        assert!(free >= fixed, "{first}");
+        assert!((-0.87..=0.87).contains(&zeta), "{first}");
+        assert_eq!(&rec[4], "0.000000");
+        assert_eq!(&rec[7], "48");
+    }
+    // A larger margin shrinks the admissible set: the reach does not grow (up to the search's
+    // and grid's resolution).
+    assert!(v(&rows[1], 1) <= v(&rows[0], 1) + 0.02, "{first}");
+
+    // Re-running resumes: nothing recomputed, the table (seconds included) unchanged.
+    let o = uru3(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("0 computed now"));
+    assert_eq!(
+        std::fs::read_to_string(out.join("margin.csv")).unwrap(),
+        first
+    );
+
+    // Resuming with other settings is refused, as are bad margins and several zetas.
+    let mut other = args.to_vec();
+    other.extend(["--seed", "2"]);
+    let o = uru3(&other);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("seed = 1"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let bad = dir.path().join("bad");
+    for (flag, value, says) in [
+        ("--margin", "0.02,1.5", "--margin: 1.5 is out of range"),
+        ("--margin", "x", "--margin:"),
+        (
+            "--zeta",
+            "0,0.1",
+            "--zeta: the margin chart takes one value",
+        ),
+        ("--xi-x-max", "1.2", "--xi-x-max:"),
+    ] {
+        let o = uru3(&[
+            "chart",
+            "margin",
+            "--quiet",
+            "--out",
+            bad.to_str().unwrap(),
+            flag,
+            value,
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            e.contains(says) && e.lines().count() == 1,
+            "{flag} {value}: {e}"
+        );
+    }
+    let o = uru3(&["chart", "--out", bad.to_str().unwrap(), "--margin", "0.02"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!bad.join("margin.csv").exists());
+}

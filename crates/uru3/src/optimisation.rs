@@ -290,6 +290,19 @@ pub struct SolverSettings {
     pub seed: u64,
 }
 
+impl SolverSettings {
+    /// The design flow's solver for a spec: its budget and seed, the given population, and a
+    /// compass refinement of `local_budget` evaluations but at most a quarter of the budget.
+    pub fn for_spec(population: usize, local_budget: usize, spec: &Spec) -> Self {
+        Self {
+            population,
+            budget: spec.budget,
+            local_budget: local_budget.min(spec.budget / 4),
+            seed: spec.seed,
+        }
+    }
+}
+
 /// The outcome of a search.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Minimum {
@@ -406,9 +419,72 @@ where
     }
 }
 
+/// The outcome of [`search_reach`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ReachSearch {
+    /// The design that reaches furthest (rp = 1); `None` when no candidate had a valid geometry.
+    pub mechanism: Option<Mechanism>,
+    /// Its reach on the search grid (rad).
+    pub search_reach: f64,
+    /// Its reach confirmed by [`fine_reach`] on the confirmation grid, floored to
+    /// [`REACH_TOLERANCE`] (rad); `None` without a mechanism.
+    pub reach: Option<f64>,
+    /// Objective evaluations of the search.
+    pub evaluations: usize,
+}
+
+/// Floor an inclination to [`REACH_TOLERANCE`] (a whole number of hundredths, printed cleanly).
+pub fn floor_to_tolerance(x: f64) -> f64 {
+    let k = (x / REACH_TOLERANCE + 1e-9).floor();
+    (k * REACH_TOLERANCE * 1e9).round() / 1e9
+}
+
+/// How far a continuous singularity-free field can reach for the best design of `spec`, up to
+/// `spec.xi_x_max`: a [`Goal::Reach`] search on the `search` grid (every spec setting applies,
+/// margins as given: inflate them first where the caller's flow does), then the best design's
+/// reach checked on the `confirm` grid (denser rings than the search's, so that the answer
+/// does not depend on where the search's rings fell).
+pub fn search_reach(
+    spec: &Spec,
+    search: BoundResolution,
+    confirm: &BoundResolution,
+    solver: &SolverSettings,
+    observer: &dyn Observer,
+) -> ReachSearch {
+    let p = DesignProblem::new(spec.clone(), search, Goal::Reach);
+    let m = minimise(&p, solver, observer, None);
+    let best = p.evaluate(&m.x);
+    // A geometry that breaks the spec (height, or no mechanism) scores a penalty: no design.
+    let mechanism = best.mechanism.filter(|_| best.objective < INFEASIBLE);
+    let reach = mechanism.map(|mech| {
+        floor_to_tolerance(fine_reach(
+            &mech,
+            spec.xi_x_max,
+            confirm,
+            &spec.margins,
+            spec.max_torsion_rate,
+            REACH_TOLERANCE,
+        ))
+    });
+    ReachSearch {
+        mechanism,
+        search_reach: best.reach,
+        reach,
+        evaluations: m.evaluations,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reach_floors_to_whole_hundredths() {
+        assert_eq!(floor_to_tolerance(1.2399999), 1.23);
+        assert_eq!(floor_to_tolerance(1.23), 1.23);
+        assert_eq!(format!("{:?}", floor_to_tolerance(0.7)), "0.7");
+        assert_eq!(floor_to_tolerance(0.0), 0.0);
+    }
 
     /// The solver (global stage and compass refinement) finds the known minimum of a small
     /// synthetic problem: a shifted, scaled sphere plus a kink.
