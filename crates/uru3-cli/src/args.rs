@@ -131,7 +131,7 @@ pub struct ChartArgs {
     /// inclination against the singularity margin, at --zeta fixed and with zeta free), merge
     /// (join the shards given after --out); none: the sweep of --xi-x-max and --zeta.
     pub what: Option<String>,
-    /// With merge: the shards' chart.csv files or their folders.
+    /// With merge: the shards' chart.csv, reach.csv or margin.csv files, or their folders.
     pub inputs: Vec<PathBuf>,
     /// Output folder (chart.csv, SVG charts, chart.html); re-running resumes.
     #[arg(long, value_name = "DIR")]

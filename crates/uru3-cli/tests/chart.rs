@@ -272,6 +272,42 @@ fn margin_chart_writes_both_reaches_and_resumes() {
         first
     );
 
+    // Two shards merge to the same table (but for the measured seconds).
+    let strip = |t: &str| -> Vec<String> {
+        t.lines()
+            .map(|l| {
+                l.rsplit_once(',')
+                    .map(|(a, _)| a.to_string())
+                    .unwrap_or_default()
+            })
+            .collect()
+    };
+    let mut shards = Vec::new();
+    for k in ["0/2", "1/2"] {
+        let d = dir.path().join(format!("shard{}", &k[..1]));
+        let mut a = args.to_vec();
+        a[4] = d.to_str().unwrap();
+        a.extend(["--shard", k]);
+        let o = uru3(&a);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        shards.push(d);
+    }
+    let merged = dir.path().join("merged");
+    let o = uru3(&[
+        "chart",
+        "merge",
+        "--out",
+        merged.to_str().unwrap(),
+        shards[0].to_str().unwrap(),
+        shards[1].to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        strip(&std::fs::read_to_string(merged.join("margin.csv")).unwrap()),
+        strip(&first)
+    );
+    assert!(merged.join("margin.svg").exists() && merged.join("margin.html").exists());
+
     // Resuming with other settings is refused, as are bad margins and several zetas.
     let mut other = args.to_vec();
     other.extend(["--seed", "2"]);
