@@ -221,12 +221,7 @@ fn search_spec(spec: &Spec) -> Spec {
 }
 
 fn solver(settings: &FlowSettings, spec: &Spec) -> SolverSettings {
-    SolverSettings {
-        population: settings.population,
-        budget: spec.budget,
-        local_budget: settings.local_budget.min(spec.budget / 4),
-        seed: spec.seed,
-    }
+    SolverSettings::for_spec(settings.population, settings.local_budget, spec)
 }
 
 /// How well an evaluated field keeps its margins: the least of `|det Q|/margin`,
