@@ -476,11 +476,21 @@ pub fn least_labelling(g: &SurfaceGrid, steps: &Steps, level: f64) -> Option<Vec
         let mut l = lab[a];
         loop {
             let mut moved = false;
+            let mut run_a = cols.run(a, l);
             for &(b, k) in &adj[a] {
                 let b = b as usize;
-                let nl = cols.least_supported(a, l, b, lab[b], k, hi)?;
+                // Fast path: the neighbour's own label supports l.
+                let lb = lab[b];
+                if (l - lb).abs() <= k {
+                    let (r, t) = cols.run(b, lb);
+                    if run_a.0 <= t && r <= run_a.1 {
+                        continue;
+                    }
+                }
+                let nl = cols.least_supported(a, l, b, lb, k, hi)?;
                 if nl != l {
                     l = nl;
+                    run_a = cols.run(a, l);
                     moved = true;
                 }
             }
