@@ -1116,18 +1116,27 @@ fn findings(all: &[&Vec<String>], by_zeta: bool) -> String {
     )
 }
 
-fn write_reach_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
+/// The rows in increasing order of their first column (the one-variable pages' order).
+fn sorted_by_first_column(rows: &BTreeMap<Vec<String>, Vec<String>>) -> Vec<&Vec<String>> {
     let mut v: Vec<&Vec<String>> = rows.values().collect();
     v.sort_by(|a, b| {
         num(&a[0])
             .unwrap_or(0.0)
             .total_cmp(&num(&b[0]).unwrap_or(0.0))
     });
-    let pick = |c: usize| -> Vec<(f64, f64)> {
-        v.iter()
-            .filter_map(|r| Some((num(&r[0])?, num(&r[c])?)))
-            .collect()
-    };
+    v
+}
+
+/// The `(first column, column c)` points of the rows where both are numbers.
+fn points(v: &[&Vec<String>], c: usize) -> Vec<(f64, f64)> {
+    v.iter()
+        .filter_map(|r| Some((num(&r[0])?, num(&r[c])?)))
+        .collect()
+}
+
+fn write_reach_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
+    let v = sorted_by_first_column(rows);
+    let pick = |c: usize| points(&v, c);
     let reach = line_chart(
         "largest inclination with a continuous singularity-free field",
         "zeta (rad)",
@@ -1140,7 +1149,8 @@ fn write_reach_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Re
         "index",
         &[
             ("field".into(), pick(2)),
-            ("continuity bound".into(), pick(4)),
+            ("ring-wise continuity bound".into(), pick(4)),
+            ("surface bound".into(), pick(5)),
         ],
     )?;
     write_atomically(&out.join("reach.svg"), &reach)?;
@@ -1152,17 +1162,8 @@ fn write_reach_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Re
 
 /// The margin chart's page: both reach curves against the margin, and the table.
 fn write_margin_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
-    let mut v: Vec<&Vec<String>> = rows.values().collect();
-    v.sort_by(|a, b| {
-        num(&a[0])
-            .unwrap_or(0.0)
-            .total_cmp(&num(&b[0]).unwrap_or(0.0))
-    });
-    let pick = |c: usize| -> Vec<(f64, f64)> {
-        v.iter()
-            .filter_map(|r| Some((num(&r[0])?, num(&r[c])?)))
-            .collect()
-    };
+    let v = sorted_by_first_column(rows);
+    let pick = |c: usize| points(&v, c);
     let zeta = v.first().map_or(String::new(), |r| r[4].clone());
     let rate = v.first().map_or(String::new(), |r| r[5].clone());
     let (lo, hi) = FlowSettings::default().zeta_range;
