@@ -11,6 +11,7 @@ use std::io::Write;
 use std::path::Path;
 use uru3::design_file::DesignFile;
 use uru3::fk::{forward_kinematics, FkSolution, FkSolutions, TrackError, TrackOptions, Tracker};
+use uru3::mechanism::Elbow;
 use uru3::pose::Pose;
 
 /// The columns of an actuated-angle path, and the names of `--theta`'s values.
@@ -34,11 +35,7 @@ pub fn run_fk(args: &FkArgs) -> Result<i32> {
             }
             let mut out = std::io::stdout().lock();
             if args.json {
-                let list: Vec<Value> = fk
-                    .solutions
-                    .iter()
-                    .map(|s| solution_json(&design, s))
-                    .collect();
+                let list: Vec<Value> = fk.solutions.iter().map(solution_json).collect();
                 serde_json::to_writer_pretty(&mut out, &list)?;
                 writeln!(out)?;
             } else {
@@ -57,14 +54,19 @@ pub fn run_fk(args: &FkArgs) -> Result<i32> {
     }
 }
 
-/// The elbows as `±1`.
-fn elbow_signs(design: &DesignFile) -> [i64; 3] {
-    design.mechanism.elbows().map(|e| e.sign() as i64)
+/// Elbows as `±1`.
+fn elbow_signs(elbows: [Elbow; 3]) -> [i64; 3] {
+    elbows.map(|e| e.sign() as i64)
 }
 
-/// One solution as JSON: the rotation row-major, its Z-X-Z angles, the determinants and the
-/// working mode (design elbows, signs of det Q and det M).
-fn solution_json(design: &DesignFile, s: &FkSolution) -> Value {
+/// Signs as `+1 -1 +1`.
+fn signed_triple(v: [i64; 3]) -> String {
+    v.map(|e| format!("{e:+}")).join(" ")
+}
+
+/// One solution as JSON: the rotation row-major, its Z-X-Z angles, the canonical determinants,
+/// the axis signs and the working mode (canonical elbows, signs of det Q and det M).
+fn solution_json(s: &FkSolution) -> Value {
     let r = &s.rotation;
     let rows: Vec<[f64; 3]> = (0..3).map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]).collect();
     json!({
@@ -74,7 +76,8 @@ fn solution_json(design: &DesignFile, s: &FkSolution) -> Value {
         "phi": s.pose.phi,
         "det_q": s.det_q,
         "det_m": s.det_m,
-        "elbows": elbow_signs(design),
+        "axis_signs": s.axis_signs,
+        "elbows": elbow_signs(s.elbows),
         "det_q_sign": s.signs.det_q,
         "det_m_sign": s.signs.det_m,
         "limb_measures": s.limb_measures,
@@ -99,7 +102,7 @@ fn write_table(
     fk: &FkSolutions,
 ) -> Result<()> {
     let m = &design.mechanism;
-    let elbows = elbow_signs(design).map(|e| format!("{e:+}")).join(" ");
+    let elbows = signed_triple(elbow_signs(m.elbows()));
     writeln!(
         out,
         "design   rp = {}, rb = {}, psi = {} rad, zeta = {} rad, l2 = {}, l3 = {}, elbows {elbows}",
@@ -127,10 +130,17 @@ fn write_table(
     )?;
     writeln!(
         out,
-        "         {} real: {} assembled, {} assemble theta_i + pi of some limb, {} out of reach, {} limb-singular; {} complex",
+        "         {} real: {} assembled{}, {} out of reach, {} limb-singular; {} complex",
         c.real_roots,
-        fk.solutions.len(),
-        c.other_branch,
+        c.assembled,
+        if c.flipped > 0 {
+            format!(
+                " ({} of them closing some limb with the other elbow)",
+                c.flipped
+            )
+        } else {
+            String::new()
+        },
         c.unreachable,
         c.limb_singular,
         c.complex_roots
@@ -144,25 +154,38 @@ fn write_table(
     }
     writeln!(
         out,
-        "every elbow triple closes each assembly; the mode is the design's elbows ({elbows}) with the signs of det Q, det M"
+        "axes: + where the canonical w2 is the actuator's joint-2 axis, - where opposite (that limb closes with the other elbow);"
     )?;
     writeln!(
         out,
-        "{:>2} {:>13} {:>13} {:>13} {:>11} {:>11} {:>5} {:>9} {:>9}",
-        "#", "xi_z", "xi_x", "phi", "det Q", "det M", "mode", "min limb", "min elbow"
+        "mode: the canonical elbows the design's ({elbows}) become, with the signs of det Q, det M"
+    )?;
+    writeln!(
+        out,
+        "{:>2} {:>13} {:>13} {:>13} {:>11} {:>11} {:>4} {:>10} {:>9} {:>9}",
+        "#", "xi_z", "xi_x", "phi", "det Q", "det M", "axes", "mode", "min limb", "min elbow"
     )?;
     for (k, s) in fk.solutions.iter().enumerate() {
         let min = |v: [f64; 3]| v.iter().copied().fold(f64::INFINITY, f64::min);
         writeln!(
             out,
-            "{:>2} {:>13.9} {:>13.9} {:>13.9} {:>11.6} {:>11.6} {:>5} {:>9.4} {:>9.4}{}",
+            "{:>2} {:>13.9} {:>13.9} {:>13.9} {:>11.6} {:>11.6} {:>4} {:>10} {:>9.4} {:>9.4}{}",
             k + 1,
             s.pose.xi_z,
             s.pose.xi_x,
             s.pose.phi,
             s.det_q,
             s.det_m,
-            format!("{}{}", sign_char(s.signs.det_q), sign_char(s.signs.det_m)),
+            s.axis_signs.map(sign_char).iter().collect::<String>(),
+            format!(
+                "{} {}{}",
+                s.elbows
+                    .map(|e| sign_char(e.sign() as i8))
+                    .iter()
+                    .collect::<String>(),
+                sign_char(s.signs.det_q),
+                sign_char(s.signs.det_m)
+            ),
             min(s.limb_measures),
             min(s.elbow_measures),
             if s.multiplicity > 1 {
@@ -186,9 +209,10 @@ fn track(design: &DesignFile, path: &Path, start: &str) -> Result<()> {
         .ok_or_else(|| InputError(format!("{shown}: the path has no rows")))?;
     let (mut tracker, p0) = Tracker::new(&design.mechanism, first, &start, TrackOptions::default())
         .map_err(|e| match e {
-            TrackError::Start { .. } | TrackError::StartOtherBranch { .. } => anyhow::Error::from(
-                InputError(format!("{shown}:{}: --start: {e}", reader.line())),
-            ),
+            TrackError::Start { .. } => anyhow::Error::from(InputError(format!(
+                "{shown}:{}: --start: {e}",
+                reader.line()
+            ))),
             e => anyhow!("{shown}:{}: tracking stopped: {e}", reader.line()),
         })?;
     let stdout = std::io::stdout().lock();

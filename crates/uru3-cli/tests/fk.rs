@@ -74,7 +74,8 @@ fn json_lists_every_solution_with_the_reference_pose_among_them() {
             for key in ["xi_z", "xi_x", "phi", "det_q", "det_m", "residual"] {
                 assert!(s[key].as_f64().unwrap().is_finite(), "{key}");
             }
-            assert_eq!(s["elbows"], serde_json::json!([1, 1, 1]));
+            // The design's elbows are +1: the canonical ones are the axis signs.
+            assert_eq!(s["elbows"], s["axis_signs"]);
             let sign = |k: &str| s[k].as_i64().unwrap();
             assert_eq!(
                 sign("det_q_sign"),
@@ -108,20 +109,87 @@ fn json_lists_every_solution_with_the_reference_pose_among_them() {
     }
 }
 
+/// Issue 12's example (an independent Gröbner-basis computation): 4 genuine real assemblies,
+/// quaternions as below, plus 4 limb-singular roots; the JSON lists all 4 and the table says
+/// how the 8 roots divide.
+#[test]
+fn every_real_assembly_is_listed() {
+    let dir = tempfile::tempdir().unwrap();
+    let angle = (1.0f64 / 2.0f64.sqrt()).atan();
+    let text = format!(
+        "[mechanism]\nrp = 1.0\nrb = 0.8\npsi = {angle:?}\nzeta = {angle:?}\nl2 = 3.0\nl3 = 3.0\nelbow = [1, -1, 1]\n"
+    );
+    let design = write(dir.path(), "g.toml", &text);
+    let m = mechanism(&text, dir.path());
+    let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        1.0,
+        1.0 / 5.0,
+        -1.0 / 3.0,
+        1.0 / 7.0,
+    ));
+    let pose = Pose::from_rotation(&q.to_rotation_matrix().into_inner());
+    let theta = theta_arg(actuator_angles(&inverse_kinematics_at(&m, &pose).unwrap()));
+    let d = design.to_str().unwrap();
+    let o = uru3(&["fk", "--design", d, "--theta", &theta, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let list = v.as_array().unwrap();
+    assert_eq!(list.len(), 4, "{v:#}");
+    let expected = [
+        [0.9239, 0.1848, -0.3080, 0.1320],
+        [0.2185, 0.4617, 0.8139, -0.2770],
+        [0.2170, -0.6483, 0.4927, 0.5383],
+        [-0.2271, 0.5766, 0.0011, 0.7849],
+    ];
+    for e in expected {
+        let hit = list.iter().any(|s| {
+            let r = nalgebra::Matrix3::from_fn(|i, j| s["rotation"][i][j].as_f64().unwrap());
+            let u = nalgebra::UnitQuaternion::from_matrix(&r);
+            (u.w * e[0] + u.i * e[1] + u.j * e[2] + u.k * e[3]).abs() > 0.9999
+        });
+        assert!(hit, "{e:?} missing from {v:#}");
+    }
+    for s in list {
+        // Canonical elbows = design elbows (+1 -1 +1) times the axis signs.
+        let design = [1, -1, 1];
+        for i in 0..3 {
+            assert_eq!(
+                s["elbows"][i].as_i64().unwrap(),
+                design[i] * s["axis_signs"][i].as_i64().unwrap()
+            );
+        }
+    }
+    let o = uru3(&["fk", "--design", d, "--theta", &theta]);
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        table.contains("8 real: 4 assembled (3 of them closing some limb with the other elbow), 0 out of reach, 4 limb-singular; 0 complex"),
+        "{table}"
+    );
+}
+
 #[test]
 fn no_solution_is_an_answer() {
     let dir = tempfile::tempdir().unwrap();
-    let design = write(dir.path(), "d.toml", REFERENCE);
+    // Links too short for any of the 8 real roots (the reference design's reach is 2.5, the
+    // limbs' U-joint distance ranges over [0.39, 2.40]; here it is at most 1.25).
+    let short = REFERENCE
+        .replace("l2 = 1.2", "l2 = 0.6")
+        .replace("l3 = 1.3", "l3 = 0.65");
+    assert_ne!(short, REFERENCE);
+    let design = write(dir.path(), "d.toml", &short);
     let d = design.to_str().unwrap();
-    // Six real roots, every one of them the assembly of theta_i + pi for some limb.
-    let o = uru3(&["fk", "--design", d, "--theta", "0.4,-2.1,1.3", "--json"]);
+    let o = uru3(&["fk", "--design", d, "--theta", "0,0,0", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v, serde_json::json!([]));
-    let o = uru3(&["fk", "--design", d, "--theta", "0.4,-2.1,1.3"]);
+    let o = uru3(&["fk", "--design", d, "--theta", "0,0,0"]);
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("no assembly"), "{text}");
+    assert!(
+        text.contains("8 real: 0 assembled, 8 out of reach"),
+        "{text}"
+    );
     assert!(text.contains("complete"), "{text}");
 }
 

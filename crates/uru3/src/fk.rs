@@ -15,22 +15,37 @@
 //! three constraint forces enforce away from `det Q = 0`, SPEC §2), `U2i = rhoP·R·v_i` with
 //! `v_i` the joint-5 axis in the platform frame, and the loop of limb i closes iff
 //!
-//! 1. `f_i(R) = n_i · R v_i = 0` (joint 5 lies in the limb plane),
-//! 2. `n_i` is the *canonical* `w2i = (w1i × w5i)/|w1i × w5i|`, not its opposite; otherwise the
-//!    same plane belongs to the actuated angle `theta_i + π`, and
-//! 3. the limb reaches: `|l2 − l3| ≤ |U2i − U1i| ≤ l2 + l3` (SPEC §3).
+//! 1. `f_i(R) = n_i · R v_i = 0` (joint 5 lies in the limb plane), and
+//! 2. the limb reaches: `|l2 − l3| ≤ |U2i − U1i| ≤ l2 + l3` (SPEC §3),
 //!
-//! Only (1) is an equation; (2) and (3) select among its real roots. The elbow enters none of
-//! them: a limb that reaches closes with both mirror positions of J3, so **every orientation
-//! found is assembled by all eight elbow triples**, the design's own included, and `R`,
-//! `det Q` and `det M` do not depend on the elbows (the error index does). The two positions
-//! coincide where a limb is stretched or folded: [`FkSolution::elbow_measures`] is then 0.
+//! away from a limb singularity (`w1i ∥ w5i`, where the plane, and with it the actuated angle,
+//! is undefined: such roots of (1) are not assemblies and are counted apart).
 //!
-//! The **working mode** reported for a solution is therefore the design's elbow triple together
-//! with the signs of `det Q` and `det M` ([`crate::workspace::Signs`]). `Q`'s columns are the
-//! joint-2 axes, which the actuated angles fix, so `det Q` is a function of `theta` alone and
-//! every assembly of one triple shares it; `det M` is what tells them apart (a path of actuated
-//! angles can only carry one assembly into another through `det M = 0`, where the two merge).
+//! Only (1) is an equation; (2) selects among its real roots. The canonical joint-2 axis
+//! `w2i = unit(w1i × w5i)` of a root is `s_i·n_i` with an **axis sign** `s_i = ±1`: the joint-2
+//! axis is a line, and both signs close the limb at the same actuated angle (SPEC §3). They
+//! differ in the elbow label: the middle joint of the physical limb, built with elbow `e_i`
+//! relative to the actuator's axis `n_i`, sits at `U1 + a·d/D + e_i·b·(n_i × d/D)`, which in
+//! SPEC's canonical terms is the elbow `s_i·e_i`. So a root with `s_i = −1` is an assembly of
+//! the design at these angles **closing limb i with the other elbow**; its configuration,
+//! `det Q`, `det M` and error index are those of the canonical elbow triple `(s_i·e_i)`
+//! ([`FkSolution::elbows`]), and its SPEC actuated angle (measured to the canonical `w2i`) reads
+//! `theta_i + π` for that limb. Of the 8 complex roots of (1), the real ones are therefore
+//! assemblies (with either axis sign), out of reach, or limb-singular, and
+//! `real + complex = 8` when no root is multiple ([`FkCertificate`]).
+//!
+//! Both mirror positions of J3 close a reaching limb, so every orientation found is also
+//! assembled by the other seven elbow triples (a mechanism that can pass through a stretched
+//! or folded limb, [`FkSolution::elbow_measures`] = 0, changes its elbow there); the list holds
+//! each orientation once, with the elbows that the design's own elbows `e` become at it.
+//!
+//! The **working mode** of a solution is its canonical elbow triple together with the signs
+//! of the canonical `det Q` and `det M` ([`crate::workspace::Signs`]). Flipping one limb's
+//! axis flips one column of `Q` and one row of `M`, so the canonical determinants are
+//! `s1 s2 s3` times those built from the actuator axes `n_i`. `det[n1 n2 n3]` is a function
+//! of `theta` alone; `det M` is what tells the assemblies of one axis-sign triple apart (a path
+//! of actuated angles can only carry one assembly into another through `det M = 0`, where the
+//! two merge).
 //!
 //! Writing `R` with a quaternion `q = (w, u)`, `|q|²·R(q)v = (w² − u·u)v + 2(u·v)u + 2w u × v`
 //! is quadratic, so (1) is a homogeneous quadric `qᵀ A_i q = 0` with
@@ -62,7 +77,7 @@
 //!   refine, or two that coincide: a double root at an actuation singularity) the answer is
 //!   still returned but marked incomplete, with the reason.
 //!
-//! The real roots are then polished on SO(3) and sorted by (2) and (3). This is a numerical
+//! The real roots are then polished on SO(3) and sorted by (2) and the limb measure. This is a numerical
 //! argument (floating point, no interval arithmetic), not a proof in exact arithmetic. The
 //! tests check it against a dense sampling of SO(3) followed by Newton's method.
 //!
@@ -85,7 +100,7 @@ use crate::ik::{
     actuated_angle, inverse_kinematics, joint2_axis_at, limb_axes, middle_joints, Configuration,
     IkError,
 };
-use crate::mechanism::Mechanism;
+use crate::mechanism::{Elbow, Mechanism};
 use crate::pose::{wrap_angle, Pose};
 use crate::singularity::{actuation_matrix_of, constraint_matrix_of, singularity_measures};
 use crate::workspace::Signs;
@@ -166,12 +181,16 @@ pub struct FkCertificate {
     /// Roots with an imaginary part, with multiplicity (they come in conjugate pairs). Without
     /// multiple real roots, `real_roots + complex_roots = 8`.
     pub complex_roots: usize,
-    /// Real roots whose joint-2 axis is the opposite of the canonical one for some limb: they
-    /// assemble the actuated angles `theta_i + π`, not these.
-    pub other_branch: usize,
-    /// Real roots with the canonical axes where some limb cannot reach.
+    /// Real roots that are assemblies (every limb regular and in reach), whatever their axis
+    /// signs: the length of [`FkSolutions::solutions`].
+    pub assembled: usize,
+    /// Of those, the assemblies where some limb's canonical axis is opposite to the actuator's
+    /// (axis sign −1: that limb closes with the other elbow, module docs).
+    pub flipped: usize,
+    /// Real roots, regular, where some limb cannot reach.
     pub unreachable: usize,
     /// Real roots at a limb singularity (`w1 ∥ w5`, where the actuated angle is undefined).
+    /// `assembled + unreachable + limb_singular = real_roots`.
     pub limb_singular: usize,
 }
 
@@ -206,12 +225,20 @@ pub struct FkSolution {
     pub rotation: Matrix3<f64>,
     /// Its Z-X-Z angles (paper eq. 1, [`Pose::from_rotation`]).
     pub pose: Pose,
-    /// `det Q` (SPEC §2), the same for every elbow triple.
+    /// Canonical `det Q` (SPEC §2), the same for every elbow triple.
     pub det_q: f64,
-    /// `det M` (SPEC §2), the same for every elbow triple.
+    /// Canonical `det M` (SPEC §2), the same for every elbow triple.
     pub det_m: f64,
-    /// Signs of `det Q` and `det M`: with the design's elbows, the working mode (module docs).
+    /// Signs of the canonical `det Q` and `det M`: with [`Self::elbows`], the working mode
+    /// (module docs).
     pub signs: Signs,
+    /// Axis sign `s_i` per limb: `+1` where the canonical `w2i = unit(w1i × w5i)` is the
+    /// actuator's joint-2 axis `n_i`, `−1` where it is `−n_i` (the limb closes with the other
+    /// elbow; its SPEC actuated angle reads `theta_i + π`).
+    pub axis_signs: [i8; 3],
+    /// The canonical elbow triple of this assembly: the design's elbow times the axis sign,
+    /// per limb. [`Self::configuration`] is built with it.
+    pub elbows: [Elbow; 3],
     /// `|w1i × w5i|` per limb (limb singularity at 0).
     pub limb_measures: [f64; 3],
     /// `|sin theta3|` per limb: 0 where the two elbows coincide (limb stretched or folded).
@@ -220,7 +247,7 @@ pub struct FkSolution {
     pub residual: f64,
     /// 1 for a simple root; 2 or more where roots coincide (an actuation singularity).
     pub multiplicity: usize,
-    /// The configuration with the design's elbows.
+    /// The configuration (SPEC §3, canonical axes) with [`Self::elbows`].
     pub configuration: Configuration,
 }
 
@@ -598,49 +625,59 @@ fn correct(
 
 /// How a real root of (1) relates to the actuated angles.
 enum RootClass {
-    /// Assembled: canonical axes and every limb reaches.
-    Assembled(Box<Configuration>),
-    /// Some limb's canonical axis is `−n_i`: the root assembles `theta_i + π`.
-    OtherBranch,
+    /// Assembled: every limb regular and in reach; the axis signs and the configuration with
+    /// the canonical elbows they give.
+    Assembled([i8; 3], Box<Configuration>),
     /// Some limb cannot reach.
     Unreachable,
     /// Some limb is singular.
     LimbSingular,
 }
 
-/// Limb `limb`'s axes at `r` and whether its canonical joint-2 axis is the one that `theta`
-/// (its actuated angle) sets, condition (2) of the module docs; `false` means `theta + π`.
-fn limb_matches(
+/// Limb `limb`'s axes at `r` and its axis sign: `+1` when its canonical joint-2 axis is the
+/// one that `theta` (its actuated angle) sets, `−1` when it is the opposite (module docs).
+fn limb_axis_sign(
     mech: &Mechanism,
     r: &Matrix3<f64>,
     theta: f64,
     limb: usize,
-) -> Result<(crate::ik::LimbAxes, bool), IkError> {
+) -> Result<(crate::ik::LimbAxes, i8), IkError> {
     let axes = limb_axes(mech, r, limb)?;
     let same = wrap_angle(actuated_angle(&axes.w1, &axes.w2, limb) - theta).abs()
         <= std::f64::consts::FRAC_PI_2;
-    Ok((axes, same))
+    Ok((axes, if same { 1 } else { -1 }))
 }
 
-/// Sort a real root of (1) by conditions (2) and (3) of the module docs.
+/// The canonical elbows of an assembly whose limbs have the axis signs `signs`: the design's
+/// elbow times the sign, per limb (module docs).
+pub fn canonical_elbows(design: [Elbow; 3], signs: [i8; 3]) -> [Elbow; 3] {
+    [0, 1, 2].map(|i| match (design[i], signs[i] < 0) {
+        (e, false) => e,
+        (Elbow::Plus, true) => Elbow::Minus,
+        (Elbow::Minus, true) => Elbow::Plus,
+    })
+}
+
+/// Sort a real root of (1) by regularity and reach (module docs).
 fn classify(mech: &Mechanism, theta: [f64; 3], r: &Matrix3<f64>) -> RootClass {
+    let mut signs = [1i8; 3];
     for (i, th) in theta.iter().enumerate() {
-        match limb_matches(mech, r, *th, i) {
-            Ok((_, true)) => {}
-            Ok((_, false)) => return RootClass::OtherBranch,
+        match limb_axis_sign(mech, r, *th, i) {
+            Ok((_, s)) => signs[i] = s,
             Err(_) => return RootClass::LimbSingular,
         }
     }
-    match inverse_kinematics(mech, r) {
-        Ok(cfg) => RootClass::Assembled(Box::new(cfg)),
+    let elbows = canonical_elbows(mech.elbows(), signs);
+    match inverse_kinematics(&mech.with_elbows(elbows), r) {
+        Ok(cfg) => RootClass::Assembled(signs, Box::new(cfg)),
         Err(IkError::Unreachable { .. }) => RootClass::Unreachable,
         Err(_) => RootClass::LimbSingular,
     }
 }
 
 /// Forward kinematics: every orientation that the actuated angles `theta` (rad, SPEC §3)
-/// assemble, with the design's elbows (which do not change it, module docs), and the account
-/// of the 8 roots that shows none is missing.
+/// assemble, each with the canonical elbows that the design's elbows close it in (module
+/// docs), and the account of the 8 roots that shows none is missing.
 ///
 /// ```
 /// use uru3::prelude::*;
@@ -675,7 +712,8 @@ pub fn forward_kinematics(mech: &Mechanism, theta: [f64; 3]) -> Result<FkSolutio
         min_separation,
         real_roots: 0,
         complex_roots: 0,
-        other_branch: 0,
+        assembled: 0,
+        flipped: 0,
         unreachable: 0,
         limb_singular: 0,
     };
@@ -727,14 +765,20 @@ pub fn forward_kinematics(mech: &Mechanism, theta: [f64; 3]) -> Result<FkSolutio
     let mut solutions = Vec::new();
     for (c, multiplicity) in real {
         match classify(mech, theta, &c.rotation) {
-            RootClass::Assembled(cfg) => {
+            RootClass::Assembled(axis_signs, cfg) => {
                 let s = singularity_measures(&cfg);
+                cert.assembled += 1;
+                if axis_signs.contains(&-1) {
+                    cert.flipped += 1;
+                }
                 solutions.push(FkSolution {
                     rotation: c.rotation,
                     pose: Pose::from_rotation(&c.rotation),
                     det_q: s.det_q,
                     det_m: s.det_m,
                     signs: signs_of(s.det_q, s.det_m),
+                    axis_signs,
+                    elbows: canonical_elbows(mech.elbows(), axis_signs),
                     limb_measures: s.limb_measures,
                     elbow_measures: cfg.limbs.map(|l| l.elbow_measure()),
                     residual: c.residual,
@@ -742,7 +786,6 @@ pub fn forward_kinematics(mech: &Mechanism, theta: [f64; 3]) -> Result<FkSolutio
                     configuration: *cfg,
                 });
             }
-            RootClass::OtherBranch => cert.other_branch += 1,
             RootClass::Unreachable => cert.unreachable += 1,
             RootClass::LimbSingular => cert.limb_singular += 1,
         }
@@ -816,14 +859,6 @@ pub enum TrackError {
         allowed: f64,
         /// The residual reached.
         residual: f64,
-    },
-    /// The start orientation belongs to the actuated angle `theta_i + π` of a limb.
-    #[error(
-        "step 0: the start orientation assembles theta{limb_number} + pi, not theta{limb_number}"
-    )]
-    StartOtherBranch {
-        /// Limb number 1–3.
-        limb_number: usize,
     },
     /// `det M` came within the floor or changed sign: an actuation singularity, where this
     /// assembly mode meets another and cannot be followed.
@@ -914,9 +949,9 @@ pub struct TrackPoint {
     pub rotation: Matrix3<f64>,
     /// Z-X-Z angles of the rotation.
     pub pose: Pose,
-    /// `det Q`.
+    /// Canonical `det Q` (SPEC §2).
     pub det_q: f64,
-    /// `det M`.
+    /// Canonical `det M` (SPEC §2).
     pub det_m: f64,
 }
 
@@ -941,22 +976,25 @@ enum Rejection {
     },
 }
 
-/// Follows one assembly mode (signs of `det Q`, `det M`) of the design along a path of actuated
-/// angles. Consecutive samples are joined by the shorter arc of each actuated angle.
+/// Follows one assembly mode (axis signs, hence canonical elbows, and the signs of the
+/// canonical `det Q`, `det M`) of the design along a path of actuated angles. Consecutive
+/// samples are joined by the shorter arc of each actuated angle. An axis sign can only change
+/// through a limb singularity (`w1 ∥ w5`), which ends the path.
 #[derive(Debug, Clone)]
 pub struct Tracker<'a> {
     mech: &'a Mechanism,
     options: TrackOptions,
     theta: [f64; 3],
     rotation: Matrix3<f64>,
+    axis_signs: [i8; 3],
     signs: Signs,
     step: usize,
 }
 
 impl<'a> Tracker<'a> {
     /// Start at the actuated angles `theta0` from the orientation `start`, which Newton's
-    /// method corrects onto an assembly of `theta0` (by at most `max_start_correction`). The
-    /// signs of `det Q` and `det M` there are the mode that is kept.
+    /// method corrects onto an assembly of `theta0` (by at most `max_start_correction`). Its
+    /// axis signs and the signs of `det Q` and `det M` there are the mode that is kept.
     pub fn new(
         mech: &'a Mechanism,
         theta0: [f64; 3],
@@ -975,9 +1013,10 @@ impl<'a> Tracker<'a> {
                 residual: c.residual,
             });
         }
+        let mut axis_signs = [1i8; 3];
         for (i, th) in theta0.iter().enumerate() {
-            if let Ok((_, false)) = limb_matches(mech, &c.rotation, *th, i) {
-                return Err(TrackError::StartOtherBranch { limb_number: i + 1 });
+            if let Ok((_, s)) = limb_axis_sign(mech, &c.rotation, *th, i) {
+                axis_signs[i] = s;
             }
         }
         let mut t = Self {
@@ -985,6 +1024,7 @@ impl<'a> Tracker<'a> {
             options,
             theta: theta0,
             rotation: c.rotation,
+            axis_signs,
             signs: Signs { det_q: 1, det_m: 1 },
             step: 0,
         };
@@ -998,9 +1038,25 @@ impl<'a> Tracker<'a> {
         Ok((t, p0))
     }
 
-    /// The signs of `det Q` and `det M` that this tracker keeps.
+    /// The signs of the canonical `det Q` and `det M` that this tracker keeps.
     pub fn signs(&self) -> Signs {
         self.signs
+    }
+
+    /// The axis signs that this tracker keeps ([`FkSolution::axis_signs`]).
+    pub fn axis_signs(&self) -> [i8; 3] {
+        self.axis_signs
+    }
+
+    /// The canonical elbows of the mode followed ([`FkSolution::elbows`]).
+    pub fn elbows(&self) -> [Elbow; 3] {
+        canonical_elbows(self.mech.elbows(), self.axis_signs)
+    }
+
+    /// `s1·s2·s3`: the factor from determinants built on the actuator axes `n_i` to the
+    /// canonical ones (module docs).
+    fn axis_parity(&self) -> f64 {
+        self.axis_signs.iter().map(|&s| f64::from(s)).product()
     }
 
     /// The current rotation.
@@ -1015,8 +1071,8 @@ impl<'a> Tracker<'a> {
             theta: self.theta,
             rotation: self.rotation,
             pose: Pose::from_rotation(&self.rotation),
-            det_q: constraint_matrix_of(&n).determinant(),
-            det_m: actuation_matrix_of(&n, &w5).determinant(),
+            det_q: self.axis_parity() * constraint_matrix_of(&n).determinant(),
+            det_m: self.axis_parity() * actuation_matrix_of(&n, &w5).determinant(),
         }
     }
 
@@ -1081,9 +1137,9 @@ impl<'a> Tracker<'a> {
         }
     }
 
-    /// Check an assembly candidate: limbs regular with canonical axes matching `theta`, in
-    /// reach, and (when `mode`) the determinants above their floors with the mode's signs.
-    /// Returns `(det Q, det M)`.
+    /// Check an assembly candidate: limbs regular with the mode's axis signs at `theta`, in
+    /// reach, and (when `mode`) the canonical determinants above their floors with the mode's
+    /// signs. Returns the canonical `(det Q, det M)`.
     fn check(
         &self,
         r: &Matrix3<f64>,
@@ -1093,7 +1149,7 @@ impl<'a> Tracker<'a> {
     ) -> Result<(f64, f64), Rejection> {
         let mech = self.mech;
         for (i, th) in theta.iter().enumerate() {
-            let (axes, same) = limb_matches(mech, r, *th, i).map_err(|e| match e {
+            let (axes, sign) = limb_axis_sign(mech, r, *th, i).map_err(|e| match e {
                 IkError::LimbSingular {
                     limb_number,
                     measure,
@@ -1103,7 +1159,7 @@ impl<'a> Tracker<'a> {
                 },
                 _ => Rejection::NoConvergence(f64::INFINITY),
             })?;
-            if !same {
+            if sign != self.axis_signs[i] {
                 // The axis flipped: the path went through w1 ∥ w5.
                 return Err(Rejection::LimbSingular {
                     limb_number: i + 1,
@@ -1126,8 +1182,8 @@ impl<'a> Tracker<'a> {
             }
         }
         let w5 = [0, 1, 2].map(|i| r * mech.w5_platform(i));
-        let det_m = actuation_matrix_of(n, &w5).determinant();
-        let det_q = constraint_matrix_of(n).determinant();
+        let det_m = self.axis_parity() * actuation_matrix_of(n, &w5).determinant();
+        let det_q = self.axis_parity() * constraint_matrix_of(n).determinant();
         if mode {
             if det_m.abs() < self.options.min_det_m || sign_of(det_m) != self.signs.det_m {
                 return Err(Rejection::Actuation(det_m));
@@ -1271,19 +1327,41 @@ mod tests {
             .mechanism
     }
 
-    /// Every solution must give back the actuated angles through the closed-form IK.
+    /// Every solution must give back the actuated angles through the closed-form IK (SPEC §3)
+    /// with its canonical elbows, up to `π` exactly on the limbs whose axis sign is −1; and,
+    /// independently of the canonical labels, each limb must close at `theta` with the
+    /// design's own elbow measured from the actuator's joint-2 axis `n_i`:
+    /// `J3 = U1 + a·d/D + e_i·b·(n_i × d/D)` (module docs).
     fn assert_solutions_give_back(m: &Mechanism, theta: [f64; 3], fk: &FkSolutions) {
+        let n = limb_normals(m, theta);
         for s in &fk.solutions {
-            let cfg = inverse_kinematics(m, &s.rotation).expect("a solution is reachable");
+            let cfg = inverse_kinematics(&m.with_elbows(s.elbows), &s.rotation)
+                .expect("a solution is reachable");
+            assert_eq!(cfg, s.configuration);
             let back = actuator_angles(&cfg);
             for i in 0..3 {
-                let d = wrap_angle(back[i] - theta[i]).abs();
+                let shift = if s.axis_signs[i] < 0 { PI } else { 0.0 };
+                let d = wrap_angle(back[i] - theta[i] - shift).abs();
                 assert!(
                     d < 1e-9,
-                    "limb {}: IK gives {} for {}",
+                    "limb {}: IK gives {} for {} (axis sign {})",
                     i + 1,
                     back[i],
-                    theta[i]
+                    theta[i],
+                    s.axis_signs[i]
+                );
+                let l = &cfg.limbs[i];
+                let dv = l.u2 - l.u1;
+                let dist = dv.norm();
+                let a = (m.l2().powi(2) - m.l3().powi(2) + dist * dist) / (2.0 * dist);
+                let b = (m.l2().powi(2) - a * a).max(0.0).sqrt();
+                let e = m.elbows()[i].sign();
+                let j3 = l.u1 + a * dv / dist + e * b * n[i].cross(&(dv / dist));
+                assert!(
+                    (j3 - l.j3).norm() < 1e-9 * m.l2().max(1.0),
+                    "limb {}: the design's elbow about n_i puts J3 at {j3:?}, the solution at {:?}",
+                    i + 1,
+                    l.j3
                 );
             }
             assert!(s.residual < 1e-12);
@@ -1300,7 +1378,10 @@ mod tests {
                 });
                 let cfg = inverse_kinematics(&m.with_elbows(e), &s.rotation).unwrap();
                 let back = actuator_angles(&cfg);
-                assert!((0..3).all(|i| wrap_angle(back[i] - theta[i]).abs() < 1e-9));
+                assert!((0..3).all(|i| {
+                    let d = wrap_angle(back[i] - theta[i]).abs();
+                    d < 1e-9 || (PI - d).abs() < 1e-9
+                }));
             }
         }
     }
@@ -1442,10 +1523,8 @@ mod tests {
                 0,
                 "complex roots come in conjugate pairs"
             );
-            assert_eq!(
-                c.real_roots,
-                fk.solutions.len() + c.other_branch + c.unreachable + c.limb_singular
-            );
+            assert_eq!(c.assembled, fk.solutions.len());
+            assert_eq!(c.real_roots, c.assembled + c.unreachable + c.limb_singular);
         }
         for (g, name) in ["reference design", "random designs"].iter().enumerate() {
             println!("{name}: assembled solutions per case {:?}", assembled[g]);
@@ -1539,9 +1618,20 @@ mod tests {
                 found.len(),
                 fk.certificate
             );
+            // Assembled, decided here from the geometry alone (SPEC §3): every limb regular
+            // (|w1 × w5| clear of 0) and in reach; the axis sign does not matter.
             let assembled: Vec<_> = found
                 .iter()
-                .filter(|r| matches!(classify(&m, theta, r), RootClass::Assembled(_)))
+                .filter(|r| {
+                    (0..3).all(|i| {
+                        let w1 = m.w1(i);
+                        let w5 = *r * m.w5_platform(i);
+                        let dist = (m.rho_p() * w5 + m.rho_b() * w1).norm();
+                        w1.cross(&w5).norm() > 1e-6
+                            && dist <= m.l2() + m.l3()
+                            && dist >= (m.l2() - m.l3()).abs()
+                    })
+                })
                 .collect();
             assert_eq!(assembled.len(), fk.solutions.len(), "theta {theta:?}");
             for r in assembled {
@@ -1552,6 +1642,89 @@ mod tests {
                 found.len(),
                 fk.solutions.len()
             );
+        }
+    }
+
+    /// Issue 12's example, computed independently by a Gröbner basis: design psi = zeta =
+    /// atan(1/√2), rb = 0.8, rp = 1, l2 = l3 = 3, at the actuated angles of the orientation
+    /// with quaternion ∝ (1, 1/5, −1/3, 1/7). The 8 roots are 4 genuine real assemblies (three
+    /// of them with some limb's axis sign −1, closing it with the other elbow) and 4
+    /// limb-singular roots, which stay rejected.
+    #[test]
+    fn every_real_assembly_of_the_groebner_example_is_listed() {
+        let angle = (1.0f64 / 2.0f64.sqrt()).atan();
+        let expected = [
+            [0.9239, 0.1848, -0.3080, 0.1320],
+            [0.2185, 0.4617, 0.8139, -0.2770],
+            [0.2170, -0.6483, 0.4927, 0.5383],
+            [-0.2271, 0.5766, 0.0011, 0.7849],
+        ];
+        for bits in 0..8 {
+            let e = [0, 1, 2].map(|i| {
+                if bits >> i & 1 == 1 {
+                    Elbow::Minus
+                } else {
+                    Elbow::Plus
+                }
+            });
+            let m = Mechanism::try_new(1.0, 0.8, angle, angle, 3.0, 3.0, e).unwrap();
+            let r = rotation_of(&Vector4::new(1.0, 1.0 / 5.0, -1.0 / 3.0, 1.0 / 7.0));
+            let theta = actuator_angles(&inverse_kinematics(&m, &r).unwrap());
+            let fk = forward_kinematics(&m, theta).unwrap();
+            let c = &fk.certificate;
+            assert_eq!(fk.solutions.len(), 4, "elbows {e:?}: {c:?}");
+            assert_eq!((c.assembled, c.limb_singular, c.unreachable), (4, 4, 0));
+            assert_eq!(c.real_roots + c.complex_roots, 8);
+            assert!(c.flipped >= 1, "{c:?}");
+            for q in expected {
+                let q = Vector4::from(q).normalize();
+                let hit = fk.solutions.iter().any(|s| {
+                    let u = UnitQuaternion::from_matrix(&s.rotation);
+                    let v = Vector4::new(u.w, u.i, u.j, u.k);
+                    v.dot(&q).abs() > 1.0 - 1e-7
+                });
+                assert!(hit, "elbows {e:?}: no solution near {q:?}");
+            }
+            assert_solutions_give_back(&m, theta, &fk);
+        }
+    }
+
+    /// The tracker starts on an assembly whose limb closes with the other elbow (axis sign
+    /// −1) and follows it: at every sample the tracked orientation is one of FK's solutions,
+    /// with the same axis signs and canonical determinants.
+    #[test]
+    fn tracker_follows_an_assembly_with_a_flipped_axis() {
+        let angle = (1.0f64 / 2.0f64.sqrt()).atan();
+        let m = Mechanism::try_new(1.0, 0.8, angle, angle, 3.0, 3.0, [Elbow::Plus; 3]).unwrap();
+        let r = rotation_of(&Vector4::new(1.0, 1.0 / 5.0, -1.0 / 3.0, 1.0 / 7.0));
+        let theta0 = actuator_angles(&inverse_kinematics(&m, &r).unwrap());
+        let fk = forward_kinematics(&m, theta0).unwrap();
+        let start = fk
+            .solutions
+            .iter()
+            .find(|s| s.axis_signs.contains(&-1))
+            .expect("a flipped assembly");
+        let path: Vec<[f64; 3]> = (0..=20)
+            .map(|k| {
+                let t = 0.002 * k as f64;
+                [theta0[0] + t, theta0[1] - t, theta0[2] + 0.5 * t]
+            })
+            .collect();
+        let (mut tracker, p0) =
+            Tracker::new(&m, path[0], &start.rotation, TrackOptions::default()).unwrap();
+        assert_eq!(tracker.axis_signs(), start.axis_signs);
+        assert_eq!(tracker.elbows(), start.elbows);
+        assert!((p0.det_q - start.det_q).abs() < 1e-9 && (p0.det_m - start.det_m).abs() < 1e-9);
+        for th in &path[1..] {
+            let p = tracker.advance(*th).unwrap();
+            let fk = forward_kinematics(&m, *th).unwrap();
+            let s = fk
+                .solutions
+                .iter()
+                .find(|s| (s.rotation - p.rotation).norm() < 1e-9)
+                .expect("the tracked orientation is an FK solution");
+            assert_eq!(s.axis_signs, start.axis_signs);
+            assert!((s.det_q - p.det_q).abs() < 1e-9 && (s.det_m - p.det_m).abs() < 1e-9);
         }
     }
 
