@@ -427,8 +427,8 @@ async function start() {
   }
   const m = design.mechanism;
   const deg = (r) => ((r * 180) / Math.PI).toFixed(2);
-  $('design-info').textContent = `${design.path}: rp = ${m.rp}, rb = ${m.rb}, psi = ${deg(m.psi)}°, zeta = ${deg(m.zeta)}°, ` +
-    `l2 = ${m.l2}, l3 = ${m.l3}, elbows [${m.elbows.map((e) => (e === 'Plus' ? '+1' : '−1')).join(', ')}], Δθ̄ = ${design.tolerance} rad`;
+  $('design-info').textContent = `${design.file ?? 'design'}: rp = ${m.rp}, rb = ${m.rb}, psi = ${deg(m.psi)}°, zeta = ${deg(m.zeta)}°, ` +
+    `l2 = ${m.l2}, l3 = ${m.l3}, elbows [${m.elbow.map((e) => (e > 0 ? '+1' : '−1')).join(', ')}], Δθ̄ = ${design.tolerance} rad`;
   const fromDesign = design.field.source === 'design';
   $('follow-label').textContent = fromDesign ? "follow the design's field for φ"
     : 'follow a constant torsion σ = π/2 for φ (the design has no saved field)';

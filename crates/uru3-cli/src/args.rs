@@ -36,6 +36,16 @@ pub enum Command {
     /// saved workspace (--grid): first-order worst case, exact Monte Carlo, error budget.
     Tolerance(ToleranceArgs),
     /// Serve an interactive 3-D viewer of a design and its JSON API over HTTP (loopback).
+    ///
+    /// Limits: a request head must arrive within 10 s (also the longest idle time of a
+    /// kept-alive connection), a request body within 10 s (else 408), and a response the client
+    /// stops reading for 10 s ends the connection; at most 64 connections at once (more wait to
+    /// be accepted), request heads of at most 8 KiB (else 431) and bodies of at most 4 KiB (else
+    /// 413); at most 2 /api/grid answers at once (else 503, Retry-After: 1). Bodies must be
+    /// application/json (else 415) with each key once (else 400 naming it). Bound to a loopback
+    /// address, only requests with Host localhost, 127.0.0.1, [::1] or the bound address, with
+    /// the port, are answered (else 421): a guard against DNS rebinding. Refusals are JSON
+    /// {"error": "..."} naming the field, header or limit.
     Serve(ServeArgs),
 }
 
@@ -103,6 +113,10 @@ pub struct ServeArgs {
     /// Address to bind (default loopback only).
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1")]
     pub bind: String,
+    /// The connection timeout in milliseconds (head, idle, body, stalled response); hidden, for
+    /// tests.
+    #[arg(long, value_name = "MS", hide = true)]
+    pub timeout_ms: Option<u64>,
 }
 
 #[derive(Debug, Args)]

@@ -1,7 +1,7 @@
-//! `uru3 serve`: an HTTP server (axum on tokio) for one design that serves the 3-D viewer page
-//! and a small JSON API over the library. Bound to 127.0.0.1 by default; the page and its
-//! bundled JavaScript (three.js, built from `viewer/` by esbuild) are compiled into the binary,
-//! so nothing is fetched at run time.
+//! `uru3 serve`: an HTTP server (hyper and axum on tokio) for one design that serves the 3-D
+//! viewer page and a small JSON API over the library. Bound to 127.0.0.1 by default; the page
+//! and its bundled JavaScript (three.js, built from `viewer/` by esbuild) are compiled into the
+//! binary, so nothing is fetched at run time.
 //!
 //! | route | answer |
 //! | --- | --- |
@@ -11,18 +11,44 @@
 //! | `POST /api/geometry` (same body) | [`uru3::ik::PoseGeometry`]: joints, axes, constraint-force lines, per limb, also at unreachable or singular poses |
 //! | `GET /api/field?xi_x=&xi_z=` | the redundant angle the heat map's field gives at that tilt |
 //! | `GET /api/grid?nx=&nz=` | the index over an `nx × nz` workspace grid under that field |
-//! | `GET /api/design` | the mechanism constants, tolerance, workspace, margins and field summary (`source`, `kind`, and `order` and `knots` for the Fourier kinds or `extent` and `cells` for the surface kind) |
+//! | `GET /api/design` | the design's file name (not its path), the mechanism constants (elbows as `±1`, as in design files), tolerance, workspace, margins, field summary (`source`, `kind`, and `order` and `knots` for the Fourier kinds or `extent` and `cells` for the surface kind) and the pose `limits` |
 //!
-//! Bad requests get status 400 (413 for a body over [`BODY_LIMIT`]) and `{"error": "..."}`
-//! naming the field; no request can make a handler panic (no `unwrap` on request data).
+//! Pose angles have one admissible range, [`POSE_LIMITS`] (rad): `/api/eval` and
+//! `/api/geometry` check bodies against it, `/api/field` its query; `/api/field` and
+//! `/api/grid` hand out `phi` within it (brought in by whole turns where the field's value lies
+//! outside, the same orientation), so every pose the API gives can be sent back; `/api/design`
+//! reports it.
+//!
+//! Limits, so that no client can hang the server or exhaust it:
+//!
+//! - the timeout ([`DEFAULT_TIMEOUT`], 10 s): a request head must arrive within it (also the
+//!   longest idle time of a kept-alive connection), a request body within it (else 408), and a
+//!   response the client stops reading for that long ends the connection;
+//! - at most [`conn::MAX_CONNECTIONS`] connections at once (more wait to be accepted), request
+//!   heads of at most [`conn::MAX_HEAD_BYTES`] (else 431), bodies of at most [`BODY_LIMIT`]
+//!   (else 413);
+//! - at most [`GRID_JOBS`] `/api/grid` answers computed or being sent at once; beyond them 503
+//!   with `Retry-After: 1`;
+//! - bodies must be `Content-Type: application/json` (else 415), one JSON object with exactly
+//!   the keys named, each once (else 400 naming the key);
+//! - bound to a loopback address, the server answers only requests whose `Host` is
+//!   `localhost`, `127.0.0.1`, `[::1]` or the bound address, with the served port (else 421): a
+//!   web page elsewhere cannot reach the API through DNS rebinding.
+//!
+//! Every refusal of the API is `{"error": "..."}` naming the field, header or limit (hyper's own,
+//! 431 for a long head and the closing of a late one, carry no body); no request can make a
+//! handler panic (no `unwrap` on request data).
+
+mod conn;
 
 use crate::args::ServeArgs;
 use crate::input::{load_design, InputError};
 use anyhow::{Context, Result};
-use axum::body::Bytes;
+use axum::body::{Body, Bytes};
 use axum::extract::rejection::{BytesRejection, QueryRejection};
-use axum::extract::{DefaultBodyLimit, Query, State};
-use axum::http::{header, Method, StatusCode, Uri};
+use axum::extract::{DefaultBodyLimit, FromRequest, Query, Request, State};
+use axum::http::{header, HeaderMap, Method, StatusCode, Uri};
+use axum::middleware::{from_fn_with_state, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
@@ -30,10 +56,12 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::io::Write;
 use std::net::{IpAddr, SocketAddr};
 use std::sync::Arc;
+use std::time::Duration;
+use tokio::sync::Semaphore;
 use uru3::design_file::DesignFile;
 use uru3::field::Field;
 use uru3::ik::pose_geometry;
-use uru3::pose::Pose;
+use uru3::pose::{wrap_angle, Pose};
 use uru3::report::{evaluate_pose, Detail, Status};
 use uru3::workspace::{Margins, Resolution};
 
@@ -46,10 +74,49 @@ const VIEWER_JS: &str = include_str!("../../../viewer/dist/viewer.js");
 /// Largest request body accepted (bytes); a pose needs well under 200.
 pub const BODY_LIMIT: usize = 4096;
 
-/// Admissible pose angles (rad): the inclination `xi_x ∈ [0, π]`; `xi_z` and `phi` within one
-/// turn either way, which covers every orientation.
-const XI_X_RANGE: (f64, f64) = (0.0, PI);
-const TURN_RANGE: (f64, f64) = (-TAU, TAU);
+/// The connection timeout (request head, idle keep-alive, request body, stalled response);
+/// `--timeout-ms` (hidden, for tests) overrides it.
+pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// `/api/grid` answers computed or being sent at once: each holds up to a few MB (40 000 cells)
+/// and a core, and the machine may have two.
+pub const GRID_JOBS: usize = 2;
+
+/// The pose angles the API accepts and hands out, each `(low, high)` in rad.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct PoseLimits {
+    pub xi_x: (f64, f64),
+    pub xi_z: (f64, f64),
+    pub phi: (f64, f64),
+}
+
+/// The one admissible range of pose angles (rad): the inclination `xi_x ∈ [0, π]`; `xi_z` and
+/// `phi` within one turn either way, which covers every orientation.
+pub const POSE_LIMITS: PoseLimits = PoseLimits {
+    xi_x: (0.0, PI),
+    xi_z: (-TAU, TAU),
+    phi: (-TAU, TAU),
+};
+
+impl PoseLimits {
+    /// The range of the angle `name` (`xi_x`, `xi_z` or `phi`).
+    fn of(&self, name: &str) -> (f64, f64) {
+        match name {
+            "xi_x" => self.xi_x,
+            "xi_z" => self.xi_z,
+            _ => self.phi,
+        }
+    }
+
+    /// `phi` itself when within range, else the same angle by whole turns in `(−π, π]` (rad).
+    fn bring_phi(&self, phi: f64) -> f64 {
+        if (self.phi.0..=self.phi.1).contains(&phi) {
+            phi
+        } else {
+            wrap_angle(phi)
+        }
+    }
+}
 
 /// Grid sizes the heat-map endpoint accepts, and its default.
 const NX_RANGE: (usize, usize) = (2, 181);
@@ -65,13 +132,18 @@ const DEFAULT_TORSION: f64 = FRAC_PI_2;
 
 /// The design being served and the field its heat map and "follow the field" use.
 struct App {
-    path: String,
+    /// The design's file name (its directory is not told to clients).
+    file: Option<String>,
     design: DesignFile,
     field: Field,
     xi_x_max: f64,
     /// `design` (the saved field) or `constant torsion`.
     field_source: &'static str,
     margins: Margins,
+    /// The longest wait for a request body.
+    timeout: Duration,
+    /// [`GRID_JOBS`] permits for `/api/grid`.
+    grid_slots: Arc<Semaphore>,
 }
 
 /// Run `uru3 serve` until interrupted (Ctrl-C): exit status 0.
@@ -83,7 +155,16 @@ pub fn run_serve(args: &ServeArgs) -> Result<i32> {
             args.bind
         ))
     })?;
-    let app = Arc::new(App::new(args.design.display().to_string(), design)?);
+    let timeout = match args.timeout_ms {
+        None => DEFAULT_TIMEOUT,
+        Some(0) => return Err(InputError("--timeout-ms: must be at least 1".into()).into()),
+        Some(ms) => Duration::from_millis(ms),
+    };
+    let file = args
+        .design
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned());
+    let app = Arc::new(App::new(file, design, timeout)?);
     let listener =
         std::net::TcpListener::bind(SocketAddr::new(ip, args.port)).with_context(|| {
             format!(
@@ -94,8 +175,9 @@ pub fn run_serve(args: &ServeArgs) -> Result<i32> {
     listener.set_nonblocking(true)?;
     let addr = listener.local_addr()?;
     if !ip.is_loopback() {
-        eprintln!("warning: serving on {ip}, which is not a loopback address: the API has no authentication");
+        eprintln!("warning: serving on {ip}, which is not a loopback address: the API has no authentication and no Host check");
     }
+    let hosts = Arc::new(HostGuard::for_address(addr));
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -108,21 +190,20 @@ pub fn run_serve(args: &ServeArgs) -> Result<i32> {
             writeln!(out, "listening on http://{addr}/")?;
             out.flush()?;
         }
-        axum::serve(listener, router(app))
-            .with_graceful_shutdown(async {
-                // If the signal handler cannot be installed the server runs until killed.
-                if tokio::signal::ctrl_c().await.is_err() {
-                    std::future::pending::<()>().await;
-                }
-            })
-            .await
-            .context("serving HTTP")
+        conn::serve(listener, router(app, hosts), timeout, async {
+            // If the signal handler cannot be installed the server runs until killed.
+            if tokio::signal::ctrl_c().await.is_err() {
+                std::future::pending::<()>().await;
+            }
+        })
+        .await;
+        anyhow::Ok(())
     })?;
     Ok(0)
 }
 
 impl App {
-    fn new(path: String, design: DesignFile) -> Result<Self> {
+    fn new(file: Option<String>, design: DesignFile, timeout: Duration) -> Result<Self> {
         let (field, xi_x_max, field_source, margins) = match (&design.workspace, &design.field) {
             (Some(ws), Some(field)) => (field.clone(), ws.xi_x_max, "design", ws.margins),
             _ => (
@@ -134,17 +215,25 @@ impl App {
             ),
         };
         Ok(Self {
-            path,
+            file,
             design,
             field,
             xi_x_max,
             field_source,
             margins,
+            timeout,
+            grid_slots: Arc::new(Semaphore::new(GRID_JOBS)),
         })
+    }
+
+    /// The pose the heat map's field gives at the tilt `(xi_x, xi_z)` (rad), `phi` within
+    /// [`POSE_LIMITS`].
+    fn field_pose(&self, pose: Pose) -> Pose {
+        Pose::new(pose.xi_z, pose.xi_x, POSE_LIMITS.bring_phi(pose.phi))
     }
 }
 
-fn router(app: Arc<App>) -> Router {
+fn router(app: Arc<App>, hosts: Arc<HostGuard>) -> Router {
     Router::new()
         .route("/", get(index))
         .route("/viewer.js", get(script))
@@ -157,6 +246,81 @@ fn router(app: Arc<App>) -> Router {
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .with_state(app)
+        .layer(from_fn_with_state(hosts, check_host))
+}
+
+/// The `Host` values a loopback server answers (`None`: bound elsewhere, any host).
+struct HostGuard {
+    allowed: Option<Vec<String>>,
+}
+
+impl HostGuard {
+    /// For a server listening on `addr`: on loopback, `localhost`, `127.0.0.1`, `[::1]` and the
+    /// bound address, each with the port (also without it on port 80).
+    fn for_address(addr: SocketAddr) -> Self {
+        if !addr.ip().is_loopback() {
+            return Self { allowed: None };
+        }
+        let port = addr.port();
+        let bound = SocketAddr::new(addr.ip(), port).to_string();
+        let bare = bound
+            .strip_suffix(&format!(":{port}"))
+            .unwrap_or(&bound)
+            .to_string();
+        let mut names = vec!["localhost".to_string(), "127.0.0.1".into(), "[::1]".into()];
+        if !names.contains(&bare) {
+            names.push(bare);
+        }
+        let mut allowed: Vec<String> = names.iter().map(|n| format!("{n}:{port}")).collect();
+        if port == 80 {
+            allowed.extend(names);
+        }
+        Self {
+            allowed: Some(allowed),
+        }
+    }
+
+    /// Why a request with this `Host` header (and request-target authority) is refused.
+    fn refusal(&self, host: Option<&str>, authority: Option<&str>) -> Option<String> {
+        let allowed = self.allowed.as_ref()?;
+        let ok = |h: &str| allowed.iter().any(|a| a.eq_ignore_ascii_case(h));
+        let expected = || allowed[..3].join(", ");
+        match (host, authority) {
+            (None, _) => Some(format!(
+                "Host: missing; this loopback server answers only {}",
+                expected()
+            )),
+            (Some(h), _) if !ok(h) => Some(format!(
+                "Host: '{h}' is not this server (a guard against DNS rebinding); use {}",
+                expected()
+            )),
+            (_, Some(a)) if !ok(a) => Some(format!(
+                "request target: '{a}' is not this server; use {}",
+                expected()
+            )),
+            _ => None,
+        }
+    }
+}
+
+/// Refuse (421) a request whose `Host` is not this loopback server.
+async fn check_host(State(hosts): State<Arc<HostGuard>>, req: Request, next: Next) -> Response {
+    let mut hosts_given = req.headers().get_all(header::HOST).iter();
+    let host = hosts_given
+        .next()
+        .map(|h| h.to_str().unwrap_or("(not text)"));
+    if hosts_given.next().is_some() {
+        return ApiError::bad("Host: given more than once").into_response();
+    }
+    let authority = req.uri().authority().map(|a| a.as_str());
+    match hosts.refusal(host, authority) {
+        Some(message) => ApiError {
+            status: StatusCode::MISDIRECTED_REQUEST,
+            message,
+        }
+        .into_response(),
+        None => next.run(req).await,
+    }
 }
 
 /// A request the API refuses: status and a one-line message naming the field.
@@ -177,11 +341,16 @@ impl ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        (
+        let mut r = (
             self.status,
             Json(serde_json::json!({ "error": self.message })),
         )
-            .into_response()
+            .into_response();
+        if self.status == StatusCode::SERVICE_UNAVAILABLE {
+            r.headers_mut()
+                .insert(header::RETRY_AFTER, header::HeaderValue::from_static("1"));
+        }
+        r
     }
 }
 
@@ -235,14 +404,6 @@ fn check_angle(name: &str, v: f64, range: (f64, f64)) -> Result<f64, ApiError> {
     Ok(v)
 }
 
-fn range_of(name: &str) -> (f64, f64) {
-    if name == "xi_x" {
-        XI_X_RANGE
-    } else {
-        TURN_RANGE
-    }
-}
-
 /// The name of the JSON key whose value is being read at byte `offset` of `text`, if any: the
 /// field a JSON syntax error such as `1e999` ("number out of range") or `NaN` belongs to. None
 /// when the error lies after that value (a `,` or bracket between).
@@ -284,6 +445,11 @@ fn parse_pose_body(body: &[u8]) -> Result<Pose, ApiError> {
     let obj = value
         .as_object()
         .ok_or_else(|| ApiError::bad(format!("the request body must be a JSON object {SHAPE}")))?;
+    if let Some(k) = repeated_key(body) {
+        return Err(ApiError::bad(format!(
+            "{k}: given more than once; expected {SHAPE}"
+        )));
+    }
     if let Some(k) = obj
         .keys()
         .find(|k| !["xi_z", "xi_x", "phi"].contains(&k.as_str()))
@@ -299,24 +465,97 @@ fn parse_pose_body(body: &[u8]) -> Result<Pose, ApiError> {
         let x = v
             .as_f64()
             .ok_or_else(|| ApiError::bad(format!("{name}: expected a number (rad), got {v}")))?;
-        check_angle(name, x, range_of(name))
+        check_angle(name, x, POSE_LIMITS.of(name))
     };
     Ok(Pose::new(get("xi_z")?, get("xi_x")?, get("phi")?))
 }
 
-/// The request body, or the refusal (413 over [`BODY_LIMIT`]) as a JSON error.
-fn body_of(body: Result<Bytes, BytesRejection>) -> Result<Bytes, ApiError> {
-    body.map_err(|r| ApiError {
+/// The first key that a JSON object `body` (known to be valid JSON) gives twice: serde_json
+/// keeps the last silently.
+fn repeated_key(body: &[u8]) -> Option<String> {
+    struct Keys(Option<String>);
+    impl<'de> serde::Deserialize<'de> for Keys {
+        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct Visit;
+            impl<'de> serde::de::Visitor<'de> for Visit {
+                type Value = Keys;
+                fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                    f.write_str("a JSON object")
+                }
+                fn visit_map<A: serde::de::MapAccess<'de>>(
+                    self,
+                    mut map: A,
+                ) -> Result<Keys, A::Error> {
+                    // Read to the end (serde_json checks that the object is closed).
+                    let (mut seen, mut first) = (Vec::<String>::new(), None);
+                    while let Some(k) = map.next_key::<String>()? {
+                        map.next_value::<serde::de::IgnoredAny>()?;
+                        if first.is_none() && seen.contains(&k) {
+                            first = Some(k);
+                        } else {
+                            seen.push(k);
+                        }
+                    }
+                    Ok(Keys(first))
+                }
+            }
+            d.deserialize_map(Visit)
+        }
+    }
+    serde_json::from_slice::<Keys>(body).ok().and_then(|k| k.0)
+}
+
+/// `application/json`, optionally with `charset=utf-8`: the only body type the API reads.
+fn check_json_type(headers: &HeaderMap) -> Result<(), ApiError> {
+    let refuse = |got: &str| ApiError {
+        status: StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        message: format!("Content-Type: {got}; the body must be application/json"),
+    };
+    let Some(value) = headers.get(header::CONTENT_TYPE) else {
+        return Err(refuse("missing"));
+    };
+    let text = value.to_str().map_err(|_| refuse("not text"))?;
+    let mut parts = text.split(';').map(str::trim);
+    let essence = parts.next().unwrap_or_default();
+    let params_ok = parts.all(|p| {
+        p.split_once('=').is_some_and(|(k, v)| {
+            k.trim().eq_ignore_ascii_case("charset")
+                && v.trim().trim_matches('"').eq_ignore_ascii_case("utf-8")
+        })
+    });
+    if essence.eq_ignore_ascii_case("application/json") && params_ok {
+        Ok(())
+    } else {
+        Err(refuse(&format!("'{text}'")))
+    }
+}
+
+/// The pose of a request's JSON body: type checked (415), read within the timeout (408) and
+/// [`BODY_LIMIT`] (413), then [`parse_pose_body`] (400).
+async fn pose_of(app: &App, req: Request) -> Result<Pose, ApiError> {
+    check_json_type(req.headers())?;
+    let body: Result<Bytes, BytesRejection> =
+        tokio::time::timeout(app.timeout, Bytes::from_request(req, &()))
+            .await
+            .map_err(|_| ApiError {
+                status: StatusCode::REQUEST_TIMEOUT,
+                message: format!(
+                    "request body: not received within {} ms",
+                    app.timeout.as_millis()
+                ),
+            })?;
+    let body = body.map_err(|r| ApiError {
         status: r.status(),
         message: format!("request body: {}", r.body_text()),
-    })
+    })?;
+    parse_pose_body(&body)
 }
 
 async fn eval(
     State(app): State<Arc<App>>,
-    body: Result<Bytes, BytesRejection>,
+    req: Request,
 ) -> ApiResult<uru3::report::PoseEvaluation> {
-    let pose = parse_pose_body(&body_of(body)?)?;
+    let pose = pose_of(&app, req).await?;
     let d = &app.design;
     // The same call and serialisation as `uru3 eval --json`.
     Ok(Json(evaluate_pose(
@@ -327,11 +566,8 @@ async fn eval(
     )))
 }
 
-async fn geometry(
-    State(app): State<Arc<App>>,
-    body: Result<Bytes, BytesRejection>,
-) -> ApiResult<uru3::ik::PoseGeometry> {
-    let pose = parse_pose_body(&body_of(body)?)?;
+async fn geometry(State(app): State<Arc<App>>, req: Request) -> ApiResult<uru3::ik::PoseGeometry> {
+    let pose = pose_of(&app, req).await?;
     pose_geometry(&app.design.mechanism, &pose)
         .map(Json)
         .map_err(|e| ApiError::bad(e.to_string()))
@@ -385,10 +621,15 @@ async fn field(
             .trim()
             .parse()
             .map_err(|_| ApiError::bad(format!("{name}: '{text}' is not a number")))?;
-        check_angle(name, v, range_of(name))
+        check_angle(name, v, POSE_LIMITS.of(name))
     };
     let (xi_x, xi_z) = (angle("xi_x")?, angle("xi_z")?);
-    let pose = app.field.pose(xi_x, xi_z);
+    let pose = app.field_pose(app.field.pose(xi_x, xi_z));
+    if !pose.phi.is_finite() {
+        return Err(ApiError::bad(format!(
+            "xi_x, xi_z: the field gives no finite phi at ({xi_x}, {xi_z})"
+        )));
+    }
     Ok(Json(FieldAnswer {
         xi_z,
         xi_x,
@@ -447,7 +688,7 @@ fn parse_count(
 async fn grid(
     State(app): State<Arc<App>>,
     q: Result<Query<Vec<(String, String)>>, QueryRejection>,
-) -> ApiResult<GridAnswer> {
+) -> Result<Response, ApiError> {
     let pairs = query_map(q, &["nx", "nz"])?;
     let res = Resolution {
         n_x: parse_count(&pairs, "nx", DEFAULT_GRID.n_x, NX_RANGE)?,
@@ -459,11 +700,23 @@ async fn grid(
             res.n_x * res.n_z
         )));
     }
-    let cells = tokio::task::spawn_blocking(move || {
+    // Held until the answer has been handed to the connection (or the client is gone).
+    let permit = app
+        .grid_slots
+        .clone()
+        .try_acquire_owned()
+        .map_err(|_| ApiError {
+            status: StatusCode::SERVICE_UNAVAILABLE,
+            message: format!(
+                "/api/grid: {GRID_JOBS} grids are being computed or sent; try again shortly"
+            ),
+        })?;
+    let json = tokio::task::spawn_blocking(move || {
         let d = &app.design;
         let cells = res
             .field_poses(&app.field, app.xi_x_max)
             .map(|pose| {
+                let pose = app.field_pose(pose);
                 let e = evaluate_pose(&d.mechanism, d.tolerance.angle, &pose, Detail::Summary);
                 GridCell {
                     xi_x: pose.xi_x,
@@ -478,21 +731,26 @@ async fn grid(
                 }
             })
             .collect::<Vec<_>>();
-        (cells, app)
+        serde_json::to_vec(&GridAnswer {
+            nx: res.n_x,
+            nz: res.n_z,
+            xi_x_max: app.xi_x_max,
+            source: app.field_source,
+            cells,
+        })
     })
     .await
+    .map_err(|e| e.to_string())
+    .and_then(|r| r.map_err(|e| e.to_string()))
     .map_err(|e| ApiError {
         status: StatusCode::INTERNAL_SERVER_ERROR,
         message: format!("grid evaluation failed: {e}"),
     })?;
-    let (cells, app) = cells;
-    Ok(Json(GridAnswer {
-        nx: res.n_x,
-        nz: res.n_z,
-        xi_x_max: app.xi_x_max,
-        source: app.field_source,
-        cells,
-    }))
+    Ok((
+        [(header::CONTENT_TYPE, "application/json")],
+        Body::new(conn::HeldBody::new(Bytes::from(json), permit)),
+    )
+        .into_response())
 }
 
 /// Lengths the page needs to size the scene (SPEC §1), design length unit.
@@ -525,17 +783,12 @@ struct FieldSummary {
 }
 
 #[derive(serde::Serialize)]
-struct Limits {
-    xi_x: (f64, f64),
-    xi_z: (f64, f64),
-    phi: (f64, f64),
-}
-
-#[derive(serde::Serialize)]
 struct DesignAnswer {
-    path: String,
-    /// `rp, rb, psi, zeta, l2, l3` and `elbows` (`Plus`/`Minus`), as the library serialises them.
-    mechanism: uru3::mechanism::Mechanism,
+    /// The design's file name, without its directory.
+    file: Option<String>,
+    /// The mechanism constants `rp, rb, psi, zeta, l2, l3` (SPEC §1; lengths in the design's
+    /// unit, angles in rad) and `elbow` as `±1`, the convention of design files.
+    mechanism: serde_json::Value,
     derived: Derived,
     tolerance: f64,
     /// The design's saved inclination limit, `None` without a `[workspace]`.
@@ -546,16 +799,19 @@ struct DesignAnswer {
     margins: Margins,
     margins_source: &'static str,
     field: FieldSummary,
-    /// What `/api/eval` accepts (rad).
-    limits: Limits,
+    /// [`POSE_LIMITS`]: what `/api/eval` accepts and `/api/field` gives (rad).
+    limits: PoseLimits,
 }
 
 async fn design(State(app): State<Arc<App>>) -> Json<DesignAnswer> {
     let m = &app.design.mechanism;
     let saved = app.design.workspace.is_some();
     Json(DesignAnswer {
-        path: app.path.clone(),
-        mechanism: *m,
+        file: app.file.clone(),
+        mechanism: serde_json::json!({
+            "rp": m.rp(), "rb": m.rb(), "psi": m.psi(), "zeta": m.zeta(), "l2": m.l2(), "l3": m.l3(),
+            "elbow": m.elbows().map(|e| e.sign() as i32),
+        }),
         derived: Derived {
             rho_b: m.rho_b(),
             rho_p: m.rho_p(),
@@ -580,11 +836,7 @@ async fn design(State(app): State<Arc<App>>) -> Json<DesignAnswer> {
             cells: app.field.cells(),
             torsion: (!saved).then_some(DEFAULT_TORSION),
         },
-        limits: Limits {
-            xi_x: XI_X_RANGE,
-            xi_z: TURN_RANGE,
-            phi: TURN_RANGE,
-        },
+        limits: POSE_LIMITS,
     })
 }
 
@@ -613,6 +865,51 @@ mod tests {
         assert!(msg(b"{\"xi_z\":0.3,\n\"xi_x\": NaN}")
             .starts_with("xi_x: the request body is not valid JSON"));
         assert!(msg(b"\xff\xfe").contains("not valid JSON"));
+    }
+
+    #[test]
+    fn repeated_keys_json_types_and_hosts() {
+        assert_eq!(
+            repeated_key(br#"{"a":1,"b":{"c":2},"a":3}"#),
+            Some("a".into())
+        );
+        assert_eq!(
+            repeated_key(br#"{"a":1,"b":2,"b":2,"a":1}"#),
+            Some("b".into())
+        );
+        assert_eq!(repeated_key(br#"{"a":{"x":1,"x":2}}"#), None);
+        assert_eq!(repeated_key(br#"{"a":1,"b":2}"#), None);
+        let typed = |t: &str| {
+            let mut h = HeaderMap::new();
+            h.insert(header::CONTENT_TYPE, t.parse().unwrap());
+            check_json_type(&h).map_err(|e| e.status)
+        };
+        assert_eq!(typed("application/json"), Ok(()));
+        assert_eq!(typed("application/json;charset=\"utf-8\""), Ok(()));
+        for bad in [
+            "text/plain",
+            "application/json; boundary=x",
+            "application/jsonx",
+        ] {
+            assert_eq!(typed(bad), Err(StatusCode::UNSUPPORTED_MEDIA_TYPE), "{bad}");
+        }
+        let g = HostGuard::for_address("127.0.0.2:80".parse().unwrap());
+        for ok in ["127.0.0.2:80", "localhost", "[::1]", "127.0.0.1:80"] {
+            assert_eq!(g.refusal(Some(ok), None), None, "{ok}");
+        }
+        assert!(g.refusal(Some("127.0.0.2:81"), None).is_some());
+        let any = HostGuard::for_address("0.0.0.0:8080".parse().unwrap());
+        assert_eq!(any.refusal(Some("example.org"), None), None);
+    }
+
+    #[test]
+    fn phi_is_brought_into_the_limits_by_whole_turns() {
+        assert_eq!(POSE_LIMITS.bring_phi(6.0), 6.0);
+        assert_eq!(POSE_LIMITS.bring_phi(-TAU), -TAU);
+        let p = POSE_LIMITS.bring_phi(7.0);
+        assert!((p - (7.0 - TAU)).abs() < 1e-15, "{p}");
+        let p = POSE_LIMITS.bring_phi(-40.0);
+        assert!(p > -PI && p <= PI && ((p + 40.0) / TAU).fract().abs() < 1e-12);
     }
 
     #[test]

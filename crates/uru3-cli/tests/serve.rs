@@ -4,108 +4,12 @@
 //! the design file read by the library, and against SPEC §6.
 
 mod common;
+mod serve_common;
 
 use serde_json::Value;
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_uru3")
-}
-
-fn example(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../examples")
-        .join(name)
-}
-
-/// A running `uru3 serve`, killed (by its own handle) when dropped.
-struct Server {
-    child: Child,
-    base: String,
-    agent: ureq::Agent,
-}
-
-impl Server {
-    fn start(design: &Path) -> Self {
-        let mut child = Command::new(bin())
-            .args(["serve", "--port", "0", "--design"])
-            .arg(design)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("start uru3 serve");
-        let mut line = String::new();
-        let stdout = child.stdout.take().expect("stdout");
-        BufReader::new(stdout)
-            .read_line(&mut line)
-            .expect("read the address");
-        let base = line
-            .trim()
-            .strip_prefix("listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .trim_end_matches('/')
-            .to_string();
-        assert!(base.starts_with("http://127.0.0.1:"), "{base}");
-        let agent = ureq::Agent::config_builder()
-            .http_status_as_error(false)
-            .build()
-            .into();
-        Self { child, base, agent }
-    }
-
-    /// Status and body text.
-    fn get(&self, path: &str) -> (u16, String) {
-        let mut r = self
-            .agent
-            .get(&format!("{}{path}", self.base))
-            .call()
-            .expect("GET");
-        let status = r.status().as_u16();
-        (status, r.body_mut().read_to_string().expect("body"))
-    }
-
-    fn post(&self, path: &str, body: &[u8]) -> (u16, String) {
-        let mut r = self
-            .agent
-            .post(&format!("{}{path}", self.base))
-            .content_type("application/json")
-            .send(body)
-            .expect("POST");
-        let status = r.status().as_u16();
-        let text = r
-            .body_mut()
-            .with_config()
-            .limit(64 << 20)
-            .read_to_string()
-            .expect("body");
-        (status, text)
-    }
-
-    fn json(&self, path: &str) -> Value {
-        let (status, text) = self.get(path);
-        assert_eq!(status, 200, "{path}: {text}");
-        serde_json::from_str(&text).expect("JSON")
-    }
-
-    fn eval(&self, pose: (f64, f64, f64)) -> Value {
-        let body = format!(
-            r#"{{"xi_z": {:?}, "xi_x": {:?}, "phi": {:?}}}"#,
-            pose.0, pose.1, pose.2
-        );
-        let (status, text) = self.post("/api/eval", body.as_bytes());
-        assert_eq!(status, 200, "{text}");
-        serde_json::from_str(&text).expect("JSON")
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
+use serve_common::{bin, example, Server};
+use std::path::Path;
+use std::process::Command;
 
 /// `uru3 eval --json` at the pose, as a separate process.
 fn cli_eval(design: &Path, pose: (f64, f64, f64)) -> Value {
@@ -360,10 +264,9 @@ fn design_page_script_and_unknown_routes() {
     ] {
         assert_eq!(got[k].as_f64(), Some(v), "{k}");
     }
-    assert_eq!(
-        got["elbows"],
-        serde_json::json!(["Minus", "Minus", "Minus"])
-    );
+    // Elbows as design files write them (`elbow = [-1, -1, -1]`), not as Rust enum names.
+    assert_eq!(got["elbow"], serde_json::json!([-1, -1, -1]));
+    assert!(got.get("elbows").is_none(), "{got}");
     assert_eq!(d["derived"]["rho_b"].as_f64(), Some(m.rho_b()));
     assert_eq!(
         d["derived"]["center_height"].as_f64(),
