@@ -129,17 +129,23 @@ pub struct ChartArgs {
     /// fig8 (zeta = 0, xi_x_max = 0.1..1.3), fig9 (xi_x_max 0.6 and 1.3, zeta = -0.87..0.87),
     /// reach (largest inclination with a continuous field against --zeta), margin (largest
     /// inclination against the singularity margin, at --zeta fixed and with zeta free), merge
-    /// (join the shards given after --out); none: the sweep of --xi-x-max and --zeta.
+    /// (join the shards given after --out); none: the sweep of --xi-x-max and --zeta. A preset
+    /// sets its own sweep: --xi-x-max or --zeta (or a [chart] key of the spec file) for an axis
+    /// it fixes is refused, not ignored.
     pub what: Option<String>,
     /// With merge: the shards' chart.csv, reach.csv or margin.csv files, or their folders.
     pub inputs: Vec<PathBuf>,
-    /// Output folder (chart.csv, SVG charts, chart.html); re-running resumes.
+    /// Output folder (chart.csv, SVG charts, chart.html). Re-running resumes: the rows already
+    /// there are reused only when they belong to the sweep and were computed with the same
+    /// settings (else the run is refused). One run at a time: DIR/chart.lock holds the
+    /// folder while a run writes it.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Inclinations: a list a,b,c or start:stop:step (rad).
+    /// Inclinations: a list a,b,c or start:stop:step (rad); not with fig8, fig9, reach, margin.
     #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
     pub xi_x_max: Option<String>,
-    /// Joint-5 elevations: a list or start:stop:step (rad).
+    /// Joint-5 elevations: a list or start:stop:step (rad); not with fig8, fig9; one value with
+    /// margin.
     #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
     pub zeta: Option<String>,
     /// Margin chart: margins on |det Q|, |det M| and the limb measures (one value for all

@@ -4,73 +4,27 @@
 //! the table as points finish, so an interrupted run resumes where it stopped; `--shard K/N` and
 //! `merge` spread a sweep over machines.
 
+#[path = "chart/table.rs"]
+mod table;
+
 use crate::args::ChartArgs;
 use crate::input::InputError;
 use crate::output::write_atomically;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plotters::prelude::*;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
+use std::fs::File;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use uru3::design::{run, FlowSettings, MARGIN_SAFETY};
 use uru3::optimisation::{search_reach, Silent, SolverSettings, Spec};
-use uru3::spec_file::{parse_chart_sweep, parse_spec};
+use uru3::spec_file::{parse_chart_sweep, parse_spec, SweepText};
 use uru3::workspace::Margins;
 
-/// Columns of `chart.csv`, in order.
-pub const CHART_HEADER: [&str; 20] = [
-    "xi_x_max",
-    "zeta",
-    "status",
-    "rb_over_rp",
-    "psi",
-    "l2_over_rp",
-    "l3_over_rp",
-    "max_error_index",
-    "lower_bound",
-    "continuity_bound",
-    "surface_bound",
-    "field_max_torsion_rate",
-    "min_abs_det_q",
-    "min_abs_det_m",
-    "min_limb_measure",
-    "largest_feasible_xi_x_max",
-    "elbow",
-    "seed",
-    "budget",
-    "seconds",
-];
-
-/// Columns of `reach.csv`, in order.
-pub const REACH_HEADER: [&str; 9] = [
-    "zeta",
-    "largest_feasible_xi_x_max",
-    "max_error_index",
-    "lower_bound",
-    "continuity_bound",
-    "surface_bound",
-    "seed",
-    "budget",
-    "seconds",
-];
-
-/// Columns of `margin.csv`, in order.
-pub const MARGIN_HEADER: [&str; 9] = [
-    "margin",
-    "largest_xi_x_max_fixed_zeta",
-    "largest_xi_x_max_free_zeta",
-    "best_zeta",
-    "zeta",
-    "max_torsion_rate",
-    "seed",
-    "budget",
-    "seconds",
-];
-
-/// The highest inclination the reach charts look at (rad).
-const REACH_LIMIT: f64 = 1.5;
+use table::{Kind, Table, TornTail, REACH_LIMIT};
+pub use table::{CHART_HEADER, MARGIN_HEADER, REACH_HEADER};
 
 /// The margin chart's default sweep.
 const MARGIN_SWEEP: &str = "0.01:0.1:0.01";
@@ -116,24 +70,29 @@ fn round9(x: f64) -> f64 {
 
 /// The key of a point: its two coordinates as printed in the CSV.
 fn key(xi: f64, zeta: f64) -> (String, String) {
-    (format!("{xi:.6}"), format!("{zeta:.6}"))
+    (table::key_text(xi), table::key_text(zeta))
 }
 
 /// Points of the sweep, in canonical order (by `xi_x_max`, then `zeta`).
 fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
-    let (xs, zs) = match args.what.as_deref() {
-        Some("fig8") => (parse_list("xi-x-max", "0.1:1.3:0.1")?, vec![0.0]),
-        Some("fig9") => (vec![0.6, 1.3], parse_list("zeta", "-0.87:0.87:0.087")?),
+    let (fx, fz) = chart_section(args)?;
+    let what = args.what.as_deref();
+    let (xs, zs) = match what {
+        Some("fig8") => {
+            refuse_fixed(args, "xi-x-max", &fx, "fig8 sweeps xi_x_max = 0.1:1.3:0.1 itself")?;
+            refuse_fixed(args, "zeta", &fz, "fig8 is at zeta = 0")?;
+            (parse_list("xi-x-max", "0.1:1.3:0.1")?, vec![0.0])
+        }
+        Some("fig9") => {
+            refuse_fixed(args, "xi-x-max", &fx, "fig9 is at xi_x_max = 0.6 and 1.3")?;
+            refuse_fixed(args, "zeta", &fz, "fig9 sweeps zeta = -0.87:0.87:0.087 itself")?;
+            (vec![0.6, 1.3], parse_list("zeta", "-0.87:0.87:0.087")?)
+        }
         None | Some("reach") => {
+            if what == Some("reach") {
+                refuse_fixed(args, "xi-x-max", &fx, REACH_SEARCHES)?;
+            }
             // Flags first, then the spec file's [chart] section, then the spec's own values.
-            let (fx, fz) = match &args.spec {
-                Some(p) => {
-                    let text = std::fs::read_to_string(p)
-                        .map_err(|e| InputError(format!("{}: cannot read the spec file: {e}", p.display())))?;
-                    parse_chart_sweep(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))?
-                }
-                None => (None, None),
-            };
             let from_file = |v: Option<(String, usize)>, flag: &str| -> Result<Option<Vec<f64>>, InputError> {
                 match v {
                     None => Ok(None),
@@ -180,6 +139,47 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
     pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     pts.dedup_by(|a, b| key(a.0, a.1) == key(b.0, b.1));
     Ok(pts)
+}
+
+/// Why the reach and margin charts take no inclinations.
+const REACH_SEARCHES: &str = "the chart searches every inclination up to 1.5 rad itself";
+
+/// The `[chart]` sweep of the spec file (`xi_x_max`, `zeta` texts with their lines), if any.
+fn chart_section(args: &ChartArgs) -> Result<(SweepText, SweepText), InputError> {
+    let Some(p) = &args.spec else {
+        return Ok((None, None));
+    };
+    let text = std::fs::read_to_string(p)
+        .map_err(|e| InputError(format!("{}: cannot read the spec file: {e}", p.display())))?;
+    parse_chart_sweep(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))
+}
+
+/// Refuse a sweep axis (`flag`: `xi-x-max` or `zeta`) that the chart sets itself (`why`), when
+/// the flag or the spec file's `[chart]` section (`from_file`) gives it: it would be ignored.
+fn refuse_fixed(
+    args: &ChartArgs,
+    flag: &str,
+    from_file: &SweepText,
+    why: &str,
+) -> Result<(), InputError> {
+    let given = match flag {
+        "xi-x-max" => args.xi_x_max.is_some(),
+        _ => args.zeta.is_some(),
+    };
+    let hint = "without a preset, --xi-x-max and --zeta give any sweep";
+    if given {
+        return Err(InputError(format!(
+            "--{flag}: {why}; drop the flag ({hint})"
+        )));
+    }
+    if let (Some((_, line)), Some(p)) = (from_file, &args.spec) {
+        return Err(InputError(format!(
+            "{}:{line}: chart.{}: {why}; remove it from the spec file ({hint})",
+            p.display(),
+            flag.replace('-', "_")
+        )));
+    }
+    Ok(())
 }
 
 /// `K/N` with `0 ≤ K < N`.
@@ -230,9 +230,9 @@ fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> Result<Vec<String>> {
             let m = &d.mechanism;
             let e = &d.evaluation;
             let status = if o.spec_met {
-                "ok"
+                table::STATUS_OK
             } else {
-                "field misses a margin"
+                table::STATUS_MISSES
             };
             row.extend([
                 status.to_string(),
@@ -255,13 +255,13 @@ fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> Result<Vec<String>> {
             ]);
         }
         Ok(o) => {
-            row.push("no continuous singularity-free field".to_string());
+            row.push(table::STATUS_NO_FIELD.to_string());
             row.extend(std::iter::repeat_n(String::new(), 12));
             row.push(cell(Some(o.largest_feasible_xi_x_max)));
             row.push(String::new());
         }
         Err(e) => {
-            row.push(format!("no design: {e}").replace(',', ";"));
+            row.push(format!("{}{e}", table::STATUS_NO_DESIGN).replace(',', ";"));
             row.extend(std::iter::repeat_n(String::new(), 12));
             row.push(cell(Some(0.0)));
             row.push(String::new());
@@ -369,51 +369,6 @@ fn margin_row(spec: &Spec, margin: f64) -> Result<Vec<String>> {
     Ok(row)
 }
 
-/// Read the complete rows of an existing CSV (a torn last line from an interrupted run is
-/// dropped and the file truncated to its last complete line). Keyed by the first `key_cols`.
-fn read_rows(
-    path: &Path,
-    header: &[&str],
-    key_cols: usize,
-) -> Result<BTreeMap<Vec<String>, Vec<String>>> {
-    let mut out = BTreeMap::new();
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return Ok(out);
-    };
-    let complete = match text.rfind('\n') {
-        Some(i) => &text[..=i],
-        None => "",
-    };
-    if complete.len() != text.len() {
-        std::fs::write(path, complete).with_context(|| format!("truncating {}", path.display()))?;
-    }
-    let mut r = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .from_reader(complete.as_bytes());
-    let h: Vec<String> = r
-        .headers()
-        .map_err(|e| InputError(format!("{}:1: {e}", path.display())))?
-        .iter()
-        .map(String::from)
-        .collect();
-    if h != header {
-        return Err(InputError(format!(
-            "{}:1: header: not a uru3 chart file (expected {})",
-            path.display(),
-            header.join(",")
-        ))
-        .into());
-    }
-    for rec in r.records() {
-        let rec = rec.map_err(|e| InputError(format!("{}: {e}", path.display())))?;
-        let row: Vec<String> = rec.iter().map(String::from).collect();
-        if row.len() == header.len() {
-            out.insert(row[..key_cols].to_vec(), row);
-        }
-    }
-    Ok(out)
-}
-
 fn csv_line(row: &[String]) -> Result<String> {
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
@@ -489,50 +444,11 @@ fn settle_spec(args: &ChartArgs) -> Result<Spec> {
     Ok(spec)
 }
 
-/// The three tables `uru3 chart` writes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    /// One optimum design per (`xi_x_max`, `zeta`): `chart.csv`.
-    Chart,
-    /// The largest feasible inclination against `zeta`: `reach.csv`.
-    Reach,
-    /// The largest feasible inclination against the margin: `margin.csv`.
-    Margin,
-}
-
-impl Kind {
-    const ALL: [Kind; 3] = [Kind::Chart, Kind::Reach, Kind::Margin];
-
-    fn file(self) -> &'static str {
-        match self {
-            Kind::Chart => "chart.csv",
-            Kind::Reach => "reach.csv",
-            Kind::Margin => "margin.csv",
-        }
-    }
-
-    fn header(self) -> &'static [&'static str] {
-        match self {
-            Kind::Chart => &CHART_HEADER,
-            Kind::Reach => &REACH_HEADER,
-            Kind::Margin => &MARGIN_HEADER,
-        }
-    }
-
-    /// Leading columns that identify a point.
-    fn key_cols(self) -> usize {
-        match self {
-            Kind::Chart => 2,
-            Kind::Reach | Kind::Margin => 1,
-        }
-    }
-
-    fn write_page(self, out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
-        match self {
-            Kind::Chart => write_chart_page(out, rows),
-            Kind::Reach => write_reach_page(out, rows),
-            Kind::Margin => write_margin_page(out, rows),
-        }
+fn write_page(kind: Kind, out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
+    match kind {
+        Kind::Chart => write_chart_page(out, rows),
+        Kind::Reach => write_reach_page(out, rows),
+        Kind::Margin => write_margin_page(out, rows),
     }
 }
 
@@ -577,9 +493,12 @@ impl Point {
 /// The margin chart's sweep (`--margin`, default 0.01:0.1:0.01), sorted, and its spec: `zeta`
 /// from `--zeta` (one value) or the spec's.
 fn margin_sweep(args: &ChartArgs, spec: &mut Spec) -> Result<Vec<Point>> {
-    if args.xi_x_max.is_some() {
+    let (fx, fz) = chart_section(args)?;
+    refuse_fixed(args, "xi-x-max", &fx, REACH_SEARCHES)?;
+    if let (Some((_, line)), Some(p)) = (&fz, &args.spec) {
         return Err(InputError(format!(
-            "--xi-x-max: the margin chart searches every inclination up to {REACH_LIMIT} rad; drop the flag"
+            "{}:{line}: chart.zeta: the margin chart is at one zeta, from --zeta or [spec] zeta; remove it from the spec file",
+            p.display()
         ))
         .into());
     }
@@ -616,10 +535,6 @@ fn margin_sweep(args: &ChartArgs, spec: &mut Spec) -> Result<Vec<Point>> {
     Ok(points)
 }
 
-/// Columns of `margin.csv` that must agree between rows of one table: the settings the points
-/// were computed with.
-const MARGIN_SETTINGS: [&str; 4] = ["zeta", "max_torsion_rate", "seed", "budget"];
-
 /// The settings columns of a margin row computed now with `spec`.
 fn margin_settings(spec: &Spec) -> Vec<String> {
     vec![
@@ -630,55 +545,114 @@ fn margin_settings(spec: &Spec) -> Vec<String> {
     ]
 }
 
-/// Every row of a margin table was computed with `expected` (else resuming or merging would mix
-/// charts); the first row sets it when `expected` is `None`.
-fn check_margin_rows(
-    path: &Path,
-    rows: &BTreeMap<Vec<String>, Vec<String>>,
-    expected: Option<&[String]>,
-) -> Result<()> {
-    let cols: Vec<usize> = MARGIN_SETTINGS
-        .iter()
-        .map(|n| MARGIN_HEADER.iter().position(|h| h == n).unwrap_or(0))
-        .collect();
-    let settings = |r: &[String]| cols.iter().map(|&c| r[c].clone()).collect::<Vec<_>>();
-    let mut want: Option<Vec<String>> = expected.map(<[String]>::to_vec);
-    for r in rows.values() {
-        let got = settings(r);
-        let w = want.get_or_insert_with(|| got.clone());
-        if *w != got {
-            let show = |v: &[String]| {
-                MARGIN_SETTINGS
-                    .iter()
-                    .zip(v)
-                    .map(|(n, x)| format!("{n} = {x}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
+/// The name of the lock file in a chart's output folder.
+const LOCK_FILE: &str = "chart.lock";
+
+/// An exclusive advisory lock on an output folder (`DIR/chart.lock`, holding the owner's process
+/// id), held while the value lives. The kernel releases it when the process ends, however it
+/// ends, so a killed run leaves no lock behind that blocks the next one.
+struct FolderLock {
+    _file: File,
+}
+
+/// Create `out` if needed, check that it is writable and take its lock; another `uru3 chart`
+/// writing the folder is refused at once, naming the lock file and its process.
+fn lock_folder(out: &Path) -> Result<FolderLock, InputError> {
+    let shown = out.display();
+    std::fs::create_dir_all(out)
+        .map_err(|e| InputError(format!("{shown}: cannot create the output folder: {e}")))?;
+    let path = out.join(LOCK_FILE);
+    let mut file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .map_err(|e| InputError(format!("{shown}: cannot write to the output folder: {e}")))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let pid = std::fs::read_to_string(&path).unwrap_or_default();
+            let pid = if pid.trim().is_empty() {
+                "?"
+            } else {
+                pid.trim()
             };
             return Err(InputError(format!(
-                "{}: the row for margin {} was computed with {}, not {} (use another --out)",
-                path.display(),
-                r[0],
-                show(&got),
-                show(w)
+                "{}: another uru3 chart (process {pid}) is writing this folder; wait for it to end or use another --out",
+                path.display()
+            )));
+        }
+        Err(std::fs::TryLockError::Error(e)) => {
+            return Err(InputError(format!("{}: cannot lock: {e}", path.display())))
+        }
+    }
+    let written = file
+        .set_len(0)
+        .and_then(|()| writeln!(file, "{}", std::process::id()))
+        .and_then(|()| file.sync_data());
+    // The folder itself must take new files: every output is written to a temporary name in it
+    // and renamed into place.
+    let probe = out.join(format!(".{LOCK_FILE}.{}.probe", std::process::id()));
+    let probed = File::create(&probe).and_then(|_| std::fs::remove_file(&probe));
+    written
+        .and(probed)
+        .map_err(|e| InputError(format!("{shown}: cannot write to the output folder: {e}")))?;
+    Ok(FolderLock { _file: file })
+}
+
+/// Whether another process holds the lock of the folder that `table` is in.
+fn folder_in_use(table: &Path) -> bool {
+    let lock = table.with_file_name(LOCK_FILE);
+    File::open(lock)
+        .is_ok_and(|f| matches!(f.try_lock_shared(), Err(std::fs::TryLockError::WouldBlock)))
+}
+
+/// Prepare `out` for this kind's outputs: each must be replaceable by a file (not a folder),
+/// checked before computing; and remove what an interrupted write left, the temporary files
+/// (`NAME.tmp`) that outputs are written to before their rename. They are never read.
+fn prepare_outputs(out: &Path, kind: Kind) -> Result<()> {
+    for name in kind.outputs() {
+        let path = out.join(name);
+        if path.is_dir() {
+            return Err(InputError(format!(
+                "{}: is a folder; uru3 chart writes a file there (use another --out)",
+                path.display()
             ))
             .into());
+        }
+        let tmp = out.join(format!("{name}.tmp"));
+        match std::fs::remove_file(&tmp) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(InputError(format!("{}: cannot remove: {e}", tmp.display())).into())
+            }
         }
     }
     Ok(())
 }
 
+/// Refuse the flags a command does not use (`what` names it): they would be ignored.
+fn refuse_flags(args: &ChartArgs, what: &str, flags: &[(&str, bool)]) -> Result<(), InputError> {
+    match flags.iter().find(|f| f.1) {
+        Some((flag, _)) => Err(InputError(format!(
+            "{flag}: {what} does not take it; drop the flag"
+        ))),
+        None if what != "chart merge" && !args.inputs.is_empty() => Err(InputError(format!(
+            "chart: unexpected argument '{}' (only chart merge takes tables or folders)",
+            args.inputs[0].display()
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// Run `uru3 chart`.
 pub fn run_chart(args: &ChartArgs) -> Result<i32> {
-    std::fs::create_dir_all(&args.out).map_err(|e| {
-        InputError(format!(
-            "{}: cannot create the output folder: {e}",
-            args.out.display()
-        ))
-    })?;
     if args.what.as_deref() == Some("merge") {
         return merge(args);
     }
+    refuse_flags(args, "chart", &[])?;
     let mut spec = settle_spec(args)?;
     let (kind, mut points) = if args.what.as_deref() == Some("margin") {
         (Kind::Margin, margin_sweep(args, &mut spec)?)
@@ -704,8 +678,10 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
             (Kind::Chart, pts.collect())
         }
     };
+    let mut sweep_name = "this sweep".to_string();
     if let Some(s) = &args.shard {
         let (k, n) = parse_shard(s)?;
+        sweep_name = format!("this sweep's shard {k}/{n}");
         points = points
             .into_iter()
             .enumerate()
@@ -713,23 +689,49 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
             .map(|(_, p)| p)
             .collect();
     }
-    let (header, key_cols) = (kind.header(), kind.key_cols());
+    let _lock = lock_folder(&args.out)?;
+    prepare_outputs(&args.out, kind)?;
+    let header = kind.header();
     let path = args.out.join(kind.file());
-    let mut rows = read_rows(&path, header, key_cols)?;
-    if kind == Kind::Margin {
-        check_margin_rows(&path, &rows, Some(&margin_settings(&spec)))?;
+    let keys: BTreeSet<Vec<String>> = points.iter().map(|p| p.key()).collect();
+    let mut table = Table::new(kind, Some((keys, sweep_name)), Some(settings(kind, &spec)));
+    let split = if path.exists() {
+        Some(table.read(&path, TornTail::Drop)?)
+    } else {
+        None
+    };
+    match split {
+        // No table, or not one complete line of it: start one (atomically, so that a kill
+        // leaves either no table or its whole header).
+        None | Some(table::Split { complete: 0, .. }) => {
+            write_atomically(
+                &path,
+                &csv_line(&header.iter().map(|s| s.to_string()).collect::<Vec<_>>())?,
+            )?;
+        }
+        // A row torn by an interrupted run: cut it off (one truncation; the point is computed
+        // again).
+        Some(table::Split {
+            complete,
+            torn: true,
+        }) => {
+            let f = std::fs::OpenOptions::new().write(true).open(&path)?;
+            f.set_len(complete as u64)?;
+            f.sync_data()?;
+        }
+        Some(_) => {}
     }
+    let mut rows = table.rows;
+    // Opened before computing, so that a table that cannot be written is found now.
+    let mut appender = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&path)
+        .map_err(|e| InputError(format!("{}: cannot write: {e}", path.display())))?;
     let todo: Vec<Point> = points
         .iter()
         .copied()
         .filter(|p| !rows.contains_key(&p.key()))
         .collect();
-    if !path.exists() {
-        std::fs::write(
-            &path,
-            csv_line(&header.iter().map(|s| s.to_string()).collect::<Vec<_>>())?,
-        )?;
-    }
     let computing = todo.len();
     let bar = progress(args.quiet, points.len());
     bar.set_position((points.len() - todo.len()) as u64);
@@ -739,10 +741,9 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
         bar.set_message(p.label());
         let row = p.compute(&spec)?;
         // Append the finished row at once, so an interruption loses at most the current point.
-        let mut f = std::fs::OpenOptions::new().append(true).open(&path)?;
-        f.write_all(csv_line(&row)?.as_bytes())?;
-        f.sync_data()?;
-        rows.insert(row[..key_cols].to_vec(), row.clone());
+        appender.write_all(csv_line(&row)?.as_bytes())?;
+        appender.sync_data()?;
+        rows.insert(row[..kind.key_cols()].to_vec(), row.clone());
         bar.inc(1);
         match kind {
             Kind::Chart | Kind::Reach => {
@@ -760,9 +761,12 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
             )),
         }
     }
+    drop(appender);
     bar.finish_and_clear();
+    // The table first (every page is drawn from it), then the pages: a run interrupted here
+    // leaves a complete table that the next run draws again.
     write_table(&path, header, &rows)?;
-    kind.write_page(&args.out, &rows)?;
+    write_page(kind, &args.out, &rows)?;
     println!(
         "{} points in {} ({} computed now in {:.1} s); wrote {}",
         rows.len(),
@@ -772,6 +776,15 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
         args.out.display()
     );
     Ok(0)
+}
+
+/// The settings columns of a `kind` row computed now with `spec`.
+fn settings(kind: Kind, spec: &Spec) -> Vec<String> {
+    let (seed, budget) = (spec.seed.to_string(), spec.budget.to_string());
+    match kind {
+        Kind::Chart | Kind::Reach => vec![seed, budget],
+        Kind::Margin => margin_settings(spec),
+    }
 }
 
 /// Which table a shard given to `merge` is, and its file: a folder holding one of chart.csv,
@@ -799,27 +812,40 @@ fn shard_table(p: &Path) -> Result<(Kind, PathBuf)> {
     if !p.exists() {
         return Err(InputError(format!("{}: no such chart file", p.display())).into());
     }
-    let first = std::fs::read_to_string(p)
-        .map_err(|e| InputError(format!("{}: cannot read: {e}", p.display())))?
-        .lines()
-        .next()
-        .unwrap_or_default()
-        .trim_end()
-        .to_string();
+    let bytes =
+        std::fs::read(p).map_err(|e| InputError(format!("{}: cannot read: {e}", p.display())))?;
+    let first = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
+    let first = String::from_utf8_lossy(first);
     let by_header = Kind::ALL
         .into_iter()
-        .find(|k| k.header().join(",") == first);
+        .find(|k| k.header().join(",") == first.trim_end());
     let by_name = Kind::ALL
         .into_iter()
         .find(|k| p.file_name().and_then(|n| n.to_str()) == Some(k.file()));
-    // An unknown header is reported by `read_rows` against the chart table's.
+    // An unknown header is reported by `Table::read` against the chart table's.
     let kind = by_header.or(by_name).unwrap_or(Kind::Chart);
     Ok((kind, p.to_path_buf()))
 }
 
 /// `uru3 chart merge --out DIR SHARD...`: join shards' tables (files or folders holding
-/// chart.csv, reach.csv or margin.csv, all of one kind) into one table and its charts.
+/// chart.csv, reach.csv or margin.csv, all of one kind) into one table and its charts. Every
+/// row is validated; the settings columns must agree across all shards; one point in two
+/// shards must have the same values (but for `seconds`). A shard whose run is still writing
+/// it (its folder locked) or was interrupted mid-row is refused.
 fn merge(args: &ChartArgs) -> Result<i32> {
+    refuse_flags(
+        args,
+        "chart merge",
+        &[
+            ("--xi-x-max", args.xi_x_max.is_some()),
+            ("--zeta", args.zeta.is_some()),
+            ("--margin", args.margin.is_some()),
+            ("--spec", args.spec.is_some()),
+            ("--shard", args.shard.is_some()),
+            ("--budget", args.budget.is_some()),
+            ("--seed", args.seed.is_some()),
+        ],
+    )?;
     if args.inputs.is_empty() {
         return Err(InputError(
             "chart merge: give the shards' chart.csv, reach.csv or margin.csv files or folders"
@@ -827,34 +853,55 @@ fn merge(args: &ChartArgs) -> Result<i32> {
         )
         .into());
     }
-    let mut rows = BTreeMap::new();
-    let mut kind: Option<(Kind, PathBuf)> = None;
+    let _lock = lock_folder(&args.out)?;
+    let out = std::fs::canonicalize(&args.out)?;
+    let mut table: Option<(Table, PathBuf)> = None;
     for p in &args.inputs {
         let (k, file) = shard_table(p)?;
-        let (k0, f0) = kind.get_or_insert_with(|| (k, file.clone()));
-        if *k0 != k {
+        if file.parent().and_then(|d| std::fs::canonicalize(d).ok()) == Some(out.clone()) {
+            return Err(InputError(format!(
+                "chart merge: {} is in the --out folder; merge into another folder",
+                file.display()
+            ))
+            .into());
+        }
+        if folder_in_use(&file) {
+            return Err(InputError(format!(
+                "{}: a uru3 chart run is still writing this table ({} is locked); merge after it ends",
+                file.display(),
+                file.with_file_name(LOCK_FILE).display()
+            ))
+            .into());
+        }
+        let (t, f0) = table.get_or_insert_with(|| (Table::new(k, None, None), file.clone()));
+        if t.kind != k {
             return Err(InputError(format!(
                 "chart merge: {} is a {} table but {} is a {} table",
                 file.display(),
                 k.file(),
                 f0.display(),
-                k0.file()
+                t.kind.file()
             ))
             .into());
         }
-        for (key, v) in read_rows(&file, k.header(), k.key_cols())? {
-            rows.entry(key).or_insert(v);
-        }
-        if k == Kind::Margin {
-            check_margin_rows(&file, &rows, None)?;
-        }
+        t.read(&file, TornTail::Refuse)?;
     }
-    let kind = kind.map_or(Kind::Chart, |k| k.0);
+    let Some((table, _)) = table else {
+        return Err(InputError("chart merge: no table given".into()).into());
+    };
+    let kind = table.kind;
+    prepare_outputs(&args.out, kind)?;
     let path = args.out.join(kind.file());
-    write_table(&path, kind.header(), &rows)?;
-    kind.write_page(&args.out, &rows)?;
-    println!("merged {} points into {}", rows.len(), path.display());
+    write_table(&path, kind.header(), &table.rows)?;
+    write_page(kind, &args.out, &table.rows)?;
+    println!("merged {} points into {}", table.rows.len(), path.display());
     Ok(0)
+}
+
+/// Whether a coordinate can be drawn: finite and small enough that the axis arithmetic (spans,
+/// padding) stays finite.
+fn drawable(v: f64) -> bool {
+    v.is_finite() && v.abs() < 1e100
 }
 
 /// One series of a chart: a label and `(x, y)` points.
@@ -865,6 +912,15 @@ fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> R
     {
         let root = SVGBackend::with_string(&mut svg, (640, 400)).into_drawing_area();
         root.fill(&WHITE)?;
+        // Only finite points are drawn (a table's rows are validated, but an axis over an
+        // infinite range would never finish its tick marks).
+        let series: Vec<Series> = series
+            .iter()
+            .map(|(n, p)| {
+                let finite = p.iter().copied().filter(|q| drawable(q.0) && drawable(q.1));
+                (n.clone(), finite.collect())
+            })
+            .collect();
         let pts: Vec<(f64, f64)> = series.iter().flat_map(|s| s.1.iter().copied()).collect();
         let (mut x0, mut x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
             (a.0.min(p.0), a.1.max(p.0))
@@ -1015,7 +1071,7 @@ fn findings(all: &[&Vec<String>], by_zeta: bool) -> String {
     let col = |name: &str| CHART_HEADER.iter().position(|h| *h == name).unwrap_or(0);
     // Only points whose field keeps every margin count as numbers.
     let v: Vec<&Vec<String>> = all.to_vec();
-    let ok = |r: &Vec<String>| r[2] == "ok";
+    let ok = |r: &Vec<String>| r[2] == table::STATUS_OK;
     let (ci, cr, cl) = (
         col("max_error_index"),
         col("rb_over_rp"),
@@ -1229,5 +1285,30 @@ mod tests {
         assert!(parse_list("x", "a,b").is_err());
         assert_eq!(parse_shard("1/4").unwrap(), (1, 4));
         assert!(parse_shard("4/4").is_err());
+    }
+
+    /// Issue 12, item 1: an infinite or huge value among a chart's points made the axis
+    /// computation loop for ever; such points are left out of the drawing, in bounded time.
+    #[test]
+    fn charts_of_infinite_and_huge_values_end() {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let cases: [Vec<(f64, f64)>; 4] = [
+                vec![(0.1, 1.0), (0.2, f64::INFINITY)],
+                vec![(0.1, f64::NEG_INFINITY), (f64::NAN, 2.0)],
+                vec![(0.1, 1e308), (0.2, -1e308)],
+                vec![(f64::INFINITY, f64::INFINITY)],
+            ];
+            for pts in cases {
+                let svg = line_chart("t", "x", "y", &[("s".into(), pts)]).unwrap();
+                tx.send(svg.contains("<svg")).unwrap();
+            }
+        });
+        for _ in 0..4 {
+            let drawn = rx
+                .recv_timeout(std::time::Duration::from_secs(20))
+                .expect("a chart did not finish");
+            assert!(drawn);
+        }
     }
 }

@@ -1,0 +1,325 @@
+//! `uru3 chart`: property tests of resume and merge over generated tables (issue 12). A valid
+//! table of the sweep is generated (every status the chart writes, optional cells empty or
+//! not), then mutated: a cell replaced by text, `nan`, `inf`, `1e999`, a negative or huge
+//! number; random bytes inserted (invalid UTF-8, quotes, line ends); the last line torn; a point
+//! given twice, once conflicting, once written another way (`0.2` for `0.200000`); another seed
+//! or budget; another header. Resume and merge must end within a time bound, never panic, and
+//! either refuse with exit status 2 and one line naming the file and line, or succeed with a
+//! table of finite numbers; where the mutation says which, that one.
+
+mod chart_support;
+
+use chart_support::*;
+use proptest::prelude::*;
+use std::path::Path;
+use std::process::Output;
+
+/// The chart table's columns.
+fn header() -> Vec<&'static str> {
+    CHART_HEADER.split(',').collect()
+}
+
+/// One generated row: its point, status (0 ok, 1 misses a margin, 2 no field, 3 no design),
+/// twelve values in (0.01, 6) and which optional cells are empty.
+#[derive(Debug, Clone)]
+struct Gen {
+    status: u8,
+    values: [f64; 12],
+    empty: [bool; 7],
+    elbow: [bool; 3],
+    seconds: f64,
+}
+
+fn gen() -> impl Strategy<Value = Gen> {
+    (
+        0u8..4,
+        prop::array::uniform12(0.01f64..6.0),
+        prop::array::uniform7(any::<bool>()),
+        prop::array::uniform3(any::<bool>()),
+        0.0f64..100.0,
+    )
+        .prop_map(|(status, values, empty, elbow, seconds)| Gen {
+            status,
+            values,
+            empty,
+            elbow,
+            seconds,
+        })
+}
+
+fn row(xi: f64, zeta: f64, g: &Gen) -> Vec<String> {
+    let mut r = vec![format!("{xi:.6}"), format!("{zeta:.6}")];
+    let num = |v: f64| format!("{v:?}");
+    if g.status < 2 {
+        r.push(["ok", "field misses a margin"][g.status as usize].into());
+        let mut opt = g.empty.iter();
+        for (c, &v) in (3..=14).zip(&g.values) {
+            let optional = [7, 8, 9, 10, 12, 13, 14].contains(&c);
+            if optional && *opt.next().unwrap() {
+                r.push(String::new());
+            } else {
+                r.push(num(v));
+            }
+        }
+        r.push(num(xi));
+        r.push(g.elbow.iter().map(|&b| if b { '+' } else { '-' }).collect());
+    } else {
+        r.push(
+            [
+                "no continuous singularity-free field",
+                "no design: boom; it failed",
+            ][g.status as usize - 2]
+                .into(),
+        );
+        r.extend(std::iter::repeat_n(String::new(), 12));
+        r.push(num(if g.status == 2 { xi * 0.5 } else { 0.0 }));
+        r.push(String::new());
+    }
+    r.extend(["1".into(), "48".into(), format!("{:.3}", g.seconds)]);
+    r
+}
+
+#[derive(Debug, Clone)]
+enum Mutation {
+    None,
+    /// Replace the cell (row, column) by the text.
+    Cell(usize, usize, String),
+    /// Tear the last row, keeping this fraction of it (but not its line end).
+    Torn(f64),
+    /// Insert bytes at this fraction of the file.
+    Bytes(f64, Vec<u8>),
+    /// Append a copy of a row with one value changed.
+    Conflict(usize),
+    /// Append a copy of a row with its key written another way and other seconds.
+    SameTwoWays(usize),
+    /// Another seed (true) or budget (false) in a row.
+    Settings(usize, bool),
+    /// Another header.
+    Header,
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    let text = prop_oneof![
+        Just("abc".to_string()),
+        Just("nan".to_string()),
+        Just("NaN".to_string()),
+        Just("inf".to_string()),
+        Just("-inf".to_string()),
+        Just("1e999".to_string()),
+        Just("-1e999".to_string()),
+        Just("-1".to_string()),
+        Just("-0.5".to_string()),
+        Just("1e300".to_string()),
+        Just(String::new()),
+        Just(" 1".to_string()),
+        "[ -~]{0,8}",
+    ];
+    prop_oneof![
+        2 => Just(Mutation::None),
+        4 => (0usize..4, 0usize..20, text).prop_map(|(r, c, t)| Mutation::Cell(r, c, t)),
+        1 => (0.01f64..0.99).prop_map(Mutation::Torn),
+        2 => (0.0f64..1.0, prop::collection::vec(any::<u8>(), 1..6)).prop_map(|(a, b)| Mutation::Bytes(a, b)),
+        1 => (0usize..4).prop_map(Mutation::Conflict),
+        1 => (0usize..4).prop_map(Mutation::SameTwoWays),
+        1 => (0usize..4, any::<bool>()).prop_map(|(r, s)| Mutation::Settings(r, s)),
+        1 => Just(Mutation::Header),
+    ]
+}
+
+/// What the mutation implies for a run.
+#[derive(Debug, PartialEq)]
+enum Expect {
+    /// Success; the table written is this text.
+    Table(String),
+    /// Refused, the message containing this.
+    Refused(String),
+    /// Either a located refusal or a success with finite numbers.
+    Either,
+}
+
+fn is_non_finite(t: &str) -> bool {
+    t.parse::<f64>().is_ok_and(|v| !v.is_finite())
+}
+
+/// Check a run against the expectation and the general rules.
+fn check(o: &Output, out: &Path, expect: &Expect) -> Result<(), TestCaseError> {
+    let e = stderr(o);
+    prop_assert!(!e.contains("panicked"), "{}", e);
+    match o.status.code() {
+        Some(2) => {
+            prop_assert_eq!(e.trim_end().lines().count(), 1, "{}", e);
+            // Located: a file and line (chart.csv:N).
+            let at = e.find("chart.csv:").map(|i| &e[i + 10..]);
+            prop_assert!(
+                at.is_some_and(|a| a.starts_with(|c: char| c.is_ascii_digit())),
+                "not located: {}",
+                e
+            );
+            match expect {
+                Expect::Table(_) => prop_assert!(false, "refused a valid table: {}", e),
+                Expect::Refused(want) => {
+                    prop_assert!(e.contains(want.as_str()), "expected '{}' in {}", want, e)
+                }
+                Expect::Either => {}
+            }
+        }
+        Some(0) => {
+            let text = std::fs::read_to_string(out.join("chart.csv")).unwrap();
+            let mut r = csv::Reader::from_reader(text.as_bytes());
+            for rec in r.records() {
+                let rec = rec.unwrap();
+                prop_assert_eq!(rec.len(), 20);
+                for cell in rec.iter() {
+                    prop_assert!(!is_non_finite(cell), "non-finite '{}' in\n{}", cell, text);
+                }
+            }
+            prop_assert!(out.join("chart.html").exists());
+            match expect {
+                Expect::Table(want) => prop_assert_eq!(&text, want),
+                Expect::Refused(want) => prop_assert!(false, "accepted ({}): {}", want, text),
+                Expect::Either => {}
+            }
+        }
+        other => prop_assert!(false, "exit {:?}: {}", other, e),
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 40, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn resume_and_merge_of_generated_tables(
+        two_zetas in any::<bool>(),
+        gens in prop::array::uniform4(gen()),
+        m in mutation(),
+    ) {
+        let xs = [0.2, 0.4];
+        let zs: &[f64] = if two_zetas { &[-0.1, 0.0] } else { &[0.0] };
+        let points: Vec<(f64, f64)> = xs.iter().flat_map(|&x| zs.iter().map(move |&z| (x, z))).collect();
+        let rows: Vec<Vec<String>> = points.iter().zip(&gens).map(|(&(x, z), g)| row(x, z, g)).collect();
+        let n = rows.len();
+        let valid = csv_text(CHART_HEADER, &rows);
+        let mut sweep = points.clone();
+        let (text, resume_expect, merge_expect): (Vec<u8>, Expect, Expect) = match &m {
+            Mutation::None => (valid.clone().into_bytes(), Expect::Table(valid.clone()), Expect::Table(valid.clone())),
+            Mutation::Cell(r, c, t) => {
+                let (r, c) = (r % n, *c);
+                let mut rs = rows.clone();
+                rs[r][c] = t.clone();
+                let located = format!("chart.csv:{}: {}", r + 2, header()[c]);
+                let e = if is_non_finite(t) {
+                    Expect::Refused(located)
+                } else {
+                    Expect::Either
+                };
+                let e2 = if is_non_finite(t) { Expect::Refused(format!("chart.csv:{}:", r + 2)) } else { Expect::Either };
+                (csv_text(CHART_HEADER, &rs).into_bytes(), e, e2)
+            }
+            Mutation::Torn(f) => {
+                let last_start = valid[..valid.len() - 1].rfind('\n').unwrap() + 1;
+                let keep = last_start + ((valid.len() - 1 - last_start) as f64 * f).max(1.0) as usize;
+                sweep.pop();
+                let kept = valid[..last_start].to_string();
+                (
+                    valid.as_bytes()[..keep].to_vec(),
+                    Expect::Table(kept),
+                    Expect::Refused(format!("chart.csv:{}: the last line is incomplete", n + 1)),
+                )
+            }
+            Mutation::Bytes(f, b) => {
+                let mut t = valid.clone().into_bytes();
+                let at = ((t.len() as f64) * f) as usize;
+                t.splice(at..at, b.iter().copied());
+                (t, Expect::Either, Expect::Either)
+            }
+            Mutation::Conflict(r) => {
+                let r = r % n;
+                let mut rs = rows.clone();
+                let mut x = rows[r].clone();
+                if gens[r].status < 2 {
+                    x[3] = "7.25".into();
+                } else {
+                    x[2] = "no design: another failure".into();
+                }
+                rs.push(x);
+                let want = format!("chart.csv:{}: {}: the point", n + 2, if gens[r].status < 2 { "rb_over_rp" } else { "status" });
+                (csv_text(CHART_HEADER, &rs).into_bytes(), Expect::Refused(want.clone()), Expect::Refused(want))
+            }
+            Mutation::SameTwoWays(r) => {
+                let r = r % n;
+                let mut rs = rows.clone();
+                let mut x = rows[r].clone();
+                x[0] = format!("{:?}", points[r].0);
+                x[1] = format!("{:?}", points[r].1);
+                x[19] = "123.0".into();
+                rs.push(x);
+                (csv_text(CHART_HEADER, &rs).into_bytes(), Expect::Table(valid.clone()), Expect::Table(valid.clone()))
+            }
+            Mutation::Settings(r, seed) => {
+                let r = r % n;
+                let mut rs = rows.clone();
+                let (c, v) = if *seed { (17, "2") } else { (18, "1200") };
+                rs[r][c] = v.into();
+                let name = header()[c];
+                (
+                    csv_text(CHART_HEADER, &rs).into_bytes(),
+                    Expect::Refused(format!("chart.csv:{}: {name}: the row for", r + 2)),
+                    Expect::Refused(format!(": {name}: the row for")),
+                )
+            }
+            Mutation::Header => {
+                let h = CHART_HEADER.replace("seed,budget", "budget,seed");
+                (
+                    csv_text(&h, &rows).into_bytes(),
+                    Expect::Refused("chart.csv:1: header".into()),
+                    Expect::Refused("chart.csv:1: header".into()),
+                )
+            }
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path().join("resume");
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("chart.csv"), &text).unwrap();
+        let list = |v: Vec<f64>| {
+            let mut v: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+            v.dedup();
+            v.join(",")
+        };
+        let xs_arg = list(sweep.iter().map(|p| p.0).collect());
+        let mut zs_sorted: Vec<f64> = sweep.iter().map(|p| p.1).collect();
+        zs_sorted.sort_by(f64::total_cmp);
+        let zs_arg = list(zs_sorted);
+        // The sweep arguments give the product of their lists: a torn table's sweep drops its
+        // last point, which with two zetas is not a product; then only the shard holding the
+        // kept points is run.
+        let mut args = vec!["chart", "--quiet", "--out", s(&d), "--budget", "48", "--xi-x-max", &xs_arg, "--zeta", &zs_arg];
+        let product = xs_arg.split(',').count() * zs_arg.split(',').count();
+        if product != sweep.len() {
+            // Only with a torn table of four points: keep the first three with xi 0.2, zeta
+            // -0.1 and 0; the two at 0.2 form a sweep.
+            prop_assume!(false);
+        }
+        let o = uru3_quick(&args);
+        check(&o, &d, &resume_expect)?;
+        if resume_expect == Expect::Either && o.status.success() {
+            // A success reuses every row: nothing was computed.
+            prop_assert!(String::from_utf8_lossy(&o.stdout).contains("(0 computed now"), "{}", String::from_utf8_lossy(&o.stdout));
+        }
+        args.clear();
+
+        // Merge: the mutated table as one shard, a valid copy of one of its rows (other
+        // seconds) as another.
+        let a = dir.path().join("a");
+        let b = dir.path().join("b");
+        std::fs::create_dir_all(&a).unwrap();
+        std::fs::create_dir_all(&b).unwrap();
+        std::fs::write(a.join("chart.csv"), &text).unwrap();
+        let mut copy = rows[0].clone();
+        copy[19] = "0.5".into();
+        std::fs::write(b.join("chart.csv"), csv_text(CHART_HEADER, &[copy])).unwrap();
+        let m = dir.path().join("merged");
+        let o = uru3_quick(&["chart", "merge", "--out", s(&m), s(&a), s(&b)]);
+        check(&o, &m, &merge_expect)?;
+    }
+}
