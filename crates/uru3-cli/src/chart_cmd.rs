@@ -601,9 +601,17 @@ fn lock_folder(out: &Path) -> Result<FolderLock, InputError> {
     Ok(FolderLock { _file: file })
 }
 
-/// Whether another process holds the lock of the folder that `table` is in.
-fn folder_in_use(table: &Path) -> bool {
-    let lock = table.with_file_name(LOCK_FILE);
+/// The folder of a shard given to merge (a folder, or a table in one).
+fn shard_folder(shard: &Path) -> PathBuf {
+    match shard.parent() {
+        _ if shard.is_dir() => shard.to_path_buf(),
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Whether another process holds the lock file `lock`.
+fn locked(lock: &Path) -> bool {
     File::open(lock)
         .is_ok_and(|f| matches!(f.try_lock_shared(), Err(std::fs::TryLockError::WouldBlock)))
 }
@@ -812,8 +820,7 @@ fn shard_table(p: &Path) -> Result<(Kind, PathBuf)> {
     if !p.exists() {
         return Err(InputError(format!("{}: no such chart file", p.display())).into());
     }
-    let bytes =
-        std::fs::read(p).map_err(|e| InputError(format!("{}: cannot read: {e}", p.display())))?;
+    let bytes = table::read_table_file(p)?;
     let first = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
     let first = String::from_utf8_lossy(first);
     let by_header = Kind::ALL
@@ -857,22 +864,24 @@ fn merge(args: &ChartArgs) -> Result<i32> {
     let out = std::fs::canonicalize(&args.out)?;
     let mut table: Option<(Table, PathBuf)> = None;
     for p in &args.inputs {
-        let (k, file) = shard_table(p)?;
-        if file.parent().and_then(|d| std::fs::canonicalize(d).ok()) == Some(out.clone()) {
+        let folder = shard_folder(p);
+        if std::fs::canonicalize(&folder).ok().as_ref() == Some(&out) {
             return Err(InputError(format!(
                 "chart merge: {} is in the --out folder; merge into another folder",
-                file.display()
+                p.display()
             ))
             .into());
         }
-        if folder_in_use(&file) {
+        let lock = folder.join(LOCK_FILE);
+        if locked(&lock) {
             return Err(InputError(format!(
-                "{}: a uru3 chart run is still writing this table ({} is locked); merge after it ends",
-                file.display(),
-                file.with_file_name(LOCK_FILE).display()
+                "{}: a uru3 chart run is still writing this shard ({} is locked); merge after it ends",
+                p.display(),
+                lock.display()
             ))
             .into());
         }
+        let (k, file) = shard_table(p)?;
         let (t, f0) = table.get_or_insert_with(|| (Table::new(k, None, None), file.clone()));
         if t.kind != k {
             return Err(InputError(format!(

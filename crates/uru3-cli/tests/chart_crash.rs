@@ -106,11 +106,13 @@ fn a_kill_at_any_write_step_resumes_to_the_uninterrupted_table() {
     }
     no_temporaries(&d);
 
-    // A kill while the header is written (a temporary file, torn; no table yet): the run starts
-    // afresh.
+    // A kill while the header is written: through its temporary file (torn), or in place as
+    // earlier versions wrote it (the table holding a torn header, which they then refused for
+    // ever as "not a uru3 chart file"). The run starts afresh.
     let d = dir.path().join("header");
     std::fs::create_dir_all(&d).unwrap();
     std::fs::write(d.join("chart.csv.tmp"), &reference[..header_end / 2]).unwrap();
+    std::fs::write(d.join("chart.csv"), &reference[..header_end / 3]).unwrap();
     let o = run(&d, &ONE);
     assert_eq!(computed_now(&o), "1");
     assert_eq!(

@@ -411,4 +411,15 @@ fn merge_refuses_a_torn_shard_and_its_own_folder() {
     assert_eq!(std::fs::read_to_string(d.join("chart.csv")).unwrap(), torn);
     let ok = folder(dir.path(), "ok", text.as_bytes());
     assert_refused(&merge(&ok, &[&ok]), "is in the --out folder");
+    // A pipe without a writer would block the reader for ever.
+    let fifo = dir.path().join("fifo.csv");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    assert_refused(
+        &merge(&dir.path().join("m2"), &[&fifo]),
+        "fifo.csv: not a regular file",
+    );
 }

@@ -217,8 +217,7 @@ impl Table {
     /// `Split::complete` is then 0 (refused with [`TornTail::Refuse`]).
     pub fn read(&mut self, path: &Path, tail: TornTail) -> Result<Split, InputError> {
         let shown = path.display().to_string();
-        let bytes = std::fs::read(path)
-            .map_err(|e| InputError(format!("{shown}: cannot read the chart table: {e}")))?;
+        let bytes = read_table_file(path)?;
         let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
         let (body, rest) = bytes.split_at(complete);
         let line_of = |at: usize| bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
@@ -368,6 +367,20 @@ impl Table {
         self.rows.insert(key, cells);
         Ok(())
     }
+}
+
+/// The bytes of a table file. Only a regular file is read (a pipe or device could block for
+/// ever or never end).
+pub fn read_table_file(path: &Path) -> Result<Vec<u8>, InputError> {
+    let shown = path.display();
+    let cannot =
+        |e: std::io::Error| InputError(format!("{shown}: cannot read the chart table: {e}"));
+    if !std::fs::metadata(path).map_err(cannot)?.is_file() {
+        return Err(InputError(format!(
+            "{shown}: not a regular file; a chart table is one"
+        )));
+    }
+    std::fs::read(path).map_err(cannot)
 }
 
 /// The cells of one row, with the location for messages.
