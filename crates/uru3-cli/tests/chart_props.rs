@@ -141,15 +141,35 @@ fn is_non_finite(t: &str) -> bool {
     t.parse::<f64>().is_ok_and(|v| !v.is_finite())
 }
 
+/// The files of one kind of chart: its table, its page and the table's width.
+#[derive(Clone, Copy)]
+struct Files {
+    table: &'static str,
+    page: &'static str,
+    width: usize,
+}
+
+const CHART: Files = Files {
+    table: "chart.csv",
+    page: "chart.html",
+    width: 20,
+};
+
 /// Check a run against the expectation and the general rules.
 fn check(o: &Output, out: &Path, expect: &Expect) -> Result<(), TestCaseError> {
+    check_files(o, out, expect, CHART)
+}
+
+/// [`check`] for the table and page of `f`.
+fn check_files(o: &Output, out: &Path, expect: &Expect, f: Files) -> Result<(), TestCaseError> {
     let e = stderr(o);
     prop_assert!(!e.contains("panicked"), "{}", e);
     match o.status.code() {
         Some(2) => {
             prop_assert_eq!(e.trim_end().lines().count(), 1, "{}", e);
             // Located: a file and line (chart.csv:N).
-            let at = e.find("chart.csv:").map(|i| &e[i + 10..]);
+            let file = format!("{}:", f.table);
+            let at = e.find(&file).map(|i| &e[i + file.len()..]);
             prop_assert!(
                 at.is_some_and(|a| a.starts_with(|c: char| c.is_ascii_digit())),
                 "not located: {}",
@@ -164,16 +184,16 @@ fn check(o: &Output, out: &Path, expect: &Expect) -> Result<(), TestCaseError> {
             }
         }
         Some(0) => {
-            let text = std::fs::read_to_string(out.join("chart.csv")).unwrap();
+            let text = std::fs::read_to_string(out.join(f.table)).unwrap();
             let mut r = csv::Reader::from_reader(text.as_bytes());
             for rec in r.records() {
                 let rec = rec.unwrap();
-                prop_assert_eq!(rec.len(), 20);
+                prop_assert_eq!(rec.len(), f.width);
                 for cell in rec.iter() {
                     prop_assert!(!is_non_finite(cell), "non-finite '{}' in\n{}", cell, text);
                 }
             }
-            prop_assert!(out.join("chart.html").exists());
+            prop_assert!(out.join(f.page).exists());
             match expect {
                 Expect::Table(want) => prop_assert_eq!(&text, want),
                 Expect::Refused(want) => prop_assert!(false, "accepted ({}): {}", want, text),
@@ -321,5 +341,104 @@ proptest! {
         let m = dir.path().join("merged");
         let o = uru3_quick(&["chart", "merge", "--out", s(&m), s(&a), s(&b)]);
         check(&o, &m, &merge_expect)?;
+    }
+}
+
+/// A generated reach or margin table: kind 0 reach (zeta -0.1 and 0), 1 margin (0.02, 0.08);
+/// per row six values in (0, 1.2) and which optional cells are empty.
+fn reach_or_margin(
+    kind: usize,
+    values: &[[f64; 6]; 2],
+    empty: &[[bool; 4]; 2],
+) -> Vec<Vec<String>> {
+    let num = |v: f64| format!("{v:?}");
+    (0..2)
+        .map(|i| {
+            let (v, e) = (&values[i], &empty[i]);
+            let opt = |j: usize, x: f64| if e[j] { String::new() } else { num(x) };
+            let mut r = if kind == 0 {
+                let zeta = ["-0.100000", "0.000000"][i];
+                vec![
+                    zeta.into(),
+                    num(v[0]),
+                    opt(0, v[1] * 50.0),
+                    opt(1, v[2] * 50.0),
+                    opt(2, v[3] * 50.0),
+                    opt(3, v[4] * 50.0),
+                ]
+            } else {
+                let margin = ["0.020000", "0.080000"][i];
+                vec![
+                    margin.into(),
+                    opt(0, v[0]),
+                    opt(1, v[1]),
+                    opt(2, v[2] - 0.6),
+                    "0.000000".into(),
+                    "2.0".into(),
+                ]
+            };
+            r.extend(["1".into(), "48".into(), format!("{:.3}", v[5] * 10.0)]);
+            r
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// The reach and margin tables through resume and merge: valid, a cell replaced, bytes
+    /// inserted.
+    #[test]
+    fn resume_and_merge_of_generated_reach_and_margin_tables(
+        kind in 0usize..2,
+        values in prop::array::uniform2(prop::array::uniform6(0.001f64..1.2)),
+        empty in prop::array::uniform2(prop::array::uniform4(any::<bool>())),
+        m in mutation(),
+    ) {
+        let rows = reach_or_margin(kind, &values, &empty);
+        let (f, header, what, sweep) = if kind == 0 {
+            (Files { table: "reach.csv", page: "reach.html", width: 9 }, REACH_HEADER, "reach", ["--zeta", "-0.1,0"])
+        } else {
+            (Files { table: "margin.csv", page: "margin.html", width: 9 }, MARGIN_HEADER, "margin", ["--margin", "0.02,0.08"])
+        };
+        let valid = csv_text(header, &rows);
+        let names: Vec<&str> = header.split(',').collect();
+        let (text, expect) = match &m {
+            Mutation::Cell(r, c, t) => {
+                let (r, c) = (r % 2, c % 9);
+                let mut rs = rows.clone();
+                rs[r][c] = t.clone();
+                let e = if is_non_finite(t) {
+                    Expect::Refused(format!("{}:{}: {}", f.table, r + 2, names[c]))
+                } else {
+                    Expect::Either
+                };
+                (csv_text(header, &rs).into_bytes(), e)
+            }
+            Mutation::Bytes(x, b) => {
+                let mut t = valid.clone().into_bytes();
+                let at = ((t.len() as f64) * x) as usize;
+                t.splice(at..at, b.iter().copied());
+                (t, Expect::Either)
+            }
+            _ => (valid.clone().into_bytes(), Expect::Table(valid.clone())),
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path().join("resume");
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join(f.table), &text).unwrap();
+        let mut args = vec!["chart", what, "--quiet", "--out", s(&d), "--budget", "48"];
+        args.extend(sweep);
+        let o = uru3_quick(&args);
+        check_files(&o, &d, &expect, f)?;
+        if o.status.success() {
+            prop_assert!(String::from_utf8_lossy(&o.stdout).contains("(0 computed now"));
+        }
+        let a = dir.path().join("a");
+        std::fs::create_dir_all(&a).unwrap();
+        std::fs::write(a.join(f.table), &text).unwrap();
+        let merged = dir.path().join("merged");
+        let o = uru3_quick(&["chart", "merge", "--out", s(&merged), s(&a)]);
+        check_files(&o, &merged, &expect, f)?;
     }
 }
