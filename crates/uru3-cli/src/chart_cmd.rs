@@ -2,7 +2,11 @@
 //! sweep, and two reach charts: the largest inclination with a continuous singularity-free field
 //! against `zeta` (`reach`) and against the singularity margin (`margin`). Rows are appended to
 //! the table as points finish, so an interrupted run resumes where it stopped; `--shard K/N` and
-//! `merge` spread a sweep over machines.
+//! `merge` spread a sweep over machines. What a resumed run or a merge reuses is validated row
+//! by row ([`table`]); one run at a time writes a folder (`DIR/chart.lock`); a kill at any write
+//! leaves a folder that the next run resumes: the header is written whole or not at all, a torn
+//! last row is cut off and computed again, every other output is written to a temporary name
+//! and renamed, the table before the pages drawn from it.
 
 #[path = "chart/table.rs"]
 mod table;
