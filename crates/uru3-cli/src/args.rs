@@ -113,10 +113,10 @@ pub struct BenchArgs {
     /// Poses (CSV with the header xi_z,xi_x,phi), read before timing.
     #[arg(long, value_name = "POSES.csv")]
     pub poses: PathBuf,
-    /// Evaluate the whole file this many times.
+    /// Evaluate the whole file this many times (1 ..= 1000000).
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
-    /// Threads (default: all cores).
+    /// Threads (default: all cores; at most 4 × the cores).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Also compute the four per-source shares.
@@ -168,9 +168,11 @@ pub struct DesignArgs {
     /// Specification file (TOML, section [spec]); without it, the paper's case.
     #[arg(long, value_name = "FILE")]
     pub spec: Option<PathBuf>,
-    /// Output folder.
-    #[arg(long, value_name = "DIR", default_value = "out/design")]
-    pub out: PathBuf,
+    /// Output folder (default out/design): replaced as a whole, only if it is new, empty or a
+    /// uru3 design folder (holds summary.json); its parent must exist (out/ is created for the
+    /// default).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
     /// Field form: surface (default: a C² spline over the tilt plane through the surface bound's
     /// discrete field), torsion (Fourier in xi_z) or paper (eq. 12).
     #[arg(long, value_name = "surface|torsion|paper")]

@@ -2,12 +2,12 @@
 
 use crate::args::DesignArgs;
 use crate::input::InputError;
-use crate::output::write_atomically;
+use crate::output::{outln, OutputSet};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{json, Value};
 use std::io::IsTerminal;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 use uru3::design::{run, DesignOutcome, Designed, FlowSettings};
@@ -309,27 +309,26 @@ pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> String {
     v
 }
 
-fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) {
-    println!("{}", verdict(outcome, spec));
+fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> std::io::Result<()> {
+    outln!("{}", verdict(outcome, spec))?;
     let stages: Vec<String> = outcome
         .stages
         .iter()
         .map(|(n, t)| format!("{n} {t:.1} s"))
         .collect();
-    println!("stages: {}", stages.join(", "));
+    outln!("stages: {}", stages.join(", "))?;
     let Some(d) = &outcome.design else {
-        println!("no design delivered");
-        return;
+        return outln!("no design delivered");
     };
     let m = &d.mechanism;
     let e = &d.evaluation;
-    println!();
-    println!(
+    outln!()?;
+    outln!(
         "design for xi_x_max = {} rad, zeta = {} rad:",
         d.xi_x_max,
         m.zeta()
-    );
-    println!(
+    )?;
+    outln!(
         "  rb/rp = {:.4}   psi = {:.4} rad ({:.2}°)   l2/rp = {:.4}   l3/rp = {:.4}   elbows {:?}   signs det Q {:+}, det M {:+}",
         m.rb() / m.rp(),
         m.psi(),
@@ -339,38 +338,38 @@ fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) {
         m.elbows().map(|x| x.sign() as i32),
         d.mode.signs.det_q,
         d.mode.signs.det_m
-    );
+    )?;
     let f = |v: Option<f64>| {
         v.map(|x| format!("{x:.4}"))
             .unwrap_or_else(|| "none (singular or unreachable)".into())
     };
-    println!(
+    outln!(
         "  Max(ΔEmax)/(rp·Δθ̄) = {}   (paper: {PAPER_MAX_ERROR_INDEX} for xi_x_max = 1.3, zeta = 0)",
         f(e.max_error_index.map(|x| x.value))
-    );
+    )?;
     if let (Some(x), Some(c)) = (e.max_error_index, e.refinement_change) {
-        println!(
-            "    at xi_x = {:.4}, xi_z = {:.4} rad; grid max {:.4}, stable to {:.2} % after {} refinement levels",
+        outln!(
+            "    at xi_x = {:.4}, xi_z = {:.4} rad; grid max {}, stable to {:.2} % after {} refinement levels",
             x.xi_x,
             x.xi_z,
-            e.grid_max_error_index.unwrap_or(f64::NAN),
+            f(e.grid_max_error_index),
             100.0 * c,
             e.refinement_levels
-        );
+        )?;
     }
     if e.singular + e.unreachable > 0 {
-        println!(
+        outln!(
             "    {} of {} samples are singular and {} unreachable; the largest index over the regular samples is {}",
             e.singular,
             e.samples.len(),
             e.unreachable,
             f(e.grid_max_error_index)
-        );
+        )?;
     }
     if let Some(note) = field_note(d) {
-        println!("  {note}");
+        outln!("  {note}")?;
     }
-    println!(
+    outln!(
         "  pointwise bound = {}   ring-wise bound = {}   surface bound = {} (fields with torsion rate ≤ {:.3})   field rate = {:.3} (limit {})",
         f(d.bounds.pointwise),
         f(d.bounds.continuity),
@@ -378,8 +377,8 @@ fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) {
         d.surface_rate,
         d.field_rate,
         spec.max_torsion_rate
-    );
-    println!(
+    )?;
+    outln!(
         "  margins: min |det Q| = {}   min |det M| = {}   min limb measure = {}   (required {}/{}/{}; {})",
         f(e.min_abs_det_q.map(|x| x.value)),
         f(e.min_abs_det_m.map(|x| x.value)),
@@ -388,29 +387,30 @@ fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) {
         spec.margins.det_m,
         spec.margins.limb,
         if e.margins_met { "met" } else { "NOT met" }
-    );
-    println!("  time {seconds:.1} s");
+    )?;
+    outln!("  time {seconds:.1} s")
 }
 
-/// Run `uru3 design`.
+/// Run `uru3 design`: check `--out` (before any work), find the design, write its output set
+/// (replacing the folder as a whole, `crate::output::OutputSet`), then print the summary. The
+/// files are written before anything is printed, so a closed stdout (`| head -1`) loses none.
 pub fn run_design(args: &DesignArgs) -> Result<i32> {
     let spec = settle_spec(args)?;
-    let out = args.out.clone();
-    std::fs::create_dir_all(&out).map_err(|e| {
-        InputError(format!(
-            "{}: cannot create the output folder: {e}",
-            out.display()
-        ))
-    })?;
+    let mut set = match &args.out {
+        Some(out) => OutputSet::prepare(out, false)?,
+        None => OutputSet::prepare(&PathBuf::from("out/design"), true)?,
+    };
     let settings = FlowSettings::default();
     let progress = Progress::new(args.quiet);
     let t0 = Instant::now();
     let outcome = run(&spec, &settings, &progress)?;
     let seconds = t0.elapsed().as_secs_f64();
     progress.bar.finish_and_clear();
-    print_summary(&outcome, &spec, seconds);
-    write_outputs(&out, &outcome, &spec, seconds)?;
-    println!("\nwrote {}", out.display());
+    write_outputs(&mut set, Path::new(""), &outcome, &spec, seconds)?;
+    let shown = set.shown().to_path_buf();
+    set.commit()?;
+    print_summary(&outcome, &spec, seconds)?;
+    outln!("\nwrote {}", shown.display())?;
     Ok(if args.strict && !outcome.spec_met {
         1
     } else {
@@ -418,7 +418,14 @@ pub fn run_design(args: &DesignArgs) -> Result<i32> {
     })
 }
 
-fn write_outputs(out: &Path, outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Result<()> {
+/// Write the files of a run into the set, under the subfolder `sub` ("" for the top).
+fn write_outputs(
+    set: &mut OutputSet,
+    sub: &Path,
+    outcome: &DesignOutcome,
+    spec: &Spec,
+    seconds: f64,
+) -> Result<()> {
     let summary = summary(outcome, spec, seconds);
     let summary_text = serde_json::to_string_pretty(&summary)?;
     if let Some(d) = &outcome.design {
@@ -436,11 +443,17 @@ fn write_outputs(out: &Path, outcome: &DesignOutcome, spec: &Spec, seconds: f64)
             spec.seed,
             verdict(outcome, spec)
         );
-        write_atomically(&out.join("design.toml"), &(header + &file.to_toml()))?;
+        set.write(
+            &sub.join("design.toml"),
+            (header + &file.to_toml()).as_bytes(),
+        )?;
     }
-    write_atomically(&out.join("summary.json"), &(summary_text.clone() + "\n"))?;
+    set.write(
+        &sub.join("summary.json"),
+        (summary_text.clone() + "\n").as_bytes(),
+    )?;
     let html = crate::report_html::render_report(outcome, spec, seconds, &summary_text)?;
-    write_atomically(&out.join("report.html"), &html)?;
+    set.write(&sub.join("report.html"), html.as_bytes())?;
     if let Some(a) = &outcome.alternative {
         // The free-zeta design, as a run of its own: its zeta fixed, the requested inclination.
         let alt_spec = Spec {
@@ -456,10 +469,7 @@ fn write_outputs(out: &Path, outcome: &DesignOutcome, spec: &Spec, seconds: f64)
             alternative: None,
             stages: Vec::new(),
         };
-        let dir = out.join("alternative");
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| InputError(format!("{}: cannot create the folder: {e}", dir.display())))?;
-        write_outputs(&dir, &alt, &alt_spec, seconds)?;
+        write_outputs(set, &sub.join("alternative"), &alt, &alt_spec, seconds)?;
     }
     Ok(())
 }

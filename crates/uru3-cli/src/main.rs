@@ -14,6 +14,7 @@ mod serve_cmd;
 mod tolerance_cmd;
 
 use clap::Parser;
+use std::io::Write;
 use std::process::ExitCode;
 // Bad input has one error type, the library's, so that errors of its CSV reader map to status 2
 // like the binary's own; `crate::input` names it for the command modules.
@@ -21,7 +22,10 @@ use uru3_cli::input;
 use uru3_cli::input::InputError;
 
 fn main() -> ExitCode {
-    let cli = args::Cli::parse();
+    let cli = match args::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return usage_error(e),
+    };
     let result = match cli.command {
         args::Command::Eval(a) => eval::run(&a).map(|()| 0),
         args::Command::Design(a) => design_cmd::run_design(&a),
@@ -33,21 +37,56 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(code) => ExitCode::from(code as u8),
+        // The reader closed stdout (`uru3 … | head -1`): it has what it wanted.
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
-            if let Some(io) = e.downcast_ref::<std::io::Error>() {
-                if io.kind() == std::io::ErrorKind::BrokenPipe {
-                    return ExitCode::SUCCESS;
-                }
-            }
             let code = if e.downcast_ref::<InputError>().is_some() {
                 2
             } else {
                 1
             };
-            eprintln!("error: {}", one_line(&format!("{e:#}")));
+            // Not eprintln!, which panics when stderr is closed.
+            let _ = writeln!(std::io::stderr(), "error: {}", one_line(&format!("{e:#}")));
             ExitCode::from(code)
         }
     }
+}
+
+/// Whether an error, or any error it wraps, is a write to a closed pipe.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    use std::io::ErrorKind::BrokenPipe;
+    // serde_json and csv wrap the io::Error without naming it as their source.
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == BrokenPipe)
+            || c.downcast_ref::<serde_json::Error>()
+                .is_some_and(|j| j.io_error_kind() == Some(BrokenPipe))
+            || c.downcast_ref::<csv::Error>().is_some_and(
+                |c| matches!(c.kind(), csv::ErrorKind::Io(io) if io.kind() == BrokenPipe),
+            )
+    })
+}
+
+/// A command line clap rejects: one line on stderr and exit status 2, like every bad input
+/// (clap's own message spans several lines: the error, the usage, a hint). Help and version
+/// requests print as clap prints them.
+fn usage_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        // Help on stdout: a closed pipe is not an error.
+        let _ = e.print();
+        return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+    }
+    let text = e.render().to_string();
+    // The message ends where clap's usage or hint paragraph begins.
+    let message = text.split("\n\n").next().unwrap_or_default();
+    let _ = writeln!(std::io::stderr(), "{}", one_line(message));
+    ExitCode::from(2)
 }
 
 /// Collapse a message onto one line.
