@@ -114,10 +114,10 @@ pub struct BenchArgs {
     #[arg(long, value_name = "POSES.csv")]
     pub poses: PathBuf,
     /// Evaluate the whole file this many times (1 ..= 1000000).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     pub repeat: usize,
     /// Threads (default: all cores; at most 4 × the cores).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub threads: Option<usize>,
     /// Also compute the four per-source shares.
     #[arg(long)]
@@ -184,10 +184,10 @@ pub struct DesignArgs {
     #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
     pub zeta: Option<f64>,
     /// Random seed of the optimiser.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub seed: Option<u64>,
-    /// Objective evaluations of each global search.
-    #[arg(long)]
+    /// Objective evaluations of each global search (10 ..= 10000000).
+    #[arg(long, allow_hyphen_values = true)]
     pub budget: Option<usize>,
     /// Exit with status 1 when the specification cannot be met.
     #[arg(long)]

@@ -396,3 +396,164 @@ fn exchange(a: &Path, b: &Path) -> std::io::Result<bool> {
 fn exchange(_a: &Path, _b: &Path) -> std::io::Result<bool> {
     Ok(false)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use std::collections::BTreeMap;
+
+    /// Every file under `dir`, relative path to bytes.
+    fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+        let mut m = BTreeMap::new();
+        let mut todo = vec![dir.to_path_buf()];
+        while let Some(d) = todo.pop() {
+            for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+                let p = e.path();
+                if p.is_dir() {
+                    todo.push(p);
+                } else {
+                    let rel = p.strip_prefix(dir).unwrap().to_path_buf();
+                    m.insert(rel, std::fs::read(&p).unwrap());
+                }
+            }
+        }
+        m
+    }
+
+    /// The entries beside the output folder, by name, in no particular order.
+    fn beside(dir: &Path) -> std::collections::BTreeSet<String> {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect()
+    }
+
+    /// A set of result files: relative names (some in a subfolder) and their bytes.
+    fn a_set() -> impl Strategy<Value = BTreeMap<String, Vec<u8>>> {
+        prop::collection::btree_map(
+            prop::sample::select(vec![
+                "design.toml",
+                "summary.json",
+                "report.html",
+                "alternative/design.toml",
+                "alternative/summary.json",
+                "notes.txt",
+            ])
+            .prop_map(String::from),
+            prop::collection::vec(any::<u8>(), 0..3000),
+            0..6,
+        )
+    }
+
+    /// What is at `--out` before the run.
+    #[derive(Debug, Clone)]
+    enum Before {
+        Absent,
+        Empty,
+        /// A uru3 design folder (has summary.json) with these other files.
+        UruSet(BTreeMap<String, Vec<u8>>),
+        /// A folder of files without summary.json.
+        Unrelated(BTreeMap<String, Vec<u8>>),
+        File(Vec<u8>),
+    }
+
+    fn before() -> impl Strategy<Value = Before> {
+        prop_oneof![
+            Just(Before::Absent),
+            Just(Before::Empty),
+            a_set().prop_map(Before::UruSet),
+            a_set()
+                .prop_filter("no summary.json", |s| !s.contains_key("summary.json"))
+                .prop_filter("not empty", |s| !s.is_empty())
+                .prop_map(Before::Unrelated),
+            prop::collection::vec(any::<u8>(), 0..100).prop_map(Before::File),
+        ]
+    }
+
+    fn lay_out(dir: &Path, set: &BTreeMap<String, Vec<u8>>) {
+        for (name, bytes) in set {
+            let p = dir.join(name);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            std::fs::write(p, bytes).unwrap();
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+
+        /// Accepted folders end up holding exactly the new set, nothing beside them; refused
+        /// ones (unrelated files, a file in the way) are untouched, with one line naming
+        /// --out; a set dropped before its commit leaves the old folder as it was.
+        #[test]
+        fn the_folder_holds_the_old_set_or_exactly_the_new_one(
+            before in before(),
+            new in a_set(),
+            commit in any::<bool>(),
+            leftovers in prop::collection::vec(prop::sample::select(vec!["staging", "old"]), 0..3),
+        ) {
+            let tmp = tempfile::tempdir().unwrap();
+            let out = tmp.path().join("o");
+            match &before {
+                Before::Absent => {}
+                Before::Empty => std::fs::create_dir(&out).unwrap(),
+                Before::UruSet(s) => {
+                    std::fs::create_dir(&out).unwrap();
+                    lay_out(&out, s);
+                    std::fs::write(out.join("summary.json"), b"{}").unwrap();
+                }
+                Before::Unrelated(s) => lay_out(&out, s),
+                Before::File(b) => std::fs::write(&out, b).unwrap(),
+            }
+            // Leftovers of runs that are gone (no process has a pid above pid_max).
+            for (i, kind) in leftovers.iter().enumerate() {
+                let d = tmp.path().join(format!(".o.uru3-{kind}-{}", 4_000_000_000u32 + i as u32));
+                std::fs::create_dir_all(&d).unwrap();
+                std::fs::write(d.join("summary.json"), b"stale").unwrap();
+            }
+            let old_files = files(&out);
+            let old_file = std::fs::read(&out).ok();
+            let mut set = match OutputSet::prepare(&out, false) {
+                Ok(set) => set,
+                Err(e) => {
+                    prop_assert!(matches!(before, Before::Unrelated(_) | Before::File(_)), "{e:#}");
+                    let msg = format!("{e:#}");
+                    prop_assert!(e.downcast_ref::<InputError>().is_some());
+                    prop_assert!(msg.starts_with("--out ") && !msg.contains('\n'), "{msg}");
+                    prop_assert_eq!(files(&out), old_files);
+                    prop_assert_eq!(std::fs::read(&out).ok(), old_file);
+                    return Ok(());
+                }
+            };
+            prop_assert!(!matches!(before, Before::Unrelated(_) | Before::File(_)));
+            for (name, bytes) in &new {
+                set.write(Path::new(name), bytes).unwrap();
+            }
+            if commit {
+                set.commit().unwrap();
+                let want: BTreeMap<PathBuf, Vec<u8>> =
+                    new.iter().map(|(n, b)| (PathBuf::from(n), b.clone())).collect();
+                prop_assert_eq!(files(&out), want);
+                prop_assert_eq!(beside(tmp.path()), ["o".to_string()].into());
+            } else {
+                drop(set);
+                prop_assert_eq!(files(&out), old_files);
+                let left = beside(tmp.path());
+                prop_assert_eq!(left.is_empty(), matches!(before, Before::Absent), "{:?}", left);
+                prop_assert!(left.iter().all(|n| n == "o"), "{:?}", left);
+            }
+        }
+    }
+
+    #[test]
+    fn a_root_or_a_missing_parent_is_named() {
+        let e = OutputSet::prepare(Path::new("/"), false).unwrap_err();
+        assert!(format!("{e:#}").starts_with("--out /:"), "{e:#}");
+        let tmp = tempfile::tempdir().unwrap();
+        let e = OutputSet::prepare(&tmp.path().join("a/b"), false).unwrap_err();
+        assert!(format!("{e:#}").contains("does not exist"), "{e:#}");
+        let set = OutputSet::prepare(&tmp.path().join("a/b"), true).unwrap();
+        set.commit().unwrap();
+        assert!(tmp.path().join("a/b").is_dir());
+    }
+}
