@@ -161,6 +161,10 @@ impl OutputSet {
     pub fn prepare(dir: &Path, create_parent: bool) -> Result<Self> {
         let shown = dir.to_path_buf();
         let bad = |what: String| InputError(format!("--out {}: {what}", shown.display()));
+        if dir.as_os_str().is_empty() {
+            // Joined to the current folder it would name that folder itself.
+            return Err(InputError("--out: the folder name is empty".into()).into());
+        }
         let cwd = std::env::current_dir()
             .map_err(|e| bad(format!("cannot resolve the current folder: {e}")))?;
         let mut target = cwd.join(dir);
@@ -546,7 +550,9 @@ mod tests {
     }
 
     #[test]
-    fn a_root_or_a_missing_parent_is_named() {
+    fn a_root_an_empty_name_or_a_missing_parent_is_named() {
+        let e = OutputSet::prepare(Path::new(""), false).unwrap_err();
+        assert_eq!(format!("{e:#}"), "--out: the folder name is empty");
         let e = OutputSet::prepare(Path::new("/"), false).unwrap_err();
         assert!(format!("{e:#}").starts_with("--out /:"), "{e:#}");
         let tmp = tempfile::tempdir().unwrap();

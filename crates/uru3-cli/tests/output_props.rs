@@ -97,6 +97,31 @@ fn refused_at_once(args: &[String], want: &str) {
     assert!(t0.elapsed() < AT_ONCE);
 }
 
+#[test]
+fn the_issues_bench_settings_are_refused_at_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let design = common::write(tmp.path(), "d.toml", common::REFERENCE);
+    let poses = common::write(tmp.path(), "p.csv", "xi_z,xi_x,phi\n0,0.3,0\n");
+    for (flag, value) in [
+        ("--threads", "10000"),
+        ("--threads", "0"),
+        ("--repeat", "0"),
+    ] {
+        let args: Vec<String> = [
+            "bench",
+            "--design",
+            &design.to_string_lossy(),
+            "--poses",
+            &poses.to_string_lossy(),
+            flag,
+            value,
+        ]
+        .map(String::from)
+        .to_vec();
+        refused_at_once(&args, flag);
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 24, failure_persistence: None, ..ProptestConfig::default() })]
 
