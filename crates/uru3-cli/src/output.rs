@@ -280,7 +280,12 @@ impl OutputSet {
     }
 
     /// fsync the staging folders and swap the set into place (module docs).
-    pub fn commit(mut self) -> Result<()> {
+    pub fn commit(self) -> Result<()> {
+        self.commit_with(exchange)
+    }
+
+    /// [`commit`](Self::commit) with the given atomic swap (`Ok(false)`: not available).
+    fn commit_with(mut self, exchange: fn(&Path, &Path) -> std::io::Result<bool>) -> Result<()> {
         // Deepest first, the staging folder itself last.
         let mut dirs = self.dirs.clone();
         dirs.sort_by_key(|d| std::cmp::Reverse(d.components().count()));
@@ -302,7 +307,11 @@ impl OutputSet {
                 ));
                 std::fs::rename(&self.target, &aside).with_context(ctx)?;
                 step("move the old set aside");
-                std::fs::rename(&self.staging, &self.target).with_context(ctx)?;
+                if let Err(e) = std::fs::rename(&self.staging, &self.target) {
+                    // Put the old set back rather than leave none.
+                    let _ = std::fs::rename(&aside, &self.target);
+                    return Err(e).with_context(ctx);
+                }
                 step("move the new set into place");
                 self.committed = true;
                 self.staging = aside;
@@ -494,6 +503,7 @@ mod tests {
             before in before(),
             new in a_set(),
             commit in any::<bool>(),
+            swap in any::<bool>(),
             leftovers in prop::collection::vec(prop::sample::select(vec!["staging", "old"]), 0..3),
         ) {
             let tmp = tempfile::tempdir().unwrap();
@@ -534,7 +544,9 @@ mod tests {
                 set.write(Path::new(name), bytes).unwrap();
             }
             if commit {
-                set.commit().unwrap();
+                // The atomic exchange, or the two renames where it is not available.
+                let no_exchange: fn(&Path, &Path) -> std::io::Result<bool> = |_, _| Ok(false);
+                set.commit_with(if swap { exchange } else { no_exchange }).unwrap();
                 let want: BTreeMap<PathBuf, Vec<u8>> =
                     new.iter().map(|(n, b)| (PathBuf::from(n), b.clone())).collect();
                 prop_assert_eq!(files(&out), want);
