@@ -409,8 +409,14 @@ pub fn run_design(args: &DesignArgs) -> Result<i32> {
     write_outputs(&mut set, Path::new(""), &outcome, &spec, seconds)?;
     let shown = set.shown().to_path_buf();
     set.commit()?;
-    print_summary(&outcome, &spec, seconds)?;
-    outln!("\nwrote {}", shown.display())?;
+    let printed = print_summary(&outcome, &spec, seconds)
+        .and_then(|()| outln!("\nwrote {}", shown.display()));
+    match printed {
+        // The reader has gone (`| head -1`): the files are written, and the status must still
+        // say whether the spec is met under --strict.
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+        r => r?,
+    }
     Ok(if args.strict && !outcome.spec_met {
         1
     } else {

@@ -28,7 +28,8 @@
 //! 1. [`OutputSet::prepare`] (before any computation) checks that `DIR` can take a new set and
 //!    creates the staging folder `.NAME.uru3-staging-PID` beside it (same parent, so on the same
 //!    file system): a read-only or missing parent, or a file in the way, is an [`InputError`]
-//!    (exit status 2) before the work starts. An existing `DIR` is replaced only if it is empty or
+//!    (exit status 2) before the work starts (only the default `out/design` creates its missing
+//!    parent `out/`, so that a fresh checkout runs `uru3 design` as is). An existing `DIR` is replaced only if it is empty or
 //!    holds a `summary.json` (it is a uru3 design folder); any other folder is refused, so a user's
 //!    unrelated files are never deleted. The *whole* folder is replaced: files a user added to a
 //!    uru3 design folder go with the old set. Leftover staging folders of killed runs (whose

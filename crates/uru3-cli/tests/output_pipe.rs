@@ -15,12 +15,17 @@ const LIMIT: Duration = Duration::from_secs(120);
 
 /// Run `args` with a closed stdout (in `dir`), expect exit status 0 and no panic.
 fn quits_cleanly(dir: &std::path::Path, args: &[&str]) {
+    quits_with(dir, args, 0);
+}
+
+/// Run `args` with a closed stdout (in `dir`), expect exit status `code` and no panic.
+fn quits_with(dir: &std::path::Path, args: &[&str], code: i32) {
     let mut c = uru3();
     c.args(args).current_dir(dir).stdout(closed_pipe());
     let o = run_within(&mut c, LIMIT, true);
     let e = common::stderr(&o);
     assert!(!e.contains("panicked"), "{args:?}: {e}");
-    assert_eq!(o.status.code(), Some(0), "{args:?}: {e}");
+    assert_eq!(o.status.code(), Some(code), "{args:?}: {e}");
 }
 
 /// The reference design file `d.toml` and a pose file `p.csv` in `dir`; the design's path.
@@ -43,6 +48,9 @@ fn design_with_a_closed_stdout_still_writes_its_set() {
         .collect();
     files.sort();
     assert_eq!(files, ["design.toml", "report.html", "summary.json"]);
+    // The tiny design (the paper's field form) misses a margin: --strict still says so.
+    args.push("--strict");
+    quits_with(tmp.path(), &args, 1);
 }
 
 /// Each command line quits cleanly; `D` stands for the reference design file, `p.csv` is a
