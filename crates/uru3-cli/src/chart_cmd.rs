@@ -13,7 +13,7 @@ mod table;
 
 use crate::args::ChartArgs;
 use crate::input::InputError;
-use crate::output::write_atomically;
+use crate::output::{outln, write_atomically};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plotters::prelude::*;
@@ -779,14 +779,14 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
     // leaves a complete table that the next run draws again.
     write_table(&path, header, &rows)?;
     write_page(kind, &args.out, &rows)?;
-    println!(
+    outln!(
         "{} points in {} ({} computed now in {:.1} s); wrote {}",
         rows.len(),
         path.display(),
         computing,
         t0.elapsed().as_secs_f64(),
         args.out.display()
-    );
+    )?;
     Ok(0)
 }
 
@@ -907,7 +907,7 @@ fn merge(args: &ChartArgs) -> Result<i32> {
     let path = args.out.join(kind.file());
     write_table(&path, kind.header(), &table.rows)?;
     write_page(kind, &args.out, &table.rows)?;
-    println!("merged {} points into {}", table.rows.len(), path.display());
+    outln!("merged {} points into {}", table.rows.len(), path.display())?;
     Ok(0)
 }
 

@@ -1,8 +1,7 @@
 //! Every command that prints stops cleanly when its reader goes away (`uru3 … | head -1`):
 //! stdout is a pipe whose reading end is closed before the command starts, so its first write
 //! fails with EPIPE; the command must exit with status 0 (the reader has what it wanted), not
-//! panic (status 101). Commands whose files are converted by the lead after the merge are
-//! marked `#[ignore]` until then.
+//! panic (status 101).
 
 mod common;
 #[path = "output_util.rs"]
@@ -115,7 +114,6 @@ fn serve_with_a_closed_stdout() {
 }
 
 #[test]
-#[ignore = "converted by lead"]
 fn chart_with_a_closed_stdout() {
     let tmp = tempfile::tempdir().unwrap();
     let spec = common::write(tmp.path(), "s.toml", "[spec]\nfield = \"paper\"\n");
