@@ -128,8 +128,7 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
             // Flags first, then the spec file's [chart] section, then the spec's own values.
             let (fx, fz) = match &args.spec {
                 Some(p) => {
-                    let text = std::fs::read_to_string(p)
-                        .map_err(|e| InputError(format!("{}: cannot read the spec file: {e}", p.display())))?;
+                    let text = uru3::spec_file::read_spec_file(p).map_err(|e| InputError(e.to_string()))?;
                     parse_chart_sweep(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))?
                 }
                 None => (None, None),
@@ -470,9 +469,7 @@ fn progress(quiet: bool, n: usize) -> ProgressBar {
 fn settle_spec(args: &ChartArgs) -> Result<Spec> {
     let mut spec = match &args.spec {
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| {
-                InputError(format!("{}: cannot read the spec file: {e}", p.display()))
-            })?;
+            let text = uru3::spec_file::read_spec_file(p).map_err(|e| InputError(e.to_string()))?;
             parse_spec(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))?
         }
         None => Spec::default(),

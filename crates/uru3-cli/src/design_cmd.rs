@@ -66,12 +66,8 @@ impl Observer for Progress {
 fn settle_spec(args: &DesignArgs) -> Result<Spec> {
     let mut spec = match &args.spec {
         Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                InputError(format!(
-                    "{}: cannot read the spec file: {e}",
-                    path.display()
-                ))
-            })?;
+            let text =
+                uru3::spec_file::read_spec_file(path).map_err(|e| InputError(e.to_string()))?;
             parse_spec(&text, &path.display().to_string()).map_err(|e| InputError(e.to_string()))?
         }
         None => Spec::default(),

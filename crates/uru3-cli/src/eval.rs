@@ -9,7 +9,9 @@ use uru3::design_file::DesignFile;
 use uru3::kernel::{evaluate_batch, KernelOut};
 use uru3::pose::Pose;
 use uru3::report::{evaluate_pose, Detail, PoseEvaluation};
-use uru3_cli::batch_csv::{block_rows, csv_row, header_line, write_record, CSV_HEADER};
+use uru3_cli::batch_csv::{
+    block_rows, csv_row, finite_or_named, header_line, write_record, CSV_HEADER,
+};
 use uru3_cli::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 eval`.
@@ -18,12 +20,13 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     match (&args.pose, &args.poses) {
         (Some(p), None) => {
             let pose = parse_pose(p)?;
-            let e = evaluate_pose(
+            let mut e = evaluate_pose(
                 &design.mechanism,
                 design.tolerance.angle,
                 &pose,
                 Detail::Full,
             );
+            finite_or_named(&mut e);
             let mut out = std::io::stdout().lock();
             if args.json {
                 serde_json::to_writer_pretty(&mut out, &e)?;
@@ -50,13 +53,7 @@ fn grid(design: &DesignFile, path: &str, text: &str) -> Result<()> {
     let mut w = csv::Writer::from_writer(std::io::BufWriter::with_capacity(1 << 16, stdout));
     w.write_record(CSV_HEADER)?;
     for pose in poses {
-        let e = evaluate_pose(
-            &design.mechanism,
-            design.tolerance.angle,
-            &pose,
-            Detail::Summary,
-        );
-        w.write_record(csv_row(&e))?;
+        w.write_record(csv_row(&summary(design, &pose)))?;
     }
     w.flush()?;
     Ok(())
@@ -94,14 +91,22 @@ fn batch_rows(design: &DesignFile, poses: &PoseBlock) -> Result<Vec<u8>> {
     let mut out = vec![KernelOut::default(); poses.len()];
     evaluate_batch(&design.mechanism, poses.poses(), true, &mut out);
     block_rows(poses, &out, |i, rows| {
-        let e = evaluate_pose(
-            &design.mechanism,
-            design.tolerance.angle,
-            &Pose::new(poses.xi_z[i], poses.xi_x[i], poses.phi[i]),
-            Detail::Summary,
-        );
-        write_record(rows, csv_row(&e))
+        let pose = Pose::new(poses.xi_z[i], poses.xi_x[i], poses.phi[i]);
+        write_record(rows, csv_row(&summary(design, &pose)))
     })
+}
+
+/// The scalar path's summary of one pose, with the finite-or-named guard: the row of
+/// `--grid` and of the `--poses` rows that the kernel does not write.
+fn summary(design: &DesignFile, pose: &Pose) -> PoseEvaluation {
+    let mut e = evaluate_pose(
+        &design.mechanism,
+        design.tolerance.angle,
+        pose,
+        Detail::Summary,
+    );
+    finite_or_named(&mut e);
+    e
 }
 
 fn write_table(out: &mut impl Write, design: &DesignFile, e: &PoseEvaluation) -> Result<()> {

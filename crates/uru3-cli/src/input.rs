@@ -4,7 +4,10 @@
 
 use std::fmt;
 use std::fs::File;
+use std::io::Read;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 use uru3::design_file::DesignFile;
 use uru3::pose::Pose;
 use uru3::workspace::Resolution;
@@ -20,6 +23,84 @@ impl fmt::Display for InputError {
 }
 
 impl std::error::Error for InputError {}
+
+/// The longest record (line, or lines of one quoted record) read from a CSV input (pose file,
+/// path file), in bytes: 1 MiB, some 35,000 times a pose row. A longer one is bad input, found
+/// after at most this many bytes, so `/dev/zero` or a 50 MB line costs neither memory nor time
+/// (issue 12).
+pub const MAX_RECORD_BYTES: usize = 1 << 20;
+
+/// The message of a record over [`MAX_RECORD_BYTES`] that starts on `line` of `shown`.
+pub fn record_too_long(shown: &str, line: u64) -> InputError {
+    InputError(format!(
+        "{shown}:{line}: the record is longer than {MAX_RECORD_BYTES} bytes (1 MiB), the limit of a line"
+    ))
+}
+
+/// The message of a CSV header that cannot be read (line 1 of `shown`).
+pub fn header_error(shown: &str, e: &csv::Error) -> InputError {
+    match e.kind() {
+        csv::ErrorKind::Io(io) if is_too_long(io) => record_too_long(shown, 1),
+        _ => InputError(format!("{shown}:1: cannot read the header: {e}")),
+    }
+}
+
+/// The I/O error a [`Bounded`] reader fails with.
+#[derive(Debug)]
+pub struct RecordTooLong;
+
+impl fmt::Display for RecordTooLong {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "a record is longer than {MAX_RECORD_BYTES} bytes")
+    }
+}
+
+impl std::error::Error for RecordTooLong {}
+
+/// Whether `e` is a [`Bounded`] reader's [`RecordTooLong`].
+pub fn is_too_long(e: &std::io::Error) -> bool {
+    e.get_ref().is_some_and(|i| i.is::<RecordTooLong>())
+}
+
+/// Slack over [`MAX_RECORD_BYTES`] for what a CSV reader buffers ahead of its record (8 KiB
+/// by default).
+const READ_AHEAD: u64 = 1 << 16;
+
+/// A reader that fails with [`RecordTooLong`] once more than [`MAX_RECORD_BYTES`] (plus the
+/// read-ahead of a CSV reader) have been read past the mark, the byte where the current record
+/// started, which its owner moves on after each record.
+pub struct Bounded<R> {
+    inner: R,
+    read: u64,
+    mark: Arc<AtomicU64>,
+}
+
+impl<R> Bounded<R> {
+    /// Wrap `inner`; the mark starts at byte 0. Returns the handle that moves it.
+    pub fn new(inner: R) -> (Self, Arc<AtomicU64>) {
+        let mark = Arc::new(AtomicU64::new(0));
+        (
+            Self {
+                inner,
+                read: 0,
+                mark: mark.clone(),
+            },
+            mark,
+        )
+    }
+}
+
+impl<R: Read> Read for Bounded<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let past = self.read.saturating_sub(self.mark.load(Ordering::Relaxed));
+        if past > MAX_RECORD_BYTES as u64 + READ_AHEAD {
+            return Err(std::io::Error::other(RecordTooLong));
+        }
+        let n = self.inner.read(buf)?;
+        self.read += n as u64;
+        Ok(n)
+    }
+}
 
 /// Load and validate a design file.
 pub fn load_design(path: &Path) -> Result<DesignFile, InputError> {
@@ -102,7 +183,11 @@ pub fn parse_pose(text: &str) -> Result<Pose, InputError> {
 /// columns are ignored). Holds one record at a time.
 pub struct TripleReader {
     path: PathBuf,
-    reader: csv::Reader<File>,
+    reader: csv::Reader<Bounded<File>>,
+    /// Where the current record starts, for the bound on its length.
+    mark: Arc<AtomicU64>,
+    /// The line where the reader stood after the last record (or the header).
+    after: u64,
     names: [&'static str; 3],
     columns: [usize; 3],
     record: csv::StringRecord,
@@ -116,13 +201,16 @@ impl TripleReader {
         let shown = path.display().to_string();
         let file = File::open(path)
             .map_err(|e| InputError(format!("{shown}: cannot read the {what}: {e}")))?;
+        let (file, mark) = Bounded::new(file);
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .from_reader(file);
         let header = reader
             .headers()
-            .map_err(|e| InputError(format!("{shown}:1: cannot read the header: {e}")))?
+            .map_err(|e| header_error(&shown, &e))?
             .clone();
+        mark.store(reader.position().byte(), Ordering::Relaxed);
+        let after = reader.position().line();
         let mut columns = [0usize; 3];
         for (c, name) in names.iter().enumerate() {
             columns[c] = header.iter().position(|h| h == *name).ok_or_else(|| {
@@ -136,6 +224,8 @@ impl TripleReader {
         Ok(Self {
             path: path.to_path_buf(),
             reader,
+            mark,
+            after,
             names,
             columns,
             record: csv::StringRecord::new(),
@@ -156,6 +246,9 @@ impl TripleReader {
             Ok(true) => {
                 let line = self.record.position().map(|p| p.line()).unwrap_or(0);
                 self.line = line;
+                self.mark
+                    .store(self.reader.position().byte(), Ordering::Relaxed);
+                self.after = self.reader.position().line();
                 let mut v = [0.0; 3];
                 for (slot, (name, column)) in v.iter_mut().zip(self.names.iter().zip(self.columns))
                 {
@@ -167,6 +260,13 @@ impl TripleReader {
                 Ok(Some(v))
             }
             Err(e) => {
+                if let csv::ErrorKind::Io(io) = e.kind() {
+                    if is_too_long(io) {
+                        // The record starts where the reader stood after the last one (blank
+                        // lines before it are counted to it).
+                        return Err(record_too_long(&shown(), self.after));
+                    }
+                }
                 let line = e
                     .position()
                     .map(|p| p.line().to_string())
@@ -182,5 +282,46 @@ impl TripleReader {
                 Err(InputError(format!("{}:{line}: {msg}", shown())))
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 12: a path-file record over the limit is refused at the line after the last record
+    /// (here the one it starts on), with the rows before it read; a quoted record of many short
+    /// lines too.
+    #[test]
+    fn triple_reader_bounds_a_record() {
+        let dir = tempfile::tempdir().unwrap();
+        let names = ["theta1", "theta2", "theta3"];
+        for (i, tail) in [
+            "1".repeat(3_000_000),
+            format!("\"{}\"", "1\n".repeat(2_000_000)),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let p = dir.path().join(format!("path{i}.csv"));
+            std::fs::write(
+                &p,
+                format!("theta1,theta2,theta3\n0,0.5,1\n0,0.5,1\n{tail},1,2\n"),
+            )
+            .unwrap();
+            let mut r = TripleReader::open(&p, "path file", names).unwrap();
+            assert_eq!(r.next_triple().unwrap(), Some([0.0, 0.5, 1.0]));
+            assert_eq!(r.next_triple().unwrap(), Some([0.0, 0.5, 1.0]));
+            let e = r.next_triple().unwrap_err().to_string();
+            let want = format!("{}:4: the record is longer than 1048576 bytes", p.display());
+            assert!(e.starts_with(&want), "{e}");
+        }
+        let p = dir.path().join("header.csv");
+        std::fs::write(&p, "t".repeat(2_000_000)).unwrap();
+        let e = TripleReader::open(&p, "path file", names)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains(":1: the record is longer than"), "{e}");
     }
 }

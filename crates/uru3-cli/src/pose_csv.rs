@@ -29,9 +29,15 @@
 //!   of the `\n` of a CRLF ending that it skips first; the reader this module replaced reported
 //!   that line, one or more too early in those files.)
 //! - **Memory.** At most [`blocks_in_flight`] blocks (input, poses and output) are alive at
-//!   once.
+//!   once, and a block outgrows `block_bytes` only by one record of at most
+//!   [`MAX_RECORD_BYTES`]; a longer record (or header) is bad input, named by its line once
+//!   that many bytes have been read (issue 12: `/dev/zero` or one 50 MB line grew memory
+//!   and rescanned the growing block for minutes).
 
-use crate::input::{parse_number, InputError};
+use crate::input::{
+    header_error, is_too_long, parse_number, record_too_long, InputError, RecordTooLong,
+    MAX_RECORD_BYTES,
+};
 use anyhow::{anyhow, Result};
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -126,6 +132,10 @@ struct Recorder {
 
 impl Read for Recorder {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        // The header, plus what the csv reader reads ahead of it, is one record.
+        if self.seen.len() > MAX_RECORD_BYTES + (1 << 16) {
+            return Err(std::io::Error::other(RecordTooLong));
+        }
         let n = self.file.read(buf)?;
         self.seen.extend_from_slice(&buf[..n]);
         Ok(n)
@@ -150,7 +160,7 @@ impl PoseCsv {
             });
         let header = reader
             .headers()
-            .map_err(|e| InputError(format!("{shown}:1: cannot read the header: {e}")))?
+            .map_err(|e| header_error(&shown, &e))?
             .clone();
         let mut columns = [0usize; 3];
         for (c, name) in NAMES.iter().enumerate() {
@@ -240,6 +250,10 @@ impl PoseCsv {
                             eof = true;
                             break;
                         }
+                        Err(e) if is_too_long(&e) => {
+                            pending.insert(read, Outcome::TooLong(blocks.take_carry()));
+                            eof = true;
+                        }
                         Err(e) => {
                             let msg = format!("{}: cannot read the pose file: {e}", layout.shown);
                             pending.insert(read, Outcome::Unreadable(InputError(msg)));
@@ -286,6 +300,17 @@ impl PoseCsv {
                             });
                         }
                         Outcome::Unreadable(e) => break 'run Err(e.into()),
+                        Outcome::TooLong(head) => {
+                            // The record starts after the blank lines and CRLF ends at the
+                            // block's start.
+                            let skipped = head
+                                .iter()
+                                .take_while(|&&b| is_terminator(b))
+                                .filter(|&&b| b == b'\n')
+                                .count();
+                            let line = at.line() + skipped as u64;
+                            break 'run Err(record_too_long(&layout.shown, line).into());
+                        }
                         Outcome::Failed(e) => break 'run Err(e),
                         Outcome::Panicked(payload) => {
                             stop.store(true, Ordering::Relaxed);
@@ -322,6 +347,8 @@ enum Outcome<T> {
     BadInput(Block),
     /// Reading the file failed here.
     Unreadable(InputError),
+    /// A record longer than [`MAX_RECORD_BYTES`] starts this block; the block's first bytes.
+    TooLong(Vec<u8>),
     /// `work` failed.
     Failed(anyhow::Error),
     /// `work` panicked (a bug); the panic goes on in the calling thread.
@@ -463,6 +490,11 @@ struct Blocks<'a> {
 }
 
 impl Blocks<'_> {
+    /// The bytes kept after the last cut (after a [`RecordTooLong`], the record's start).
+    fn take_carry(&mut self) -> Vec<u8> {
+        std::mem::take(&mut self.carry)
+    }
+
     /// The next block, `None` at the end of the file.
     fn next_block(&mut self) -> std::io::Result<Option<Block>> {
         let p = self.prefix.len();
@@ -484,6 +516,12 @@ impl Blocks<'_> {
             } else {
                 match cut_point(&buf[p..]) {
                     Some(c) => c,
+                    None if buf.len() - p > MAX_RECORD_BYTES => {
+                        // No record ends in this many bytes: keep the start for the message.
+                        buf.truncate(p + 4096);
+                        self.carry = buf.split_off(p);
+                        return Err(std::io::Error::other(RecordTooLong));
+                    }
                     None => continue,
                 }
             };

@@ -47,8 +47,10 @@
 //! is a key of the other field shape; later versions add sections here.
 
 use crate::field::{Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
-use crate::mechanism::{Elbow, Mechanism, MechanismError};
-use crate::tolerance::ToleranceClass;
+use crate::mechanism::{shown, Elbow, Mechanism, MechanismError};
+use crate::tolerance::{
+    ToleranceClass, MAX_ANGULAR_TOLERANCE, MAX_RELATIVE_LENGTH_TOLERANCE, MIN_ANGLE_TOLERANCE,
+};
 use crate::workspace::Margins;
 use serde::Deserialize;
 use std::ops::Range;
@@ -57,6 +59,10 @@ use toml::Spanned;
 
 /// Default angular tolerance Δθ̄ (rad) when `[tolerance] angle` is absent.
 pub const DEFAULT_ANGLE_TOLERANCE: f64 = 1e-4;
+
+/// The smallest `xi_x_max` (rad) of a workspace, in a design or spec file: a smaller one
+/// leaves no rings to sample (`5e-324` passed as `> 0` and failed later, issue 12).
+pub const MIN_XI_X_MAX: f64 = 1e-3;
 
 /// A design file that failed to load: where and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -245,45 +251,142 @@ impl RawTolerance {
     }
 }
 
-fn line_of(text: &str, span: &Range<usize>) -> usize {
+pub(crate) fn line_of(text: &str, span: &Range<usize>) -> usize {
     text[..span.start.min(text.len())].matches('\n').count() + 1
 }
 
-/// Guess the dotted field a toml error refers to from the text at its span.
+/// The largest design or spec file read, in bytes (1 MiB): a saved design with the largest
+/// surface field (64 × 64 cells, 67² coefficients) takes about 100 kB. Reading stops there, so
+/// `/dev/zero` or a 2 GB file named as a design cannot grow memory (issue 12).
+pub const MAX_TOML_BYTES: usize = 1 << 20;
+
+/// Read a small TOML file (a design or spec file; `what` names it in messages, e.g. "design
+/// file"): at most [`MAX_TOML_BYTES`] bytes, UTF-8. Errors name the file, and for bad UTF-8
+/// the line.
+pub fn read_text_file(path: &Path, what: &str) -> Result<String, DesignFileError> {
+    use std::io::Read;
+    let shown = path.display().to_string();
+    let fail = |line: Option<usize>, message: String| DesignFileError {
+        path: shown.clone(),
+        line,
+        field: None,
+        message,
+    };
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_TOML_BYTES as u64 + 1).read_to_end(&mut bytes))
+        .map_err(|e| fail(None, format!("cannot read the {what}: {e}")))?;
+    if bytes.len() > MAX_TOML_BYTES {
+        return Err(fail(
+            None,
+            format!(
+                "the {what} is larger than {MAX_TOML_BYTES} bytes (1 MiB), the limit of a {what}"
+            ),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..valid]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1;
+        fail(
+            Some(line),
+            format!("the {what} is not UTF-8 text (invalid byte at offset {valid})"),
+        )
+    })
+}
+
+/// The enclosing `[section]` (or `[[section]]`) of the line starting at byte `line_start`.
+fn section_before(text: &str, line_start: usize) -> Option<String> {
+    text[..line_start].lines().rev().find_map(|l| {
+        let l = l.trim();
+        (l.starts_with('[') && l.ends_with(']'))
+            .then(|| l.trim_matches(['[', ']']).trim().to_string())
+    })
+}
+
+/// Guess the dotted field a toml error refers to from the text at its span: the key of its
+/// line or, inside a multi-line array (earlier lines ending in `[` or `,`), of the line that
+/// opens it, within its section.
 fn field_at(text: &str, span: &Range<usize>) -> Option<String> {
     let start = span.start.min(text.len());
-    let line_start = text[..start].rfind('\n').map(|i| i + 1).unwrap_or(0);
-    let line_end = text[start..]
-        .find('\n')
-        .map(|i| start + i)
-        .unwrap_or(text.len());
-    let line = text[line_start..line_end].trim();
-    let key = line.split('=').next()?.trim();
-    if line.contains('=') && !key.is_empty() {
-        // Find the enclosing [section].
-        let section = text[..line_start].lines().rev().find_map(|l| {
-            let l = l.trim();
-            (l.starts_with('[') && l.ends_with(']'))
-                .then(|| l.trim_matches(['[', ']']).trim().to_string())
-        });
-        Some(match section {
-            Some(s) => format!("{s}.{key}"),
-            None => key.to_string(),
-        })
-    } else {
-        None
+    let mut line_start = text[..start].rfind('\n').map(|i| i + 1).unwrap_or(0);
+    loop {
+        let line_end = text[line_start..]
+            .find('\n')
+            .map(|i| line_start + i)
+            .unwrap_or(text.len());
+        let line = text[line_start..line_end].trim();
+        if let Some((key, _)) = line.split_once('=') {
+            let key = key.trim();
+            let plain = key
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "_-.\"' ".contains(c));
+            return (!key.is_empty() && plain).then(|| match section_before(text, line_start) {
+                Some(s) => format!("{s}.{key}"),
+                None => key.to_string(),
+            });
+        }
+        if line_start == 0 {
+            return None;
+        }
+        // The value may have begun on an earlier line (a multi-line array).
+        let before = text[..line_start - 1]
+            .rfind('\n')
+            .map(|i| i + 1)
+            .unwrap_or(0);
+        let previous = text[before..line_start - 1].trim_end();
+        if !(previous.ends_with('[') || previous.ends_with(',')) {
+            return None;
+        }
+        line_start = before;
+    }
+}
+
+/// A toml parse or type error of `text` as a located [`DesignFileError`]: the line of its span
+/// and the dotted field there (for a missing key, the key in the table the span names).
+pub(crate) fn toml_error(text: &str, path: &str, e: &toml::de::Error) -> DesignFileError {
+    let span = e.span();
+    let message = e.message().trim().replace('\n', " ");
+    let missing = message
+        .strip_prefix("missing field `")
+        .and_then(|m| m.split('`').next())
+        .map(str::to_string);
+    let field = match (&missing, &span) {
+        (Some(name), Some(s)) => {
+            // The span of a table's missing key is its header; of a top-level one, empty.
+            let start = s.start.min(text.len());
+            let line = text[start..].lines().next().unwrap_or("").trim();
+            if s.start < s.end && line.starts_with('[') && line.ends_with(']') {
+                let table = line.trim_matches(['[', ']']).trim();
+                Some(format!("{table}.{name}"))
+            } else {
+                Some(name.clone())
+            }
+        }
+        (Some(name), None) => Some(name.clone()),
+        (None, Some(s)) => field_at(text, s).or_else(|| {
+            // A duplicate table: its header.
+            let header = text.get(s.clone())?.trim();
+            (message == "duplicate key" && !header.is_empty())
+                .then(|| header.trim_matches(['[', ']']).trim().to_string())
+        }),
+        (None, None) => None,
+    };
+    DesignFileError {
+        path: path.to_string(),
+        line: span.as_ref().map(|s| line_of(text, s)),
+        field,
+        message,
     }
 }
 
 impl DesignFile {
     /// Read and validate a design file.
     pub fn load(path: &Path) -> Result<Self, DesignFileError> {
-        let text = std::fs::read_to_string(path).map_err(|e| DesignFileError {
-            path: path.display().to_string(),
-            line: None,
-            field: None,
-            message: format!("cannot read the design file: {e}"),
-        })?;
+        let text = read_text_file(path, "design file")?;
         Self::parse(&text, &path.display().to_string())
     }
 
@@ -296,11 +399,7 @@ impl DesignFile {
                 field,
                 message,
             };
-        let raw: RawFile = toml::from_str(text).map_err(|e| {
-            let span = e.span();
-            let field = span.as_ref().and_then(|s| field_at(text, s));
-            err(span.as_ref(), field, e.message().trim().replace('\n', " "))
-        })?;
+        let raw: RawFile = toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
         let m = raw.mechanism.get_ref();
         let elbows = match &m.elbow {
             None => [Elbow::Plus; 3],
@@ -359,7 +458,16 @@ impl DesignFile {
                     return Err(err(
                         Some(&a.span()),
                         Some("tolerance.angle".into()),
-                        format!("angle = {v} must be a finite number > 0 (rad)"),
+                        format!("angle = {} must be a finite number > 0 (rad)", shown(v)),
+                    ));
+                }
+                if !(MIN_ANGLE_TOLERANCE..=MAX_ANGULAR_TOLERANCE).contains(&v) {
+                    return Err(err(
+                        Some(&a.span()),
+                        Some("tolerance.angle".into()),
+                        format!(
+                            "angle = {} is out of range: it must satisfy {MIN_ANGLE_TOLERANCE:e} <= angle <= {MAX_ANGULAR_TOLERANCE} (rad), where the first-order error model holds", shown(v)
+                        ),
                     ));
                 }
                 v
@@ -372,15 +480,29 @@ impl DesignFile {
                     continue;
                 };
                 let x = *v.get_ref();
-                if !(x.is_finite() && x >= 0.0) {
-                    let key = class.key();
+                let (key, max) = (class.key(), class.max_tolerance(mechanism.rp()));
+                let problem = if !(x.is_finite() && x >= 0.0) {
+                    Some("must be a finite number >= 0".to_string())
+                } else if x > max {
+                    let bound = if class.is_length() {
+                        format!("{MAX_RELATIVE_LENGTH_TOLERANCE}·rp = {max}")
+                    } else {
+                        format!("{max}")
+                    };
+                    Some(format!("is out of range: it must satisfy {key} <= {bound}"))
+                } else {
+                    None
+                };
+                if let Some(problem) = problem {
+                    let bounded = if x > max {
+                        ", where the first-order error model holds"
+                    } else {
+                        ""
+                    };
                     return Err(err(
                         Some(&v.span()),
                         Some(format!("tolerance.{key}")),
-                        format!(
-                            "{key} = {x} must be a finite number >= 0 ({})",
-                            class.unit()
-                        ),
+                        format!("{key} = {} {problem} ({}){bounded}", shown(x), class.unit()),
                     ));
                 }
                 *slot = Some(x);
@@ -391,31 +513,35 @@ impl DesignFile {
             Some(w) => {
                 let w = w.get_ref();
                 let x = *w.xi_x_max.get_ref();
-                if !(x.is_finite() && x > 0.0 && x < std::f64::consts::FRAC_PI_2) {
+                if !(x.is_finite() && (MIN_XI_X_MAX..std::f64::consts::FRAC_PI_2).contains(&x)) {
                     return Err(err(
                         Some(&w.xi_x_max.span()),
                         Some("workspace.xi_x_max".into()),
-                        format!("xi_x_max = {x} must satisfy 0 < xi_x_max < pi/2 (rad)"),
+                        format!(
+                            "xi_x_max = {} must satisfy 0.001 <= xi_x_max < pi/2 (rad)",
+                            shown(x)
+                        ),
                     ));
                 }
-                let margin =
-                    |m: &Option<Spanned<f64>>, name: &str| -> Result<f64, DesignFileError> {
-                        match m {
-                            None => Ok(0.05),
-                            Some(v) => {
-                                let x = *v.get_ref();
-                                if x.is_finite() && (0.0..1.0).contains(&x) {
-                                    Ok(x)
-                                } else {
-                                    Err(err(
-                                        Some(&v.span()),
-                                        Some(format!("workspace.{name}")),
-                                        format!("{name} = {x} must satisfy 0 <= {name} < 1"),
-                                    ))
-                                }
+                let margin = |m: &Option<Spanned<f64>>,
+                              name: &str|
+                 -> Result<f64, DesignFileError> {
+                    match m {
+                        None => Ok(0.05),
+                        Some(v) => {
+                            let x = *v.get_ref();
+                            if x.is_finite() && (0.0..1.0).contains(&x) {
+                                Ok(x)
+                            } else {
+                                Err(err(
+                                    Some(&v.span()),
+                                    Some(format!("workspace.{name}")),
+                                    format!("{name} = {} must satisfy 0 <= {name} < 1", shown(x)),
+                                ))
                             }
                         }
-                    };
+                    }
+                };
                 Some(WorkspaceSection {
                     xi_x_max: x,
                     margins: Margins {
@@ -520,9 +646,15 @@ impl DesignFile {
             }
         };
         if field.is_some() != workspace.is_some() {
+            // At the section that is there.
+            let (span, name) = match (&raw.workspace, &raw.field) {
+                (Some(w), _) => (w.span(), "workspace"),
+                (_, Some(f)) => (f.span(), "field"),
+                _ => (0..0, "workspace"),
+            };
             return Err(err(
-                None,
-                None,
+                Some(&span),
+                Some(name.into()),
                 "a saved design needs both [workspace] and [field], or neither".into(),
             ));
         }
@@ -867,6 +999,115 @@ mod tests {
                 .starts_with("d.toml:4: mechanism.psi: psi = 2 is out of range"),
             "{e}"
         );
+    }
+
+    /// Issue 12: tolerances are bounded to where the first-order model holds.
+    #[test]
+    fn tolerances_are_bounded() {
+        for (from, to, line, field) in [
+            ("angle = 2e-4", "angle = 1e308", 11, "tolerance.angle"),
+            ("angle = 2e-4", "angle = 5e-324", 11, "tolerance.angle"),
+            (
+                "angle = 2e-4",
+                "angle = 2e-4\nlength = 0.5",
+                12,
+                "tolerance.length",
+            ),
+            (
+                "angle = 2e-4",
+                "angle = 2e-4\naxis_direction = 1",
+                12,
+                "tolerance.axis_direction",
+            ),
+        ] {
+            let e = DesignFile::parse(&GOOD.replace(from, to), "d.toml").unwrap_err();
+            assert_eq!(
+                (e.line, e.field.as_deref()),
+                (Some(line), Some(field)),
+                "{e}"
+            );
+            assert!(e.message.contains("out of range"), "{e}");
+        }
+        // At the bounds: 0.01 rad and 0.01·rp.
+        let text = GOOD.replace("angle = 2e-4", "angle = 0.01\nlength = 0.01\noffset = 0");
+        DesignFile::parse(&text, "d.toml").unwrap();
+    }
+
+    /// Issue 12: every TOML type error and missing key names file, line and field.
+    #[test]
+    fn type_errors_and_missing_keys_name_the_field() {
+        for (from, to, line, field) in [
+            ("rb = 0.8", "rb = [0.8, 1]", 3, "mechanism.rb"),
+            ("rb = 0.8", "rb = 1e999", 3, "mechanism.rb"),
+            ("l2 = 1.2", "l2 = 1.2\nl2 = 1.3", 7, "mechanism.l2"),
+            (
+                "elbow = [1, -1, 1]",
+                "elbow = [1, 1.5, 1]",
+                8,
+                "mechanism.elbow",
+            ),
+            ("angle = 2e-4", "angle = true", 11, "tolerance.angle"),
+            ("rp = 1\n", "", 1, "mechanism.rp"),
+            ("[tolerance]", "[mechanism]", 10, "mechanism"),
+        ] {
+            let e = DesignFile::parse(&GOOD.replace(from, to), "d.toml").unwrap_err();
+            assert_eq!(
+                (e.line, e.field.as_deref()),
+                (Some(line), Some(field)),
+                "{to}: {e}"
+            );
+        }
+        let e = DesignFile::parse("[tolerance]\nangle = 1e-4\n", "d.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("mechanism"), "{e}");
+        // An element of a multi-line array names the array's key.
+        let text = format!("{GOOD}\n[workspace]\nxi_x_max = 1.0\n\n[field]\nkind = \"paper\"\norder = 0\nknots = [0.0, 1.0]\ncoefficients = [\n  [0.7],\n  [\"x\"],\n]\n");
+        let e = DesignFile::parse(&text, "d.toml").unwrap_err();
+        assert_eq!(
+            (e.line, e.field.as_deref()),
+            (Some(22), Some("field.coefficients")),
+            "{e}"
+        );
+        // A garbage line is not blamed on the key before it.
+        let e =
+            DesignFile::parse(&GOOD.replace("l3 = 1.3", "l3 = 1.3\nxyz"), "d.toml").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(8), None), "{e}");
+        let e = DesignFile::parse(
+            &GOOD.replace("workspace", "x").replace(
+                "[mechanism]\nrp = 1",
+                "[workspace]\nxi_x_max = 5e-324\n[mechanism]\nrp = 1",
+            ),
+            "d.toml",
+        )
+        .unwrap_err();
+        assert_eq!(
+            (e.line, e.field.as_deref()),
+            (Some(2), Some("workspace.xi_x_max")),
+            "{e}"
+        );
+    }
+
+    /// Issue 12: at most `MAX_TOML_BYTES` are read, and bad UTF-8 is located.
+    #[test]
+    fn reading_is_capped_and_utf8_is_located() {
+        let e = read_text_file(Path::new("/dev/zero"), "design file").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("/dev/zero: the design file is larger than 1048576 bytes"),
+            "{e}"
+        );
+        let dir = std::env::temp_dir().join(format!("uru3-design-file-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("bad.toml");
+        std::fs::write(&p, b"[mechanism]\nrp = 1\nrb = \xff\n").unwrap();
+        let e = DesignFile::load(&p).unwrap_err();
+        assert_eq!(e.line, Some(3), "{e}");
+        assert!(e.message.contains("not UTF-8"), "{e}");
+        std::fs::write(&p, vec![b' '; MAX_TOML_BYTES]).unwrap();
+        assert!(DesignFile::load(&p)
+            .unwrap_err()
+            .message
+            .contains("missing field"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

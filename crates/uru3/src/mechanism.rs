@@ -35,11 +35,21 @@ impl Elbow {
     }
 }
 
+/// A number as messages show it: as written for moderate magnitudes (`1.7`, `0.0001`), in
+/// exponent form beyond (`1e300`, `5e-324`), so that no message is hundreds of digits long.
+pub fn shown(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// A constant of the mechanism that failed validation, with the offending value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MechanismError {
     /// A constant is NaN or infinite.
-    #[error("{name} = {value} is not a finite number")]
+    #[error("{name} = {} is not a finite number", shown(*value))]
     NotFinite {
         /// Constant name as in SPEC §1.
         name: &'static str,
@@ -47,7 +57,7 @@ pub enum MechanismError {
         value: f64,
     },
     /// A constant lies outside its admissible range.
-    #[error("{name} = {value} is out of range: it must satisfy {range}")]
+    #[error("{name} = {} is out of range: it must satisfy {range}", shown(*value))]
     OutOfRange {
         /// Constant name as in SPEC §1.
         name: &'static str,
@@ -83,14 +93,36 @@ pub struct Mechanism {
     rho_p: f64,
 }
 
+/// How far `psi` stays from 0 and π/2 and `zeta` from ±π/2 (rad), so that `tan psi`,
+/// `1/cos psi` and `1/cos zeta` stay below about `1e9`.
+pub const ANGLE_GUARD: f64 = 1e-9;
+
 /// Angle `lambda_i = 2π(i−1)/3` of limb `i` (0-based here: `2π·i/3`) on base and platform.
 pub fn limb_angle(limb: usize) -> f64 {
     2.0 * PI * limb as f64 / 3.0
 }
 
+/// Every length (`rp`, `rb`, `l2`, `l3`, in the design's unit) lies in
+/// `[MIN_LENGTH, MAX_LENGTH]`: far enough inside the range of `f64` that the squares, products
+/// and quotients of the kinematics and of the error model (lengths up to the fourth power and
+/// divided by `rp`) neither overflow nor lose their digits to underflow (issue 12).
+pub const MIN_LENGTH: f64 = 1e-6;
+/// See [`MIN_LENGTH`].
+pub const MAX_LENGTH: f64 = 1e6;
+/// The index is scale-free (SPEC: results are divided by `rp`), so only the ratios `rb/rp`,
+/// `l2/rp`, `l3/rp` shape it; each lies in `[MIN_RATIO, MAX_RATIO]`, so that no length is lost
+/// beside another in a sum (a ratio of `1e300` makes the batch kernel and the one-pose path
+/// disagree, issue 12).
+pub const MIN_RATIO: f64 = 1e-3;
+/// See [`MIN_RATIO`].
+pub const MAX_RATIO: f64 = 1e3;
+
 impl Mechanism {
     /// Validate and build: `rp > 0`, `rb > 0`, `0 < psi < π/2`, `|zeta| < π/2`, `l2, l3 > 0`,
-    /// all finite (issue 2).
+    /// all finite (issue 2); lengths in `[MIN_LENGTH, MAX_LENGTH]` and `rb/rp`, `l2/rp`,
+    /// `l3/rp` in `[MIN_RATIO, MAX_RATIO]` (issue 12). The angle checks are strict, so a
+    /// subnormal `psi` (e.g. `5e-324`) passes as `> 0`; `psi` must also keep `tan psi` and
+    /// `1/cos psi` representable, which `[1e-9, π/2 − 1e-9]` does.
     ///
     /// ```
     /// use uru3::mechanism::{Elbow, Mechanism};
@@ -122,12 +154,34 @@ impl Mechanism {
                 Err(MechanismError::OutOfRange { name, value, range })
             }
         };
+        let length = |v: f64| (MIN_LENGTH..=MAX_LENGTH).contains(&v);
+        let ratio = |v: f64| (MIN_RATIO..=MAX_RATIO).contains(&(v / rp));
+        const LENGTH: &str = "1e-6 <= length <= 1e6 (design unit)";
         check("rp", rp, rp > 0.0, "rp > 0")?;
+        check("rp", rp, length(rp), LENGTH)?;
         check("rb", rb, rb > 0.0, "rb > 0")?;
+        check("rb", rb, length(rb), LENGTH)?;
+        check("rb", rb, ratio(rb), "1e-3 <= rb/rp <= 1e3")?;
         check("psi", psi, psi > 0.0 && psi < FRAC_PI_2, "0 < psi < pi/2")?;
+        check(
+            "psi",
+            psi,
+            (ANGLE_GUARD..=FRAC_PI_2 - ANGLE_GUARD).contains(&psi),
+            "1e-9 <= psi <= pi/2 - 1e-9",
+        )?;
         check("zeta", zeta, zeta.abs() < FRAC_PI_2, "|zeta| < pi/2")?;
+        check(
+            "zeta",
+            zeta,
+            zeta.abs() <= FRAC_PI_2 - ANGLE_GUARD,
+            "|zeta| <= pi/2 - 1e-9",
+        )?;
         check("l2", l2, l2 > 0.0, "l2 > 0")?;
+        check("l2", l2, length(l2), LENGTH)?;
+        check("l2", l2, ratio(l2), "1e-3 <= l2/rp <= 1e3")?;
         check("l3", l3, l3 > 0.0, "l3 > 0")?;
+        check("l3", l3, length(l3), LENGTH)?;
+        check("l3", l3, ratio(l3), "1e-3 <= l3/rp <= 1e3")?;
         let (sp, cp) = psi.sin_cos();
         let (sz, cz) = zeta.sin_cos();
         let at = |limb: usize| limb_angle(limb).sin_cos();
@@ -286,5 +340,36 @@ mod tests {
         assert!(e.to_string().contains("zeta"));
         assert!(Mechanism::try_new(1.0, 0.8, 0.9, 0.1, 0.0, 1.3, [Elbow::Plus; 3]).is_err());
         assert!(Mechanism::try_new(1.0, 0.8, 0.9, 0.1, 1.0, -1.0, [Elbow::Plus; 3]).is_err());
+    }
+
+    /// Issue 12: scales whose arithmetic overflows or underflows, and ratios that lose a
+    /// length beside another, are refused by name; the extremes of the valid range are built.
+    #[test]
+    fn lengths_and_ratios_are_bounded() {
+        let p = [Elbow::Plus; 3];
+        let name = |e: MechanismError| match e {
+            MechanismError::OutOfRange { name, .. } | MechanismError::NotFinite { name, .. } => {
+                name
+            }
+        };
+        let s = 1e300;
+        let e = Mechanism::try_new(s, 0.8 * s, 0.9, 0.1, 1.2 * s, 1.3 * s, p).unwrap_err();
+        assert_eq!(name(e), "rp");
+        let e = Mechanism::try_new(1e-300, 0.8, 0.9, 0.1, 1.2, 1.3, p).unwrap_err();
+        assert_eq!(name(e.clone()), "rp");
+        assert!(e.to_string().contains("1e-6 <= length <= 1e6"), "{e}");
+        let e = Mechanism::try_new(1e-6, 0.8, 0.9, 0.1, 1.2, 1.3, p).unwrap_err();
+        assert_eq!(name(e.clone()), "rb");
+        assert!(e.to_string().contains("rb/rp"), "{e}");
+        let e = Mechanism::try_new(1.0, 0.8, 0.9, 0.1, 1.2, 1e-4, p).unwrap_err();
+        assert_eq!(name(e), "l3");
+        let e = Mechanism::try_new(1.0, 0.8, 5e-324, 0.1, 1.2, 1.3, p).unwrap_err();
+        assert_eq!(name(e), "psi");
+        let e = Mechanism::try_new(1.0, 0.8, 0.9, FRAC_PI_2 - 1e-12, 1.2, 1.3, p).unwrap_err();
+        assert_eq!(name(e), "zeta");
+        for s in [1.25e-6, 7e5] {
+            Mechanism::try_new(s, 0.8 * s, 0.9, 0.1, 1.2 * s, 1.3 * s, p).unwrap();
+        }
+        Mechanism::try_new(1e3, 1.0, 0.9, 0.1, 1e6, 1.0, p).unwrap();
     }
 }

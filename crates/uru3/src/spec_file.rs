@@ -22,12 +22,14 @@
 //! `[chart]` section gives `uru3 chart` its sweep: `xi_x_max = "0.3,0.9,1.3"`,
 //! `zeta = "-0.2:0.2:0.1"`.
 
-use crate::design_file::DesignFileError;
+use crate::design_file::{line_of, read_text_file, toml_error, DesignFileError, MIN_XI_X_MAX};
 use crate::field::FieldKind;
+use crate::mechanism::{shown, MIN_RATIO};
 use crate::optimisation::Spec;
 use serde::Deserialize;
 use std::f64::consts::FRAC_PI_2;
 use std::ops::Range;
+use std::path::Path;
 use toml::Spanned;
 
 #[derive(Deserialize)]
@@ -55,12 +57,7 @@ pub fn parse_chart_sweep(
     text: &str,
     path: &str,
 ) -> Result<(SweepText, SweepText), DesignFileError> {
-    let raw: RawFile = toml::from_str(text).map_err(|e| DesignFileError {
-        path: path.to_string(),
-        line: e.span().map(|s| line_of(text, &s)),
-        field: None,
-        message: e.message().trim().replace('\n', " "),
-    })?;
+    let raw: RawFile = toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
     let c = raw.chart.unwrap_or_default();
     let f = |v: Option<Spanned<String>>| v.map(|s| (s.get_ref().clone(), line_of(text, &s.span())));
     Ok((f(c.xi_x_max), f(c.zeta)))
@@ -85,8 +82,15 @@ struct RawSpec {
     seed: Option<Spanned<i64>>,
 }
 
-fn line_of(text: &str, span: &Range<usize>) -> usize {
-    text[..span.start.min(text.len())].matches('\n').count() + 1
+/// Read a spec file's text: at most [`crate::design_file::MAX_TOML_BYTES`], UTF-8; errors
+/// name the file (and the line of bad UTF-8).
+pub fn read_spec_file(path: &Path) -> Result<String, DesignFileError> {
+    read_text_file(path, "spec file")
+}
+
+/// Read and validate a spec file ([`read_spec_file`], [`parse_spec`]).
+pub fn load_spec(path: &Path) -> Result<Spec, DesignFileError> {
+    parse_spec(&read_spec_file(path)?, &path.display().to_string())
 }
 
 /// Parse and validate spec-file text; `path` is used in messages only.
@@ -97,10 +101,7 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
         field: Some(format!("spec.{field}")).filter(|_| !field.is_empty()),
         message,
     };
-    let raw: RawFile = toml::from_str(text).map_err(|e| {
-        let span = e.span();
-        err(span, "", e.message().trim().replace('\n', " "))
-    })?;
+    let raw: RawFile = toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
     let r = raw.spec.unwrap_or_default();
     let mut spec = Spec::default();
     let number = |v: &Option<Spanned<f64>>,
@@ -118,7 +119,10 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
                     Err(err(
                         Some(s.span()),
                         name,
-                        format!("{name} = {x} is out of range: it must satisfy {range}"),
+                        format!(
+                            "{name} = {} is out of range: it must satisfy {range}",
+                            shown(x)
+                        ),
                     ))
                 }
             }
@@ -127,8 +131,8 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
     spec.xi_x_max = number(
         &r.xi_x_max,
         "xi_x_max",
-        &|x| x > 0.0 && x < FRAC_PI_2,
-        "0 < xi_x_max < pi/2",
+        &|x| (MIN_XI_X_MAX..FRAC_PI_2).contains(&x),
+        "0.001 <= xi_x_max < pi/2",
         spec.xi_x_max,
     )?;
     spec.zeta = number(
@@ -152,6 +156,21 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
         "|zeta_max| < pi/2",
         f64::NAN,
     )?;
+    // A fixed zeta and a free range conflict: refused at the later of the two keys.
+    let free = (r.zeta_min.as_ref().map(|s| ("zeta_min", s)))
+        .or_else(|| r.zeta_max.as_ref().map(|s| ("zeta_max", s)));
+    if let (Some(z), Some((name, s))) = (&r.zeta, free) {
+        let (span, field, other) = if z.span().start > s.span().start {
+            (z.span(), "zeta", name)
+        } else {
+            (s.span(), name, "zeta")
+        };
+        return Err(err(
+            Some(span),
+            field,
+            format!("{field} conflicts with {other}: give zeta (fixed) or zeta_min and zeta_max (free), not both"),
+        ));
+    }
     match (&r.zeta_min, &r.zeta_max) {
         (None, None) => {}
         (Some(_), Some(s)) => {
@@ -175,8 +194,8 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
     spec.min_base_ratio = number(
         &r.min_base_ratio,
         "min_base_ratio",
-        &|x| x > 0.0 && x < 3.0,
-        "0 < min_base_ratio < 3",
+        &|x| (MIN_RATIO..3.0).contains(&x),
+        "0.001 <= min_base_ratio < 3",
         spec.min_base_ratio,
     )?;
     spec.min_height_ratio = number(
@@ -277,5 +296,67 @@ mod tests {
         );
         let e = parse_spec("[spec]\nbogus = 1\n", "s.toml").unwrap_err();
         assert!(e.to_string().starts_with("s.toml:2"), "{e}");
+    }
+
+    /// Issue 12: a subnormal inclination or base ratio is refused at load time by name.
+    #[test]
+    fn tiny_values_are_refused_at_their_line() {
+        for (text, field) in [
+            ("[spec]\nxi_x_max = 5e-324\n", "spec.xi_x_max"),
+            ("[spec]\nmin_base_ratio = 5e-324\n", "spec.min_base_ratio"),
+        ] {
+            let e = parse_spec(text, "s.toml").unwrap_err();
+            assert_eq!((e.line, e.field.as_deref()), (Some(2), Some(field)), "{e}");
+        }
+        assert_eq!(
+            parse_spec("[spec]\nxi_x_max = 0.001\n", "s")
+                .unwrap()
+                .xi_x_max,
+            0.001
+        );
+    }
+
+    /// Issue 12: `zeta` with `zeta_min`/`zeta_max` conflicts.
+    #[test]
+    fn fixed_and_free_zeta_conflict() {
+        let e = parse_spec(
+            "[spec]\nzeta = 0.1\nzeta_min = -0.2\nzeta_max = 0.3\n",
+            "s.toml",
+        )
+        .unwrap_err();
+        assert_eq!(
+            (e.line, e.field.as_deref()),
+            (Some(3), Some("spec.zeta_min"))
+        );
+        assert!(e.message.contains("conflicts with zeta"), "{e}");
+        let e = parse_spec("[spec]\nzeta_max = 0.3\nzeta = 0.1\n", "s.toml").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(3), Some("spec.zeta")));
+    }
+
+    /// Issue 12: every TOML type error names file, line and field.
+    #[test]
+    fn type_errors_name_the_field() {
+        for (text, line, field) in [
+            ("[spec]\nxi_x_max = \"a\"\n", 2, "spec.xi_x_max"),
+            ("[spec]\nseed = 1\nbudget = 1.5\n", 3, "spec.budget"),
+            ("[spec]\nzeta = [0.1, 0.2]\n", 2, "spec.zeta"),
+            ("[spec]\nseparate_l3 = 1\n", 2, "spec.separate_l3"),
+            ("[spec]\nmargin_limb = 1e999\n", 2, "spec.margin_limb"),
+            ("[spec]\nseed = 1\nseed = 2\n", 3, "spec.seed"),
+            ("[spec]\nfield = 3\n", 2, "spec.field"),
+            ("[chart]\nzeta = 0.5\n", 2, "chart.zeta"),
+        ] {
+            let e = parse_spec(text, "s.toml").unwrap_err();
+            assert_eq!(
+                (e.line, e.field.as_deref()),
+                (Some(line), Some(field)),
+                "{text}: {e}"
+            );
+            assert!(
+                e.to_string()
+                    .starts_with(&format!("s.toml:{line}: {field}: ")),
+                "{e}"
+            );
+        }
     }
 }

@@ -121,6 +121,18 @@ pub enum ToleranceClass {
     PlacementHeight,
 }
 
+/// The largest angular tolerance (rad) of any class, `Δθ̄` included: 0.01 rad (0.57°). The
+/// model is first order; its neglected terms grow with the square of the errors, and at
+/// 0.01 rad they are about 1 % of the first-order ones, beyond which its worst case, budget
+/// and normalised statistics no longer describe the mechanism (at `angle = 1e308` they were
+/// NaN, issue 12).
+pub const MAX_ANGULAR_TOLERANCE: f64 = 1e-2;
+/// The largest length tolerance of any class, relative to `rp` (0.01·rp), for the same reason.
+pub const MAX_RELATIVE_LENGTH_TOLERANCE: f64 = 1e-2;
+/// The smallest `Δθ̄` (rad): the normaliser `rp·Δθ̄` of every reported error, which must stay
+/// well above the roundoff of the exact re-closure (about `1e-16·rp`).
+pub const MIN_ANGLE_TOLERANCE: f64 = 1e-9;
+
 impl ToleranceClass {
     /// Every class, in the design file's order.
     pub const ALL: [ToleranceClass; 8] = [
@@ -157,6 +169,17 @@ impl ToleranceClass {
                 | ToleranceClass::PlacementRadius
                 | ToleranceClass::PlacementHeight
         )
+    }
+
+    /// The largest tolerance of the class for a design of platform radius `rp` (rad, or the
+    /// design's length unit): [`MAX_ANGULAR_TOLERANCE`] for an angle, `rp` times
+    /// [`MAX_RELATIVE_LENGTH_TOLERANCE`] for a length.
+    pub fn max_tolerance(self, rp: f64) -> f64 {
+        if self.is_length() {
+            MAX_RELATIVE_LENGTH_TOLERANCE * rp
+        } else {
+            MAX_ANGULAR_TOLERANCE
+        }
     }
 
     /// Unit, in words.
