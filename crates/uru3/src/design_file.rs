@@ -64,6 +64,9 @@ pub const DEFAULT_ANGLE_TOLERANCE: f64 = 1e-4;
 /// leaves no rings to sample (`5e-324` passed as `> 0` and failed later, issue 12).
 pub const MIN_XI_X_MAX: f64 = 1e-3;
 
+/// The least spacing of a Fourier field's knots in `xi_x` (rad).
+pub const MIN_KNOT_SPACING: f64 = 1e-6;
+
 /// A design file that failed to load: where and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{path}{}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default(), field.as_ref().map(|f| format!(": {f}")).unwrap_or_default())]
@@ -602,6 +605,18 @@ impl DesignFile {
                             format!("cells = {n} must be an integer in 1..={MAX_SURFACE_CELLS}"),
                         ));
                     }
+                    let x = *extent.get_ref();
+                    // A positive but tiny (or huge) extent divides the cell size to nothing.
+                    if x > 0.0 && !(MIN_XI_X_MAX..=std::f64::consts::PI).contains(&x) {
+                        return Err(err(
+                            Some(&extent.span()),
+                            Some("field.extent".into()),
+                            format!(
+                                "extent = {} is out of range: it must satisfy 0.001 <= extent <= pi (rad)",
+                                shown(x)
+                            ),
+                        ));
+                    }
                     Field::try_surface(
                         *extent.get_ref(),
                         n as usize,
@@ -626,6 +641,22 @@ impl DesignFile {
                             Some(&order.span()),
                             Some("field.order".into()),
                             format!("order = {o} must be an integer in 0..=32"),
+                        ));
+                    }
+                    // Knots closer than this make the splines' divided differences overflow.
+                    if let Some(w) = knots
+                        .get_ref()
+                        .windows(2)
+                        .find(|w| w[1] > w[0] && w[1] - w[0] < MIN_KNOT_SPACING && w[1].is_finite())
+                    {
+                        return Err(err(
+                            Some(&knots.span()),
+                            Some("field.knots".into()),
+                            format!(
+                                "knots {} and {} are closer than {MIN_KNOT_SPACING:e} rad",
+                                shown(w[0]),
+                                shown(w[1])
+                            ),
                         ));
                     }
                     Field::try_new(
@@ -869,6 +900,12 @@ mod tests {
                 "extent = NaN must be",
             ),
             (
+                "extent = 0.6",
+                "extent = 5e-324",
+                "field.extent",
+                "extent = 5e-324 is out of range",
+            ),
+            (
                 "cells = 3",
                 "cells = 0",
                 "field.cells",
@@ -928,6 +965,11 @@ mod tests {
         assert_eq!(DesignFile::parse(&d.to_toml(), "x").unwrap(), d);
         let e = DesignFile::parse(&text.replace("order = 1\n", ""), "old.toml").unwrap_err();
         assert_eq!(e.field.as_deref(), Some("field.order"));
+        // Issue 12: knots a subnormal apart.
+        let e = DesignFile::parse(&text.replace("[0.0, 1.0]", "[0.0, 5e-324]"), "old.toml")
+            .unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("field.knots"), "{e}");
+        assert!(e.message.contains("closer than 1e-6"), "{e}");
         let e = DesignFile::parse(
             &text.replace("order = 1", "order = 1\ncells = 2"),
             "old.toml",
