@@ -117,8 +117,22 @@ pub fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputE
             "{}: {v} is not a finite number",
             what()
         ))),
-        Err(_) => Err(InputError(format!("{}: '{t}' is not a number", what()))),
+        Err(_) => Err(InputError(format!(
+            "{}: '{}' is not a number",
+            what(),
+            excerpt(t)
+        ))),
     }
+}
+
+/// A field's text as a message shows it: escaped (a quoted field may hold line breaks, and the
+/// message is one line) and cut after 40 characters (a field may be 1 MiB long).
+fn excerpt(t: &str) -> String {
+    let mut s: String = t.chars().take(40).flat_map(char::escape_debug).collect();
+    if t.chars().nth(40).is_some() {
+        s.push('…');
+    }
+    s
 }
 
 /// Parse `FLAG A,B,C`: three finite numbers, named `names` in messages (radians).
@@ -288,6 +302,24 @@ impl TripleReader {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Found by fuzzing (`tests/fuzz_regressions/pose_csv/quoted_line_break_in_message`): a
+    /// quoted field with a line break made a two-line message; a long one, a huge message.
+    #[test]
+    fn bad_number_text_is_escaped_and_cut() {
+        let what = || "p.csv:2: xi_z".to_string();
+        let e = parse_number("0.\r\n\"0.3", &what).unwrap_err().to_string();
+        assert_eq!(e, "p.csv:2: xi_z: '0.\\r\\n\\\"0.3' is not a number");
+        let e = parse_number(&"x".repeat(100_000), &what)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            format!("p.csv:2: xi_z: '{}…' is not a number", "x".repeat(40))
+        );
+        let e = parse_number("abc", &what).unwrap_err().to_string();
+        assert_eq!(e, "p.csv:2: xi_z: 'abc' is not a number");
+    }
 
     /// Issue 12: a path-file record over the limit is refused at the line after the last record
     /// (here the one it starts on), with the rows before it read; a quoted record of many short
