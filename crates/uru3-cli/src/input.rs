@@ -125,14 +125,9 @@ pub fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputE
     }
 }
 
-/// A field's text as a message shows it: escaped (a quoted field may hold line breaks, and the
-/// message is one line) and cut after 40 characters (a field may be 1 MiB long).
+/// A field's text as a message shows it: escaped and cut after 40 characters.
 fn excerpt(t: &str) -> String {
-    let mut s: String = t.chars().take(40).flat_map(char::escape_debug).collect();
-    if t.chars().nth(40).is_some() {
-        s.push('…');
-    }
-    s
+    uru3::design_file::excerpt(t, 40)
 }
 
 /// Parse `FLAG A,B,C`: three finite numbers, named `names` in messages (radians).
@@ -231,7 +226,7 @@ impl TripleReader {
                 InputError(format!(
                     "{shown}:1: header: column '{name}' is missing (expected {}, got '{}')",
                     names.join(","),
-                    header.iter().collect::<Vec<_>>().join(",")
+                    uru3::design_file::excerpt(&header.iter().collect::<Vec<_>>().join(","), 200)
                 ))
             })?;
         }

@@ -64,6 +64,16 @@ pub const DEFAULT_ANGLE_TOLERANCE: f64 = 1e-4;
 /// leaves no rings to sample (`5e-324` passed as `> 0` and failed later, issue 12).
 pub const MIN_XI_X_MAX: f64 = 1e-3;
 
+/// Text from the input as a message shows it: escaped (a string may hold line breaks, and a
+/// message is one line) and cut after `max` characters (a field may be 1 MiB long).
+pub fn excerpt(t: &str, max: usize) -> String {
+    let mut s: String = t.chars().take(max).flat_map(char::escape_debug).collect();
+    if t.chars().nth(max).is_some() {
+        s.push('…');
+    }
+    s
+}
+
 /// The least spacing of a Fourier field's knots in `xi_x` (rad).
 pub const MIN_KNOT_SPACING: f64 = 1e-6;
 
@@ -566,7 +576,10 @@ impl DesignFile {
                         return Err(err(
                             Some(&f.kind.span()),
                             Some("field.kind".into()),
-                            format!("kind = '{other}' must be 'torsion', 'paper' or 'surface'"),
+                            format!(
+                                "kind = '{}' must be 'torsion', 'paper' or 'surface'",
+                                excerpt(other, 40)
+                            ),
                         ));
                     }
                 };
@@ -799,6 +812,11 @@ mod tests {
         let bad = text.replace("kind = \"torsion\"", "kind = \"spiral\"");
         let e = DesignFile::parse(&bad, "x.toml").unwrap_err();
         assert_eq!(e.field.as_deref(), Some("field.kind"));
+        // Issue 12: a line break in the string does not break the one-line message.
+        let bad = text.replace("kind = \"torsion\"", "kind = \"a\\nb\"");
+        let e = DesignFile::parse(&bad, "x.toml").unwrap_err();
+        assert!(e.to_string().contains("kind = 'a\\nb' must be"), "{e}");
+        assert_eq!(e.to_string().lines().count(), 1);
         let bad = text.replace("[0.8, 0.1, -0.2]", "[0.8, 0.1]");
         let e = DesignFile::parse(&bad, "x.toml").unwrap_err();
         assert_eq!(e.field.as_deref(), Some("field.coefficients"));

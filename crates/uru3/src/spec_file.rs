@@ -22,7 +22,9 @@
 //! `[chart]` section gives `uru3 chart` its sweep: `xi_x_max = "0.3,0.9,1.3"`,
 //! `zeta = "-0.2:0.2:0.1"`.
 
-use crate::design_file::{line_of, read_text_file, toml_error, DesignFileError, MIN_XI_X_MAX};
+use crate::design_file::{
+    excerpt, line_of, read_text_file, toml_error, DesignFileError, MIN_XI_X_MAX,
+};
 use crate::field::FieldKind;
 use crate::mechanism::{shown, MIN_RATIO};
 use crate::optimisation::Spec;
@@ -232,7 +234,7 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
                 "field",
                 format!(
                     "field = '{}' must be 'surface', 'torsion' or 'paper'",
-                    f.get_ref()
+                    excerpt(f.get_ref(), 40)
                 ),
             )
         })?;
@@ -344,6 +346,7 @@ mod tests {
             ("[spec]\nmargin_limb = 1e999\n", 2, "spec.margin_limb"),
             ("[spec]\nseed = 1\nseed = 2\n", 3, "spec.seed"),
             ("[spec]\nfield = 3\n", 2, "spec.field"),
+            ("[spec]\nfield = \"a\\nb\"\n", 2, "spec.field"),
             ("[chart]\nzeta = 0.5\n", 2, "chart.zeta"),
         ] {
             let e = parse_spec(text, "s.toml").unwrap_err();
