@@ -153,8 +153,7 @@ fn chart_section(args: &ChartArgs) -> Result<(SweepText, SweepText), InputError>
     let Some(p) = &args.spec else {
         return Ok((None, None));
     };
-    let text = std::fs::read_to_string(p)
-        .map_err(|e| InputError(format!("{}: cannot read the spec file: {e}", p.display())))?;
+    let text = uru3::spec_file::read_spec_file(p).map_err(|e| InputError(e.to_string()))?;
     parse_chart_sweep(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))
 }
 
@@ -429,9 +428,7 @@ fn progress(quiet: bool, n: usize) -> ProgressBar {
 fn settle_spec(args: &ChartArgs) -> Result<Spec> {
     let mut spec = match &args.spec {
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| {
-                InputError(format!("{}: cannot read the spec file: {e}", p.display()))
-            })?;
+            let text = uru3::spec_file::read_spec_file(p).map_err(|e| InputError(e.to_string()))?;
             parse_spec(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))?
         }
         None => Spec::default(),
