@@ -121,9 +121,11 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
         }
     };
     for &x in &xs {
-        if !(x > 0.0 && x < std::f64::consts::FRAC_PI_2) {
+        if !uru3::design_file::xi_x_max_admissible(x) {
             return Err(InputError(format!(
-                "--xi-x-max: {x} is out of range: it must satisfy 0 < xi_x_max < pi/2"
+                "--xi-x-max: {} is out of range: it must satisfy {}",
+                uru3::mechanism::shown(x),
+                uru3::design_file::XI_X_MAX_RANGE
             ))
             .into());
         }
@@ -131,7 +133,8 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
     for &z in &zs {
         if z.abs() >= std::f64::consts::FRAC_PI_2 {
             return Err(InputError(format!(
-                "--zeta: {z} is out of range: it must satisfy |zeta| < pi/2"
+                "--zeta: {} is out of range: it must satisfy |zeta| < pi/2",
+                uru3::mechanism::shown(z)
             ))
             .into());
         }
@@ -514,7 +517,8 @@ fn margin_sweep(args: &ChartArgs, spec: &mut Spec) -> Result<Vec<Point>> {
         };
         if z.abs() >= std::f64::consts::FRAC_PI_2 {
             return Err(InputError(format!(
-                "--zeta: {z} is out of range: it must satisfy |zeta| < pi/2"
+                "--zeta: {} is out of range: it must satisfy |zeta| < pi/2",
+                uru3::mechanism::shown(z)
             ))
             .into());
         }

@@ -74,12 +74,13 @@ fn settle_spec(args: &DesignArgs) -> Result<Spec> {
     };
     let bad = |flag: &str, v: f64, range: &str| {
         InputError(format!(
-            "--{flag}: {v} is out of range: it must satisfy {range}"
+            "--{flag}: {} is out of range: it must satisfy {range}",
+            uru3::mechanism::shown(v)
         ))
     };
     if let Some(x) = args.xi_x_max {
-        if !(x.is_finite() && x > 0.0 && x < std::f64::consts::FRAC_PI_2) {
-            return Err(bad("xi-x-max", x, "0 < xi_x_max < pi/2").into());
+        if !uru3::design_file::xi_x_max_admissible(x) {
+            return Err(bad("xi-x-max", x, uru3::design_file::XI_X_MAX_RANGE).into());
         }
         spec.xi_x_max = x;
     }

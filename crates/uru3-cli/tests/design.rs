@@ -114,6 +114,22 @@ fn bad_spec_file_is_exit_2_with_line_and_field() {
     assert_eq!(e.trim_end().lines().count(), 1);
     let o = design(&dir.path().join("out"), &["--xi-x-max", "2.0"]);
     assert_eq!(o.status.code(), Some(2));
+    // A subnormal inclination is refused on the command line as in a spec file (issue 12), by
+    // `design` and by `chart`, with the number in a readable form.
+    for cmd in [&["design"][..], &["chart", "--zeta", "0"][..]] {
+        let out = dir.path().join("sub");
+        let mut args = cmd.to_vec();
+        args.extend(["--xi-x-max", "5e-324", "--quiet", "--out", out.to_str().unwrap()]);
+        let o = uru3(&args);
+        assert_eq!(o.status.code(), Some(2), "{cmd:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            e.contains("--xi-x-max: 5e-324 is out of range: it must satisfy 0.001 <= xi_x_max < pi/2"),
+            "{cmd:?}: {e}"
+        );
+        assert_eq!(e.trim_end().lines().count(), 1);
+        assert!(!out.exists(), "{cmd:?}: nothing computed, nothing written");
+    }
     let o = uru3(&["eval", "--design", spec.to_str().unwrap(), "--grid", "3x3"]);
     assert_eq!(o.status.code(), Some(2));
 }

@@ -64,6 +64,15 @@ pub const DEFAULT_ANGLE_TOLERANCE: f64 = 1e-4;
 /// leaves no rings to sample (`5e-324` passed as `> 0` and failed later, issue 12).
 pub const MIN_XI_X_MAX: f64 = 1e-3;
 
+/// The admissible range of a workspace's `xi_x_max`, as messages state it.
+pub const XI_X_MAX_RANGE: &str = "0.001 <= xi_x_max < pi/2";
+
+/// Whether `x` (rad) is an admissible `xi_x_max`: `MIN_XI_X_MAX <= x < π/2` (NaN is not).
+/// The one home of the rule for design files, spec files and the command line.
+pub fn xi_x_max_admissible(x: f64) -> bool {
+    (MIN_XI_X_MAX..std::f64::consts::FRAC_PI_2).contains(&x)
+}
+
 /// Text from the input as a message shows it: escaped (a string may hold line breaks, and a
 /// message is one line) and cut after `max` characters (a field may be 1 MiB long).
 pub fn excerpt(t: &str, max: usize) -> String {
@@ -526,7 +535,7 @@ impl DesignFile {
             Some(w) => {
                 let w = w.get_ref();
                 let x = *w.xi_x_max.get_ref();
-                if !(x.is_finite() && (MIN_XI_X_MAX..std::f64::consts::FRAC_PI_2).contains(&x)) {
+                if !xi_x_max_admissible(x) {
                     return Err(err(
                         Some(&w.xi_x_max.span()),
                         Some("workspace.xi_x_max".into()),

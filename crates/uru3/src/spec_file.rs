@@ -23,7 +23,7 @@
 //! `zeta = "-0.2:0.2:0.1"`.
 
 use crate::design_file::{
-    excerpt, line_of, read_text_file, toml_error, DesignFileError, MIN_XI_X_MAX,
+    excerpt, line_of, read_text_file, toml_error, xi_x_max_admissible, DesignFileError, XI_X_MAX_RANGE,
 };
 use crate::field::FieldKind;
 use crate::mechanism::{shown, MIN_RATIO};
@@ -133,8 +133,8 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
     spec.xi_x_max = number(
         &r.xi_x_max,
         "xi_x_max",
-        &|x| (MIN_XI_X_MAX..FRAC_PI_2).contains(&x),
-        "0.001 <= xi_x_max < pi/2",
+        &|x| xi_x_max_admissible(x),
+        XI_X_MAX_RANGE,
         spec.xi_x_max,
     )?;
     spec.zeta = number(
