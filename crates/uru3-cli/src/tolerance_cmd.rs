@@ -16,6 +16,10 @@ use uru3::tolerance::{
 pub const DEFAULT_SAMPLES: usize = 10_000;
 /// Most samples per pose (the exact errors are kept for the percentiles: 8 bytes each).
 pub const MAX_SAMPLES: usize = 100_000_000;
+/// Most Monte Carlo samples of one run, poses × samples per pose: about an hour on two cores
+/// (≈ 2·10⁵ re-closures/s measured on a 2-core Intel Xeon), so that no grid and sample count
+/// asks for a run of days (issue 12).
+pub const MAX_TOTAL_SAMPLES: usize = 1_000_000_000;
 
 /// Run `uru3 tolerance`.
 pub fn run(args: &ToleranceArgs) -> Result<()> {
@@ -40,6 +44,19 @@ pub fn run(args: &ToleranceArgs) -> Result<()> {
         }
         (None, Some(g)) => {
             let poses: Vec<Pose> = grid_poses(&design, &path, g)?.collect();
+            let total = poses.len().saturating_mul(opts.samples);
+            if total > MAX_TOTAL_SAMPLES {
+                return Err(InputError(format!(
+                    "--grid {g} with --samples {}: {} poses × {} samples = {total:.3e} re-closures, \
+                     more than the {MAX_TOTAL_SAMPLES:.0e} of one run (about an hour on two cores); \
+                     use a coarser grid or fewer samples",
+                    opts.samples,
+                    poses.len(),
+                    opts.samples,
+                    total = total as f64
+                ))
+                .into());
+            }
             if args.json {
                 let reports: Vec<ToleranceReport> = poses.iter().map(analyse).collect();
                 serde_json::to_writer_pretty(&mut out, &reports)?;
