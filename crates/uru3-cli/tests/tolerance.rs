@@ -253,9 +253,18 @@ fn bad_input_exits_2_naming_the_field() {
     assert_bad_input(&run(&["--grid", "1x3"]), "--grid");
     // A grid and sample count whose product is a run of days is refused at once (issue 12:
     // no input makes a command run without end); 181×720 poses × 10⁶ samples.
+    let optimum = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/optimum.toml");
     let t0 = std::time::Instant::now();
     assert_bad_input(
-        &run(&["--grid", "181x720", "--samples", "1000000"]),
+        &uru3(&[
+            "tolerance",
+            "--design",
+            optimum,
+            "--grid",
+            "181x720",
+            "--samples",
+            "1000000",
+        ]),
         "130320 poses × 1000000 samples = 1.303e11 re-closures, more than the 1e9 of one run",
     );
     assert!(t0.elapsed().as_secs() < 30);
