@@ -30,78 +30,8 @@ pub const CSV_HEADER: [&str; 14] = [
     "reason",
 ];
 
-/// Why a pose whose numbers are not all finite is not `ok`.
-pub const NOT_FINITE_REASON: &str =
-    "not computable in floating point: a number of the error model at this pose is not finite";
-
-/// Every number of an evaluation (summary, limbs and sensitivities) is finite.
-fn evaluation_is_finite(e: &PoseEvaluation) -> bool {
-    let some = |v: Option<f64>| v.is_none_or(f64::is_finite);
-    let limbs = e.limbs.iter().flatten().all(|l| {
-        l.theta
-            .iter()
-            .chain(&l.w1)
-            .chain(&l.w2)
-            .chain(&l.w5)
-            .chain(&l.u1)
-            .chain(&l.j3)
-            .chain(&l.u2)
-            .chain(&l.k)
-            .chain([&l.limb_measure, &l.elbow_measure])
-            .all(|x| x.is_finite())
-    });
-    let sens = e
-        .sensitivities
-        .iter()
-        .flatten()
-        .all(|s| s.s.iter().flatten().all(|x| x.is_finite()));
-    [
-        e.error_index,
-        e.error_max,
-        e.det_q,
-        e.det_m,
-        e.det_jx,
-        e.min_limb_measure,
-    ]
-    .into_iter()
-    .all(some)
-        && e.per_source.is_none_or(|p| p.iter().all(|x| x.is_finite()))
-        && limbs
-        && sens
-}
-
-/// The last guard of every evaluation path (`eval --pose`, `--poses`, `--grid`): an `ok`
-/// evaluation with a number that is not finite becomes `singular` with
-/// [`NOT_FINITE_REASON`], and its numbers that are not finite are dropped, so that NaN or
-/// infinity is never printed under `ok` (issue 12). Valid designs (lengths and ratios within
-/// the bounds of [`uru3::mechanism::MIN_LENGTH`] and [`uru3::mechanism::MIN_RATIO`]) do not
-/// reach it; it is there so that no path can lie if one does.
-pub fn finite_or_named(e: &mut PoseEvaluation) {
-    if e.status != Status::Ok || evaluation_is_finite(e) {
-        return;
-    }
-    e.status = Status::Singular;
-    e.reason = Some(NOT_FINITE_REASON.to_string());
-    let keep = |v: &mut Option<f64>| *v = v.filter(|x| x.is_finite());
-    for v in [
-        &mut e.error_index,
-        &mut e.error_max,
-        &mut e.det_q,
-        &mut e.det_m,
-        &mut e.det_jx,
-        &mut e.min_limb_measure,
-    ] {
-        keep(v);
-    }
-    e.error_index = None;
-    e.error_max = None;
-    e.per_source = None;
-    e.limbs = None;
-    e.sensitivities = None;
-}
-
 /// The kernel's numbers of an ok pose are all finite (else the pose takes the scalar path,
-/// whose [`finite_or_named`] names it).
+/// whose [`uru3::report::evaluate_pose`] names it).
 pub fn kernel_is_finite(k: &KernelOut) -> bool {
     [k.index, k.det_q, k.det_m, k.det_q * k.det_m, k.min_limb]
         .iter()
@@ -300,29 +230,20 @@ mod tests {
     use super::*;
 
     /// Issue 12: an `ok` evaluation or kernel row with a number that is not finite is never
-    /// written under `ok`: the guard names it, and the kernel row goes to the scalar path.
+    /// written under `ok`: the library's guard names it, and the kernel row goes to the scalar
+    /// path.
     #[test]
     fn non_finite_numbers_are_never_ok() {
         let m = uru3::mechanism::Mechanism::spec_reference([uru3::mechanism::Elbow::Plus; 3]);
         let pose = uru3::pose::Pose::new(0.3, 0.5, 0.9);
         let good = uru3::report::evaluate_pose(&m, 1e-4, &pose, uru3::report::Detail::Full);
-        let mut e = good.clone();
-        finite_or_named(&mut e);
-        assert_eq!(e, good, "a finite evaluation is left alone");
         for bad in [f64::NAN, f64::INFINITY] {
+            // What the library's guard leaves of a non-finite evaluation prints no NaN.
             let mut e = good.clone();
             e.per_source = Some([1.0, bad, 1.0, 1.0]);
-            finite_or_named(&mut e);
-            assert_eq!(e.status, Status::Singular);
-            assert_eq!(e.reason.as_deref(), Some(NOT_FINITE_REASON));
-            assert_eq!((e.error_index, e.per_source), (None, None));
+            e.finite_or_named();
             let row = csv_row(&e).join(",");
             assert!(!row.contains("NaN") && !row.contains("inf"), "{row}");
-            let mut e = good.clone();
-            e.limbs.as_mut().unwrap()[1].k[2] = bad;
-            finite_or_named(&mut e);
-            assert_eq!(e.status, Status::Singular);
-            assert!(e.limbs.is_none() && e.error_index.is_none());
             let k = KernelOut {
                 index: bad,
                 ..KernelOut::default()

@@ -9,9 +9,7 @@ use uru3::design_file::DesignFile;
 use uru3::kernel::{evaluate_batch, KernelOut};
 use uru3::pose::Pose;
 use uru3::report::{evaluate_pose, Detail, PoseEvaluation};
-use uru3_cli::batch_csv::{
-    block_rows, csv_row, finite_or_named, header_line, write_record, CSV_HEADER,
-};
+use uru3_cli::batch_csv::{block_rows, csv_row, header_line, write_record, CSV_HEADER};
 use uru3_cli::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 eval`.
@@ -20,13 +18,12 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     match (&args.pose, &args.poses) {
         (Some(p), None) => {
             let pose = parse_pose(p)?;
-            let mut e = evaluate_pose(
+            let e = evaluate_pose(
                 &design.mechanism,
                 design.tolerance.angle,
                 &pose,
                 Detail::Full,
             );
-            finite_or_named(&mut e);
             let mut out = std::io::stdout().lock();
             if args.json {
                 serde_json::to_writer_pretty(&mut out, &e)?;
@@ -96,17 +93,15 @@ fn batch_rows(design: &DesignFile, poses: &PoseBlock) -> Result<Vec<u8>> {
     })
 }
 
-/// The scalar path's summary of one pose, with the finite-or-named guard: the row of
+/// The scalar path's summary of one pose (finite or named, [`evaluate_pose`]): the row of
 /// `--grid` and of the `--poses` rows that the kernel does not write.
 fn summary(design: &DesignFile, pose: &Pose) -> PoseEvaluation {
-    let mut e = evaluate_pose(
+    evaluate_pose(
         &design.mechanism,
         design.tolerance.angle,
         pose,
         Detail::Summary,
-    );
-    finite_or_named(&mut e);
-    e
+    )
 }
 
 fn write_table(out: &mut impl Write, design: &DesignFile, e: &PoseEvaluation) -> Result<()> {

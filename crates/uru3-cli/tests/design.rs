@@ -119,12 +119,20 @@ fn bad_spec_file_is_exit_2_with_line_and_field() {
     for cmd in [&["design"][..], &["chart", "--zeta", "0"][..]] {
         let out = dir.path().join("sub");
         let mut args = cmd.to_vec();
-        args.extend(["--xi-x-max", "5e-324", "--quiet", "--out", out.to_str().unwrap()]);
+        args.extend([
+            "--xi-x-max",
+            "5e-324",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         let o = uru3(&args);
         assert_eq!(o.status.code(), Some(2), "{cmd:?}");
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(
-            e.contains("--xi-x-max: 5e-324 is out of range: it must satisfy 0.001 <= xi_x_max < pi/2"),
+            e.contains(
+                "--xi-x-max: 5e-324 is out of range: it must satisfy 0.001 <= xi_x_max < pi/2"
+            ),
             "{cmd:?}: {e}"
         );
         assert_eq!(e.trim_end().lines().count(), 1);

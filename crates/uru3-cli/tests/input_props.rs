@@ -18,7 +18,7 @@ use uru3::mechanism::Mechanism;
 use uru3::pose::Pose;
 use uru3::report::{evaluate_pose, Detail, Status};
 use uru3::spec_file::parse_spec;
-use uru3_cli::batch_csv::{finite_or_named, kernel_is_finite};
+use uru3_cli::batch_csv::kernel_is_finite;
 use uru3_cli::pose_csv::PoseCsv;
 
 /// Per-case time bound of the library-level cases.
@@ -205,8 +205,7 @@ fn paths_agree(m: &Mechanism, angle: f64, poses: &[[f64; 3]]) -> Result<(), Test
     };
     evaluate_batch(m, soa, true, &mut out);
     for (i, k) in out.iter().enumerate() {
-        let mut e = evaluate_pose(m, angle, &Pose::new(z[i], x[i], p[i]), Detail::Full);
-        finite_or_named(&mut e);
+        let e = evaluate_pose(m, angle, &Pose::new(z[i], x[i], p[i]), Detail::Full);
         // The batch writes the kernel's row when it is ok and finite, else the scalar path's.
         let kernel_ok = k.code == Code::Ok && kernel_is_finite(k);
         if !kernel_ok {

@@ -116,6 +116,18 @@ pub fn evaluate_pose(
     pose: &Pose,
     detail: Detail,
 ) -> PoseEvaluation {
+    let mut out = evaluate_unguarded(mech, angle_tolerance, pose, detail);
+    out.finite_or_named();
+    out
+}
+
+/// [`evaluate_pose`] before its last guard.
+fn evaluate_unguarded(
+    mech: &Mechanism,
+    angle_tolerance: f64,
+    pose: &Pose,
+    detail: Detail,
+) -> PoseEvaluation {
     let mut out = PoseEvaluation {
         pose: *pose,
         status: Status::Ok,
@@ -197,6 +209,80 @@ pub fn evaluate_pose(
     out
 }
 
+/// Why a pose whose numbers are not all finite is not `ok`.
+pub const NOT_FINITE_REASON: &str =
+    "not computable in floating point: a number of the error model at this pose is not finite";
+
+/// Every number of an evaluation (summary, limbs and sensitivities) is finite.
+fn evaluation_is_finite(e: &PoseEvaluation) -> bool {
+    let some = |v: Option<f64>| v.is_none_or(f64::is_finite);
+    let limbs = e.limbs.iter().flatten().all(|l| {
+        l.theta
+            .iter()
+            .chain(&l.w1)
+            .chain(&l.w2)
+            .chain(&l.w5)
+            .chain(&l.u1)
+            .chain(&l.j3)
+            .chain(&l.u2)
+            .chain(&l.k)
+            .chain([&l.limb_measure, &l.elbow_measure])
+            .all(|x| x.is_finite())
+    });
+    let sens = e
+        .sensitivities
+        .iter()
+        .flatten()
+        .all(|s| s.s.iter().flatten().all(|x| x.is_finite()));
+    [
+        e.error_index,
+        e.error_max,
+        e.det_q,
+        e.det_m,
+        e.det_jx,
+        e.min_limb_measure,
+    ]
+    .into_iter()
+    .all(some)
+        && e.per_source.is_none_or(|p| p.iter().all(|x| x.is_finite()))
+        && limbs
+        && sens
+}
+
+impl PoseEvaluation {
+    /// The last guard of every evaluation path ([`evaluate_pose`] applies it, so `eval --pose`,
+    /// `--poses`, `--grid`, `serve` and every caller get it): an `ok` evaluation with a number
+    /// that is not finite becomes `singular` with [`NOT_FINITE_REASON`], and its numbers that
+    /// are not finite are dropped, so that NaN or infinity is never reported under `ok` (issue
+    /// 12). Valid designs (lengths and ratios within the bounds of
+    /// [`crate::mechanism::MIN_LENGTH`] and [`crate::mechanism::MIN_RATIO`]) do not reach it;
+    /// it is there so that no path can lie if one does.
+    pub fn finite_or_named(&mut self) {
+        let e = self;
+        if e.status != Status::Ok || evaluation_is_finite(e) {
+            return;
+        }
+        e.status = Status::Singular;
+        e.reason = Some(NOT_FINITE_REASON.to_string());
+        let keep = |v: &mut Option<f64>| *v = v.filter(|x| x.is_finite());
+        for v in [
+            &mut e.error_index,
+            &mut e.error_max,
+            &mut e.det_q,
+            &mut e.det_m,
+            &mut e.det_jx,
+            &mut e.min_limb_measure,
+        ] {
+            keep(v);
+        }
+        e.error_index = None;
+        e.error_max = None;
+        e.per_source = None;
+        e.limbs = None;
+        e.sensitivities = None;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -213,6 +299,35 @@ mod tests {
         assert_eq!(e.sensitivities.as_ref().unwrap().len(), 4);
         let json = serde_json::to_string(&e);
         assert!(json.is_ok());
+    }
+
+    /// Issue 12: an `ok` evaluation with a number that is not finite is never reported under
+    /// `ok`: the guard names it and drops the numbers; a finite one is left alone.
+    #[test]
+    fn non_finite_numbers_are_never_ok() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let good = evaluate_pose(&m, 1e-4, &Pose::new(0.3, 0.5, 0.9), Detail::Full);
+        let mut e = good.clone();
+        e.finite_or_named();
+        assert_eq!(e, good, "a finite evaluation is left alone");
+        for bad in [f64::NAN, f64::INFINITY] {
+            let mut e = good.clone();
+            e.per_source = Some([1.0, bad, 1.0, 1.0]);
+            e.finite_or_named();
+            assert_eq!(e.status, Status::Singular);
+            assert_eq!(e.reason.as_deref(), Some(NOT_FINITE_REASON));
+            assert_eq!((e.error_index, e.per_source), (None, None));
+            let mut e = good.clone();
+            e.limbs.as_mut().unwrap()[1].k[2] = bad;
+            e.finite_or_named();
+            assert_eq!(e.status, Status::Singular);
+            assert!(e.limbs.is_none() && e.error_index.is_none());
+            let json = serde_json::to_string(&e).unwrap();
+            assert!(
+                !json.contains("NaN") && !json.contains("null,null,null,null"),
+                "{json}"
+            );
+        }
     }
 
     #[test]

@@ -23,7 +23,8 @@
 //! `zeta = "-0.2:0.2:0.1"`.
 
 use crate::design_file::{
-    excerpt, line_of, read_text_file, toml_error, xi_x_max_admissible, DesignFileError, XI_X_MAX_RANGE,
+    excerpt, line_of, read_text_file, toml_error, xi_x_max_admissible, DesignFileError,
+    XI_X_MAX_RANGE,
 };
 use crate::field::FieldKind;
 use crate::mechanism::{shown, MIN_RATIO};
