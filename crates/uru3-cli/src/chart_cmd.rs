@@ -48,6 +48,7 @@ pub fn parse_list(flag: &str, text: &str) -> Result<Vec<f64>, InputError> {
     };
     let parts: Vec<&str> = text.split(':').collect();
     let v = match parts.len() {
+        1 if text.split(',').count() > MAX_SWEEP_POINTS => return Err(bad("too many points")),
         1 => text.split(',').map(num).collect::<Result<Vec<_>, _>>()?,
         3 => {
             let (a, b, h) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
@@ -55,7 +56,7 @@ pub fn parse_list(flag: &str, text: &str) -> Result<Vec<f64>, InputError> {
                 return Err(bad("the step must be > 0 and stop >= start"));
             }
             let n = ((b - a) / h + 1e-9).floor() as usize;
-            if n > 100_000 {
+            if n >= MAX_SWEEP_POINTS {
                 return Err(bad("too many points"));
             }
             (0..=n).map(|k| round9(a + h * k as f64)).collect()
@@ -67,6 +68,11 @@ pub fn parse_list(flag: &str, text: &str) -> Result<Vec<f64>, InputError> {
     }
     Ok(v)
 }
+
+/// Most points of one sweep, and of one list or range of values: far more than a chart is
+/// drawn from (each point is a design search of seconds), few enough that the sweep, its
+/// table and its pages stay small (issue 12: no input makes a command run without end).
+pub const MAX_SWEEP_POINTS: usize = 100_000;
 
 fn round9(x: f64) -> f64 {
     (x * 1e9).round() / 1e9
@@ -138,6 +144,15 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
             ))
             .into());
         }
+    }
+    if xs.len().saturating_mul(zs.len()) > MAX_SWEEP_POINTS {
+        return Err(InputError(format!(
+            "chart: {} inclinations × {} zeta values = {} points, more than the {MAX_SWEEP_POINTS} of one sweep",
+            xs.len(),
+            zs.len(),
+            xs.len().saturating_mul(zs.len())
+        ))
+        .into());
     }
     let mut pts: Vec<(f64, f64)> = xs
         .iter()

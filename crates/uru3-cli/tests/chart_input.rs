@@ -423,3 +423,47 @@ fn merge_refuses_a_torn_shard_and_its_own_folder() {
         "fifo.csv: not a regular file",
     );
 }
+
+/// Issue 12, item 4: a table file larger than any sweep writes is refused before it is read
+/// (a 3 GB file grew the process to 2.9 GB), and a sweep of more points than one run holds is
+/// refused before anything is computed or written.
+#[test]
+fn oversized_tables_and_sweeps_are_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = folder(dir.path(), "big", CHART_HEADER.as_bytes());
+    // A sparse file: 65 MiB long, no disk used.
+    let f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(d.join("chart.csv"))
+        .unwrap();
+    f.set_len(65 << 20).unwrap();
+    drop(f);
+    let o = resume(&d);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("chart.csv: the chart table is larger than 67108864 bytes"),
+        "{e}"
+    );
+    let o = merge(&dir.path().join("m"), &[&d]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // 1 001 × 1 001 points.
+    let out = dir.path().join("sweep");
+    let o = uru3_quick(&[
+        "chart",
+        "--quiet",
+        "--out",
+        s(&out),
+        "--xi-x-max",
+        "0.1:1.1:0.001",
+        "--zeta",
+        "-0.5:0.5:0.001",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("points, more than the 100000 of one sweep"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+}

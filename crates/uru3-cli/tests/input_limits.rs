@@ -168,6 +168,62 @@ fn tolerances_are_bounded_by_the_first_order_model() {
     }
 }
 
+/// Item 5, the other side: at the extremes of the valid ranges (lengths scaled by 1e-5 and 1e5,
+/// every tolerance at its largest), `uru3 tolerance` reports finite numbers only (serde_json
+/// writes a non-finite number as `null`; the only `null` allowed is the absent `reason`).
+#[test]
+fn tolerance_is_finite_at_the_extremes_of_the_valid_ranges() {
+    let dir = tempfile::tempdir().unwrap();
+    for (k, rp) in [("e-5", 1e-5), ("e5", 1e5)] {
+        let text = REFERENCE
+            .replace("rp = 1.0", &format!("rp = 1.0{k}"))
+            .replace("rb = 0.8", &format!("rb = 0.8{k}"))
+            .replace("l2 = 1.2", &format!("l2 = 1.2{k}"))
+            .replace("l3 = 1.3", &format!("l3 = 1.3{k}"))
+            .replace(
+                "angle = 1e-4",
+                &format!(
+                    "angle = 0.01\nlength = {:e}\noffset = {:e}",
+                    0.01 * rp,
+                    0.01 * rp
+                ),
+            );
+        let d = write(dir.path(), "x.toml", &text);
+        let o = uru3(&[
+            "tolerance",
+            "--design",
+            s(&d),
+            "--pose",
+            "0.3,0.5,0.9",
+            "--json",
+            "--samples",
+            "300",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["status"], "ok");
+        fn nulls(v: &serde_json::Value, at: &str, found: &mut Vec<String>) {
+            match v {
+                serde_json::Value::Null => found.push(at.to_string()),
+                serde_json::Value::Array(a) => {
+                    for (i, x) in a.iter().enumerate() {
+                        nulls(x, &format!("{at}[{i}]"), found);
+                    }
+                }
+                serde_json::Value::Object(o) => {
+                    for (key, x) in o {
+                        nulls(x, &format!("{at}.{key}"), found);
+                    }
+                }
+                _ => {}
+            }
+        }
+        let mut found = Vec::new();
+        nulls(&v, "", &mut found);
+        assert_eq!(found, vec![".reason".to_string()], "rp = {rp}");
+    }
+}
+
 /// Item 6: a subnormal range value, a fixed zeta beside a free range, and TOML type errors of a
 /// spec file: refused at load time (before any search) with file, line and field.
 #[test]

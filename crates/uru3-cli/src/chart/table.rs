@@ -369,18 +369,40 @@ impl Table {
     }
 }
 
+/// Largest table file read (bytes): a sweep's table of
+/// [`crate::chart_cmd::MAX_SWEEP_POINTS`] rows is under 30 MB, so 64 MiB holds any table uru3
+/// writes; a larger file is refused before it is read (issue 12: bounded input).
+pub const MAX_TABLE_BYTES: u64 = 64 << 20;
+
 /// The bytes of a table file. Only a regular file is read (a pipe or device could block for
-/// ever or never end).
+/// ever or never end), of at most [`MAX_TABLE_BYTES`].
 pub fn read_table_file(path: &Path) -> Result<Vec<u8>, InputError> {
+    use std::io::Read;
     let shown = path.display();
     let cannot =
         |e: std::io::Error| InputError(format!("{shown}: cannot read the chart table: {e}"));
-    if !std::fs::metadata(path).map_err(cannot)?.is_file() {
+    let meta = std::fs::metadata(path).map_err(cannot)?;
+    if !meta.is_file() {
         return Err(InputError(format!(
             "{shown}: not a regular file; a chart table is one"
         )));
     }
-    std::fs::read(path).map_err(cannot)
+    let too_big = || {
+        InputError(format!(
+            "{shown}: the chart table is larger than {MAX_TABLE_BYTES} bytes (64 MiB), more than any sweep writes"
+        ))
+    };
+    if meta.len() > MAX_TABLE_BYTES {
+        return Err(too_big());
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_TABLE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(cannot)?;
+    if bytes.len() as u64 > MAX_TABLE_BYTES {
+        return Err(too_big());
+    }
+    Ok(bytes)
 }
 
 /// The cells of one row, with the location for messages.
