@@ -15,7 +15,7 @@
 
 use anyhow::{Context, Result};
 use std::io::Write;
-use uru3::kernel::{Code, KernelOut};
+use uru3::eval::kernel::{Code, KernelOut};
 use uru3_cli::batch_csv::{block_rows, header_line};
 use uru3_cli::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 

@@ -9,8 +9,9 @@
 
 use crate::pose_csv::PoseBlock;
 use anyhow::{anyhow, Result};
-use uru3::kernel::{Code, KernelOut};
-use uru3::report::{PoseEvaluation, Status};
+use uru3::eval::kernel::{Code, KernelOut};
+use uru3::eval::report::PoseEvaluation;
+use uru3::model::outcome::Status;
 
 /// The CSV columns of batch mode, in order.
 pub const CSV_HEADER: [&str; 14] = [
@@ -31,7 +32,7 @@ pub const CSV_HEADER: [&str; 14] = [
 ];
 
 /// The kernel's numbers of an ok pose are all finite (else the pose takes the scalar path,
-/// whose [`uru3::report::evaluate_pose`] names it).
+/// whose [`uru3::eval::report::evaluate_pose`] names it).
 pub fn kernel_is_finite(k: &KernelOut) -> bool {
     [k.index, k.det_q, k.det_m, k.det_q * k.det_m, k.min_limb]
         .iter()
@@ -234,9 +235,12 @@ mod tests {
     /// path.
     #[test]
     fn non_finite_numbers_are_never_ok() {
-        let m = uru3::mechanism::Mechanism::spec_reference([uru3::mechanism::Elbow::Plus; 3]);
-        let pose = uru3::pose::Pose::new(0.3, 0.5, 0.9);
-        let good = uru3::report::evaluate_pose(&m, 1e-4, &pose, uru3::report::Detail::Full);
+        let m = uru3::model::mechanism::Mechanism::spec_reference(
+            [uru3::model::mechanism::Elbow::Plus; 3],
+        );
+        let pose = uru3::model::pose::Pose::new(0.3, 0.5, 0.9);
+        let good =
+            uru3::eval::report::evaluate_pose(&m, 1e-4, &pose, uru3::eval::report::Detail::Full);
         for bad in [f64::NAN, f64::INFINITY] {
             // What the library's guard leaves of a non-finite evaluation prints no NaN.
             let mut e = good.clone();

@@ -22,10 +22,10 @@ use std::fs::File;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use uru3::design::{run, FlowSettings, MARGIN_SAFETY};
-use uru3::optimisation::{search_reach, Silent, SolverSettings, Spec};
-use uru3::spec_file::{parse_chart_sweep, parse_spec, SweepText};
-use uru3::workspace::Margins;
+use uru3::design::flow::{run, FlowSettings, MARGIN_SAFETY};
+use uru3::design::optimisation::{search_reach, Silent, SolverSettings, Spec};
+use uru3::io::spec_file::{parse_chart_sweep, parse_spec, SweepText};
+use uru3::model::modes::Margins;
 
 use table::{Kind, Table, TornTail, REACH_LIMIT};
 pub use table::{CHART_HEADER, MARGIN_HEADER, REACH_HEADER};
@@ -127,11 +127,11 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
         }
     };
     for &x in &xs {
-        if !uru3::design_file::xi_x_max_admissible(x) {
+        if !uru3::io::design_file::xi_x_max_admissible(x) {
             return Err(InputError(format!(
                 "--xi-x-max: {} is out of range: it must satisfy {}",
-                uru3::mechanism::shown(x),
-                uru3::design_file::XI_X_MAX_RANGE
+                uru3::model::mechanism::shown(x),
+                uru3::io::design_file::XI_X_MAX_RANGE
             ))
             .into());
         }
@@ -140,7 +140,7 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
         if z.abs() >= std::f64::consts::FRAC_PI_2 {
             return Err(InputError(format!(
                 "--zeta: {} is out of range: it must satisfy |zeta| < pi/2",
-                uru3::mechanism::shown(z)
+                uru3::model::mechanism::shown(z)
             ))
             .into());
         }
@@ -171,7 +171,7 @@ fn chart_section(args: &ChartArgs) -> Result<(SweepText, SweepText), InputError>
     let Some(p) = &args.spec else {
         return Ok((None, None));
     };
-    let text = uru3::spec_file::read_spec_file(p).map_err(|e| InputError(e.to_string()))?;
+    let text = uru3::io::spec_file::read_spec_file(p).map_err(|e| InputError(e.to_string()))?;
     parse_chart_sweep(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))
 }
 
@@ -446,7 +446,8 @@ fn progress(quiet: bool, n: usize) -> ProgressBar {
 fn settle_spec(args: &ChartArgs) -> Result<Spec> {
     let mut spec = match &args.spec {
         Some(p) => {
-            let text = uru3::spec_file::read_spec_file(p).map_err(|e| InputError(e.to_string()))?;
+            let text =
+                uru3::io::spec_file::read_spec_file(p).map_err(|e| InputError(e.to_string()))?;
             parse_spec(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))?
         }
         None => Spec::default(),
@@ -533,7 +534,7 @@ fn margin_sweep(args: &ChartArgs, spec: &mut Spec) -> Result<Vec<Point>> {
         if z.abs() >= std::f64::consts::FRAC_PI_2 {
             return Err(InputError(format!(
                 "--zeta: {} is out of range: it must satisfy |zeta| < pi/2",
-                uru3::mechanism::shown(z)
+                uru3::model::mechanism::shown(z)
             ))
             .into());
         }

@@ -10,11 +10,12 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
-use uru3::design::{run, DesignOutcome, Designed, FlowSettings};
-use uru3::design_file::{DesignFile, Tolerance, WorkspaceSection, DEFAULT_ANGLE_TOLERANCE};
-use uru3::field::{Field, FieldKind};
-use uru3::optimisation::{Observer, Spec};
-use uru3::spec_file::parse_spec;
+use uru3::design::flow::{run, DesignOutcome, Designed, FlowSettings};
+use uru3::design::optimisation::{Observer, Spec};
+use uru3::io::design_file::{DesignFile, WorkspaceSection, DEFAULT_ANGLE_TOLERANCE};
+use uru3::io::spec_file::parse_spec;
+use uru3::model::field::{Field, FieldKind};
+use uru3::model::tolerances::Tolerance;
 
 /// The paper's optimum Max(ΔEmax)/(rp·Δθ̄) for xi_x_max = 1.3, zeta = 0 (Huda et al. 2011, §5.3).
 pub const PAPER_MAX_ERROR_INDEX: f64 = 37.5;
@@ -67,7 +68,7 @@ fn settle_spec(args: &DesignArgs) -> Result<Spec> {
     let mut spec = match &args.spec {
         Some(path) => {
             let text =
-                uru3::spec_file::read_spec_file(path).map_err(|e| InputError(e.to_string()))?;
+                uru3::io::spec_file::read_spec_file(path).map_err(|e| InputError(e.to_string()))?;
             parse_spec(&text, &path.display().to_string()).map_err(|e| InputError(e.to_string()))?
         }
         None => Spec::default(),
@@ -75,12 +76,12 @@ fn settle_spec(args: &DesignArgs) -> Result<Spec> {
     let bad = |flag: &str, v: f64, range: &str| {
         InputError(format!(
             "--{flag}: {} is out of range: it must satisfy {range}",
-            uru3::mechanism::shown(v)
+            uru3::model::mechanism::shown(v)
         ))
     };
     if let Some(x) = args.xi_x_max {
-        if !uru3::design_file::xi_x_max_admissible(x) {
-            return Err(bad("xi-x-max", x, uru3::design_file::XI_X_MAX_RANGE).into());
+        if !uru3::io::design_file::xi_x_max_admissible(x) {
+            return Err(bad("xi-x-max", x, uru3::io::design_file::XI_X_MAX_RANGE).into());
         }
         spec.xi_x_max = x;
     }

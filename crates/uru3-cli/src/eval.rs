@@ -5,10 +5,10 @@ use crate::input::{grid_poses, load_design, parse_pose, InputError};
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::Path;
-use uru3::design_file::DesignFile;
-use uru3::kernel::{evaluate_batch, KernelOut};
-use uru3::pose::Pose;
-use uru3::report::{evaluate_pose, Detail, PoseEvaluation};
+use uru3::eval::kernel::{evaluate_batch, KernelOut};
+use uru3::eval::report::{evaluate_pose, Detail, PoseEvaluation};
+use uru3::io::design_file::DesignFile;
+use uru3::model::pose::Pose;
 use uru3_cli::batch_csv::{block_rows, csv_row, header_line, write_record, CSV_HEADER};
 use uru3_cli::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 
@@ -177,7 +177,7 @@ fn write_table(out: &mut impl Write, design: &DesignFile, e: &PoseEvaluation) ->
 #[cfg(test)]
 mod tests {
     use super::*;
-    use uru3::kernel::{Code, Poses};
+    use uru3::eval::kernel::{Code, Poses};
 
     /// The rows the batch path wrote before it read in parallel blocks, one pose at a time:
     /// one csv reader over the whole file, the kernel on that pose alone, `{:?}` and the csv

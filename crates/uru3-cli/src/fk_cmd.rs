@@ -9,10 +9,12 @@ use anyhow::{anyhow, Context, Result};
 use serde_json::{json, Value};
 use std::io::Write;
 use std::path::Path;
-use uru3::design_file::DesignFile;
-use uru3::fk::{forward_kinematics, FkSolution, FkSolutions, TrackError, TrackOptions, Tracker};
-use uru3::mechanism::Elbow;
-use uru3::pose::Pose;
+use uru3::io::design_file::DesignFile;
+use uru3::kinematics::fk::{
+    forward_kinematics, FkSolution, FkSolutions, TrackError, TrackOptions, Tracker,
+};
+use uru3::model::mechanism::Elbow;
+use uru3::model::pose::Pose;
 
 /// The columns of an actuated-angle path, and the names of `--theta`'s values.
 pub const THETA_COLUMNS: [&str; 3] = ["theta1", "theta2", "theta3"];
@@ -219,7 +221,7 @@ fn track(design: &DesignFile, path: &Path, start: &str) -> Result<()> {
     let mut w = csv::Writer::from_writer(std::io::BufWriter::new(stdout));
     w.write_record(TRACK_HEADER)?;
     let f = |v: f64| format!("{v:?}");
-    let write = |w: &mut csv::Writer<_>, step: usize, t: &uru3::fk::TrackPoint| {
+    let write = |w: &mut csv::Writer<_>, step: usize, t: &uru3::kinematics::fk::TrackPoint| {
         w.write_record([
             step.to_string(),
             f(t.theta[0]),

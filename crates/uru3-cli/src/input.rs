@@ -8,9 +8,9 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
-use uru3::design_file::DesignFile;
-use uru3::pose::Pose;
-use uru3::workspace::Resolution;
+use uru3::eval::workspace::Resolution;
+use uru3::io::design_file::DesignFile;
+use uru3::model::pose::Pose;
 
 /// Bad user input: a one-line message naming the file, line and field where known.
 #[derive(Debug)]
@@ -127,7 +127,7 @@ pub fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputE
 
 /// A field's text as a message shows it: escaped and cut after 40 characters.
 fn excerpt(t: &str) -> String {
-    uru3::design_file::excerpt(t, 40)
+    uru3::io::design_file::excerpt(t, 40)
 }
 
 /// Parse `FLAG A,B,C`: three finite numbers, named `names` in messages (radians).
@@ -226,7 +226,10 @@ impl TripleReader {
                 InputError(format!(
                     "{shown}:1: header: column '{name}' is missing (expected {}, got '{}')",
                     names.join(","),
-                    uru3::design_file::excerpt(&header.iter().collect::<Vec<_>>().join(","), 200)
+                    uru3::io::design_file::excerpt(
+                        &header.iter().collect::<Vec<_>>().join(","),
+                        200
+                    )
                 ))
             })?;
         }

@@ -45,7 +45,7 @@ use std::io::Read;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
-use uru3::kernel::Poses;
+use uru3::eval::kernel::Poses;
 
 /// Block size of `uru3 eval --poses` and `uru3 bench`: about 2,400 rows of a typical pose file
 /// (28 bytes a row), 2 ms of parsing, evaluating and formatting on one core, 0.5 MB of output
@@ -167,7 +167,7 @@ impl PoseCsv {
             columns[c] = header.iter().position(|h| h == *name).ok_or_else(|| {
                 InputError(format!(
                     "{shown}:1: header: column '{name}' is missing (expected xi_z,xi_x,phi, got '{}')",
-                    uru3::design_file::excerpt(&header.iter().collect::<Vec<_>>().join(","), 200)
+                    uru3::io::design_file::excerpt(&header.iter().collect::<Vec<_>>().join(","), 200)
                 ))
             })?;
         }

@@ -18,13 +18,13 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
-use uru3::bounds::ring_torus;
-use uru3::design::{DesignOutcome, Designed};
-use uru3::ik::{inverse_kinematics_at, Configuration};
-use uru3::mechanism::Elbow;
-use uru3::optimisation::Spec;
-use uru3::torus::min_level_with_cycle;
-use uru3::workspace::{PointData, PointValue};
+use uru3::design::bounds::ring_torus;
+use uru3::design::flow::{DesignOutcome, Designed};
+use uru3::design::optimisation::Spec;
+use uru3::design::torus::min_level_with_cycle;
+use uru3::eval::workspace::{PointData, PointValue};
+use uru3::kinematics::ik::{inverse_kinematics_at, Configuration};
+use uru3::model::mechanism::Elbow;
 
 /// The paper's optimum normalised index (xi_x_max = 1.3, zeta = 0).
 const PAPER_OPTIMUM: f64 = 37.5;
@@ -970,7 +970,11 @@ fn figure_mechanism(d: &Designed) -> Result<String> {
 // ---------------------------------------------------------------------------------------------
 // Fig. 12: det Q and det M
 
-fn extremum_mark(e: Option<uru3::workspace::Extremum>, prefix: &str, digits: usize) -> Vec<Mark> {
+fn extremum_mark(
+    e: Option<uru3::eval::workspace::Extremum>,
+    prefix: &str,
+    digits: usize,
+) -> Vec<Mark> {
     e.map(|e| Mark {
         xi_z: e.xi_z,
         xi_x: e.xi_x,
@@ -1007,7 +1011,7 @@ fn figure_singularity(d: &Designed, spec: &Spec) -> Result<String> {
         flags: vec![],
         size,
     })?;
-    let place = |e: Option<uru3::workspace::Extremum>| {
+    let place = |e: Option<uru3::eval::workspace::Extremum>| {
         e.map_or("—".to_string(), |e| {
             format!(
                 "{} at ξx = {}, ξz = {}",
@@ -1613,11 +1617,12 @@ fn figure_walls(outcome: &DesignOutcome, d: &Designed, spec: &Spec) -> Result<St
 #[cfg(test)]
 mod tests {
     use super::*;
-    use uru3::bounds::{workspace_bounds, BoundResolution, Mode};
-    use uru3::design::ZetaFinding;
-    use uru3::field::Field;
-    use uru3::mechanism::Mechanism;
-    use uru3::workspace::{evaluate_workspace, Margins, Resolution, Signs};
+    use uru3::design::bounds::{workspace_bounds, BoundResolution, Mode};
+    use uru3::design::flow::ZetaFinding;
+    use uru3::eval::workspace::{evaluate_workspace, Resolution};
+    use uru3::model::field::Field;
+    use uru3::model::mechanism::Mechanism;
+    use uru3::model::modes::{Margins, Signs};
 
     const SUMMARY: &str = "{\n  \"spec_met\": true,\n  \"note\": \"<a & b>\"\n}";
 

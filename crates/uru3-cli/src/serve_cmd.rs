@@ -8,7 +8,7 @@
 //! | `GET /` | the viewer page |
 //! | `GET /viewer.js` | the page's bundled script |
 //! | `POST /api/eval` `{"xi_z", "xi_x", "phi"}` | the object `uru3 eval --json` prints for that pose |
-//! | `POST /api/geometry` (same body) | [`uru3::ik::PoseGeometry`]: joints, axes, constraint-force lines, per limb, also at unreachable or singular poses |
+//! | `POST /api/geometry` (same body) | [`uru3::kinematics::ik::PoseGeometry`]: joints, axes, constraint-force lines, per limb, also at unreachable or singular poses |
 //! | `GET /api/field?xi_x=&xi_z=` | the redundant angle the heat map's field gives at that tilt |
 //! | `GET /api/grid?nx=&nz=` | the index over an `nx × nz` workspace grid under that field |
 //! | `GET /api/design` | the design's file name (not its path), the mechanism constants (elbows as `±1`, as in design files), tolerance, workspace, margins, field summary (`source`, `kind`, and `order` and `knots` for the Fourier kinds or `extent` and `cells` for the surface kind) and the pose `limits` |
@@ -58,12 +58,14 @@ use std::net::{IpAddr, SocketAddr};
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::Semaphore;
-use uru3::design_file::DesignFile;
-use uru3::field::Field;
-use uru3::ik::pose_geometry;
-use uru3::pose::{wrap_angle, Pose};
-use uru3::report::{evaluate_pose, Detail, Status};
-use uru3::workspace::{Margins, Resolution};
+use uru3::eval::report::{evaluate_pose, Detail};
+use uru3::eval::workspace::Resolution;
+use uru3::io::design_file::DesignFile;
+use uru3::kinematics::ik::pose_geometry;
+use uru3::model::field::Field;
+use uru3::model::modes::Margins;
+use uru3::model::outcome::Status;
+use uru3::model::pose::{wrap_angle, Pose};
 
 /// The page (as written), and the script esbuild bundled from `viewer/src/main.js` and three.js
 /// (`npm run build` in `viewer/`; the bundle is committed so that `cargo build` needs neither npm
@@ -554,7 +556,7 @@ async fn pose_of(app: &App, req: Request) -> Result<Pose, ApiError> {
 async fn eval(
     State(app): State<Arc<App>>,
     req: Request,
-) -> ApiResult<uru3::report::PoseEvaluation> {
+) -> ApiResult<uru3::eval::report::PoseEvaluation> {
     let pose = pose_of(&app, req).await?;
     let d = &app.design;
     // The same call and serialisation as `uru3 eval --json`.
@@ -566,7 +568,10 @@ async fn eval(
     )))
 }
 
-async fn geometry(State(app): State<Arc<App>>, req: Request) -> ApiResult<uru3::ik::PoseGeometry> {
+async fn geometry(
+    State(app): State<Arc<App>>,
+    req: Request,
+) -> ApiResult<uru3::kinematics::ik::PoseGeometry> {
     let pose = pose_of(&app, req).await?;
     pose_geometry(&app.design.mechanism, &pose)
         .map(Json)

@@ -1,16 +1,15 @@
 //! `uru3 tolerance`: the full geometric error model at one pose (`--pose`) or over a saved
 //! design's workspace (`--grid`): the paper's index, the first-order worst case of every
-//! parameter, the exact error by Monte Carlo, and the error budget (`uru3::tolerance`).
+//! parameter, the exact error by Monte Carlo, and the error budget (`uru3::accuracy::tolerance`).
 
 use crate::args::ToleranceArgs;
 use crate::input::{grid_poses, load_design, parse_pose, InputError};
 use anyhow::Result;
 use std::io::Write;
-use uru3::design_file::DesignFile;
-use uru3::pose::Pose;
-use uru3::tolerance::{
-    analyse_pose, Distribution, MonteCarloOptions, ToleranceClass, ToleranceReport,
-};
+use uru3::accuracy::tolerance::{analyse_pose, Distribution, MonteCarloOptions, ToleranceReport};
+use uru3::io::design_file::DesignFile;
+use uru3::model::pose::Pose;
+use uru3::model::tolerances::ToleranceClass;
 
 /// Default number of Monte Carlo samples per pose.
 pub const DEFAULT_SAMPLES: usize = 10_000;

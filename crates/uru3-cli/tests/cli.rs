@@ -485,7 +485,7 @@ fn batch_reads_a_pipe() {
 /// `field.pose(xi_x, xi_z)` and the library's evaluation of each.
 #[test]
 fn eval_grid_of_a_surface_field_is_the_library_evaluation() {
-    use uru3::workspace::{evaluate_pose, PointValue};
+    use uru3::eval::workspace::{evaluate_pose, PointValue};
     let dir = tempfile::tempdir().unwrap();
     let design = common::surface_design();
     let text = design.to_toml();

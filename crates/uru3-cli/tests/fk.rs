@@ -7,9 +7,9 @@ mod common;
 use common::{assert_bad_input, stderr, uru3, write, REFERENCE};
 use std::path::Path;
 use std::process::Output;
-use uru3::ik::{actuator_angles, inverse_kinematics_at};
-use uru3::mechanism::Mechanism;
-use uru3::pose::Pose;
+use uru3::kinematics::ik::{actuator_angles, inverse_kinematics_at};
+use uru3::model::mechanism::Mechanism;
+use uru3::model::pose::Pose;
 
 /// `uru3 fk --design D --path P --start S`.
 fn track(design: &Path, path: &Path, start: &str) -> Output {
@@ -25,7 +25,7 @@ fn track(design: &Path, path: &Path, start: &str) -> Output {
 }
 
 fn mechanism(text: &str, dir: &Path) -> Mechanism {
-    uru3::design_file::DesignFile::load(&write(dir, "m.toml", text))
+    uru3::io::design_file::DesignFile::load(&write(dir, "m.toml", text))
         .unwrap()
         .mechanism
 }
@@ -306,8 +306,8 @@ fn path_out_of_reach_stops_with_the_reason() {
         }
         let r = pose.rotation();
         let t = [0, 1, 2].map(|i| {
-            let axes = uru3::ik::limb_axes(&m, &r, i).unwrap();
-            uru3::ik::actuated_angle(&axes.w1, &axes.w2, i)
+            let axes = uru3::kinematics::ik::limb_axes(&m, &r, i).unwrap();
+            uru3::kinematics::ik::actuated_angle(&axes.w1, &axes.w2, i)
         });
         csv += &format!("{:?},{:?},{:?}\n", t[0], t[1], t[2]);
     }
@@ -316,7 +316,7 @@ fn path_out_of_reach_stops_with_the_reason() {
         &m,
         &Pose::new(1.0, 0.05 + 0.95 * first_out as f64 / 40.0, 0.6),
     ) {
-        Err(uru3::ik::IkError::Unreachable { limb_number, .. }) => limb_number,
+        Err(uru3::kinematics::ik::IkError::Unreachable { limb_number, .. }) => limb_number,
         other => panic!("expected unreachable, got {other:?}"),
     };
     let path = write(dir.path(), "p.csv", &csv);

@@ -216,7 +216,7 @@ fn grid_is_eval_grid_of_the_saved_field_or_a_constant_torsion() {
         assert_eq!(num(c, "det_m"), row[6]);
     }
     // The field endpoint gives the saved field's phi, as the library computes it.
-    let file = uru3::design_file::DesignFile::load(&design).unwrap();
+    let file = uru3::io::design_file::DesignFile::load(&design).unwrap();
     let f = server.json("/api/field?xi_x=0.7&xi_z=2.5");
     let want = file.field.as_ref().unwrap().pose(0.7, 2.5);
     assert_eq!(f["phi"].as_f64(), Some(want.phi));
@@ -251,7 +251,7 @@ fn design_page_script_and_unknown_routes() {
     let design = example("optimum.toml");
     let server = Server::start(&design);
     let d = server.json("/api/design");
-    let file = uru3::design_file::DesignFile::load(&design).unwrap();
+    let file = uru3::io::design_file::DesignFile::load(&design).unwrap();
     let m = &file.mechanism;
     let got = &d["mechanism"];
     for (k, v) in [

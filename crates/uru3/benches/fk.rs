@@ -2,14 +2,14 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
-use uru3::fk::{forward_kinematics, track_path, TrackOptions};
-use uru3::ik::{actuator_angles, inverse_kinematics_at};
-use uru3::pose::Pose;
+use uru3::kinematics::fk::{forward_kinematics, track_path, TrackOptions};
+use uru3::kinematics::ik::{actuator_angles, inverse_kinematics_at};
+use uru3::model::pose::Pose;
 
 /// The reference design (SPEC §6) from `examples/reference.toml`.
-fn reference() -> uru3::mechanism::Mechanism {
+fn reference() -> uru3::model::mechanism::Mechanism {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/reference.toml");
-    uru3::design_file::DesignFile::load(std::path::Path::new(path))
+    uru3::io::design_file::DesignFile::load(std::path::Path::new(path))
         .expect("examples/reference.toml")
         .mechanism
 }

@@ -3,15 +3,16 @@
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use std::hint::black_box;
-use uru3::bounds::BoundResolution;
-use uru3::error_model::error_index;
-use uru3::field::Field;
-use uru3::ik::inverse_kinematics_at;
-use uru3::kernel::{evaluate_batch, KernelDesign, KernelOut, Poses, Simd, SIMD};
-use uru3::mechanism::{Elbow, Mechanism};
-use uru3::optimisation::{DesignProblem, Goal, Spec};
-use uru3::pose::Pose;
-use uru3::workspace::{evaluate_workspace, Margins, Resolution};
+use uru3::accuracy::error_model::error_index;
+use uru3::design::bounds::BoundResolution;
+use uru3::design::optimisation::{DesignProblem, Goal, Spec};
+use uru3::eval::kernel::{evaluate_batch, KernelDesign, KernelOut, Poses, Simd, SIMD};
+use uru3::eval::workspace::{evaluate_workspace, Resolution};
+use uru3::kinematics::ik::inverse_kinematics_at;
+use uru3::model::field::Field;
+use uru3::model::mechanism::{Elbow, Mechanism};
+use uru3::model::modes::Margins;
+use uru3::model::pose::Pose;
 
 fn reference() -> Mechanism {
     Mechanism::spec_reference([Elbow::Plus; 3])

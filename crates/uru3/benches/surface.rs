@@ -6,13 +6,13 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
-use uru3::bounds::{mode_surface, BoundResolution, Mode};
-use uru3::surface::surface_bound;
-use uru3::workspace::{Margins, Signs};
+use uru3::design::bounds::{mode_surface, BoundResolution, Mode};
+use uru3::design::surface::surface_bound;
+use uru3::model::modes::{Margins, Signs};
 
 fn surface(c: &mut Criterion) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/optimum.toml");
-    let d = uru3::design_file::DesignFile::load(std::path::Path::new(path))
+    let d = uru3::io::design_file::DesignFile::load(std::path::Path::new(path))
         .expect("examples/optimum.toml");
     let x = d.workspace.as_ref().expect("saved workspace").xi_x_max;
     let margins = Margins {

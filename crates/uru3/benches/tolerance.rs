@@ -4,10 +4,10 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
-use uru3::design_file::Tolerance;
-use uru3::mechanism::{Elbow, Mechanism};
-use uru3::pose::Pose;
-use uru3::tolerance::{Distribution, MonteCarloOptions, ToleranceModel};
+use uru3::accuracy::tolerance::{Distribution, MonteCarloOptions, ToleranceModel};
+use uru3::model::mechanism::{Elbow, Mechanism};
+use uru3::model::pose::Pose;
+use uru3::model::tolerances::Tolerance;
 
 fn bench(c: &mut Criterion) {
     let m = Mechanism::spec_reference([Elbow::Plus; 3]);

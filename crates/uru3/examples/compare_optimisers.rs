@@ -6,8 +6,8 @@
 //! CMA-ES runs on the box normalised to [0, 1]ⁿ (start at its centre, step 0.3) with points
 //! clamped into it; DE runs on the box itself. Both evaluate their populations in parallel.
 use std::time::Instant;
-use uru3::bounds::BoundResolution;
-use uru3::optimisation::{minimise, DesignProblem, Goal, Silent, SolverSettings, Spec};
+use uru3::design::bounds::BoundResolution;
+use uru3::design::optimisation::{minimise, DesignProblem, Goal, Silent, SolverSettings, Spec};
 
 fn main() {
     let res = BoundResolution {

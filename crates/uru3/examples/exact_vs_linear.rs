@@ -8,8 +8,8 @@
 //! exactly with the actuators locked, and `|Δp_exact| / |Δp_linear|` is printed.
 
 use nalgebra::{DVector, Matrix3xX};
-use uru3::error_model::{paper_virtual_joints, sensitivity};
-use uru3::exact::{exact_displacement, paper_error_elements, NewtonOptions};
+use uru3::accuracy::error_model::{paper_virtual_joints, sensitivity};
+use uru3::accuracy::exact::{exact_displacement, paper_error_elements, NewtonOptions};
 use uru3::prelude::*;
 
 fn main() {

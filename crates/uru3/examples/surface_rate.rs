@@ -3,9 +3,9 @@
 //! [XI_X_MAX]`: FILE a design file; its own elbows, and the signs of det Q and det M at the
 //! middle of its workspace, make the working mode.
 use std::path::Path;
-use uru3::bounds::{mode_surface, BoundResolution, Mode};
-use uru3::design_file::DesignFile;
-use uru3::workspace::{Margins, ELBOW_CLASSES};
+use uru3::design::bounds::{mode_surface, BoundResolution, Mode};
+use uru3::io::design_file::DesignFile;
+use uru3::model::modes::{Margins, ELBOW_CLASSES};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -39,7 +39,7 @@ fn main() {
         .unwrap_or(0);
     let mode = Mode {
         elbow_class: class,
-        signs: uru3::workspace::Signs {
+        signs: uru3::model::modes::Signs {
             det_q: sq,
             det_m: sm,
         },
@@ -67,7 +67,7 @@ fn main() {
             let t = std::time::Instant::now();
             let (g, s) = mode_surface(&d.mechanism, x, res, &margins, rate, mode);
             let dt = t.elapsed().as_secs_f64();
-            let rw = uru3::bounds::ranked_modes(&d.mechanism, x, res, &margins, rate)
+            let rw = uru3::design::bounds::ranked_modes(&d.mechanism, x, res, &margins, rate)
                 .iter()
                 .find(|m| m.mode == mode)
                 .map(|m| m.ring_wise);

@@ -6,9 +6,9 @@
 //! (rb/rp = 0.5895, psi = 1.0381, l2/rp = l3/rp = 1.0671) at the paper's xi_x_max = 1.3, zeta = 0.
 use std::io::Write;
 use std::process::ExitCode;
-use uru3::bounds::{best_mode_or_reach, BoundResolution, ModeSearch};
-use uru3::mechanism::{Elbow, Mechanism};
-use uru3::workspace::Margins;
+use uru3::design::bounds::{best_mode_or_reach, BoundResolution, ModeSearch};
+use uru3::model::mechanism::{Elbow, Mechanism};
+use uru3::model::modes::Margins;
 
 const USAGE: &str = "usage: walls [RB PSI L XI_X [ZETA]]   (rp = 1, l2 = l3 = L, angles in rad; no arguments: 0.5895 1.0381 1.0671 1.3 0)";
 const DEFAULTS: [f64; 5] = [0.5895, 1.0381, 1.0671, 1.3, 0.0];
@@ -166,7 +166,7 @@ fn main() -> ExitCode {
             a[3],
             &res,
             &mg,
-            uru3::optimisation::DEFAULT_MAX_TORSION_RATE,
+            uru3::design::optimisation::DEFAULT_MAX_TORSION_RATE,
             1e-3,
         );
         if writeln!(out, "{name:>20}: {}", describe(&s, a[3])).is_err() {

@@ -1,5 +1,5 @@
 //! `N` poses side by side: a fixed-size lane vector of `f64` for the batch kernel
-//! ([`crate::kernel`]), and a branch-free `sin_cos` on it.
+//! ([`crate::eval::kernel`]), and a branch-free `sin_cos` on it.
 //!
 //! Why by hand: the kernel must run the same arithmetic on one pose (`N = 1`) and on groups of
 //! poses (`N = 4`, `8`) so that a batch and a pose-by-pose evaluation give the same bits, and its

@@ -4,31 +4,22 @@
 //! parallel mechanism** (Huda, Takeda & Hanagasaki, *Meccanica* 46 (2011) 89–100), following the
 //! conventions of the project's SPEC.
 //!
-//! The model is split the Pinocchio way: a [`mechanism::Mechanism`] is immutable and validated;
-//! per-pose results ([`ik::Configuration`]) are plain values; analyses are free functions.
+//! The model is split the Pinocchio way: a [`model::mechanism::Mechanism`] is immutable and
+//! validated; per-pose results ([`kinematics::ik::Configuration`]) are plain values; analyses
+//! are free functions.
 //!
-//! | module | what |
-//! | --- | --- |
-//! | [`screw`] | twists, wrenches, the reciprocal product |
-//! | [`mechanism`] | the kinematic constants and fixed geometry (SPEC §1) |
-//! | [`pose`] | Z-X-Z angles and tilt-and-torsion (SPEC §1) |
-//! | [`ik`] | closed-form inverse kinematics (SPEC §3) |
-//! | [`singularity`] | `Q`, `M`, `det Q`, `det M`, `det Jx`, limb measures (SPEC §2) |
-//! | [`error_model`] | `S_m = Jx⁻¹ Jq_m` and the uncompensatable error index (SPEC §4) |
-//! | [`exact`] | loop re-closure with the actuators locked: the exact error (SPEC §4) |
-//! | [`design_file`] | the TOML design file with line-numbered validation errors |
-//! | [`report`] | one pose's full evaluation as a serialisable record |
-//! | [`field`] | redundant-angle fields: Fourier torsion (continuous), the paper's eq. 12, and the bicubic tilt-plane surface (C²) (SPEC §5) |
-//! | [`workspace`] | working modes, margins, evaluation of a field over the workspace |
-//! | [`surface`] | the surface bound: exact decision of a continuous field with a rate limit (SPEC §5) |
-//! | [`torus`] | sublevel loops on periodic grids (union-find with winding offsets) |
-//! | [`bounds`] | pointwise and continuity lower bounds, best working mode, reach (SPEC §5) |
-//! | [`optimisation`] | the design problem and its solver (differential evolution + compass) |
-//! | [`field_fit`] | fitting a field to a design |
-//! | [`design`] | the design flow end to end |
-//! | [`kernel`] | the batch evaluation kernel (index, determinants, shares of many poses) |
-//! | [`fk`] | forward kinematics: every assembly of the actuated angles, and path tracking |
-//! | [`tolerance`] | full geometric error model: first-order worst case, exact Monte Carlo, error budget |
+//! The folders are the layers, each using only those above it in this table (a test,
+//! `layers_import_only_downwards`, checks it); [`io`] may use any of them and none uses it.
+//! `ARCHITECTURE.md` tells how a pose and a design flow through them.
+//!
+//! | layer | modules | what |
+//! | --- | --- | --- |
+//! | [`model`] | `mechanism`, `pose`, `screw`, `field` | the kinematic constants and fixed geometry (SPEC §1), Z-X-Z angles and tilt-and-torsion, twists and wrenches, redundant-angle fields (SPEC §5) |
+//! | [`kinematics`] | `ik`, `singularity`, `fk` | closed-form inverse kinematics (SPEC §3), `Q`, `M` and the singularity measures (SPEC §2), forward kinematics and path tracking |
+//! | [`accuracy`] | `error_model`, `exact`, `tolerance` | the uncompensatable error index (SPEC §4), the exact error by re-closure, the full geometric error model |
+//! | [`eval`] | `kernel`, `report`, `workspace` | the batch kernel, one pose's record, a field over the workspace |
+//! | [`design`] | `torus`, `surface`, `bounds`, `optimisation`, `field_fit`, `flow` | lower bounds, the surface bound, the design problem and its solver, the flow end to end |
+//! | [`io`] | `design_file`, `spec_file` | the TOML files with line-numbered errors |
 //!
 //! ```
 //! use uru3::prelude::*;
@@ -40,37 +31,24 @@
 //! ```
 #![warn(missing_docs)]
 
-pub mod bounds;
+pub mod accuracy;
 pub mod design;
-pub mod design_file;
-pub mod error_model;
-pub mod exact;
-pub mod field;
-pub mod field_fit;
-pub mod fk;
-pub mod ik;
-pub mod kernel;
+pub mod eval;
+pub mod io;
+pub mod kinematics;
 mod lanes;
-pub mod mechanism;
-pub mod optimisation;
-pub mod pose;
-pub mod report;
-pub mod screw;
-pub mod singularity;
-pub mod spec_file;
-pub mod surface;
-pub mod tolerance;
-pub mod torus;
-pub mod workspace;
+pub mod model;
 
 #[cfg(test)]
 mod test_support;
 
 /// The types and functions most programs need.
 pub mod prelude {
-    pub use crate::error_model::{error_index, ErrorIndex, PaperSource};
-    pub use crate::ik::{inverse_kinematics, inverse_kinematics_at, Configuration, IkError};
-    pub use crate::mechanism::{Elbow, Mechanism};
-    pub use crate::pose::{Pose, TiltTorsion};
-    pub use crate::singularity::{singularity_measures, SingularityMeasures};
+    pub use crate::accuracy::error_model::{error_index, ErrorIndex, PaperSource};
+    pub use crate::kinematics::ik::{
+        inverse_kinematics, inverse_kinematics_at, Configuration, IkError,
+    };
+    pub use crate::kinematics::singularity::{singularity_measures, SingularityMeasures};
+    pub use crate::model::mechanism::{Elbow, Mechanism};
+    pub use crate::model::pose::{Pose, TiltTorsion};
 }

@@ -1,10 +1,10 @@
 //! Shared fixtures for the unit tests: the SPEC §6 reference design and proptest strategies for
 //! random designs and poses.
 
-use crate::ik::inverse_kinematics_at;
-use crate::mechanism::{Elbow, Mechanism};
-use crate::pose::Pose;
-use crate::singularity::singularity_measures;
+use crate::kinematics::ik::inverse_kinematics_at;
+use crate::kinematics::singularity::singularity_measures;
+use crate::model::mechanism::{Elbow, Mechanism};
+use crate::model::pose::Pose;
 use proptest::prelude::*;
 
 /// A proptest configuration with a fixed seed (the same command gives the same cases) and no

@@ -1,7 +1,7 @@
 //! SPEC §6 reference values: the index, det Q and det M at three poses of the reference design,
 //! through both the closed-form and the general path, and the k values of limb 1.
 
-use uru3::error_model::{error_index, error_index_general, k_values};
+use uru3::accuracy::error_model::{error_index, error_index_general, k_values};
 use uru3::prelude::*;
 
 /// (pose, elbow of all limbs, index, det Q, det M).

@@ -36,9 +36,9 @@ pub fn assert_bad_input(o: &Output, want: &str) {
 /// A saved design on the reference mechanism (SPEC §6) with a `kind = "surface"` field over
 /// `xi_x ≤ 0.6`, small margins: the surface fitted to the torsion
 /// `sigma = π/2 + 0.1·u − 0.05·v + 0.08·(u² + v²)`, `(u, v) = xi_x·(cos xi_z, sin xi_z)`.
-pub fn surface_design() -> uru3::design_file::DesignFile {
-    use uru3::design_file::{DesignFile, WorkspaceSection};
-    use uru3::field::{Field, SurfaceSample};
+pub fn surface_design() -> uru3::io::design_file::DesignFile {
+    use uru3::io::design_file::{DesignFile, WorkspaceSection};
+    use uru3::model::field::{Field, SurfaceSample};
     let mut d = DesignFile::parse(REFERENCE, "reference.toml").unwrap();
     let mut samples = Vec::new();
     for i in 0..=12 {
@@ -56,7 +56,7 @@ pub fn surface_design() -> uru3::design_file::DesignFile {
     }
     d.workspace = Some(WorkspaceSection {
         xi_x_max: 0.6,
-        margins: uru3::workspace::Margins {
+        margins: uru3::model::modes::Margins {
             det_q: 0.01,
             det_m: 0.01,
             limb: 0.01,

@@ -2,10 +2,11 @@
 //! `tests/input_fuzz.rs`: both include this file (`#[path]`), and each provides
 //! `crate::pose_csv_reader::PoseCsv`, the pose-CSV block reader.
 
-use uru3::design_file::DesignFile;
-use uru3::pose::Pose;
-use uru3::report::{evaluate_pose, Detail, Status};
-use uru3::spec_file::{parse_chart_sweep, parse_spec};
+use uru3::eval::report::{evaluate_pose, Detail};
+use uru3::io::design_file::DesignFile;
+use uru3::io::spec_file::{parse_chart_sweep, parse_spec};
+use uru3::model::outcome::Status;
+use uru3::model::pose::Pose;
 
 /// An error message is one line `FILE:LINE: …`.
 pub fn located(e: &str, file: &str) {

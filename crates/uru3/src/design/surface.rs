@@ -668,7 +668,7 @@ pub fn smooth_labelling(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::torus::{min_level_with_cycle, TorusGrid};
+    use crate::design::torus::{min_level_with_cycle, TorusGrid};
     use rand::{Rng, SeedableRng};
 
     fn random_grid(

@@ -69,7 +69,7 @@ impl TorusGrid {
     /// `n_z · n_s` values; an empty grid (either size 0) is returned without calling `f`.
     ///
     /// ```
-    /// use uru3::torus::TorusGrid;
+    /// use uru3::design::torus::TorusGrid;
     /// let g = TorusGrid::from_fn(3, 4, |j, s| (10 * j + s) as f64);
     /// assert_eq!(g.values.len(), 12);
     /// assert_eq!(g.value(2, 1), 21.0);
@@ -358,7 +358,7 @@ impl Components {
 /// cycle-closing edge, N = `n_z · n_s`; about 90 bytes of memory per cell.
 ///
 /// ```
-/// use uru3::torus::{min_level_with_cycle, TorusGrid};
+/// use uru3::design::torus::{min_level_with_cycle, TorusGrid};
 /// // A cheap row at s = 1 (cost 1) and expensive elsewhere (cost 5).
 /// let g = TorusGrid::from_fn(4, 3, |_, s| if s == 1 { 1.0 } else { 5.0 });
 /// assert_eq!(min_level_with_cycle(&g, (1, 0)), Some(1.0));
@@ -373,7 +373,7 @@ pub fn min_level_with_cycle(grid: &TorusGrid, class: (i64, i64)) -> Option<f64> 
 /// far, in a search) saves most of the work.
 ///
 /// ```
-/// use uru3::torus::{min_level_with_cycle_below, TorusGrid};
+/// use uru3::design::torus::{min_level_with_cycle_below, TorusGrid};
 /// let g = TorusGrid::from_fn(4, 3, |_, s| if s == 1 { 1.0 } else { 5.0 });
 /// assert_eq!(min_level_with_cycle_below(&g, (0, 1), 6.0), Some(5.0));
 /// assert_eq!(min_level_with_cycle_below(&g, (0, 1), 5.0), None);
@@ -472,7 +472,7 @@ fn min_level_with_cycle_in_order(
 /// `pointwise_level ≤ bottleneck_graph_loop(grid, m).level` for every `m`. O(N).
 ///
 /// ```
-/// use uru3::torus::{pointwise_level, TorusGrid};
+/// use uru3::design::torus::{pointwise_level, TorusGrid};
 /// let g = TorusGrid::from_fn(3, 2, |j, s| (j + s) as f64);
 /// assert_eq!(pointwise_level(&g), Some(2.0)); // column 2 has costs 2 and 3
 /// ```
@@ -541,7 +541,7 @@ pub struct GraphLoop {
 /// small multiple of n_z); O(N) memory.
 ///
 /// ```
-/// use uru3::torus::{bottleneck_graph_loop, TorusGrid};
+/// use uru3::design::torus::{bottleneck_graph_loop, TorusGrid};
 /// // Cost 1 + distance from the diagonal s = j. Every row costs 3 somewhere, but diagonal steps
 /// // of one torsion cell avoid the anti-diagonal.
 /// let g = TorusGrid::from_fn(4, 4, |j, s| 1.0 + ((s + 4 - j) % 4).min((j + 4 - s) % 4) as f64);

@@ -4,12 +4,12 @@
 //!
 //! Frames and units as in SPEC §1: base axes with origin at O, angles in radians, the actuated
 //! angle `theta_i` of limb i measured about `w1i` from `t_i = (−sin λi, cos λi, 0)` to the
-//! canonical `w2i` (SPEC §3, [`crate::ik::actuated_angle`]).
+//! canonical `w2i` (SPEC §3, [`crate::kinematics::ik::actuated_angle`]).
 //!
 //! ## The equations
 //!
 //! The actuated angle fixes the joint-2 axis of limb i in the base,
-//! `n_i = Rot(w1i, theta_i)·t_i` ([`crate::ik::joint2_axis_at`]). Joints 2–4 are parallel to
+//! `n_i = Rot(w1i, theta_i)·t_i` ([`crate::kinematics::ik::joint2_axis_at`]). Joints 2–4 are parallel to
 //! `n_i`, so the limb lies in the plane with normal `n_i` through `U1i`, which passes through O
 //! (`U1i = −rhoB·w1i` and `w1i ⊥ n_i`). With the platform rotating about O (the motion the
 //! three constraint forces enforce away from `det Q = 0`, SPEC §2), `U2i = rhoP·R·v_i` with
@@ -40,7 +40,7 @@
 //! each orientation once, with the elbows that the design's own elbows `e` become at it.
 //!
 //! The **working mode** of a solution is its canonical elbow triple together with the signs
-//! of the canonical `det Q` and `det M` ([`crate::workspace::Signs`]). Flipping one limb's
+//! of the canonical `det Q` and `det M` ([`crate::model::modes::Signs`]). Flipping one limb's
 //! axis flips one column of `Q` and one row of `M`, so the canonical determinants are
 //! `s1 s2 s3` times those built from the actuator axes `n_i`. `det[n1 n2 n3]` is a function
 //! of `theta` alone; `det M` is what tells the assemblies of one axis-sign triple apart (a path
@@ -89,21 +89,23 @@
 //!
 //! The Jacobian of (1) with respect to a small rotation `R ← exp([ω])R` is
 //! `∂f_i/∂ω = (w5i × n_i)ᵀ = −m_iᵀ`: minus the actuation matrix `M` of SPEC §2
-//! ([`crate::singularity::actuation_matrix_of`]). With respect to `theta_i` it is
+//! ([`crate::kinematics::singularity::actuation_matrix_of`]). With respect to `theta_i` it is
 //! `(w1i × n_i)·w5i = w1i·m_i`. So along a path of actuated angles `M ω = diag(w1i·m_i) dθ`
-//! (eq. 13's first rows, as in [`crate::singularity::actuator_rates`]): the [`Tracker`] predicts
+//! (eq. 13's first rows, as in [`crate::kinematics::singularity::actuator_rates`]): the [`Tracker`] predicts
 //! with this tangent and corrects with Newton's method `δω = M⁻¹ f`, halving the step where the
 //! corrector fails, and stops with a [`TrackError`] naming the step and the reason where the
 //! mode cannot be continued.
 
-use crate::ik::{
+use crate::kinematics::ik::{
     actuated_angle, inverse_kinematics, joint2_axis_at, limb_axes, middle_joints, Configuration,
     IkError,
 };
-use crate::mechanism::{Elbow, Mechanism};
-use crate::pose::{wrap_angle, Pose};
-use crate::singularity::{actuation_matrix_of, constraint_matrix_of, singularity_measures};
-use crate::workspace::Signs;
+use crate::kinematics::singularity::{
+    actuation_matrix_of, constraint_matrix_of, singularity_measures,
+};
+use crate::model::mechanism::{Elbow, Mechanism};
+use crate::model::modes::Signs;
+use crate::model::pose::{wrap_angle, Pose};
 use nalgebra::{
     Complex, DMatrix, Matrix3, Matrix4, Quaternion, Rotation3, SMatrix, SVector, UnitQuaternion,
     Vector3, Vector4,
@@ -641,7 +643,7 @@ fn limb_axis_sign(
     r: &Matrix3<f64>,
     theta: f64,
     limb: usize,
-) -> Result<(crate::ik::LimbAxes, i8), IkError> {
+) -> Result<(crate::kinematics::ik::LimbAxes, i8), IkError> {
     let axes = limb_axes(mech, r, limb)?;
     let same = wrap_angle(actuated_angle(&axes.w1, &axes.w2, limb) - theta).abs()
         <= std::f64::consts::FRAC_PI_2;
@@ -681,8 +683,8 @@ fn classify(mech: &Mechanism, theta: [f64; 3], r: &Matrix3<f64>) -> RootClass {
 ///
 /// ```
 /// use uru3::prelude::*;
-/// use uru3::fk::forward_kinematics;
-/// use uru3::ik::actuator_angles;
+/// use uru3::kinematics::fk::forward_kinematics;
+/// use uru3::kinematics::ik::actuator_angles;
 /// let m = Mechanism::spec_reference([Elbow::Plus; 3]);
 /// let r = Pose::new(0.3, 0.5, 0.9).rotation();
 /// let theta = actuator_angles(&inverse_kinematics(&m, &r).unwrap());
@@ -1299,9 +1301,8 @@ pub fn track_path(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::design_file::DesignFile;
-    use crate::ik::{actuator_angles, inverse_kinematics_at};
-    use crate::mechanism::Elbow;
+    use crate::kinematics::ik::{actuator_angles, inverse_kinematics_at};
+    use crate::model::mechanism::Elbow;
     use crate::test_support::{arb_case, proptest_config, reference_mechanism};
     use proptest::prelude::*;
     use proptest::strategy::ValueTree;
@@ -1320,11 +1321,18 @@ mod tests {
         Some(t)
     }
 
+    /// The design of `examples/reference.toml` (SPEC §6), its constants as written there.
     fn reference_design() -> Mechanism {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/reference.toml");
-        DesignFile::load(std::path::Path::new(path))
-            .unwrap()
-            .mechanism
+        Mechanism::try_new(
+            1.0,
+            0.8,
+            0.9599310885968813,
+            0.1,
+            1.2,
+            1.3,
+            [Elbow::Plus; 3],
+        )
+        .unwrap()
     }
 
     /// Every solution must give back the actuated angles through the closed-form IK (SPEC §3)
@@ -1823,7 +1831,7 @@ mod tests {
                 .map(|c| singularity_measures(&c))
         };
         let ray = |z: f64, sigma: f64, tilt: f64| {
-            crate::pose::TiltTorsion {
+            crate::model::pose::TiltTorsion {
                 azimuth: z,
                 tilt,
                 torsion: sigma,
@@ -1837,7 +1845,7 @@ mod tests {
                 (1..=100).find_map(|k| {
                     let (t0, t1) = (1.3 * (k - 1) as f64 / 100.0, 1.3 * k as f64 / 100.0);
                     let (a, b) = (measures(&ray(z, sigma, t0))?, measures(&ray(z, sigma, t1))?);
-                    let regular = |s: &crate::singularity::SingularityMeasures| {
+                    let regular = |s: &crate::kinematics::singularity::SingularityMeasures| {
                         s.det_q.abs() > 0.05 && s.min_limb_measure() > 0.05
                     };
                     (a.det_m.signum() != b.det_m.signum() && regular(&a) && regular(&b))
@@ -1859,7 +1867,7 @@ mod tests {
         let r_star = cfg.rotation;
         assert!(singularity_measures(&cfg).det_m.abs() < 1e-12);
         let theta_star = actuator_angles(&cfg);
-        let mm = crate::singularity::actuation_matrix(&cfg);
+        let mm = crate::kinematics::singularity::actuation_matrix(&cfg);
         let svd = mm.svd(true, false);
         let k = svd.singular_values.imin();
         let u = svd.u.unwrap().column(k).into_owned();

@@ -125,7 +125,7 @@ impl Mechanism {
     /// `1/cos psi` representable, which `[1e-9, π/2 − 1e-9]` does.
     ///
     /// ```
-    /// use uru3::mechanism::{Elbow, Mechanism};
+    /// use uru3::model::mechanism::{Elbow, Mechanism};
     /// let m = Mechanism::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, [Elbow::Plus; 3]).unwrap();
     /// approx::assert_relative_eq!(m.center_height(), 0.8 * 55f64.to_radians().tan());
     /// assert!(Mechanism::try_new(1.0, -0.8, 0.9, 0.1, 1.2, 1.3, [Elbow::Plus; 3]).is_err());

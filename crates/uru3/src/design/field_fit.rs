@@ -1,24 +1,25 @@
 //! Fitting a redundant-angle field to a design (issue 3: "fit the field to the best design").
 //!
 //! 1. On every knot ring, the minimax torsion loop that is a graph over `xi_z`
-//!    ([`crate::torus::bottleneck_graph_loop`]) on the design's cost torus: the best a
+//!    ([`crate::design::torus::bottleneck_graph_loop`]) on the design's cost torus: the best a
 //!    continuous field can do on that ring, up to the grid.
 //! 2. Its Fourier series of the field's order (the samples are uniform in `xi_z`, so this is the
 //!    discrete Fourier transform, the least-squares fit). The constant terms of successive rings
 //!    are put on the same branch (multiples of 2π) so the rings join continuously; at the
 //!    vertical the torsion is the best constant.
-//! 3. A polish of all coefficients together by the optimiser of [`crate::optimisation`] on the
+//! 3. A polish of all coefficients together by the optimiser of [`crate::design::optimisation`] on the
 //!    field's own worst index over a workspace grid, with margins as penalties.
 
-use crate::bounds::ring_torus;
-use crate::field::harmonics;
-use crate::field::{Field, FieldError, FieldKind};
-use crate::kernel::{Code, KernelDesign, KernelOut, Poses};
-use crate::mechanism::Mechanism;
-use crate::optimisation::{minimise, Observer, SolverSettings};
-use crate::pose::Pose;
-use crate::torus::{bottleneck_graph_loop, TorusGrid};
-use crate::workspace::{evaluate_pose, Margins, PointValue, Resolution, Signs};
+use crate::design::bounds::ring_torus;
+use crate::design::optimisation::{minimise, Observer, SolverSettings};
+use crate::design::torus::{bottleneck_graph_loop, TorusGrid};
+use crate::eval::kernel::{Code, KernelDesign, KernelOut, Poses};
+use crate::eval::workspace::{evaluate_pose, PointValue, Resolution};
+use crate::model::field::harmonics;
+use crate::model::field::{Field, FieldError, FieldKind};
+use crate::model::mechanism::Mechanism;
+use crate::model::modes::{Margins, Signs};
+use crate::model::pose::Pose;
 use metaheuristics_nature as mh;
 use std::f64::consts::TAU;
 
@@ -338,25 +339,25 @@ impl Default for SurfaceFitSettings {
 
 /// Fit a surface field (a C² spline of the torsion over the tilt plane, [`FieldKind::Surface`])
 /// through the discrete field of the surface bound: the least labelling at
-/// `bound·(1 + slack)` smoothed inside its feasible set ([`crate::surface::smooth_labelling`]),
+/// `bound·(1 + slack)` smoothed inside its feasible set ([`crate::design::surface::smooth_labelling`]),
 /// fitted by least squares, then polished like the torsion field against the field's own worst
 /// index with the margins as penalties and the rate limit `rate` (times
 /// [`SurfaceFitSettings::rate_tolerance`]) as a constraint. `grid` is the mode's surface grid on
-/// rings `0..=xi_x_max` (from [`crate::bounds::mode_surface`]) and `bound` its surface bound.
+/// rings `0..=xi_x_max` (from [`crate::design::bounds::mode_surface`]) and `bound` its surface bound.
 #[allow(clippy::too_many_arguments)]
 pub fn fit_surface_field(
     mech: &Mechanism,
     signs: Signs,
     xi_x_max: f64,
     margins: &Margins,
-    grid: &crate::surface::SurfaceGrid,
+    grid: &crate::design::surface::SurfaceGrid,
     bound: f64,
     rate: f64,
     s: &FitSettings,
     fs: &SurfaceFitSettings,
 ) -> Result<Field, FitError> {
-    use crate::field::SurfaceSample;
-    use crate::surface::{least_labelling, smooth_labelling};
+    use crate::design::surface::{least_labelling, smooth_labelling};
+    use crate::model::field::SurfaceSample;
     let steps = grid.steps(rate);
     let level = bound * (1.0 + fs.slack);
     let start = least_labelling(grid, &steps, level).ok_or(FitError::NoLoop { xi_x: xi_x_max })?;
@@ -506,7 +507,7 @@ mod tests {
     /// Fourier torsion, and a tilt-dependent one as the worst index of its own poses.
     #[test]
     fn objective_of_a_surface_field() {
-        let mech = Mechanism::spec_reference([crate::mechanism::Elbow::Plus; 3]);
+        let mech = Mechanism::spec_reference([crate::model::mechanism::Elbow::Plus; 3]);
         let grid = Resolution { n_x: 4, n_z: 10 };
         let margins = Margins {
             det_q: 0.01,

@@ -13,7 +13,7 @@
 //!
 //! [tolerance]
 //! angle = 1e-4      # Δθ̄, rad (optional, default 1e-4)
-//! # Optional, for `uru3 tolerance` (the full geometric error model, `crate::tolerance`); angles
+//! # Optional, for `uru3 tolerance` (the full geometric error model, `crate::accuracy::tolerance`); angles
 //! # in rad default to `angle`, lengths in the design's length unit (that of rp) to rp·angle:
 //! axis_direction = 1e-4    # elevation and azimuth of the joint-1 and joint-5 axes
 //! actuator_zero = 1e-4     # zero of the actuated joint 1
@@ -25,7 +25,7 @@
 //! ```
 //!
 //! A saved design (`uru3 design`) adds `[workspace]` (`xi_x_max`, margins) and `[field]`, the
-//! redundant-angle field ([`crate::field`]), in one of two shapes:
+//! redundant-angle field ([`crate::model::field`]), in one of two shapes:
 //!
 //! ```toml
 //! [field]                 # Fourier kinds: "torsion" (sigma is the series) or "paper" (phi is)
@@ -46,12 +46,13 @@
 //! Unknown sections and keys are errors (a misspelt key must not be silently ignored), and so
 //! is a key of the other field shape; later versions add sections here.
 
-use crate::field::{Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
-use crate::mechanism::{shown, Elbow, Mechanism, MechanismError};
-use crate::tolerance::{
-    ToleranceClass, MAX_ANGULAR_TOLERANCE, MAX_RELATIVE_LENGTH_TOLERANCE, MIN_ANGLE_TOLERANCE,
+use crate::model::field::{Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
+use crate::model::mechanism::{shown, Elbow, Mechanism, MechanismError};
+use crate::model::modes::Margins;
+use crate::model::tolerances::{
+    Tolerance, ToleranceClass, MAX_ANGULAR_TOLERANCE, MAX_RELATIVE_LENGTH_TOLERANCE,
+    MIN_ANGLE_TOLERANCE,
 };
-use crate::workspace::Margins;
 use serde::Deserialize;
 use std::ops::Range;
 use std::path::Path;
@@ -98,84 +99,6 @@ pub struct DesignFileError {
     pub field: Option<String>,
     /// What is wrong, on one line.
     pub message: String,
-}
-
-/// Tolerances of the error model (SPEC §4, eq. 11) and, for the full geometric model of
-/// [`crate::tolerance`], one per parameter class. `None` is "not given": the class then takes its
-/// default, [`Tolerance::class`].
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct Tolerance {
-    /// Δθ̄: bound on every virtual-joint angle, rad; also the angle between successive joint
-    /// axes (class `angle`) and the normaliser of every reported index (`rp·Δθ̄`).
-    pub angle: f64,
-    /// Elevation and azimuth of the joint-1 (base) and joint-5 (platform) axes, rad.
-    pub axis_direction: Option<f64>,
-    /// Zero of the actuated joint 1, rad.
-    pub actuator_zero: Option<f64>,
-    /// Link lengths `l2`, `l3` (length unit of the design).
-    pub length: Option<f64>,
-    /// Offsets between successive joint axes (length unit).
-    pub offset: Option<f64>,
-    /// Radius of each U joint on base and platform (length unit).
-    pub placement_radius: Option<f64>,
-    /// Angular position of each U joint on base and platform, rad.
-    pub placement_angle: Option<f64>,
-    /// Height of each U joint off the base and platform planes (length unit).
-    pub placement_height: Option<f64>,
-}
-
-impl Tolerance {
-    /// Only Δθ̄ given; every other class at its default.
-    pub fn with_angle(angle: f64) -> Self {
-        Self {
-            angle,
-            axis_direction: None,
-            actuator_zero: None,
-            length: None,
-            offset: None,
-            placement_radius: None,
-            placement_angle: None,
-            placement_height: None,
-        }
-    }
-
-    /// The value given for a class, if any (`angle` is always given).
-    pub fn given(&self, class: ToleranceClass) -> Option<f64> {
-        match class {
-            ToleranceClass::Angle => Some(self.angle),
-            ToleranceClass::AxisDirection => self.axis_direction,
-            ToleranceClass::ActuatorZero => self.actuator_zero,
-            ToleranceClass::Length => self.length,
-            ToleranceClass::Offset => self.offset,
-            ToleranceClass::PlacementRadius => self.placement_radius,
-            ToleranceClass::PlacementAngle => self.placement_angle,
-            ToleranceClass::PlacementHeight => self.placement_height,
-        }
-    }
-
-    fn slot(&mut self, class: ToleranceClass) -> Option<&mut Option<f64>> {
-        match class {
-            ToleranceClass::Angle => None,
-            ToleranceClass::AxisDirection => Some(&mut self.axis_direction),
-            ToleranceClass::ActuatorZero => Some(&mut self.actuator_zero),
-            ToleranceClass::Length => Some(&mut self.length),
-            ToleranceClass::Offset => Some(&mut self.offset),
-            ToleranceClass::PlacementRadius => Some(&mut self.placement_radius),
-            ToleranceClass::PlacementAngle => Some(&mut self.placement_angle),
-            ToleranceClass::PlacementHeight => Some(&mut self.placement_height),
-        }
-    }
-
-    /// The tolerance of a class for a design of platform radius `rp`: the value given, else
-    /// `angle` for an angular class and `rp·angle` for a length class (an angle error Δθ̄ seen at
-    /// the platform radius). Rad or the design's length unit.
-    pub fn class(&self, class: ToleranceClass, rp: f64) -> f64 {
-        self.given(class).unwrap_or(if class.is_length() {
-            rp * self.angle
-        } else {
-            self.angle
-        })
-    }
 }
 
 /// The prescribed workspace of a saved design.
@@ -838,7 +761,7 @@ mod tests {
         let samples: Vec<_> = (0..60)
             .map(|k| {
                 let (xi_x, xi_z) = (0.6 * (k % 6) as f64 / 5.0, 0.37 * k as f64);
-                crate::field::SurfaceSample {
+                crate::model::field::SurfaceSample {
                     xi_x,
                     xi_z,
                     sigma: 1.1 + 0.2 * xi_x * xi_z.cos() - 0.1 * xi_x * xi_x,

@@ -4,7 +4,7 @@
 //!
 //! ## The parameters
 //!
-//! Each limb is the serial chain of [`crate::exact`]: base, joint 1 (actuated, locked), joints
+//! Each limb is the serial chain of [`crate::accuracy::exact`]: base, joint 1 (actuated, locked), joints
 //! 2–5, platform, with **slots** 0..=5 between them. Every geometric parameter of a limb is an
 //! error element in one slot: a unit twist `ξ` at the nominal configuration (about O, base axes)
 //! displaced by the parameter's error `δ`, i.e. the factor `exp([ξ] δ)` in the limb's product of
@@ -57,9 +57,9 @@
 //!
 //! To first order an element acts only through its twist: with the actuators locked,
 //! `ΔX = [Δω; Δp] = Σ_j S_j δ_j`, `S = Jx⁻¹ Jq` for the twists (eq. 9,
-//! [`crate::error_model::twist_sensitivity`]); `Δp` is the displacement of the platform point at
+//! [`crate::accuracy::error_model::twist_sensitivity`]); `Δp` is the displacement of the platform point at
 //! O. The **first-order worst case** over the box `|δ_j| ≤ tol_j` is the zonotope support
-//! `max |Σ_j ST_j δ_j|` ([`crate::error_model::worst_case_norm`] of the columns `ST_j·tol_j`),
+//! `max |Σ_j ST_j δ_j|` ([`crate::accuracy::error_model::worst_case_norm`] of the columns `ST_j·tol_j`),
 //! the same definition as the paper's ΔEmax (eq. 11) with each parameter at its own tolerance.
 //! Every number reported here is **normalised like the index**: divided by `rp·Δθ̄`, with Δθ̄
 //! the `angle` tolerance, so it compares directly with the paper's index. The paper's index
@@ -79,118 +79,24 @@
 //! results do not depend on the number of threads. Percentiles use the nearest-rank rule: the
 //! p-th percentile of n values is the `⌈p·n/100⌉`-th smallest.
 
-use crate::design_file::Tolerance;
-use crate::error_model::{
+use crate::accuracy::error_model::{
     error_index, twist_sensitivity, worst_case_norm, worst_case_vertex, ErrorModelError,
     PaperSource,
 };
-use crate::exact::{
+use crate::accuracy::exact::{
     exact_displacement_from, exact_displacement_slots, ExactDisplacement, ExactError,
     NewtonOptions, SlotDisplacements,
 };
-use crate::ik::{inverse_kinematics_at, Configuration, IkError};
-use crate::mechanism::{limb_angle, Mechanism};
-use crate::pose::Pose;
-use crate::report::Status;
-use crate::screw::Twist;
+use crate::kinematics::ik::{inverse_kinematics_at, Configuration, IkError};
+use crate::model::mechanism::{limb_angle, Mechanism};
+use crate::model::outcome::Status;
+use crate::model::pose::Pose;
+use crate::model::screw::Twist;
+use crate::model::tolerances::{Tolerance, ToleranceClass};
 use nalgebra::{DMatrix, Matrix3xX, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-
-/// A class of parameters sharing one tolerance (design file, section `[tolerance]`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ToleranceClass {
-    /// Δθ̄: angles between successive joint axes (U-joint right angles, twist and tilt of the
-    /// parallel pairs), rad.
-    Angle,
-    /// Elevation and azimuth of the joint-1 and joint-5 axes on base and platform, rad.
-    AxisDirection,
-    /// Zero of the actuated joint 1, rad.
-    ActuatorZero,
-    /// Link lengths, length unit.
-    Length,
-    /// Offsets between successive joint axes, length unit.
-    Offset,
-    /// Radius of the U joints on base and platform, length unit.
-    PlacementRadius,
-    /// Angular position of the U joints on base and platform, rad.
-    PlacementAngle,
-    /// Height of the U joints off base and platform, length unit.
-    PlacementHeight,
-}
-
-/// The largest angular tolerance (rad) of any class, `Δθ̄` included: 0.01 rad (0.57°). The
-/// model is first order; its neglected terms grow with the square of the errors, and at
-/// 0.01 rad they are about 1 % of the first-order ones, beyond which its worst case, budget
-/// and normalised statistics no longer describe the mechanism (at `angle = 1e308` they were
-/// NaN, issue 12).
-pub const MAX_ANGULAR_TOLERANCE: f64 = 1e-2;
-/// The largest length tolerance of any class, relative to `rp` (0.01·rp), for the same reason.
-pub const MAX_RELATIVE_LENGTH_TOLERANCE: f64 = 1e-2;
-/// The smallest `Δθ̄` (rad): the normaliser `rp·Δθ̄` of every reported error, which must stay
-/// well above the roundoff of the exact re-closure (about `1e-16·rp`).
-pub const MIN_ANGLE_TOLERANCE: f64 = 1e-9;
-
-impl ToleranceClass {
-    /// Every class, in the design file's order.
-    pub const ALL: [ToleranceClass; 8] = [
-        ToleranceClass::Angle,
-        ToleranceClass::AxisDirection,
-        ToleranceClass::ActuatorZero,
-        ToleranceClass::Length,
-        ToleranceClass::Offset,
-        ToleranceClass::PlacementRadius,
-        ToleranceClass::PlacementAngle,
-        ToleranceClass::PlacementHeight,
-    ];
-
-    /// The key in `[tolerance]`.
-    pub fn key(self) -> &'static str {
-        match self {
-            ToleranceClass::Angle => "angle",
-            ToleranceClass::AxisDirection => "axis_direction",
-            ToleranceClass::ActuatorZero => "actuator_zero",
-            ToleranceClass::Length => "length",
-            ToleranceClass::Offset => "offset",
-            ToleranceClass::PlacementRadius => "placement_radius",
-            ToleranceClass::PlacementAngle => "placement_angle",
-            ToleranceClass::PlacementHeight => "placement_height",
-        }
-    }
-
-    /// Whether the class is a length (else an angle).
-    pub fn is_length(self) -> bool {
-        matches!(
-            self,
-            ToleranceClass::Length
-                | ToleranceClass::Offset
-                | ToleranceClass::PlacementRadius
-                | ToleranceClass::PlacementHeight
-        )
-    }
-
-    /// The largest tolerance of the class for a design of platform radius `rp` (rad, or the
-    /// design's length unit): [`MAX_ANGULAR_TOLERANCE`] for an angle, `rp` times
-    /// [`MAX_RELATIVE_LENGTH_TOLERANCE`] for a length.
-    pub fn max_tolerance(self, rp: f64) -> f64 {
-        if self.is_length() {
-            MAX_RELATIVE_LENGTH_TOLERANCE * rp
-        } else {
-            MAX_ANGULAR_TOLERANCE
-        }
-    }
-
-    /// Unit, in words.
-    pub fn unit(self) -> &'static str {
-        if self.is_length() {
-            "length unit of the design"
-        } else {
-            "rad"
-        }
-    }
-}
 
 /// One kind of geometric parameter of a limb (table in the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -612,7 +518,7 @@ impl ToleranceModel {
         self.linear_worst_case_of(|_| true)
     }
 
-    /// The paper's index `ΔEmax/(rp·Δθ̄)` at this pose ([`crate::error_model::error_index`]):
+    /// The paper's index `ΔEmax/(rp·Δθ̄)` at this pose ([`crate::accuracy::error_model::error_index`]):
     /// the four paper sources at Δθ̄.
     pub fn paper_index(&self) -> f64 {
         self.paper_index
@@ -952,9 +858,9 @@ pub fn analyse_pose(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::error_model::{error_index, limb_wrenches};
-    use crate::mechanism::Elbow;
-    use crate::singularity::constraint_matrix_of;
+    use crate::accuracy::error_model::{error_index, limb_wrenches};
+    use crate::kinematics::singularity::constraint_matrix_of;
+    use crate::model::mechanism::Elbow;
     use crate::test_support::{arb_regular_case, reference_mechanism};
     use approx::assert_relative_eq;
     use nalgebra::{Rotation3, Unit};
@@ -1235,9 +1141,13 @@ mod tests {
                     }
                 }
                 let cfg = tm.configuration();
-                let elements = crate::exact::paper_error_elements(cfg, &angles);
-                let d = crate::exact::exact_displacement(cfg, &elements, &NewtonOptions::default())
-                    .unwrap();
+                let elements = crate::accuracy::exact::paper_error_elements(cfg, &angles);
+                let d = crate::accuracy::exact::exact_displacement(
+                    cfg,
+                    &elements,
+                    &NewtonOptions::default(),
+                )
+                .unwrap();
                 best = best.max(d.center_displacement.norm() / tm.scale());
             }
             assert_relative_eq!(ours, best, max_relative = 1e-10);

@@ -11,7 +11,7 @@
 //! All vectors are unit, so both determinants lie in `[−1, 1]` and are dimensionless distances to
 //! singularity.
 
-use crate::ik::Configuration;
+use crate::kinematics::ik::Configuration;
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
 /// The singularity measures of one configuration.
@@ -109,9 +109,9 @@ pub fn actuator_rates(cfg: &Configuration, omega: &nalgebra::Vector3<f64>) -> [f
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ik::inverse_kinematics;
-    use crate::mechanism::Elbow;
-    use crate::pose::Pose;
+    use crate::kinematics::ik::inverse_kinematics;
+    use crate::model::mechanism::Elbow;
+    use crate::model::pose::Pose;
     use crate::test_support::{arb_case, reference_mechanism};
     use approx::assert_relative_eq;
     use nalgebra::{Rotation3, Unit, Vector3};
@@ -157,7 +157,7 @@ mod tests {
             let minus = match inverse_kinematics(&m, &rot(-h)) { Ok(c) => c, Err(_) => return Ok(()) };
             let rates = actuator_rates(&cfg, &omega);
             for (i, rate) in rates.iter().enumerate() {
-                let fd = crate::pose::wrap_angle(crate::ik::joint_angles(&plus)[i][0] - crate::ik::joint_angles(&minus)[i][0]) / (2.0 * h);
+                let fd = crate::model::pose::wrap_angle(crate::kinematics::ik::joint_angles(&plus)[i][0] - crate::kinematics::ik::joint_angles(&minus)[i][0]) / (2.0 * h);
                 prop_assert!((fd - rate).abs() < 1e-6 * (1.0 + rate.abs()), "limb {}: fd {} vs eq13 {}", i + 1, fd, rate);
             }
             // Pure rotation about O: the constraint rows see no velocity of O (v = 0).

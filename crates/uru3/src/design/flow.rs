@@ -2,20 +2,20 @@
 //! by their continuity bound, fit the field to the best design, evaluate it over the
 //! workspace, and, when the specification cannot be met, find how far it can be met.
 
-use crate::bounds::{
+use crate::design::bounds::{
     fine_reach, mode_surface, ranked_modes, surface_against_rate, workspace_bounds,
     BoundResolution, Bounds, Mode,
 };
-use crate::field::{Field, FieldKind};
-use crate::field_fit::{
+use crate::design::field_fit::{
     fit_paper_field, fit_surface_field, fit_torsion_field, FitError, FitSettings,
     SurfaceFitSettings,
 };
-use crate::mechanism::Mechanism;
-use crate::optimisation::{
+use crate::design::optimisation::{
     minimise, DesignProblem, Goal, Observer, SolverSettings, Spec, INFEASIBLE,
 };
-use crate::workspace::{evaluate_workspace, Resolution, WorkspaceEvaluation};
+use crate::eval::workspace::{evaluate_workspace, Resolution, WorkspaceEvaluation};
+use crate::model::field::{Field, FieldKind};
+use crate::model::mechanism::Mechanism;
 
 /// Resolutions and budgets of a design run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,7 +74,7 @@ impl Default for FlowSettings {
                 polish_budget: 4000,
                 seed: 1,
                 margin_factor: 1.0,
-                solver: crate::field_fit::PolishSolver::CmaEs,
+                solver: crate::design::field_fit::PolishSolver::CmaEs,
             },
             search_zeta: true,
             deliver_when_unmet: true,
@@ -204,8 +204,8 @@ pub const RATE_CURVE: [f64; 10] = [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0
 /// refined least determinant between grid samples falls just short of the margin.
 pub const MARGIN_SAFETY: f64 = 1.005;
 
-fn safe_margins(m: &crate::workspace::Margins) -> crate::workspace::Margins {
-    crate::workspace::Margins {
+fn safe_margins(m: &crate::model::modes::Margins) -> crate::model::modes::Margins {
+    crate::model::modes::Margins {
         det_q: m.det_q * MARGIN_SAFETY,
         det_m: m.det_m * MARGIN_SAFETY,
         limb: m.limb * MARGIN_SAFETY,
@@ -226,7 +226,7 @@ fn solver(settings: &FlowSettings, spec: &Spec) -> SolverSettings {
 
 /// How well an evaluated field keeps its margins: the least of `|det Q|/margin`,
 /// `|det M|/margin` and limb measure/margin (≥ 1 when met); −1 when some sample is not regular.
-fn margin_ratio(e: &WorkspaceEvaluation, m: &crate::workspace::Margins) -> f64 {
+fn margin_ratio(e: &WorkspaceEvaluation, m: &crate::model::modes::Margins) -> f64 {
     if e.max_error_index.is_none() {
         return -1.0;
     }
@@ -268,7 +268,7 @@ pub fn finish(
         if !modes.is_empty() {
             break;
         }
-        let tol = crate::optimisation::REACH_TOLERANCE;
+        let tol = crate::design::optimisation::REACH_TOLERANCE;
         let reach = fine_reach(
             mech,
             spec.xi_x_max,
@@ -473,7 +473,7 @@ pub fn run(
     if !settings.deliver_when_unmet {
         // Report the reach of the best design as checked on the fine grid (denser rings than
         // the search's), so that it does not depend on where the search's rings fell.
-        let tol = crate::optimisation::REACH_TOLERANCE;
+        let tol = crate::design::optimisation::REACH_TOLERANCE;
         let fine = best.mechanism.map(|m| {
             fine_reach(
                 &m,
@@ -497,7 +497,7 @@ pub fn run(
     }
     // Not met. Every candidate was infeasible, so the search maximised the reach: its best
     // design reaches furthest. Design for that inclination, starting from it.
-    let tol = crate::optimisation::REACH_TOLERANCE;
+    let tol = crate::design::optimisation::REACH_TOLERANCE;
     let largest = (best.reach / tol + 1e-9).floor() * tol;
     if largest <= 0.0 {
         return Err(DesignError::NothingFeasible { reach: best.reach });

@@ -37,7 +37,7 @@ impl Twist {
     ///
     /// ```
     /// use nalgebra::Vector3;
-    /// use uru3::screw::Twist;
+    /// use uru3::model::screw::Twist;
     /// // A joint along z through (1, 0, 0): the body point at O moves along −y.
     /// let t = Twist::revolute(Vector3::z(), Vector3::x());
     /// approx::assert_relative_eq!(t.linear, Vector3::new(0.0, -1.0, 0.0));
@@ -133,7 +133,7 @@ impl Wrench {
     ///
     /// ```
     /// use nalgebra::Vector3;
-    /// use uru3::screw::{Twist, Wrench};
+    /// use uru3::model::screw::{Twist, Wrench};
     /// // A force whose line meets a revolute axis does no work on it.
     /// let joint = Twist::revolute(Vector3::z(), Vector3::new(1.0, 0.0, 0.0));
     /// let force = Wrench::force_through(Vector3::y(), Vector3::new(1.0, 0.0, 0.0));

@@ -1,6 +1,6 @@
 //! Optimum design (SPEC §5 design flow; issues 3 and 11): the kinematic constants and working
 //! mode whose surface bound — the least Max(ΔEmax) any continuous singularity-free field with the
-//! rate limit can reach, decided exactly on the search grid ([`crate::surface`]) — is smallest,
+//! rate limit can reach, decided exactly on the search grid ([`crate::design::surface`]) — is smallest,
 //! subject to the specification. The ring-wise continuity bound screens the modes.
 //!
 //! The problem ([`DesignProblem`]), the solver (differential evolution from the
@@ -11,12 +11,12 @@
 //!
 //! Design variables (rp = 1): `rb/rp`, `psi`, `l2/rp` (and `l3/rp` when asked, else `l3 = l2`),
 //! and `zeta` when it is free. The working mode is searched exhaustively inside the objective
-//! ([`crate::bounds::best_mode`]).
+//! ([`crate::design::bounds::best_mode`]).
 
-use crate::bounds::{best_mode_or_reach, fine_reach, BoundResolution, Mode};
-use crate::field::FieldKind;
-use crate::mechanism::{Elbow, Mechanism};
-use crate::workspace::Margins;
+use crate::design::bounds::{best_mode_or_reach, fine_reach, BoundResolution, Mode};
+use crate::model::field::FieldKind;
+use crate::model::mechanism::{Elbow, Mechanism};
+use crate::model::modes::Margins;
 use metaheuristics_nature as mh;
 use std::sync::atomic::{AtomicUsize, Ordering};
 

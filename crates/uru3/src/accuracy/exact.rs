@@ -14,9 +14,9 @@
 //! Equations: `log(g_i(θ_i) g⁻¹) = 0` for the three limbs (18 equations). Newton on the group:
 //! `g ← exp(δ) g`, `θ ← θ + δθ`, from `J_i δθ_i − δ = −r_i` with `J_i` the limb's space Jacobian.
 
-use crate::error_model::limb_joint_twists;
-use crate::ik::Configuration;
-use crate::screw::{skew, Twist};
+use crate::accuracy::error_model::limb_joint_twists;
+use crate::kinematics::ik::Configuration;
+use crate::model::screw::{skew, Twist};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 /// A rigid transform `x ↦ R x + p` (points relative to O, axes of B).
@@ -229,7 +229,7 @@ impl SlotDisplacements {
 /// elements displaced, and return where the platform goes.
 ///
 /// ```
-/// use uru3::{exact::*, error_model::*, ik::inverse_kinematics_at, mechanism::*, pose::Pose};
+/// use uru3::{accuracy::exact::*, accuracy::error_model::*, kinematics::ik::inverse_kinematics_at, model::mechanism::*, model::pose::Pose};
 /// let m = Mechanism::try_new(1.0, 0.8, 0.96, 0.1, 1.2, 1.3, [Elbow::Plus; 3]).unwrap();
 /// let cfg = inverse_kinematics_at(&m, &Pose::new(0.3, 0.5, 0.9)).unwrap();
 /// // Source 1 of limb 1 off by 1e-6 rad: the exact motion of O matches eq. 10 to first order.
@@ -335,7 +335,7 @@ pub fn exact_displacement_from(
 /// The paper's four sources as error elements: `angles[m][i]` (rad) for source m+1 of limb i,
 /// each in slot m+1 (SPEC §4 table).
 pub fn paper_error_elements(cfg: &Configuration, angles: &[[f64; 3]; 4]) -> Vec<ErrorElement> {
-    crate::error_model::PaperSource::ALL
+    crate::accuracy::error_model::PaperSource::ALL
         .iter()
         .enumerate()
         .flat_map(|(m, s)| {
@@ -352,8 +352,8 @@ pub fn paper_error_elements(cfg: &Configuration, angles: &[[f64; 3]; 4]) -> Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::error_model::{linear_displacement, paper_virtual_joints};
-    use crate::ik::inverse_kinematics_at;
+    use crate::accuracy::error_model::{linear_displacement, paper_virtual_joints};
+    use crate::kinematics::ik::inverse_kinematics_at;
     use crate::test_support::arb_regular_case;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
@@ -369,8 +369,8 @@ mod tests {
 
     #[test]
     fn no_error_means_no_motion() {
-        let m = crate::test_support::reference_mechanism([crate::mechanism::Elbow::Plus; 3]);
-        let cfg = inverse_kinematics_at(&m, &crate::pose::Pose::new(0.3, 0.5, 0.9)).unwrap();
+        let m = crate::test_support::reference_mechanism([crate::model::mechanism::Elbow::Plus; 3]);
+        let cfg = inverse_kinematics_at(&m, &crate::model::pose::Pose::new(0.3, 0.5, 0.9)).unwrap();
         let d = exact_displacement(&cfg, &[], &NewtonOptions::default()).unwrap();
         assert_eq!(d.iterations, 0);
         assert_eq!(d.center_displacement, Vector3::zeros());
@@ -379,8 +379,8 @@ mod tests {
     #[test]
     fn link_length_error_leaves_o_in_place() {
         // Paper §3.1: errors in the limb plane (link lengths) do not move the platform.
-        let m = crate::test_support::reference_mechanism([crate::mechanism::Elbow::Plus; 3]);
-        let cfg = inverse_kinematics_at(&m, &crate::pose::Pose::new(0.3, 0.5, 0.9)).unwrap();
+        let m = crate::test_support::reference_mechanism([crate::model::mechanism::Elbow::Plus; 3]);
+        let cfg = inverse_kinematics_at(&m, &crate::model::pose::Pose::new(0.3, 0.5, 0.9)).unwrap();
         let errs: Vec<ErrorElement> = (0..3)
             .map(|i| ErrorElement {
                 limb: i,

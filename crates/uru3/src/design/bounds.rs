@@ -10,19 +10,22 @@
 //! - **Continuity bound**: a field continuous on the whole workspace has constant torsion at the
 //!   vertical, so on every ring its torsion is a closed loop around `xi_z` with zero net turn,
 //!   homology class (1, 0) on the torus. The least level whose sublevel set holds such a loop
-//!   ([`crate::torus::min_level_with_cycle`]) bounds every continuous field on that ring; the
+//!   ([`crate::design::torus::min_level_with_cycle`]) bounds every continuous field on that ring; the
 //!   maximum over rings bounds it on the workspace. Infinite (`None`) where no continuous
 //!   singularity-free field exists at all.
 //!
 //! Both are computed on grids: their accuracy is that of the grid (refine it to check).
 
-use crate::kernel::{KernelDesign, Poses};
-use crate::mechanism::Elbow;
-use crate::mechanism::Mechanism;
-use crate::pose::TiltTorsion;
-use crate::surface::{least_labelling, reach_rings, surface_bound, Surface, SurfaceGrid};
-use crate::torus::{has_cycle_of, min_level_with_cycle, min_level_with_cycle_of, TorusGrid};
-use crate::workspace::{evaluate_rotation, ClassValues, Margins, PointValue, Signs, ELBOW_CLASSES};
+use crate::design::surface::{least_labelling, reach_rings, surface_bound, Surface, SurfaceGrid};
+use crate::design::torus::{
+    has_cycle_of, min_level_with_cycle, min_level_with_cycle_of, TorusGrid,
+};
+use crate::eval::kernel::{KernelDesign, Poses};
+use crate::eval::workspace::{evaluate_rotation, ClassValues, PointValue};
+use crate::model::mechanism::Elbow;
+use crate::model::mechanism::Mechanism;
+use crate::model::modes::{Margins, Signs, ELBOW_CLASSES};
+use crate::model::pose::TiltTorsion;
 use std::f64::consts::TAU;
 
 /// Grid of the bounds: rings in `xi_x` (both ends included) × tilt directions × torsions.
@@ -145,7 +148,7 @@ pub struct Bounds {
     /// Maximum over rings of the ring-wise continuity bound; `None` = no ring-wise loop on some
     /// ring (then no continuous field exists).
     pub continuity: Option<f64>,
-    /// The surface bound with the rate limit ([`crate::surface`]); `None` = no continuous
+    /// The surface bound with the rate limit ([`crate::design::surface`]); `None` = no continuous
     /// field with that rate (or not computed after an early stop).
     pub surface: Option<f64>,
     /// Per ring, innermost first. Rings not evaluated after an early stop are absent.
@@ -317,7 +320,7 @@ fn ring_values(
 }
 
 /// A working mode's bounds over the workspace: the ring-wise continuity bound (necessary) and
-/// the surface bound (the exact decision on the grid, [`crate::surface`]).
+/// the surface bound (the exact decision on the grid, [`crate::design::surface`]).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ModeBound {
     /// The mode.
@@ -729,9 +732,9 @@ fn fine_reach_in(rings: &mut Rings, tolerance: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::field::Field;
+    use crate::eval::workspace::{evaluate_workspace, Resolution};
+    use crate::model::field::Field;
     use crate::test_support::reference_mechanism;
-    use crate::workspace::{evaluate_workspace, Resolution};
 
     const MARGINS: Margins = Margins {
         det_q: 0.02,
@@ -763,7 +766,7 @@ mod tests {
                     }
                     .rotation();
                     let direct =
-                        crate::workspace::evaluate_rotation_classes(&m, &r, Some(&margins));
+                        crate::eval::workspace::evaluate_rotation_classes(&m, &r, Some(&margins));
                     let got = &values[j * res.n_s + s];
                     assert_eq!(got.is_some(), direct.is_some(), "node ({j}, {s}) at {xi_x}");
                     if let (Some(a), Some(b)) = (got, direct) {

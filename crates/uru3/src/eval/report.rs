@@ -2,41 +2,19 @@
 //! what every other front end (batch CSV, server) reads from. Numbers that cannot be computed are
 //! `None` (JSON `null`) with a [`Status`] and a reason, never NaN or infinity.
 
-use crate::error_model::{error_index, k_values, paper_sensitivities};
-use crate::ik::{inverse_kinematics_at, joint_angles, IkError};
-use crate::mechanism::Mechanism;
-use crate::pose::Pose;
-use crate::singularity::singularity_measures;
-
-/// Outcome of evaluating one pose.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Status {
-    /// Every number was computed.
-    Ok,
-    /// Some limb cannot reach its platform joint.
-    Unreachable,
-    /// Limb singularity (`w1 ∥ w5`) or `Jx` singular (`det Q` or `det M` ≈ 0).
-    Singular,
-}
-
-impl Status {
-    /// `ok`, `unreachable` or `singular`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Status::Ok => "ok",
-            Status::Unreachable => "unreachable",
-            Status::Singular => "singular",
-        }
-    }
-}
+use crate::accuracy::error_model::{error_index, k_values, paper_sensitivities};
+use crate::kinematics::ik::{inverse_kinematics_at, joint_angles, IkError};
+use crate::kinematics::singularity::singularity_measures;
+use crate::model::mechanism::Mechanism;
+use crate::model::outcome::Status;
+use crate::model::pose::Pose;
 
 /// One limb at the pose; vectors relative to O in base axes, angles in rad.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct LimbReport {
     /// Limb number 1–3.
     pub limb: usize,
-    /// `theta1..theta5` (zero references in [`crate::ik`]).
+    /// `theta1..theta5` (zero references in [`crate::kinematics::ik`]).
     pub theta: [f64; 5],
     /// Joint-1 axis.
     pub w1: [f64; 3],
@@ -255,7 +233,7 @@ impl PoseEvaluation {
     /// that is not finite becomes `singular` with [`NOT_FINITE_REASON`], and its numbers that
     /// are not finite are dropped, so that NaN or infinity is never reported under `ok` (issue
     /// 12). Valid designs (lengths and ratios within the bounds of
-    /// [`crate::mechanism::MIN_LENGTH`] and [`crate::mechanism::MIN_RATIO`]) do not reach it;
+    /// [`crate::model::mechanism::MIN_LENGTH`] and [`crate::model::mechanism::MIN_RATIO`]) do not reach it;
     /// it is there so that no path can lie if one does.
     pub fn finite_or_named(&mut self) {
         let e = self;
@@ -286,7 +264,7 @@ impl PoseEvaluation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mechanism::Elbow;
+    use crate::model::mechanism::Elbow;
     use crate::test_support::reference_mechanism;
 
     #[test]

@@ -5,75 +5,16 @@
 //! `det M` keep over the whole workspace. Margins are the smallest admissible `|det Q|`, `|det M|`
 //! and limb measure `|w1 × w5|`.
 
-use crate::error_model::error_index;
-use crate::field::Field;
-use crate::ik::{inverse_kinematics, Configuration, IkError};
-use crate::kernel::KernelDesign;
-use crate::mechanism::{Elbow, Mechanism};
-use crate::pose::Pose;
-use crate::singularity::singularity_measures;
+use crate::accuracy::error_model::error_index;
+use crate::eval::kernel::KernelDesign;
+use crate::kinematics::ik::{inverse_kinematics, Configuration, IkError};
+use crate::kinematics::singularity::singularity_measures;
+use crate::model::field::Field;
+use crate::model::mechanism::Mechanism;
+use crate::model::modes::{Margins, Signs};
+use crate::model::pose::Pose;
 use nalgebra::Matrix3;
 use std::f64::consts::TAU;
-
-/// Smallest admissible distances to singularity (SPEC §5 design flow, step 4). Dimensionless.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Margins {
-    /// Least `|det Q|`.
-    pub det_q: f64,
-    /// Least `|det M|`.
-    pub det_m: f64,
-    /// Least `|w1 × w5|` of every limb.
-    pub limb: f64,
-}
-
-impl Default for Margins {
-    /// 0.05 each (issue 3).
-    fn default() -> Self {
-        Self {
-            det_q: 0.05,
-            det_m: 0.05,
-            limb: 0.05,
-        }
-    }
-}
-
-/// Signs kept by `det Q` and `det M` over the workspace (the elbows live in the mechanism).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-pub struct Signs {
-    /// Sign of `det Q`: +1 or −1.
-    pub det_q: i8,
-    /// Sign of `det M`: +1 or −1.
-    pub det_m: i8,
-}
-
-impl Signs {
-    /// The four sign pairs.
-    pub const ALL: [Signs; 4] = [
-        Signs { det_q: 1, det_m: 1 },
-        Signs {
-            det_q: 1,
-            det_m: -1,
-        },
-        Signs {
-            det_q: -1,
-            det_m: 1,
-        },
-        Signs {
-            det_q: -1,
-            det_m: -1,
-        },
-    ];
-}
-
-/// The four elbow classes up to the 120° symmetry of the mechanism: all +1, all −1, two +1 and
-/// one −1, one +1 and two −1. (A limb permutation is a rotation of the workspace by 120° in
-/// `xi_z`, which leaves every workspace maximum unchanged.)
-pub const ELBOW_CLASSES: [[Elbow; 3]; 4] = [
-    [Elbow::Plus, Elbow::Plus, Elbow::Plus],
-    [Elbow::Minus, Elbow::Minus, Elbow::Minus],
-    [Elbow::Plus, Elbow::Plus, Elbow::Minus],
-    [Elbow::Plus, Elbow::Minus, Elbow::Minus],
-];
 
 /// What one pose gives.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,7 +40,7 @@ pub struct PointData {
     pub det_m: f64,
     /// Smallest limb measure `|w1 × w5|`.
     pub min_limb: f64,
-    /// Smallest elbow measure `|d2 × d3|` (see [`crate::ik::LimbConfiguration::elbow_measure`]).
+    /// Smallest elbow measure `|d2 × d3|` (see [`crate::kinematics::ik::LimbConfiguration::elbow_measure`]).
     pub min_elbow: f64,
 }
 
@@ -164,7 +105,7 @@ pub fn evaluate_rotation(mech: &Mechanism, r: &Matrix3<f64>) -> PointValue {
     }
 }
 
-/// The numbers at one rotation for every elbow class of [`ELBOW_CLASSES`] at once: the
+/// The numbers at one rotation for every elbow class of [`crate::model::modes::ELBOW_CLASSES`] at once: the
 /// elbow-independent axes, determinants and limb measures are computed once, the middle joints
 /// and the index once per class. The mechanism's own elbows are ignored.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -213,7 +154,7 @@ impl ClassValues {
     /// From the kernel's class evaluation ([`KernelDesign::evaluate_classes`]); `None` where
     /// `margins` (when given) fail whatever the signs.
     pub fn from_kernel(
-        o: &crate::kernel::KernelOut,
+        o: &crate::eval::kernel::KernelOut,
         index: [f64; 4],
         margins: Option<&Margins>,
     ) -> Option<ClassValues> {
@@ -560,7 +501,9 @@ pub fn evaluate_workspace(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::field::Field;
+    use crate::model::field::Field;
+    use crate::model::mechanism::Elbow;
+    use crate::model::modes::ELBOW_CLASSES;
     use crate::test_support::reference_mechanism;
 
     #[test]

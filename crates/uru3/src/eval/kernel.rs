@@ -2,7 +2,7 @@
 //! `det M` and the per-source shares of many poses of one design, with no heap allocation per
 //! pose, SIMD across poses, and rayon across cores.
 //!
-//! It computes exactly what [`crate::report::evaluate_pose`] reports for the summary columns, by
+//! It computes exactly what [`crate::eval::report::evaluate_pose`] reports for the summary columns, by
 //! the same formulas (SPEC §3 inverse kinematics, SPEC §4 closed form), rewritten without the
 //! general-purpose types: per pose, three `sin_cos`, the three limbs' axes and middle joints,
 //! `k_2`, `k_3` in closed form (`k_1 = rhoB`, `k_4 = rhoP`), the cofactors of `Q`, and the four
@@ -18,10 +18,11 @@
 // Lane loops index several arrays by the lane number; iterators would hide that.
 #![allow(clippy::needless_range_loop)]
 
-use crate::error_model::DETERMINANT_SINGULAR_TOLERANCE;
-use crate::ik::LIMB_SINGULAR_TOLERANCE;
+use crate::accuracy::error_model::DETERMINANT_SINGULAR_TOLERANCE;
+use crate::accuracy::worst_case::worst_over_signs_lanes;
+use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
 use crate::lanes::{axpy, cross, dot, scale, sin_cos, splat3, sub, V, V3};
-use crate::mechanism::Mechanism;
+use crate::model::mechanism::Mechanism;
 use rayon::prelude::*;
 
 /// Outcome code of one pose.
@@ -58,38 +59,6 @@ pub struct KernelOut {
     pub min_elbow: f64,
     /// When unreachable: how far `|U2 − U1|` lies outside `[|l2 − l3|, l2 + l3]` (length).
     pub reach_excess: f64,
-}
-
-/// `max_s |Σ_i s_i K_i c_i|` over the four sign patterns with `s_0 = +1` (the norm is even):
-/// the worst case of SPEC §4 once `Q^T Δx = g` has been solved by cofactors (`c_i`, columns of
-/// the cofactor matrix). The one home of this formula.
-#[inline(always)]
-fn worst_over_signs_lanes<const N: usize>(c: &[V3<N>; 3], k: [V<N>; 3]) -> V<N> {
-    let a = scale(k[0], c[0]);
-    let b = scale(k[1], c[1]);
-    let d = scale(k[2], c[2]);
-    // |a + sb b + sd d|², a nested function (not a closure) so that it inlines into the
-    // caller's `#[target_feature]` context.
-    #[inline(always)]
-    fn n<const N: usize>(a: &V3<N>, b: &V3<N>, d: &V3<N>, sb: f64, sd: f64) -> V<N> {
-        let (sb, sd) = (V::splat(sb), V::splat(sd));
-        let x = a[0] + sb * b[0] + sd * d[0];
-        let y = a[1] + sb * b[1] + sd * d[1];
-        let z = a[2] + sb * b[2] + sd * d[2];
-        x * x + y * y + z * z
-    }
-    n(&a, &b, &d, 1.0, 1.0)
-        .max(n(&a, &b, &d, 1.0, -1.0))
-        .max(n(&a, &b, &d, -1.0, 1.0))
-        .max(n(&a, &b, &d, -1.0, -1.0))
-        .sqrt()
-}
-
-/// [`worst_over_signs_lanes`] for one pose (the closed-form path of [`crate::error_model`]).
-#[inline]
-pub(crate) fn worst_over_signs(c: &[[f64; 3]; 3], k: [f64; 3]) -> f64 {
-    let c = c.map(|v| v.map(|x| V([x])));
-    worst_over_signs_lanes(&c, k.map(|x| V([x]))).0[0]
 }
 
 /// `s` (at most `L` values) in lanes, the rest zero (a padded last group).
@@ -295,7 +264,7 @@ impl KernelDesign {
         }
     }
 
-    /// The normalised index of every elbow class of [`crate::workspace::ELBOW_CLASSES`] at
+    /// The normalised index of every elbow class of [`crate::model::modes::ELBOW_CLASSES`] at
     /// rotation `r` (rows), with the determinants, least limb and elbow measures; `None` where
     /// a limb is singular or out of reach or `Jx` is singular.
     pub fn evaluate_classes(&self, r: &[[f64; 3]; 3]) -> Option<(KernelOut, [f64; 4])> {
@@ -340,7 +309,7 @@ impl KernelDesign {
         let l = self.limbs::<N, true>(r);
         // A loop, not `array::map`: its closure would not inline into the vector context.
         let mut idx = [V::splat(0.0); 4];
-        for (c, elbows) in crate::workspace::ELBOW_CLASSES.iter().enumerate() {
+        for (c, elbows) in crate::model::modes::ELBOW_CLASSES.iter().enumerate() {
             let e = |i: usize| usize::from(elbows[i].sign() < 0.0);
             let k = [l.ksum[0][e(0)], l.ksum[1][e(1)], l.ksum[2][e(2)]];
             idx[c] = worst_over_signs_lanes(&l.c, k) * l.scale;
@@ -584,13 +553,14 @@ pub fn evaluate_batch(m: &Mechanism, poses: Poses, per_source: bool, out: &mut [
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::report::{evaluate_pose, Detail, Status};
+    use crate::eval::report::{evaluate_pose, Detail};
+    use crate::model::outcome::Status;
     use crate::test_support::{arb_case, proptest_config, reference_mechanism};
     use proptest::prelude::*;
 
     #[test]
     fn reference_rows() {
-        let m = reference_mechanism([crate::mechanism::Elbow::Plus; 3]);
+        let m = reference_mechanism([crate::model::mechanism::Elbow::Plus; 3]);
         let k = KernelDesign::new(&m).evaluate(0.3, 0.5, 0.9, true);
         assert_eq!(k.code, Code::Ok);
         assert!((k.index - 10.1660735361).abs() < 1e-9);
@@ -613,8 +583,9 @@ mod tests {
                 prop_assert!((k.det_q - s.det_q.unwrap()).abs() < 1e-13);
                 prop_assert!((k.det_m - s.det_m.unwrap()).abs() < 1e-13);
                 prop_assert!((k.min_limb - s.min_limb_measure.unwrap()).abs() < 1e-14);
-                let pd = match crate::workspace::evaluate_pose(&m, &pose) { crate::workspace::PointValue::Ok(d) => d, _ => unreachable!() };
-                prop_assert!((k.min_elbow - pd.min_elbow).abs() < 1e-12);
+                let cfg = crate::kinematics::ik::inverse_kinematics_at(&m, &pose).unwrap();
+                let min_elbow = cfg.limbs.iter().map(|l| l.elbow_measure()).fold(f64::INFINITY, f64::min);
+                prop_assert!((k.min_elbow - min_elbow).abs() < 1e-12);
                 for (a, b) in k.per_source.iter().zip(s.per_source.unwrap()) {
                     prop_assert!((a - b).abs() <= 1e-11 * (1.0 + b));
                 }
@@ -626,7 +597,7 @@ mod tests {
     /// last group, non-finite and far-out angles.
     #[test]
     fn every_simd_path_equals_one_pose() {
-        let m = reference_mechanism([crate::mechanism::Elbow::Plus; 3]);
+        let m = reference_mechanism([crate::model::mechanism::Elbow::Plus; 3]);
         let k = KernelDesign::new(&m);
         let n = 1003;
         let mut z: Vec<f64> = (0..n).map(|i| i as f64 * 0.0917 - 40.0).collect();
@@ -675,7 +646,7 @@ mod tests {
 
     #[test]
     fn batch_equals_one_by_one() {
-        let m = reference_mechanism([crate::mechanism::Elbow::Minus; 3]);
+        let m = reference_mechanism([crate::model::mechanism::Elbow::Minus; 3]);
         let n = 10_007;
         let z: Vec<f64> = (0..n)
             .map(|i| (i as f64 * 0.618).rem_euclid(std::f64::consts::TAU))

@@ -43,7 +43,7 @@
 //! Angles in radians. [`Field::max_torsion_rate`] measures how fast any field's torsion turns
 //! per radian of tool-axis motion.
 
-use crate::pose::Pose;
+use crate::model::pose::Pose;
 
 /// Which form the field takes (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -956,7 +956,7 @@ mod tests {
         // The orientation at xi_x → 0 tends to Rz(c0(0)) whatever xi_z.
         for z in [0.0, 1.0, 2.5, 4.0, 6.0] {
             let r = f.pose(1e-9, z).rotation();
-            assert!((r - crate::pose::rot_z(0.8)).norm() < 1e-7);
+            assert!((r - crate::model::pose::rot_z(0.8)).norm() < 1e-7);
         }
         // The paper's form with the same numbers turns once per ring: discontinuous at 0.
         let p = Field::try_new(

@@ -56,7 +56,7 @@ impl Pose {
     /// `R = Rz(xi_z) Rx(xi_x) Rz(phi)` (paper eq. 1), platform → base.
     ///
     /// ```
-    /// use uru3::pose::Pose;
+    /// use uru3::model::pose::Pose;
     /// let r = Pose::new(0.3, 0.5, 0.9).rotation();
     /// // Third row is (sin xi_x sin phi, sin xi_x cos phi, cos xi_x), as printed under eq. 1.
     /// approx::assert_relative_eq!(r[(2, 2)], 0.5f64.cos(), epsilon = 1e-15);

@@ -16,8 +16,8 @@
 //! So `theta2 + theta3 + theta4` is the angle from `w1` to `w5` about `w2`, which lies in
 //! `(0, π)` because `w2` is `w1 × w5` normalised.
 
-use crate::mechanism::{limb_angle, Elbow, Mechanism};
-use crate::pose::{wrap_angle, Pose};
+use crate::model::mechanism::{limb_angle, Elbow, Mechanism};
+use crate::model::pose::{wrap_angle, Pose};
 use nalgebra::{Matrix3, Vector3};
 
 /// Below this `|w1 × w5|` a limb is reported as singular: `w2` is then undefined (SPEC §2).

@@ -20,10 +20,10 @@
 //!
 //! Indices are reported **normalised**, `ΔEmax / (rp·Δθ̄)`, so they do not depend on Δθ̄.
 
-use crate::ik::{Configuration, LimbConfiguration};
-use crate::mechanism::Mechanism;
-use crate::screw::{Twist, Wrench};
-use crate::singularity::{constraint_matrix, singularity_measures};
+use crate::kinematics::ik::{Configuration, LimbConfiguration};
+use crate::kinematics::singularity::{constraint_matrix, singularity_measures};
+use crate::model::mechanism::Mechanism;
+use crate::model::screw::{Twist, Wrench};
 use nalgebra::{DMatrix, Matrix3, Matrix3xX, Matrix6, Matrix6x3, Vector3};
 
 /// Below this `|det Q|` or `|det M|` the first-order model of eq. 9 does not exist (`Jx`
@@ -426,17 +426,17 @@ fn cofactor_columns(q: &Matrix3<f64>) -> [Vector3<f64>; 3] {
 }
 
 /// `max_s |Σ_i s_i K_i c_i|` over sign patterns with `s_0 = +1` (the norm is even); the formula
-/// lives in [`crate::kernel`], shared by both paths.
+/// lives in [`crate::accuracy::worst_case`], shared with the batch kernel.
 fn worst_over_signs(c: &[Vector3<f64>; 3], k: [f64; 3]) -> f64 {
-    crate::kernel::worst_over_signs(&c.map(|v| [v.x, v.y, v.z]), k)
+    crate::accuracy::worst_case::worst_over_signs(&c.map(|v| [v.x, v.y, v.z]), k)
 }
 
 /// Closed-form index (SPEC §4): `ΔEmax/(rp Δθ̄) = max_s |Q^{-T} diag(K) s| / rp` with
 /// `K_i = Σ_m |k_mi|`; per source with `K_i = |k_mi|`. Agrees with [`error_index_general`].
 ///
 /// ```
-/// use uru3::{ik::inverse_kinematics_at, mechanism::{Elbow, Mechanism}, pose::Pose};
-/// use uru3::error_model::error_index;
+/// use uru3::{kinematics::ik::inverse_kinematics_at, model::mechanism::{Elbow, Mechanism}, model::pose::Pose};
+/// use uru3::accuracy::error_model::error_index;
 /// let m = Mechanism::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, [Elbow::Plus; 3]).unwrap();
 /// let cfg = inverse_kinematics_at(&m, &Pose::new(0.3, 0.5, 0.9)).unwrap();
 /// let idx = error_index(&m, &cfg).unwrap();
@@ -519,9 +519,9 @@ pub fn linear_displacement(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ik::inverse_kinematics_at;
-    use crate::mechanism::Elbow;
-    use crate::pose::Pose;
+    use crate::kinematics::ik::inverse_kinematics_at;
+    use crate::model::mechanism::Elbow;
+    use crate::model::pose::Pose;
     use crate::test_support::{arb_regular_case, reference_mechanism};
     use approx::assert_relative_eq;
     use proptest::prelude::*;
@@ -617,7 +617,7 @@ mod tests {
                     prop_assert!((k[i][j] - kc[i][j]).abs() < 1e-12 * (1.0 + k[i][j].abs()));
                 }
             }
-            let s = crate::singularity::singularity_measures(&cfg);
+            let s = crate::kinematics::singularity::singularity_measures(&cfg);
             let total = error_index_total(&m, &cfg, s.det_q, s.det_m).unwrap();
             prop_assert!((total - fast.total).abs() < 1e-12 * fast.total);
             // Q^T ST_m = diag(k_m): only the constraint rows reach Δx.

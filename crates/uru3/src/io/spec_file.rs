@@ -22,13 +22,13 @@
 //! `[chart]` section gives `uru3 chart` its sweep: `xi_x_max = "0.3,0.9,1.3"`,
 //! `zeta = "-0.2:0.2:0.1"`.
 
-use crate::design_file::{
+use crate::design::optimisation::Spec;
+use crate::io::design_file::{
     excerpt, line_of, read_text_file, toml_error, xi_x_max_admissible, DesignFileError,
     XI_X_MAX_RANGE,
 };
-use crate::field::FieldKind;
-use crate::mechanism::{shown, MIN_RATIO};
-use crate::optimisation::Spec;
+use crate::model::field::FieldKind;
+use crate::model::mechanism::{shown, MIN_RATIO};
 use serde::Deserialize;
 use std::f64::consts::FRAC_PI_2;
 use std::ops::Range;
@@ -85,7 +85,7 @@ struct RawSpec {
     seed: Option<Spanned<i64>>,
 }
 
-/// Read a spec file's text: at most [`crate::design_file::MAX_TOML_BYTES`], UTF-8; errors
+/// Read a spec file's text: at most [`crate::io::design_file::MAX_TOML_BYTES`], UTF-8; errors
 /// name the file (and the line of bad UTF-8).
 pub fn read_spec_file(path: &Path) -> Result<String, DesignFileError> {
     read_text_file(path, "spec file")

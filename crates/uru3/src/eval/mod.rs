@@ -1,0 +1,7 @@
+//! Evaluation: the index and the determinants of many poses by the batch [`kernel`], one pose's
+//! full record ([`report`]), and a design with its field over the workspace ([`workspace`],
+//! SPEC §5). Uses the model, kinematics and accuracy layers.
+
+pub mod kernel;
+pub mod report;
+pub mod workspace;

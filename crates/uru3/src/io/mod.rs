@@ -1,0 +1,5 @@
+//! Files: the TOML design file ([`design_file`]) and spec file ([`spec_file`]), with
+//! line-numbered validation errors. May use every layer; no layer uses it.
+
+pub mod design_file;
+pub mod spec_file;

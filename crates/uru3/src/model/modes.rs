@@ -1,0 +1,65 @@
+//! Working modes and margins (SPEC §2, §5): the signs `det Q` and `det M` keep over a
+//! workspace, the four elbow classes up to the mechanism's symmetry, and the smallest admissible
+//! distances to singularity. Facts of the model that every analysis above it uses.
+
+use crate::model::mechanism::Elbow;
+
+/// Smallest admissible distances to singularity (SPEC §5 design flow, step 4). Dimensionless.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Margins {
+    /// Least `|det Q|`.
+    pub det_q: f64,
+    /// Least `|det M|`.
+    pub det_m: f64,
+    /// Least `|w1 × w5|` of every limb.
+    pub limb: f64,
+}
+
+impl Default for Margins {
+    /// 0.05 each (issue 3).
+    fn default() -> Self {
+        Self {
+            det_q: 0.05,
+            det_m: 0.05,
+            limb: 0.05,
+        }
+    }
+}
+
+/// Signs kept by `det Q` and `det M` over the workspace (the elbows live in the mechanism).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub struct Signs {
+    /// Sign of `det Q`: +1 or −1.
+    pub det_q: i8,
+    /// Sign of `det M`: +1 or −1.
+    pub det_m: i8,
+}
+
+impl Signs {
+    /// The four sign pairs.
+    pub const ALL: [Signs; 4] = [
+        Signs { det_q: 1, det_m: 1 },
+        Signs {
+            det_q: 1,
+            det_m: -1,
+        },
+        Signs {
+            det_q: -1,
+            det_m: 1,
+        },
+        Signs {
+            det_q: -1,
+            det_m: -1,
+        },
+    ];
+}
+
+/// The four elbow classes up to the 120° symmetry of the mechanism: all +1, all −1, two +1 and
+/// one −1, one +1 and two −1. (A limb permutation is a rotation of the workspace by 120° in
+/// `xi_z`, which leaves every workspace maximum unchanged.)
+pub const ELBOW_CLASSES: [[Elbow; 3]; 4] = [
+    [Elbow::Plus, Elbow::Plus, Elbow::Plus],
+    [Elbow::Minus, Elbow::Minus, Elbow::Minus],
+    [Elbow::Plus, Elbow::Plus, Elbow::Minus],
+    [Elbow::Plus, Elbow::Minus, Elbow::Minus],
+];

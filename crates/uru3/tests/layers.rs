@@ -1,0 +1,144 @@
+//! The architecture as a test (issue 13): the library's folders are layers, and a module may
+//! use only modules of its own layer or of the layers below,
+//!
+//! `model` ← `kinematics` ← `accuracy` ← `eval` ← `design`, with `io` above them all,
+//!
+//! and no two modules use each other, directly or through others (no import cycle). The check
+//! reads the sources: every `crate::LAYER::MODULE` path outside comments, tests included, is an
+//! edge. `lanes` (the SIMD lane type) is a utility below every layer; `test_support` (test-only
+//! builders) may use any layer and is used only by tests.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+const LAYERS: [&str; 6] = ["model", "kinematics", "accuracy", "eval", "design", "io"];
+
+/// Rank of a top-level module: its layer's index; the utilities below them all.
+fn rank(top: &str) -> Option<usize> {
+    match top {
+        "lanes" => Some(0),
+        "test_support" => None,
+        t => LAYERS.iter().position(|l| *l == t),
+    }
+}
+
+fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            sources(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// `layer::module` (or `lanes`) of a source file; `None` for lib.rs and the folders' mod.rs.
+fn module_of(src: &Path, file: &Path) -> Option<String> {
+    let rel = file.strip_prefix(src).unwrap();
+    let parts: Vec<String> = rel
+        .iter()
+        .map(|c| c.to_string_lossy().trim_end_matches(".rs").to_string())
+        .collect();
+    match parts.as_slice() {
+        [one] if one != "lib" => Some(one.clone()),
+        [layer, m] if m != "mod" => Some(format!("{layer}::{m}")),
+        _ => None,
+    }
+}
+
+/// Every `crate::…` module a source uses outside comments: `layer::module` or a utility.
+fn uses(text: &str) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    for line in text.lines() {
+        let code = line.split("//").next().unwrap_or("");
+        let mut rest = code;
+        while let Some(i) = rest.find("crate::") {
+            rest = &rest[i + "crate::".len()..];
+            let ident = |s: &str| -> String {
+                s.chars()
+                    .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                    .collect()
+            };
+            let top = ident(rest);
+            if top == "lanes" || top == "test_support" {
+                out.insert(top);
+            } else if LAYERS.contains(&top.as_str()) {
+                let after = &rest[top.len()..];
+                if let Some(m) = after.strip_prefix("::") {
+                    let m = ident(m);
+                    if !m.is_empty() {
+                        out.insert(format!("{top}::{m}"));
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn layers_import_only_downwards_and_no_module_cycle() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    let mut wrong = Vec::new();
+    for f in &files {
+        let Some(me) = module_of(&src, f) else {
+            continue;
+        };
+        let used = uses(&std::fs::read_to_string(f).unwrap());
+        let my_top = me.split("::").next().unwrap().to_string();
+        for u in &used {
+            let top = u.split("::").next().unwrap();
+            if let (Some(a), Some(b)) = (rank(&my_top), rank(top)) {
+                if b > a {
+                    wrong.push(format!("{me} uses {u} (a higher layer)"));
+                }
+            }
+            if top == "test_support" || my_top == "test_support" {
+                continue;
+            }
+            if *u != me {
+                graph.entry(me.clone()).or_default().insert(u.clone());
+            }
+        }
+        graph.entry(me).or_default();
+    }
+    assert!(wrong.is_empty(), "layer violations:\n{}", wrong.join("\n"));
+    // Cycles: depth-first search with colours.
+    fn visit(
+        n: &str,
+        g: &BTreeMap<String, BTreeSet<String>>,
+        state: &mut BTreeMap<String, u8>,
+        stack: &mut Vec<String>,
+        cycles: &mut Vec<String>,
+    ) {
+        state.insert(n.to_string(), 1);
+        stack.push(n.to_string());
+        for m in g.get(n).into_iter().flatten() {
+            match state.get(m.as_str()).copied().unwrap_or(0) {
+                0 => visit(m, g, state, stack, cycles),
+                1 => {
+                    let at = stack.iter().position(|s| s == m).unwrap();
+                    cycles.push(format!("{} -> {m}", stack[at..].join(" -> ")));
+                }
+                _ => {}
+            }
+        }
+        stack.pop();
+        state.insert(n.to_string(), 2);
+    }
+    let mut state = BTreeMap::new();
+    let mut cycles = Vec::new();
+    for n in graph.keys() {
+        if state.get(n.as_str()).copied().unwrap_or(0) == 0 {
+            visit(n, &graph, &mut state, &mut Vec::new(), &mut cycles);
+        }
+    }
+    assert!(cycles.is_empty(), "import cycles:\n{}", cycles.join("\n"));
+    // The check sees the modules (a reader that found nothing would pass vacuously).
+    assert!(graph.len() >= 20, "{graph:?}");
+    assert!(graph["design::bounds"].contains("eval::kernel"));
+}
