@@ -61,6 +61,7 @@ pub mod spec_file;
 pub mod surface;
 pub mod tolerance;
 pub mod torus;
+pub mod verdict;
 pub mod workspace;
 
 #[cfg(test)]
