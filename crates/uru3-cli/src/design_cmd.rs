@@ -15,6 +15,9 @@ use uru3::design_file::{DesignFile, Tolerance, WorkspaceSection, DEFAULT_ANGLE_T
 use uru3::field::{Field, FieldKind};
 use uru3::optimisation::{Observer, Spec};
 use uru3::spec_file::parse_spec;
+use uru3::verdict::{
+    verdict, AlternativeStatus, AlternativeVerdict, Finding, FreeZeta, Verdict, ZetaRequest,
+};
 
 /// The paper's optimum Max(ΔEmax)/(rp·Δθ̄) for xi_x_max = 1.3, zeta = 0 (Huda et al. 2011, §5.3).
 pub const PAPER_MAX_ERROR_INDEX: f64 = 37.5;
@@ -192,9 +195,10 @@ pub fn summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Value {
     let d = outcome.design.as_ref();
     let design = d.map(design_json);
     let pick = |k: &str| design.as_ref().map(|v| v[k].clone()).unwrap_or(Value::Null);
+    let v = verdict(outcome, spec);
     json!({
-        "spec_met": outcome.spec_met,
-        "verdict": verdict(outcome, spec),
+        "spec_met": v.is_met(),
+        "verdict": verdict_text(&v),
         "largest_feasible_xi_x_max": outcome.largest_feasible_xi_x_max,
         "max_error_index": pick("max_error_index"),
         "lower_bound": pick("lower_bound"),
@@ -224,90 +228,91 @@ pub fn summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Value {
     })
 }
 
-/// One or two sentences saying whether the spec is met and what was delivered instead. "Met"
-/// only when the delivered field keeps every margin on the refined evaluation; every claim names
-/// the zeta it is about.
-pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> String {
+/// One or two sentences saying whether the spec is met and what was delivered instead: the
+/// [`Verdict`] as text (terminal, `summary.json`'s `verdict`, the header of `design.toml`). Every
+/// claim names the zeta it is about.
+pub fn verdict_text(v: &Verdict) -> String {
     let fmt = |v: Option<f64>| v.map_or_else(|| "none".into(), |c| format!("{c:.3}"));
-    let rate = spec.max_torsion_rate;
-    if let (true, Some(d)) = (outcome.spec_met, &outcome.design) {
-        return format!(
-            "spec met: the delivered {} field keeps every margin (refined evaluation) up to xi_x_max = {} rad at zeta = {} rad, Max(ΔEmax)/(rp·Δθ̄) = {} (surface bound {} for torsion rates ≤ {:.2}, the field's; limit {rate}).",
-            d.field.kind().as_str(),
-            d.xi_x_max,
-            d.mechanism.zeta(),
-            fmt(d.evaluation.max_error_index.map(|x| x.value)),
-            fmt(d.bounds.surface),
-            d.surface_rate,
-        );
-    }
-    if let Some(d) = outcome
-        .design
-        .as_ref()
-        .filter(|d| d.xi_x_max >= spec.xi_x_max)
-    {
-        return format!(
-            "spec NOT met: at zeta = {} rad the surface bound ({}, rate ≤ {rate}) finds a continuous field on its grid up to xi_x_max = {} rad, but the delivered field misses a margin (min |det Q| {}, min |det M| {}); delivered as it is, no field is claimed.",
-            d.mechanism.zeta(),
-            fmt(d.bounds.surface),
-            spec.xi_x_max,
-            fmt(d.evaluation.min_abs_det_q.map(|e| e.value)),
-            fmt(d.evaluation.min_abs_det_m.map(|e| e.value)),
-        );
-    }
-    let zeta_text = match spec.zeta_range {
-        Some((lo, hi)) => format!("zeta in [{lo}, {hi}] rad"),
-        None => format!("zeta = {} rad", spec.zeta),
+    let req = &v.request;
+    let rate = req.max_torsion_rate;
+    let n = match &v.finding {
+        Finding::Met(m) => {
+            return format!(
+                "spec met: the delivered {} field keeps every margin (refined evaluation) up to xi_x_max = {} rad at zeta = {} rad, Max(ΔEmax)/(rp·Δθ̄) = {} (surface bound {} for torsion rates ≤ {:.2}, the field's; limit {rate}).",
+                m.field.as_str(),
+                m.xi_x_max,
+                m.zeta,
+                fmt(m.max_error_index),
+                fmt(m.surface_bound),
+                m.surface_rate,
+            );
+        }
+        Finding::MarginMissed(m) => {
+            return format!(
+                "spec NOT met: at zeta = {} rad the surface bound ({}, rate ≤ {rate}) finds a continuous field on its grid up to xi_x_max = {} rad, but the delivered field misses a margin (min |det Q| {}, min |det M| {}); delivered as it is, no field is claimed.",
+                m.zeta,
+                fmt(m.surface_bound),
+                req.xi_x_max,
+                fmt(m.min_abs_det_q),
+                fmt(m.min_abs_det_m),
+            );
+        }
+        Finding::NotReached(n) => n,
     };
-    let mut v = format!(
+    let zeta_text = match req.zeta {
+        ZetaRequest::Free { min, max } => format!("zeta in [{min}, {max}] rad"),
+        ZetaRequest::Fixed(z) => format!("zeta = {z} rad"),
+    };
+    let mut t = format!(
         "spec NOT met: no design admits a continuous singularity-free field (surface criterion, torsion rate ≤ {rate}, margins {}/{}/{}) up to xi_x_max = {} rad at {zeta_text}; the largest feasible inclination is {:.2} rad",
-        spec.margins.det_q, spec.margins.det_m, spec.margins.limb, spec.xi_x_max, outcome.largest_feasible_xi_x_max
+        req.margins.det_q, req.margins.det_m, req.margins.limb, req.xi_x_max, n.largest_feasible_xi_x_max
     );
-    if let Some(d) = &outcome.design {
-        v.push_str(&format!(
+    if let Some(d) = &n.delivered {
+        t.push_str(&format!(
             " (delivered: the design for {} rad at zeta = {} rad)",
-            d.xi_x_max,
-            d.mechanism.zeta()
+            d.xi_x_max, d.zeta
         ));
     }
-    let alt = outcome.alternative.as_ref();
-    match &outcome.best_zeta {
-        Some(z) if z.feasible => v.push_str(&format!(
-            "; with zeta free, zeta = {:.3} rad admits one at xi_x_max = {} rad on the search grid (surface bound {})",
-            z.zeta,
-            spec.xi_x_max,
-            fmt(z.surface_bound)
+    match &n.free_zeta {
+        FreeZeta::Reaches {
+            zeta,
+            surface_bound,
+        } => t.push_str(&format!(
+            "; with zeta free, zeta = {zeta:.3} rad admits one at xi_x_max = {} rad on the search grid (surface bound {})",
+            req.xi_x_max,
+            fmt(*surface_bound)
         )),
-        Some(z) => v.push_str(&format!(
-            "; with zeta free no zeta meets xi_x_max = {} rad either (best zeta {:.3} rad reaches {:.2} rad)",
-            spec.xi_x_max, z.zeta, z.reach
+        FreeZeta::FallsShort { zeta, reach } => t.push_str(&format!(
+            "; with zeta free no zeta meets xi_x_max = {} rad either (best zeta {zeta:.3} rad reaches {reach:.2} rad)",
+            req.xi_x_max
         )),
-        None => {}
+        FreeZeta::NotSearched => {}
     }
-    match alt {
-        Some(a) if a.spec_met => v.push_str(&format!(
+    match &n.alternative {
+        Some(AlternativeVerdict {
+            status: AlternativeStatus::Met { max_error_index },
+            ..
+        }) => t.push_str(&format!(
             "; that design meets the spec and is delivered in alternative/ (Max(ΔEmax)/(rp·Δθ̄) = {}).",
-            fmt(a.design.evaluation.max_error_index.map(|x| x.value))
+            fmt(*max_error_index)
         )),
-        Some(a) => v.push_str(&format!(
+        Some(a) => t.push_str(&format!(
             "; its design for xi_x_max = {} rad at zeta = {:.3} rad is delivered in alternative/{}.",
-            a.design.xi_x_max,
-            a.design.mechanism.zeta(),
-            if a.design.evaluation.margins_met && a.design.xi_x_max >= spec.xi_x_max {
-                ""
-            } else if a.design.evaluation.margins_met {
-                " (margins met at that inclination)"
-            } else {
+            a.xi_x_max,
+            a.zeta,
+            if a.status == AlternativeStatus::MarginMissed {
                 " (its field misses a margin)"
+            } else {
+                " (margins met at that inclination)"
             }
         )),
-        None => v.push('.'),
+        None => t.push('.'),
     }
-    v
+    t
 }
 
 fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> std::io::Result<()> {
-    outln!("{}", verdict(outcome, spec))?;
+    outln!("{}", verdict_text(&verdict(outcome, spec)))?;
     let stages: Vec<String> = outcome
         .stages
         .iter()
@@ -414,7 +419,7 @@ pub fn run_design(args: &DesignArgs) -> Result<i32> {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
         r => r?,
     }
-    Ok(if args.strict && !outcome.spec_met {
+    Ok(if args.strict && !verdict(&outcome, &spec).is_met() {
         1
     } else {
         0
@@ -444,7 +449,7 @@ fn write_outputs(
         let header = format!(
             "# uru3 design, seed {}: {}\n",
             spec.seed,
-            verdict(outcome, spec)
+            verdict_text(&verdict(outcome, spec))
         );
         set.write(
             &sub.join("design.toml"),

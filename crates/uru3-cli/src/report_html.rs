@@ -24,6 +24,7 @@ use uru3::ik::{inverse_kinematics_at, Configuration};
 use uru3::mechanism::Elbow;
 use uru3::optimisation::Spec;
 use uru3::torus::min_level_with_cycle;
+use uru3::verdict::{verdict, AlternativeStatus, Finding, FreeZeta, Verdict, ZetaRequest};
 use uru3::workspace::{PointData, PointValue};
 
 /// The paper's optimum normalised index (xi_x_max = 1.3, zeta = 0).
@@ -66,7 +67,8 @@ pub fn render_report(
     );
     page.push_str(STYLE);
     page.push_str("</style>\n</head>\n<body>\n<h1>3-URU pure rotational parallel mechanism: design report</h1>\n");
-    page.push_str(&verdict(outcome, spec, seconds));
+    let verdict = verdict(outcome, spec);
+    page.push_str(&verdict_paragraph(&verdict, outcome, spec, seconds));
     match &outcome.design {
         None => page.push_str(
             "<p class=\"note\">No design was delivered, so the design figures (mechanism, \
@@ -80,7 +82,7 @@ pub fn render_report(
             page.push_str(&figure_sources(d)?);
             page.push_str(&figure_bounds(d)?);
             page.push_str(&figure_rate(d, spec)?);
-            if !outcome.spec_met {
+            if !verdict.is_met() {
                 page.push_str(&figure_walls(outcome, d, spec)?);
             }
         }
@@ -192,55 +194,85 @@ fn irregular_caption(d: &Designed) -> String {
 // ---------------------------------------------------------------------------------------------
 // Verdict
 
-fn verdict(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> String {
+/// The verdict paragraph: the [`Verdict`] in words, then the delivered design, its bounds and
+/// margins, and the run time.
+fn verdict_paragraph(v: &Verdict, outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> String {
     let mut p = String::new();
-    let class = if outcome.spec_met { "met" } else { "unmet" };
+    let class = if v.is_met() { "met" } else { "unmet" };
     let _ = write!(p, "<p class=\"verdict {class}\">");
-    if outcome.spec_met {
-        let _ = write!(
-            p,
-            "<b>Specification met.</b> A design admits a continuous, singularity-free redundant-angle \
-             field over the whole requested workspace 0 ≤ ξx ≤ {} at ζ = {}. ",
-            angle(spec.xi_x_max),
-            angle(spec.zeta)
-        );
-    } else {
-        let _ = write!(
-            p,
-            "<b>Specification not met.</b> No design of the search box admits a continuous, \
-             singularity-free field up to the requested ξx_max = {} at ζ = {}; the largest feasible \
-             ξx_max there is <b>{}</b>. ",
-            angle(spec.xi_x_max),
-            angle(spec.zeta),
-            angle(outcome.largest_feasible_xi_x_max)
-        );
-        match &outcome.best_zeta {
-            Some(z) if z.feasible => {
-                let _ = write!(
-                    p,
-                    "Freeing ζ, the requested inclination becomes feasible at ζ = {} on the search grid (surface bound {}). ",
-                    angle(z.zeta),
-                    opt_num(z.surface_bound, 2, "not computed")
-                );
-            }
-            Some(z) => {
-                let _ = write!(
-                    p,
-                    "Freeing ζ does not make it feasible either: the best ζ found, {}, reaches ξx = {}. ",
-                    angle(z.zeta),
-                    angle(z.reach)
-                );
-            }
-            None => p.push_str("No search over ζ was made. "),
-        }
-        if let Some(a) = &outcome.alternative {
+    let req = &v.request;
+    let at_zeta = match req.zeta {
+        ZetaRequest::Fixed(z) => format!("ζ = {}", angle(z)),
+        ZetaRequest::Free { min, max } => format!("ζ ∈ [{}, {}]", angle(min), angle(max)),
+    };
+    match &v.finding {
+        Finding::Met(m) => {
             let _ = write!(
                 p,
-                "The free-ζ design (ζ = {}, ξx_max = {}) is delivered in <code>alternative/</code> with                  its own report; it {} the requested inclination with a field that keeps every margin. ",
-                angle(a.design.mechanism.zeta()),
-                angle(a.design.xi_x_max),
-                if a.spec_met { "meets" } else { "does not meet" }
+                "<b>Specification met.</b> A design admits a continuous, singularity-free redundant-angle \
+                 field over the whole requested workspace 0 ≤ ξx ≤ {} at ζ = {}. ",
+                angle(req.xi_x_max),
+                angle(m.zeta)
             );
+        }
+        Finding::MarginMissed(m) => {
+            let _ = write!(
+                p,
+                "<b>Specification not met.</b> At ζ = {} the surface bound finds a continuous, \
+                 singularity-free field on its grid up to the requested ξx_max = {} (surface bound {}), \
+                 but the delivered field misses a margin (min |det Q| = {}, min |det M| = {}); it is \
+                 delivered as it is, and no field is claimed. ",
+                angle(m.zeta),
+                angle(req.xi_x_max),
+                opt_num(m.surface_bound, 2, "not computed"),
+                opt_num(m.min_abs_det_q, 4, "—"),
+                opt_num(m.min_abs_det_m, 4, "—")
+            );
+        }
+        Finding::NotReached(n) => {
+            let _ = write!(
+                p,
+                "<b>Specification not met.</b> No design of the search box admits a continuous, \
+                 singularity-free field up to the requested ξx_max = {} at {at_zeta}; the largest feasible \
+                 ξx_max there is <b>{}</b>. ",
+                angle(req.xi_x_max),
+                angle(n.largest_feasible_xi_x_max)
+            );
+            match &n.free_zeta {
+                FreeZeta::Reaches {
+                    zeta,
+                    surface_bound,
+                } => {
+                    let _ = write!(
+                        p,
+                        "Freeing ζ, the requested inclination becomes feasible at ζ = {} on the search grid (surface bound {}). ",
+                        angle(*zeta),
+                        opt_num(*surface_bound, 2, "not computed")
+                    );
+                }
+                FreeZeta::FallsShort { zeta, reach } => {
+                    let _ = write!(
+                        p,
+                        "Freeing ζ does not make it feasible either: the best ζ found, {}, reaches ξx = {}. ",
+                        angle(*zeta),
+                        angle(*reach)
+                    );
+                }
+                FreeZeta::NotSearched => p.push_str("No search over ζ was made. "),
+            }
+            if let Some(a) = &n.alternative {
+                let _ = write!(
+                    p,
+                    "The free-ζ design (ζ = {}, ξx_max = {}) is delivered in <code>alternative/</code> with                  its own report; it {} the requested inclination with a field that keeps every margin. ",
+                    angle(a.zeta),
+                    angle(a.xi_x_max),
+                    if matches!(a.status, AlternativeStatus::Met { .. }) {
+                        "meets"
+                    } else {
+                        "does not meet"
+                    }
+                );
+            }
         }
     }
     match &outcome.design {
