@@ -3,11 +3,14 @@
 //! against `zeta` (`reach`) and against the singularity margin (`margin`). Rows are appended to
 //! the table as points finish, so an interrupted run resumes where it stopped; `--shard K/N` and
 //! `merge` spread a sweep over machines. What a resumed run or a merge reuses is validated row
-//! by row ([`table`]); one run at a time writes a folder (`DIR/chart.lock`); a kill at any write
-//! leaves a folder that the next run resumes: the header is written whole or not at all, a torn
-//! last row is cut off and computed again, every other output is written to a temporary name
-//! and renamed, the table before the pages drawn from it.
+//! by row as it is read into typed rows ([`rows`], [`table`]); one run at a time writes a
+//! folder (`DIR/chart.lock`); a kill at any write leaves a folder that the next run resumes:
+//! the header is written whole or not at all, a torn last row is cut off and computed again,
+//! every other output is written to a temporary name and renamed, the table before the pages
+//! drawn from it.
 
+#[path = "chart/rows.rs"]
+mod rows;
 #[path = "chart/table.rs"]
 mod table;
 
@@ -17,6 +20,7 @@ use crate::output::{outln, write_atomically};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plotters::prelude::*;
+use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
 use std::io::{IsTerminal, Write};
@@ -27,8 +31,12 @@ use uru3::optimisation::{search_reach, Silent, SolverSettings, Spec};
 use uru3::spec_file::{parse_chart_sweep, parse_spec, SweepText};
 use uru3::workspace::Margins;
 
-use table::{Kind, Table, TornTail, REACH_LIMIT};
-pub use table::{CHART_HEADER, MARGIN_HEADER, REACH_HEADER};
+use rows::{
+    cell_text, num_text, value, ChartRow, Elbows, Key, Kind, MarginRow, MarginSettings, Num,
+    ReachRow, Row, RunSettings, Status, REACH_LIMIT,
+};
+pub use rows::{CHART_HEADER, MARGIN_HEADER, REACH_HEADER};
+use table::{Table, TornTail};
 
 /// The margin chart's default sweep.
 const MARGIN_SWEEP: &str = "0.01:0.1:0.01";
@@ -76,11 +84,6 @@ pub const MAX_SWEEP_POINTS: usize = 100_000;
 
 fn round9(x: f64) -> f64 {
     (x * 1e9).round() / 1e9
-}
-
-/// The key of a point: its two coordinates as printed in the CSV.
-fn key(xi: f64, zeta: f64) -> (String, String) {
-    (table::key_text(xi), table::key_text(zeta))
 }
 
 /// Points of the sweep, in canonical order (by `xi_x_max`, then `zeta`).
@@ -159,7 +162,7 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
         .flat_map(|&x| zs.iter().map(move |&z| (x, z)))
         .collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    pts.dedup_by(|a, b| key(a.0, a.1) == key(b.0, b.1));
+    pts.dedup_by(|a, b| ChartRow::key_at(*a) == ChartRow::key_at(*b));
     Ok(pts)
 }
 
@@ -219,16 +222,9 @@ fn parse_shard(text: &str) -> Result<(usize, usize), InputError> {
     Ok((k, n))
 }
 
-fn cell(v: Option<f64>) -> String {
-    match v {
-        Some(x) if x.is_finite() => format!("{x:?}"),
-        _ => String::new(),
-    }
-}
-
 /// One chart point: the optimum design of `uru3 design` for it alone (same flow and seed,
 /// without the `zeta` search), or the largest feasible inclination when it cannot be met.
-fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> Result<Vec<String>> {
+fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> ChartRow {
     let s = Spec {
         xi_x_max: xi,
         zeta,
@@ -243,62 +239,71 @@ fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> Result<Vec<String>> {
     let t = Instant::now();
     let outcome = run(&s, &settings, &Silent);
     let seconds = t.elapsed().as_secs_f64();
-    let (k_x, k_z) = key(xi, zeta);
-    let mut row = vec![k_x, k_z];
+    let empty = ChartRow {
+        xi_x_max: Key::new(xi),
+        zeta: Key::new(zeta),
+        status: Status::NoField,
+        rb_over_rp: None,
+        psi: None,
+        l2_over_rp: None,
+        l3_over_rp: None,
+        max_error_index: None,
+        lower_bound: None,
+        continuity_bound: None,
+        surface_bound: None,
+        field_max_torsion_rate: None,
+        min_abs_det_q: None,
+        min_abs_det_m: None,
+        min_limb_measure: None,
+        largest_feasible_xi_x_max: Num::new(0.0),
+        elbow: None,
+        seed: spec.seed,
+        budget: spec.budget as u64,
+        seconds: Num::seconds(seconds),
+    };
     match outcome {
-        Ok(o) if o.design.is_some() => {
-            let d = o.design.as_ref().expect("checked above");
-            let m = &d.mechanism;
-            let e = &d.evaluation;
-            let status = if o.spec_met {
-                table::STATUS_OK
-            } else {
-                table::STATUS_MISSES
-            };
-            row.extend([
-                status.to_string(),
-                cell(Some(m.rb() / m.rp())),
-                cell(Some(m.psi())),
-                cell(Some(m.l2() / m.rp())),
-                cell(Some(m.l3() / m.rp())),
-                cell(e.max_error_index.map(|x| x.value)),
-                cell(d.bounds.pointwise),
-                cell(d.bounds.continuity),
-                cell(d.bounds.surface),
-                cell(Some(d.field_rate)),
-                cell(e.min_abs_det_q.map(|x| x.value)),
-                cell(e.min_abs_det_m.map(|x| x.value)),
-                cell(e.min_limb_measure),
-                cell(Some(xi)),
-                m.elbows()
-                    .map(|x| if x.sign() > 0.0 { "+" } else { "-" })
-                    .concat(),
-            ]);
-        }
-        Ok(o) => {
-            row.push(table::STATUS_NO_FIELD.to_string());
-            row.extend(std::iter::repeat_n(String::new(), 12));
-            row.push(cell(Some(o.largest_feasible_xi_x_max)));
-            row.push(String::new());
-        }
-        Err(e) => {
-            row.push(format!("{}{e}", table::STATUS_NO_DESIGN).replace(',', ";"));
-            row.extend(std::iter::repeat_n(String::new(), 12));
-            row.push(cell(Some(0.0)));
-            row.push(String::new());
-        }
+        Ok(o) => match o.design.as_ref() {
+            Some(d) => {
+                let m = &d.mechanism;
+                let e = &d.evaluation;
+                ChartRow {
+                    status: if o.spec_met {
+                        Status::Ok
+                    } else {
+                        Status::Misses
+                    },
+                    rb_over_rp: Some(Num::new(m.rb() / m.rp())),
+                    psi: Some(Num::new(m.psi())),
+                    l2_over_rp: Some(Num::new(m.l2() / m.rp())),
+                    l3_over_rp: Some(Num::new(m.l3() / m.rp())),
+                    max_error_index: e.max_error_index.map(|x| Num::new(x.value)),
+                    lower_bound: d.bounds.pointwise.map(Num::new),
+                    continuity_bound: d.bounds.continuity.map(Num::new),
+                    surface_bound: d.bounds.surface.map(Num::new),
+                    field_max_torsion_rate: Some(Num::new(d.field_rate)),
+                    min_abs_det_q: e.min_abs_det_q.map(|x| Num::new(x.value)),
+                    min_abs_det_m: e.min_abs_det_m.map(|x| Num::new(x.value)),
+                    min_limb_measure: e.min_limb_measure.map(Num::new),
+                    largest_feasible_xi_x_max: Num::new(xi),
+                    elbow: Some(Elbows(m.elbows().map(|x| x.sign() > 0.0))),
+                    ..empty
+                }
+            }
+            None => ChartRow {
+                largest_feasible_xi_x_max: Num::new(o.largest_feasible_xi_x_max),
+                ..empty
+            },
+        },
+        Err(e) => ChartRow {
+            status: Status::no_design(e),
+            ..empty
+        },
     }
-    row.extend([
-        spec.seed.to_string(),
-        spec.budget.to_string(),
-        format!("{seconds:.3}"),
-    ]);
-    Ok(row)
 }
 
 /// The reach chart's point: how far a continuous field reaches at this `zeta`, and the optimum
 /// design there.
-fn reach_row(spec: &Spec, zeta: f64) -> Result<Vec<String>> {
+fn reach_row(spec: &Spec, zeta: f64) -> ReachRow {
     let t = Instant::now();
     let s = Spec {
         xi_x_max: REACH_LIMIT,
@@ -312,36 +317,24 @@ fn reach_row(spec: &Spec, zeta: f64) -> Result<Vec<String>> {
     };
     let o = run(&s, &settings, &Silent);
     let seconds = t.elapsed().as_secs_f64();
-    let mut row = vec![key(0.0, zeta).1];
-    match o {
-        Ok(o) => {
-            let d = o.design.as_ref();
-            row.extend([
-                cell(Some(o.largest_feasible_xi_x_max)),
-                // Only a field that keeps every margin gives a number.
-                cell(
-                    d.filter(|d| d.evaluation.margins_met)
-                        .and_then(|d| d.evaluation.max_error_index.map(|x| x.value)),
-                ),
-                cell(d.and_then(|d| d.bounds.pointwise)),
-                cell(d.and_then(|d| d.bounds.continuity)),
-                cell(d.and_then(|d| d.bounds.surface)),
-            ]);
-        }
-        Err(_) => row.extend([
-            cell(Some(0.0)),
-            String::new(),
-            String::new(),
-            String::new(),
-            String::new(),
-        ]),
+    let (largest, d) = match &o {
+        Ok(o) => (o.largest_feasible_xi_x_max, o.design.as_ref()),
+        Err(_) => (0.0, None),
+    };
+    ReachRow {
+        zeta: Key::new(zeta),
+        largest_feasible_xi_x_max: Num::new(largest),
+        // Only a field that keeps every margin gives a number.
+        max_error_index: d
+            .filter(|d| d.evaluation.margins_met)
+            .and_then(|d| d.evaluation.max_error_index.map(|x| Num::new(x.value))),
+        lower_bound: d.and_then(|d| d.bounds.pointwise).map(Num::new),
+        continuity_bound: d.and_then(|d| d.bounds.continuity).map(Num::new),
+        surface_bound: d.and_then(|d| d.bounds.surface).map(Num::new),
+        seed: spec.seed,
+        budget: spec.budget as u64,
+        seconds: Num::seconds(seconds),
     }
-    row.extend([
-        spec.seed.to_string(),
-        spec.budget.to_string(),
-        format!("{seconds:.3}"),
-    ]);
-    Ok(row)
 }
 
 /// The margin chart's point: with every margin (`|det Q|`, `|det M|`, limb measures) set to
@@ -349,7 +342,7 @@ fn reach_row(spec: &Spec, zeta: f64) -> Result<Vec<String>> {
 /// singularity-free field for, at the spec's `zeta` and with `zeta` free in the design flow's
 /// range, each found by a reach search (the flow's search grid, solver, seed and budget, margins
 /// × [`MARGIN_SAFETY`] as the flow searches them) and confirmed on the flow's fine grid.
-fn margin_row(spec: &Spec, margin: f64) -> Result<Vec<String>> {
+fn margin_row(spec: &Spec, margin: f64) -> MarginRow {
     let t = Instant::now();
     let flow = FlowSettings::default();
     let safe = margin * MARGIN_SAFETY;
@@ -379,52 +372,30 @@ fn margin_row(spec: &Spec, margin: f64) -> Result<Vec<String>> {
         (_, rb) => (rb, b.mechanism.map(|m| m.zeta())),
     };
     let seconds = t.elapsed().as_secs_f64();
-    let mut row = vec![
-        key(margin, 0.0).0,
-        cell(a.reach),
-        cell(free_reach),
-        cell(best_zeta),
-    ];
-    row.extend(margin_settings(spec));
-    row.push(format!("{seconds:.3}"));
-    Ok(row)
-}
-
-fn csv_line(row: &[String]) -> Result<String> {
-    let mut w = csv::WriterBuilder::new()
-        .has_headers(false)
-        .from_writer(vec![]);
-    w.write_record(row)?;
-    Ok(String::from_utf8(w.into_inner()?)?)
-}
-
-fn sort_key(row: &[String]) -> Vec<f64> {
-    row.iter()
-        .take(2)
-        .map(|s| s.parse::<f64>().unwrap_or(f64::NAN))
-        .collect()
-}
-
-/// Write the sorted table atomically.
-fn write_table(
-    path: &Path,
-    header: &[&str],
-    rows: &BTreeMap<Vec<String>, Vec<String>>,
-) -> Result<()> {
-    let mut v: Vec<&Vec<String>> = rows.values().collect();
-    v.sort_by(|a, b| {
-        let (ka, kb) = (sort_key(a), sort_key(b));
-        ka.iter()
-            .zip(&kb)
-            .map(|(x, y)| x.total_cmp(y))
-            .find(|o| o.is_ne())
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-    let mut text = csv_line(&header.iter().map(|s| s.to_string()).collect::<Vec<_>>())?;
-    for r in v {
-        text.push_str(&csv_line(r)?);
+    let MarginSettings {
+        zeta,
+        max_torsion_rate,
+        seed,
+        budget,
+    } = MarginRow::expected(spec);
+    MarginRow {
+        margin: Key::new(margin),
+        largest_xi_x_max_fixed_zeta: a.reach.map(Num::new),
+        largest_xi_x_max_free_zeta: free_reach.map(Num::new),
+        best_zeta: best_zeta.map(Num::new),
+        zeta,
+        max_torsion_rate,
+        seed,
+        budget,
+        seconds: Num::seconds(seconds),
     }
-    write_atomically(path, &text)
+}
+
+/// Write the table atomically, its rows in the order of their points.
+fn write_table<R: Row>(path: &Path, rows: &BTreeMap<R::Key, R>) -> Result<()> {
+    let mut text = rows::header_line(R::KIND)?;
+    text.extend(rows::row_lines(rows.values())?);
+    write_atomically(path, &String::from_utf8(text)?)
 }
 
 fn progress(quiet: bool, n: usize) -> ProgressBar {
@@ -463,55 +434,134 @@ fn settle_spec(args: &ChartArgs) -> Result<Spec> {
     Ok(spec)
 }
 
-fn write_page(kind: Kind, out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
-    match kind {
-        Kind::Chart => write_chart_page(out, rows),
-        Kind::Reach => write_reach_page(out, rows),
-        Kind::Margin => write_margin_page(out, rows),
+/// A table's sweep: how its points are keyed, named and computed, the settings a run gives
+/// its rows, and the page drawn from the table.
+trait Sweep: Row {
+    /// A point's coordinates as the sweep gives them (rad; the margin chart's margin is
+    /// dimensionless).
+    type At: Copy;
+    fn key_at(at: Self::At) -> Self::Key;
+    fn label(at: Self::At) -> String;
+    fn compute(spec: &Spec, at: Self::At) -> Self;
+    /// The settings of a row computed now with `spec`.
+    fn expected(spec: &Spec) -> Self::Settings;
+    /// The progress bar's message once this row is done (`best`: the least index so far).
+    fn progress(&self, best: &mut Option<f64>) -> Option<String>;
+    fn write_page(out: &Path, rows: &BTreeMap<Self::Key, Self>) -> Result<()>;
+}
+
+/// The progress message of the design and reach charts: the least index so far.
+fn least_index(best: &mut Option<f64>, index: Option<f64>) -> Option<String> {
+    if let Some(v) = index.filter(|v| v.is_finite()) {
+        *best = Some(best.map_or(v, |b: f64| b.min(v)));
+    }
+    best.map(|b| format!("best Max(ΔEmax) so far {b:.3}"))
+}
+
+fn run_settings(spec: &Spec) -> RunSettings {
+    RunSettings {
+        seed: spec.seed,
+        budget: spec.budget as u64,
     }
 }
 
-/// One point of a sweep.
-#[derive(Debug, Clone, Copy)]
-enum Point {
-    Design { xi: f64, zeta: f64 },
-    Reach { zeta: f64 },
-    Margin { margin: f64 },
+impl Sweep for ChartRow {
+    type At = (f64, f64);
+
+    fn key_at((xi, zeta): (f64, f64)) -> (Key, Key) {
+        (Key::new(xi), Key::new(zeta))
+    }
+
+    fn label((xi, zeta): (f64, f64)) -> String {
+        format!("xi_x_max = {xi}, zeta = {zeta}")
+    }
+
+    fn compute(spec: &Spec, (xi, zeta): (f64, f64)) -> Self {
+        chart_row(spec, xi, zeta)
+    }
+
+    fn expected(spec: &Spec) -> RunSettings {
+        run_settings(spec)
+    }
+
+    fn progress(&self, best: &mut Option<f64>) -> Option<String> {
+        least_index(best, value(&self.max_error_index))
+    }
+
+    fn write_page(out: &Path, rows: &BTreeMap<(Key, Key), Self>) -> Result<()> {
+        write_chart_page(out, rows)
+    }
 }
 
-impl Point {
-    /// The point's key columns as printed in its table.
-    fn key(self) -> Vec<String> {
-        match self {
-            Point::Design { xi, zeta } => {
-                let (a, b) = key(xi, zeta);
-                vec![a, b]
-            }
-            Point::Reach { zeta } => vec![key(0.0, zeta).1],
-            Point::Margin { margin } => vec![key(margin, 0.0).0],
+impl Sweep for ReachRow {
+    type At = f64;
+
+    fn key_at(zeta: f64) -> Key {
+        Key::new(zeta)
+    }
+
+    fn label(zeta: f64) -> String {
+        format!("zeta = {zeta}")
+    }
+
+    fn compute(spec: &Spec, zeta: f64) -> Self {
+        reach_row(spec, zeta)
+    }
+
+    fn expected(spec: &Spec) -> RunSettings {
+        run_settings(spec)
+    }
+
+    fn progress(&self, best: &mut Option<f64>) -> Option<String> {
+        least_index(best, value(&self.max_error_index))
+    }
+
+    fn write_page(out: &Path, rows: &BTreeMap<Key, Self>) -> Result<()> {
+        write_reach_page(out, rows)
+    }
+}
+
+impl Sweep for MarginRow {
+    type At = f64;
+
+    fn key_at(margin: f64) -> Key {
+        Key::new(margin)
+    }
+
+    fn label(margin: f64) -> String {
+        format!("margin = {margin}")
+    }
+
+    fn compute(spec: &Spec, margin: f64) -> Self {
+        margin_row(spec, margin)
+    }
+
+    fn expected(spec: &Spec) -> MarginSettings {
+        MarginSettings {
+            zeta: Key::new(spec.zeta),
+            max_torsion_rate: spec.max_torsion_rate,
+            seed: spec.seed,
+            budget: spec.budget as u64,
         }
     }
 
-    fn label(self) -> String {
-        match self {
-            Point::Design { xi, zeta } => format!("xi_x_max = {xi}, zeta = {zeta}"),
-            Point::Reach { zeta } => format!("zeta = {zeta}"),
-            Point::Margin { margin } => format!("margin = {margin}"),
-        }
+    fn progress(&self, _: &mut Option<f64>) -> Option<String> {
+        Some(format!(
+            "margin {}: reach {} rad at zeta fixed, {} rad with zeta free",
+            self.margin.text(),
+            cell_text(&self.largest_xi_x_max_fixed_zeta),
+            cell_text(&self.largest_xi_x_max_free_zeta)
+        ))
     }
 
-    fn compute(self, spec: &Spec) -> Result<Vec<String>> {
-        match self {
-            Point::Design { xi, zeta } => chart_row(spec, xi, zeta),
-            Point::Reach { zeta } => reach_row(spec, zeta),
-            Point::Margin { margin } => margin_row(spec, margin),
-        }
+    fn write_page(out: &Path, rows: &BTreeMap<Key, Self>) -> Result<()> {
+        write_margin_page(out, rows)
     }
 }
 
 /// The margin chart's sweep (`--margin`, default 0.01:0.1:0.01), sorted, and its spec: `zeta`
 /// from `--zeta` (one value) or the spec's.
-fn margin_sweep(args: &ChartArgs, spec: &mut Spec) -> Result<Vec<Point>> {
+fn margin_sweep(args: &ChartArgs, spec: &mut Spec) -> Result<Vec<f64>> {
     let (fx, fz) = chart_section(args)?;
     refuse_fixed(args, "xi-x-max", &fx, REACH_SEARCHES)?;
     if let (Some((_, line)), Some(p)) = (&fz, &args.spec) {
@@ -547,22 +597,8 @@ fn margin_sweep(args: &ChartArgs, spec: &mut Spec) -> Result<Vec<Point>> {
         .into());
     }
     ms.sort_by(f64::total_cmp);
-    let mut points: Vec<Point> = ms
-        .into_iter()
-        .map(|margin| Point::Margin { margin })
-        .collect();
-    points.dedup_by(|a, b| a.key() == b.key());
-    Ok(points)
-}
-
-/// The settings columns of a margin row computed now with `spec`.
-fn margin_settings(spec: &Spec) -> Vec<String> {
-    vec![
-        key(0.0, spec.zeta).1,
-        cell(Some(spec.max_torsion_rate)),
-        spec.seed.to_string(),
-        spec.budget.to_string(),
-    ]
+    ms.dedup_by(|a, b| Key::new(*a) == Key::new(*b));
+    Ok(ms)
 }
 
 /// The name of the lock file in a chart's output folder.
@@ -682,30 +718,31 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
     }
     refuse_flags(args, "chart", &[])?;
     let mut spec = settle_spec(args)?;
-    let (kind, mut points) = if args.what.as_deref() == Some("margin") {
-        (Kind::Margin, margin_sweep(args, &mut spec)?)
-    } else {
-        if args.margin.is_some() {
-            return Err(InputError(
-                "--margin: only the margin chart takes it (uru3 chart margin); set margins in the spec file"
-                    .into(),
-            )
-            .into());
-        }
-        let pts = sweep(args, &spec)?;
-        if args.what.as_deref() == Some("reach") {
-            // The reach chart sweeps zeta only.
-            let first = pts[0].0;
-            let zs = pts.into_iter().filter(|p| p.0 == first);
-            (
-                Kind::Reach,
-                zs.map(|(_, zeta)| Point::Reach { zeta }).collect(),
-            )
-        } else {
-            let pts = pts.into_iter().map(|(xi, zeta)| Point::Design { xi, zeta });
-            (Kind::Chart, pts.collect())
-        }
-    };
+    if args.what.as_deref() == Some("margin") {
+        let points = margin_sweep(args, &mut spec)?;
+        return resume::<MarginRow>(args, &spec, points);
+    }
+    if args.margin.is_some() {
+        return Err(InputError(
+            "--margin: only the margin chart takes it (uru3 chart margin); set margins in the spec file"
+                .into(),
+        )
+        .into());
+    }
+    let pts = sweep(args, &spec)?;
+    if args.what.as_deref() == Some("reach") {
+        // The reach chart sweeps zeta only.
+        let first = pts[0].0;
+        let zs = pts.into_iter().filter(|p| p.0 == first).map(|p| p.1);
+        return resume::<ReachRow>(args, &spec, zs.collect());
+    }
+    resume::<ChartRow>(args, &spec, pts)
+}
+
+/// Run the sweep of `points` (or this run's shard of it) into `args.out`, reusing the rows its
+/// table already holds.
+fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Result<i32> {
+    let kind = R::KIND;
     let mut sweep_name = "this sweep".to_string();
     if let Some(s) = &args.shard {
         let (k, n) = parse_shard(s)?;
@@ -719,10 +756,9 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
     }
     let _lock = lock_folder(&args.out)?;
     prepare_outputs(&args.out, kind)?;
-    let header = kind.header();
     let path = args.out.join(kind.file());
-    let keys: BTreeSet<Vec<String>> = points.iter().map(|p| p.key()).collect();
-    let mut table = Table::new(kind, Some((keys, sweep_name)), Some(settings(kind, &spec)));
+    let keys: BTreeSet<R::Key> = points.iter().map(|&p| R::key_at(p)).collect();
+    let mut table = Table::<R>::new(Some((keys, sweep_name)), Some(R::expected(spec)));
     let split = if path.exists() {
         Some(table.read(&path, TornTail::Drop)?)
     } else {
@@ -732,10 +768,7 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
         // No table, or not one complete line of it: start one (atomically, so that a kill
         // leaves either no table or its whole header).
         None | Some(table::Split { complete: 0, .. }) => {
-            write_atomically(
-                &path,
-                &csv_line(&header.iter().map(|s| s.to_string()).collect::<Vec<_>>())?,
-            )?;
+            write_atomically(&path, &String::from_utf8(rows::header_line(kind)?)?)?;
         }
         // A row torn by an interrupted run: cut it off (one truncation; the point is computed
         // again).
@@ -755,10 +788,10 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
         .append(true)
         .open(&path)
         .map_err(|e| InputError(format!("{}: cannot write: {e}", path.display())))?;
-    let todo: Vec<Point> = points
+    let todo: Vec<R::At> = points
         .iter()
         .copied()
-        .filter(|p| !rows.contains_key(&p.key()))
+        .filter(|&p| !rows.contains_key(&R::key_at(p)))
         .collect();
     let computing = todo.len();
     let bar = progress(args.quiet, points.len());
@@ -766,35 +799,23 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
     let t0 = Instant::now();
     let mut best: Option<f64> = None;
     for p in todo {
-        bar.set_message(p.label());
-        let row = p.compute(&spec)?;
+        bar.set_message(R::label(p));
+        let row = R::compute(spec, p);
         // Append the finished row at once, so an interruption loses at most the current point.
-        appender.write_all(csv_line(&row)?.as_bytes())?;
+        appender.write_all(&rows::row_lines([&row])?)?;
         appender.sync_data()?;
-        rows.insert(row[..kind.key_cols()].to_vec(), row.clone());
         bar.inc(1);
-        match kind {
-            Kind::Chart | Kind::Reach => {
-                let value: Option<f64> = row[if kind == Kind::Reach { 2 } else { 7 }].parse().ok();
-                if let Some(v) = value {
-                    best = Some(best.map_or(v, |b: f64| b.min(v)));
-                }
-                if let Some(b) = best {
-                    bar.set_message(format!("best Max(ΔEmax) so far {b:.3}"));
-                }
-            }
-            Kind::Margin => bar.set_message(format!(
-                "margin {}: reach {} rad at zeta fixed, {} rad with zeta free",
-                row[0], row[1], row[2]
-            )),
+        if let Some(message) = row.progress(&mut best) {
+            bar.set_message(message);
         }
+        rows.insert(row.key(), row);
     }
     drop(appender);
     bar.finish_and_clear();
     // The table first (every page is drawn from it), then the pages: a run interrupted here
     // leaves a complete table that the next run draws again.
-    write_table(&path, header, &rows)?;
-    write_page(kind, &args.out, &rows)?;
+    write_table(&path, &rows)?;
+    R::write_page(&args.out, &rows)?;
     outln!(
         "{} points in {} ({} computed now in {:.1} s); wrote {}",
         rows.len(),
@@ -804,15 +825,6 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
         args.out.display()
     )?;
     Ok(0)
-}
-
-/// The settings columns of a `kind` row computed now with `spec`.
-fn settings(kind: Kind, spec: &Spec) -> Vec<String> {
-    let (seed, budget) = (spec.seed.to_string(), spec.budget.to_string());
-    match kind {
-        Kind::Chart | Kind::Reach => vec![seed, budget],
-        Kind::Margin => margin_settings(spec),
-    }
 }
 
 /// Which table a shard given to `merge` is, and its file: a folder holding one of chart.csv,
@@ -882,47 +894,61 @@ fn merge(args: &ChartArgs) -> Result<i32> {
     }
     let _lock = lock_folder(&args.out)?;
     let out = std::fs::canonicalize(&args.out)?;
-    let mut table: Option<(Table, PathBuf)> = None;
-    for p in &args.inputs {
-        let folder = shard_folder(p);
-        if std::fs::canonicalize(&folder).ok().as_ref() == Some(&out) {
-            return Err(InputError(format!(
-                "chart merge: {} is in the --out folder; merge into another folder",
-                p.display()
-            ))
-            .into());
-        }
-        let lock = folder.join(LOCK_FILE);
-        if locked(&lock) {
-            return Err(InputError(format!(
-                "{}: a uru3 chart run is still writing this shard ({} is locked); merge after it ends",
-                p.display(),
-                lock.display()
-            ))
-            .into());
-        }
-        let (k, file) = shard_table(p)?;
-        let (t, f0) = table.get_or_insert_with(|| (Table::new(k, None, None), file.clone()));
-        if t.kind != k {
+    let (kind, first) = merge_shard(&args.inputs[0], &out)?;
+    match kind {
+        Kind::Chart => merge_into::<ChartRow>(args, &out, first),
+        Kind::Reach => merge_into::<ReachRow>(args, &out, first),
+        Kind::Margin => merge_into::<MarginRow>(args, &out, first),
+    }
+}
+
+/// A shard given to merge, checked (not in the `--out` folder `out`, not being written): its
+/// table's kind and file.
+fn merge_shard(p: &Path, out: &Path) -> Result<(Kind, PathBuf)> {
+    let folder = shard_folder(p);
+    if std::fs::canonicalize(&folder).ok().as_deref() == Some(out) {
+        return Err(InputError(format!(
+            "chart merge: {} is in the --out folder; merge into another folder",
+            p.display()
+        ))
+        .into());
+    }
+    let lock = folder.join(LOCK_FILE);
+    if locked(&lock) {
+        return Err(InputError(format!(
+            "{}: a uru3 chart run is still writing this shard ({} is locked); merge after it ends",
+            p.display(),
+            lock.display()
+        ))
+        .into());
+    }
+    shard_table(p)
+}
+
+/// Merge the shards of `args` (the first one checked already: its table is `first`) into one
+/// `R` table in `args.out` (canonical `out`), and draw its page.
+fn merge_into<R: Sweep>(args: &ChartArgs, out: &Path, first: PathBuf) -> Result<i32> {
+    let mut table = Table::<R>::new(None, None);
+    table.read(&first, TornTail::Refuse)?;
+    for p in &args.inputs[1..] {
+        let (k, file) = merge_shard(p, out)?;
+        if k != R::KIND {
             return Err(InputError(format!(
                 "chart merge: {} is a {} table but {} is a {} table",
                 file.display(),
                 k.file(),
-                f0.display(),
-                t.kind.file()
+                first.display(),
+                R::KIND.file()
             ))
             .into());
         }
-        t.read(&file, TornTail::Refuse)?;
+        table.read(&file, TornTail::Refuse)?;
     }
-    let Some((table, _)) = table else {
-        return Err(InputError("chart merge: no table given".into()).into());
-    };
-    let kind = table.kind;
+    let kind = R::KIND;
     prepare_outputs(&args.out, kind)?;
     let path = args.out.join(kind.file());
-    write_table(&path, kind.header(), &table.rows)?;
-    write_page(kind, &args.out, &table.rows)?;
+    write_table(&path, &table.rows)?;
+    R::write_page(&args.out, &table.rows)?;
     outln!("merged {} points into {}", table.rows.len(), path.display())?;
     Ok(0)
 }
@@ -997,19 +1023,18 @@ fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> R
     Ok(svg.replace(" xmlns=\"http://www.w3.org/2000/svg\"", ""))
 }
 
-fn num(s: &str) -> Option<f64> {
-    s.parse().ok()
+/// A value that can be charted: a finite number.
+fn finite(v: Option<f64>) -> Option<f64> {
+    v.filter(|x| x.is_finite())
 }
 
-fn write_chart_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
-    let mut v: Vec<&Vec<String>> = rows.values().collect();
-    v.sort_by(|a, b| {
-        sort_key(a)
-            .partial_cmp(&sort_key(b))
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-    let xs: std::collections::BTreeSet<String> = v.iter().map(|r| r[0].clone()).collect();
-    let zs: std::collections::BTreeSet<String> = v.iter().map(|r| r[1].clone()).collect();
+/// A charted column of `chart.csv`.
+type Column = fn(&ChartRow) -> Option<f64>;
+
+fn write_chart_page(out: &Path, rows: &BTreeMap<(Key, Key), ChartRow>) -> Result<()> {
+    let v: Vec<&ChartRow> = rows.values().collect();
+    let xs: BTreeSet<Key> = v.iter().map(|r| r.xi_x_max).collect();
+    let zs: BTreeSet<Key> = v.iter().map(|r| r.zeta).collect();
     // The swept variable is the one with more values; series are the other's values.
     let by_zeta = zs.len() > xs.len();
     let (x_label, series_name) = if by_zeta {
@@ -1017,73 +1042,57 @@ fn write_chart_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Re
     } else {
         ("xi_x_max (rad)", "zeta")
     };
-    let col = |name: &str| CHART_HEADER.iter().position(|h| *h == name).unwrap_or(0);
-    let series_for = |c: usize| -> Vec<Series> {
+    let series_for = |column: Column| -> Vec<Series> {
         let mut m: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
         for r in &v {
             let (sx, sk) = if by_zeta {
-                (&r[1], &r[0])
+                (r.zeta, r.xi_x_max)
             } else {
-                (&r[0], &r[1])
+                (r.xi_x_max, r.zeta)
             };
-            if let (Some(x), Some(y)) = (num(sx), num(&r[c])) {
-                m.entry(format!("{series_name} = {sk}"))
+            if let Some(y) = finite(column(r)) {
+                m.entry(format!("{series_name} = {}", sk.text()))
                     .or_default()
-                    .push((x, y));
+                    .push((sx.value(), y));
             }
         }
         m.into_iter().collect()
     };
     let mut figures = String::new();
-    for (file, title, c) in [
+    let charts: [(&str, &str, Column); 7] = [
         (
             "max_error_index.svg",
             "Max(ΔEmax)/(rp·Δθ̄) of the optimum",
-            col("max_error_index"),
+            |r| value(&r.max_error_index),
         ),
-        (
-            "continuity_bound.svg",
-            "ring-wise continuity bound",
-            col("continuity_bound"),
-        ),
+        ("continuity_bound.svg", "ring-wise continuity bound", |r| {
+            value(&r.continuity_bound)
+        }),
         (
             "surface_bound.svg",
             "surface bound (continuous field with the rate limit)",
-            col("surface_bound"),
+            |r| value(&r.surface_bound),
         ),
-        ("rb_over_rp.svg", "optimum rb/rp", col("rb_over_rp")),
-        ("psi.svg", "optimum psi (rad)", col("psi")),
-        (
-            "l2_over_rp.svg",
-            "optimum l2/rp (= l3/rp)",
-            col("l2_over_rp"),
-        ),
+        ("rb_over_rp.svg", "optimum rb/rp", |r| value(&r.rb_over_rp)),
+        ("psi.svg", "optimum psi (rad)", |r| value(&r.psi)),
+        ("l2_over_rp.svg", "optimum l2/rp (= l3/rp)", |r| {
+            value(&r.l2_over_rp)
+        }),
         (
             "largest_feasible.svg",
             "largest inclination with a continuous field",
-            col("largest_feasible_xi_x_max"),
+            |r| Some(r.largest_feasible_xi_x_max.value()),
         ),
-    ] {
-        let svg = line_chart(title, x_label, title, &series_for(c))?;
+    ];
+    for (file, title, column) in charts {
+        let svg = line_chart(title, x_label, title, &series_for(column))?;
         write_atomically(&out.join(file), &svg)?;
         figures.push_str(&format!(
             "<figure>{svg}<figcaption>{title}</figcaption></figure>\n"
         ));
     }
     let findings = findings(&v, by_zeta);
-    let mut table = String::from("<table><tr>");
-    for h in CHART_HEADER {
-        table.push_str(&format!("<th>{h}</th>"));
-    }
-    table.push_str("</tr>\n");
-    for r in &v {
-        table.push_str("<tr>");
-        for c in r.iter() {
-            table.push_str(&format!("<td>{}</td>", html_escape(c)));
-        }
-        table.push_str("</tr>\n");
-    }
-    table.push_str("</table>");
+    let table = html_table(&CHART_HEADER, &v, "\n")?;
     let html = format!(
         "<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 design chart</title><style>body{{font-family:sans-serif;margin:2em}}figure{{display:inline-block;margin:0.5em}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:right}}</style></head><body>\
 <h1>uru3 design chart</h1><p>One optimum design per point (the same flow and seed as <code>uru3 design</code> for that point alone). \
@@ -1095,28 +1104,22 @@ continuity bound, but the fitted field does not keep every margin (its numbers a
 }
 
 /// What the sweep says about the paper's statements (Huda et al. 2011, §5.2), computed from
-/// the rows, as an HTML list.
-fn findings(all: &[&Vec<String>], by_zeta: bool) -> String {
-    let col = |name: &str| CHART_HEADER.iter().position(|h| *h == name).unwrap_or(0);
+/// the rows (in the order of their points), as an HTML list.
+fn findings(v: &[&ChartRow], by_zeta: bool) -> String {
     // Only points whose field keeps every margin count as numbers.
-    let v: Vec<&Vec<String>> = all.to_vec();
-    let ok = |r: &Vec<String>| r[2] == table::STATUS_OK;
-    let (ci, cr, cl) = (
-        col("max_error_index"),
-        col("rb_over_rp"),
-        col("largest_feasible_xi_x_max"),
-    );
+    let ok = |r: &ChartRow| r.status == Status::Ok;
+    let index = |r: &ChartRow| finite(value(&r.max_error_index));
     let mut items = Vec::new();
     if !by_zeta {
-        let mut groups: BTreeMap<String, Vec<&Vec<String>>> = BTreeMap::new();
-        for r in v {
-            groups.entry(r[1].clone()).or_default().push(r);
+        let mut groups: BTreeMap<String, Vec<&ChartRow>> = BTreeMap::new();
+        for &r in v {
+            groups.entry(r.zeta.text()).or_default().push(r);
         }
         for (zeta, rows) in groups {
             let pts: Vec<(f64, f64)> = rows
                 .iter()
                 .filter(|r| ok(r))
-                .filter_map(|r| Some((num(&r[0])?, num(&r[ci])?)))
+                .filter_map(|r| Some((r.xi_x_max.value(), index(r)?)))
                 .collect();
             let rising = pts.windows(2).all(|w| w[1].1 >= w[0].1 - 1e-9);
             items.push(format!(
@@ -1127,8 +1130,8 @@ fn findings(all: &[&Vec<String>], by_zeta: bool) -> String {
             let mean = |f: &dyn Fn(f64) -> bool| {
                 let r: Vec<f64> = rows
                     .iter()
-                    .filter(|r| num(&r[0]).is_some_and(f))
-                    .filter_map(|r| num(&r[cr]))
+                    .filter(|r| f(r.xi_x_max.value()))
+                    .filter_map(|r| finite(value(&r.rb_over_rp)))
                     .collect();
                 (!r.is_empty()).then(|| r.iter().sum::<f64>() / r.len() as f64)
             };
@@ -1136,29 +1139,29 @@ fn findings(all: &[&Vec<String>], by_zeta: bool) -> String {
                 items.push(format!("mean optimum rb/rp {hi:.3} for xi_x_max > 1 against {lo:.3} for ≤ 1; the paper: a small rb/rp is better above 1."));
             }
             for r in rows.iter().filter(|r| !ok(r)) {
+                let reach = r.largest_feasible_xi_x_max.text();
                 items.push(format!(
                     "xi_x_max = {}: no continuous singularity-free field; one reaches {} rad.",
-                    r[0],
-                    if r[cl].is_empty() { "?" } else { &r[cl] }
+                    r.xi_x_max.text(),
+                    if reach.is_empty() { "?" } else { reach }
                 ));
             }
         }
     } else {
-        let mut groups: BTreeMap<String, Vec<&Vec<String>>> = BTreeMap::new();
-        for r in v {
-            groups.entry(r[0].clone()).or_default().push(r);
+        let mut groups: BTreeMap<String, Vec<&ChartRow>> = BTreeMap::new();
+        for &r in v {
+            groups.entry(r.xi_x_max.text()).or_default().push(r);
         }
         for (xi, rows) in groups {
             let pts: Vec<(f64, f64)> = rows
                 .iter()
                 .filter(|r| ok(r))
-                .filter_map(|r| Some((num(&r[1])?, num(&r[ci])?)))
+                .filter_map(|r| Some((r.zeta.value(), index(r)?)))
                 .collect();
             let Some(&(zbest, best)) = pts.iter().min_by(|a, b| a.1.total_cmp(&b.1)) else {
-                let cc = col("surface_bound");
                 let bounds: Vec<(f64, f64)> = rows
                     .iter()
-                    .filter_map(|r| Some((num(&r[1])?, num(&r[cc])?)))
+                    .filter_map(|r| Some((r.zeta.value(), finite(value(&r.surface_bound))?)))
                     .collect();
                 match bounds.iter().min_by(|a, b| a.1.total_cmp(&b.1)) {
                     Some(&(z, c)) => items.push(format!(
@@ -1176,10 +1179,8 @@ fn findings(all: &[&Vec<String>], by_zeta: bool) -> String {
                 .filter(|p| p.1 <= 1.25 * best)
                 .map(|p| p.0)
                 .collect();
-            let at0 = rows
-                .iter()
-                .find(|r| num(&r[1]).is_some_and(|z| z.abs() < 1e-9));
-            let at0 = match at0.filter(|r| ok(r)).and_then(|r| num(&r[ci])) {
+            let at0 = rows.iter().find(|r| r.zeta.value().abs() < 1e-9);
+            let at0 = match at0.filter(|r| ok(r)).and_then(|r| index(r)) {
                 Some(v) => format!("{v:.3}"),
                 None => "no continuous field".into(),
             };
@@ -1201,68 +1202,73 @@ fn findings(all: &[&Vec<String>], by_zeta: bool) -> String {
     )
 }
 
-/// The rows in increasing order of their first column (the one-variable pages' order).
-fn sorted_by_first_column(rows: &BTreeMap<Vec<String>, Vec<String>>) -> Vec<&Vec<String>> {
-    let mut v: Vec<&Vec<String>> = rows.values().collect();
-    v.sort_by(|a, b| {
-        num(&a[0])
-            .unwrap_or(0.0)
-            .total_cmp(&num(&b[0]).unwrap_or(0.0))
-    });
-    v
-}
-
-/// The `(first column, column c)` points of the rows where both are numbers.
-fn points(v: &[&Vec<String>], c: usize) -> Vec<(f64, f64)> {
-    v.iter()
-        .filter_map(|r| Some((num(&r[0])?, num(&r[c])?)))
+/// The `(key, value)` points of the rows (in the order of their keys) where the value can be
+/// charted.
+fn points<R>(rows: &BTreeMap<Key, R>, value: impl Fn(&R) -> Option<f64>) -> Vec<(f64, f64)> {
+    rows.iter()
+        .filter_map(|(k, r)| Some((k.value(), finite(value(r))?)))
         .collect()
 }
 
-fn write_reach_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
-    let v = sorted_by_first_column(rows);
-    let pick = |c: usize| points(&v, c);
+fn write_reach_page(out: &Path, rows: &BTreeMap<Key, ReachRow>) -> Result<()> {
     let reach = line_chart(
         "largest inclination with a continuous singularity-free field",
         "zeta (rad)",
         "xi_x_max (rad)",
-        &[("reach".into(), pick(1))],
+        &[(
+            "reach".into(),
+            points(rows, |r| Some(r.largest_feasible_xi_x_max.value())),
+        )],
     )?;
     let err = line_chart(
         "Max(ΔEmax)/(rp·Δθ̄) of the optimum at that inclination",
         "zeta (rad)",
         "index",
         &[
-            ("field".into(), pick(2)),
-            ("ring-wise continuity bound".into(), pick(4)),
-            ("surface bound".into(), pick(5)),
+            ("field".into(), points(rows, |r| value(&r.max_error_index))),
+            (
+                "ring-wise continuity bound".into(),
+                points(rows, |r| value(&r.continuity_bound)),
+            ),
+            (
+                "surface bound".into(),
+                points(rows, |r| value(&r.surface_bound)),
+            ),
         ],
     )?;
     write_atomically(&out.join("reach.svg"), &reach)?;
     write_atomically(&out.join("reach_error.svg"), &err)?;
-    let table = html_table(&REACH_HEADER, &v);
+    let v: Vec<&ReachRow> = rows.values().collect();
+    let table = html_table(&REACH_HEADER, &v, "")?;
     let html = format!("<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 reach chart</title></head><body><h1>Reach of a continuous field against zeta</h1>{reach}{err}{table}</body></html>\n");
     write_atomically(&out.join("reach.html"), &html)
 }
 
 /// The margin chart's page: both reach curves against the margin, and the table.
-fn write_margin_page(out: &Path, rows: &BTreeMap<Vec<String>, Vec<String>>) -> Result<()> {
-    let v = sorted_by_first_column(rows);
-    let pick = |c: usize| points(&v, c);
-    let zeta = v.first().map_or(String::new(), |r| r[4].clone());
-    let rate = v.first().map_or(String::new(), |r| r[5].clone());
+fn write_margin_page(out: &Path, rows: &BTreeMap<Key, MarginRow>) -> Result<()> {
+    let v: Vec<&MarginRow> = rows.values().collect();
+    let zeta = v.first().map_or(String::new(), |r| r.zeta.text());
+    let rate = v
+        .first()
+        .map_or(String::new(), |r| num_text(Some(r.max_torsion_rate)));
     let (lo, hi) = FlowSettings::default().zeta_range;
     let svg = line_chart(
         "largest inclination with a continuous singularity-free field",
         "margin on |det Q|, |det M| and limb measures (dimensionless, rp = 1)",
         "largest xi_x_max (rad)",
         &[
-            (format!("zeta = {zeta} rad fixed"), pick(1)),
-            (format!("zeta free in [{lo}, {hi}] rad"), pick(2)),
+            (
+                format!("zeta = {zeta} rad fixed"),
+                points(rows, |r| value(&r.largest_xi_x_max_fixed_zeta)),
+            ),
+            (
+                format!("zeta free in [{lo}, {hi}] rad"),
+                points(rows, |r| value(&r.largest_xi_x_max_free_zeta)),
+            ),
         ],
     )?;
     write_atomically(&out.join("margin.svg"), &svg)?;
-    let table = html_table(&MARGIN_HEADER, &v);
+    let table = html_table(&MARGIN_HEADER, &v, "")?;
     let html = format!(
         "<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 margin chart</title><style>body{{font-family:sans-serif;margin:2em}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:right}}</style></head><body>\
 <h1>Reach of a continuous field against the singularity margin</h1><p>For each margin (one value for |det Q|, |det M| and the limb measures), \
@@ -1275,22 +1281,25 @@ when the fixed zeta lies in the free range, the free-zeta value is the better of
     write_atomically(&out.join("margin.html"), &html)
 }
 
-/// An HTML table of rows under a header.
-fn html_table(header: &[&str], rows: &[&Vec<String>]) -> String {
+/// An HTML table of rows (their cells as the table file writes them) under a header, `sep`
+/// after each table row.
+fn html_table<R: Serialize>(header: &[&str], rows: &[&R], sep: &str) -> Result<String> {
     let mut table = String::from("<table><tr>");
     for h in header {
         table.push_str(&format!("<th>{h}</th>"));
     }
     table.push_str("</tr>");
-    for r in rows {
+    table.push_str(sep);
+    for r in rows::records(rows)? {
         table.push_str("<tr>");
         for c in r.iter() {
             table.push_str(&format!("<td>{}</td>", html_escape(c)));
         }
         table.push_str("</tr>");
+        table.push_str(sep);
     }
     table.push_str("</table>");
-    table
+    Ok(table)
 }
 
 fn html_escape(s: &str) -> String {
