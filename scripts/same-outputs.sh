@@ -41,6 +41,7 @@
 # /viewer.js, /api/eval, /api/geometry, /api/field, /api/grid, /api/design), with the answers
 # it refuses (400 on a malformed, incomplete, mistyped, non-finite, out-of-range or
 # duplicated body and bad queries, 404, 405, 413, 415, 421), then stopped.
+# Each command may run 900 s, one meant to be refused 20 s (status 124 after that).
 # Left out (too slow for this check): chart fig8/fig9 and full-budget sweeps,
 # `tolerance --grid` at the default samples, the example compare_optimisers, the browser test.
 #
@@ -117,7 +118,8 @@ build() {
 		[[ -d $SAME_SEED_TARGET/release ]] || die "SAME_SEED_TARGET=$SAME_SEED_TARGET has no release/"
 		say "seeding $target from $SAME_SEED_TARGET/release"
 		mkdir -p "$target"
-		cp -r "$SAME_SEED_TARGET/release" "$target/"
+		# Timestamps kept: cargo takes a dependency newer than its dependent for a change.
+		cp -a "$SAME_SEED_TARGET/release" "$target/"
 	fi
 	WORKTREES+=("$src")
 	git -C "$REPO" worktree add --detach --quiet "$src" "$rev"
@@ -142,15 +144,21 @@ build() {
 	say "built $side in $((SECONDS - t0)) s"
 }
 
-# run NAME ARGS...: `uru3 ARGS` into res/NAME.stdout, .stderr, .status.
+# run NAME ARGS...: `uru3 ARGS` into res/NAME.stdout, .stderr, .status (at most $LIMIT s,
+# default 900; status 124 when it ran out).
 run() {
 	local name=$1 rc=0
 	shift
 	local t0=$EPOCHREALTIME
-	timeout 900 "$WORK/bin/uru3" "$@" >"res/$name.stdout" 2>"res/$name.stderr" </dev/null || rc=$?
+	timeout "${LIMIT:-900}" "$WORK/bin/uru3" "$@" >"res/$name.stdout" 2>"res/$name.stderr" \
+		</dev/null || rc=$?
 	echo "$rc" >"res/$name.status"
 	took "$name" "$t0"
 }
+
+# refused NAME ARGS...: run for input that must be refused at once (exit status 2 before any
+# work): 20 s at most, so that a revision that accepts it does not run a whole design or sweep.
+refused() { LIMIT=20 run "$@"; }
 
 # took NAME START: the wall time since START into $WORK/times-$SIDE.txt (not compared).
 took() { echo "$1 $(perl -e 'printf "%.2f", $ARGV[1] - $ARGV[0]' "$2" "$EPOCHREALTIME") s" >>"$WORK/times-$SIDE.txt"; }
@@ -272,8 +280,8 @@ runs() {
 	run design-spec design --spec small-spec.toml --out out/small
 	run design-torsion design --xi-x-max 0.5 --field torsion --budget 20 --out out/torsion
 	run design-paper-strict design --xi-x-max 0.5 --field paper --budget 20 --strict --out out/paper
-	run design-bad-xi design --xi-x-max 5e-324 --out out/bad
-	run design-bad-spec design --spec bad-spec.toml --out out/bad
+	refused design-bad-xi design --xi-x-max 5e-324 --out out/bad
+	refused design-bad-spec design --spec bad-spec.toml --out out/bad
 
 	run eval-pose eval --design $ref --pose 0.3,0.5,0.9
 	run eval-pose-json eval --design $ref --pose 0.3,0.5,0.9 --json
@@ -289,11 +297,11 @@ runs() {
 	run eval-grid-design eval --design out/design/design.toml --grid 14x72
 	run eval-grid-alternative eval --design out/design/alternative/design.toml --grid 14x72
 	run eval-grid-spec eval --design out/small/design.toml --grid 5x12
-	run eval-bad-design eval --design bad.toml --pose 0.3,0.5,0.9
-	run eval-bad-csv eval --design $ref --poses poses-bad.csv
-	run eval-bad-pose eval --design $ref --pose 0.3,0.5
-	run eval-bad-missing eval --design missing.toml --pose 0.3,0.5,0.9
-	run eval-bad-grid eval --design $ref --grid 4x4
+	refused eval-bad-design eval --design bad.toml --pose 0.3,0.5,0.9
+	refused eval-bad-csv eval --design $ref --poses poses-bad.csv
+	refused eval-bad-pose eval --design $ref --pose 0.3,0.5
+	refused eval-bad-missing eval --design missing.toml --pose 0.3,0.5,0.9
+	refused eval-bad-grid eval --design $ref --grid 4x4
 
 	run fk-theta fk --design $ref --theta=-0.62404,-0.63695,-0.656366
 	run fk-theta-json fk --design $ref --theta=-0.62404,-0.63695,-0.656366 --json
@@ -317,11 +325,11 @@ runs() {
 	run chart-merge chart merge --out out/merged out/shard0 out/shard1
 	run chart-reach chart reach --zeta 0.2 --budget 20 --quiet --out out/reach
 	run chart-margin chart margin --margin 0.05,0.1 --budget 20 --quiet --out out/margin
-	run chart-bad chart fig8 --xi-x-max 0.3 --out out/bad-chart
+	refused chart-bad chart fig8 --xi-x-max 0.3 --out out/bad-chart
 
 	run bench-checksum bench --design $ref --poses poses.csv --repeat 1000 --threads 1
 	run bench-per-source bench --design $ref --poses poses.csv --repeat 100 --per-source
-	run bench-bad bench --design $ref --poses poses.csv --threads 10000
+	refused bench-bad bench --design $ref --poses poses.csv --threads 10000
 
 	example exact_vs_linear
 	example walls
@@ -514,7 +522,7 @@ for f in "${FILES[@]}"; do
 	elif cmp -s "masked-base/$f" "masked-head/$f"; then
 		continue
 	else
-		echo "differs: $f ($(cmp "masked-base/$f" "masked-head/$f" | sed 's/.* differ: //'))"
+		echo "differs: $f ($(cmp "masked-base/$f" "masked-head/$f" 2>&1 | sed 's/.* differ: //; s/^cmp: //'))"
 		diff -u --label "base/$f" --label "head/$f" "masked-base/$f" "masked-head/$f" |
 			sed -n '3,16p' | cut -c1-200 | sed 's/^/    /' || true
 	fi
