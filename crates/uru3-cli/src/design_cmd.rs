@@ -10,7 +10,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
-use uru3::design::flow::{run, DesignOutcome, Designed, FlowSettings};
+use uru3::design::flow::{run, DesignOutcome, Designed, FlowSettings, PAPER_MAX_ERROR_INDEX};
 use uru3::design::optimisation::{Observer, Spec};
 use uru3::design::verdict::{
     verdict, AlternativeStatus, AlternativeVerdict, Finding, FreeZeta, Verdict, ZetaRequest,
@@ -19,9 +19,6 @@ use uru3::io::design_file::{DesignFile, WorkspaceSection, DEFAULT_ANGLE_TOLERANC
 use uru3::io::spec_file::parse_spec;
 use uru3::model::field::{Field, FieldKind};
 use uru3::model::tolerances::Tolerance;
-
-/// The paper's optimum Max(ΔEmax)/(rp·Δθ̄) for xi_x_max = 1.3, zeta = 0 (Huda et al. 2011, §5.3).
-pub const PAPER_MAX_ERROR_INDEX: f64 = 37.5;
 
 /// Progress on stderr through indicatif; hidden when stderr is not a terminal or with --quiet.
 struct Progress {

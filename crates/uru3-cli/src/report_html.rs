@@ -19,16 +19,13 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
 use uru3::design::bounds::ring_torus;
-use uru3::design::flow::{DesignOutcome, Designed};
+use uru3::design::flow::{DesignOutcome, Designed, PAPER_MAX_ERROR_INDEX};
 use uru3::design::optimisation::Spec;
 use uru3::design::torus::min_level_with_cycle;
 use uru3::design::verdict::{verdict, AlternativeStatus, Finding, FreeZeta, Verdict, ZetaRequest};
 use uru3::eval::workspace::{PointData, PointValue};
 use uru3::kinematics::ik::{inverse_kinematics_at, Configuration};
 use uru3::model::mechanism::Elbow;
-
-/// The paper's optimum normalised index (xi_x_max = 1.3, zeta = 0).
-const PAPER_OPTIMUM: f64 = 37.5;
 
 /// Grid of the singularity-wall map (figure 8 of the page): rings × directions × torsions.
 const WALL_RINGS: usize = 14;
@@ -303,7 +300,7 @@ fn verdict_paragraph(v: &Verdict, outcome: &DesignOutcome, spec: &Spec, seconds:
                     let _ = write!(
                         p,
                         "Its Max(ΔE<sub>max</sub>)/(r<sub>p</sub>·Δθ̄) = <b>{}</b> (at ξx = {}, ξz = {}), \
-                         beside the paper's {PAPER_OPTIMUM} (its optimum for ξx_max = 1.3 rad, ζ = 0). ",
+                         beside the paper's {PAPER_MAX_ERROR_INDEX} (its optimum for ξx_max = 1.3 rad, ζ = 0). ",
                         num(e.value, 2),
                         num(e.xi_x, 3),
                         num(e.xi_z, 3)
@@ -314,7 +311,7 @@ fn verdict_paragraph(v: &Verdict, outcome: &DesignOutcome, spec: &Spec, seconds:
                         p,
                         "Its Max(ΔE<sub>max</sub>)/(r<sub>p</sub>·Δθ̄) is <b>undefined</b>: some workspace \
                          samples are out of reach or singular (largest value on the regular samples: {}; \
-                         the paper's optimum is {PAPER_OPTIMUM} for ξx_max = 1.3 rad, ζ = 0). ",
+                         the paper's optimum is {PAPER_MAX_ERROR_INDEX} for ξx_max = 1.3 rad, ζ = 0). ",
                         opt_num(ev.grid_max_error_index, 2, "none")
                     );
                 }
@@ -1154,7 +1151,7 @@ fn figure_error_index(d: &Designed) -> Result<String> {
     };
     let caption = format!(
         "The normalised uncompensatable error index ΔE<sub>max</sub>/(r<sub>p</sub>·Δθ̄) over the workspace. \
-         {max_text}; largest grid value {}. The paper's optimum for ξx_max = 1.3 rad, ζ = 0 is {PAPER_OPTIMUM}. \
+         {max_text}; largest grid value {}. The paper's optimum for ξx_max = 1.3 rad, ζ = 0 is {PAPER_MAX_ERROR_INDEX}. \
          {} Cf. the paper's Fig. 14.",
         opt_num(ev.grid_max_error_index, 3, "—"),
         irregular_caption(d)

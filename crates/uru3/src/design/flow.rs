@@ -17,6 +17,10 @@ use crate::eval::workspace::{evaluate_workspace, Resolution, WorkspaceEvaluation
 use crate::model::field::{Field, FieldKind};
 use crate::model::mechanism::Mechanism;
 
+/// The paper's optimum `Max(ΔEmax)/(rp·Δθ̄)` for `xi_x_max = 1.3`, `zeta = 0` (Huda et al. 2011,
+/// §5.3): the figure every output compares a delivered design with.
+pub const PAPER_MAX_ERROR_INDEX: f64 = 37.5;
+
 /// Resolutions and budgets of a design run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FlowSettings {
