@@ -31,9 +31,47 @@ use crate::model::field::FieldKind;
 use crate::model::mechanism::{shown, MIN_RATIO};
 use serde::Deserialize;
 use std::f64::consts::FRAC_PI_2;
-use std::ops::Range;
+use std::ops::{Range, RangeInclusive};
 use std::path::Path;
 use toml::Spanned;
+
+/// The admissible budgets: objective evaluations of each global search of the design flow.
+/// The one home of the rule for spec files, the command line and chart tables.
+pub const BUDGET_RANGE: RangeInclusive<usize> = 10..=10_000_000;
+
+/// Whether `b` is an admissible budget ([`BUDGET_RANGE`]); any integer type (a spec file's
+/// TOML integer is an `i64`, the command line's a `usize`).
+pub fn budget_admissible<T: TryInto<usize>>(b: T) -> bool {
+    b.try_into().is_ok_and(|b| BUDGET_RANGE.contains(&b))
+}
+
+/// [`BUDGET_RANGE`] as messages state it: `10..=10000000`.
+pub fn budget_range() -> String {
+    format!("{}..={}", BUDGET_RANGE.start(), BUDGET_RANGE.end())
+}
+
+/// Whether `z` (rad) is an admissible elevation of the joint-5 axes, fixed or a bound of its
+/// free range: `|z| < π/2` (NaN is not). The one home of the rule for spec files and the
+/// command line.
+pub fn zeta_admissible(z: f64) -> bool {
+    z.abs() < FRAC_PI_2
+}
+
+/// The rule of [`zeta_admissible`] for the value called `name` (`zeta`, `zeta_min`,
+/// `zeta_max`), as messages state it: `|zeta| < pi/2`.
+pub fn zeta_range(name: &str) -> String {
+    format!("|{name}| < pi/2")
+}
+
+/// The admissible range of a singularity margin (on `|det Q|`, `|det M|` or a limb measure;
+/// dimensionless), as messages state it.
+pub const MARGIN_RANGE: &str = "0 <= margin < 1";
+
+/// Whether `m` is an admissible singularity margin: `0 <= m < 1` (NaN is not). The one home of
+/// the rule for spec files and the command line.
+pub fn margin_admissible(m: f64) -> bool {
+    (0.0..1.0).contains(&m)
+}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -141,22 +179,22 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
     spec.zeta = number(
         &r.zeta,
         "zeta",
-        &|x| x.abs() < FRAC_PI_2,
-        "|zeta| < pi/2",
+        &zeta_admissible,
+        &zeta_range("zeta"),
         spec.zeta,
     )?;
     let zmin = number(
         &r.zeta_min,
         "zeta_min",
-        &|x| x.abs() < FRAC_PI_2,
-        "|zeta_min| < pi/2",
+        &zeta_admissible,
+        &zeta_range("zeta_min"),
         f64::NAN,
     )?;
     let zmax = number(
         &r.zeta_max,
         "zeta_max",
-        &|x| x.abs() < FRAC_PI_2,
-        "|zeta_max| < pi/2",
+        &zeta_admissible,
+        &zeta_range("zeta_max"),
         f64::NAN,
     )?;
     // A fixed zeta and a free range conflict: refused at the later of the two keys.
@@ -208,15 +246,7 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
         "0 <= min_height_ratio < 20",
         spec.min_height_ratio,
     )?;
-    let margin = |v, name| {
-        number(
-            v,
-            name,
-            &|x| (0.0..1.0).contains(&x),
-            "0 <= margin < 1",
-            0.05,
-        )
-    };
+    let margin = |v, name| number(v, name, &margin_admissible, MARGIN_RANGE, 0.05);
     spec.margins.det_q = margin(&r.margin_det_q, "margin_det_q")?;
     spec.margins.det_m = margin(&r.margin_det_m, "margin_det_m")?;
     spec.margins.limb = margin(&r.margin_limb, "margin_limb")?;
@@ -234,19 +264,20 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
                 Some(f.span()),
                 "field",
                 format!(
-                    "field = '{}' must be 'surface', 'torsion' or 'paper'",
-                    excerpt(f.get_ref(), 40)
+                    "field = '{}' must be {}",
+                    excerpt(f.get_ref(), 40),
+                    FieldKind::names()
                 ),
             )
         })?;
     }
     if let Some(b) = &r.budget {
         let v = *b.get_ref();
-        if !(10..=10_000_000).contains(&v) {
+        if !budget_admissible(v) {
             return Err(err(
                 Some(b.span()),
                 "budget",
-                format!("budget = {v} must be in 10..=10000000"),
+                format!("budget = {v} must be in {}", budget_range()),
             ));
         }
         spec.budget = v as usize;
@@ -277,6 +308,53 @@ mod tests {
         assert_eq!(s.zeta_range, Some((-0.2, 0.3)));
         assert_eq!(s.field, FieldKind::Paper);
         assert_eq!(s.seed, 7);
+    }
+
+    /// The rules' bounds, each side of each, and the texts messages state them by.
+    #[test]
+    fn rules_at_their_bounds() {
+        for (b, ok) in [
+            (9_i64, false),
+            (10, true),
+            (10_000_000, true),
+            (10_000_001, false),
+        ] {
+            assert_eq!(budget_admissible(b), ok, "{b}");
+            assert_eq!(budget_admissible(b as usize), ok, "{b}");
+        }
+        assert!(!budget_admissible(-1_i64) && !budget_admissible(i64::MIN));
+        assert_eq!(budget_range(), "10..=10000000");
+        let below = FRAC_PI_2.next_down();
+        for (z, ok) in [
+            (0.0, true),
+            (-below, true),
+            (FRAC_PI_2, false),
+            (-FRAC_PI_2, false),
+        ] {
+            assert_eq!(zeta_admissible(z), ok, "{z}");
+        }
+        assert!(!zeta_admissible(f64::NAN) && !zeta_admissible(f64::INFINITY));
+        assert_eq!(zeta_range("zeta_min"), "|zeta_min| < pi/2");
+        for (m, ok) in [
+            (0.0, true),
+            (-0.0, true),
+            (1.0_f64.next_down(), true),
+            (1.0, false),
+        ] {
+            assert_eq!(margin_admissible(m), ok, "{m}");
+        }
+        assert!(!margin_admissible(-1e-300) && !margin_admissible(f64::NAN));
+        let e = parse_spec("[spec]\nbudget = 9\n", "s.toml").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "s.toml:2: spec.budget: budget = 9 must be in 10..=10000000"
+        );
+        let e = parse_spec("[spec]\nmargin_det_m = 1\n", "s.toml").unwrap_err();
+        assert!(
+            e.message.ends_with("it must satisfy 0 <= margin < 1"),
+            "{e}"
+        );
+        assert_eq!(parse_spec("[spec]\nbudget = 10\n", "s").unwrap().budget, 10);
     }
 
     #[test]

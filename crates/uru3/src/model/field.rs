@@ -67,11 +67,19 @@ impl FieldKind {
         }
     }
 
+    /// Every kind, in the order messages list them (the default, `surface`, first).
+    pub const ALL: [FieldKind; 3] = [FieldKind::Surface, FieldKind::Torsion, FieldKind::Paper];
+
     /// The kind named `torsion`, `paper` or `surface` (the one parser of these names).
     pub fn parse(name: &str) -> Option<FieldKind> {
-        [FieldKind::Torsion, FieldKind::Paper, FieldKind::Surface]
-            .into_iter()
-            .find(|k| k.as_str() == name)
+        FieldKind::ALL.into_iter().find(|k| k.as_str() == name)
+    }
+
+    /// The names [`FieldKind::parse`] takes, as a message lists them:
+    /// `'surface', 'torsion' or 'paper'`.
+    pub fn names() -> String {
+        let [a, b, c] = FieldKind::ALL.map(FieldKind::as_str);
+        format!("'{a}', '{b}' or '{c}'")
     }
 
     /// Whether fields of this kind are continuous on the whole workspace, the vertical
@@ -901,6 +909,20 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
     use std::f64::consts::TAU;
+
+    /// The one parser of kind names reads back every name `as_str` writes, and nothing else;
+    /// `names` lists exactly those names.
+    #[test]
+    fn kind_names_round_trip() {
+        for k in FieldKind::ALL {
+            assert_eq!(FieldKind::parse(k.as_str()), Some(k));
+            assert!(FieldKind::names().contains(&format!("'{}'", k.as_str())));
+        }
+        for bad in ["", "Surface", "torsion ", "spiral"] {
+            assert_eq!(FieldKind::parse(bad), None, "{bad}");
+        }
+        assert_eq!(FieldKind::names(), "'surface', 'torsion' or 'paper'");
+    }
 
     #[test]
     fn spline_interpolates_and_is_exact_on_lines() {
