@@ -17,18 +17,19 @@ mod table;
 use crate::args::ChartArgs;
 use crate::input::InputError;
 use crate::output::{outln, write_atomically};
+use crate::settings::{margin_flag, progress_target, settle_spec, xi_x_max_flag, zeta_flag};
 use anyhow::Result;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use uru3::design::flow::{run, FlowSettings, MARGIN_SAFETY};
 use uru3::design::optimisation::{search_reach, Silent, SolverSettings, Spec};
-use uru3::io::spec_file::{parse_chart_sweep, parse_spec, SweepText};
+use uru3::io::spec_file::{parse_chart_sweep, SweepText};
 use uru3::model::modes::Margins;
 
 use rows::{
@@ -130,23 +131,10 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
         }
     };
     for &x in &xs {
-        if !uru3::io::design_file::xi_x_max_admissible(x) {
-            return Err(InputError(format!(
-                "--xi-x-max: {} is out of range: it must satisfy {}",
-                uru3::model::mechanism::shown(x),
-                uru3::io::design_file::XI_X_MAX_RANGE
-            ))
-            .into());
-        }
+        xi_x_max_flag(x)?;
     }
     for &z in &zs {
-        if z.abs() >= std::f64::consts::FRAC_PI_2 {
-            return Err(InputError(format!(
-                "--zeta: {} is out of range: it must satisfy |zeta| < pi/2",
-                uru3::model::mechanism::shown(z)
-            ))
-            .into());
-        }
+        zeta_flag(z)?;
     }
     if xs.len().saturating_mul(zs.len()) > MAX_SWEEP_POINTS {
         return Err(InputError(format!(
@@ -399,12 +387,7 @@ fn write_table<R: Row>(path: &Path, rows: &BTreeMap<R::Key, R>) -> Result<()> {
 }
 
 fn progress(quiet: bool, n: usize) -> ProgressBar {
-    let target = if quiet || !std::io::stderr().is_terminal() {
-        ProgressDrawTarget::hidden()
-    } else {
-        ProgressDrawTarget::stderr()
-    };
-    let bar = ProgressBar::with_draw_target(Some(n as u64), target);
+    let bar = ProgressBar::with_draw_target(Some(n as u64), progress_target(quiet));
     bar.set_style(
         ProgressStyle::with_template(
             "{elapsed_precise} [{bar:30}] {pos}/{len} points, ETA {eta} {msg}",
@@ -412,27 +395,6 @@ fn progress(quiet: bool, n: usize) -> ProgressBar {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar
-}
-
-fn settle_spec(args: &ChartArgs) -> Result<Spec> {
-    let mut spec = match &args.spec {
-        Some(p) => {
-            let text =
-                uru3::io::spec_file::read_spec_file(p).map_err(|e| InputError(e.to_string()))?;
-            parse_spec(&text, &p.display().to_string()).map_err(|e| InputError(e.to_string()))?
-        }
-        None => Spec::default(),
-    };
-    if let Some(b) = args.budget {
-        if !(10..=10_000_000).contains(&b) {
-            return Err(InputError(format!("--budget: {b} must be in 10..=10000000")).into());
-        }
-        spec.budget = b;
-    }
-    if let Some(s) = args.seed {
-        spec.seed = s;
-    }
-    Ok(spec)
 }
 
 /// A table's sweep: how its points are keyed, named and computed, the settings a run gives
@@ -581,21 +543,11 @@ fn margin_sweep(args: &ChartArgs, spec: &mut Spec) -> Result<Vec<f64>> {
             ))
             .into());
         };
-        if z.abs() >= std::f64::consts::FRAC_PI_2 {
-            return Err(InputError(format!(
-                "--zeta: {} is out of range: it must satisfy |zeta| < pi/2",
-                uru3::model::mechanism::shown(z)
-            ))
-            .into());
-        }
-        spec.zeta = z;
+        spec.zeta = zeta_flag(z)?;
     }
     let mut ms = parse_list("margin", args.margin.as_deref().unwrap_or(MARGIN_SWEEP))?;
-    if let Some(m) = ms.iter().find(|m| !(0.0..1.0).contains(*m)) {
-        return Err(InputError(format!(
-            "--margin: {m} is out of range: it must satisfy 0 <= margin < 1"
-        ))
-        .into());
+    for &m in &ms {
+        margin_flag(m)?;
     }
     ms.sort_by(f64::total_cmp);
     ms.dedup_by(|a, b| Key::new(*a) == Key::new(*b));
@@ -718,7 +670,7 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
         return merge(args);
     }
     refuse_flags(args, "chart", &[])?;
-    let mut spec = settle_spec(args)?;
+    let mut spec = settle_spec(&args.into())?;
     if args.what.as_deref() == Some("margin") {
         let points = margin_sweep(args, &mut spec)?;
         return resume::<MarginRow>(args, &spec, points);

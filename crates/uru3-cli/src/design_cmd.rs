@@ -1,12 +1,11 @@
 //! `uru3 design`: the optimum design for a specification, written to a folder.
 
 use crate::args::DesignArgs;
-use crate::input::InputError;
 use crate::output::{outln, OutputSet};
+use crate::settings::{progress_target, settle_spec};
 use anyhow::Result;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -16,7 +15,6 @@ use uru3::design::verdict::{
     verdict, AlternativeStatus, AlternativeVerdict, Finding, FreeZeta, Verdict, ZetaRequest,
 };
 use uru3::io::design_file::{DesignFile, WorkspaceSection, DEFAULT_ANGLE_TOLERANCE};
-use uru3::io::spec_file::parse_spec;
 use uru3::model::field::{Field, FieldKind};
 use uru3::model::tolerances::Tolerance;
 
@@ -28,12 +26,7 @@ struct Progress {
 
 impl Progress {
     fn new(quiet: bool) -> Self {
-        let target = if quiet || !std::io::stderr().is_terminal() {
-            ProgressDrawTarget::hidden()
-        } else {
-            ProgressDrawTarget::stderr()
-        };
-        let bar = ProgressBar::with_draw_target(Some(0), target);
+        let bar = ProgressBar::with_draw_target(Some(0), progress_target(quiet));
         bar.set_style(
             ProgressStyle::with_template(
                 "{spinner} {elapsed_precise} [{bar:30}] {pos}/{len} {msg}",
@@ -61,54 +54,6 @@ impl Observer for Progress {
         let stage = self.stage.lock().map(|s| s.clone()).unwrap_or_default();
         self.bar.set_message(format!("{stage}: best {best:.4}"));
     }
-}
-
-/// The spec from the file (if any) and the flags that override it.
-fn settle_spec(args: &DesignArgs) -> Result<Spec> {
-    let mut spec = match &args.spec {
-        Some(path) => {
-            let text =
-                uru3::io::spec_file::read_spec_file(path).map_err(|e| InputError(e.to_string()))?;
-            parse_spec(&text, &path.display().to_string()).map_err(|e| InputError(e.to_string()))?
-        }
-        None => Spec::default(),
-    };
-    let bad = |flag: &str, v: f64, range: &str| {
-        InputError(format!(
-            "--{flag}: {} is out of range: it must satisfy {range}",
-            uru3::model::mechanism::shown(v)
-        ))
-    };
-    if let Some(x) = args.xi_x_max {
-        if !uru3::io::design_file::xi_x_max_admissible(x) {
-            return Err(bad("xi-x-max", x, uru3::io::design_file::XI_X_MAX_RANGE).into());
-        }
-        spec.xi_x_max = x;
-    }
-    if let Some(z) = args.zeta {
-        if !(z.is_finite() && z.abs() < std::f64::consts::FRAC_PI_2) {
-            return Err(bad("zeta", z, "|zeta| < pi/2").into());
-        }
-        spec.zeta = z;
-        spec.zeta_range = None;
-    }
-    if let Some(f) = &args.field {
-        spec.field = FieldKind::parse(f).ok_or_else(|| {
-            InputError(format!(
-                "--field: '{f}' must be 'surface', 'torsion' or 'paper'"
-            ))
-        })?;
-    }
-    if let Some(s) = args.seed {
-        spec.seed = s;
-    }
-    if let Some(b) = args.budget {
-        if !(10..=10_000_000).contains(&b) {
-            return Err(InputError(format!("--budget: {b} must be in 10..=10000000")).into());
-        }
-        spec.budget = b;
-    }
-    Ok(spec)
 }
 
 /// What the user must know about the delivered field, if anything.
@@ -395,7 +340,7 @@ fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> std::io:
 /// (replacing the folder as a whole, `crate::output::OutputSet`), then print the summary. The
 /// files are written before anything is printed, so a closed stdout (`| head -1`) loses none.
 pub fn run_design(args: &DesignArgs) -> Result<i32> {
-    let spec = settle_spec(args)?;
+    let spec = settle_spec(&args.into())?;
     let mut set = match &args.out {
         Some(out) => OutputSet::prepare(out, false)?,
         None => OutputSet::prepare(&PathBuf::from("out/design"), true)?,

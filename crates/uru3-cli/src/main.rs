@@ -11,6 +11,7 @@ mod fk_cmd;
 mod output;
 mod report_html;
 mod serve_cmd;
+mod settings;
 mod tolerance_cmd;
 
 use clap::Parser;

@@ -17,6 +17,7 @@ use crate::input::InputError;
 use serde::{Serialize, Serializer};
 use std::cmp::Ordering;
 use std::f64::consts::{FRAC_PI_2, TAU};
+use uru3::io::spec_file::BUDGET_RANGE;
 
 /// Columns of `chart.csv`, in order (the field names of [`ChartRow`]).
 pub const CHART_HEADER: [&str; 20] = [
@@ -682,7 +683,11 @@ impl<'a> Cells<'a> {
     /// The seed, budget and seconds columns that end every table, from `c`.
     fn tail(&self, c: usize) -> Result<(u64, u64, Num), InputError> {
         let seed = self.integer(c, 0, u64::MAX)?;
-        let budget = self.integer(c + 1, 10, 10_000_000)?;
+        let budget = self.integer(
+            c + 1,
+            *BUDGET_RANGE.start() as u64,
+            *BUDGET_RANGE.end() as u64,
+        )?;
         let seconds = self.number(c + 2, 0.0, MAX_MAGNITUDE)?;
         Ok((seed, budget, seconds))
     }
