@@ -164,7 +164,7 @@ pub struct ChartArgs {
     pub zeta: Option<String>,
     /// Margin chart: margins on |det Q|, |det M| and the limb measures (one value for all
     /// three per point), a list or start:stop:step (default 0.01:0.1:0.01).
-    #[arg(long, value_name = "LIST")]
+    #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
     pub margin: Option<String>,
     /// Specification file (TOML [spec]) for everything else.
     #[arg(long, value_name = "FILE")]
@@ -173,10 +173,10 @@ pub struct ChartArgs {
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
     /// Objective evaluations of each design search.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub budget: Option<usize>,
     /// Random seed.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub seed: Option<u64>,
     /// No progress bar.
     #[arg(long)]

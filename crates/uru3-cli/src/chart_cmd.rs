@@ -104,7 +104,7 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
         }
         None | Some("reach") => {
             if what == Some("reach") {
-                refuse_fixed(args, "xi-x-max", &fx, REACH_SEARCHES)?;
+                refuse_fixed(args, "xi-x-max", &fx, &reach_searches())?;
             }
             // Flags first, then the spec file's [chart] section, then the spec's own values.
             let from_file = |v: Option<(String, usize)>, flag: &str| -> Result<Option<Vec<f64>>, InputError> {
@@ -155,7 +155,9 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
 }
 
 /// Why the reach and margin charts take no inclinations.
-const REACH_SEARCHES: &str = "the chart searches every inclination up to 1.5 rad itself";
+fn reach_searches() -> String {
+    format!("the chart searches every inclination up to {REACH_LIMIT} rad itself")
+}
 
 /// The `[chart]` sweep of the spec file (`xi_x_max`, `zeta` texts with their lines), if any.
 fn chart_section(args: &ChartArgs) -> Result<(SweepText, SweepText), InputError> {
@@ -526,7 +528,7 @@ impl Sweep for MarginRow {
 /// from `--zeta` (one value) or the spec's.
 fn margin_sweep(args: &ChartArgs, spec: &mut Spec) -> Result<Vec<f64>> {
     let (fx, fz) = chart_section(args)?;
-    refuse_fixed(args, "xi-x-max", &fx, REACH_SEARCHES)?;
+    refuse_fixed(args, "xi-x-max", &fx, &reach_searches())?;
     if let (Some((_, line)), Some(p)) = (&fz, &args.spec) {
         return Err(InputError(format!(
             "{}:{line}: chart.zeta: the margin chart is at one zeta, from --zeta or [spec] zeta; remove it from the spec file",

@@ -150,6 +150,7 @@ pub fn progress_target(quiet: bool) -> ProgressDrawTarget {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use uru3::io::spec_file::BUDGET_RANGE;
 
     fn refusal(o: SpecOverrides) -> String {
         settle_spec(&o).unwrap_err().0
@@ -272,6 +273,20 @@ mod tests {
         ] {
             assert_eq!(refusal(o), want);
         }
+    }
+
+    /// The --help text states the budget rule and the field names as the library has them.
+    #[test]
+    fn help_states_the_rules() {
+        use clap::CommandFactory;
+        let cli = crate::args::Cli::command();
+        let design = cli.find_subcommand("design").unwrap();
+        let arg = |id: &str| design.get_arguments().find(|a| a.get_id() == id).unwrap();
+        let help = arg("budget").get_help().unwrap().to_string();
+        let (lo, hi) = (BUDGET_RANGE.start(), BUDGET_RANGE.end());
+        assert!(help.ends_with(&format!("({lo} ..= {hi})")), "{help}");
+        let names = FieldKind::ALL.map(FieldKind::as_str).join("|");
+        assert_eq!(arg("field").get_value_names().unwrap(), [names.as_str()]);
     }
 
     #[test]
