@@ -9,7 +9,9 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
-use uru3::design::flow::{run, DesignOutcome, Designed, FlowSettings, PAPER_MAX_ERROR_INDEX};
+use uru3::design::flow::{
+    run, DesignOutcome, Designed, FlowSettings, PAPER_MAX_ERROR_INDEX, REFINEMENT_STABLE_TO,
+};
 use uru3::design::optimisation::{Observer, Spec};
 use uru3::design::verdict::{
     verdict, AlternativeStatus, AlternativeVerdict, Finding, FreeZeta, Verdict, ZetaRequest,
@@ -109,8 +111,8 @@ fn design_json(d: &Designed) -> Value {
         "max_error_index": opt(e.max_error_index.map(|x| x.value)),
         "max_error_index_at": e.max_error_index.map(|x| json!({"xi_x": x.xi_x, "xi_z": x.xi_z})),
         "grid_max_error_index": opt(e.grid_max_error_index),
-        "refinement": { "levels": e.refinement_levels, "relative_change": opt(e.refinement_change), "stable_to": 0.005,
-            "stable": e.refinement_change.is_some_and(|c| c < 0.005), "grid": format!("{}x{}", e.resolution.n_x, e.resolution.n_z) },
+        "refinement": { "levels": e.refinement_levels, "relative_change": opt(e.refinement_change), "stable_to": REFINEMENT_STABLE_TO,
+            "stable": e.refinement_change.is_some_and(|c| c < REFINEMENT_STABLE_TO), "grid": format!("{}x{}", e.resolution.n_x, e.resolution.n_z) },
         "lower_bound": opt(d.bounds.pointwise),
         "continuity_bound": opt(d.bounds.continuity),
         "surface_bound": opt(d.bounds.surface),

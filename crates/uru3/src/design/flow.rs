@@ -21,6 +21,11 @@ use crate::model::mechanism::Mechanism;
 /// §5.3): the figure every output compares a delivered design with.
 pub const PAPER_MAX_ERROR_INDEX: f64 = 37.5;
 
+/// How far the delivered field's refined maximum may still move (relative) when its
+/// evaluation stops doubling the grid: 0.005, the 0.5 % (see `evaluate_workspace`).
+/// The one home of the number for the flow and the summary that reports it.
+pub const REFINEMENT_STABLE_TO: f64 = 0.005;
+
 /// Resolutions and budgets of a design run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FlowSettings {
@@ -358,7 +363,7 @@ pub fn finish(
                 spec.xi_x_max,
                 settings.workspace,
                 &spec.margins,
-                0.005,
+                REFINEMENT_STABLE_TO,
                 3,
             );
             let met = evaluation.margins_met;
