@@ -91,39 +91,50 @@ fn round9(x: f64) -> f64 {
 fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
     let (fx, fz) = chart_section(args)?;
     let what = args.what.as_deref();
-    let (xs, zs) = match what {
+    // A refusal of a value from the spec file's [chart] section names its file, line and key.
+    let located = |line: Option<usize>, flag: &str, e: InputError| match line {
+        None => e,
+        Some(line) => {
+            let file = args
+                .spec
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default();
+            InputError(format!(
+                "{file}:{line}: chart.{}: {}",
+                flag.replace('-', "_"),
+                e.0
+            ))
+        }
+    };
+    // Each axis's values, with their line when the spec file gave them.
+    let ((xs, x_line), (zs, z_line)) = match what {
         Some("fig8") => {
             refuse_fixed(args, "xi-x-max", &fx, "fig8 sweeps xi_x_max = 0.1:1.3:0.1 itself")?;
             refuse_fixed(args, "zeta", &fz, "fig8 is at zeta = 0")?;
-            (parse_list("xi-x-max", "0.1:1.3:0.1")?, vec![0.0])
+            ((parse_list("xi-x-max", "0.1:1.3:0.1")?, None), (vec![0.0], None))
         }
         Some("fig9") => {
             refuse_fixed(args, "xi-x-max", &fx, "fig9 is at xi_x_max = 0.6 and 1.3")?;
             refuse_fixed(args, "zeta", &fz, "fig9 sweeps zeta = -0.87:0.87:0.087 itself")?;
-            (vec![0.6, 1.3], parse_list("zeta", "-0.87:0.87:0.087")?)
+            ((vec![0.6, 1.3], None), (parse_list("zeta", "-0.87:0.87:0.087")?, None))
         }
         None | Some("reach") => {
             if what == Some("reach") {
                 refuse_fixed(args, "xi-x-max", &fx, &reach_searches())?;
             }
             // Flags first, then the spec file's [chart] section, then the spec's own values.
-            let from_file = |v: Option<(String, usize)>, flag: &str| -> Result<Option<Vec<f64>>, InputError> {
-                match v {
-                    None => Ok(None),
-                    Some((t, line)) => parse_list(flag, &t).map(Some).map_err(|e| {
-                        let file = args.spec.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
-                        InputError(format!("{file}:{line}: chart.{}: {}", flag.replace('-', "_"), e.0))
-                    }),
+            let axis = |given: &Option<String>, from_file: SweepText, flag: &str, default: f64| {
+                match (given, from_file) {
+                    (Some(t), _) => Ok((parse_list(flag, t)?, None)),
+                    (None, Some((t, line))) => parse_list(flag, &t)
+                        .map(|v| (v, Some(line)))
+                        .map_err(|e| located(Some(line), flag, e)),
+                    (None, None) => Ok((vec![default], None)),
                 }
             };
-            let xs = match &args.xi_x_max {
-                Some(t) => parse_list("xi-x-max", t)?,
-                None => from_file(fx, "xi-x-max")?.unwrap_or_else(|| vec![spec.xi_x_max]),
-            };
-            let zs = match &args.zeta {
-                Some(t) => parse_list("zeta", t)?,
-                None => from_file(fz, "zeta")?.unwrap_or_else(|| vec![spec.zeta]),
-            };
+            let xs = axis(&args.xi_x_max, fx, "xi-x-max", spec.xi_x_max)?;
+            let zs = axis(&args.zeta, fz, "zeta", spec.zeta)?;
             (xs, zs)
         }
         Some(other) => {
@@ -131,10 +142,10 @@ fn sweep(args: &ChartArgs, spec: &Spec) -> Result<Vec<(f64, f64)>> {
         }
     };
     for &x in &xs {
-        xi_x_max_flag(x)?;
+        xi_x_max_flag(x).map_err(|e| located(x_line, "xi-x-max", e))?;
     }
     for &z in &zs {
-        zeta_flag(z)?;
+        zeta_flag(z).map_err(|e| located(z_line, "zeta", e))?;
     }
     if xs.len().saturating_mul(zs.len()) > MAX_SWEEP_POINTS {
         return Err(InputError(format!(

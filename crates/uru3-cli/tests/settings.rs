@@ -151,6 +151,35 @@ fn command_flags_are_refused_by_name() {
             "error: --zeta: 1.6 is out of range: it must satisfy |zeta| < pi/2\n".into()
         )
     );
+    // A value of the spec file's [chart] sweep is refused at its line and key.
+    for (key, flag, want) in [
+        (
+            "xi_x_max = \"0.5,2\"",
+            "xi-x-max",
+            "2 is out of range: it must satisfy 0.001 <= xi_x_max < pi/2",
+        ),
+        (
+            "zeta = \"-2:0:1\"",
+            "zeta",
+            "-2 is out of range: it must satisfy |zeta| < pi/2",
+        ),
+    ] {
+        std::fs::write(
+            d.join("s.toml"),
+            format!("[spec]\nseed = 2\n[chart]\n{key}\n"),
+        )
+        .unwrap();
+        let field = key.split(' ').next().unwrap();
+        assert_eq!(
+            uru3(d, &["chart", "--quiet", "--out", "c", "--spec", "s.toml"]),
+            (
+                Some(2),
+                format!("error: s.toml:4: chart.{field}: --{flag}: {want}\n")
+            ),
+            "{key}"
+        );
+    }
+    assert!(!d.join("c").exists());
     assert_eq!(
         uru3(d, &["chart", "reach", "--quiet", "--out", "c", "--xi-x-max", "1"]),
         (
