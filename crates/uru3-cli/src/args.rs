@@ -1,4 +1,5 @@
-//! Command-line arguments (clap). Only syntax here; meaning and validation are in the commands.
+//! Command-line arguments (clap). Only syntax here; meaning and validation are in
+//! [`crate::settings`] (the spec and the flags that override it) and the commands.
 
 // The doc comments here are the --help text, which names TOML sections as [mechanism] etc.;
 // they are not intra-doc links.
