@@ -15,6 +15,9 @@
 //!   singularity-free field exists at all.
 //!
 //! Both are computed on grids: their accuracy is that of the grid (refine it to check).
+//!
+//! The **wall map** ([`wall_map`]) shows where they come from: per ring and tilt direction, the
+//! fraction of torsions that are admissible, and the rings that hold no zero-net-turn loop.
 
 use crate::design::surface::{least_labelling, reach_rings, surface_bound, Surface, SurfaceGrid};
 use crate::design::torus::{
@@ -69,6 +72,96 @@ pub fn ring_torus(
             _ => f64::INFINITY,
         }
     })
+}
+
+/// Grid of the singularity-wall map ([`wall_map`]): rings × tilt directions × torsions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WallResolution {
+    /// Rings `xi_x = xi_x_max · i/(n_rings − 1)`, `i = 0..n_rings` (≥ 2).
+    pub n_rings: usize,
+    /// Tilt directions `xi_z = 2πj/n_z` per ring over `[0, 2π)`.
+    pub n_z: usize,
+    /// Torsions `sigma = 2πs/n_s` per direction over `[0, 2π)`.
+    pub n_s: usize,
+}
+
+impl Default for WallResolution {
+    /// The report's map: 14 rings × 48 directions × 96 torsions.
+    fn default() -> Self {
+        Self {
+            n_rings: 14,
+            n_z: 48,
+            n_s: 96,
+        }
+    }
+}
+
+/// Where a design's singularity walls stand over a workspace `0 ≤ xi_x ≤ xi_x_max` (rad):
+/// per ring and tilt direction, how much of the torsion circle is admissible (reachable, with
+/// the margins and the working mode's signs, as in [`ring_torus`]). A cell with no admissible
+/// torsion is a wall that no redundant-angle field can cross.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WallMap {
+    /// The grid the map was sampled on.
+    pub resolution: WallResolution,
+    /// The workspace's largest inclination (rad): the last ring.
+    pub xi_x_max: f64,
+    /// Per ring `i` and direction `j`, at index `i · n_z + j`: the fraction (in `[0, 1]`,
+    /// dimensionless) of the `n_s` torsions at which the pose is admissible.
+    pub admissible: Vec<f64>,
+    /// The rings (their `xi_x`, rad, in increasing order) whose admissible set holds no
+    /// zero-net-turn loop around `xi_z` (homology class (1, 0) on the ring's torus,
+    /// [`min_level_with_cycle`]): no continuous field exists on them.
+    pub no_loop: Vec<f64>,
+}
+
+impl WallMap {
+    /// The inclination of ring `i` (rad).
+    pub fn xi_x(&self, i: usize) -> f64 {
+        ring_xi_x(self.xi_x_max, i, self.resolution.n_rings)
+    }
+
+    /// The number of cells with no admissible torsion (walls).
+    pub fn walls(&self) -> usize {
+        self.admissible.iter().filter(|v| **v == 0.0).count()
+    }
+}
+
+/// Ring `i` of `n` over `[0, xi_x_max]`, both ends included (rad).
+fn ring_xi_x(xi_x_max: f64, i: usize, n: usize) -> f64 {
+    xi_x_max * i as f64 / (n - 1) as f64
+}
+
+/// The singularity-wall map of `mech` with working-mode `signs` over `0 ≤ xi_x ≤ xi_x_max`
+/// (rad, > 0) on grid `res` (`n_rings ≥ 2`): each ring's cost torus ([`ring_torus`]), the
+/// fraction of admissible torsions of each direction, and whether the ring holds a
+/// zero-net-turn loop of admissible torsions.
+pub fn wall_map(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    res: WallResolution,
+    margins: &Margins,
+    signs: Signs,
+) -> WallMap {
+    let mut admissible = Vec::with_capacity(res.n_rings * res.n_z);
+    let mut no_loop = Vec::new();
+    for i in 0..res.n_rings {
+        let xi_x = ring_xi_x(xi_x_max, i, res.n_rings);
+        let t = ring_torus(mech, xi_x, res.n_z, res.n_s, margins, signs);
+        for j in 0..res.n_z {
+            let ok = (0..res.n_s).filter(|&s| t.value(j, s).is_finite()).count();
+            admissible.push(ok as f64 / res.n_s as f64);
+        }
+        if min_level_with_cycle(&t, (1, 0)).is_none() {
+            no_loop.push(xi_x);
+        }
+    }
+    WallMap {
+        resolution: res,
+        xi_x_max,
+        admissible,
+        no_loop,
+    }
 }
 
 /// The pointwise bound of one ring with each direction's least admissible index refined off
@@ -847,5 +940,78 @@ mod tests {
             c <= best_field + 1e-12,
             "continuity {c} > constant-torsion field {best_field}"
         );
+    }
+
+    /// The wall map against a direct evaluation of each pose by the scalar path
+    /// ([`crate::eval::report::evaluate_pose`]: inverse kinematics, determinants, limb
+    /// measure), with a zero limb margin (the elbow measure, which that path does not report,
+    /// is never negative); and its loop verdicts against what walls imply: a ring with a
+    /// direction of no admissible torsion has no loop, one admissible everywhere has one.
+    #[test]
+    fn wall_map_matches_a_direct_evaluation() {
+        use crate::eval::report::{evaluate_pose, Detail};
+        use crate::model::outcome::Status;
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let margins = Margins {
+            det_q: 0.02,
+            det_m: 0.02,
+            limb: 0.0,
+        };
+        let res = WallResolution {
+            n_rings: 4,
+            n_z: 12,
+            n_s: 36,
+        };
+        let xi_x_max = 1.2;
+        let mut walls_seen = false;
+        for signs in Signs::ALL {
+            let map = wall_map(&m, xi_x_max, res, &margins, signs);
+            assert_eq!(map.admissible.len(), res.n_rings * res.n_z);
+            for i in 0..res.n_rings {
+                let xi_x = xi_x_max * i as f64 / 3.0;
+                assert_eq!(map.xi_x(i), xi_x);
+                let row = &map.admissible[i * res.n_z..(i + 1) * res.n_z];
+                for (j, got) in row.iter().enumerate() {
+                    let mut ok = 0;
+                    let mut near = 0;
+                    for s in 0..res.n_s {
+                        let tt = TiltTorsion {
+                            azimuth: TAU * j as f64 / res.n_z as f64,
+                            tilt: xi_x,
+                            torsion: TAU * s as f64 / res.n_s as f64,
+                        };
+                        let e = evaluate_pose(&m, 0.005, &tt.to_pose(), Detail::Summary);
+                        if e.status != Status::Ok {
+                            continue;
+                        }
+                        let (q, mm) = (e.det_q.unwrap(), e.det_m.unwrap());
+                        let (q, mm) = (q * signs.det_q as f64, mm * signs.det_m as f64);
+                        if (q - 0.02).abs() < 1e-9 || (mm - 0.02).abs() < 1e-9 {
+                            near += 1;
+                        }
+                        if q >= 0.02 && mm >= 0.02 {
+                            ok += 1;
+                        }
+                    }
+                    let got = got * res.n_s as f64;
+                    assert!(
+                        (got - ok as f64).abs() <= near as f64 + 1e-9,
+                        "ring {i}, direction {j}: map {got}, direct {ok}"
+                    );
+                }
+                let in_no_loop = map.no_loop.contains(&xi_x);
+                if row.contains(&0.0) {
+                    walls_seen = true;
+                    assert!(in_no_loop, "ring {i} has a wall but a loop");
+                }
+                if row.iter().all(|v| *v == 1.0) {
+                    assert!(
+                        !in_no_loop,
+                        "ring {i} is admissible everywhere but has no loop"
+                    );
+                }
+            }
+        }
+        assert!(walls_seen, "the test covers no wall");
     }
 }
