@@ -10,7 +10,7 @@
 //! drawn from it.
 
 #[path = "chart/rows.rs"]
-mod rows;
+pub(crate) mod rows;
 #[path = "chart/table.rs"]
 mod table;
 
@@ -19,8 +19,6 @@ use crate::input::InputError;
 use crate::output::{outln, write_atomically};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use plotters::prelude::*;
-use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
 use std::io::{IsTerminal, Write};
@@ -32,10 +30,9 @@ use uru3::io::spec_file::{parse_chart_sweep, parse_spec, SweepText};
 use uru3::model::modes::Margins;
 
 use rows::{
-    cell_text, num_text, value, ChartRow, Elbows, Key, Kind, MarginRow, MarginSettings, Num,
-    ReachRow, Row, RunSettings, Status, REACH_LIMIT,
+    cell_text, value, ChartRow, Elbows, Key, Kind, MarginRow, MarginSettings, Num, ReachRow, Row,
+    RunSettings, Status, REACH_LIMIT,
 };
-pub use rows::{CHART_HEADER, MARGIN_HEADER, REACH_HEADER};
 use table::{Table, TornTail};
 
 /// The margin chart's default sweep.
@@ -490,7 +487,7 @@ impl Sweep for ChartRow {
     }
 
     fn write_page(out: &Path, rows: &BTreeMap<(Key, Key), Self>) -> Result<()> {
-        write_chart_page(out, rows)
+        crate::render::chart_pages::write_chart_page(out, rows)
     }
 }
 
@@ -518,7 +515,7 @@ impl Sweep for ReachRow {
     }
 
     fn write_page(out: &Path, rows: &BTreeMap<Key, Self>) -> Result<()> {
-        write_reach_page(out, rows)
+        crate::render::chart_pages::write_reach_page(out, rows)
     }
 }
 
@@ -556,7 +553,7 @@ impl Sweep for MarginRow {
     }
 
     fn write_page(out: &Path, rows: &BTreeMap<Key, Self>) -> Result<()> {
-        write_margin_page(out, rows)
+        crate::render::chart_pages::write_margin_page(out, rows)
     }
 }
 
@@ -954,361 +951,6 @@ fn merge_into<R: Sweep>(args: &ChartArgs, out: &Path, first: PathBuf) -> Result<
     Ok(0)
 }
 
-/// Whether a coordinate can be drawn: finite and small enough that the axis arithmetic (spans,
-/// padding) stays finite.
-fn drawable(v: f64) -> bool {
-    v.is_finite() && v.abs() < 1e100
-}
-
-/// One series of a chart: a label and `(x, y)` points.
-type Series = (String, Vec<(f64, f64)>);
-
-fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<String> {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (640, 400)).into_drawing_area();
-        root.fill(&WHITE)?;
-        // Only finite points are drawn (a table's rows are validated, but an axis over an
-        // infinite range would never finish its tick marks).
-        let series: Vec<Series> = series
-            .iter()
-            .map(|(n, p)| {
-                let finite = p.iter().copied().filter(|q| drawable(q.0) && drawable(q.1));
-                (n.clone(), finite.collect())
-            })
-            .collect();
-        let pts: Vec<(f64, f64)> = series.iter().flat_map(|s| s.1.iter().copied()).collect();
-        let (mut x0, mut x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
-            (a.0.min(p.0), a.1.max(p.0))
-        });
-        let (mut y0, mut y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
-            (a.0.min(p.1), a.1.max(p.1))
-        });
-        if !x0.is_finite() {
-            (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
-        }
-        if x1 - x0 < 1e-9 {
-            x0 -= 0.5;
-            x1 += 0.5;
-        }
-        let pad = ((y1 - y0) * 0.08).max(1e-3);
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, (y0 - pad).min(0.0_f64.max(y0 - pad))..(y1 + pad))?;
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .draw()?;
-        let colours = [RED, BLUE, GREEN, MAGENTA, CYAN, BLACK];
-        for (i, (name, p)) in series.iter().enumerate() {
-            let c = colours[i % colours.len()];
-            chart
-                .draw_series(LineSeries::new(p.iter().copied(), c.stroke_width(2)))?
-                .label(name.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2))
-                });
-            chart.draw_series(p.iter().map(|&q| Circle::new(q, 3, c.filled())))?;
-        }
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()?;
-        root.present()?;
-    }
-    Ok(svg.replace(" xmlns=\"http://www.w3.org/2000/svg\"", ""))
-}
-
-/// A value that can be charted: a finite number.
-fn finite(v: Option<f64>) -> Option<f64> {
-    v.filter(|x| x.is_finite())
-}
-
-/// A charted column of `chart.csv`.
-type Column = fn(&ChartRow) -> Option<f64>;
-
-fn write_chart_page(out: &Path, rows: &BTreeMap<(Key, Key), ChartRow>) -> Result<()> {
-    let v: Vec<&ChartRow> = rows.values().collect();
-    let xs: BTreeSet<Key> = v.iter().map(|r| r.xi_x_max).collect();
-    let zs: BTreeSet<Key> = v.iter().map(|r| r.zeta).collect();
-    // The swept variable is the one with more values; series are the other's values.
-    let by_zeta = zs.len() > xs.len();
-    let (x_label, series_name) = if by_zeta {
-        ("zeta (rad)", "xi_x_max")
-    } else {
-        ("xi_x_max (rad)", "zeta")
-    };
-    let series_for = |column: Column| -> Vec<Series> {
-        let mut m: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
-        for r in &v {
-            let (sx, sk) = if by_zeta {
-                (r.zeta, r.xi_x_max)
-            } else {
-                (r.xi_x_max, r.zeta)
-            };
-            if let Some(y) = finite(column(r)) {
-                m.entry(format!("{series_name} = {}", sk.text()))
-                    .or_default()
-                    .push((sx.value(), y));
-            }
-        }
-        m.into_iter().collect()
-    };
-    let mut figures = String::new();
-    let charts: [(&str, &str, Column); 7] = [
-        (
-            "max_error_index.svg",
-            "Max(ΔEmax)/(rp·Δθ̄) of the optimum",
-            |r| value(&r.max_error_index),
-        ),
-        ("continuity_bound.svg", "ring-wise continuity bound", |r| {
-            value(&r.continuity_bound)
-        }),
-        (
-            "surface_bound.svg",
-            "surface bound (continuous field with the rate limit)",
-            |r| value(&r.surface_bound),
-        ),
-        ("rb_over_rp.svg", "optimum rb/rp", |r| value(&r.rb_over_rp)),
-        ("psi.svg", "optimum psi (rad)", |r| value(&r.psi)),
-        ("l2_over_rp.svg", "optimum l2/rp (= l3/rp)", |r| {
-            value(&r.l2_over_rp)
-        }),
-        (
-            "largest_feasible.svg",
-            "largest inclination with a continuous field",
-            |r| Some(r.largest_feasible_xi_x_max.value()),
-        ),
-    ];
-    for (file, title, column) in charts {
-        let svg = line_chart(title, x_label, title, &series_for(column))?;
-        write_atomically(&out.join(file), &svg)?;
-        figures.push_str(&format!(
-            "<figure>{svg}<figcaption>{title}</figcaption></figure>\n"
-        ));
-    }
-    let findings = findings(&v, by_zeta);
-    let table = html_table(&CHART_HEADER, &v, "\n")?;
-    let html = format!(
-        "<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 design chart</title><style>body{{font-family:sans-serif;margin:2em}}figure{{display:inline-block;margin:0.5em}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:right}}</style></head><body>\
-<h1>uru3 design chart</h1><p>One optimum design per point (the same flow and seed as <code>uru3 design</code> for that point alone). \
-A point whose status says <i>no continuous singularity-free field</i> admits none at the given margins; its \
-<code>largest_feasible_xi_x_max</code> says how far one reaches. A point whose status says <i>field misses a margin</i> has a finite \
-continuity bound, but the fitted field does not keep every margin (its numbers are shown for what they are). Normalised index ΔEmax/(rp·Δθ̄).</p><h2>Findings against the paper</h2>{findings}{figures}<h2>Table</h2>{table}</body></html>\n"
-    );
-    write_atomically(&out.join("chart.html"), &html)
-}
-
-/// What the sweep says about the paper's statements (Huda et al. 2011, §5.2), computed from
-/// the rows (in the order of their points), as an HTML list.
-fn findings(v: &[&ChartRow], by_zeta: bool) -> String {
-    // Only points whose field keeps every margin count as numbers.
-    let ok = |r: &ChartRow| r.status == Status::Ok;
-    let index = |r: &ChartRow| finite(value(&r.max_error_index));
-    let mut items = Vec::new();
-    if !by_zeta {
-        let mut groups: BTreeMap<String, Vec<&ChartRow>> = BTreeMap::new();
-        for &r in v {
-            groups.entry(r.zeta.text()).or_default().push(r);
-        }
-        for (zeta, rows) in groups {
-            let pts: Vec<(f64, f64)> = rows
-                .iter()
-                .filter(|r| ok(r))
-                .filter_map(|r| Some((r.xi_x_max.value(), index(r)?)))
-                .collect();
-            let rising = pts.windows(2).all(|w| w[1].1 >= w[0].1 - 1e-9);
-            items.push(format!(
-                "zeta = {zeta}: Max(ΔEmax) {} with xi_x_max over the points with a field ({}); the paper: it grows.",
-                if rising { "rises monotonically" } else { "does <b>not</b> rise monotonically" },
-                pts.iter().map(|(x, y)| format!("{x:.2} → {y:.2}")).collect::<Vec<_>>().join(", ")
-            ));
-            let mean = |f: &dyn Fn(f64) -> bool| {
-                let r: Vec<f64> = rows
-                    .iter()
-                    .filter(|r| f(r.xi_x_max.value()))
-                    .filter_map(|r| finite(value(&r.rb_over_rp)))
-                    .collect();
-                (!r.is_empty()).then(|| r.iter().sum::<f64>() / r.len() as f64)
-            };
-            if let (Some(lo), Some(hi)) = (mean(&|x| x <= 1.0), mean(&|x| x > 1.0)) {
-                items.push(format!("mean optimum rb/rp {hi:.3} for xi_x_max > 1 against {lo:.3} for ≤ 1; the paper: a small rb/rp is better above 1."));
-            }
-            for r in rows.iter().filter(|r| !ok(r)) {
-                let reach = r.largest_feasible_xi_x_max.text();
-                items.push(format!(
-                    "xi_x_max = {}: no continuous singularity-free field; one reaches {} rad.",
-                    r.xi_x_max.text(),
-                    if reach.is_empty() { "?" } else { reach }
-                ));
-            }
-        }
-    } else {
-        let mut groups: BTreeMap<String, Vec<&ChartRow>> = BTreeMap::new();
-        for &r in v {
-            groups.entry(r.xi_x_max.text()).or_default().push(r);
-        }
-        for (xi, rows) in groups {
-            let pts: Vec<(f64, f64)> = rows
-                .iter()
-                .filter(|r| ok(r))
-                .filter_map(|r| Some((r.zeta.value(), index(r)?)))
-                .collect();
-            let Some(&(zbest, best)) = pts.iter().min_by(|a, b| a.1.total_cmp(&b.1)) else {
-                let bounds: Vec<(f64, f64)> = rows
-                    .iter()
-                    .filter_map(|r| Some((r.zeta.value(), finite(value(&r.surface_bound))?)))
-                    .collect();
-                match bounds.iter().min_by(|a, b| a.1.total_cmp(&b.1)) {
-                    Some(&(z, c)) => items.push(format!(
-                        "xi_x_max = {xi}: no point has a fitted field that keeps the margins; {} of {} points have a finite surface bound (least {c:.3} at zeta = {z:.3}), the others admit no continuous singularity-free field (zeta = 0 among them: {}).",
-                        bounds.len(),
-                        rows.len(),
-                        if bounds.iter().any(|b| b.0.abs() < 1e-9) { "no" } else { "yes" }
-                    )),
-                    None => items.push(format!("xi_x_max = {xi}: no zeta admits a continuous singularity-free field.")),
-                }
-                continue;
-            };
-            let near: Vec<f64> = pts
-                .iter()
-                .filter(|p| p.1 <= 1.25 * best)
-                .map(|p| p.0)
-                .collect();
-            let at0 = rows.iter().find(|r| r.zeta.value().abs() < 1e-9);
-            let at0 = match at0.filter(|r| ok(r)).and_then(|r| index(r)) {
-                Some(v) => format!("{v:.3}"),
-                None => "no continuous field".into(),
-            };
-            let infeasible = rows.iter().filter(|r| !ok(r)).count();
-            items.push(format!(
-                "xi_x_max = {xi}: least Max(ΔEmax) {best:.3} at zeta = {zbest:.3}; at zeta = 0: {at0}; within 25 % of the least for zeta in [{:.3}, {:.3}] (not necessarily contiguous); {infeasible} of {} points have no field that keeps the margins. The paper: a flat valley for −0.4 ≤ zeta ≤ 0.4 at 0.6 rad, a sharp minimum at zeta = 0 at 1.3 rad.",
-                near.iter().copied().fold(f64::INFINITY, f64::min),
-                near.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-                rows.len()
-            ));
-        }
-    }
-    format!(
-        "<ul>{}</ul>",
-        items
-            .iter()
-            .map(|i| format!("<li>{i}</li>"))
-            .collect::<String>()
-    )
-}
-
-/// The `(key, value)` points of the rows (in the order of their keys) where the value can be
-/// charted.
-fn points<R>(rows: &BTreeMap<Key, R>, value: impl Fn(&R) -> Option<f64>) -> Vec<(f64, f64)> {
-    rows.iter()
-        .filter_map(|(k, r)| Some((k.value(), finite(value(r))?)))
-        .collect()
-}
-
-fn write_reach_page(out: &Path, rows: &BTreeMap<Key, ReachRow>) -> Result<()> {
-    let reach = line_chart(
-        "largest inclination with a continuous singularity-free field",
-        "zeta (rad)",
-        "xi_x_max (rad)",
-        &[(
-            "reach".into(),
-            points(rows, |r| Some(r.largest_feasible_xi_x_max.value())),
-        )],
-    )?;
-    let err = line_chart(
-        "Max(ΔEmax)/(rp·Δθ̄) of the optimum at that inclination",
-        "zeta (rad)",
-        "index",
-        &[
-            ("field".into(), points(rows, |r| value(&r.max_error_index))),
-            (
-                "ring-wise continuity bound".into(),
-                points(rows, |r| value(&r.continuity_bound)),
-            ),
-            (
-                "surface bound".into(),
-                points(rows, |r| value(&r.surface_bound)),
-            ),
-        ],
-    )?;
-    write_atomically(&out.join("reach.svg"), &reach)?;
-    write_atomically(&out.join("reach_error.svg"), &err)?;
-    let v: Vec<&ReachRow> = rows.values().collect();
-    let table = html_table(&REACH_HEADER, &v, "")?;
-    let html = format!("<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 reach chart</title></head><body><h1>Reach of a continuous field against zeta</h1>{reach}{err}{table}</body></html>\n");
-    write_atomically(&out.join("reach.html"), &html)
-}
-
-/// The margin chart's page: both reach curves against the margin, and the table.
-fn write_margin_page(out: &Path, rows: &BTreeMap<Key, MarginRow>) -> Result<()> {
-    let v: Vec<&MarginRow> = rows.values().collect();
-    let zeta = v.first().map_or(String::new(), |r| r.zeta.text());
-    let rate = v
-        .first()
-        .map_or(String::new(), |r| num_text(Some(r.max_torsion_rate)));
-    let (lo, hi) = FlowSettings::default().zeta_range;
-    let svg = line_chart(
-        "largest inclination with a continuous singularity-free field",
-        "margin on |det Q|, |det M| and limb measures (dimensionless, rp = 1)",
-        "largest xi_x_max (rad)",
-        &[
-            (
-                format!("zeta = {zeta} rad fixed"),
-                points(rows, |r| value(&r.largest_xi_x_max_fixed_zeta)),
-            ),
-            (
-                format!("zeta free in [{lo}, {hi}] rad"),
-                points(rows, |r| value(&r.largest_xi_x_max_free_zeta)),
-            ),
-        ],
-    )?;
-    write_atomically(&out.join("margin.svg"), &svg)?;
-    let table = html_table(&MARGIN_HEADER, &v, "")?;
-    let html = format!(
-        "<!doctype html><html><head><meta charset=\"utf-8\"><title>uru3 margin chart</title><style>body{{font-family:sans-serif;margin:2em}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:right}}</style></head><body>\
-<h1>Reach of a continuous field against the singularity margin</h1><p>For each margin (one value for |det Q|, |det M| and the limb measures), \
-the largest inclination xi_x_max (to 0.01 rad, searched up to {REACH_LIMIT} rad) up to which some design admits a continuous singularity-free \
-field with torsion rate ≤ {rate} (the surface criterion): at zeta = {zeta} rad fixed, and with zeta free in [{lo}, {hi}] rad \
-(<code>best_zeta</code> is that design's). Each value is the best design of a heuristic search, confirmed on the fine grid; \
-when the fixed zeta lies in the free range, the free-zeta value is the better of the free search&#39;s design and the fixed-zeta one (which that range contains), so it is never below the fixed value. An empty cell: no design was found.</p>\
-<figure>{svg}</figure><h2>Table</h2>{table}</body></html>\n"
-    );
-    write_atomically(&out.join("margin.html"), &html)
-}
-
-/// An HTML table of rows (their cells as the table file writes them) under a header, `sep`
-/// after each table row.
-fn html_table<R: Serialize>(header: &[&str], rows: &[&R], sep: &str) -> Result<String> {
-    let mut table = String::from("<table><tr>");
-    for h in header {
-        table.push_str(&format!("<th>{h}</th>"));
-    }
-    table.push_str("</tr>");
-    table.push_str(sep);
-    for r in rows::records(rows)? {
-        table.push_str("<tr>");
-        for c in r.iter() {
-            table.push_str(&format!("<td>{}</td>", html_escape(c)));
-        }
-        table.push_str("</tr>");
-        table.push_str(sep);
-    }
-    table.push_str("</table>");
-    Ok(table)
-}
-
-fn html_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1324,30 +966,5 @@ mod tests {
         assert!(parse_list("x", "a,b").is_err());
         assert_eq!(parse_shard("1/4").unwrap(), (1, 4));
         assert!(parse_shard("4/4").is_err());
-    }
-
-    /// Issue 12, item 1: an infinite or huge value among a chart's points made the axis
-    /// computation loop for ever; such points are left out of the drawing, in bounded time.
-    #[test]
-    fn charts_of_infinite_and_huge_values_end() {
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            let cases: [Vec<(f64, f64)>; 4] = [
-                vec![(0.1, 1.0), (0.2, f64::INFINITY)],
-                vec![(0.1, f64::NEG_INFINITY), (f64::NAN, 2.0)],
-                vec![(0.1, 1e308), (0.2, -1e308)],
-                vec![(f64::INFINITY, f64::INFINITY)],
-            ];
-            for pts in cases {
-                let svg = line_chart("t", "x", "y", &[("s".into(), pts)]).unwrap();
-                tx.send(svg.contains("<svg")).unwrap();
-            }
-        });
-        for _ in 0..4 {
-            let drawn = rx
-                .recv_timeout(std::time::Duration::from_secs(20))
-                .expect("a chart did not finish");
-            assert!(drawn);
-        }
     }
 }

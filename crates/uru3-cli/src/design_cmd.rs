@@ -458,7 +458,7 @@ fn write_outputs(
         &sub.join("summary.json"),
         (summary_text.clone() + "\n").as_bytes(),
     )?;
-    let html = crate::report_html::render_report(outcome, spec, seconds, &summary_text)?;
+    let html = crate::render::render_report(outcome, spec, seconds, &summary_text)?;
     set.write(&sub.join("report.html"), html.as_bytes())?;
     if let Some(a) = &outcome.alternative {
         // The free-zeta design, as a run of its own: its zeta fixed, the requested inclination.

@@ -9,7 +9,7 @@ mod design_cmd;
 mod eval;
 mod fk_cmd;
 mod output;
-mod report_html;
+mod render;
 mod serve_cmd;
 mod tolerance_cmd;
 

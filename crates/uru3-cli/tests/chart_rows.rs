@@ -25,10 +25,13 @@ fn rows() -> Vec<Vec<String>> {
     ]
 }
 
+/// A cell as the page shows it: HTML-escaped, quotes too (the page's template engine escapes
+/// them).
 fn html_escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 #[test]
