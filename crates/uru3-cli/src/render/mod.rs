@@ -3,17 +3,19 @@
 //! the plotters figures both draw ([`charts`]) and the custom mechanism drawing
 //! ([`mechanism`]). Every page is self-contained (inline CSS and SVG, no script or URL).
 //!
-//! **Template engine: maud.** Pages are written as `maud::html!` templates: checked at compile
-//! time, typed (the values are Rust expressions, no context maps), and every value is
-//! HTML-escaped unless it is wrapped in `PreEscaped`, which is used only for markup this crate
-//! generates itself (the SVG written by plotters or by [`mechanism`], the CSS, and the captions,
-//! which are our own text and numbers). Why not askama, the first choice: its HTML escaper
-//! writes numeric references (`&#34;`, `&#38;`, `&#60;`, `&#62;`, `&#39;`), so every escaped
-//! byte of the pages would change (the report embeds its JSON summary, all quotes), and only a
-//! custom escaper, i.e. another hand-written one, would keep them. maud writes `&amp;`, `&lt;`,
-//! `&gt;` and `&quot;`, the references the pages already used, and needs no template files
-//! (minijinja's templates are checked at run time only, and it also escapes `/` and `'`).
-//! maud writes no whitespace of its own: every line break of a page is an explicit `"\n"`.
+//! **Template engine: maud.** Pages, the verdict and the captions are `maud::html!`
+//! templates: checked at compile time, typed (the values are Rust expressions, no context
+//! maps), and every value and literal is HTML-escaped unless wrapped in `PreEscaped`, which is
+//! used only for markup this crate generates itself: the SVG written by plotters or by
+//! [`mechanism`], the style sheets, and one `&#39;` the margin page has always written. Why not
+//! askama, the first choice: its HTML escaper (0.16) writes numeric references (`&#34;`,
+//! `&#38;`, `&#60;`, `&#62;`, `&#39;`), so every escaped byte of the pages would change (the
+//! report embeds its JSON summary: every quote), and only a custom escaper, another
+//! hand-written one, would keep them. maud writes `&amp;`, `&lt;`, `&gt;` and `&quot;`, the
+//! references the pages already used (it leaves `'`, which needs no escaping in text or in the
+//! double-quoted attributes maud writes). minijinja's templates are checked at run time only,
+//! and it also escapes `/`, which the pages hold in plain text. maud writes no whitespace of its
+//! own: every line break of a page is an explicit `"\n"`.
 
 pub(crate) mod chart_pages;
 mod charts;

@@ -15,7 +15,6 @@ use super::{angle, num, opt_num};
 use anyhow::Result;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
 use plotters::style::colors::BLACK;
-use std::fmt::Write as _;
 use uru3::design::bounds::{wall_map, WallResolution};
 use uru3::design::flow::{DesignOutcome, Designed, PAPER_MAX_ERROR_INDEX};
 use uru3::design::optimisation::Spec;
@@ -120,11 +119,12 @@ fn elbow_text(e: [Elbow; 3]) -> String {
     format!("({})", s.join(", "))
 }
 
+/// The sign of a working mode's determinant as text: "> 0" or "< 0".
 fn sign_text(s: i8) -> &'static str {
     if s > 0 {
-        "&gt; 0"
+        "> 0"
     } else {
-        "&lt; 0"
+        "< 0"
     }
 }
 
@@ -161,185 +161,132 @@ fn irregular_caption(d: &Designed) -> String {
 /// The verdict paragraph: the [`Verdict`] in words, then the delivered design, its bounds and
 /// margins, and the run time.
 fn verdict_paragraph(v: &Verdict, outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Markup {
-    let mut p = String::new();
     let class = if v.is_met() { "met" } else { "unmet" };
-    let _ = write!(p, "<p class=\"verdict {class}\">");
     let req = &v.request;
     let at_zeta = match req.zeta {
         ZetaRequest::Fixed(z) => format!("ζ = {}", angle(z)),
         ZetaRequest::Free { min, max } => format!("ζ ∈ [{}, {}]", angle(min), angle(max)),
     };
-    match &v.finding {
-        Finding::Met(m) => {
-            let _ = write!(
-                p,
-                "<b>Specification met.</b> A design admits a continuous, singularity-free redundant-angle \
-                 field over the whole requested workspace 0 ≤ ξx ≤ {} at ζ = {}. ",
-                angle(req.xi_x_max),
-                angle(m.zeta)
-            );
-        }
-        Finding::MarginMissed(m) => {
-            let _ = write!(
-                p,
-                "<b>Specification not met.</b> At ζ = {} the surface bound finds a continuous, \
-                 singularity-free field on its grid up to the requested ξx_max = {} (surface bound {}), \
-                 but the delivered field misses a margin (min |det Q| = {}, min |det M| = {}); it is \
-                 delivered as it is, and no field is claimed. ",
-                angle(m.zeta),
-                angle(req.xi_x_max),
-                opt_num(m.surface_bound, 2, "not computed"),
-                opt_num(m.min_abs_det_q, 4, "—"),
-                opt_num(m.min_abs_det_m, 4, "—")
-            );
-        }
-        Finding::NotReached(n) => {
-            let _ = write!(
-                p,
-                "<b>Specification not met.</b> No design of the search box admits a continuous, \
-                 singularity-free field up to the requested ξx_max = {} at {at_zeta}; the largest feasible \
-                 ξx_max there is <b>{}</b>. ",
-                angle(req.xi_x_max),
-                angle(n.largest_feasible_xi_x_max)
-            );
-            match &n.free_zeta {
-                FreeZeta::Reaches {
-                    zeta,
-                    surface_bound,
-                } => {
-                    let _ = write!(
-                        p,
-                        "Freeing ζ, the requested inclination becomes feasible at ζ = {} on the search grid (surface bound {}). ",
-                        angle(*zeta),
-                        opt_num(*surface_bound, 2, "not computed")
-                    );
+    let stages: Vec<String> = outcome
+        .stages
+        .iter()
+        .map(|(name, t)| format!("{name} {} s", num(*t, 1)))
+        .collect();
+    html! {
+        p class={ "verdict " (class) } {
+            @match &v.finding {
+                Finding::Met(m) => {
+                    b { "Specification met." }
+                    " A design admits a continuous, singularity-free redundant-angle field over \
+                     the whole requested workspace 0 ≤ ξx ≤ " (angle(req.xi_x_max)) " at ζ = "
+                    (angle(m.zeta)) ". "
                 }
-                FreeZeta::FallsShort { zeta, reach } => {
-                    let _ = write!(
-                        p,
-                        "Freeing ζ does not make it feasible either: the best ζ found, {}, reaches ξx = {}. ",
-                        angle(*zeta),
-                        angle(*reach)
-                    );
+                Finding::MarginMissed(m) => {
+                    b { "Specification not met." }
+                    " At ζ = " (angle(m.zeta)) " the surface bound finds a continuous, \
+                     singularity-free field on its grid up to the requested ξx_max = "
+                    (angle(req.xi_x_max)) " (surface bound "
+                    (opt_num(m.surface_bound, 2, "not computed"))
+                    "), but the delivered field misses a margin (min |det Q| = "
+                    (opt_num(m.min_abs_det_q, 4, "—")) ", min |det M| = "
+                    (opt_num(m.min_abs_det_m, 4, "—"))
+                    "); it is delivered as it is, and no field is claimed. "
                 }
-                FreeZeta::NotSearched => p.push_str("No search over ζ was made. "),
-            }
-            if let Some(a) = &n.alternative {
-                let _ = write!(
-                    p,
-                    "The free-ζ design (ζ = {}, ξx_max = {}) is delivered in <code>alternative/</code> with                  its own report; it {} the requested inclination with a field that keeps every margin. ",
-                    angle(a.zeta),
-                    angle(a.xi_x_max),
-                    if matches!(a.status, AlternativeStatus::Met { .. }) {
-                        "meets"
-                    } else {
-                        "does not meet"
+                Finding::NotReached(n) => {
+                    b { "Specification not met." }
+                    " No design of the search box admits a continuous, singularity-free field up \
+                     to the requested ξx_max = " (angle(req.xi_x_max)) " at " (at_zeta)
+                    "; the largest feasible ξx_max there is "
+                    b { (angle(n.largest_feasible_xi_x_max)) } ". "
+                    @match &n.free_zeta {
+                        FreeZeta::Reaches { zeta, surface_bound } => {
+                            "Freeing ζ, the requested inclination becomes feasible at ζ = "
+                            (angle(*zeta)) " on the search grid (surface bound "
+                            (opt_num(*surface_bound, 2, "not computed")) "). "
+                        }
+                        FreeZeta::FallsShort { zeta, reach } => {
+                            "Freeing ζ does not make it feasible either: the best ζ found, "
+                            (angle(*zeta)) ", reaches ξx = " (angle(*reach)) ". "
+                        }
+                        FreeZeta::NotSearched => "No search over ζ was made. ",
                     }
-                );
+                    @if let Some(a) = &n.alternative {
+                        "The free-ζ design (ζ = " (angle(a.zeta)) ", ξx_max = "
+                        (angle(a.xi_x_max)) ") is delivered in " code { "alternative/" }
+                        // The page has always had these spaces (a continued line's indent).
+                        " with                  its own report; it "
+                        @if matches!(a.status, AlternativeStatus::Met { .. }) { "meets" }
+                        @else { "does not meet" }
+                        " the requested inclination with a field that keeps every margin. "
+                    }
+                }
             }
+            @match &outcome.design {
+                None => { b { "No design was delivered." } " " }
+                Some(d) => { (delivered(d, spec)) }
+            }
+            "Run time " (num(seconds, 1)) " s"
+            @if !stages.is_empty() { " (" (stages.join(", ")) ")" }
+            "."
         }
+        "\n"
     }
-    match &outcome.design {
-        None => p.push_str("<b>No design was delivered.</b> "),
-        Some(d) => {
-            let m = &d.mechanism;
-            let rp = m.rp();
-            let ev = &d.evaluation;
-            let _ = write!(
-                p,
-                "The delivered design, for ξx_max = {}: r<sub>b</sub>/r<sub>p</sub> = {}, ψ = {}, ζ = {}, \
-                 l<sub>2</sub>/r<sub>p</sub> = {}, l<sub>3</sub>/r<sub>p</sub> = {}, elbows {} \
-                 (class {}), working mode det Q {} and det M {}; {} field. ",
-                angle(d.xi_x_max),
-                num(m.rb() / rp, 4),
-                angle(m.psi()),
-                angle(m.zeta()),
-                num(m.l2() / rp, 4),
-                num(m.l3() / rp, 4),
-                elbow_text(m.elbows()),
-                d.mode.elbow_class,
-                sign_text(d.mode.signs.det_q),
-                sign_text(d.mode.signs.det_m),
-                d.field.kind().as_str()
-            );
-            match ev.max_error_index {
-                Some(e) => {
-                    let _ = write!(
-                        p,
-                        "Its Max(ΔE<sub>max</sub>)/(r<sub>p</sub>·Δθ̄) = <b>{}</b> (at ξx = {}, ξz = {}), \
-                         beside the paper's {PAPER_MAX_ERROR_INDEX} (its optimum for ξx_max = 1.3 rad, ζ = 0). ",
-                        num(e.value, 2),
-                        num(e.xi_x, 3),
-                        num(e.xi_z, 3)
-                    );
-                }
-                None => {
-                    let _ = write!(
-                        p,
-                        "Its Max(ΔE<sub>max</sub>)/(r<sub>p</sub>·Δθ̄) is <b>undefined</b>: some workspace \
-                         samples are out of reach or singular (largest value on the regular samples: {}; \
-                         the paper's optimum is {PAPER_MAX_ERROR_INDEX} for ξx_max = 1.3 rad, ζ = 0). ",
-                        opt_num(ev.grid_max_error_index, 2, "none")
-                    );
-                }
-            }
-            let _ = write!(
-                p,
-                "Lower bounds for any field: pointwise {}, ring-wise continuity {}, surface {} (fields whose torsion rate stays ≤ {} rad/rad); the delivered field's largest torsion rate is {} rad/rad{}. ",
-                opt_num(d.bounds.pointwise, 2, "∞"),
-                opt_num(
-                    d.bounds.continuity,
-                    2,
-                    "∞ (no continuous singularity-free field)"
-                ),
-                opt_num(
-                    d.bounds.surface,
-                    2,
-                    "∞ (no continuous singularity-free field with that rate)"
-                ),
-                num(d.surface_rate, 2),
-                num(d.field_rate, 2),
-                if d.bounds.stopped_early {
-                    " (ring evaluation stopped early)"
-                } else {
-                    ""
-                }
-            );
-            let _ =
-                write!(
-                p,
-                "Margins reached: min |det Q| = {} (required {}), min |det M| = {} (required {}), \
-                 min limb measure |w1 × w5| = {} (required {}); margins {}. ",
-                opt_num(ev.min_abs_det_q.map(|e| e.value), 4, "—"),
-                num(spec.margins.det_q, 3),
-                opt_num(ev.min_abs_det_m.map(|e| e.value), 4, "—"),
-                num(spec.margins.det_m, 3),
-                opt_num(ev.min_limb_measure, 4, "—"),
-                num(spec.margins.limb, 3),
-                if ev.margins_met { "held everywhere" } else { "<b>not held everywhere</b>" }
-            );
-            let (u, s) = irregular_counts(d);
-            if u + s > 0 {
-                let _ = write!(p, "{u} samples are out of reach and {s} singular. ");
-            }
-        }
-    }
-    let _ = write!(p, "Run time {} s", num(seconds, 1));
-    if !outcome.stages.is_empty() {
-        let parts: Vec<String> = outcome
-            .stages
-            .iter()
-            .map(|(name, t)| format!("{} {} s", html! { (name) }.into_string(), num(*t, 1)))
-            .collect();
-        let _ = write!(p, " ({})", parts.join(", "));
-    }
-    let _ = writeln!(p, ".</p>");
-    PreEscaped(p)
 }
 
-/// A figure's section: `title`, the figure's `body` (SVG of ours) and its `caption` (markup of
-/// ours: numbers, and sub/superscripts and emphasis), then `after` (e.g. a table).
-fn figure(id: &str, title: &str, body: &str, caption: &str, after: Option<Markup>) -> Markup {
+/// The verdict's sentences on the delivered design `d`: its dimensions and working mode, its
+/// index beside the paper's, the lower bounds and the margins reached.
+fn delivered(d: &Designed, spec: &Spec) -> Markup {
+    let m = &d.mechanism;
+    let rp = m.rp();
+    let ev = &d.evaluation;
+    let (u, s) = irregular_counts(d);
+    html! {
+        "The delivered design, for ξx_max = " (angle(d.xi_x_max)) ": r" sub { "b" } "/r"
+        sub { "p" } " = " (num(m.rb() / rp, 4)) ", ψ = " (angle(m.psi())) ", ζ = "
+        (angle(m.zeta())) ", l" sub { "2" } "/r" sub { "p" } " = " (num(m.l2() / rp, 4))
+        ", l" sub { "3" } "/r" sub { "p" } " = " (num(m.l3() / rp, 4)) ", elbows "
+        (elbow_text(m.elbows())) " (class " (d.mode.elbow_class) "), working mode det Q "
+        (sign_text(d.mode.signs.det_q)) " and det M " (sign_text(d.mode.signs.det_m)) "; "
+        (d.field.kind().as_str()) " field. "
+        @match ev.max_error_index {
+            Some(e) => {
+                "Its Max(ΔE" sub { "max" } ")/(r" sub { "p" } "·Δθ̄) = " b { (num(e.value, 2)) }
+                " (at ξx = " (num(e.xi_x, 3)) ", ξz = " (num(e.xi_z, 3)) "), beside the paper's "
+                (PAPER_MAX_ERROR_INDEX) " (its optimum for ξx_max = 1.3 rad, ζ = 0). "
+            }
+            None => {
+                "Its Max(ΔE" sub { "max" } ")/(r" sub { "p" } "·Δθ̄) is " b { "undefined" }
+                ": some workspace samples are out of reach or singular (largest value on the \
+                 regular samples: " (opt_num(ev.grid_max_error_index, 2, "none"))
+                "; the paper's optimum is " (PAPER_MAX_ERROR_INDEX)
+                " for ξx_max = 1.3 rad, ζ = 0). "
+            }
+        }
+        "Lower bounds for any field: pointwise " (opt_num(d.bounds.pointwise, 2, "∞"))
+        ", ring-wise continuity "
+        (opt_num(d.bounds.continuity, 2, "∞ (no continuous singularity-free field)"))
+        ", surface "
+        (opt_num(d.bounds.surface, 2, "∞ (no continuous singularity-free field with that rate)"))
+        " (fields whose torsion rate stays ≤ " (num(d.surface_rate, 2))
+        " rad/rad); the delivered field's largest torsion rate is " (num(d.field_rate, 2))
+        " rad/rad"
+        @if d.bounds.stopped_early { " (ring evaluation stopped early)" }
+        ". "
+        "Margins reached: min |det Q| = " (opt_num(ev.min_abs_det_q.map(|e| e.value), 4, "—"))
+        " (required " (num(spec.margins.det_q, 3)) "), min |det M| = "
+        (opt_num(ev.min_abs_det_m.map(|e| e.value), 4, "—")) " (required "
+        (num(spec.margins.det_m, 3)) "), min limb measure |w1 × w5| = "
+        (opt_num(ev.min_limb_measure, 4, "—")) " (required " (num(spec.margins.limb, 3))
+        "); margins "
+        @if ev.margins_met { "held everywhere" } @else { b { "not held everywhere" } }
+        ". "
+        @if u + s > 0 { (u) " samples are out of reach and " (s) " singular. " }
+    }
+}
+
+/// A figure's section: `title`, the figure's `body` (SVG of ours), its `caption`, then `after`
+/// (e.g. a table).
+fn figure(id: &str, title: &str, body: &str, caption: Markup, after: Option<Markup>) -> Markup {
     html! {
         section id=(id) {
             "\n"
@@ -349,7 +296,7 @@ fn figure(id: &str, title: &str, body: &str, caption: &str, after: Option<Markup
                 "\n"
                 div class="row" { (PreEscaped(body)) }
                 "\n"
-                figcaption { (PreEscaped(caption)) }
+                figcaption { (caption) }
                 "\n"
             }
             "\n"
@@ -365,20 +312,20 @@ fn figure(id: &str, title: &str, body: &str, caption: &str, after: Option<Markup
 fn figure_mechanism(d: &Designed) -> Result<Markup> {
     let m = &d.mechanism;
     let svg = draw_mechanism(d)?;
-    let caption = format!(
-        "The delivered design (r<sub>p</sub> = {}) in the base frame B, at the field's home pose and at its most \
-         inclined pose (ξx = ξx_max, in the direction ξz of the largest error index), both on one scale. \
-         Axes: X and Y of B horizontal, Z vertical (the short triad at the base centre); base triangle through the U1 centres, platform triangle through the U2 centres, \
-         each limb drawn U1–J3–U2 with its joint centres, and the three constraint forces through O along w2 \
-         (thin lines, length ±{} r<sub>p</sub>). Cf. the paper's Fig. 10.",
-        num(m.rp(), 3),
-        num(FORCE_LENGTH, 2)
-    );
+    let caption = html! {
+        "The delivered design (r" sub { "p" } " = " (num(m.rp(), 3)) ") in the base frame B, at \
+         the field's home pose and at its most inclined pose (ξx = ξx_max, in the direction ξz of \
+         the largest error index), both on one scale. Axes: X and Y of B horizontal, Z vertical \
+         (the short triad at the base centre); base triangle through the U1 centres, platform \
+         triangle through the U2 centres, each limb drawn U1–J3–U2 with its joint centres, and \
+         the three constraint forces through O along w2 (thin lines, length ±"
+        (num(FORCE_LENGTH, 2)) " r" sub { "p" } "). Cf. the paper's Fig. 10."
+    };
     Ok(figure(
         "fig10",
         "Fig. 10 — the mechanism",
         &svg,
-        &caption,
+        caption,
         None,
     ))
 }
@@ -435,26 +382,23 @@ fn figure_singularity(d: &Designed, spec: &Spec) -> Result<Markup> {
             )
         })
     };
-    let caption = format!(
-        "Distances to the constraint singularity (det Q) and the actuation singularity (det M) over the \
-         workspace, on a diverging scale around 0 (blue negative, red positive). Working mode: det Q {}, \
-         det M {}. Margin |det Q| ≥ <b>{}</b>: reached min |det Q| = {}{}; margin |det M| ≥ <b>{}</b>: reached \
-         min |det M| = {}{} (crosses). {} Cf. the paper's Fig. 12.",
-        sign_text(d.mode.signs.det_q),
-        sign_text(d.mode.signs.det_m),
-        num(spec.margins.det_q, 3),
-        place(ev.min_abs_det_q),
-        if ev.det_q_changes_sign { " — <b>det Q changes sign</b>" } else { "" },
-        num(spec.margins.det_m, 3),
-        place(ev.min_abs_det_m),
-        if ev.det_m_changes_sign { " — <b>det M changes sign</b>" } else { "" },
-        irregular_caption(d)
-    );
+    let caption = html! {
+        "Distances to the constraint singularity (det Q) and the actuation singularity (det M) \
+         over the workspace, on a diverging scale around 0 (blue negative, red positive). Working \
+         mode: det Q " (sign_text(d.mode.signs.det_q)) ", det M " (sign_text(d.mode.signs.det_m))
+        ". Margin |det Q| ≥ " b { (num(spec.margins.det_q, 3)) } ": reached min |det Q| = "
+        (place(ev.min_abs_det_q))
+        @if ev.det_q_changes_sign { " — " b { "det Q changes sign" } }
+        "; margin |det M| ≥ " b { (num(spec.margins.det_m, 3)) } ": reached min |det M| = "
+        (place(ev.min_abs_det_m))
+        @if ev.det_m_changes_sign { " — " b { "det M changes sign" } }
+        " (crosses). " (irregular_caption(d)) " Cf. the paper's Fig. 12."
+    };
     Ok(figure(
         "fig12",
         "Fig. 12 — singularity measures det Q and det M",
         &(svg_q + &svg_m),
-        &caption,
+        caption,
         None,
     ))
 }
@@ -483,18 +427,16 @@ fn figure_redundant_angle(d: &Designed) -> Result<Markup> {
         size,
     ))?;
     let at0 = d.field.torsion(0.0, 0.0);
-    let caption = format!(
-        "The fitted {} field: the redundant angle φ(ξx, ξz) and the torsion σ = ξz + φ over the workspace \
-         (values not wrapped). Torsion at the vertical: σ(0, 0) = {}. {} Cf. the paper's Fig. 13.",
-        d.field.kind().as_str(),
-        angle(at0),
-        irregular_caption(d)
-    );
+    let caption = html! {
+        "The fitted " (d.field.kind().as_str()) " field: the redundant angle φ(ξx, ξz) and the \
+         torsion σ = ξz + φ over the workspace (values not wrapped). Torsion at the vertical: \
+         σ(0, 0) = " (angle(at0)) ". " (irregular_caption(d)) " Cf. the paper's Fig. 13."
+    };
     Ok(figure(
         "fig13",
         "Fig. 13 — redundant angle φ and torsion σ",
         &(svg_phi + &svg_sigma),
-        &caption,
+        caption,
         None,
     ))
 }
@@ -516,29 +458,27 @@ fn figure_error_index(d: &Designed) -> Result<Markup> {
             (900, 420),
         )
     })?;
-    let max_text = match ev.max_error_index {
-        Some(e) => format!(
-            "Refined maximum <b>{}</b> at ξx = {}, ξz = {} (cross; {} refinement level(s), last relative change {})",
-            num(e.value, 3),
-            num(e.xi_x, 4),
-            num(e.xi_z, 4),
-            ev.refinement_levels,
-            opt_num(ev.refinement_change, 5, "—")
-        ),
-        None => "No refined maximum: some samples are not regular".to_string(),
+    let caption = html! {
+        "The normalised uncompensatable error index ΔE" sub { "max" } "/(r" sub { "p" }
+        "·Δθ̄) over the workspace. "
+        @match ev.max_error_index {
+            Some(e) => {
+                "Refined maximum " b { (num(e.value, 3)) } " at ξx = " (num(e.xi_x, 4))
+                ", ξz = " (num(e.xi_z, 4)) " (cross; " (ev.refinement_levels)
+                " refinement level(s), last relative change "
+                (opt_num(ev.refinement_change, 5, "—")) ")"
+            }
+            None => "No refined maximum: some samples are not regular",
+        }
+        "; largest grid value " (opt_num(ev.grid_max_error_index, 3, "—"))
+        ". The paper's optimum for ξx_max = 1.3 rad, ζ = 0 is " (PAPER_MAX_ERROR_INDEX) ". "
+        (irregular_caption(d)) " Cf. the paper's Fig. 14."
     };
-    let caption = format!(
-        "The normalised uncompensatable error index ΔE<sub>max</sub>/(r<sub>p</sub>·Δθ̄) over the workspace. \
-         {max_text}; largest grid value {}. The paper's optimum for ξx_max = 1.3 rad, ζ = 0 is {PAPER_MAX_ERROR_INDEX}. \
-         {} Cf. the paper's Fig. 14.",
-        opt_num(ev.grid_max_error_index, 3, "—"),
-        irregular_caption(d)
-    );
     Ok(figure(
         "fig14",
         "Fig. 14 — error index over the workspace",
         &svg,
-        &caption,
+        caption,
         None,
     ))
 }
@@ -602,19 +542,19 @@ fn figure_sources(d: &Designed) -> Result<Markup> {
         }
         "\n"
     };
-    let caption = format!(
-        "Each error source alone (only its three virtual-joint errors, one per limb, each |Δθ| ≤ Δθ̄, the \
-         other sources absent): its normalised worst-case error of O. Left: the largest value over ξz on every ring; right: the four \
-         sources on one common scale. Maxima over the grid in the table (the sources' worst cases do not add: \
-         the combined index is the worst case of their sum). {}",
-        irregular_caption(d)
-    );
+    let caption = html! {
+        "Each error source alone (only its three virtual-joint errors, one per limb, each |Δθ| ≤ \
+         Δθ̄, the other sources absent): its normalised worst-case error of O. Left: the largest \
+         value over ξz on every ring; right: the four sources on one common scale. Maxima over \
+         the grid in the table (the sources' worst cases do not add: the combined index is the \
+         worst case of their sum). " (irregular_caption(d))
+    };
     let body = format!("{lines_svg}{maps}");
     Ok(figure(
         "sources",
         "Each error source's share",
         &body,
-        &caption,
+        caption,
         Some(table),
     ))
 }
@@ -630,26 +570,21 @@ fn figure_bounds(d: &Designed) -> Result<Markup> {
         .iter()
         .map(|r| r.pointwise.is_none() as usize + r.continuity.is_none() as usize)
         .sum();
-    let caption = format!(
-        "Per ring ξx = const: the pointwise bound (best index over the torsion alone, worst direction), the \
-         continuity bound (least level whose sublevel set holds a zero-net-turn loop) and the fitted field's \
-         largest index on the workspace grid's rings. Workspace bounds: pointwise {}, continuity {}. {} ring(s) \
-         evaluated{}{}.",
-        opt_num(d.bounds.pointwise, 3, "∞"),
-        opt_num(d.bounds.continuity, 3, "∞"),
-        rings.len(),
-        if d.bounds.stopped_early {
+    let caption = html! {
+        "Per ring ξx = const: the pointwise bound (best index over the torsion alone, worst \
+         direction), the continuity bound (least level whose sublevel set holds a zero-net-turn \
+         loop) and the fitted field's largest index on the workspace grid's rings. Workspace \
+         bounds: pointwise " (opt_num(d.bounds.pointwise, 3, "∞")) ", continuity "
+        (opt_num(d.bounds.continuity, 3, "∞")) ". " (rings.len()) " ring(s) evaluated"
+        @if d.bounds.stopped_early {
             ", the evaluation stopped early (outer rings already exceeded the cut-off)"
-        } else {
-            ""
-        },
-        if infinite > 0 {
-            format!("; {infinite} infinite ring bound(s) are marked by triangles at the top edge")
-        } else {
-            String::new()
         }
-    );
-    Ok(figure("bounds", "Bounds per ring", &svg, &caption, None))
+        @if infinite > 0 {
+            "; " (infinite) " infinite ring bound(s) are marked by triangles at the top edge"
+        }
+        "."
+    };
+    Ok(figure("bounds", "Bounds per ring", &svg, caption, None))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -657,19 +592,18 @@ fn figure_bounds(d: &Designed) -> Result<Markup> {
 
 fn figure_rate(d: &Designed, spec: &Spec) -> Result<Markup> {
     let svg = rate_chart(&d.rate_curve, spec.max_torsion_rate)?;
-    let caption = format!(
-        "The price of smoothness: the least Max(ΔE<sub>max</sub>)/(r<sub>p</sub>·Δθ̄) any continuous field \
-         can reach when its torsion may change by at most the given rate, for the delivered design and \
-         working mode (surface bound on the 14 × 72 × 144 grid, exact margins). The spec's limit is {} \
-         rad/rad; the delivered field's largest rate is {} rad/rad.",
-        num(spec.max_torsion_rate, 2),
-        num(d.field_rate, 2)
-    );
+    let caption = html! {
+        "The price of smoothness: the least Max(ΔE" sub { "max" } ")/(r" sub { "p" } "·Δθ̄) any \
+         continuous field can reach when its torsion may change by at most the given rate, for \
+         the delivered design and working mode (surface bound on the 14 × 72 × 144 grid, exact \
+         margins). The spec's limit is " (num(spec.max_torsion_rate, 2)) " rad/rad; the \
+         delivered field's largest rate is " (num(d.field_rate, 2)) " rad/rad."
+    };
     Ok(figure(
         "rate",
         "Surface bound against the rate limit",
         &svg,
-        &caption,
+        caption,
         None,
     ))
 }
@@ -719,36 +653,30 @@ fn figure_walls(outcome: &DesignOutcome, d: &Designed, spec: &Spec) -> Result<Ma
             (900, 420),
         )
     })?;
-    let caption = format!(
-        "Singularity walls of the delivered design over the <b>requested</b> workspace 0 ≤ ξx ≤ {}: at each \
-         ring ξx and direction ξz, the fraction of the {} torsions σ at which the pose is \
-         reachable and keeps the margins (|det Q| ≥ {}, |det M| ≥ {}, limb measure ≥ {}) with the working \
-         mode's signs; 0 (black) is a wall that no field can cross. {walls} of {} cells are walls. \
-         A continuous field also needs, on every ring, a zero-net-turn loop of admissible torsions around \
-         ξz: {}. Grid: {} rings × {} directions × {} torsions.",
-        angle(spec.xi_x_max),
-        res.n_s,
-        num(spec.margins.det_q, 3),
-        num(spec.margins.det_m, 3),
-        num(spec.margins.limb, 3),
-        res.n_rings * res.n_z,
-        if no_loop.is_empty() {
-            "every ring has one on this grid".to_string()
-        } else {
-            format!(
-                "the rings marked by red dots at the right edge have none (ξx = {})",
-                no_loop.iter().map(|x| num(*x, 3)).collect::<Vec<_>>().join(", ")
-            )
-        },
-        res.n_rings,
-        res.n_z,
-        res.n_s
-    );
+    let no_loop_text = no_loop
+        .iter()
+        .map(|x| num(*x, 3))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let caption = html! {
+        "Singularity walls of the delivered design over the " b { "requested" }
+        " workspace 0 ≤ ξx ≤ " (angle(spec.xi_x_max)) ": at each ring ξx and direction ξz, the \
+         fraction of the " (res.n_s) " torsions σ at which the pose is reachable and keeps the \
+         margins (|det Q| ≥ " (num(spec.margins.det_q, 3)) ", |det M| ≥ "
+        (num(spec.margins.det_m, 3)) ", limb measure ≥ " (num(spec.margins.limb, 3))
+        ") with the working mode's signs; 0 (black) is a wall that no field can cross. " (walls)
+        " of " (res.n_rings * res.n_z) " cells are walls. A continuous field also needs, on \
+         every ring, a zero-net-turn loop of admissible torsions around ξz: "
+        @if no_loop.is_empty() { "every ring has one on this grid" } @else {
+            "the rings marked by red dots at the right edge have none (ξx = " (no_loop_text) ")"
+        }
+        ". Grid: " (res.n_rings) " rings × " (res.n_z) " directions × " (res.n_s) " torsions."
+    };
     Ok(figure(
         "walls",
         "Singularity walls over the requested workspace",
         &svg,
-        &caption,
+        caption,
         None,
     ))
 }
