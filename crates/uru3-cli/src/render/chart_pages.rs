@@ -356,3 +356,35 @@ fn html_table<R: Serialize>(header: &[&str], rows: &[&R], sep: &str) -> Result<M
         }
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Serialize)]
+    struct Cell {
+        text: String,
+    }
+
+    /// Cells and text of ours go through the engine's escaping; the page's frame is as the
+    /// chart pages have always written it.
+    #[test]
+    fn tables_and_text_are_escaped() {
+        let cell = Cell {
+            text: "the \"flow\" <b> & 'x'".into(),
+        };
+        let table = html_table(&["h<1>"], &[&cell], "\n").unwrap().into_string();
+        assert_eq!(
+            table,
+            "<table><tr><th>h&lt;1&gt;</th></tr>\n\
+             <tr><td>the &quot;flow&quot; &lt;b&gt; &amp; 'x'</td></tr>\n</table>"
+        );
+        assert_eq!(text!("x > {}", 1).into_string(), "x &gt; 1");
+        let page = page("t&", Some("a>b"), "h", html! { "<" });
+        assert_eq!(
+            page,
+            "<!doctype html><html><head><meta charset=\"utf-8\"><title>t&amp;</title>\
+             <style>a>b</style></head><body><h1>h</h1>&lt;</body></html>\n"
+        );
+    }
+}
