@@ -1,8 +1,6 @@
-//! The parts of the `uru3` command-line tool that other targets use too: bad-input errors
-//! ([`input`]), the parallel reader of pose CSV files ([`pose_csv`]) and the rows of batch CSV
-//! output ([`batch_csv`]). They are a library so that the `csv_floor` example times the very
-//! same reading and writing as `uru3 eval --poses`, without the evaluation.
+//! The parts of the `uru3` command-line tool that other targets use too, in [`io`]: bad-input
+//! errors ([`io::input`]), the parallel reader of pose CSV files ([`io::pose_csv`]) and the rows of
+//! batch CSV output ([`io::batch_csv`]). They are a library so that the `csv_floor` example times
+//! the very same reading and writing as `uru3 eval --poses`, without the evaluation.
 
-pub mod batch_csv;
-pub mod input;
-pub mod pose_csv;
+pub mod io;

@@ -3,24 +3,18 @@
 //! statuses: 2 for bad input (one line naming file, line and field), 1 for anything else.
 
 mod args;
-mod bench_cmd;
-mod chart_cmd;
-mod design_cmd;
-mod eval;
-mod fk_cmd;
+mod cmd;
 mod output;
 mod render;
-mod serve_cmd;
 mod settings;
-mod tolerance_cmd;
 
 use clap::Parser;
 use std::io::Write;
 use std::process::ExitCode;
 // Bad input has one error type, the library's, so that errors of its CSV reader map to status 2
 // like the binary's own; `crate::input` names it for the command modules.
-use uru3_cli::input;
-use uru3_cli::input::InputError;
+use uru3_cli::io::input;
+use uru3_cli::io::input::InputError;
 
 fn main() -> ExitCode {
     let cli = match args::Cli::try_parse() {
@@ -28,13 +22,13 @@ fn main() -> ExitCode {
         Err(e) => return usage_error(e),
     };
     let result = match cli.command {
-        args::Command::Eval(a) => eval::run(&a).map(|()| 0),
-        args::Command::Design(a) => design_cmd::run_design(&a),
-        args::Command::Chart(a) => chart_cmd::run_chart(&a),
-        args::Command::Bench(a) => bench_cmd::run_bench(&a),
-        args::Command::Fk(a) => fk_cmd::run_fk(&a),
-        args::Command::Tolerance(a) => tolerance_cmd::run(&a).map(|()| 0),
-        args::Command::Serve(a) => serve_cmd::run_serve(&a),
+        args::Command::Eval(a) => cmd::eval::run(&a).map(|()| 0),
+        args::Command::Design(a) => cmd::design::run_design(&a),
+        args::Command::Chart(a) => cmd::chart::run_chart(&a),
+        args::Command::Bench(a) => cmd::bench::run_bench(&a),
+        args::Command::Fk(a) => cmd::fk::run_fk(&a),
+        args::Command::Tolerance(a) => cmd::tolerance::run(&a).map(|()| 0),
+        args::Command::Serve(a) => cmd::serve::run_serve(&a),
     };
     match result {
         Ok(code) => ExitCode::from(code as u8),

@@ -3,7 +3,7 @@
 //! chart's table; the findings against the paper that `chart.html` lists.
 
 use super::charts::{line_chart, Series};
-use crate::chart_cmd::rows::{
+use crate::cmd::chart::rows::{
     self, num_text, value, ChartRow, Key, MarginRow, ReachRow, Status, CHART_HEADER, MARGIN_HEADER,
     REACH_HEADER, REACH_LIMIT,
 };

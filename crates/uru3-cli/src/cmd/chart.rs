@@ -9,9 +9,7 @@
 //! every other output is written to a temporary name and renamed, the table before the pages
 //! drawn from it.
 
-#[path = "chart/rows.rs"]
 pub(crate) mod rows;
-#[path = "chart/table.rs"]
 mod table;
 
 use crate::args::ChartArgs;

@@ -9,8 +9,8 @@ use uru3::eval::kernel::{evaluate_batch, KernelOut};
 use uru3::eval::report::{evaluate_pose, Detail, PoseEvaluation};
 use uru3::io::design_file::DesignFile;
 use uru3::model::pose::Pose;
-use uru3_cli::batch_csv::{block_rows, csv_row, header_line, write_record, CSV_HEADER};
-use uru3_cli::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
+use uru3_cli::io::batch_csv::{block_rows, csv_row, header_line, write_record, CSV_HEADER};
+use uru3_cli::io::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 eval`.
 pub fn run(args: &EvalArgs) -> Result<()> {
@@ -65,7 +65,7 @@ fn batch(design: &DesignFile, path: &Path) -> Result<()> {
 }
 
 /// [`batch`] into `sink`, reading the file in blocks of about `block_bytes` (see
-/// [`uru3_cli::pose_csv`]). The header is checked before anything is written.
+/// [`uru3_cli::io::pose_csv`]). The header is checked before anything is written.
 fn batch_to(
     design: &DesignFile,
     path: &Path,

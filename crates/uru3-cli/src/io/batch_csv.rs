@@ -7,7 +7,7 @@
 //! would write for the same fields: numbers, `ok` and an empty field never need quoting, so the
 //! fields are joined with commas and ended by `\n`. Tests check both claims.
 
-use crate::pose_csv::PoseBlock;
+use crate::io::pose_csv::PoseBlock;
 use anyhow::{anyhow, Result};
 use uru3::eval::kernel::{Code, KernelOut};
 use uru3::eval::report::PoseEvaluation;

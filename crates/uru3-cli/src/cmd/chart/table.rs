@@ -235,7 +235,7 @@ fn show(fields: &[(String, String)]) -> String {
 }
 
 /// Largest table file read (bytes): a sweep's table of
-/// [`crate::chart_cmd::MAX_SWEEP_POINTS`] rows is under 30 MB, so 64 MiB holds any table uru3
+/// [`crate::cmd::chart::MAX_SWEEP_POINTS`] rows is under 30 MB, so 64 MiB holds any table uru3
 /// writes; a larger file is refused before it is read (issue 12: bounded input).
 pub const MAX_TABLE_BYTES: u64 = 64 << 20;
 

@@ -7,7 +7,7 @@ use anyhow::Result;
 use serde_json::json;
 use std::time::Instant;
 use uru3::eval::kernel::{evaluate_batch, Code, KernelOut, Poses};
-use uru3_cli::pose_csv::{PoseCsv, BLOCK_BYTES};
+use uru3_cli::io::pose_csv::{PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 bench`: read the poses (not timed), evaluate them `repeat` times with the batch
 /// kernel on `threads` threads (timed), print one JSON object.

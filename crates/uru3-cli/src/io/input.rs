@@ -1,6 +1,6 @@
 //! Bad input: the error type that the binary turns into exit status 2, and the readers that
 //! produce it (design file, `--pose`, `--grid`, the actuated-angle CSV of `fk --path`; the pose
-//! CSV is read by [`crate::pose_csv`]).
+//! CSV is read by [`crate::io::pose_csv`]).
 
 use std::fmt;
 use std::fs::File;

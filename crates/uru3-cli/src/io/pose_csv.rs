@@ -34,7 +34,7 @@
 //!   that many bytes have been read (issue 12: `/dev/zero` or one 50 MB line grew memory
 //!   and rescanned the growing block for minutes).
 
-use crate::input::{
+use crate::io::input::{
     header_error, is_too_long, parse_number, record_too_long, InputError, RecordTooLong,
     MAX_RECORD_BYTES,
 };

@@ -10,7 +10,7 @@
 //! - on Ctrl-C the listener closes and open connections get the timeout to finish.
 //!
 //! The body timeout and the concurrency limit of the expensive endpoint live with the handlers
-//! (`serve_cmd`).
+//! ([`super`], `uru3 serve`).
 
 use axum::body::{Bytes, HttpBody};
 use axum::Router;

@@ -70,8 +70,8 @@ use uru3::model::pose::{wrap_angle, Pose};
 /// The page (as written), and the script esbuild bundled from `viewer/src/main.js` and three.js
 /// (`npm run build` in `viewer/`; the bundle is committed so that `cargo build` needs neither npm
 /// nor the network).
-const INDEX_HTML: &str = include_str!("../../../viewer/src/index.html");
-const VIEWER_JS: &str = include_str!("../../../viewer/dist/viewer.js");
+const INDEX_HTML: &str = include_str!("../../../../viewer/src/index.html");
+const VIEWER_JS: &str = include_str!("../../../../viewer/dist/viewer.js");
 
 /// Largest request body accepted (bytes); a pose needs well under 200.
 pub const BODY_LIMIT: usize = 4096;

@@ -1,0 +1,11 @@
+//! The subcommands, one file each: it turns validated settings into work on the library and
+//! writes the command's outputs. Flags are parsed in [`crate::args`] and validated in
+//! [`crate::settings`]; pages are drawn in [`crate::render`].
+
+pub mod bench;
+pub mod chart;
+pub mod design;
+pub mod eval;
+pub mod fk;
+pub mod serve;
+pub mod tolerance;

@@ -1,0 +1,7 @@
+//! Input and tabular output shared by the binary and the other targets: bad-input errors
+//! ([`input`]), the parallel reader of pose CSV files ([`pose_csv`]) and the rows of batch CSV
+//! output ([`batch_csv`]).
+
+pub mod batch_csv;
+pub mod input;
+pub mod pose_csv;
