@@ -213,8 +213,7 @@ fn verdict_paragraph(v: &Verdict, outcome: &DesignOutcome, spec: &Spec, seconds:
                     @if let Some(a) = &n.alternative {
                         "The free-ζ design (ζ = " (angle(a.zeta)) ", ξx_max = "
                         (angle(a.xi_x_max)) ") is delivered in " code { "alternative/" }
-                        // The page has always had these spaces (a continued line's indent).
-                        " with                  its own report; it "
+                        " with its own report; it "
                         @if matches!(a.status, AlternativeStatus::Met { .. }) { "meets" }
                         @else { "does not meet" }
                         " the requested inclination with a field that keeps every margin. "
