@@ -33,7 +33,8 @@ fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// `layer::module` (or `lanes`) of a source file; `None` for lib.rs and the folders' mod.rs.
+/// `layer::module` (or `lanes`) of a source file; `None` for lib.rs and the layers' mod.rs. A
+/// module split into a folder (`layer/module/mod.rs`, `layer/module/part.rs`) is one module.
 fn module_of(src: &Path, file: &Path) -> Option<String> {
     let rel = file.strip_prefix(src).unwrap();
     let parts: Vec<String> = rel
@@ -43,6 +44,7 @@ fn module_of(src: &Path, file: &Path) -> Option<String> {
     match parts.as_slice() {
         [one] if one != "lib" => Some(one.clone()),
         [layer, m] if m != "mod" => Some(format!("{layer}::{m}")),
+        [layer, m, _, ..] => Some(format!("{layer}::{m}")),
         _ => None,
     }
 }
