@@ -16,88 +16,8 @@
 
 use crate::accuracy::error_model::limb_joint_twists;
 use crate::kinematics::ik::Configuration;
-use crate::model::screw::{skew, Twist};
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
-
-/// A rigid transform `x ↦ R x + p` (points relative to O, axes of B).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Transform {
-    /// Rotation.
-    pub rotation: Matrix3<f64>,
-    /// Translation: where the point at O goes.
-    pub translation: Vector3<f64>,
-}
-
-impl Transform {
-    /// The identity.
-    pub fn identity() -> Self {
-        Self {
-            rotation: Matrix3::identity(),
-            translation: Vector3::zeros(),
-        }
-    }
-
-    /// `exp([ξ] θ)`.
-    pub fn exp(twist: &Twist, theta: f64) -> Self {
-        let (rotation, translation) = twist.exp(theta);
-        Self {
-            rotation,
-            translation,
-        }
-    }
-
-    /// `self · other`.
-    pub fn compose(&self, other: &Transform) -> Self {
-        Self {
-            rotation: self.rotation * other.rotation,
-            translation: self.rotation * other.translation + self.translation,
-        }
-    }
-
-    /// `self⁻¹`.
-    pub fn inverse(&self) -> Self {
-        let rt = self.rotation.transpose();
-        Self {
-            rotation: rt,
-            translation: -(rt * self.translation),
-        }
-    }
-
-    /// Adjoint map on twists `[ω; v]` about O: `[Rω; p × Rω + R v]`.
-    pub fn adjoint(&self, t: &Twist) -> Twist {
-        let w = self.rotation * t.angular;
-        Twist::new(w, self.translation.cross(&w) + self.rotation * t.linear)
-    }
-
-    /// The twist coordinates `[ω; v]` of `log(self)`, for rotation angles below π (Modern
-    /// Robotics eq. 3.92, with a Taylor series near the identity).
-    pub fn log(&self) -> Twist {
-        let r = &self.rotation;
-        let cos = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
-        let axis_sin = Vector3::new(
-            r[(2, 1)] - r[(1, 2)],
-            r[(0, 2)] - r[(2, 0)],
-            r[(1, 0)] - r[(0, 1)],
-        ) / 2.0;
-        let sin = axis_sin.norm();
-        let angle = sin.atan2(cos);
-        // ω = angle · axis; axis_sin = sin(angle) · axis.
-        let omega = if angle < 1e-8 {
-            axis_sin * (1.0 + angle * angle / 6.0)
-        } else {
-            axis_sin * (angle / sin)
-        };
-        let k = skew(&omega);
-        // V⁻¹ = I − ½[ω] + c [ω]², c = (1 − (θ/2) cot(θ/2)) / θ².
-        let c = if angle < 1e-4 {
-            1.0 / 12.0 + angle * angle / 720.0
-        } else {
-            (1.0 - (angle / 2.0) / (angle / 2.0).tan()) / (angle * angle)
-        };
-        let v_inv = Matrix3::identity() - k * 0.5 + k * k * c;
-        Twist::new(omega, v_inv * self.translation)
-    }
-}
+use crate::model::screw::{Transform, Twist};
+use nalgebra::{SMatrix, SVector, Vector3, Vector6};
 
 /// One fixed error element in a limb's chain: a unit twist (revolute `[u; p × u]` or prismatic
 /// `[0; u]`) at the nominal configuration, displaced by `value` (rad or length).
@@ -355,17 +275,7 @@ mod tests {
     use crate::accuracy::error_model::{linear_displacement, paper_virtual_joints};
     use crate::kinematics::ik::inverse_kinematics_at;
     use crate::test_support::arb_regular_case;
-    use approx::assert_relative_eq;
     use proptest::prelude::*;
-
-    #[test]
-    fn log_inverts_exp() {
-        let t = Twist::new(Vector3::new(0.3, -0.2, 0.5), Vector3::new(1.0, 0.4, -0.7));
-        for s in [1e-9, 1e-5, 0.1, 1.0, 2.5] {
-            let back = Transform::exp(&t, s).log();
-            assert_relative_eq!(back.to_vector(), t.to_vector() * s, epsilon = 1e-12);
-        }
-    }
 
     #[test]
     fn no_error_means_no_motion() {

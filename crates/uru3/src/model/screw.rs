@@ -1,4 +1,5 @@
-//! Screw algebra: twists, wrenches and the reciprocal product (SPEC §2).
+//! Screw algebra: twists, wrenches, the reciprocal product (SPEC §2) and rigid transforms with
+//! the exponential and logarithm of twists (SE(3)).
 //!
 //! Every screw in uru3 is expressed in axes parallel to the base frame B with **origin at the
 //! centre of rotation O**. A twist is `$ = [ω; v]` where `v` is the velocity of the body point
@@ -83,27 +84,6 @@ impl Twist {
     pub fn velocity_at(&self, point: &Vector3<f64>) -> Vector3<f64> {
         self.linear + self.angular.cross(point)
     }
-
-    /// The homogeneous transform `exp([$] θ)` of a rigid motion along this twist by `theta`,
-    /// as `(R, p)` with `x ↦ R x + p` (points relative to O). For a unit-axis revolute twist
-    /// this is a rotation by `theta` about its axis line (Rodrigues; Modern Robotics eq. 3.88).
-    pub fn exp(&self, theta: f64) -> (Matrix3<f64>, Vector3<f64>) {
-        let w = self.angular;
-        let v = self.linear;
-        let wn = w.norm();
-        if wn < 1e-300 {
-            return (Matrix3::identity(), v * theta);
-        }
-        // Scale to a unit axis and a matching angle.
-        let wu = w / wn;
-        let vu = v / wn;
-        let t = theta * wn;
-        let k = skew(&wu);
-        let (s, c) = t.sin_cos();
-        let r = Matrix3::identity() + k * s + k * k * (1.0 - c);
-        let g = Matrix3::identity() * t + k * (1.0 - c) + k * k * (t - s);
-        (r, g * vu)
-    }
 }
 
 impl Wrench {
@@ -165,6 +145,113 @@ impl Wrench {
     }
 }
 
+/// A rigid transform `x ↦ R x + p` (points relative to O, axes of B).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transform {
+    /// Rotation.
+    pub rotation: Matrix3<f64>,
+    /// Translation: where the point at O goes.
+    pub translation: Vector3<f64>,
+}
+
+impl Transform {
+    /// The identity.
+    pub fn identity() -> Self {
+        Self {
+            rotation: Matrix3::identity(),
+            translation: Vector3::zeros(),
+        }
+    }
+
+    /// The exponential `exp([ξ] θ)` of the twist `ξ = [ω; v]` (about O) times `theta`: the
+    /// rigid motion along it, `x ↦ R x + p` (points relative to O). For a unit-axis revolute
+    /// twist this is a rotation by `theta` about its axis line (Rodrigues; Modern Robotics
+    /// eq. 3.88); for `ω = 0` a translation by `v θ`. The one SE(3) exponential of uru3.
+    ///
+    /// ```
+    /// use nalgebra::Vector3;
+    /// use uru3::model::screw::{Transform, Twist};
+    /// // A quarter turn about the z-parallel line through (1, 0, 0) takes O to (1, −1, 0).
+    /// let g = Transform::exp(&Twist::revolute(Vector3::z(), Vector3::x()), std::f64::consts::FRAC_PI_2);
+    /// approx::assert_relative_eq!(g.translation, Vector3::new(1.0, -1.0, 0.0), epsilon = 1e-15);
+    /// ```
+    pub fn exp(twist: &Twist, theta: f64) -> Self {
+        let w = twist.angular;
+        let v = twist.linear;
+        let wn = w.norm();
+        if wn < 1e-300 {
+            return Self {
+                rotation: Matrix3::identity(),
+                translation: v * theta,
+            };
+        }
+        // Scale to a unit axis and a matching angle.
+        let wu = w / wn;
+        let vu = v / wn;
+        let t = theta * wn;
+        let k = skew(&wu);
+        let (s, c) = t.sin_cos();
+        let r = Matrix3::identity() + k * s + k * k * (1.0 - c);
+        let g = Matrix3::identity() * t + k * (1.0 - c) + k * k * (t - s);
+        Self {
+            rotation: r,
+            translation: g * vu,
+        }
+    }
+
+    /// `self · other`.
+    pub fn compose(&self, other: &Transform) -> Self {
+        Self {
+            rotation: self.rotation * other.rotation,
+            translation: self.rotation * other.translation + self.translation,
+        }
+    }
+
+    /// `self⁻¹`.
+    pub fn inverse(&self) -> Self {
+        let rt = self.rotation.transpose();
+        Self {
+            rotation: rt,
+            translation: -(rt * self.translation),
+        }
+    }
+
+    /// Adjoint map on twists `[ω; v]` about O: `[Rω; p × Rω + R v]`.
+    pub fn adjoint(&self, t: &Twist) -> Twist {
+        let w = self.rotation * t.angular;
+        Twist::new(w, self.translation.cross(&w) + self.rotation * t.linear)
+    }
+
+    /// The twist coordinates `[ω; v]` of `log(self)`, for rotation angles below π (Modern
+    /// Robotics eq. 3.92, with a Taylor series near the identity).
+    pub fn log(&self) -> Twist {
+        let r = &self.rotation;
+        let cos = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+        let axis_sin = Vector3::new(
+            r[(2, 1)] - r[(1, 2)],
+            r[(0, 2)] - r[(2, 0)],
+            r[(1, 0)] - r[(0, 1)],
+        ) / 2.0;
+        let sin = axis_sin.norm();
+        let angle = sin.atan2(cos);
+        // ω = angle · axis; axis_sin = sin(angle) · axis.
+        let omega = if angle < 1e-8 {
+            axis_sin * (1.0 + angle * angle / 6.0)
+        } else {
+            axis_sin * (angle / sin)
+        };
+        let k = skew(&omega);
+        // V⁻¹ = I − ½[ω] + c [ω]², c = (1 − (θ/2) cot(θ/2)) / θ².
+        let c = if angle < 1e-4 {
+            1.0 / 12.0 + angle * angle / 720.0
+        } else {
+            (1.0 - (angle / 2.0) / (angle / 2.0).tan()) / (angle * angle)
+        };
+        let v_inv = Matrix3::identity() - k * 0.5 + k * k * c;
+        Twist::new(omega, v_inv * self.translation)
+    }
+}
+
 /// The skew-symmetric matrix `[v]×` with `[v]× x = v × x`.
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
@@ -222,13 +309,23 @@ mod tests {
     fn exp_of_revolute_rotates_about_its_line() {
         let axis = Vector3::new(0.0, 0.0, 1.0);
         let point = Vector3::new(1.0, 0.0, 0.0);
-        let (r, p) = Twist::revolute(axis, point).exp(std::f64::consts::FRAC_PI_2);
+        let g = Transform::exp(&Twist::revolute(axis, point), std::f64::consts::FRAC_PI_2);
+        let (r, p) = (g.rotation, g.translation);
         // Points on the axis stay put; O goes to (1, -1, 0).
         assert_relative_eq!(r * point + p, point, epsilon = 1e-14);
         assert_relative_eq!(p, Vector3::new(1.0, -1.0, 0.0), epsilon = 1e-14);
         // Small angle: displacement of O is θ·v.
         let t = Twist::revolute(Vector3::new(0.0, 0.6, 0.8), Vector3::new(0.3, 1.0, -2.0));
-        let (_, p) = t.exp(1e-7);
+        let p = Transform::exp(&t, 1e-7).translation;
         assert_relative_eq!(p / 1e-7, t.linear, epsilon = 1e-6);
+    }
+
+    #[test]
+    fn log_inverts_exp() {
+        let t = Twist::new(Vector3::new(0.3, -0.2, 0.5), Vector3::new(1.0, 0.4, -0.7));
+        for s in [1e-9, 1e-5, 0.1, 1.0, 2.5] {
+            let back = Transform::exp(&t, s).log();
+            assert_relative_eq!(back.to_vector(), t.to_vector() * s, epsilon = 1e-12);
+        }
     }
 }

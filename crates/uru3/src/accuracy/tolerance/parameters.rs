@@ -238,6 +238,7 @@ mod tests {
     use crate::kinematics::ik::inverse_kinematics_at;
     use crate::model::mechanism::Elbow;
     use crate::model::pose::Pose;
+    use crate::model::screw::Transform;
     use crate::test_support::reference_mechanism;
     use approx::assert_relative_eq;
     use nalgebra::{Rotation3, Unit};
@@ -249,8 +250,8 @@ mod tests {
         v: &Vector3<f64>,
         x: &Vector3<f64>,
     ) -> (Vector3<f64>, Vector3<f64>) {
-        let (r, p) = t.exp(delta);
-        (r * v, r * x + p)
+        let g = Transform::exp(t, delta);
+        (g.rotation * v, g.rotation * x + g.translation)
     }
 
     /// Each placement and axis parameter moves the joint it names the way its name says,
