@@ -10,6 +10,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use uru3::eval::workspace::Resolution;
 use uru3::io::design_file::DesignFile;
+use uru3::io::toml_text::excerpt;
 use uru3::model::pose::Pose;
 
 /// Bad user input: a one-line message naming the file, line and field where known.
@@ -120,14 +121,9 @@ pub fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputE
         Err(_) => Err(InputError(format!(
             "{}: '{}' is not a number",
             what(),
-            excerpt(t)
+            excerpt(t, 40)
         ))),
     }
-}
-
-/// A field's text as a message shows it: escaped and cut after 40 characters.
-fn excerpt(t: &str) -> String {
-    uru3::io::design_file::excerpt(t, 40)
 }
 
 /// Parse `FLAG A,B,C`: three finite numbers, named `names` in messages (radians).
@@ -226,10 +222,7 @@ impl TripleReader {
                 InputError(format!(
                     "{shown}:1: header: column '{name}' is missing (expected {}, got '{}')",
                     names.join(","),
-                    uru3::io::design_file::excerpt(
-                        &header.iter().collect::<Vec<_>>().join(","),
-                        200
-                    )
+                    excerpt(&header.iter().collect::<Vec<_>>().join(","), 200)
                 ))
             })?;
         }

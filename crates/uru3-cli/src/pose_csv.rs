@@ -167,7 +167,7 @@ impl PoseCsv {
             columns[c] = header.iter().position(|h| h == *name).ok_or_else(|| {
                 InputError(format!(
                     "{shown}:1: header: column '{name}' is missing (expected xi_z,xi_x,phi, got '{}')",
-                    uru3::io::design_file::excerpt(&header.iter().collect::<Vec<_>>().join(","), 200)
+                    uru3::io::toml_text::excerpt(&header.iter().collect::<Vec<_>>().join(","), 200)
                 ))
             })?;
         }

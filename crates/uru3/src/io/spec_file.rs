@@ -23,10 +23,8 @@
 //! `zeta = "-0.2:0.2:0.1"`.
 
 use crate::design::optimisation::Spec;
-use crate::io::design_file::{
-    excerpt, line_of, read_text_file, toml_error, xi_x_max_admissible, DesignFileError,
-    XI_X_MAX_RANGE,
-};
+use crate::io::design_file::{xi_x_max_admissible, XI_X_MAX_RANGE};
+use crate::io::toml_text::{excerpt, line_of, read_text_file, toml_error, DesignFileError};
 use crate::model::field::FieldKind;
 use crate::model::mechanism::{shown, MIN_RATIO};
 use serde::Deserialize;
@@ -85,7 +83,7 @@ struct RawSpec {
     seed: Option<Spanned<i64>>,
 }
 
-/// Read a spec file's text: at most [`crate::io::design_file::MAX_TOML_BYTES`], UTF-8; errors
+/// Read a spec file's text: at most [`crate::io::toml_text::MAX_TOML_BYTES`], UTF-8; errors
 /// name the file (and the line of bad UTF-8).
 pub fn read_spec_file(path: &Path) -> Result<String, DesignFileError> {
     read_text_file(path, "spec file")
