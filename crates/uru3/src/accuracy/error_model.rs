@@ -164,31 +164,6 @@ pub fn k_values(cfg: &Configuration) -> [[f64; 4]; 3] {
     k
 }
 
-/// The same `k` values as [`k_values`] by their closed forms (SPEC §4):
-/// `k_1 = rhoB`, `k_2 = w2·(U1 × (J3 − U1))/l2`, `k_3 = w2·(J3 × (U2 − J3))/l3`, `k_4 = rhoP`.
-/// Cheaper (no normalisations); the tests check it against the definition.
-pub fn k_values_closed_form(mech: &Mechanism, cfg: &Configuration) -> [[f64; 4]; 3] {
-    cfg.limbs
-        .map(|l| limb_k_closed_form(mech, &l.w2, &l.u1, &l.j3, &l.u2))
-}
-
-/// One limb's `k_1..k_4` in closed form (see [`k_values_closed_form`]), from its joint-2 axis
-/// and its three joint centres (relative to O).
-pub fn limb_k_closed_form(
-    mech: &Mechanism,
-    w2: &Vector3<f64>,
-    u1: &Vector3<f64>,
-    j3: &Vector3<f64>,
-    u2: &Vector3<f64>,
-) -> [f64; 4] {
-    [
-        mech.rho_b(),
-        w2.dot(&u1.cross(&(j3 - u1))) / mech.l2(),
-        w2.dot(&j3.cross(&(u2 - j3))) / mech.l3(),
-        mech.rho_p(),
-    ]
-}
-
 fn check_regular(cfg: &Configuration) -> Result<(), ErrorModelError> {
     let s = singularity_measures(cfg);
     if s.det_q.abs() < DETERMINANT_SINGULAR_TOLERANCE
@@ -461,30 +436,6 @@ fn total_index(c: &[Vector3<f64>; 3], k: &[[f64; 4]; 3], scale: f64) -> f64 {
     worst_over_signs(c, [0, 1, 2].map(|i| k[i].iter().map(|x| x.abs()).sum())) * scale
 }
 
-/// Only the total of [`error_index`], for inner loops: `det_q` and `det_m` are the
-/// configuration's (already computed by the caller), used for the same regularity test.
-pub fn error_index_total(
-    mech: &Mechanism,
-    cfg: &Configuration,
-    det_q: f64,
-    det_m: f64,
-) -> Result<f64, ErrorModelError> {
-    if det_q.abs() < DETERMINANT_SINGULAR_TOLERANCE || det_m.abs() < DETERMINANT_SINGULAR_TOLERANCE
-    {
-        return Err(ErrorModelError::Singular {
-            det_q,
-            det_m,
-            tolerance: DETERMINANT_SINGULAR_TOLERANCE,
-        });
-    }
-    let q = constraint_matrix(cfg);
-    Ok(total_index(
-        &cofactor_columns(&q),
-        &k_values_closed_form(mech, cfg),
-        1.0 / (det_q.abs() * mech.rp()),
-    ))
-}
-
 /// General-path index: `S` from [`sensitivity`] for the paper's twelve joints, its position rows
 /// `ST`, and the exact worst case over the box by [`worst_case_norm`]; normalised by `rp`.
 pub fn error_index_general(
@@ -525,6 +476,25 @@ mod tests {
     use crate::test_support::{arb_regular_case, reference_mechanism};
     use approx::assert_relative_eq;
     use proptest::prelude::*;
+
+    /// The same `k` values as [`k_values`] by their closed forms (SPEC §4), the independent
+    /// route the tests check the definition against: `k_1 = rhoB`,
+    /// `k_2 = w2·(U1 × (J3 − U1))/l2`, `k_3 = w2·(J3 × (U2 − J3))/l3`, `k_4 = rhoP`.
+    fn k_values_closed_form(mech: &Mechanism, cfg: &Configuration) -> [[f64; 4]; 3] {
+        cfg.limbs.map(|l| {
+            [
+                mech.rho_b(),
+                l.w2.dot(&l.u1.cross(&(l.j3 - l.u1))) / mech.l2(),
+                l.w2.dot(&l.j3.cross(&(l.u2 - l.j3))) / mech.l3(),
+                mech.rho_p(),
+            ]
+        })
+    }
+
+    /// `a·x + b·y` of two wrenches (the wrench systems are linear spaces).
+    fn combine(x: &Wrench, a: f64, y: &Wrench, b: f64) -> Wrench {
+        Wrench::new(x.force * a + y.force * b, x.moment * a + y.moment * b)
+    }
 
     fn brute_force(t: &Matrix3xX<f64>) -> f64 {
         let n = t.ncols();
@@ -617,9 +587,6 @@ mod tests {
                     prop_assert!((k[i][j] - kc[i][j]).abs() < 1e-12 * (1.0 + k[i][j].abs()));
                 }
             }
-            let s = crate::kinematics::singularity::singularity_measures(&cfg);
-            let total = error_index_total(&m, &cfg, s.det_q, s.det_m).unwrap();
-            prop_assert!((total - fast.total).abs() < 1e-12 * fast.total);
             // Q^T ST_m = diag(k_m): only the constraint rows reach Δx.
             let q = constraint_matrix(&cfg);
             for src in 0..4 {
@@ -653,8 +620,8 @@ mod tests {
                 }
                 // f_u2 = F_i − rhoP·C_i, so (act, con) stays a basis: its determinant on
                 // (C_i, F_i) is −a·rhoP·d ≠ 0.
-                let act = f_u2.combine(a, &w[3 + i].1, c);
-                let con = w[3 + i].1.combine(d, &f_u2, 0.0);
+                let act = combine(&f_u2, a, &w[3 + i].1, c);
+                let con = combine(&w[3 + i].1, d, &f_u2, 0.0);
                 w[i].1 = act;
                 w[3 + i].1 = con;
             }

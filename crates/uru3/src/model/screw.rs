@@ -77,13 +77,6 @@ impl Twist {
             linear: self.linear * s,
         }
     }
-
-    /// The same motion expressed about another reference point: if `self` is about O, the
-    /// result's linear part is the velocity of the body point at `point` (relative to O),
-    /// `v + ω × point`.
-    pub fn velocity_at(&self, point: &Vector3<f64>) -> Vector3<f64> {
-        self.linear + self.angular.cross(point)
-    }
 }
 
 impl Wrench {
@@ -134,14 +127,6 @@ impl Wrench {
             self.force.y,
             self.force.z,
         )
-    }
-
-    /// Linear combination `a·self + b·other` (the wrench systems are linear spaces).
-    pub fn combine(&self, a: f64, other: &Wrench, b: f64) -> Self {
-        Self {
-            force: self.force * a + other.force * b,
-            moment: self.moment * a + other.moment * b,
-        }
     }
 }
 
@@ -294,7 +279,8 @@ mod tests {
         let w = Wrench::force_through(Vector3::new(1.0, 2.0, -1.0), Vector3::new(0.2, 0.1, 3.0));
         let t = Twist::revolute(Vector3::new(0.0, 0.0, 1.0), Vector3::new(1.0, -2.0, 0.5));
         let q = Vector3::new(0.7, -0.3, 1.1);
-        let t_q = t.velocity_at(&q);
+        // The twist about q: the velocity of the body point at q, v + ω × q.
+        let t_q = t.linear + t.angular.cross(&q);
         let m_q = w.moment - q.cross(&w.force);
         let p_q = w.force.dot(&t_q) + m_q.dot(&t.angular);
         assert_relative_eq!(w.reciprocal(&t), p_q, epsilon = 1e-14);
