@@ -489,63 +489,129 @@ impl DesignFile {
     }
 
     /// The design as TOML text that [`DesignFile::parse`] reads back to the same values
-    /// (floats printed in shortest round-trip form).
+    /// (floats printed in shortest round-trip form): `[mechanism]`, `[tolerance]` and, for a
+    /// saved design, `[workspace]` and `[field]`, one writer per section, blank lines between.
     pub fn to_toml(&self) -> String {
-        let m = &self.mechanism;
-        let e = m
-            .elbows()
-            .map(|e| if e == Elbow::Plus { "1" } else { "-1" });
-        let mut out = format!(
-            "[mechanism]\nrp = {:?}\nrb = {:?}\npsi = {:?}\nzeta = {:?}\nl2 = {:?}\nl3 = {:?}\nelbow = [{}, {}, {}]\n\n[tolerance]\nangle = {:?}\n{}",
-            m.rp(),
-            m.rb(),
-            m.psi(),
-            m.zeta(),
-            m.l2(),
-            m.l3(),
-            e[0],
-            e[1],
-            e[2],
-            self.tolerance.angle,
-            ToleranceClass::ALL
-                .iter()
-                .filter(|c| **c != ToleranceClass::Angle)
-                .filter_map(|c| self
-                    .tolerance
-                    .given(*c)
-                    .map(|v| format!("{} = {v:?}\n", c.key())))
-                .collect::<String>()
-        );
+        let mut sections = vec![
+            mechanism_section(&self.mechanism),
+            tolerance_section(&self.tolerance),
+        ];
         if let (Some(w), Some(f)) = (&self.workspace, &self.field) {
-            out.push_str(&format!(
-                "\n[workspace]\nxi_x_max = {:?}\nmargin_det_q = {:?}\nmargin_det_m = {:?}\nmargin_limb = {:?}\n",
-                w.xi_x_max, w.margins.det_q, w.margins.det_m, w.margins.limb
-            ));
-            let list = |v: &[f64]| {
-                v.iter()
-                    .map(|x| format!("{x:?}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            };
-            match (f.extent(), f.cells()) {
-                (Some(extent), Some(cells)) => out.push_str(&format!(
-                    "\n[field]\n# surface: sigma = S(u, v), u = xi_x cos(xi_z), v = xi_x sin(xi_z) (rad); S is the uniform bicubic B-spline\n# on [-extent, extent]^2 with cells x cells cells, (u, v) clamped to the square; phi = sigma - xi_z.\n# coefficients[i][j]: control coefficient i along u, j along v (rad), cells + 3 rows of cells + 3.\nkind = \"{}\"\nextent = {extent:?}\ncells = {cells}\ncoefficients = [\n",
-                    f.kind().as_str(),
-                )),
-                _ => out.push_str(&format!(
-                    "\n[field]\n# torsion: sigma = c0 + sum a_k cos(k xi_z) + b_k sin(k xi_z); paper: the same series is phi.\n# One row per knot: [c0, a1, b1, a2, b2, ...], coefficients are natural cubic splines in xi_x.\nkind = \"{}\"\norder = {}\nknots = [{}]\ncoefficients = [\n",
-                    f.kind().as_str(),
-                    f.order(),
-                    list(f.knots())
-                )),
-            }
-            for row in f.coefficients() {
-                out.push_str(&format!("  [{}],\n", list(row)));
-            }
-            out.push_str("]\n");
+            sections.push(workspace_section(w));
+            sections.push(field_section(f));
         }
-        out
+        sections.join("\n")
     }
+}
+
+/// One `[table]` of a written design file, line by line. Numbers are written with `{:?}`, the
+/// shortest text that parses back to the same `f64`.
+struct Section(String);
+
+impl Section {
+    fn new(table: &str) -> Self {
+        Self(format!("[{table}]\n"))
+    }
+
+    /// A `# comment` line.
+    fn comment(mut self, text: &str) -> Self {
+        self.0.push_str(&format!("# {text}\n"));
+        self
+    }
+
+    /// `key = value` with the value as written (an integer, an array, a quoted identifier).
+    fn value(mut self, key: &str, value: impl std::fmt::Display) -> Self {
+        self.0.push_str(&format!("{key} = {value}\n"));
+        self
+    }
+
+    /// `key = x` for a float, in shortest round-trip form.
+    fn number(self, key: &str, x: f64) -> Self {
+        self.value(key, format!("{x:?}"))
+    }
+
+    /// `key = [` then one `  [row],` line per row, then `]`: the table's last entry.
+    fn rows(mut self, key: &str, rows: &[Vec<f64>]) -> String {
+        self.0.push_str(&format!("{key} = [\n"));
+        for row in rows {
+            self.0.push_str(&format!("  [{}],\n", float_list(row)));
+        }
+        self.0.push_str("]\n");
+        self.0
+    }
+
+    fn finish(self) -> String {
+        self.0
+    }
+}
+
+/// Floats in shortest round-trip form, separated by `, `.
+fn float_list(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `[mechanism]`: the six constants and the elbows (`1` or `-1` per limb).
+fn mechanism_section(m: &Mechanism) -> String {
+    let e = m
+        .elbows()
+        .map(|e| if e == Elbow::Plus { "1" } else { "-1" });
+    Section::new("mechanism")
+        .number("rp", m.rp())
+        .number("rb", m.rb())
+        .number("psi", m.psi())
+        .number("zeta", m.zeta())
+        .number("l2", m.l2())
+        .number("l3", m.l3())
+        .value("elbow", format!("[{}, {}, {}]", e[0], e[1], e[2]))
+        .finish()
+}
+
+/// `[tolerance]`: `angle`, then each other class that the file gave, in class order.
+fn tolerance_section(t: &Tolerance) -> String {
+    ToleranceClass::ALL
+        .iter()
+        .filter(|c| **c != ToleranceClass::Angle)
+        .filter_map(|c| t.given(*c).map(|v| (c.key(), v)))
+        .fold(
+            Section::new("tolerance").number("angle", t.angle),
+            |s, (key, v)| s.number(key, v),
+        )
+        .finish()
+}
+
+/// `[workspace]`: the inclination and the margins the design was made for.
+fn workspace_section(w: &WorkspaceSection) -> String {
+    Section::new("workspace")
+        .number("xi_x_max", w.xi_x_max)
+        .number("margin_det_q", w.margins.det_q)
+        .number("margin_det_m", w.margins.det_m)
+        .number("margin_limb", w.margins.limb)
+        .finish()
+}
+
+/// `[field]`: a comment on its form, its kind and shape keys, and the coefficient rows.
+fn field_section(f: &Field) -> String {
+    let kind = format!("\"{}\"", f.kind().as_str());
+    let s = Section::new("field");
+    let s = match (f.extent(), f.cells()) {
+        (Some(extent), Some(cells)) => s
+            .comment("surface: sigma = S(u, v), u = xi_x cos(xi_z), v = xi_x sin(xi_z) (rad); S is the uniform bicubic B-spline")
+            .comment("on [-extent, extent]^2 with cells x cells cells, (u, v) clamped to the square; phi = sigma - xi_z.")
+            .comment("coefficients[i][j]: control coefficient i along u, j along v (rad), cells + 3 rows of cells + 3.")
+            .value("kind", kind)
+            .number("extent", extent)
+            .value("cells", cells),
+        _ => s
+            .comment("torsion: sigma = c0 + sum a_k cos(k xi_z) + b_k sin(k xi_z); paper: the same series is phi.")
+            .comment("One row per knot: [c0, a1, b1, a2, b2, ...], coefficients are natural cubic splines in xi_x.")
+            .value("kind", kind)
+            .value("order", f.order())
+            .value("knots", format!("[{}]", float_list(f.knots()))),
+    };
+    s.rows("coefficients", f.coefficients())
 }
 
 #[cfg(test)]
@@ -623,6 +689,28 @@ mod tests {
         });
         d.field = Some(Field::fit_surface(0.6, 3, &samples, 1e-3).unwrap());
         d
+    }
+
+    /// The written text, byte for byte: a file in the written layout (the saved optimum's,
+    /// below its header comments, and a one-cell surface field) comes back unchanged.
+    #[test]
+    fn written_text_is_the_saved_layout() {
+        let saved = include_str!("../../../../examples/optimum.toml");
+        let body: String = saved
+            .lines()
+            .skip_while(|l| l.starts_with("# "))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert!(body.starts_with("[mechanism]\n"), "{body}");
+        assert_eq!(
+            DesignFile::parse(&body, "optimum.toml").unwrap().to_toml(),
+            body
+        );
+        let surface = "[mechanism]\nrp = 1.0\nrb = 0.8\npsi = 0.9599310885968813\nzeta = 0.1\nl2 = 1.2\nl3 = 1.3\nelbow = [1, -1, 1]\n\n[tolerance]\nangle = 0.0002\nlength = 1e-5\n\n[workspace]\nxi_x_max = 0.6\nmargin_det_q = 0.05\nmargin_det_m = 0.05\nmargin_limb = 0.05\n\n[field]\n# surface: sigma = S(u, v), u = xi_x cos(xi_z), v = xi_x sin(xi_z) (rad); S is the uniform bicubic B-spline\n# on [-extent, extent]^2 with cells x cells cells, (u, v) clamped to the square; phi = sigma - xi_z.\n# coefficients[i][j]: control coefficient i along u, j along v (rad), cells + 3 rows of cells + 3.\nkind = \"surface\"\nextent = 0.6\ncells = 1\ncoefficients = [\n  [1.0, 1.1, 1.2, 1.3],\n  [0.9, 1.0, 1.1, 1.2],\n  [0.8, 0.9, 1.0, 1.1],\n  [0.7, 0.8, 0.9, 1.0],\n]\n";
+        assert_eq!(
+            DesignFile::parse(surface, "s.toml").unwrap().to_toml(),
+            surface
+        );
     }
 
     #[test]
