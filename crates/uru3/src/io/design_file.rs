@@ -46,6 +46,8 @@
 //! Unknown sections and keys are errors (a misspelt key must not be silently ignored), and so
 //! is a key of the other field shape; later versions add sections here.
 
+pub use crate::io::toml_text::DesignFileError;
+use crate::io::toml_text::{excerpt, line_of, read_text_file, toml_error};
 use crate::model::field::{Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
 use crate::model::mechanism::{shown, Elbow, Mechanism, MechanismError};
 use crate::model::modes::Margins;
@@ -74,32 +76,8 @@ pub fn xi_x_max_admissible(x: f64) -> bool {
     (MIN_XI_X_MAX..std::f64::consts::FRAC_PI_2).contains(&x)
 }
 
-/// Text from the input as a message shows it: escaped (a string may hold line breaks, and a
-/// message is one line) and cut after `max` characters (a field may be 1 MiB long).
-pub fn excerpt(t: &str, max: usize) -> String {
-    let mut s: String = t.chars().take(max).flat_map(char::escape_debug).collect();
-    if t.chars().nth(max).is_some() {
-        s.push('…');
-    }
-    s
-}
-
 /// The least spacing of a Fourier field's knots in `xi_x` (rad).
 pub const MIN_KNOT_SPACING: f64 = 1e-6;
-
-/// A design file that failed to load: where and why.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{path}{}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default(), field.as_ref().map(|f| format!(": {f}")).unwrap_or_default())]
-pub struct DesignFileError {
-    /// The file as given.
-    pub path: String,
-    /// 1-based line, where known.
-    pub line: Option<usize>,
-    /// Dotted field name, e.g. `mechanism.psi`, where known.
-    pub field: Option<String>,
-    /// What is wrong, on one line.
-    pub message: String,
-}
 
 /// The prescribed workspace of a saved design.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -193,138 +171,6 @@ impl RawTolerance {
             ToleranceClass::PlacementAngle => &self.placement_angle,
             ToleranceClass::PlacementHeight => &self.placement_height,
         }
-    }
-}
-
-pub(crate) fn line_of(text: &str, span: &Range<usize>) -> usize {
-    text[..span.start.min(text.len())].matches('\n').count() + 1
-}
-
-/// The largest design or spec file read, in bytes (1 MiB): a saved design with the largest
-/// surface field (64 × 64 cells, 67² coefficients) takes about 100 kB. Reading stops there, so
-/// `/dev/zero` or a 2 GB file named as a design cannot grow memory (issue 12).
-pub const MAX_TOML_BYTES: usize = 1 << 20;
-
-/// Read a small TOML file (a design or spec file; `what` names it in messages, e.g. "design
-/// file"): at most [`MAX_TOML_BYTES`] bytes, UTF-8. Errors name the file, and for bad UTF-8
-/// the line.
-pub fn read_text_file(path: &Path, what: &str) -> Result<String, DesignFileError> {
-    use std::io::Read;
-    let shown = path.display().to_string();
-    let fail = |line: Option<usize>, message: String| DesignFileError {
-        path: shown.clone(),
-        line,
-        field: None,
-        message,
-    };
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_TOML_BYTES as u64 + 1).read_to_end(&mut bytes))
-        .map_err(|e| fail(None, format!("cannot read the {what}: {e}")))?;
-    if bytes.len() > MAX_TOML_BYTES {
-        return Err(fail(
-            None,
-            format!(
-                "the {what} is larger than {MAX_TOML_BYTES} bytes (1 MiB), the limit of a {what}"
-            ),
-        ));
-    }
-    String::from_utf8(bytes).map_err(|e| {
-        let valid = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..valid]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1;
-        fail(
-            Some(line),
-            format!("the {what} is not UTF-8 text (invalid byte at offset {valid})"),
-        )
-    })
-}
-
-/// The enclosing `[section]` (or `[[section]]`) of the line starting at byte `line_start`.
-fn section_before(text: &str, line_start: usize) -> Option<String> {
-    text[..line_start].lines().rev().find_map(|l| {
-        let l = l.trim();
-        (l.starts_with('[') && l.ends_with(']'))
-            .then(|| l.trim_matches(['[', ']']).trim().to_string())
-    })
-}
-
-/// Guess the dotted field a toml error refers to from the text at its span: the key of its
-/// line or, inside a multi-line array (earlier lines ending in `[` or `,`), of the line that
-/// opens it, within its section.
-fn field_at(text: &str, span: &Range<usize>) -> Option<String> {
-    let start = span.start.min(text.len());
-    let mut line_start = text[..start].rfind('\n').map(|i| i + 1).unwrap_or(0);
-    loop {
-        let line_end = text[line_start..]
-            .find('\n')
-            .map(|i| line_start + i)
-            .unwrap_or(text.len());
-        let line = text[line_start..line_end].trim();
-        if let Some((key, _)) = line.split_once('=') {
-            let key = key.trim();
-            let plain = key
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "_-.\"' ".contains(c));
-            return (!key.is_empty() && plain).then(|| match section_before(text, line_start) {
-                Some(s) => format!("{s}.{key}"),
-                None => key.to_string(),
-            });
-        }
-        if line_start == 0 {
-            return None;
-        }
-        // The value may have begun on an earlier line (a multi-line array).
-        let before = text[..line_start - 1]
-            .rfind('\n')
-            .map(|i| i + 1)
-            .unwrap_or(0);
-        let previous = text[before..line_start - 1].trim_end();
-        if !(previous.ends_with('[') || previous.ends_with(',')) {
-            return None;
-        }
-        line_start = before;
-    }
-}
-
-/// A toml parse or type error of `text` as a located [`DesignFileError`]: the line of its span
-/// and the dotted field there (for a missing key, the key in the table the span names).
-pub(crate) fn toml_error(text: &str, path: &str, e: &toml::de::Error) -> DesignFileError {
-    let span = e.span();
-    let message = e.message().trim().replace('\n', " ");
-    let missing = message
-        .strip_prefix("missing field `")
-        .and_then(|m| m.split('`').next())
-        .map(str::to_string);
-    let field = match (&missing, &span) {
-        (Some(name), Some(s)) => {
-            // The span of a table's missing key is its header; of a top-level one, empty.
-            let start = s.start.min(text.len());
-            let line = text[start..].lines().next().unwrap_or("").trim();
-            if s.start < s.end && line.starts_with('[') && line.ends_with(']') {
-                let table = line.trim_matches(['[', ']']).trim();
-                Some(format!("{table}.{name}"))
-            } else {
-                Some(name.clone())
-            }
-        }
-        (Some(name), None) => Some(name.clone()),
-        (None, Some(s)) => field_at(text, s).or_else(|| {
-            // A duplicate table: its header.
-            let header = text.get(s.clone())?.trim();
-            (message == "duplicate key" && !header.is_empty())
-                .then(|| header.trim_matches(['[', ']']).trim().to_string())
-        }),
-        (None, None) => None,
-    };
-    DesignFileError {
-        path: path.to_string(),
-        line: span.as_ref().map(|s| line_of(text, s)),
-        field,
-        message,
     }
 }
 
@@ -643,68 +489,135 @@ impl DesignFile {
     }
 
     /// The design as TOML text that [`DesignFile::parse`] reads back to the same values
-    /// (floats printed in shortest round-trip form).
+    /// (floats printed in shortest round-trip form): `[mechanism]`, `[tolerance]` and, for a
+    /// saved design, `[workspace]` and `[field]`, one writer per section, blank lines between.
     pub fn to_toml(&self) -> String {
-        let m = &self.mechanism;
-        let e = m
-            .elbows()
-            .map(|e| if e == Elbow::Plus { "1" } else { "-1" });
-        let mut out = format!(
-            "[mechanism]\nrp = {:?}\nrb = {:?}\npsi = {:?}\nzeta = {:?}\nl2 = {:?}\nl3 = {:?}\nelbow = [{}, {}, {}]\n\n[tolerance]\nangle = {:?}\n{}",
-            m.rp(),
-            m.rb(),
-            m.psi(),
-            m.zeta(),
-            m.l2(),
-            m.l3(),
-            e[0],
-            e[1],
-            e[2],
-            self.tolerance.angle,
-            ToleranceClass::ALL
-                .iter()
-                .filter(|c| **c != ToleranceClass::Angle)
-                .filter_map(|c| self
-                    .tolerance
-                    .given(*c)
-                    .map(|v| format!("{} = {v:?}\n", c.key())))
-                .collect::<String>()
-        );
+        let mut sections = vec![
+            mechanism_section(&self.mechanism),
+            tolerance_section(&self.tolerance),
+        ];
         if let (Some(w), Some(f)) = (&self.workspace, &self.field) {
-            out.push_str(&format!(
-                "\n[workspace]\nxi_x_max = {:?}\nmargin_det_q = {:?}\nmargin_det_m = {:?}\nmargin_limb = {:?}\n",
-                w.xi_x_max, w.margins.det_q, w.margins.det_m, w.margins.limb
-            ));
-            let list = |v: &[f64]| {
-                v.iter()
-                    .map(|x| format!("{x:?}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            };
-            match (f.extent(), f.cells()) {
-                (Some(extent), Some(cells)) => out.push_str(&format!(
-                    "\n[field]\n# surface: sigma = S(u, v), u = xi_x cos(xi_z), v = xi_x sin(xi_z) (rad); S is the uniform bicubic B-spline\n# on [-extent, extent]^2 with cells x cells cells, (u, v) clamped to the square; phi = sigma - xi_z.\n# coefficients[i][j]: control coefficient i along u, j along v (rad), cells + 3 rows of cells + 3.\nkind = \"{}\"\nextent = {extent:?}\ncells = {cells}\ncoefficients = [\n",
-                    f.kind().as_str(),
-                )),
-                _ => out.push_str(&format!(
-                    "\n[field]\n# torsion: sigma = c0 + sum a_k cos(k xi_z) + b_k sin(k xi_z); paper: the same series is phi.\n# One row per knot: [c0, a1, b1, a2, b2, ...], coefficients are natural cubic splines in xi_x.\nkind = \"{}\"\norder = {}\nknots = [{}]\ncoefficients = [\n",
-                    f.kind().as_str(),
-                    f.order(),
-                    list(f.knots())
-                )),
-            }
-            for row in f.coefficients() {
-                out.push_str(&format!("  [{}],\n", list(row)));
-            }
-            out.push_str("]\n");
+            sections.push(workspace_section(w));
+            sections.push(field_section(f));
         }
-        out
+        sections.join("\n")
     }
+}
+
+/// One `[table]` of a written design file, line by line. Numbers are written with `{:?}`, the
+/// shortest text that parses back to the same `f64`.
+struct Section(String);
+
+impl Section {
+    fn new(table: &str) -> Self {
+        Self(format!("[{table}]\n"))
+    }
+
+    /// A `# comment` line.
+    fn comment(mut self, text: &str) -> Self {
+        self.0.push_str(&format!("# {text}\n"));
+        self
+    }
+
+    /// `key = value` with the value as written (an integer, an array, a quoted identifier).
+    fn value(mut self, key: &str, value: impl std::fmt::Display) -> Self {
+        self.0.push_str(&format!("{key} = {value}\n"));
+        self
+    }
+
+    /// `key = x` for a float, in shortest round-trip form.
+    fn number(self, key: &str, x: f64) -> Self {
+        self.value(key, format!("{x:?}"))
+    }
+
+    /// `key = [` then one `  [row],` line per row, then `]`: the table's last entry.
+    fn rows(mut self, key: &str, rows: &[Vec<f64>]) -> String {
+        self.0.push_str(&format!("{key} = [\n"));
+        for row in rows {
+            self.0.push_str(&format!("  [{}],\n", float_list(row)));
+        }
+        self.0.push_str("]\n");
+        self.0
+    }
+
+    fn finish(self) -> String {
+        self.0
+    }
+}
+
+/// Floats in shortest round-trip form, separated by `, `.
+fn float_list(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `[mechanism]`: the six constants and the elbows (`1` or `-1` per limb).
+fn mechanism_section(m: &Mechanism) -> String {
+    let e = m
+        .elbows()
+        .map(|e| if e == Elbow::Plus { "1" } else { "-1" });
+    Section::new("mechanism")
+        .number("rp", m.rp())
+        .number("rb", m.rb())
+        .number("psi", m.psi())
+        .number("zeta", m.zeta())
+        .number("l2", m.l2())
+        .number("l3", m.l3())
+        .value("elbow", format!("[{}, {}, {}]", e[0], e[1], e[2]))
+        .finish()
+}
+
+/// `[tolerance]`: `angle`, then each other class that the file gave, in class order.
+fn tolerance_section(t: &Tolerance) -> String {
+    ToleranceClass::ALL
+        .iter()
+        .filter(|c| **c != ToleranceClass::Angle)
+        .filter_map(|c| t.given(*c).map(|v| (c.key(), v)))
+        .fold(
+            Section::new("tolerance").number("angle", t.angle),
+            |s, (key, v)| s.number(key, v),
+        )
+        .finish()
+}
+
+/// `[workspace]`: the inclination and the margins the design was made for.
+fn workspace_section(w: &WorkspaceSection) -> String {
+    Section::new("workspace")
+        .number("xi_x_max", w.xi_x_max)
+        .number("margin_det_q", w.margins.det_q)
+        .number("margin_det_m", w.margins.det_m)
+        .number("margin_limb", w.margins.limb)
+        .finish()
+}
+
+/// `[field]`: a comment on its form, its kind and shape keys, and the coefficient rows.
+fn field_section(f: &Field) -> String {
+    let kind = format!("\"{}\"", f.kind().as_str());
+    let s = Section::new("field");
+    let s = match (f.extent(), f.cells()) {
+        (Some(extent), Some(cells)) => s
+            .comment("surface: sigma = S(u, v), u = xi_x cos(xi_z), v = xi_x sin(xi_z) (rad); S is the uniform bicubic B-spline")
+            .comment("on [-extent, extent]^2 with cells x cells cells, (u, v) clamped to the square; phi = sigma - xi_z.")
+            .comment("coefficients[i][j]: control coefficient i along u, j along v (rad), cells + 3 rows of cells + 3.")
+            .value("kind", kind)
+            .number("extent", extent)
+            .value("cells", cells),
+        _ => s
+            .comment("torsion: sigma = c0 + sum a_k cos(k xi_z) + b_k sin(k xi_z); paper: the same series is phi.")
+            .comment("One row per knot: [c0, a1, b1, a2, b2, ...], coefficients are natural cubic splines in xi_x.")
+            .value("kind", kind)
+            .value("order", f.order())
+            .value("knots", format!("[{}]", float_list(f.knots()))),
+    };
+    s.rows("coefficients", f.coefficients())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::toml_text::MAX_TOML_BYTES;
 
     const GOOD: &str = "[mechanism]\nrp = 1\nrb = 0.8\npsi = 0.9599310885968813\nzeta = 0.1\nl2 = 1.2\nl3 = 1.3\nelbow = [1, -1, 1]\n\n[tolerance]\nangle = 2e-4\n";
 
@@ -776,6 +689,28 @@ mod tests {
         });
         d.field = Some(Field::fit_surface(0.6, 3, &samples, 1e-3).unwrap());
         d
+    }
+
+    /// The written text, byte for byte: a file in the written layout (the saved optimum's,
+    /// below its header comments, and a one-cell surface field) comes back unchanged.
+    #[test]
+    fn written_text_is_the_saved_layout() {
+        let saved = include_str!("../../../../examples/optimum.toml");
+        let body: String = saved
+            .lines()
+            .skip_while(|l| l.starts_with("# "))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert!(body.starts_with("[mechanism]\n"), "{body}");
+        assert_eq!(
+            DesignFile::parse(&body, "optimum.toml").unwrap().to_toml(),
+            body
+        );
+        let surface = "[mechanism]\nrp = 1.0\nrb = 0.8\npsi = 0.9599310885968813\nzeta = 0.1\nl2 = 1.2\nl3 = 1.3\nelbow = [1, -1, 1]\n\n[tolerance]\nangle = 0.0002\nlength = 1e-5\n\n[workspace]\nxi_x_max = 0.6\nmargin_det_q = 0.05\nmargin_det_m = 0.05\nmargin_limb = 0.05\n\n[field]\n# surface: sigma = S(u, v), u = xi_x cos(xi_z), v = xi_x sin(xi_z) (rad); S is the uniform bicubic B-spline\n# on [-extent, extent]^2 with cells x cells cells, (u, v) clamped to the square; phi = sigma - xi_z.\n# coefficients[i][j]: control coefficient i along u, j along v (rad), cells + 3 rows of cells + 3.\nkind = \"surface\"\nextent = 0.6\ncells = 1\ncoefficients = [\n  [1.0, 1.1, 1.2, 1.3],\n  [0.9, 1.0, 1.1, 1.2],\n  [0.8, 0.9, 1.0, 1.1],\n  [0.7, 0.8, 0.9, 1.0],\n]\n";
+        assert_eq!(
+            DesignFile::parse(surface, "s.toml").unwrap().to_toml(),
+            surface
+        );
     }
 
     #[test]
