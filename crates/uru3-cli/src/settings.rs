@@ -11,13 +11,14 @@ use indicatif::ProgressDrawTarget;
 use std::io::IsTerminal;
 use std::path::Path;
 use uru3::design::optimisation::Spec;
-use uru3::io::design_file::{excerpt, xi_x_max_admissible, XI_X_MAX_RANGE};
+use uru3::io::design_file::{xi_x_max_admissible, XI_X_MAX_RANGE};
 use uru3::io::spec_file::{
-    budget_admissible, budget_range, load_spec, margin_admissible, zeta_admissible, zeta_range,
-    MARGIN_RANGE,
+    budget_admissible, budget_range, load_spec, zeta_admissible, zeta_range,
 };
+use uru3::io::toml_text::excerpt;
 use uru3::model::field::FieldKind;
 use uru3::model::mechanism::shown;
+use uru3::model::modes::{margin_admissible, MARGIN_RANGE};
 
 /// The flags that override a spec file, as a command gives them (`None`: not given). Each
 /// command provides those it has: `design` all of them, `chart` the seed and the budget (its

@@ -50,7 +50,7 @@ pub use crate::io::toml_text::DesignFileError;
 use crate::io::toml_text::{excerpt, line_of, read_text_file, toml_error};
 use crate::model::field::{Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
 use crate::model::mechanism::{shown, Elbow, Mechanism, MechanismError};
-use crate::model::modes::Margins;
+use crate::model::modes::{margin_admissible, Margins};
 use crate::model::tolerances::{
     Tolerance, ToleranceClass, MAX_ANGULAR_TOLERANCE, MAX_RELATIVE_LENGTH_TOLERANCE,
     MIN_ANGLE_TOLERANCE,
@@ -309,7 +309,7 @@ impl DesignFile {
                         Some(&w.xi_x_max.span()),
                         Some("workspace.xi_x_max".into()),
                         format!(
-                            "xi_x_max = {} must satisfy 0.001 <= xi_x_max < pi/2 (rad)",
+                            "xi_x_max = {} must satisfy {XI_X_MAX_RANGE} (rad)",
                             shown(x)
                         ),
                     ));
@@ -321,7 +321,7 @@ impl DesignFile {
                         None => Ok(0.05),
                         Some(v) => {
                             let x = *v.get_ref();
-                            if x.is_finite() && (0.0..1.0).contains(&x) {
+                            if margin_admissible(x) {
                                 Ok(x)
                             } else {
                                 Err(err(

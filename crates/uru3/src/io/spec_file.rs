@@ -27,6 +27,7 @@ use crate::io::design_file::{xi_x_max_admissible, XI_X_MAX_RANGE};
 use crate::io::toml_text::{excerpt, line_of, read_text_file, toml_error, DesignFileError};
 use crate::model::field::FieldKind;
 use crate::model::mechanism::{shown, MIN_RATIO};
+use crate::model::modes::{margin_admissible, MARGIN_RANGE};
 use serde::Deserialize;
 use std::f64::consts::FRAC_PI_2;
 use std::ops::{Range, RangeInclusive};
@@ -59,16 +60,6 @@ pub fn zeta_admissible(z: f64) -> bool {
 /// `zeta_max`), as messages state it: `|zeta| < pi/2`.
 pub fn zeta_range(name: &str) -> String {
     format!("|{name}| < pi/2")
-}
-
-/// The admissible range of a singularity margin (on `|det Q|`, `|det M|` or a limb measure;
-/// dimensionless), as messages state it.
-pub const MARGIN_RANGE: &str = "0 <= margin < 1";
-
-/// Whether `m` is an admissible singularity margin: `0 <= m < 1` (NaN is not). The one home of
-/// the rule for spec files and the command line.
-pub fn margin_admissible(m: f64) -> bool {
-    (0.0..1.0).contains(&m)
 }
 
 #[derive(Deserialize)]

@@ -26,6 +26,16 @@ impl Default for Margins {
     }
 }
 
+/// The admissible range of a singularity margin (on `|det Q|`, `|det M|` or a limb measure;
+/// dimensionless), as messages state it.
+pub const MARGIN_RANGE: &str = "0 <= margin < 1";
+
+/// Whether `m` is an admissible singularity margin: `0 <= m < 1` (NaN is not). The one home of
+/// the rule for spec files, design files and the command line.
+pub fn margin_admissible(m: f64) -> bool {
+    (0.0..1.0).contains(&m)
+}
+
 /// Signs kept by `det Q` and `det M` over the workspace (the elbows live in the mechanism).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct Signs {
