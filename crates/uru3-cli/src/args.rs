@@ -128,7 +128,8 @@ pub struct BenchArgs {
     /// Poses (CSV with the header xi_z,xi_x,phi), read before timing.
     #[arg(long, value_name = "POSES.csv")]
     pub poses: PathBuf,
-    /// Evaluate the whole file this many times (1 ..= 1000000).
+    /// Evaluate the whole file this many times (1 ..= 1000000), each timed on its own (the
+    /// JSON gives the best, median, mean and slowest).
     #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     pub repeat: usize,
     /// Threads (default: all cores; at most 4 × the cores).

@@ -325,19 +325,7 @@ fn bench_checksum_equals_eval_sum() {
     }
     assert!(ok > 100, "too few regular poses to mean anything: {ok}");
     for threads in ["1", "2"] {
-        let o = uru3(&[
-            "bench",
-            "--design",
-            d.to_str().unwrap(),
-            "--poses",
-            p.to_str().unwrap(),
-            "--repeat",
-            "3",
-            "--threads",
-            threads,
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let v = bench_json(&d, &p, &["--repeat", "3", "--threads", threads], None);
         assert_eq!(v["poses"], 500);
         assert_eq!(v["ok"], ok);
         let c = v["checksum"].as_f64().unwrap();
@@ -346,21 +334,83 @@ fn bench_checksum_equals_eval_sum() {
             "bench checksum {c} vs eval sum {sum}"
         );
         assert!(v["poses_per_second"].as_f64().unwrap() > 0.0);
+        assert_bench_statistics(&v, 3);
+    }
+    // The vector path in use is named, and URU3_SIMD narrows it; every path, the same checksum.
+    let widest = bench_json(&d, &p, &[], None);
+    assert_bench_statistics(&widest, 1);
+    let simd = widest["simd"].as_str().unwrap().to_string();
+    assert!(
+        ["avx512", "avx2", "baseline"].contains(&simd.as_str()),
+        "{simd}"
+    );
+    let avx2 = if simd == "baseline" {
+        "baseline"
+    } else {
+        "avx2"
+    };
+    for (narrow, want) in [("baseline", "baseline"), ("avx2", avx2)] {
+        let v = bench_json(&d, &p, &["--repeat", "2"], Some(narrow));
+        assert_eq!(v["simd"], want, "URU3_SIMD={narrow}");
+        assert_eq!(v["checksum"], widest["checksum"], "URU3_SIMD={narrow}");
+        assert_bench_statistics(&v, 2);
     }
     assert_eq!(
-        uru3(&[
-            "bench",
-            "--design",
-            d.to_str().unwrap(),
-            "--poses",
-            p.to_str().unwrap(),
-            "--threads",
-            "0"
-        ])
-        .status
-        .code(),
+        bench(&d, &p, &["--threads", "0"], None).status.code(),
         Some(2)
     );
+}
+
+/// `uru3 bench --design D --poses P EXTRA...`, with `URU3_SIMD` set to `simd` if given.
+fn bench(d: &Path, p: &Path, extra: &[&str], simd: Option<&str>) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_uru3"));
+    c.arg("bench")
+        .arg("--design")
+        .arg(d)
+        .arg("--poses")
+        .arg(p)
+        .args(extra);
+    if let Some(simd) = simd {
+        c.env("URU3_SIMD", simd);
+    }
+    c.output().expect("run uru3")
+}
+
+/// [`bench`], which must succeed, its JSON.
+fn bench_json(d: &Path, p: &Path, extra: &[&str], simd: Option<&str>) -> serde_json::Value {
+    let o = bench(d, p, extra, simd);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// `uru3 bench`'s per-evaluation statistics: present, positive, best ≤ median ≤ max and
+/// best ≤ mean ≤ max, the total `seconds` = `repeat` × the mean, the rates their inverses.
+fn assert_bench_statistics(v: &serde_json::Value, repeat: u64) {
+    let f = |k: &str| {
+        v[k].as_f64()
+            .unwrap_or_else(|| panic!("{k} missing or not a number: {v}"))
+    };
+    assert_eq!(v["repeat"].as_u64(), Some(repeat));
+    let (best, median, mean, max) = (
+        f("best_seconds"),
+        f("median_seconds"),
+        f("mean_seconds"),
+        f("max_seconds"),
+    );
+    assert!(best > 0.0 && best <= median && median <= max, "{v}");
+    assert!(best <= mean && mean <= max, "{v}");
+    let (n, total) = (f("poses"), f("seconds"));
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+    assert!(close(total, repeat as f64 * mean), "{v}");
+    assert!(
+        close(f("poses_per_second"), n * repeat as f64 / total),
+        "{v}"
+    );
+    assert!(close(f("best_poses_per_second"), n / best), "{v}");
+    assert!(close(f("median_poses_per_second"), n / median), "{v}");
+    if repeat == 1 {
+        assert!(best == median && median == max && close(total, best), "{v}");
+    }
 }
 
 /// `--poses` with a file of several reading blocks (the binary's own block size): the first

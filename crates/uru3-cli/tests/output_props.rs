@@ -181,10 +181,16 @@ proptest! {
             let o = run_within(uru3().args(&args), Duration::from_secs(60), false);
             prop_assert!(o.status.success(), "{}", common::stderr(&o));
             let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-            for key in ["poses", "repeat", "threads", "seconds", "poses_per_second", "checksum", "ok"] {
+            for key in ["poses", "repeat", "threads", "seconds", "poses_per_second", "checksum", "ok",
+                "best_seconds", "median_seconds", "mean_seconds", "max_seconds",
+                "best_poses_per_second", "median_poses_per_second"] {
                 let x = v[key].as_f64();
                 prop_assert!(x.is_some_and(f64::is_finite), "{key}: {}", v[key]);
             }
+            let s = |k: &str| v[k].as_f64().unwrap();
+            prop_assert!(s("best_seconds") <= s("median_seconds") && s("median_seconds") <= s("max_seconds"), "{v}");
+            prop_assert!(s("best_seconds") <= s("mean_seconds") && s("mean_seconds") <= s("max_seconds"), "{v}");
+            prop_assert!(v["simd"].as_str().is_some_and(|n| ["avx512", "avx2", "baseline"].contains(&n)), "{v}");
             prop_assert_eq!(v["poses"].as_u64(), Some(rows.len() as u64));
             prop_assert_eq!(v["repeat"].as_u64(), Some(repeat as u64));
             prop_assert_eq!(v["threads"].as_u64(), Some(threads as u64));

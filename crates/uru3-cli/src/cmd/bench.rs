@@ -3,14 +3,17 @@
 use crate::args::BenchArgs;
 use crate::input::{load_design, InputError};
 use crate::output::outln;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde_json::json;
 use std::time::Instant;
-use uru3::eval::kernel::{evaluate_batch, Code, KernelOut, Poses};
+use uru3::eval::kernel::{evaluate_batch, Code, KernelOut, Poses, Simd, SIMD};
 use uru3_cli::io::pose_csv::{PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 bench`: read the poses (not timed), evaluate them `repeat` times with the batch
-/// kernel on `threads` threads (timed), print one JSON object.
+/// kernel on `threads` threads, each evaluation timed on its own, print one JSON object: the
+/// total (`seconds`, and `poses_per_second` = poses × repeat / total, the mean-based rate it
+/// always was), the best, median, mean and slowest evaluation of the whole file (s), the rates of
+/// the best and the median (poses/s), and the vector path in use (`simd`).
 pub fn run_bench(args: &BenchArgs) -> Result<i32> {
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
@@ -33,31 +36,94 @@ pub fn run_bench(args: &BenchArgs) -> Result<i32> {
         xi_x: &x,
         phi: &p,
     };
-    let t = Instant::now();
+    let mut times = Vec::with_capacity(repeat);
     pool.install(|| {
         for _ in 0..repeat {
+            let t = Instant::now();
             evaluate_batch(&design.mechanism, poses, args.per_source, &mut out);
+            times.push(t.elapsed().as_secs_f64());
         }
     });
-    let seconds = t.elapsed().as_secs_f64();
+    let stats = RepeatStats::of(&mut times).context("no evaluation was timed")?;
     let checksum: f64 = out
         .iter()
         .filter(|o| o.code == Code::Ok)
         .map(|o| o.index)
         .sum();
-    let evaluated = z.len() as f64 * repeat as f64;
+    let n = z.len() as f64;
     let v = json!({
         "poses": z.len(),
         "repeat": repeat,
         "threads": threads,
         "per_source": args.per_source,
-        "seconds": seconds,
-        "poses_per_second": if seconds > 0.0 { evaluated / seconds } else { 0.0 },
+        "simd": simd_name(*SIMD),
+        "seconds": stats.total,
+        "best_seconds": stats.best,
+        "median_seconds": stats.median,
+        "mean_seconds": stats.mean,
+        "max_seconds": stats.max,
+        "poses_per_second": rate(n * repeat as f64, stats.total),
+        "best_poses_per_second": rate(n, stats.best),
+        "median_poses_per_second": rate(n, stats.median),
         "checksum": checksum,
         "ok": out.iter().filter(|o| o.code == Code::Ok).count(),
     });
     outln!("{}", serde_json::to_string_pretty(&v)?)?;
     Ok(0)
+}
+
+/// The per-evaluation times of a run (s): `total` their sum, `best` ≤ `median` ≤ `max`, and
+/// `best` ≤ `mean` ≤ `max` (the median of an even count is the mean of the middle two).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RepeatStats {
+    total: f64,
+    best: f64,
+    median: f64,
+    mean: f64,
+    max: f64,
+}
+
+impl RepeatStats {
+    /// The statistics of `times` (s; sorted in place); `None` for no times.
+    fn of(times: &mut [f64]) -> Option<RepeatStats> {
+        times.sort_by(f64::total_cmp);
+        let (&best, &max) = (times.first()?, times.last()?);
+        let k = times.len();
+        let total: f64 = times.iter().sum();
+        let median = if k % 2 == 1 {
+            times[k / 2]
+        } else {
+            0.5 * (times[k / 2 - 1] + times[k / 2])
+        };
+        Some(RepeatStats {
+            total,
+            best,
+            median,
+            // Clamped: the rounding of the sum and the division cannot push it outside.
+            mean: (total / k as f64).clamp(best, max),
+            max,
+        })
+    }
+}
+
+/// Poses per second for `evaluated` poses in `seconds`; 0 when nothing was evaluated or the
+/// clock saw no time pass (an empty file), never inf or NaN.
+fn rate(evaluated: f64, seconds: f64) -> f64 {
+    if evaluated > 0.0 && seconds > 0.0 {
+        evaluated / seconds
+    } else {
+        0.0
+    }
+}
+
+/// The name `uru3 bench` reports for a vector path: "avx512" (8 lanes), "avx2" (4) or
+/// "baseline" (2).
+fn simd_name(simd: Simd) -> &'static str {
+    match simd {
+        Simd::Avx512 => "avx512",
+        Simd::Avx2 => "avx2",
+        Simd::Baseline => "baseline",
+    }
 }
 
 /// Most repetitions of the pose file: beyond, a run is hours, not a benchmark.
@@ -90,6 +156,42 @@ fn bench_settings(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn repeat_stats_order_and_median() {
+        let s = RepeatStats::of(&mut [3.0, 1.0, 2.0]);
+        assert_eq!(
+            s,
+            Some(RepeatStats {
+                total: 6.0,
+                best: 1.0,
+                median: 2.0,
+                mean: 2.0,
+                max: 3.0
+            })
+        );
+        assert_eq!(RepeatStats::of(&mut []), None);
+        let s = RepeatStats::of(&mut [4.0, 1.0, 10.0, 2.0]).unwrap();
+        assert_eq!((s.best, s.median, s.mean, s.max), (1.0, 3.0, 4.25, 10.0));
+        let s = RepeatStats::of(&mut [0.5]).unwrap();
+        assert_eq!(
+            (s.best, s.median, s.mean, s.max, s.total),
+            (0.5, 0.5, 0.5, 0.5, 0.5)
+        );
+        // Three equal values whose sum rounds: the mean stays within best..=max.
+        let t = 0.1 + 0.2;
+        let s = RepeatStats::of(&mut [t, t, t]).unwrap();
+        assert!(s.best <= s.mean && s.mean <= s.max, "{s:?}");
+    }
+
+    #[test]
+    fn rates_are_finite() {
+        assert_eq!(rate(10.0, 2.0), 5.0);
+        assert_eq!(rate(0.0, 0.0), 0.0);
+        assert_eq!(rate(10.0, 0.0), 0.0);
+        assert_eq!(simd_name(Simd::Avx512), "avx512");
+        assert_eq!(simd_name(Simd::Baseline), "baseline");
+    }
 
     #[test]
     fn settings_are_checked_by_flag() {
