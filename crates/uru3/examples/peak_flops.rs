@@ -91,28 +91,39 @@ mod kernels {
     //! accumulators' lanes (so that nothing is dead code).
     use std::arch::x86_64::*;
 
-    /// `pub fn $name<const N: usize>(iters, m, a)`: `iters` rounds of `N` chains `x ← step`,
-    /// from 1, on the unit of `$feature`; `step` sees the chain's number `k`, its value `x` and
-    /// the splats `vm` of m and `va` of a (the loop over `k` is unrolled, so `k` is constant).
-    macro_rules! chains {
-        ($name:ident, $feature:literal, $set1:ident, $zero:ident, $add:ident, $sum:path,
-         |$k:ident, $x:ident, $vm:ident, $va:ident| $step:expr) => {
+    /// For each unit: `pub fn $mul_add<const N: usize>(iters, m, a)`, `iters` rounds of `N`
+    /// chains from 1, the even ones `p ← p·m`, the odd ones `s ← s + a` (the loop over the
+    /// chains is unrolled, so the choice is made at compile time), and, where the unit has
+    /// FMA, `pub fn $fma<const N: usize>(iters, m, a)`, `N` chains `f ← f·m + a`. Each
+    /// returns the sum of its accumulators' lanes.
+    macro_rules! kernels {
+        ($($feature:literal, $v:ty, $set1:ident, $zero:ident, $mul:ident, $add:ident, $sum:path
+           => $mul_add:ident $(, $fmadd:ident => $fma:ident)?;)*) => {$(
             #[target_feature(enable = $feature)]
-            pub fn $name<const N: usize>(iters: u64, m: f64, a: f64) -> f64 {
-                let ($vm, $va) = ($set1(m), $set1(a));
-                let mut acc = [$set1(1.0); N];
+            pub fn $mul_add<const N: usize>(iters: u64, m: f64, a: f64) -> f64 {
+                let (vm, va) = ($set1(m), $set1(a));
+                let mut acc: [$v; N] = [$set1(1.0); N];
                 for _ in 0..iters {
-                    for ($k, $x) in acc.iter_mut().enumerate() {
-                        *$x = $step;
+                    for (k, x) in acc.iter_mut().enumerate() {
+                        *x = if k % 2 == 0 { $mul(*x, vm) } else { $add(*x, va) };
                     }
                 }
-                let mut t = $zero();
-                for x in acc {
-                    t = $add(t, x);
-                }
-                $sum(t)
+                $sum(acc.into_iter().fold($zero(), |t, x| $add(t, x)))
             }
-        };
+            $(
+            #[target_feature(enable = $feature)]
+            pub fn $fma<const N: usize>(iters: u64, m: f64, a: f64) -> f64 {
+                let (vm, va) = ($set1(m), $set1(a));
+                let mut acc: [$v; N] = [$set1(1.0); N];
+                for _ in 0..iters {
+                    for x in acc.iter_mut() {
+                        *x = $fmadd(*x, vm, va);
+                    }
+                }
+                $sum(acc.into_iter().fold($zero(), |t, x| $add(t, x)))
+            }
+            )?
+        )*};
     }
 
     /// The lanes of a `__m256d`, added.
@@ -133,65 +144,15 @@ mod kernels {
         l[0] + l[1]
     }
 
-    // Multiply-add: the even chains multiply (p ← p·m), the odd ones add (s ← s + a).
-    chains!(
-        mul_add_512,
-        "avx512f",
-        _mm512_set1_pd,
-        _mm512_setzero_pd,
-        _mm512_add_pd,
-        _mm512_reduce_add_pd,
-        |k, x, vm, va| if k % 2 == 0 {
-            _mm512_mul_pd(*x, vm)
-        } else {
-            _mm512_add_pd(*x, va)
-        }
-    );
-    chains!(
-        fma_512,
-        "avx512f",
-        _mm512_set1_pd,
-        _mm512_setzero_pd,
-        _mm512_add_pd,
-        _mm512_reduce_add_pd,
-        |_k, x, vm, va| _mm512_fmadd_pd(*x, vm, va)
-    );
-    chains!(
-        mul_add_256,
-        "avx2,fma",
-        _mm256_set1_pd,
-        _mm256_setzero_pd,
-        _mm256_add_pd,
-        sum256,
-        |k, x, vm, va| if k % 2 == 0 {
-            _mm256_mul_pd(*x, vm)
-        } else {
-            _mm256_add_pd(*x, va)
-        }
-    );
-    chains!(
-        fma_256,
-        "avx2,fma",
-        _mm256_set1_pd,
-        _mm256_setzero_pd,
-        _mm256_add_pd,
-        sum256,
-        |_k, x, vm, va| _mm256_fmadd_pd(*x, vm, va)
-    );
     // SSE2, the x86_64 baseline, has no FMA.
-    chains!(
-        mul_add_128,
-        "sse2",
-        _mm_set1_pd,
-        _mm_setzero_pd,
-        _mm_add_pd,
-        sum128,
-        |k, x, vm, va| if k % 2 == 0 {
-            _mm_mul_pd(*x, vm)
-        } else {
-            _mm_add_pd(*x, va)
-        }
-    );
+    kernels! {
+        "avx512f", __m512d, _mm512_set1_pd, _mm512_setzero_pd, _mm512_mul_pd, _mm512_add_pd,
+            _mm512_reduce_add_pd => mul_add_512, _mm512_fmadd_pd => fma_512;
+        "avx2,fma", __m256d, _mm256_set1_pd, _mm256_setzero_pd, _mm256_mul_pd, _mm256_add_pd,
+            sum256 => mul_add_256, _mm256_fmadd_pd => fma_256;
+        "sse2", __m128d, _mm_set1_pd, _mm_setzero_pd, _mm_mul_pd, _mm_add_pd,
+            sum128 => mul_add_128;
+    }
 }
 
 /// Run `iters` rounds of `kind` on `unit` (available, checked by the caller); `None` for FMA on
