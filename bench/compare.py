@@ -120,7 +120,8 @@ def cargo_build(args):
     cargo = shutil.which("cargo")
     if cargo is None:
         return None
-    subprocess.run([cargo, "build", "--release", "--quiet", *args], cwd=ROOT, check=True)
+    if subprocess.run([cargo, "build", "--release", "--quiet", *args], cwd=ROOT).returncode:
+        sys.exit(f"compare.py: cargo build --release {' '.join(args)} failed")
     return Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
 
 
