@@ -102,13 +102,19 @@ pub struct KernelDesign {
     inv_rp: f64,
 }
 
-/// Per-lane intermediate of [`KernelDesign`]: what decides the outcome (per limb the limb
-/// measure and `|U2 − U1|²`, the determinants), the cofactor columns of `Q`, the scale, and per
-/// limb and elbow (`[+1, −1]`) the `k_2`, `k_3` and `K = Σ|k|`.
+/// Per-lane intermediate of [`KernelDesign`]: the outcome decided in lanes ([`Self::code`]),
+/// the determinants, the least limb and elbow measures, the reach excess, the cofactor columns
+/// of `Q`, the scale, and per limb and elbow (`[+1, −1]`) the `k_2`, `k_3` and `K = Σ|k|`.
 #[derive(Debug, Clone, Copy)]
 struct Limbs<const N: usize> {
-    measure: [V<N>; 3],
-    dd: [V<N>; 3],
+    /// Outcome per lane, as a [`Code`] number (`0.0` ok, `1.0` unreachable, `2.0` singular,
+    /// `3.0` not finite): the first failure in the scalar path's order wins.
+    code: V<N>,
+    /// Whether every limb passed (singular or not reachable decided before the determinants):
+    /// the determinants and least measures are reported.
+    limbs_passed: [bool; N],
+    /// When unreachable: how far `|U2 − U1|` lies outside `[|l2 − l3|, l2 + l3]` (length).
+    reach_excess: V<N>,
     det_q: V<N>,
     det_m: V<N>,
     min_limb: V<N>,
@@ -119,6 +125,9 @@ struct Limbs<const N: usize> {
     k3: [[V<N>; 2]; 3],
     ksum: [[V<N>; 2]; 3],
 }
+
+/// The [`Code`] of each code number of [`Limbs::code`] (a table, not a `match`: no branch).
+const CODES: [Code; 4] = [Code::Ok, Code::Unreachable, Code::Singular, Code::NotFinite];
 
 impl KernelDesign {
     /// From a mechanism (its elbows are used).
@@ -143,7 +152,11 @@ impl KernelDesign {
     #[inline]
     pub fn evaluate(&self, xi_z: f64, xi_x: f64, phi: f64, per_source: bool) -> KernelOut {
         let mut out = [KernelOut::default()];
-        self.evaluate_lanes(V([xi_z]), V([xi_x]), V([phi]), per_source, &mut out);
+        if per_source {
+            self.evaluate_lanes::<1, true>(V([xi_z]), V([xi_x]), V([phi]), &mut out);
+        } else {
+            self.evaluate_lanes::<1, false>(V([xi_z]), V([xi_x]), V([phi]), &mut out);
+        }
         out[0]
     }
 
@@ -167,32 +180,38 @@ impl KernelDesign {
         evaluate_chunk(simd, self, poses.range(0, n), per_source, &mut out[..n]);
     }
 
-    /// Evaluate `N` poses into `out` (paper eq. 1 angles per lane).
+    /// Evaluate `N` poses into `out` (paper eq. 1 angles per lane); the per-source shares when
+    /// `PER_SOURCE`. Branch-free: the outcome is decided in lanes, then every lane is stored.
     #[inline(always)]
-    fn evaluate_lanes<const N: usize>(
+    fn evaluate_lanes<const N: usize, const PER_SOURCE: bool>(
         &self,
         xi_z: V<N>,
         xi_x: V<N>,
         phi: V<N>,
-        per_source: bool,
         out: &mut [KernelOut; N],
     ) {
         // Non-finite lanes compute on zeros and are reported by name.
         let mut finite = [true; N];
         let (mut z, mut x, mut p) = (xi_z, xi_x, phi);
+        let (inf, zero) = (f64::INFINITY, 0.0);
         for l in 0..N {
-            finite[l] = xi_z.0[l].is_finite() && xi_x.0[l].is_finite() && phi.0[l].is_finite();
-            if !finite[l] {
-                (z.0[l], x.0[l], p.0[l]) = (0.0, 0.0, 0.0);
-            }
+            finite[l] = (xi_z.0[l].abs() < inf) & (xi_x.0[l].abs() < inf) & (phi.0[l].abs() < inf);
+            z.0[l] = if finite[l] { z.0[l] } else { zero };
+            x.0[l] = if finite[l] { x.0[l] } else { zero };
+            p.0[l] = if finite[l] { p.0[l] } else { zero };
         }
-        let l = self.limbs::<N, false>(&rotation(z, x, p));
+        let mut code = V::splat(0.0);
+        for l in 0..N {
+            code.0[l] = if finite[l] { 0.0 } else { 3.0 };
+        }
+        let l = self.limbs::<N, false>(&rotation(z, x, p), code);
         // Plain arrays and `if`, not `array::map` or closures: those would not inline into the
         // vector context.
-        let e = [self.elbow_slot(0), self.elbow_slot(1), self.elbow_slot(2)];
-        let ksum = [l.ksum[0][e[0]], l.ksum[1][e[1]], l.ksum[2][e[2]]];
+        // The design's own elbows are in slot 0 (see `Self::limb`).
+        let e = [0; 3];
+        let ksum = [l.ksum[0][0], l.ksum[1][0], l.ksum[2][0]];
         let index = worst_over_signs_lanes(&l.c, ksum) * l.scale;
-        let shares = if per_source {
+        let shares = if PER_SOURCE {
             let k2 = [
                 l.k2[0][e[0]].abs(),
                 l.k2[1][e[1]].abs(),
@@ -203,65 +222,16 @@ impl KernelDesign {
                 l.k3[1][e[1]].abs(),
                 l.k3[2][e[2]].abs(),
             ];
-            Some([
+            [
                 worst_over_signs_lanes(&l.c, [V::splat(self.rho_b); 3]) * l.scale,
                 worst_over_signs_lanes(&l.c, k2) * l.scale,
                 worst_over_signs_lanes(&l.c, k3) * l.scale,
                 worst_over_signs_lanes(&l.c, [V::splat(self.rho_p); 3]) * l.scale,
-            ])
+            ]
         } else {
-            None
+            [V::splat(0.0); 4]
         };
-        for (lane, o) in out.iter_mut().enumerate() {
-            *o = KernelOut::default();
-            if !finite[lane] {
-                o.code = Code::NotFinite;
-                continue;
-            }
-            self.decide(&l, lane, o);
-            if o.code == Code::Ok {
-                o.index = index.at(lane);
-                if let Some(s) = &shares {
-                    o.per_source = [s[0].at(lane), s[1].at(lane), s[2].at(lane), s[3].at(lane)];
-                }
-            }
-        }
-    }
-
-    fn elbow_slot(&self, i: usize) -> usize {
-        usize::from(self.elbow[i] < 0.0)
-    }
-
-    /// The outcome of lane `l`, as the scalar path decides it: limbs in order (singular, then
-    /// out of reach; the first failure wins), then `det Q`, `det M`. Sets the code, the
-    /// determinants, the least limb and elbow measures, and the reach excess.
-    #[inline(always)]
-    fn decide<const N: usize>(&self, g: &Limbs<N>, l: usize, out: &mut KernelOut) {
-        let (lo2, hi2) = ((self.l2 - self.l3).powi(2), (self.l2 + self.l3).powi(2));
-        for i in 0..3 {
-            let measure = g.measure[i].at(l);
-            if measure < LIMB_SINGULAR_TOLERANCE || !measure.is_finite() {
-                out.code = Code::Singular;
-                return;
-            }
-            let dd = g.dd[i].at(l);
-            if dd > hi2 || dd < lo2 || dd == 0.0 {
-                out.code = Code::Unreachable;
-                let dist = dd.sqrt();
-                out.reach_excess =
-                    (dist - (self.l2 + self.l3)).max((self.l2 - self.l3).abs() - dist);
-                return;
-            }
-        }
-        out.det_q = g.det_q.at(l);
-        out.det_m = g.det_m.at(l);
-        out.min_limb = g.min_limb.at(l);
-        out.min_elbow = g.min_elbow.at(l);
-        if out.det_q.abs() < DETERMINANT_SINGULAR_TOLERANCE
-            || out.det_m.abs() < DETERMINANT_SINGULAR_TOLERANCE
-        {
-            out.code = Code::Singular;
-        }
+        store(&l, index, &shares, out);
     }
 
     /// The normalised index of every elbow class of [`crate::model::modes::ELBOW_CLASSES`] at
@@ -306,7 +276,7 @@ impl KernelDesign {
         r: &[V3<N>; 3],
         out: &mut [Option<(KernelOut, [f64; 4])>; N],
     ) {
-        let l = self.limbs::<N, true>(r);
+        let l = self.limbs::<N, true>(r, V::splat(0.0));
         // A loop, not `array::map`: its closure would not inline into the vector context.
         let mut idx = [V::splat(0.0); 4];
         for (c, elbows) in crate::model::modes::ELBOW_CLASSES.iter().enumerate() {
@@ -314,17 +284,17 @@ impl KernelDesign {
             let k = [l.ksum[0][e(0)], l.ksum[1][e(1)], l.ksum[2][e(2)]];
             idx[c] = worst_over_signs_lanes(&l.c, k) * l.scale;
         }
+        let mut k = [KernelOut::default(); N];
+        store(&l, V::splat(0.0), &[V::splat(0.0); 4], &mut k);
         for (lane, o) in out.iter_mut().enumerate() {
-            let mut k = KernelOut::default();
-            self.decide(&l, lane, &mut k);
-            *o = if k.code == Code::Ok {
+            *o = if k[lane].code == Code::Ok {
                 let at = [
                     idx[0].at(lane),
                     idx[1].at(lane),
                     idx[2].at(lane),
                     idx[3].at(lane),
                 ];
-                Some((k, at))
+                Some((k[lane], at))
             } else {
                 None
             };
@@ -333,64 +303,39 @@ impl KernelDesign {
 
     /// The elbow-independent geometry and the `k` of every limb at rotation `r` (rows), for
     /// both elbows (`BOTH`) or only the design's own, computed in every lane whatever its
-    /// outcome (see [`Self::decide`]).
+    /// outcome, and the outcome decided in lanes as the scalar path decides it, starting from
+    /// `code` (`3.0` marks a lane already decided not finite): limbs in order (singular, then
+    /// out of reach; the first failure wins), then `det Q`, `det M`.
     #[inline(always)]
-    fn limbs<const N: usize, const BOTH: bool>(&self, r: &[V3<N>; 3]) -> Limbs<N> {
+    fn limbs<const N: usize, const BOTH: bool>(&self, r: &[V3<N>; 3], code: V<N>) -> Limbs<N> {
         let zero = V::splat(0.0);
         let mut w2 = [[zero; 3]; 3];
         let mut w5 = [[zero; 3]; 3];
         let mut l = Limbs {
-            measure: [zero; 3],
-            dd: [zero; 3],
+            code,
+            limbs_passed: [false; N],
+            reach_excess: zero,
             det_q: zero,
             det_m: zero,
             min_limb: V::splat(f64::INFINITY),
-            min_elbow: V::splat(f64::INFINITY),
+            min_elbow: zero,
             c: [[zero; 3]; 3],
             scale: zero,
             k2: [[zero; 2]; 3],
             k3: [[zero; 2]; 3],
             ksum: [[zero; 2]; 3],
         };
-        let (l2, l3) = (V::splat(self.l2), V::splat(self.l3));
+        // The least |(J3 − U1) × (U2 − J3)|², its square root taken once at the end: the
+        // square root and the positive scale are monotone, so this is the least measure bit
+        // for bit.
+        let mut min_elbow2 = V::splat(f64::INFINITY);
+        let (lo, hi) = ((self.l2 - self.l3).abs(), self.l2 + self.l3);
+        let (lo2, hi2) = ((self.l2 - self.l3).powi(2), hi.powi(2));
+        let limits = [lo, hi, lo2, hi2];
         for i in 0..3 {
-            let p = splat3(self.w5p[i]);
-            let w = [dot(r[0], p), dot(r[1], p), dot(r[2], p)];
-            w5[i] = w;
-            let c = cross(splat3(self.w1[i]), w);
-            let measure = dot(c, c).sqrt();
-            l.measure[i] = measure;
-            l.min_limb = l.min_limb.min(measure);
-            let n = scale(V::splat(1.0) / measure, c);
-            w2[i] = n;
-            let u1 = splat3(self.u1[i]);
-            let u2 = scale(V::splat(self.rho_p), w);
-            let d = sub(u2, u1);
-            let dd = dot(d, d);
-            l.dd[i] = dd;
-            let dist = dd.sqrt();
-            let inv_dist = V::splat(1.0) / dist;
-            let a = (l2 * l2 - l3 * l3 + dd) * V::splat(0.5) * inv_dist;
-            let b = (l2 * l2 - a * a).max(zero).sqrt();
-            let side = cross(n, d);
-            let base = axpy(a * inv_dist, d, u1);
-            for (e, sign) in [(0, 1.0), (1, -1.0)] {
-                if !BOTH && e != self.elbow_slot(i) {
-                    continue;
-                }
-                let j3 = axpy(V::splat(sign) * b * inv_dist, side, base);
-                let k2 = dot(n, cross(u1, j3)) * V::splat(self.inv_l2);
-                let k3 = dot(n, cross(j3, u2)) * V::splat(self.inv_l3);
-                l.k2[i][e] = k2;
-                l.k3[i][e] = k3;
-                l.ksum[i][e] = V::splat(self.rho_b + self.rho_p) + k2.abs() + k3.abs();
-                // |d2 × d3| = |(J3 − U1) × (U2 − J3)| / (l2 l3), the same for both elbows.
-                let x = cross(sub(j3, u1), sub(u2, j3));
-                l.min_elbow = l
-                    .min_elbow
-                    .min(dot(x, x).sqrt() * V::splat(self.inv_l2 * self.inv_l3));
-            }
+            (w2[i], w5[i]) = self.limb::<N, BOTH>(i, r, limits, &mut l, &mut min_elbow2);
         }
+        l.min_elbow = min_elbow2.sqrt() * V::splat(self.inv_l2 * self.inv_l3);
         l.c = [
             cross(w2[1], w2[2]),
             cross(w2[2], w2[0]),
@@ -404,11 +349,89 @@ impl KernelDesign {
         ];
         l.det_m = dot(m[0], cross(m[1], m[2]));
         l.scale = V::splat(self.inv_rp) / l.det_q.abs();
+        for j in 0..N {
+            let passed = l.code.0[j] == 0.0;
+            let singular = (l.det_q.0[j].abs() < DETERMINANT_SINGULAR_TOLERANCE)
+                | (l.det_m.0[j].abs() < DETERMINANT_SINGULAR_TOLERANCE);
+            l.limbs_passed[j] = passed;
+            l.code.0[j] = if passed & singular { 2.0 } else { l.code.0[j] };
+        }
         l
     }
 
+    /// Limb `i` of [`Self::limbs`] at rotation `r`: its `k` into `l`, its verdict (singular,
+    /// else out of reach by how far) into the lanes no earlier limb failed, its least
+    /// `|(J3 − U1) × (U2 − J3)|²` into `min_elbow2`; returns its `w2` and `w5` (unit vectors).
+    /// `limits` are `|l2 − l3|`, `l2 + l3` and their squares.
+    #[inline(always)]
+    fn limb<const N: usize, const BOTH: bool>(
+        &self,
+        i: usize,
+        r: &[V3<N>; 3],
+        limits: [f64; 4],
+        l: &mut Limbs<N>,
+        min_elbow2: &mut V<N>,
+    ) -> (V3<N>, V3<N>) {
+        let [lo, hi, lo2, hi2] = limits;
+        let (zero, l2, l3) = (V::splat(0.0), V::splat(self.l2), V::splat(self.l3));
+        let p = splat3(self.w5p[i]);
+        let w = [dot(r[0], p), dot(r[1], p), dot(r[2], p)];
+        let c = cross(splat3(self.w1[i]), w);
+        let measure = dot(c, c).sqrt();
+        l.min_limb = l.min_limb.min(measure);
+        let n = scale(V::splat(1.0) / measure, c);
+        let u1 = splat3(self.u1[i]);
+        let u2 = scale(V::splat(self.rho_p), w);
+        let d = sub(u2, u1);
+        let dd = dot(d, d);
+        let dist = dd.sqrt();
+        // This limb's verdict where no earlier one failed: singular (or not finite), else
+        // out of reach (with how far).
+        for j in 0..N {
+            let (m, q) = (measure.0[j], dd.0[j]);
+            let open = l.code.0[j] == 0.0;
+            // Not `m < tol || !m.is_finite()` written out: NaN fails both comparisons.
+            let regular = (LIMB_SINGULAR_TOLERANCE..f64::INFINITY).contains(&m);
+            let singular = !regular;
+            let unreachable = !singular & ((q > hi2) | (q < lo2) | (q == 0.0));
+            let (over, under) = (dist.0[j] - hi, lo - dist.0[j]);
+            let excess = if over > under { over } else { under };
+            l.reach_excess.0[j] = if open & unreachable {
+                excess
+            } else {
+                l.reach_excess.0[j]
+            };
+            let verdict = if singular { 2.0 } else { 1.0 };
+            l.code.0[j] = if open & (singular | unreachable) {
+                verdict
+            } else {
+                l.code.0[j]
+            };
+        }
+        let inv_dist = V::splat(1.0) / dist;
+        let a = (l2 * l2 - l3 * l3 + dd) * V::splat(0.5) * inv_dist;
+        let b = (l2 * l2 - a * a).max(zero).sqrt();
+        let side = cross(n, d);
+        let base = axpy(a * inv_dist, d, u1);
+        // Both elbows in slots `[+1, −1]`, or only the design's own, in slot 0 (a constant
+        // slot keeps the vectors in registers).
+        for e in 0..if BOTH { 2 } else { 1 } {
+            let sign = if BOTH { [1.0, -1.0][e] } else { self.elbow[i] };
+            let j3 = axpy(V::splat(sign) * b * inv_dist, side, base);
+            let k2 = dot(n, cross(u1, j3)) * V::splat(self.inv_l2);
+            let k3 = dot(n, cross(j3, u2)) * V::splat(self.inv_l3);
+            l.k2[i][e] = k2;
+            l.k3[i][e] = k3;
+            l.ksum[i][e] = V::splat(self.rho_b + self.rho_p) + k2.abs() + k3.abs();
+            // |d2 × d3| = |(J3 − U1) × (U2 − J3)| / (l2 l3), the same for both elbows.
+            let x = cross(sub(j3, u1), sub(u2, j3));
+            *min_elbow2 = min_elbow2.min(dot(x, x));
+        }
+        (n, w)
+    }
+
     /// Evaluate a run of poses into `out` on the calling thread, in groups of `L` lanes (the
-    /// last group padded).
+    /// last group padded), each group stored straight into `out`.
     #[inline(always)]
     fn evaluate_chunk<const L: usize>(
         &self,
@@ -416,20 +439,80 @@ impl KernelDesign {
         per_source: bool,
         out: &mut [KernelOut],
     ) {
+        if per_source {
+            self.evaluate_groups::<L, true>(poses, out)
+        } else {
+            self.evaluate_groups::<L, false>(poses, out)
+        }
+    }
+
+    #[inline(always)]
+    fn evaluate_groups<const L: usize, const PER_SOURCE: bool>(
+        &self,
+        poses: Poses,
+        out: &mut [KernelOut],
+    ) {
         let n = out.len();
-        for from in (0..n).step_by(L) {
-            let to = (from + L).min(n);
-            let lanes = |s: &[f64]| gather::<L>(&s[from..to]);
-            let mut o = [KernelOut::default(); L];
-            self.evaluate_lanes(
+        let full = n - n % L;
+        for (g, o) in out[..full].chunks_exact_mut(L).enumerate() {
+            let from = g * L;
+            let lanes = |s: &[f64]| V::<L>(s[from..from + L].try_into().expect("L poses"));
+            let o: &mut [KernelOut; L] = o.try_into().expect("L outputs");
+            self.evaluate_lanes::<L, PER_SOURCE>(
                 lanes(poses.xi_z),
                 lanes(poses.xi_x),
                 lanes(poses.phi),
-                per_source,
+                o,
+            );
+        }
+        if full < n {
+            let lanes = |s: &[f64]| gather::<L>(&s[full..n]);
+            let mut o = [KernelOut::default(); L];
+            self.evaluate_lanes::<L, PER_SOURCE>(
+                lanes(poses.xi_z),
+                lanes(poses.xi_x),
+                lanes(poses.phi),
                 &mut o,
             );
-            out[from..to].copy_from_slice(&o[..to - from]);
+            out[full..].copy_from_slice(&o[..n - full]);
         }
+    }
+}
+
+/// Store `N` lanes of results into `out`, zero where the outcome does not report them (as
+/// [`KernelOut`] documents): the index and shares only where ok, the determinants and least
+/// measures where every limb passed, the reach excess where unreachable.
+#[inline(always)]
+fn store<const N: usize>(l: &Limbs<N>, index: V<N>, shares: &[V<N>; 4], out: &mut [KernelOut; N]) {
+    // A nested function, not a closure, so that it inlines into the vector context.
+    #[inline(always)]
+    fn pick(keep: bool, v: f64) -> f64 {
+        if keep {
+            v
+        } else {
+            0.0
+        }
+    }
+    for j in 0..N {
+        let c = l.code.0[j];
+        let ok = c == 0.0;
+        let passed = l.limbs_passed[j];
+        out[j] = KernelOut {
+            code: CODES[(c as usize) & 3],
+            index: pick(ok, index.0[j]),
+            det_q: pick(passed, l.det_q.0[j]),
+            det_m: pick(passed, l.det_m.0[j]),
+            per_source: [
+                pick(ok, shares[0].0[j]),
+                pick(ok, shares[1].0[j]),
+                pick(ok, shares[2].0[j]),
+                pick(ok, shares[3].0[j]),
+            ],
+            min_limb: pick(passed, l.min_limb.0[j]),
+            min_elbow: pick(passed, l.min_elbow.0[j]),
+            // Zero unless this lane was decided out of reach.
+            reach_excess: l.reach_excess.0[j],
+        };
     }
 }
 
