@@ -226,7 +226,9 @@ pub fn sin_cos<const N: usize>(x: V<N>) -> (V<N>, V<N>) {
         far |= !reducible(v);
     }
     if far {
-        libm_lanes(&x.0, &mut sin, &mut cos);
+        // By value, not by reference: a reference would keep `sin` and `cos` in memory on the
+        // hot path too (stored as vectors, reloaded in pieces: store-forwarding stalls).
+        (sin, cos) = libm_lanes(x.0, sin, cos);
     }
     (V(sin), V(cos))
 }
@@ -240,12 +242,17 @@ fn reducible(x: f64) -> bool {
 /// The lanes beyond the reduction's range (or not finite) from libm.
 #[cold]
 #[inline(never)]
-fn libm_lanes(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
-    for l in 0..x.len() {
+fn libm_lanes<const N: usize>(
+    x: [f64; N],
+    mut sin: [f64; N],
+    mut cos: [f64; N],
+) -> ([f64; N], [f64; N]) {
+    for l in 0..N {
         if !reducible(x[l]) {
             (sin[l], cos[l]) = x[l].sin_cos();
         }
     }
+    (sin, cos)
 }
 
 #[cfg(test)]

@@ -484,36 +484,51 @@ impl KernelDesign {
 /// measures where every limb passed, the reach excess where unreachable.
 #[inline(always)]
 fn store<const N: usize>(l: &Limbs<N>, index: V<N>, shares: &[V<N>; 4], out: &mut [KernelOut; N]) {
-    // A nested function, not a closure, so that it inlines into the vector context.
-    #[inline(always)]
-    fn pick(keep: bool, v: f64) -> f64 {
-        if keep {
-            v
-        } else {
-            0.0
-        }
-    }
+    let mut ok = [false; N];
     for j in 0..N {
-        let c = l.code.0[j];
-        let ok = c == 0.0;
-        let passed = l.limbs_passed[j];
+        ok[j] = l.code.0[j] == 0.0;
+    }
+    let passed = &l.limbs_passed;
+    // The columns as whole vectors, zeroed in lanes (selects), then put in memory
+    // (`black_box`): else LLVM scalarises the last vector operations (the worst case's square
+    // root, the scale) into the lane-by-lane stores below.
+    let columns = std::hint::black_box([
+        l.code,
+        keep(&ok, index),
+        keep(passed, l.det_q),
+        keep(passed, l.det_m),
+        keep(&ok, shares[0]),
+        keep(&ok, shares[1]),
+        keep(&ok, shares[2]),
+        keep(&ok, shares[3]),
+        keep(passed, l.min_limb),
+        keep(passed, l.min_elbow),
+        // Zero unless this lane was decided out of reach.
+        l.reach_excess,
+    ]);
+    for j in 0..N {
+        let c = |k: usize| columns[k].0[j];
         out[j] = KernelOut {
-            code: CODES[(c as usize) & 3],
-            index: pick(ok, index.0[j]),
-            det_q: pick(passed, l.det_q.0[j]),
-            det_m: pick(passed, l.det_m.0[j]),
-            per_source: [
-                pick(ok, shares[0].0[j]),
-                pick(ok, shares[1].0[j]),
-                pick(ok, shares[2].0[j]),
-                pick(ok, shares[3].0[j]),
-            ],
-            min_limb: pick(passed, l.min_limb.0[j]),
-            min_elbow: pick(passed, l.min_elbow.0[j]),
-            // Zero unless this lane was decided out of reach.
-            reach_excess: l.reach_excess.0[j],
+            code: CODES[(c(0) as usize) & 3],
+            index: c(1),
+            det_q: c(2),
+            det_m: c(3),
+            per_source: [c(4), c(5), c(6), c(7)],
+            min_limb: c(8),
+            min_elbow: c(9),
+            reach_excess: c(10),
         };
     }
+}
+
+/// `v` where `mask`, else zero, per lane.
+#[inline(always)]
+fn keep<const N: usize>(mask: &[bool; N], v: V<N>) -> V<N> {
+    let mut r = v;
+    for j in 0..N {
+        r.0[j] = if mask[j] { v.0[j] } else { 0.0 };
+    }
+    r
 }
 
 /// Defines `$name`, which runs `KernelDesign::$body` compiled for the widest vector unit this
