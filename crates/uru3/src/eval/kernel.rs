@@ -8,12 +8,13 @@
 //! `k_2`, `k_3` in closed form (`k_1 = rhoB`, `k_4 = rhoP`), the cofactors of `Q`, and the four
 //! sign patterns of the worst case. The tests check it against the scalar path.
 //!
-//! The arithmetic is written once, on `lanes::V<N>` lanes: `N = 1` for one pose,
-//! `N = 8` for the batch, compiled for AVX2 + FMA when the CPU has them (checked at run time) and
-//! for the baseline instruction set otherwise. Every lane runs the whole computation; what fails
-//! (out of reach, singular) is decided per lane afterwards, in the same order as the scalar path
-//! (limb by limb: singular, then out of reach; then the determinants). One pose and a batch give
-//! identical bits.
+//! The arithmetic is written once, on `lanes::V<N>` lanes: `N = 1` for one pose, `N = 8`
+//! (AVX-512), `4` (AVX2 + FMA) or `2` (baseline) for the batch, the widest the CPU has (checked
+//! at run time). Every lane runs the whole computation; what fails (out of reach, singular) is
+//! decided in lanes, branch-free, as each limb is computed, in the same order as the scalar
+//! path (limb by limb: singular, then out of reach, the first failure wins; then the
+//! determinants), and each group of lanes is stored straight into the output. Only the design's
+//! own elbow is computed for the batch. One pose and a batch give identical bits.
 
 // Lane loops index several arrays by the lane number; iterators would hide that.
 #![allow(clippy::needless_range_loop)]
