@@ -696,11 +696,21 @@ mod tests {
     /// last group, non-finite and far-out angles.
     #[test]
     fn every_simd_path_equals_one_pose() {
-        let m = reference_mechanism([crate::model::mechanism::Elbow::Plus; 3]);
-        let k = KernelDesign::new(&m);
+        use crate::model::mechanism::Elbow;
+        // The reference design reaches every pose; shorter links reach about half of them
+        // (out-of-reach lanes mixed with ok ones in the same groups).
+        let elbows = [Elbow::Plus, Elbow::Minus, Elbow::Plus];
+        let short = Mechanism::try_new(1.0, 1.4, 0.9, 0.5, 1.5, 1.5, elbows).unwrap();
+        every_simd_path_equals_one_pose_for(&reference_mechanism([Elbow::Plus; 3]), false);
+        every_simd_path_equals_one_pose_for(&short, true);
+    }
+
+    fn every_simd_path_equals_one_pose_for(m: &Mechanism, out_of_reach: bool) {
+        let k = KernelDesign::new(m);
         let n = 1003;
         let mut z: Vec<f64> = (0..n).map(|i| i as f64 * 0.0917 - 40.0).collect();
-        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.377).rem_euclid(1.6)).collect();
+        // Inclinations up to 3.1 rad: some poses out of reach or singular.
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.377).rem_euclid(3.1)).collect();
         let p: Vec<f64> = (0..n)
             .map(|i| (i as f64 * 0.911).rem_euclid(7.0) - 3.5)
             .collect();
@@ -726,13 +736,23 @@ mod tests {
             for per_source in [false, true] {
                 let mut out = vec![KernelOut::default(); n];
                 evaluate_chunk(simd, &k, poses, per_source, &mut out);
+                let mut seen = [0; 4];
                 for i in 0..n {
                     assert_eq!(
                         out[i],
                         k.evaluate(z[i], x[i], p[i], per_source),
                         "{simd:?} pose {i}"
                     );
+                    seen[out[i].code as usize] += 1;
+                    assert_reported_only(&out[i]);
                 }
+                // Ok, not finite and (the short links) out of reach occur, mixed within groups.
+                assert!(
+                    seen[Code::Ok as usize] > 0 && seen[Code::NotFinite as usize] > 0,
+                    "{seen:?}"
+                );
+                let unreachable = seen[Code::Unreachable as usize];
+                assert_eq!(unreachable > 100, out_of_reach, "{seen:?}");
             }
             let mut classes = vec![None; n];
             classes_poses_chunk(simd, &k, poses, &mut classes);
@@ -741,6 +761,27 @@ mod tests {
             }
         }
         assert_eq!(k.evaluate(z[5], x[5], p[5], false).code, Code::NotFinite);
+    }
+
+    /// The fields an outcome does not report are zero (as [`KernelOut`] documents): index and
+    /// shares unless ok, the determinants and least measures unless every limb passed, the
+    /// reach excess unless unreachable (then positive).
+    fn assert_reported_only(o: &KernelOut) {
+        if o.code != Code::Ok {
+            assert_eq!((o.index, o.per_source), (0.0, [0.0; 4]), "{o:?}");
+        }
+        if matches!(o.code, Code::Unreachable | Code::NotFinite) {
+            assert_eq!(
+                [o.det_q, o.det_m, o.min_limb, o.min_elbow],
+                [0.0; 4],
+                "{o:?}"
+            );
+        }
+        if o.code == Code::Unreachable {
+            assert!(o.reach_excess > 0.0, "{o:?}");
+        } else {
+            assert_eq!(o.reach_excess, 0.0, "{o:?}");
+        }
     }
 
     #[test]
