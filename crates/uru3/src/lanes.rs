@@ -1,5 +1,5 @@
 //! `N` poses side by side: a fixed-size lane vector of `f64` for the batch kernel
-//! ([`crate::eval::kernel`]), and a branch-free `sin_cos` on it.
+//! ([`crate::eval::kernel`]), and a branch-free `sin_cos` on it ([`sin_cos_all`]).
 //!
 //! Why by hand: the kernel must run the same arithmetic on one pose (`N = 1`) and on groups of
 //! poses (`N = 4`, `8`) so that a batch and a pose-by-pose evaluation give the same bits, and its
@@ -181,11 +181,35 @@ const C: [f64; 6] = [
     f64::from_bits(0xBDA8_FAE9_BE88_38D4),
 ];
 
-/// `(sin x, cos x)` per lane, branch-free for `|x| ≤ 10⁶` (libm beyond): Cody–Waite
-/// reduction by `π/2` in three parts, fdlibm's kernels on `[−π/4, π/4]`, quadrant by sign and
-/// swap. Agrees with libm to about one unit in the last place (tested).
+/// `(sin x, cos x)` per lane of each of `K` lane vectors, branch-free for `|x| ≤ 10⁶` (libm
+/// beyond, with one test, one branch, for all `K` vectors): Cody–Waite reduction by `π/2` in
+/// three parts, fdlibm's kernels on `[−π/4, π/4]`, quadrant by sign and swap. Agrees with libm
+/// to about one unit in the last place (tested); each lane's result depends on its `x` alone.
 #[inline(always)]
-pub fn sin_cos<const N: usize>(x: V<N>) -> (V<N>, V<N>) {
+pub fn sin_cos_all<const N: usize, const K: usize>(x: [V<N>; K]) -> [(V<N>, V<N>); K] {
+    let mut r = [(V([0.0; N]), V([0.0; N])); K];
+    let mut far = false;
+    for k in 0..K {
+        r[k] = sin_cos_reduced(x[k]);
+        for v in x[k].0 {
+            far |= !reducible(v);
+        }
+    }
+    if far {
+        for k in 0..K {
+            // By value, not by reference: a reference would keep the results in memory on
+            // the hot path too (stored as vectors, reloaded in pieces: store-forwarding
+            // stalls).
+            let (sin, cos) = libm_lanes(x[k].0, r[k].0 .0, r[k].1 .0);
+            r[k] = (V(sin), V(cos));
+        }
+    }
+    r
+}
+
+/// [`sin_cos_all`] of one vector by the reduction alone (meaningless beyond `|x| = 10⁶` and for non-finite `x`).
+#[inline(always)]
+fn sin_cos_reduced<const N: usize>(x: V<N>) -> (V<N>, V<N>) {
     // q = round(x·2/π) by the 1.5·2^52 trick (exact for |x·2/π| < 2^51); its low bits are in
     // the sum's mantissa.
     const MAGIC: f64 = 6_755_399_441_055_744.0;
@@ -221,15 +245,6 @@ pub fn sin_cos<const N: usize>(x: V<N>) -> (V<N>, V<N>) {
         sin[l] = f64::from_bits(a ^ ((quadrant & 2) << 62));
         cos[l] = f64::from_bits(b ^ (((quadrant + 1) & 2) << 62));
     }
-    let mut far = false;
-    for v in x.0 {
-        far |= !reducible(v);
-    }
-    if far {
-        // By value, not by reference: a reference would keep `sin` and `cos` in memory on the
-        // hot path too (stored as vectors, reloaded in pieces: store-forwarding stalls).
-        (sin, cos) = libm_lanes(x.0, sin, cos);
-    }
     (V(sin), V(cos))
 }
 
@@ -258,6 +273,12 @@ fn libm_lanes<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// [`sin_cos_all`] of one lane vector.
+    fn sin_cos<const N: usize>(x: V<N>) -> (V<N>, V<N>) {
+        let [r] = sin_cos_all([x]);
+        r
+    }
 
     fn ulps(a: f64, b: f64) -> f64 {
         (a - b).abs() / (f64::EPSILON * b.abs().max(f64::MIN_POSITIVE))
@@ -297,6 +318,38 @@ mod tests {
             }
         }
         assert!(worst > 0.0, "the polynomial should not be libm itself");
+    }
+
+    /// Several vectors at once give the bits of one at a time, also when only one lane of one
+    /// of them needs libm (the shared branch taken for all).
+    #[test]
+    fn all_at_once_equals_one_by_one() {
+        for far in [0.5, 3.0e7, f64::NAN, f64::INFINITY] {
+            let a = V([0.1, -2.0, 7.5, 1e5]);
+            let b = V([far, 0.3, -0.0, 3.0]);
+            let c = V([-1e-300, 123.0, 0.7, -6.0]);
+            let all = sin_cos_all([a, b, c]);
+            for (k, v) in [a, b, c].into_iter().enumerate() {
+                let one = sin_cos(v);
+                for l in 0..4 {
+                    assert_eq!(
+                        all[k].0 .0[l].to_bits(),
+                        one.0 .0[l].to_bits(),
+                        "{far} {k} {l}"
+                    );
+                    assert_eq!(
+                        all[k].1 .0[l].to_bits(),
+                        one.1 .0[l].to_bits(),
+                        "{far} {k} {l}"
+                    );
+                }
+            }
+            if !reducible(far) {
+                let (es, ec) = far.sin_cos();
+                assert_eq!(all[1].0 .0[0].to_bits(), es.to_bits(), "{far}");
+                assert_eq!(all[1].1 .0[0].to_bits(), ec.to_bits(), "{far}");
+            }
+        }
     }
 
     /// One lane and four lanes give the same bits.

@@ -22,7 +22,7 @@
 use crate::accuracy::error_model::DETERMINANT_SINGULAR_TOLERANCE;
 use crate::accuracy::worst_case::worst_over_signs_lanes;
 use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
-use crate::lanes::{axpy, cross, dot, scale, sin_cos, splat3, sub, V, V3};
+use crate::lanes::{axpy, cross, dot, scale, sin_cos_all, splat3, sub, V, V3};
 use crate::model::mechanism::Mechanism;
 use rayon::prelude::*;
 
@@ -73,9 +73,7 @@ fn gather<const L: usize>(s: &[f64]) -> V<L> {
 /// `R = Rz(xi_z) Rx(xi_x) Rz(phi)` (paper eq. 1), rows, per lane: the kernel's one home of it.
 #[inline(always)]
 fn rotation<const N: usize>(xi_z: V<N>, xi_x: V<N>, phi: V<N>) -> [V3<N>; 3] {
-    let (sz, cz) = sin_cos(xi_z);
-    let (sx, cx) = sin_cos(xi_x);
-    let (sp, cp) = sin_cos(phi);
+    let [(sz, cz), (sx, cx), (sp, cp)] = sin_cos_all([xi_z, xi_x, phi]);
     [
         [cz * cp - sz * cx * sp, -(cz * sp) - sz * cx * cp, sz * sx],
         [
