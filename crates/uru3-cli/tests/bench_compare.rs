@@ -37,6 +37,20 @@ fn compare(dir: &Path, binaries: &[String]) -> Output {
     c.output().expect("python3 runs")
 }
 
+/// Whether `python3` runs here. Without it the tests print a SKIPPED line and pass, unless
+/// `URU3_REQUIRE_PYTHON` is set (as `.ci/run` does, after installing it): then they fail.
+fn python3_present() -> bool {
+    let present = Command::new("python3").arg("--version").output().is_ok();
+    if !present {
+        assert!(
+            std::env::var_os("URU3_REQUIRE_PYTHON").is_none(),
+            "python3 not found and URU3_REQUIRE_PYTHON is set"
+        );
+        eprintln!("SKIPPED bench/compare.py test: python3 not found");
+    }
+    present
+}
+
 /// An executable shell script `dir/name` with `body`.
 fn script(dir: &Path, name: &str, body: &str) -> String {
     let p = common::write(dir, name, &format!("#!/bin/sh\n{body}\n"));
@@ -48,6 +62,9 @@ fn script(dir: &Path, name: &str, body: &str) -> String {
 
 #[test]
 fn compare_runs_uru3_in_rounds_and_checks_the_checksums() {
+    if !python3_present() {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let bin = env!("CARGO_BIN_EXE_uru3");
     let o = compare(dir.path(), &[format!("a={bin}"), format!("b={bin}")]);
@@ -91,6 +108,9 @@ fn compare_runs_uru3_in_rounds_and_checks_the_checksums() {
 
 #[test]
 fn compare_fails_on_a_disagreeing_checksum_or_a_failed_run() {
+    if !python3_present() {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let bin = env!("CARGO_BIN_EXE_uru3");
     let wrong = script(
