@@ -1,121 +1,682 @@
-//! `N` poses side by side: a fixed-size lane vector of `f64` for the batch kernel
-//! ([`crate::eval::kernel`]), and a branch-free `sin_cos` on it ([`sin_cos_all`]).
+//! Poses side by side: a lane vector of `f64` over one vector unit ([`Simd`]: one lane, SSE2,
+//! AVX2 or AVX-512), its masks, and a branch-free `sin_cos` on it ([`sin_cos_all`]), for the
+//! batch kernel ([`crate::eval::kernel`]) and the one-pose worst case
+//! ([`crate::accuracy::worst_case`]).
 //!
-//! Why by hand: the kernel must run the same arithmetic on one pose (`N = 1`) and on groups of
-//! poses (`N = 4`, `8`) so that a batch and a pose-by-pose evaluation give the same bits, and its
-//! wide form must be compiled for the CPU the binary finds at run time (AVX2 + FMA here) while the
-//! binary itself stays portable. Portable-SIMD crates on stable Rust (`wide`, `simba`) choose
-//! their instruction set at compile time from `cfg(target_feature)`, and libm's `sin_cos` does
-//! not vectorise; plain arrays with element-wise loops, inlined into a function compiled with
-//! `#[target_feature]`, let LLVM emit full-width vector code. Every operation is an IEEE-754
-//! basic operation (no fused multiply-add, which Rust never contracts to), so all `N` and every
-//! instruction set give identical results.
+//! Why by hand: the kernel must give the same bits on one pose and on groups of 2, 4 or 8,
+//! every path chosen at run time from the CPU while the binary stays portable. That needs each
+//! operation pinned to one IEEE-754 rule on every path: no fused multiply-add (Rust never
+//! contracts to one), `min`/`max` as `a < b ? a : b` / `a > b ? a : b` (the rule of `minpd` and
+//! `maxpd`, which `f64::min`/`max` — what portable-SIMD crates' one-lane fallbacks use — do not
+//! follow for NaN and signed zeros), selects and sign flips as bit operations. The kernel needs
+//! about twenty such operations; they are written here over `core::arch` in explicit vector
+//! registers (`__m128d`, `__m256d`, `__m512d` and `__mmask8`), so that LLVM keeps every value
+//! in one register instead of re-vectorising `[f64; N]` arrays (which spilled and scalarised
+//! much of the kernel: issue 14, PERFORMANCE.md).
+//!
+//! Soundness: the x86 types' operations call intrinsics of their instruction set. Code generic
+//! over [`Simd`] runs with such a type only inside a function compiled for that instruction
+//! set and called after the CPU was checked to have it (`eval::kernel`'s dispatch, the one
+//! place that chooses a type); [`Simd::available`] is that check.
 
 // Lane loops index several arrays by the lane number; iterators would hide that.
 #![allow(clippy::needless_range_loop)]
 
-use std::ops::{Add, Div, Mul, Neg, Sub};
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
-/// `N` lanes of `f64`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct V<const N: usize>(pub [f64; N]);
+/// The most lanes of any [`Simd`] (AVX-512: 8).
+pub(crate) const MAX_LANES: usize = 8;
+
+/// One vector unit: its register of `f64` lanes (`F`), its lane mask (`M`) and the IEEE
+/// operations the kernel uses, each with one rule on every unit (module doc).
+pub(crate) trait Simd: Copy + 'static {
+    /// `LANES` `f64`.
+    type F: Copy;
+    /// `LANES` booleans.
+    type M: Copy;
+    /// Lanes per register.
+    const LANES: usize;
+    /// Whether this CPU has the unit.
+    fn available() -> bool;
+    fn splat(x: f64) -> Self::F;
+    fn add(a: Self::F, b: Self::F) -> Self::F;
+    fn sub(a: Self::F, b: Self::F) -> Self::F;
+    fn mul(a: Self::F, b: Self::F) -> Self::F;
+    fn div(a: Self::F, b: Self::F) -> Self::F;
+    /// Correctly rounded square root.
+    fn sqrt(a: Self::F) -> Self::F;
+    /// The sign bit cleared.
+    fn abs(a: Self::F) -> Self::F;
+    /// The sign bit flipped.
+    fn neg(a: Self::F) -> Self::F;
+    /// `a < b ? a : b`.
+    fn min(a: Self::F, b: Self::F) -> Self::F;
+    /// `a > b ? a : b`.
+    fn max(a: Self::F, b: Self::F) -> Self::F;
+    /// `a < b` (false if either is NaN), and so on.
+    fn lt(a: Self::F, b: Self::F) -> Self::M;
+    fn le(a: Self::F, b: Self::F) -> Self::M;
+    fn gt(a: Self::F, b: Self::F) -> Self::M;
+    fn eq(a: Self::F, b: Self::F) -> Self::M;
+    fn and(a: Self::M, b: Self::M) -> Self::M;
+    fn or(a: Self::M, b: Self::M) -> Self::M;
+    fn not(a: Self::M) -> Self::M;
+    /// Whether every lane is set.
+    fn all(m: Self::M) -> bool;
+    /// `m ? a : b` per lane.
+    fn select(m: Self::M, a: Self::F, b: Self::F) -> Self::F;
+    /// The first `LANES` values of `s` (at least that long).
+    fn load(s: &[f64]) -> Self::F;
+    /// Into the first `LANES` places of `out` (at least that long).
+    fn store(v: Self::F, out: &mut [f64]);
+    /// `sin x` and `cos x` from `s = sin y`, `c = cos y` of the reduced argument and the
+    /// quadrant `q mod 4` held in the low bits of `t`'s pattern: `sin x = s, c, −s, −c`,
+    /// `cos x = c, −s, −c, s`, by integer blends and sign flips on the bit patterns.
+    fn quadrant(t: Self::F, s: Self::F, c: Self::F) -> (Self::F, Self::F);
+}
+
+/// One lane: the one-pose path and the reference of every other unit.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Scalar;
+
+impl Simd for Scalar {
+    type F = f64;
+    type M = bool;
+    const LANES: usize = 1;
+    fn available() -> bool {
+        true
+    }
+    #[inline(always)]
+    fn splat(x: f64) -> f64 {
+        x
+    }
+    #[inline(always)]
+    fn add(a: f64, b: f64) -> f64 {
+        a + b
+    }
+    #[inline(always)]
+    fn sub(a: f64, b: f64) -> f64 {
+        a - b
+    }
+    #[inline(always)]
+    fn mul(a: f64, b: f64) -> f64 {
+        a * b
+    }
+    #[inline(always)]
+    fn div(a: f64, b: f64) -> f64 {
+        a / b
+    }
+    #[inline(always)]
+    fn sqrt(a: f64) -> f64 {
+        a.sqrt()
+    }
+    #[inline(always)]
+    fn abs(a: f64) -> f64 {
+        a.abs()
+    }
+    #[inline(always)]
+    fn neg(a: f64) -> f64 {
+        -a
+    }
+    #[inline(always)]
+    fn min(a: f64, b: f64) -> f64 {
+        if a < b {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn max(a: f64, b: f64) -> f64 {
+        if a > b {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn lt(a: f64, b: f64) -> bool {
+        a < b
+    }
+    #[inline(always)]
+    fn le(a: f64, b: f64) -> bool {
+        a <= b
+    }
+    #[inline(always)]
+    fn gt(a: f64, b: f64) -> bool {
+        a > b
+    }
+    #[inline(always)]
+    fn eq(a: f64, b: f64) -> bool {
+        a == b
+    }
+    #[inline(always)]
+    fn and(a: bool, b: bool) -> bool {
+        a & b
+    }
+    #[inline(always)]
+    fn or(a: bool, b: bool) -> bool {
+        a | b
+    }
+    #[inline(always)]
+    fn not(a: bool) -> bool {
+        !a
+    }
+    #[inline(always)]
+    fn all(m: bool) -> bool {
+        m
+    }
+    #[inline(always)]
+    fn select(m: bool, a: f64, b: f64) -> f64 {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn load(s: &[f64]) -> f64 {
+        s[0]
+    }
+    #[inline(always)]
+    fn store(v: f64, out: &mut [f64]) {
+        out[0] = v;
+    }
+    #[inline(always)]
+    fn quadrant(t: f64, s: f64, c: f64) -> (f64, f64) {
+        let q = t.to_bits() & 3;
+        let swap = 0u64.wrapping_sub(q & 1);
+        let (sb, cb) = (s.to_bits(), c.to_bits());
+        let a = (sb & !swap) | (cb & swap);
+        let b = (cb & !swap) | (sb & swap);
+        (
+            f64::from_bits(a ^ ((q & 2) << 62)),
+            f64::from_bits(b ^ (((q + 1) & 2) << 62)),
+        )
+    }
+}
+
+/// The x86 units: SSE2 and AVX2 by one macro (full-width compare masks, the same operations
+/// by their intrinsics of each width), AVX-512 by hand (`__mmask8` masks).
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::Simd;
+    use std::arch::x86_64::*;
+
+    /// SSE2: 2 lanes (the x86-64 baseline).
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct Sse2;
+    /// AVX2: 4 lanes.
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct Avx2;
+    /// AVX-512 (F, DQ, VL): 8 lanes, `__mmask8` masks.
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct Avx512;
+
+    // SAFETY (every `unsafe` block below): the unit's instructions exist on this CPU (module
+    // doc: generic code runs with a unit only where the CPU was checked to have it); loads
+    // and stores are bounds-checked first.
+    macro_rules! full_mask_unit {
+        ($unit:ident, $f:ty, $lanes:expr, $detect:expr,
+         set1 = $set1:ident, add = $add:ident, sub = $sub:ident, mul = $mul:ident,
+         div = $div:ident, sqrt = $sqrt:ident, min = $min:ident, max = $max:ident,
+         and = $and:ident, andnot = $andnot:ident, or = $or:ident, xor = $xor:ident,
+         cmp = ($($cmp:tt)*), movemask = $movemask:ident, all = $allbits:expr,
+         loadu = $loadu:ident, storeu = $storeu:ident,
+         cast_i = $cast_i:ident, cast_f = $cast_f:ident, set1_i = $set1_i:ident,
+         iand = $iand:ident, iandnot = $iandnot:ident, ior = $ior:ident, ixor = $ixor:ident,
+         slli = $slli:ident, iadd = $iadd:ident, isub = $isub:ident, izero = $izero:ident) => {
+            impl Simd for $unit {
+                type F = $f;
+                type M = $f;
+                const LANES: usize = $lanes;
+                fn available() -> bool {
+                    $detect
+                }
+                #[inline(always)]
+                fn splat(x: f64) -> $f {
+                    unsafe { $set1(x) }
+                }
+                #[inline(always)]
+                fn add(a: $f, b: $f) -> $f {
+                    unsafe { $add(a, b) }
+                }
+                #[inline(always)]
+                fn sub(a: $f, b: $f) -> $f {
+                    unsafe { $sub(a, b) }
+                }
+                #[inline(always)]
+                fn mul(a: $f, b: $f) -> $f {
+                    unsafe { $mul(a, b) }
+                }
+                #[inline(always)]
+                fn div(a: $f, b: $f) -> $f {
+                    unsafe { $div(a, b) }
+                }
+                #[inline(always)]
+                fn sqrt(a: $f) -> $f {
+                    unsafe { $sqrt(a) }
+                }
+                #[inline(always)]
+                fn abs(a: $f) -> $f {
+                    unsafe { $andnot($set1(-0.0), a) }
+                }
+                #[inline(always)]
+                fn neg(a: $f) -> $f {
+                    unsafe { $xor(a, $set1(-0.0)) }
+                }
+                #[inline(always)]
+                fn min(a: $f, b: $f) -> $f {
+                    // `a < b ? a : b` (the instruction returns the second operand when the
+                    // comparison is false, NaN and equal zeros included).
+                    unsafe { $min(a, b) }
+                }
+                #[inline(always)]
+                fn max(a: $f, b: $f) -> $f {
+                    unsafe { $max(a, b) }
+                }
+                #[inline(always)]
+                fn lt(a: $f, b: $f) -> $f {
+                    full_mask_unit!(@cmp $($cmp)*, lt, a, b)
+                }
+                #[inline(always)]
+                fn le(a: $f, b: $f) -> $f {
+                    full_mask_unit!(@cmp $($cmp)*, le, a, b)
+                }
+                #[inline(always)]
+                fn gt(a: $f, b: $f) -> $f {
+                    full_mask_unit!(@cmp $($cmp)*, gt, a, b)
+                }
+                #[inline(always)]
+                fn eq(a: $f, b: $f) -> $f {
+                    full_mask_unit!(@cmp $($cmp)*, eq, a, b)
+                }
+                #[inline(always)]
+                fn and(a: $f, b: $f) -> $f {
+                    unsafe { $and(a, b) }
+                }
+                #[inline(always)]
+                fn or(a: $f, b: $f) -> $f {
+                    unsafe { $or(a, b) }
+                }
+                #[inline(always)]
+                fn not(a: $f) -> $f {
+                    unsafe { $xor(a, $cast_f($set1_i(-1))) }
+                }
+                #[inline(always)]
+                fn all(m: $f) -> bool {
+                    unsafe { $movemask(m) == $allbits }
+                }
+                #[inline(always)]
+                fn select(m: $f, a: $f, b: $f) -> $f {
+                    unsafe { $or($and(m, a), $andnot(m, b)) }
+                }
+                #[inline(always)]
+                fn load(s: &[f64]) -> $f {
+                    let s = &s[..$lanes];
+                    unsafe { $loadu(s.as_ptr()) }
+                }
+                #[inline(always)]
+                fn store(v: $f, out: &mut [f64]) {
+                    let out = &mut out[..$lanes];
+                    unsafe { $storeu(out.as_mut_ptr(), v) }
+                }
+                #[inline(always)]
+                fn quadrant(t: $f, s: $f, c: $f) -> ($f, $f) {
+                    unsafe {
+                        let (q, one) = ($iand($cast_i(t), $set1_i(3)), $set1_i(1));
+                        let swap = $isub($izero(), $iand(q, one));
+                        let (sb, cb) = ($cast_i(s), $cast_i(c));
+                        let a = $ior($iandnot(swap, sb), $iand(cb, swap));
+                        let b = $ior($iandnot(swap, cb), $iand(sb, swap));
+                        let two = $set1_i(2);
+                        let sin = $ixor(a, $slli::<62>($iand(q, two)));
+                        let cos = $ixor(b, $slli::<62>($iand($iadd(q, one), two)));
+                        ($cast_f(sin), $cast_f(cos))
+                    }
+                }
+            }
+        };
+        (@cmp sse, lt, $a:ident, $b:ident) => { unsafe { _mm_cmplt_pd($a, $b) } };
+        (@cmp sse, le, $a:ident, $b:ident) => { unsafe { _mm_cmple_pd($a, $b) } };
+        (@cmp sse, gt, $a:ident, $b:ident) => { unsafe { _mm_cmpgt_pd($a, $b) } };
+        (@cmp sse, eq, $a:ident, $b:ident) => { unsafe { _mm_cmpeq_pd($a, $b) } };
+        (@cmp avx, lt, $a:ident, $b:ident) => { unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>($a, $b) } };
+        (@cmp avx, le, $a:ident, $b:ident) => { unsafe { _mm256_cmp_pd::<_CMP_LE_OQ>($a, $b) } };
+        (@cmp avx, gt, $a:ident, $b:ident) => { unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>($a, $b) } };
+        (@cmp avx, eq, $a:ident, $b:ident) => { unsafe { _mm256_cmp_pd::<_CMP_EQ_OQ>($a, $b) } };
+    }
+
+    full_mask_unit!(
+        Sse2,
+        __m128d,
+        2,
+        true,
+        set1 = _mm_set1_pd,
+        add = _mm_add_pd,
+        sub = _mm_sub_pd,
+        mul = _mm_mul_pd,
+        div = _mm_div_pd,
+        sqrt = _mm_sqrt_pd,
+        min = _mm_min_pd,
+        max = _mm_max_pd,
+        and = _mm_and_pd,
+        andnot = _mm_andnot_pd,
+        or = _mm_or_pd,
+        xor = _mm_xor_pd,
+        cmp = (sse),
+        movemask = _mm_movemask_pd,
+        all = 0b11,
+        loadu = _mm_loadu_pd,
+        storeu = _mm_storeu_pd,
+        cast_i = _mm_castpd_si128,
+        cast_f = _mm_castsi128_pd,
+        set1_i = _mm_set1_epi64x,
+        iand = _mm_and_si128,
+        iandnot = _mm_andnot_si128,
+        ior = _mm_or_si128,
+        ixor = _mm_xor_si128,
+        slli = _mm_slli_epi64,
+        iadd = _mm_add_epi64,
+        isub = _mm_sub_epi64,
+        izero = _mm_setzero_si128
+    );
+
+    full_mask_unit!(
+        Avx2,
+        __m256d,
+        4,
+        std::arch::is_x86_feature_detected!("avx2"),
+        set1 = _mm256_set1_pd,
+        add = _mm256_add_pd,
+        sub = _mm256_sub_pd,
+        mul = _mm256_mul_pd,
+        div = _mm256_div_pd,
+        sqrt = _mm256_sqrt_pd,
+        min = _mm256_min_pd,
+        max = _mm256_max_pd,
+        and = _mm256_and_pd,
+        andnot = _mm256_andnot_pd,
+        or = _mm256_or_pd,
+        xor = _mm256_xor_pd,
+        cmp = (avx),
+        movemask = _mm256_movemask_pd,
+        all = 0b1111,
+        loadu = _mm256_loadu_pd,
+        storeu = _mm256_storeu_pd,
+        cast_i = _mm256_castpd_si256,
+        cast_f = _mm256_castsi256_pd,
+        set1_i = _mm256_set1_epi64x,
+        iand = _mm256_and_si256,
+        iandnot = _mm256_andnot_si256,
+        ior = _mm256_or_si256,
+        ixor = _mm256_xor_si256,
+        slli = _mm256_slli_epi64,
+        iadd = _mm256_add_epi64,
+        isub = _mm256_sub_epi64,
+        izero = _mm256_setzero_si256
+    );
+
+    impl Simd for Avx512 {
+        type F = __m512d;
+        type M = __mmask8;
+        const LANES: usize = 8;
+        fn available() -> bool {
+            std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+        }
+        #[inline(always)]
+        fn splat(x: f64) -> __m512d {
+            unsafe { _mm512_set1_pd(x) }
+        }
+        #[inline(always)]
+        fn add(a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_add_pd(a, b) }
+        }
+        #[inline(always)]
+        fn sub(a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_sub_pd(a, b) }
+        }
+        #[inline(always)]
+        fn mul(a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_mul_pd(a, b) }
+        }
+        #[inline(always)]
+        fn div(a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_div_pd(a, b) }
+        }
+        #[inline(always)]
+        fn sqrt(a: __m512d) -> __m512d {
+            unsafe { _mm512_sqrt_pd(a) }
+        }
+        #[inline(always)]
+        fn abs(a: __m512d) -> __m512d {
+            unsafe { _mm512_andnot_pd(_mm512_set1_pd(-0.0), a) }
+        }
+        #[inline(always)]
+        fn neg(a: __m512d) -> __m512d {
+            unsafe { _mm512_xor_pd(a, _mm512_set1_pd(-0.0)) }
+        }
+        #[inline(always)]
+        fn min(a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_min_pd(a, b) }
+        }
+        #[inline(always)]
+        fn max(a: __m512d, b: __m512d) -> __m512d {
+            unsafe { _mm512_max_pd(a, b) }
+        }
+        #[inline(always)]
+        fn lt(a: __m512d, b: __m512d) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn le(a: __m512d, b: __m512d) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_LE_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn gt(a: __m512d, b: __m512d) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn eq(a: __m512d, b: __m512d) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn and(a: __mmask8, b: __mmask8) -> __mmask8 {
+            a & b
+        }
+        #[inline(always)]
+        fn or(a: __mmask8, b: __mmask8) -> __mmask8 {
+            a | b
+        }
+        #[inline(always)]
+        fn not(a: __mmask8) -> __mmask8 {
+            !a
+        }
+        #[inline(always)]
+        fn all(m: __mmask8) -> bool {
+            m == 0xFF
+        }
+        #[inline(always)]
+        fn select(m: __mmask8, a: __m512d, b: __m512d) -> __m512d {
+            // The blend takes its second operand where the mask is set.
+            unsafe { _mm512_mask_blend_pd(m, b, a) }
+        }
+        #[inline(always)]
+        fn load(s: &[f64]) -> __m512d {
+            let s = &s[..8];
+            unsafe { _mm512_loadu_pd(s.as_ptr()) }
+        }
+        #[inline(always)]
+        fn store(v: __m512d, out: &mut [f64]) {
+            let out = &mut out[..8];
+            unsafe { _mm512_storeu_pd(out.as_mut_ptr(), v) }
+        }
+        #[inline(always)]
+        fn quadrant(t: __m512d, s: __m512d, c: __m512d) -> (__m512d, __m512d) {
+            unsafe {
+                let q = _mm512_and_si512(_mm512_castpd_si512(t), _mm512_set1_epi64(3));
+                let one = _mm512_set1_epi64(1);
+                let swap = _mm512_sub_epi64(_mm512_setzero_si512(), _mm512_and_si512(q, one));
+                let (sb, cb) = (_mm512_castpd_si512(s), _mm512_castpd_si512(c));
+                let a = _mm512_or_si512(_mm512_andnot_si512(swap, sb), _mm512_and_si512(cb, swap));
+                let b = _mm512_or_si512(_mm512_andnot_si512(swap, cb), _mm512_and_si512(sb, swap));
+                let two = _mm512_set1_epi64(2);
+                let sin = _mm512_xor_si512(a, _mm512_slli_epi64::<62>(_mm512_and_si512(q, two)));
+                let cos = _mm512_xor_si512(
+                    b,
+                    _mm512_slli_epi64::<62>(_mm512_and_si512(_mm512_add_epi64(q, one), two)),
+                );
+                (_mm512_castsi512_pd(sin), _mm512_castsi512_pd(cos))
+            }
+        }
+    }
+}
+#[cfg(target_arch = "x86_64")]
+pub(crate) use x86::{Avx2, Avx512, Sse2};
+
+/// `S::LANES` values of `f64`, in one register of `S`.
+#[derive(Clone, Copy)]
+pub(crate) struct V<S: Simd>(S::F);
+
+/// `S::LANES` booleans.
+#[derive(Clone, Copy)]
+pub(crate) struct Mask<S: Simd>(S::M);
 
 macro_rules! binary {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl<const N: usize> $tr for V<N> {
+    ($tr:ident, $f:ident) => {
+        impl<S: Simd> $tr for V<S> {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
-                let mut r = self.0;
-                for l in 0..N {
-                    r[l] $op o.0[l];
-                }
-                V(r)
+                V(S::$f(self.0, o.0))
             }
         }
     };
 }
-binary!(Add, add, +=);
-binary!(Sub, sub, -=);
-binary!(Mul, mul, *=);
-binary!(Div, div, /=);
+binary!(Add, add);
+binary!(Sub, sub);
+binary!(Mul, mul);
+binary!(Div, div);
 
-impl<const N: usize> Neg for V<N> {
+impl<S: Simd> Neg for V<S> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        let mut r = self.0;
-        for x in r.iter_mut() {
-            *x = -*x;
-        }
-        V(r)
+        V(S::neg(self.0))
     }
 }
 
-/// Element-wise unary and binary methods, as plain loops: no closure, so that everything
-/// inlines into the caller's `#[target_feature]` context.
-macro_rules! elementwise {
-    ($(#[$doc:meta])* $name:ident, |$x:ident| $e:expr) => {
-        $(#[$doc])*
-        #[inline(always)]
-        pub fn $name(self) -> Self {
-            let mut r = self.0;
-            for $x in r.iter_mut() {
-                *$x = $e;
-            }
-            V(r)
-        }
-    };
-    ($(#[$doc:meta])* $name:ident, |$a:ident, $b:ident| $e:expr) => {
-        $(#[$doc])*
-        #[inline(always)]
-        pub fn $name(self, o: Self) -> Self {
-            let mut r = self.0;
-            for l in 0..N {
-                let ($a, $b) = (r[l], o.0[l]);
-                r[l] = $e;
-            }
-            V(r)
-        }
-    };
-}
-
-impl<const N: usize> V<N> {
+impl<S: Simd> V<S> {
     /// Every lane `v`.
     #[inline(always)]
-    pub fn splat(v: f64) -> Self {
-        V([v; N])
+    pub(crate) fn splat(v: f64) -> Self {
+        V(S::splat(v))
     }
-
-    elementwise!(
-        /// Square root (IEEE, correctly rounded).
-        sqrt, |x| x.sqrt()
-    );
-    elementwise!(
-        /// Absolute value.
-        abs, |x| x.abs()
-    );
-    elementwise!(
-        /// `a > b ? a : b` per lane (the same rule for every `N`; NaN lanes are never read).
-        max, |a, b| if a > b { a } else { b }
-    );
-    elementwise!(
-        /// `a < b ? a : b` per lane.
-        min, |a, b| if a < b { a } else { b }
-    );
-
-    /// Lane `l`.
+    /// The first `S::LANES` values of `s`.
     #[inline(always)]
-    pub fn at(self, l: usize) -> f64 {
-        self.0[l]
+    pub(crate) fn load(s: &[f64]) -> Self {
+        V(S::load(s))
+    }
+    /// `s` (at most `S::LANES` values), the other lanes zero (a padded last group).
+    #[inline(always)]
+    pub(crate) fn load_padded(s: &[f64]) -> Self {
+        let mut v = [0.0; MAX_LANES];
+        v[..s.len()].copy_from_slice(s);
+        V(S::load(&v))
+    }
+    /// The lanes, in the first `S::LANES` places (the rest zero).
+    #[inline(always)]
+    pub(crate) fn to_array(self) -> [f64; MAX_LANES] {
+        let mut a = [0.0; MAX_LANES];
+        S::store(self.0, &mut a);
+        a
+    }
+    /// Square root (IEEE, correctly rounded).
+    #[inline(always)]
+    pub(crate) fn sqrt(self) -> Self {
+        V(S::sqrt(self.0))
+    }
+    /// Absolute value.
+    #[inline(always)]
+    pub(crate) fn abs(self) -> Self {
+        V(S::abs(self.0))
+    }
+    /// `a > b ? a : b` per lane (the same rule on every unit).
+    #[inline(always)]
+    pub(crate) fn max(self, o: Self) -> Self {
+        V(S::max(self.0, o.0))
+    }
+    /// `a < b ? a : b` per lane.
+    #[inline(always)]
+    pub(crate) fn min(self, o: Self) -> Self {
+        V(S::min(self.0, o.0))
+    }
+    /// `a < b` per lane (false for NaN).
+    #[inline(always)]
+    pub(crate) fn lt(self, o: Self) -> Mask<S> {
+        Mask(S::lt(self.0, o.0))
+    }
+    /// `a <= b` per lane.
+    #[inline(always)]
+    pub(crate) fn le(self, o: Self) -> Mask<S> {
+        Mask(S::le(self.0, o.0))
+    }
+    /// `a > b` per lane.
+    #[inline(always)]
+    pub(crate) fn gt(self, o: Self) -> Mask<S> {
+        Mask(S::gt(self.0, o.0))
+    }
+    /// `a == b` per lane.
+    #[inline(always)]
+    pub(crate) fn eq(self, o: Self) -> Mask<S> {
+        Mask(S::eq(self.0, o.0))
+    }
+}
+
+impl<S: Simd> Mask<S> {
+    /// `self ? a : b` per lane.
+    #[inline(always)]
+    pub(crate) fn select(self, a: V<S>, b: V<S>) -> V<S> {
+        V(S::select(self.0, a.0, b.0))
+    }
+    /// Whether every lane is set.
+    #[inline(always)]
+    pub(crate) fn all(self) -> bool {
+        S::all(self.0)
+    }
+}
+
+impl<S: Simd> BitAnd for Mask<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        Mask(S::and(self.0, o.0))
+    }
+}
+
+impl<S: Simd> BitOr for Mask<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        Mask(S::or(self.0, o.0))
+    }
+}
+
+impl<S: Simd> Not for Mask<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        Mask(S::not(self.0))
     }
 }
 
 /// A 3-vector of lanes.
-pub type V3<const N: usize> = [V<N>; 3];
+pub(crate) type V3<S> = [V<S>; 3];
 
 #[inline(always)]
-pub fn cross<const N: usize>(a: V3<N>, b: V3<N>) -> V3<N> {
+pub(crate) fn cross<S: Simd>(a: V3<S>, b: V3<S>) -> V3<S> {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],
@@ -124,30 +685,30 @@ pub fn cross<const N: usize>(a: V3<N>, b: V3<N>) -> V3<N> {
 }
 
 #[inline(always)]
-pub fn dot<const N: usize>(a: V3<N>, b: V3<N>) -> V<N> {
+pub(crate) fn dot<S: Simd>(a: V3<S>, b: V3<S>) -> V<S> {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 #[inline(always)]
-pub fn sub<const N: usize>(a: V3<N>, b: V3<N>) -> V3<N> {
+pub(crate) fn sub<S: Simd>(a: V3<S>, b: V3<S>) -> V3<S> {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
 /// `s a + b`.
 #[inline(always)]
-pub fn axpy<const N: usize>(s: V<N>, a: V3<N>, b: V3<N>) -> V3<N> {
+pub(crate) fn axpy<S: Simd>(s: V<S>, a: V3<S>, b: V3<S>) -> V3<S> {
     [s * a[0] + b[0], s * a[1] + b[1], s * a[2] + b[2]]
 }
 
 /// `s a`.
 #[inline(always)]
-pub fn scale<const N: usize>(s: V<N>, a: V3<N>) -> V3<N> {
+pub(crate) fn scale<S: Simd>(s: V<S>, a: V3<S>) -> V3<S> {
     [s * a[0], s * a[1], s * a[2]]
 }
 
 /// A constant 3-vector in every lane.
 #[inline(always)]
-pub fn splat3<const N: usize>(a: [f64; 3]) -> V3<N> {
+pub(crate) fn splat3<S: Simd>(a: [f64; 3]) -> V3<S> {
     [V::splat(a[0]), V::splat(a[1]), V::splat(a[2])]
 }
 
@@ -164,7 +725,7 @@ const PIO2_3T: f64 = f64::from_bits(0x397B_839A_2520_49C1);
 
 /// fdlibm's `__kernel_sin` (`S1…S6`) and `__kernel_cos` (`C1…C6`) minimax coefficients on
 /// `[−π/4, π/4]` (error below one unit in the last place), as exact bit patterns.
-const S: [f64; 6] = [
+const KS: [f64; 6] = [
     f64::from_bits(0xBFC5_5555_5555_5549),
     f64::from_bits(0x3F81_1111_1110_F8A6),
     f64::from_bits(0xBF2A_01A0_19C1_61D5),
@@ -172,7 +733,7 @@ const S: [f64; 6] = [
     f64::from_bits(0xBE5A_E5E6_8A2B_9CEB),
     f64::from_bits(0x3DE5_D93A_5ACF_D57C),
 ];
-const C: [f64; 6] = [
+const KC: [f64; 6] = [
     f64::from_bits(0x3FA5_5555_5555_554C),
     f64::from_bits(0xBF56_C16C_16C1_5177),
     f64::from_bits(0x3EFA_01A0_19CB_1590),
@@ -186,22 +747,27 @@ const C: [f64; 6] = [
 /// three parts, fdlibm's kernels on `[−π/4, π/4]`, quadrant by sign and swap. Agrees with libm
 /// to about one unit in the last place (tested); each lane's result depends on its `x` alone.
 #[inline(always)]
-pub fn sin_cos_all<const N: usize, const K: usize>(x: [V<N>; K]) -> [(V<N>, V<N>); K] {
-    let mut r = [(V([0.0; N]), V([0.0; N])); K];
-    let mut far = false;
+pub(crate) fn sin_cos_all<S: Simd, const K: usize>(x: [V<S>; K]) -> [(V<S>, V<S>); K] {
+    let zero = V::splat(0.0);
+    let mut r = [(zero, zero); K];
+    let mut near = true;
     for k in 0..K {
         r[k] = sin_cos_reduced(x[k]);
-        for v in x[k].0 {
-            far |= !reducible(v);
-        }
+        // False for NaN and infinities.
+        near &= x[k].abs().le(V::splat(REDUCTION_LIMIT)).all();
     }
-    if far {
+    if !near {
         for k in 0..K {
             // By value, not by reference: a reference would keep the results in memory on
             // the hot path too (stored as vectors, reloaded in pieces: store-forwarding
             // stalls).
-            let (sin, cos) = libm_lanes(x[k].0, r[k].0 .0, r[k].1 .0);
-            r[k] = (V(sin), V(cos));
+            let (sin, cos) = libm_lanes(
+                x[k].to_array(),
+                r[k].0.to_array(),
+                r[k].1.to_array(),
+                S::LANES,
+            );
+            r[k] = (V::load(&sin), V::load(&cos));
         }
     }
     r
@@ -209,7 +775,7 @@ pub fn sin_cos_all<const N: usize, const K: usize>(x: [V<N>; K]) -> [(V<N>, V<N>
 
 /// [`sin_cos_all`] of one vector by the reduction alone (meaningless beyond `|x| = 10⁶` and for non-finite `x`).
 #[inline(always)]
-fn sin_cos_reduced<const N: usize>(x: V<N>) -> (V<N>, V<N>) {
+fn sin_cos_reduced<S: Simd>(x: V<S>) -> (V<S>, V<S>) {
     // q = round(x·2/π) by the 1.5·2^52 trick (exact for |x·2/π| < 2^51); its low bits are in
     // the sum's mantissa.
     const MAGIC: f64 = 6_755_399_441_055_744.0;
@@ -221,30 +787,20 @@ fn sin_cos_reduced<const N: usize>(x: V<N>) -> (V<N>, V<N>) {
         - q * V::splat(PIO2_3)
         - q * V::splat(PIO2_3T);
     let z = y * y;
-    let sr = V::splat(S[1])
-        + z * (V::splat(S[2]) + z * (V::splat(S[3]) + z * (V::splat(S[4]) + z * V::splat(S[5]))));
-    let s = y + z * y * (V::splat(S[0]) + z * sr);
+    let sr = V::splat(KS[1])
+        + z * (V::splat(KS[2])
+            + z * (V::splat(KS[3]) + z * (V::splat(KS[4]) + z * V::splat(KS[5]))));
+    let s = y + z * y * (V::splat(KS[0]) + z * sr);
     let cr = z
-        * (V::splat(C[0])
-            + z * (V::splat(C[1])
-                + z * (V::splat(C[2])
-                    + z * (V::splat(C[3]) + z * (V::splat(C[4]) + z * V::splat(C[5]))))));
+        * (V::splat(KC[0])
+            + z * (V::splat(KC[1])
+                + z * (V::splat(KC[2])
+                    + z * (V::splat(KC[3]) + z * (V::splat(KC[4]) + z * V::splat(KC[5]))))));
     let hz = V::splat(0.5) * z;
     let w = V::splat(1.0) - hz;
     let c = w + (((V::splat(1.0) - w) - hz) + z * cr);
-    let mut sin = s.0;
-    let mut cos = c.0;
-    for l in 0..N {
-        // Branch-free in the quadrant q mod 4 (integer blends and sign flips, so that the
-        // lanes vectorise): sin x = s, c, −s, −c and cos x = c, −s, −c, s.
-        let quadrant = t.0[l].to_bits() & 3;
-        let swap = 0u64.wrapping_sub(quadrant & 1);
-        let (sb, cb) = (sin[l].to_bits(), cos[l].to_bits());
-        let a = (sb & !swap) | (cb & swap);
-        let b = (cb & !swap) | (sb & swap);
-        sin[l] = f64::from_bits(a ^ ((quadrant & 2) << 62));
-        cos[l] = f64::from_bits(b ^ (((quadrant + 1) & 2) << 62));
-    }
+    // Branch-free in the quadrant q mod 4: sin x = s, c, −s, −c and cos x = c, −s, −c, s.
+    let (sin, cos) = S::quadrant(t.0, s.0, c.0);
     (V(sin), V(cos))
 }
 
@@ -254,15 +810,17 @@ fn reducible(x: f64) -> bool {
     x.abs() <= REDUCTION_LIMIT
 }
 
-/// The lanes beyond the reduction's range (or not finite) from libm.
+/// The lanes (the first `lanes` of each array) beyond the reduction's range (or not finite)
+/// from libm.
 #[cold]
 #[inline(never)]
-fn libm_lanes<const N: usize>(
-    x: [f64; N],
-    mut sin: [f64; N],
-    mut cos: [f64; N],
-) -> ([f64; N], [f64; N]) {
-    for l in 0..N {
+fn libm_lanes(
+    x: [f64; MAX_LANES],
+    mut sin: [f64; MAX_LANES],
+    mut cos: [f64; MAX_LANES],
+    lanes: usize,
+) -> ([f64; MAX_LANES], [f64; MAX_LANES]) {
+    for l in 0..lanes {
         if !reducible(x[l]) {
             (sin[l], cos[l]) = x[l].sin_cos();
         }
@@ -274,14 +832,31 @@ fn libm_lanes<const N: usize>(
 mod tests {
     use super::*;
 
-    /// [`sin_cos_all`] of one lane vector.
-    fn sin_cos<const N: usize>(x: V<N>) -> (V<N>, V<N>) {
-        let [r] = sin_cos_all([x]);
-        r
+    /// [`sin_cos_all`] of `x` (up to `S::LANES` values, padded with zeros) on unit `S`.
+    fn sin_cos<S: Simd>(x: &[f64]) -> ([f64; MAX_LANES], [f64; MAX_LANES]) {
+        let [(s, c)] = sin_cos_all([V::<S>::load_padded(x)]);
+        (s.to_array(), c.to_array())
     }
 
     fn ulps(a: f64, b: f64) -> f64 {
         (a - b).abs() / (f64::EPSILON * b.abs().max(f64::MIN_POSITIVE))
+    }
+
+    /// Runs `check::<S>()` on every unit this CPU has.
+    macro_rules! every_unit {
+        ($check:ident) => {{
+            $check::<Scalar>();
+            #[cfg(target_arch = "x86_64")]
+            {
+                $check::<Sse2>();
+                if Avx2::available() {
+                    $check::<Avx2>();
+                }
+                if Avx512::available() {
+                    $check::<Avx512>();
+                }
+            }
+        }};
     }
 
     /// Against libm over a dense sweep, multiples of π/2 and large arguments: within 2 ulp
@@ -304,70 +879,138 @@ mod tests {
             -3e9,
         ]);
         let mut worst: f64 = 0.0;
-        for chunk in xs.chunks(4) {
-            let mut v = [0.0; 4];
-            v[..chunk.len()].copy_from_slice(chunk);
-            let (s, c) = sin_cos(V(v));
-            for (l, &x) in chunk.iter().enumerate() {
-                let (es, ec) = x.sin_cos();
-                for (got, want) in [(s.0[l], es), (c.0[l], ec)] {
-                    let e = ulps(got, want).min((got - want).abs() / f64::EPSILON);
-                    worst = worst.max(e);
-                    assert!(e <= 2.0, "x = {x}: {got} vs libm {want}");
-                }
+        for &x in &xs {
+            let (s, c) = sin_cos::<Scalar>(&[x]);
+            let (es, ec) = x.sin_cos();
+            for (got, want) in [(s[0], es), (c[0], ec)] {
+                let e = ulps(got, want).min((got - want).abs() / f64::EPSILON);
+                worst = worst.max(e);
+                assert!(e <= 2.0, "x = {x}: {got} vs libm {want}");
             }
         }
         assert!(worst > 0.0, "the polynomial should not be libm itself");
     }
 
     /// Several vectors at once give the bits of one at a time, also when only one lane of one
-    /// of them needs libm (the shared branch taken for all).
+    /// of them needs libm (the shared branch taken for all), on every unit.
     #[test]
     fn all_at_once_equals_one_by_one() {
-        for far in [0.5, 3.0e7, f64::NAN, f64::INFINITY] {
-            let a = V([0.1, -2.0, 7.5, 1e5]);
-            let b = V([far, 0.3, -0.0, 3.0]);
-            let c = V([-1e-300, 123.0, 0.7, -6.0]);
-            let all = sin_cos_all([a, b, c]);
-            for (k, v) in [a, b, c].into_iter().enumerate() {
-                let one = sin_cos(v);
-                for l in 0..4 {
-                    assert_eq!(
-                        all[k].0 .0[l].to_bits(),
-                        one.0 .0[l].to_bits(),
-                        "{far} {k} {l}"
-                    );
-                    assert_eq!(
-                        all[k].1 .0[l].to_bits(),
-                        one.1 .0[l].to_bits(),
-                        "{far} {k} {l}"
-                    );
+        fn check<S: Simd>() {
+            for far in [0.5, 3.0e7, f64::NAN, f64::INFINITY] {
+                let a = [0.1, -2.0, 7.5, 1e5, 0.25, -0.5, 2.0, 40.0];
+                let b = [far, 0.3, -0.0, 3.0, -7.0, 1e-9, 5.0, -1e3];
+                let c = [-1e-300, 123.0, 0.7, -6.0, 8.5, 0.0, -2.5, 9.0];
+                let v = |x: &[f64; 8]| V::<S>::load(x);
+                let all = sin_cos_all([v(&a), v(&b), v(&c)]);
+                for (k, x) in [a, b, c].iter().enumerate() {
+                    let (s, c) = sin_cos::<S>(&x[..S::LANES]);
+                    let (sa, ca) = (all[k].0.to_array(), all[k].1.to_array());
+                    for l in 0..S::LANES {
+                        assert_eq!(sa[l].to_bits(), s[l].to_bits(), "{far} {k} {l}");
+                        assert_eq!(ca[l].to_bits(), c[l].to_bits(), "{far} {k} {l}");
+                    }
+                }
+                if !reducible(far) {
+                    let (es, ec) = far.sin_cos();
+                    assert_eq!(all[1].0.to_array()[0].to_bits(), es.to_bits(), "{far}");
+                    assert_eq!(all[1].1.to_array()[0].to_bits(), ec.to_bits(), "{far}");
                 }
             }
-            if !reducible(far) {
-                let (es, ec) = far.sin_cos();
-                assert_eq!(all[1].0 .0[0].to_bits(), es.to_bits(), "{far}");
-                assert_eq!(all[1].1 .0[0].to_bits(), ec.to_bits(), "{far}");
-            }
         }
+        every_unit!(check);
     }
 
-    /// One lane and four lanes give the same bits.
+    /// Every unit gives the bits of one lane, in every lane (quadrants, signs, far lanes).
     #[test]
     fn widths_agree() {
-        for i in 0..1000 {
-            let x = [
-                i as f64 * 0.37 - 150.0,
-                i as f64 * 1e-3,
-                -(i as f64) * 2.1,
-                i as f64 * 91.0,
-            ];
-            let (s4, c4) = sin_cos(V(x));
-            for l in 0..4 {
-                let (s1, c1) = sin_cos(V([x[l]]));
-                assert_eq!(s1.0[0].to_bits(), s4.0[l].to_bits());
-                assert_eq!(c1.0[0].to_bits(), c4.0[l].to_bits());
+        fn check<S: Simd>() {
+            for i in 0..1000 {
+                let f = i as f64;
+                let x = [
+                    f * 0.37 - 150.0,
+                    f * 1e-3,
+                    -f * 2.1,
+                    f * 91.0,
+                    f * std::f64::consts::FRAC_PI_2,
+                    -f * 0.785,
+                    f * 1e4 + 3e6 * (i % 7 == 0) as u8 as f64,
+                    -f * 1e-7,
+                ];
+                let (s, c) = sin_cos::<S>(&x[..S::LANES]);
+                for l in 0..S::LANES {
+                    let (s1, c1) = sin_cos::<Scalar>(&x[l..l + 1]);
+                    assert_eq!(s1[0].to_bits(), s[l].to_bits(), "{i} {l}");
+                    assert_eq!(c1[0].to_bits(), c[l].to_bits(), "{i} {l}");
+                }
             }
         }
+        every_unit!(check);
+    }
+
+    /// Each operation gives one lane's bits in every lane on every unit, NaN, infinities and
+    /// signed zeros included (min/max, compares and selects by the documented rule).
+    #[test]
+    // The expected values spell out the mask expressions term by term.
+    #[allow(clippy::double_comparisons, clippy::neg_cmp_op_on_partial_ord)]
+    fn operations_agree_with_one_lane() {
+        type Op = fn(f64, f64) -> f64;
+        fn check<S: Simd>() {
+            let special = [
+                0.0,
+                -0.0,
+                1.0,
+                -2.5,
+                f64::NAN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                5e-324,
+                1e300,
+                -3.0,
+            ];
+            let n = S::LANES;
+            let pairs: Vec<(f64, f64)> = special
+                .iter()
+                .flat_map(|&a| special.iter().map(move |&b| (a, b)))
+                .collect();
+            for group in pairs.chunks(n) {
+                let a: Vec<f64> = group.iter().map(|p| p.0).collect();
+                let b: Vec<f64> = group.iter().map(|p| p.1).collect();
+                let (va, vb) = (V::<S>::load_padded(&a), V::<S>::load_padded(&b));
+                let ops: [(V<S>, Op); 10] = [
+                    (va + vb, |a, b| a + b),
+                    (va - vb, |a, b| a - b),
+                    (va * vb, |a, b| a * b),
+                    (va / vb, |a, b| a / b),
+                    (va.sqrt(), |a, _| a.sqrt()),
+                    (va.abs(), |a, _| a.abs()),
+                    (-va, |a, _| -a),
+                    (va.min(vb), |a, b| if a < b { a } else { b }),
+                    (va.max(vb), |a, b| if a > b { a } else { b }),
+                    (
+                        (va.lt(vb) | va.eq(vb)).select(va, vb)
+                            - (va.gt(vb) & !va.le(vb)).select(vb, va),
+                        |a, b| {
+                            let x = if a < b || a == b { a } else { b };
+                            let y = if a > b && !(a <= b) { b } else { a };
+                            x - y
+                        },
+                    ),
+                ];
+                for (k, (v, f)) in ops.iter().enumerate() {
+                    let got = v.to_array();
+                    for l in 0..group.len() {
+                        let want = f(a[l], b[l]);
+                        assert_eq!(
+                            got[l].to_bits(),
+                            want.to_bits(),
+                            "op {k}: {} {}",
+                            a[l],
+                            b[l]
+                        );
+                    }
+                }
+            }
+        }
+        every_unit!(check);
     }
 }

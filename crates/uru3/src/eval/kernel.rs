@@ -22,7 +22,11 @@
 use crate::accuracy::error_model::DETERMINANT_SINGULAR_TOLERANCE;
 use crate::accuracy::worst_case::worst_over_signs_lanes;
 use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
-use crate::lanes::{axpy, cross, dot, scale, sin_cos_all, splat3, sub, V, V3};
+use crate::lanes::{
+    axpy, cross, dot, scale, sin_cos_all, splat3, sub, Mask, Scalar, Simd as Unit, MAX_LANES, V, V3,
+};
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::{Avx2, Avx512, Sse2};
 use crate::model::mechanism::Mechanism;
 use rayon::prelude::*;
 
@@ -62,17 +66,9 @@ pub struct KernelOut {
     pub reach_excess: f64,
 }
 
-/// `s` (at most `L` values) in lanes, the rest zero (a padded last group).
-#[inline(always)]
-fn gather<const L: usize>(s: &[f64]) -> V<L> {
-    let mut v = [0.0; L];
-    v[..s.len()].copy_from_slice(s);
-    V(v)
-}
-
 /// `R = Rz(xi_z) Rx(xi_x) Rz(phi)` (paper eq. 1), rows, per lane: the kernel's one home of it.
 #[inline(always)]
-fn rotation<const N: usize>(xi_z: V<N>, xi_x: V<N>, phi: V<N>) -> [V3<N>; 3] {
+fn rotation<S: Unit>(xi_z: V<S>, xi_x: V<S>, phi: V<S>) -> [V3<S>; 3] {
     let [(sz, cz), (sx, cx), (sp, cp)] = sin_cos_all([xi_z, xi_x, phi]);
     [
         [cz * cp - sz * cx * sp, -(cz * sp) - sz * cx * cp, sz * sx],
@@ -104,25 +100,25 @@ pub struct KernelDesign {
 /// Per-lane intermediate of [`KernelDesign`]: the outcome decided in lanes ([`Self::code`]),
 /// the determinants, the least limb and elbow measures, the reach excess, the cofactor columns
 /// of `Q`, the scale, and per limb and elbow (`[+1, −1]`) the `k_2`, `k_3` and `K = Σ|k|`.
-#[derive(Debug, Clone, Copy)]
-struct Limbs<const N: usize> {
+#[derive(Clone, Copy)]
+struct Limbs<S: Unit> {
     /// Outcome per lane, as a [`Code`] number (`0.0` ok, `1.0` unreachable, `2.0` singular,
     /// `3.0` not finite): the first failure in the scalar path's order wins.
-    code: V<N>,
+    code: V<S>,
     /// Whether every limb passed (singular or not reachable decided before the determinants):
     /// the determinants and least measures are reported.
-    limbs_passed: [bool; N],
+    limbs_passed: Mask<S>,
     /// When unreachable: how far `|U2 − U1|` lies outside `[|l2 − l3|, l2 + l3]` (length).
-    reach_excess: V<N>,
-    det_q: V<N>,
-    det_m: V<N>,
-    min_limb: V<N>,
-    min_elbow: V<N>,
-    c: [V3<N>; 3],
-    scale: V<N>,
-    k2: [[V<N>; 2]; 3],
-    k3: [[V<N>; 2]; 3],
-    ksum: [[V<N>; 2]; 3],
+    reach_excess: V<S>,
+    det_q: V<S>,
+    det_m: V<S>,
+    min_limb: V<S>,
+    min_elbow: V<S>,
+    c: [V3<S>; 3],
+    scale: V<S>,
+    k2: [[V<S>; 2]; 3],
+    k3: [[V<S>; 2]; 3],
+    ksum: [[V<S>; 2]; 3],
 }
 
 /// The [`Code`] of each code number of [`Limbs::code`] (a table, not a `match`: no branch).
@@ -151,10 +147,11 @@ impl KernelDesign {
     #[inline]
     pub fn evaluate(&self, xi_z: f64, xi_x: f64, phi: f64, per_source: bool) -> KernelOut {
         let mut out = [KernelOut::default()];
+        let (z, x, p) = (V::splat(xi_z), V::splat(xi_x), V::splat(phi));
         if per_source {
-            self.evaluate_lanes::<1, true>(V([xi_z]), V([xi_x]), V([phi]), &mut out);
+            self.evaluate_lanes::<Scalar, true>(z, x, p, &mut out);
         } else {
-            self.evaluate_lanes::<1, false>(V([xi_z]), V([xi_x]), V([phi]), &mut out);
+            self.evaluate_lanes::<Scalar, false>(z, x, p, &mut out);
         }
         out[0]
     }
@@ -179,48 +176,35 @@ impl KernelDesign {
         evaluate_chunk(simd, self, poses.range(0, n), per_source, &mut out[..n]);
     }
 
-    /// Evaluate `N` poses into `out` (paper eq. 1 angles per lane); the per-source shares when
-    /// `PER_SOURCE`. Branch-free: the outcome is decided in lanes, then every lane is stored.
+    /// Evaluate `S::LANES` poses into `out` (that long; paper eq. 1 angles per lane); the
+    /// per-source shares when `PER_SOURCE`. Branch-free: the outcome is decided in lanes, then
+    /// every lane is stored.
     #[inline(always)]
-    fn evaluate_lanes<const N: usize, const PER_SOURCE: bool>(
+    fn evaluate_lanes<S: Unit, const PER_SOURCE: bool>(
         &self,
-        xi_z: V<N>,
-        xi_x: V<N>,
-        phi: V<N>,
-        out: &mut [KernelOut; N],
+        xi_z: V<S>,
+        xi_x: V<S>,
+        phi: V<S>,
+        out: &mut [KernelOut],
     ) {
         // Non-finite lanes compute on zeros and are reported by name.
-        let mut finite = [true; N];
-        let (mut z, mut x, mut p) = (xi_z, xi_x, phi);
-        let (inf, zero) = (f64::INFINITY, 0.0);
-        for l in 0..N {
-            finite[l] = (xi_z.0[l].abs() < inf) & (xi_x.0[l].abs() < inf) & (phi.0[l].abs() < inf);
-            z.0[l] = if finite[l] { z.0[l] } else { zero };
-            x.0[l] = if finite[l] { x.0[l] } else { zero };
-            p.0[l] = if finite[l] { p.0[l] } else { zero };
-        }
-        let mut code = V::splat(0.0);
-        for l in 0..N {
-            code.0[l] = if finite[l] { 0.0 } else { 3.0 };
-        }
-        let l = self.limbs::<N, false>(&rotation(z, x, p), code);
+        let (inf, zero) = (V::splat(f64::INFINITY), V::splat(0.0));
+        let finite = xi_z.abs().lt(inf) & xi_x.abs().lt(inf) & phi.abs().lt(inf);
+        let (z, x, p) = (
+            finite.select(xi_z, zero),
+            finite.select(xi_x, zero),
+            finite.select(phi, zero),
+        );
+        let code = finite.select(zero, V::splat(3.0));
+        let l = self.limbs::<S, false>(&rotation(z, x, p), code);
         // Plain arrays and `if`, not `array::map` or closures: those would not inline into the
         // vector context.
         // The design's own elbows are in slot 0 (see `Self::limb`).
-        let e = [0; 3];
         let ksum = [l.ksum[0][0], l.ksum[1][0], l.ksum[2][0]];
         let index = worst_over_signs_lanes(&l.c, ksum) * l.scale;
         let shares = if PER_SOURCE {
-            let k2 = [
-                l.k2[0][e[0]].abs(),
-                l.k2[1][e[1]].abs(),
-                l.k2[2][e[2]].abs(),
-            ];
-            let k3 = [
-                l.k3[0][e[0]].abs(),
-                l.k3[1][e[1]].abs(),
-                l.k3[2][e[2]].abs(),
-            ];
+            let k2 = [l.k2[0][0].abs(), l.k2[1][0].abs(), l.k2[2][0].abs()];
+            let k3 = [l.k3[0][0].abs(), l.k3[1][0].abs(), l.k3[2][0].abs()];
             [
                 worst_over_signs_lanes(&l.c, [V::splat(self.rho_b); 3]) * l.scale,
                 worst_over_signs_lanes(&l.c, k2) * l.scale,
@@ -228,7 +212,7 @@ impl KernelDesign {
                 worst_over_signs_lanes(&l.c, [V::splat(self.rho_p); 3]) * l.scale,
             ]
         } else {
-            [V::splat(0.0); 4]
+            [zero; 4]
         };
         store(&l, index, &shares, out);
     }
@@ -238,7 +222,7 @@ impl KernelDesign {
     /// a limb is singular or out of reach or `Jx` is singular.
     pub fn evaluate_classes(&self, r: &[[f64; 3]; 3]) -> Option<(KernelOut, [f64; 4])> {
         let mut out = [None];
-        self.classes_lanes(&r.map(|row| row.map(|x| V([x]))), &mut out);
+        self.classes_lanes::<Scalar>(&r.map(|row| row.map(V::splat)), &mut out);
         out[0]
     }
 
@@ -251,48 +235,48 @@ impl KernelDesign {
     }
 
     #[inline(always)]
-    fn classes_poses_chunk<const L: usize>(
+    fn classes_poses_chunk<S: Unit>(
         &self,
         poses: Poses,
         out: &mut [Option<(KernelOut, [f64; 4])>],
     ) {
         let n = out.len();
-        for from in (0..n).step_by(L) {
-            let to = (from + L).min(n);
-            let lanes = |s: &[f64]| gather::<L>(&s[from..to]);
-            let mut o = [None; L];
-            // Non-finite angles need no care: their sin_cos is NaN (libm), so the lane is
-            // decided singular.
+        let full = n - n % S::LANES;
+        // Non-finite angles need no care: their sin_cos is NaN (libm), so the lane is
+        // decided singular.
+        for (g, o) in out[..full].chunks_exact_mut(S::LANES).enumerate() {
+            let from = g * S::LANES;
+            let lanes = |s: &[f64]| V::<S>::load(&s[from..]);
             let r = rotation(lanes(poses.xi_z), lanes(poses.xi_x), lanes(poses.phi));
-            self.classes_lanes(&r, &mut o);
-            out[from..to].copy_from_slice(&o[..to - from]);
+            self.classes_lanes(&r, o);
+        }
+        if full < n {
+            let lanes = |s: &[f64]| V::<S>::load_padded(&s[full..n]);
+            let mut o = [None; MAX_LANES];
+            let r = rotation(lanes(poses.xi_z), lanes(poses.xi_x), lanes(poses.phi));
+            self.classes_lanes(&r, &mut o[..S::LANES]);
+            out[full..].copy_from_slice(&o[..n - full]);
         }
     }
 
+    /// The classes of [`Self::evaluate_classes`] in `S::LANES` lanes into `out` (that long).
     #[inline(always)]
-    fn classes_lanes<const N: usize>(
-        &self,
-        r: &[V3<N>; 3],
-        out: &mut [Option<(KernelOut, [f64; 4])>; N],
-    ) {
-        let l = self.limbs::<N, true>(r, V::splat(0.0));
+    fn classes_lanes<S: Unit>(&self, r: &[V3<S>; 3], out: &mut [Option<(KernelOut, [f64; 4])>]) {
+        let zero = V::splat(0.0);
+        let l = self.limbs::<S, true>(r, zero);
         // A loop, not `array::map`: its closure would not inline into the vector context.
-        let mut idx = [V::splat(0.0); 4];
+        let mut idx = [[0.0; MAX_LANES]; 4];
         for (c, elbows) in crate::model::modes::ELBOW_CLASSES.iter().enumerate() {
             let e = |i: usize| usize::from(elbows[i].sign() < 0.0);
             let k = [l.ksum[0][e(0)], l.ksum[1][e(1)], l.ksum[2][e(2)]];
-            idx[c] = worst_over_signs_lanes(&l.c, k) * l.scale;
+            idx[c] = (worst_over_signs_lanes(&l.c, k) * l.scale).to_array();
         }
-        let mut k = [KernelOut::default(); N];
-        store(&l, V::splat(0.0), &[V::splat(0.0); 4], &mut k);
-        for (lane, o) in out.iter_mut().enumerate() {
-            *o = if k[lane].code == Code::Ok {
-                let at = [
-                    idx[0].at(lane),
-                    idx[1].at(lane),
-                    idx[2].at(lane),
-                    idx[3].at(lane),
-                ];
+        let mut k = [KernelOut::default(); MAX_LANES];
+        store(&l, zero, &[zero; 4], &mut k[..S::LANES]);
+        let out = &mut out[..S::LANES];
+        for lane in 0..S::LANES {
+            out[lane] = if k[lane].code == Code::Ok {
+                let at = [idx[0][lane], idx[1][lane], idx[2][lane], idx[3][lane]];
                 Some((k[lane], at))
             } else {
                 None
@@ -306,13 +290,13 @@ impl KernelDesign {
     /// `code` (`3.0` marks a lane already decided not finite): limbs in order (singular, then
     /// out of reach; the first failure wins), then `det Q`, `det M`.
     #[inline(always)]
-    fn limbs<const N: usize, const BOTH: bool>(&self, r: &[V3<N>; 3], code: V<N>) -> Limbs<N> {
+    fn limbs<S: Unit, const BOTH: bool>(&self, r: &[V3<S>; 3], code: V<S>) -> Limbs<S> {
         let zero = V::splat(0.0);
         let mut w2 = [[zero; 3]; 3];
-        let mut w5 = [[zero; 3]; 3];
+        let mut m = [[zero; 3]; 3];
         let mut l = Limbs {
             code,
-            limbs_passed: [false; N],
+            limbs_passed: zero.eq(zero),
             reach_excess: zero,
             det_q: zero,
             det_m: zero,
@@ -331,9 +315,18 @@ impl KernelDesign {
         let (lo, hi) = ((self.l2 - self.l3).abs(), self.l2 + self.l3);
         let (lo2, hi2) = ((self.l2 - self.l3).powi(2), hi.powi(2));
         let limits = [lo, hi, lo2, hi2];
-        for i in 0..3 {
-            (w2[i], w5[i]) = self.limb::<N, BOTH>(i, r, limits, &mut l, &mut min_elbow2);
+        // Each limb's `w2` and the row `w2 × w5` of `M` (not `w5`: fewer live vectors). The
+        // three limbs spelled out (LLVM kept a loop, with its values on the stack).
+        macro_rules! limb {
+            ($i:literal) => {
+                let (w2i, w5i) = self.limb::<S, BOTH>($i, r, limits, &mut l, &mut min_elbow2);
+                w2[$i] = w2i;
+                m[$i] = cross(w2i, w5i);
+            };
         }
+        limb!(0);
+        limb!(1);
+        limb!(2);
         l.min_elbow = min_elbow2.sqrt() * V::splat(self.inv_l2 * self.inv_l3);
         l.c = [
             cross(w2[1], w2[2]),
@@ -341,20 +334,13 @@ impl KernelDesign {
             cross(w2[0], w2[1]),
         ];
         l.det_q = dot(w2[0], l.c[0]);
-        let m = [
-            cross(w2[0], w5[0]),
-            cross(w2[1], w5[1]),
-            cross(w2[2], w5[2]),
-        ];
         l.det_m = dot(m[0], cross(m[1], m[2]));
         l.scale = V::splat(self.inv_rp) / l.det_q.abs();
-        for j in 0..N {
-            let passed = l.code.0[j] == 0.0;
-            let singular = (l.det_q.0[j].abs() < DETERMINANT_SINGULAR_TOLERANCE)
-                | (l.det_m.0[j].abs() < DETERMINANT_SINGULAR_TOLERANCE);
-            l.limbs_passed[j] = passed;
-            l.code.0[j] = if passed & singular { 2.0 } else { l.code.0[j] };
-        }
+        let tol = V::splat(DETERMINANT_SINGULAR_TOLERANCE);
+        let passed = l.code.eq(zero);
+        let singular = l.det_q.abs().lt(tol) | l.det_m.abs().lt(tol);
+        l.limbs_passed = passed;
+        l.code = (passed & singular).select(V::splat(2.0), l.code);
         l
     }
 
@@ -363,14 +349,14 @@ impl KernelDesign {
     /// `|(J3 − U1) × (U2 − J3)|²` into `min_elbow2`; returns its `w2` and `w5` (unit vectors).
     /// `limits` are `|l2 − l3|`, `l2 + l3` and their squares.
     #[inline(always)]
-    fn limb<const N: usize, const BOTH: bool>(
+    fn limb<S: Unit, const BOTH: bool>(
         &self,
         i: usize,
-        r: &[V3<N>; 3],
+        r: &[V3<S>; 3],
         limits: [f64; 4],
-        l: &mut Limbs<N>,
-        min_elbow2: &mut V<N>,
-    ) -> (V3<N>, V3<N>) {
+        l: &mut Limbs<S>,
+        min_elbow2: &mut V<S>,
+    ) -> (V3<S>, V3<S>) {
         let [lo, hi, lo2, hi2] = limits;
         let (zero, l2, l3) = (V::splat(0.0), V::splat(self.l2), V::splat(self.l3));
         let p = splat3(self.w5p[i]);
@@ -386,27 +372,17 @@ impl KernelDesign {
         let dist = dd.sqrt();
         // This limb's verdict where no earlier one failed: singular (or not finite), else
         // out of reach (with how far).
-        for j in 0..N {
-            let (m, q) = (measure.0[j], dd.0[j]);
-            let open = l.code.0[j] == 0.0;
-            // Not `m < tol || !m.is_finite()` written out: NaN fails both comparisons.
-            let regular = (LIMB_SINGULAR_TOLERANCE..f64::INFINITY).contains(&m);
-            let singular = !regular;
-            let unreachable = !singular & ((q > hi2) | (q < lo2) | (q == 0.0));
-            let (over, under) = (dist.0[j] - hi, lo - dist.0[j]);
-            let excess = if over > under { over } else { under };
-            l.reach_excess.0[j] = if open & unreachable {
-                excess
-            } else {
-                l.reach_excess.0[j]
-            };
-            let verdict = if singular { 2.0 } else { 1.0 };
-            l.code.0[j] = if open & (singular | unreachable) {
-                verdict
-            } else {
-                l.code.0[j]
-            };
-        }
+        let open = l.code.eq(zero);
+        // `tol <= m < ∞`, not `m < tol || !m.is_finite()` written out: NaN fails both.
+        let regular =
+            V::splat(LIMB_SINGULAR_TOLERANCE).le(measure) & measure.lt(V::splat(f64::INFINITY));
+        let singular = !regular;
+        let unreachable = !singular & (dd.gt(V::splat(hi2)) | dd.lt(V::splat(lo2)) | dd.eq(zero));
+        // over > under ? over : under.
+        let excess = (dist - V::splat(hi)).max(V::splat(lo) - dist);
+        l.reach_excess = (open & unreachable).select(excess, l.reach_excess);
+        let verdict = singular.select(V::splat(2.0), V::splat(1.0));
+        l.code = (open & (singular | unreachable)).select(verdict, l.code);
         let inv_dist = V::splat(1.0) / dist;
         let a = (l2 * l2 - l3 * l3 + dd) * V::splat(0.5) * inv_dist;
         let b = (l2 * l2 - a * a).max(zero).sqrt();
@@ -429,35 +405,29 @@ impl KernelDesign {
         (n, w)
     }
 
-    /// Evaluate a run of poses into `out` on the calling thread, in groups of `L` lanes (the
-    /// last group padded), each group stored straight into `out`.
+    /// Evaluate a run of poses into `out` on the calling thread, in groups of `S::LANES` lanes
+    /// (the last group padded), each group stored straight into `out`.
     #[inline(always)]
-    fn evaluate_chunk<const L: usize>(
-        &self,
-        poses: Poses,
-        per_source: bool,
-        out: &mut [KernelOut],
-    ) {
+    fn evaluate_chunk<S: Unit>(&self, poses: Poses, per_source: bool, out: &mut [KernelOut]) {
         if per_source {
-            self.evaluate_groups::<L, true>(poses, out)
+            self.evaluate_groups::<S, true>(poses, out)
         } else {
-            self.evaluate_groups::<L, false>(poses, out)
+            self.evaluate_groups::<S, false>(poses, out)
         }
     }
 
     #[inline(always)]
-    fn evaluate_groups<const L: usize, const PER_SOURCE: bool>(
+    fn evaluate_groups<S: Unit, const PER_SOURCE: bool>(
         &self,
         poses: Poses,
         out: &mut [KernelOut],
     ) {
         let n = out.len();
-        let full = n - n % L;
-        for (g, o) in out[..full].chunks_exact_mut(L).enumerate() {
-            let from = g * L;
-            let lanes = |s: &[f64]| V::<L>(s[from..from + L].try_into().expect("L poses"));
-            let o: &mut [KernelOut; L] = o.try_into().expect("L outputs");
-            self.evaluate_lanes::<L, PER_SOURCE>(
+        let full = n - n % S::LANES;
+        for (g, o) in out[..full].chunks_exact_mut(S::LANES).enumerate() {
+            let from = g * S::LANES;
+            let lanes = |s: &[f64]| V::<S>::load(&s[from..]);
+            self.evaluate_lanes::<S, PER_SOURCE>(
                 lanes(poses.xi_z),
                 lanes(poses.xi_x),
                 lanes(poses.phi),
@@ -465,48 +435,47 @@ impl KernelDesign {
             );
         }
         if full < n {
-            let lanes = |s: &[f64]| gather::<L>(&s[full..n]);
-            let mut o = [KernelOut::default(); L];
-            self.evaluate_lanes::<L, PER_SOURCE>(
+            let lanes = |s: &[f64]| V::<S>::load_padded(&s[full..n]);
+            let mut o = [KernelOut::default(); MAX_LANES];
+            self.evaluate_lanes::<S, PER_SOURCE>(
                 lanes(poses.xi_z),
                 lanes(poses.xi_x),
                 lanes(poses.phi),
-                &mut o,
+                &mut o[..S::LANES],
             );
             out[full..].copy_from_slice(&o[..n - full]);
         }
     }
 }
 
-/// Store `N` lanes of results into `out`, zero where the outcome does not report them (as
-/// [`KernelOut`] documents): the index and shares only where ok, the determinants and least
-/// measures where every limb passed, the reach excess where unreachable.
+/// Store `S::LANES` lanes of results into `out` (that long), zero where the outcome does not
+/// report them (as [`KernelOut`] documents): the index and shares only where ok, the
+/// determinants and least measures where every limb passed, the reach excess where
+/// unreachable.
 #[inline(always)]
-fn store<const N: usize>(l: &Limbs<N>, index: V<N>, shares: &[V<N>; 4], out: &mut [KernelOut; N]) {
-    let mut ok = [false; N];
-    for j in 0..N {
-        ok[j] = l.code.0[j] == 0.0;
-    }
-    let passed = &l.limbs_passed;
-    // The columns as whole vectors, zeroed in lanes (selects), then put in memory
-    // (`black_box`): else LLVM scalarises the last vector operations (the worst case's square
-    // root, the scale) into the lane-by-lane stores below.
-    let columns = std::hint::black_box([
-        l.code,
-        keep(&ok, index),
-        keep(passed, l.det_q),
-        keep(passed, l.det_m),
-        keep(&ok, shares[0]),
-        keep(&ok, shares[1]),
-        keep(&ok, shares[2]),
-        keep(&ok, shares[3]),
-        keep(passed, l.min_limb),
-        keep(passed, l.min_elbow),
+fn store<S: Unit>(l: &Limbs<S>, index: V<S>, shares: &[V<S>; 4], out: &mut [KernelOut]) {
+    let zero = V::splat(0.0);
+    let ok = l.code.eq(zero);
+    let passed = l.limbs_passed;
+    // The columns zeroed in lanes by selects, then put in memory as whole vectors and read
+    // back lane by lane into the records.
+    let columns = [
+        l.code.to_array(),
+        ok.select(index, zero).to_array(),
+        passed.select(l.det_q, zero).to_array(),
+        passed.select(l.det_m, zero).to_array(),
+        ok.select(shares[0], zero).to_array(),
+        ok.select(shares[1], zero).to_array(),
+        ok.select(shares[2], zero).to_array(),
+        ok.select(shares[3], zero).to_array(),
+        passed.select(l.min_limb, zero).to_array(),
+        passed.select(l.min_elbow, zero).to_array(),
         // Zero unless this lane was decided out of reach.
-        l.reach_excess,
-    ]);
-    for j in 0..N {
-        let c = |k: usize| columns[k].0[j];
+        l.reach_excess.to_array(),
+    ];
+    let out = &mut out[..S::LANES];
+    for j in 0..S::LANES {
+        let c = |k: usize| columns[k][j];
         out[j] = KernelOut {
             code: CODES[(c(0) as usize) & 3],
             index: c(1),
@@ -520,21 +489,12 @@ fn store<const N: usize>(l: &Limbs<N>, index: V<N>, shares: &[V<N>; 4], out: &mu
     }
 }
 
-/// `v` where `mask`, else zero, per lane.
-#[inline(always)]
-fn keep<const N: usize>(mask: &[bool; N], v: V<N>) -> V<N> {
-    let mut r = v;
-    for j in 0..N {
-        r.0[j] = if mask[j] { v.0[j] } else { 0.0 };
-    }
-    r
-}
-
 /// Defines `$name`, which runs `KernelDesign::$body` compiled for the widest vector unit this
-/// CPU has (checked at run time): AVX-512 with 8 lanes (one register per value), AVX2 + FMA
-/// with 4, else the baseline (SSE2 on x86-64) with 2. All compile the same IEEE operations, so
-/// they give the same bits. (A closure passed to a `#[target_feature]` function is not inlined
-/// into it, so each entry point is spelled out.)
+/// CPU has (checked at run time): AVX-512 with 8 lanes (one register per value), AVX2 with 4,
+/// else the baseline (SSE2 on x86-64) with 2. All compile the same IEEE operations, so they
+/// give the same bits. (A closure passed to a `#[target_feature]` function is not inlined
+/// into it, so each entry point is spelled out.) This is the one place that chooses a
+/// [`Simd`] unit for the batch (the soundness argument of `crate::lanes`).
 macro_rules! dispatched {
     ($name:ident, $body:ident, ($($arg:ident: $ty:ty),*)) => {
         fn $name(simd: Simd, k: &KernelDesign, $($arg: $ty),*) {
@@ -542,21 +502,22 @@ macro_rules! dispatched {
             {
                 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
                 fn avx512(k: &KernelDesign, $($arg: $ty),*) {
-                    k.$body::<8>($($arg),*)
+                    k.$body::<Avx512>($($arg),*)
                 }
                 #[target_feature(enable = "avx2,fma")]
                 fn avx2(k: &KernelDesign, $($arg: $ty),*) {
-                    k.$body::<4>($($arg),*)
+                    k.$body::<Avx2>($($arg),*)
                 }
                 match simd.min(*SIMD) {
                     // SAFETY: the CPU has the features the function is compiled for (detected,
                     // and `simd` is never wider than what was detected).
                     Simd::Avx512 => return unsafe { avx512(k, $($arg),*) },
                     Simd::Avx2 => return unsafe { avx2(k, $($arg),*) },
-                    Simd::Baseline => {}
+                    Simd::Baseline => return k.$body::<Sse2>($($arg),*),
                 }
             }
-            k.$body::<2>($($arg),*)
+            #[cfg(not(target_arch = "x86_64"))]
+            k.$body::<Scalar>($($arg),*)
         }
     };
 }
@@ -577,14 +538,9 @@ pub enum Simd {
 /// Detected once. `URU3_SIMD=avx2|baseline` narrows it (to compare the paths in benchmarks).
 pub static SIMD: std::sync::LazyLock<Simd> = std::sync::LazyLock::new(|| {
     #[cfg(target_arch = "x86_64")]
-    let best = if std::arch::is_x86_feature_detected!("avx512f")
-        && std::arch::is_x86_feature_detected!("avx512dq")
-        && std::arch::is_x86_feature_detected!("avx512vl")
-    {
+    let best = if Avx512::available() {
         Simd::Avx512
-    } else if std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
-    {
+    } else if Avx2::available() && std::arch::is_x86_feature_detected!("fma") {
         Simd::Avx2
     } else {
         Simd::Baseline
@@ -722,7 +678,7 @@ mod tests {
         };
         // One pose's classes through one lane.
         let one = |i: usize| {
-            let r = rotation(V([z[i]]), V([x[i]]), V([p[i]]));
+            let r = rotation::<Scalar>(V::splat(z[i]), V::splat(x[i]), V::splat(p[i]));
             let mut o = [None];
             k.classes_lanes(&r, &mut o);
             o[0]
