@@ -15,7 +15,7 @@
 
 use anyhow::{Context, Result};
 use std::io::Write;
-use uru3::eval::kernel::{Code, KernelOut};
+use uru3::eval::batch::{Code, KernelOut};
 use uru3_cli::io::batch_csv::{block_rows, header_line};
 use uru3_cli::io::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 
@@ -35,10 +35,11 @@ fn stand_in(z: f64, x: f64, p: f64) -> KernelOut {
 }
 
 fn rows(poses: &PoseBlock) -> Result<Vec<u8>> {
-    let out: Vec<KernelOut> = (0..poses.len())
-        .map(|i| stand_in(poses.xi_z[i], poses.xi_x[i], poses.phi[i]))
-        .collect();
-    block_rows(poses, &out, |_, _| Ok(()))
+    block_rows(
+        poses,
+        |i| stand_in(poses.xi_z[i], poses.xi_x[i], poses.phi[i]),
+        |_, _| Ok(()),
+    )
 }
 
 fn main() -> Result<()> {

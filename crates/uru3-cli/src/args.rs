@@ -138,6 +138,10 @@ pub struct BenchArgs {
     /// Also compute the four per-source shares.
     #[arg(long)]
     pub per_source: bool,
+    /// Also compute the least limb and elbow measures and the reach excess (by default the
+    /// outcome, the index, det Q and det M: what the numba peer computes).
+    #[arg(long)]
+    pub measures: bool,
 }
 
 #[derive(Debug, Args)]

@@ -12,7 +12,8 @@ use common::{stderr, uru3};
 use proptest::prelude::*;
 use std::path::Path;
 use std::time::{Duration, Instant};
-use uru3::eval::kernel::{evaluate_batch, Code, KernelOut, Poses};
+use uru3::eval::batch::{Batch, Code, Columns};
+use uru3::eval::kernel::{evaluate_batch, Poses};
 use uru3::eval::report::{evaluate_pose, Detail};
 use uru3::io::design_file::{DesignFile, DesignFileError};
 use uru3::io::spec_file::parse_spec;
@@ -198,14 +199,15 @@ fn check_error(
 /// final guard both paths apply), ok numbers are finite and the index agrees closely.
 fn paths_agree(m: &Mechanism, angle: f64, poses: &[[f64; 3]]) -> Result<(), TestCaseError> {
     let [z, x, p] = [0, 1, 2].map(|c| poses.iter().map(|v| v[c]).collect::<Vec<_>>());
-    let mut out = vec![KernelOut::default(); poses.len()];
+    let mut out = Batch::new(poses.len(), Columns::ALL);
     let soa = Poses {
         xi_z: &z,
         xi_x: &x,
         phi: &p,
     };
-    evaluate_batch(m, soa, true, &mut out);
-    for (i, k) in out.iter().enumerate() {
+    evaluate_batch(m, soa, &mut out);
+    for (i, k) in (0..poses.len()).map(|i| (i, out.row(i))) {
+        let k = &k;
         let e = evaluate_pose(m, angle, &Pose::new(z[i], x[i], p[i]), Detail::Full);
         // The batch writes the kernel's row when it is ok and finite, else the scalar path's.
         let kernel_ok = k.code == Code::Ok && kernel_is_finite(k);

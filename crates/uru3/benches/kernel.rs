@@ -6,7 +6,8 @@ use std::hint::black_box;
 use uru3::accuracy::error_model::error_index;
 use uru3::design::bounds::BoundResolution;
 use uru3::design::optimisation::{DesignProblem, Goal, Spec};
-use uru3::eval::kernel::{evaluate_batch, KernelDesign, KernelOut, Poses, Simd, SIMD};
+use uru3::eval::batch::{Batch, Columns};
+use uru3::eval::kernel::{evaluate_batch, KernelDesign, Poses, Simd, SIMD};
 use uru3::eval::workspace::{evaluate_workspace, Resolution};
 use uru3::kinematics::ik::inverse_kinematics_at;
 use uru3::model::field::Field;
@@ -58,7 +59,7 @@ fn batch(c: &mut Criterion) {
         xi_x: &x,
         phi: &p,
     };
-    let mut out = vec![KernelOut::default(); n];
+    let mut out = Batch::new(n, Columns::default());
     let mut g = c.benchmark_group("batch_1e6");
     g.throughput(Throughput::Elements(n as u64));
     g.sample_size(10);
@@ -68,14 +69,14 @@ fn batch(c: &mut Criterion) {
             .build()
             .unwrap();
         g.bench_function(format!("threads_{threads}"), |b| {
-            b.iter(|| pool.install(|| evaluate_batch(&m, poses, false, &mut out)))
+            b.iter(|| pool.install(|| evaluate_batch(&m, poses, &mut out)))
         });
     }
     // The same million poses on the calling thread through each vector path this CPU has.
     for simd in [Simd::Baseline, Simd::Avx2, Simd::Avx512] {
         if simd <= *SIMD {
             g.bench_function(format!("one_thread_{simd:?}"), |b| {
-                b.iter(|| k.evaluate_many_with(simd, poses, false, &mut out))
+                b.iter(|| k.evaluate_many_with(simd, poses, &mut out))
             });
         }
     }

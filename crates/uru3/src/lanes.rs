@@ -586,6 +586,11 @@ impl<S: Simd> V<S> {
         v[..s.len()].copy_from_slice(s);
         V(S::load(&v))
     }
+    /// Into the first `S::LANES` places of `out` (at least that long), as one register.
+    #[inline(always)]
+    pub(crate) fn store(self, out: &mut [f64]) {
+        S::store(self.0, out)
+    }
     /// The lanes, in the first `S::LANES` places (the rest zero).
     #[inline(always)]
     pub(crate) fn to_array(self) -> [f64; MAX_LANES] {

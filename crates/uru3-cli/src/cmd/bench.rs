@@ -6,7 +6,8 @@ use crate::output::outln;
 use anyhow::{Context, Result};
 use serde_json::json;
 use std::time::Instant;
-use uru3::eval::kernel::{evaluate_batch, Code, KernelOut, Poses, Simd, SIMD};
+use uru3::eval::batch::{Batch, Code, Columns};
+use uru3::eval::kernel::{evaluate_batch, Poses, Simd, SIMD};
 use uru3_cli::io::pose_csv::{PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 bench`: read the poses (not timed), evaluate them `repeat` times with the batch
@@ -30,7 +31,11 @@ pub fn run_bench(args: &BenchArgs) -> Result<i32> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
-    let mut out = vec![KernelOut::default(); z.len()];
+    let columns = Columns {
+        per_source: args.per_source,
+        measures: args.measures,
+    };
+    let mut out = Batch::new(z.len(), columns);
     let poses = Poses {
         xi_z: &z,
         xi_x: &x,
@@ -40,22 +45,20 @@ pub fn run_bench(args: &BenchArgs) -> Result<i32> {
     pool.install(|| {
         for _ in 0..repeat {
             let t = Instant::now();
-            evaluate_batch(&design.mechanism, poses, args.per_source, &mut out);
+            evaluate_batch(&design.mechanism, poses, &mut out);
             times.push(t.elapsed().as_secs_f64());
         }
     });
     let stats = RepeatStats::of(&mut times).context("no evaluation was timed")?;
-    let checksum: f64 = out
-        .iter()
-        .filter(|o| o.code == Code::Ok)
-        .map(|o| o.index)
-        .sum();
+    let ok = |i: &usize| out.code[*i] == Code::Ok;
+    let checksum: f64 = (0..out.len()).filter(ok).map(|i| out.index[i]).sum();
     let n = z.len() as f64;
     let v = json!({
         "poses": z.len(),
         "repeat": repeat,
         "threads": threads,
         "per_source": args.per_source,
+        "measures": args.measures,
         "simd": simd_name(*SIMD),
         "seconds": stats.total,
         "best_seconds": stats.best,
@@ -66,7 +69,7 @@ pub fn run_bench(args: &BenchArgs) -> Result<i32> {
         "best_poses_per_second": rate(n, stats.best),
         "median_poses_per_second": rate(n, stats.median),
         "checksum": checksum,
-        "ok": out.iter().filter(|o| o.code == Code::Ok).count(),
+        "ok": (0..out.len()).filter(ok).count(),
     });
     outln!("{}", serde_json::to_string_pretty(&v)?)?;
     Ok(0)

@@ -5,7 +5,8 @@ use crate::input::{grid_poses, load_design, parse_pose, InputError};
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::Path;
-use uru3::eval::kernel::{evaluate_batch, KernelOut};
+use uru3::eval::batch::{Batch, Columns};
+use uru3::eval::kernel::evaluate_batch;
 use uru3::eval::report::{evaluate_pose, Detail, PoseEvaluation};
 use uru3::io::design_file::DesignFile;
 use uru3::model::pose::Pose;
@@ -85,9 +86,9 @@ fn batch_to(
 /// The batch rows of one block of poses: the kernel for all of them (on the rayon pool), and
 /// the scalar path for the rare failed rows, which names the limb and the reason.
 fn batch_rows(design: &DesignFile, poses: &PoseBlock) -> Result<Vec<u8>> {
-    let mut out = vec![KernelOut::default(); poses.len()];
-    evaluate_batch(&design.mechanism, poses.poses(), true, &mut out);
-    block_rows(poses, &out, |i, rows| {
+    let mut out = Batch::new(poses.len(), Columns::ALL);
+    evaluate_batch(&design.mechanism, poses.poses(), &mut out);
+    block_rows(poses, |i| out.row(i), |i, rows| {
         let pose = Pose::new(poses.xi_z[i], poses.xi_x[i], poses.phi[i]);
         write_record(rows, csv_row(&summary(design, &pose)))
     })
@@ -177,7 +178,8 @@ fn write_table(out: &mut impl Write, design: &DesignFile, e: &PoseEvaluation) ->
 #[cfg(test)]
 mod tests {
     use super::*;
-    use uru3::eval::kernel::{Code, Poses};
+    use uru3::eval::batch::Code;
+    use uru3::eval::kernel::Poses;
 
     /// The rows the batch path wrote before it read in parallel blocks, one pose at a time:
     /// one csv reader over the whole file, the kernel on that pose alone, `{:?}` and the csv
@@ -194,14 +196,14 @@ mod tests {
         for rec in r.records() {
             let rec = rec.unwrap();
             let [z, x, p] = c.map(|i| rec[i].parse::<f64>().unwrap());
-            let mut k = [KernelOut::default()];
+            let mut k = Batch::new(1, Columns::ALL);
             let poses = Poses {
                 xi_z: &[z],
                 xi_x: &[x],
                 phi: &[p],
             };
-            evaluate_batch(&design.mechanism, poses, true, &mut k);
-            let k = k[0];
+            evaluate_batch(&design.mechanism, poses, &mut k);
+            let k = k.row(0);
             if k.code == Code::Ok {
                 let f = |v: f64| format!("{v:?}");
                 w.write_record([

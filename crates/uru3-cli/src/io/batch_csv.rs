@@ -9,7 +9,7 @@
 
 use crate::io::pose_csv::PoseBlock;
 use anyhow::{anyhow, Result};
-use uru3::eval::kernel::{Code, KernelOut};
+use uru3::eval::batch::{Code, KernelOut};
 use uru3::eval::report::PoseEvaluation;
 use uru3::model::outcome::Status;
 
@@ -118,16 +118,18 @@ pub fn write_ok_row(out: &mut Vec<u8>, pose: [f64; 3], k: &KernelOut) {
     out.push(b'\n');
 }
 
-/// The rows of a block of poses and their kernel results, in order: [`write_ok_row`] for the
-/// ok ones with finite numbers, `failed(i, rows)` appends the row of pose `i` for the others.
+/// The rows of a block of poses and their kernel results (`result(i)`, with the per-source
+/// shares and the least limb measure), in order: [`write_ok_row`] for the ok ones with finite
+/// numbers, `failed(i, rows)` appends the row of pose `i` for the others.
 pub fn block_rows(
     poses: &PoseBlock,
-    out: &[KernelOut],
+    result: impl Fn(usize) -> KernelOut,
     mut failed: impl FnMut(usize, &mut Vec<u8>) -> Result<()>,
 ) -> Result<Vec<u8>> {
     // About 200 bytes a row.
     let mut rows = Vec::with_capacity(poses.len() * 210);
-    for (i, k) in out.iter().enumerate().take(poses.len()) {
+    for i in 0..poses.len() {
+        let k = &result(i);
         if k.code == Code::Ok && kernel_is_finite(k) {
             write_ok_row(&mut rows, [poses.xi_z[i], poses.xi_x[i], poses.phi[i]], k);
         } else {
@@ -259,7 +261,7 @@ mod tests {
                 phi: vec![0.9],
             };
             let mut failed = 0;
-            let rows = block_rows(&poses, &[k], |_, rows| {
+            let rows = block_rows(&poses, |_| k, |_, rows| {
                 failed += 1;
                 rows.extend_from_slice(b"named\n");
                 Ok(())

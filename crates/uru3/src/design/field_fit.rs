@@ -13,7 +13,8 @@
 use crate::design::bounds::ring_torus;
 use crate::design::optimisation::{minimise, Observer, SolverSettings};
 use crate::design::torus::{bottleneck_graph_loop, TorusGrid};
-use crate::eval::kernel::{Code, KernelDesign, KernelOut, Poses};
+use crate::eval::batch::{Batch, Code, Columns};
+use crate::eval::kernel::{KernelDesign, Poses};
 use crate::eval::workspace::{evaluate_pose, PointValue, Resolution};
 use crate::model::field::harmonics;
 use crate::model::field::{Field, FieldError, FieldKind};
@@ -89,7 +90,13 @@ pub fn field_objective(
     let trig: Vec<Vec<(f64, f64)>> = xi_z.iter().map(|&z| harmonics(field.order(), z)).collect();
     let mut xi_x = vec![0.0; grid.n_z];
     let mut phi = vec![0.0; grid.n_z];
-    let mut out = vec![KernelOut::default(); grid.n_z];
+    let mut out = Batch::new(
+        grid.n_z,
+        Columns {
+            per_source: false,
+            measures: true,
+        },
+    );
     let mut worst: f64 = 0.0;
     let mut deficit: f64 = 0.0;
     for i in 0..grid.n_x {
@@ -105,10 +112,9 @@ pub fn field_objective(
                 xi_x: &xi_x,
                 phi: &phi,
             },
-            false,
             &mut out,
         );
-        for d in &out {
+        for d in (0..grid.n_z).map(|j| out.row(j)) {
             match d.code {
                 Code::Ok => {}
                 // Graded, so the optimiser is led back into reach.

@@ -27,44 +27,9 @@ use crate::lanes::{
 };
 #[cfg(target_arch = "x86_64")]
 use crate::lanes::{Avx2, Avx512, Sse2};
+use crate::eval::batch::{Batch, BatchMut, Code, KernelOut};
 use crate::model::mechanism::Mechanism;
 use rayon::prelude::*;
-
-/// Outcome code of one pose.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[repr(u8)]
-pub enum Code {
-    /// Computed.
-    #[default]
-    Ok = 0,
-    /// A limb cannot reach.
-    Unreachable = 1,
-    /// Limb singular, or `|det Q|` or `|det M|` below the tolerance.
-    Singular = 2,
-    /// Non-finite input.
-    NotFinite = 3,
-}
-
-/// One pose's results. Numbers are meaningful only when `code` is [`Code::Ok`].
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct KernelOut {
-    /// Outcome.
-    pub code: Code,
-    /// `ΔEmax/(rp Δθ̄)`.
-    pub index: f64,
-    /// `det Q`.
-    pub det_q: f64,
-    /// `det M`.
-    pub det_m: f64,
-    /// Per-source normalised indices (zero unless requested).
-    pub per_source: [f64; 4],
-    /// Smallest limb measure `|w1 × w5|`.
-    pub min_limb: f64,
-    /// Smallest elbow measure `|d2 × d3|`.
-    pub min_elbow: f64,
-    /// When unreachable: how far `|U2 − U1|` lies outside `[|l2 − l3|, l2 + l3]` (length).
-    pub reach_excess: f64,
-}
 
 /// `R = Rz(xi_z) Rx(xi_x) Rz(phi)` (paper eq. 1), rows, per lane: the kernel's one home of it.
 #[inline(always)]
@@ -121,8 +86,113 @@ struct Limbs<S: Unit> {
     ksum: [[V<S>; 2]; 3],
 }
 
-/// The [`Code`] of each code number of [`Limbs::code`] (a table, not a `match`: no branch).
-const CODES: [Code; 4] = [Code::Ok, Code::Unreachable, Code::Singular, Code::NotFinite];
+/// One group's results as they are reported: zero where the outcome does not report them (as
+/// [`KernelOut`] documents), the one home of that rule: the index and shares only where ok,
+/// the determinants and least measures where every limb passed, the reach excess where
+/// unreachable. `code` holds [`Code`] numbers.
+#[derive(Clone, Copy)]
+struct Reported<S: Unit> {
+    code: V<S>,
+    index: V<S>,
+    det_q: V<S>,
+    det_m: V<S>,
+    per_source: [V<S>; 4],
+    min_limb: V<S>,
+    min_elbow: V<S>,
+    reach_excess: V<S>,
+}
+
+impl<S: Unit> Reported<S> {
+    #[inline(always)]
+    fn new(l: &Limbs<S>, index: V<S>, shares: &[V<S>; 4]) -> Self {
+        let zero = V::splat(0.0);
+        let (ok, passed) = (l.code.eq(zero), l.limbs_passed);
+        Reported {
+            code: l.code,
+            index: ok.select(index, zero),
+            det_q: passed.select(l.det_q, zero),
+            det_m: passed.select(l.det_m, zero),
+            per_source: [
+                ok.select(shares[0], zero),
+                ok.select(shares[1], zero),
+                ok.select(shares[2], zero),
+                ok.select(shares[3], zero),
+            ],
+            min_limb: passed.select(l.min_limb, zero),
+            min_elbow: passed.select(l.min_elbow, zero),
+            // Zero unless this lane was decided out of reach.
+            reach_excess: l.reach_excess,
+        }
+    }
+
+    /// Into `out` (`S::LANES` records).
+    #[inline(always)]
+    fn store_rows(&self, out: &mut [KernelOut]) {
+        let columns = [
+            self.code.to_array(),
+            self.index.to_array(),
+            self.det_q.to_array(),
+            self.det_m.to_array(),
+            self.per_source[0].to_array(),
+            self.per_source[1].to_array(),
+            self.per_source[2].to_array(),
+            self.per_source[3].to_array(),
+            self.min_limb.to_array(),
+            self.min_elbow.to_array(),
+            self.reach_excess.to_array(),
+        ];
+        let out = &mut out[..S::LANES];
+        for j in 0..S::LANES {
+            let c = |k: usize| columns[k][j];
+            out[j] = KernelOut {
+                code: Code::from_number(c(0) as usize),
+                index: c(1),
+                det_q: c(2),
+                det_m: c(3),
+                per_source: [c(4), c(5), c(6), c(7)],
+                min_limb: c(8),
+                min_elbow: c(9),
+                reach_excess: c(10),
+            };
+        }
+    }
+
+    /// Its first `k` lanes (`k ≤ S::LANES`) into rows `at..at + k` of `out`: whole registers
+    /// for a full group; the optional columns only when `PER_SOURCE`, `MEASURES`.
+    #[inline(always)]
+    fn store_columns<const PER_SOURCE: bool, const MEASURES: bool>(
+        &self,
+        out: &mut BatchMut,
+        at: usize,
+        k: usize,
+    ) {
+        #[inline(always)]
+        fn put<S: Unit>(v: V<S>, column: &mut [f64], at: usize, k: usize) {
+            if k == S::LANES {
+                v.store(&mut column[at..]);
+            } else {
+                column[at..at + k].copy_from_slice(&v.to_array()[..k]);
+            }
+        }
+        let code = self.code.to_array();
+        for (j, c) in out.code[at..at + k].iter_mut().enumerate() {
+            *c = Code::from_number(code[j] as usize);
+        }
+        put(self.index, out.index, at, k);
+        put(self.det_q, out.det_q, at, k);
+        put(self.det_m, out.det_m, at, k);
+        if PER_SOURCE {
+            for s in 0..4 {
+                put(self.per_source[s], out.per_source[s], at, k);
+            }
+        }
+        if MEASURES {
+            put(self.min_limb, out.min_limb, at, k);
+            put(self.min_elbow, out.min_elbow, at, k);
+            put(self.reach_excess, out.reach_excess, at, k);
+        }
+    }
+}
 
 impl KernelDesign {
     /// From a mechanism (its elbows are used).
@@ -148,45 +218,39 @@ impl KernelDesign {
     pub fn evaluate(&self, xi_z: f64, xi_x: f64, phi: f64, per_source: bool) -> KernelOut {
         let mut out = [KernelOut::default()];
         let (z, x, p) = (V::splat(xi_z), V::splat(xi_x), V::splat(phi));
-        if per_source {
-            self.evaluate_lanes::<Scalar, true>(z, x, p, &mut out);
+        let r = if per_source {
+            self.evaluate_lanes::<Scalar, true>(z, x, p)
         } else {
-            self.evaluate_lanes::<Scalar, false>(z, x, p, &mut out);
-        }
+            self.evaluate_lanes::<Scalar, false>(z, x, p)
+        };
+        r.store_rows(&mut out);
         out[0]
     }
 
-    /// Evaluate many poses into `out` (the shortest of the four lengths) on the calling
-    /// thread, with the widest vector unit this CPU has: the same bits as [`Self::evaluate`]
-    /// one by one.
-    pub fn evaluate_many(&self, poses: Poses, per_source: bool, out: &mut [KernelOut]) {
-        self.evaluate_many_with(*SIMD, poses, per_source, out);
+    /// Evaluate many poses into `out` (the shortest of the two lengths; the columns it holds)
+    /// on the calling thread, with the widest vector unit this CPU has: the same bits as
+    /// [`Self::evaluate`] one by one.
+    pub fn evaluate_many(&self, poses: Poses, out: &mut Batch) {
+        self.evaluate_many_with(*SIMD, poses, out);
     }
 
     /// [`Self::evaluate_many`] with at most the vector unit `simd` (never wider than the CPU
     /// has): to compare the paths. Every path gives the same bits.
-    pub fn evaluate_many_with(
-        &self,
-        simd: Simd,
-        poses: Poses,
-        per_source: bool,
-        out: &mut [KernelOut],
-    ) {
+    pub fn evaluate_many_with(&self, simd: Simd, poses: Poses, out: &mut Batch) {
         let n = poses.len().min(out.len());
-        evaluate_chunk(simd, self, poses.range(0, n), per_source, &mut out[..n]);
+        let (run, _) = out.as_mut().split_at(n);
+        evaluate_chunk(simd, self, poses.range(0, n), run);
     }
 
-    /// Evaluate `S::LANES` poses into `out` (that long; paper eq. 1 angles per lane); the
-    /// per-source shares when `PER_SOURCE`. Branch-free: the outcome is decided in lanes, then
-    /// every lane is stored.
+    /// Evaluate `S::LANES` poses (paper eq. 1 angles per lane); the per-source shares when
+    /// `PER_SOURCE`. Branch-free: the outcome is decided in lanes.
     #[inline(always)]
     fn evaluate_lanes<S: Unit, const PER_SOURCE: bool>(
         &self,
         xi_z: V<S>,
         xi_x: V<S>,
         phi: V<S>,
-        out: &mut [KernelOut],
-    ) {
+    ) -> Reported<S> {
         // Non-finite lanes compute on zeros and are reported by name.
         let (inf, zero) = (V::splat(f64::INFINITY), V::splat(0.0));
         let finite = xi_z.abs().lt(inf) & xi_x.abs().lt(inf) & phi.abs().lt(inf);
@@ -214,7 +278,7 @@ impl KernelDesign {
         } else {
             [zero; 4]
         };
-        store(&l, index, &shares, out);
+        Reported::new(&l, index, &shares)
     }
 
     /// The normalised index of every elbow class of [`crate::model::modes::ELBOW_CLASSES`] at
@@ -272,7 +336,7 @@ impl KernelDesign {
             idx[c] = (worst_over_signs_lanes(&l.c, k) * l.scale).to_array();
         }
         let mut k = [KernelOut::default(); MAX_LANES];
-        store(&l, zero, &[zero; 4], &mut k[..S::LANES]);
+        Reported::new(&l, zero, &[zero; 4]).store_rows(&mut k[..S::LANES]);
         let out = &mut out[..S::LANES];
         for lane in 0..S::LANES {
             out[lane] = if k[lane].code == Code::Ok {
@@ -364,12 +428,14 @@ impl KernelDesign {
         let c = cross(splat3(self.w1[i]), w);
         let measure = dot(c, c).sqrt();
         l.min_limb = l.min_limb.min(measure);
-        let n = scale(V::splat(1.0) / measure, c);
         let u1 = splat3(self.u1[i]);
         let u2 = scale(V::splat(self.rho_p), w);
         let d = sub(u2, u1);
         let dd = dot(d, d);
-        let dist = dd.sqrt();
+        // One division for `1/|c|` and `1/|d|²` (the divider is the kernel's scarcest unit).
+        let inv = V::splat(1.0) / (measure * dd);
+        let (inv_measure, inv_dd) = (dd * inv, measure * inv);
+        let n = scale(inv_measure, c);
         // This limb's verdict where no earlier one failed: singular (or not finite), else
         // out of reach (with how far).
         let open = l.code.eq(zero);
@@ -378,21 +444,23 @@ impl KernelDesign {
             V::splat(LIMB_SINGULAR_TOLERANCE).le(measure) & measure.lt(V::splat(f64::INFINITY));
         let singular = !regular;
         let unreachable = !singular & (dd.gt(V::splat(hi2)) | dd.lt(V::splat(lo2)) | dd.eq(zero));
-        // over > under ? over : under.
+        // over > under ? over : under (|d| only for this: computed only where reported).
+        let dist = dd.sqrt();
         let excess = (dist - V::splat(hi)).max(V::splat(lo) - dist);
         l.reach_excess = (open & unreachable).select(excess, l.reach_excess);
         let verdict = singular.select(V::splat(2.0), V::splat(1.0));
         l.code = (open & (singular | unreachable)).select(verdict, l.code);
-        let inv_dist = V::splat(1.0) / dist;
-        let a = (l2 * l2 - l3 * l3 + dd) * V::splat(0.5) * inv_dist;
-        let b = (l2 * l2 - a * a).max(zero).sqrt();
+        // J3 = U1 + t d ± s (n × d): t = a/|d| and s = b/|d| for the distance a of J3's foot
+        // from U1 along d and its height b (SPEC §3), without |d| itself.
+        let t = (l2 * l2 - l3 * l3 + dd) * V::splat(0.5) * inv_dd;
+        let s = (l2 * l2 * inv_dd - t * t).max(zero).sqrt();
         let side = cross(n, d);
-        let base = axpy(a * inv_dist, d, u1);
+        let base = axpy(t, d, u1);
         // Both elbows in slots `[+1, −1]`, or only the design's own, in slot 0 (a constant
         // slot keeps the vectors in registers).
         for e in 0..if BOTH { 2 } else { 1 } {
             let sign = if BOTH { [1.0, -1.0][e] } else { self.elbow[i] };
-            let j3 = axpy(V::splat(sign) * b * inv_dist, side, base);
+            let j3 = axpy(V::splat(sign) * s, side, base);
             let k2 = dot(n, cross(u1, j3)) * V::splat(self.inv_l2);
             let k3 = dot(n, cross(j3, u2)) * V::splat(self.inv_l3);
             l.k2[i][e] = k2;
@@ -405,87 +473,45 @@ impl KernelDesign {
         (n, w)
     }
 
-    /// Evaluate a run of poses into `out` on the calling thread, in groups of `S::LANES` lanes
-    /// (the last group padded), each group stored straight into `out`.
+    /// Evaluate a run of poses into `out` (as long; the columns it holds) on the calling
+    /// thread, in groups of `S::LANES` lanes (the last group padded), each group stored
+    /// straight into the columns.
     #[inline(always)]
-    fn evaluate_chunk<S: Unit>(&self, poses: Poses, per_source: bool, out: &mut [KernelOut]) {
-        if per_source {
-            self.evaluate_groups::<S, true>(poses, out)
-        } else {
-            self.evaluate_groups::<S, false>(poses, out)
+    fn evaluate_chunk<S: Unit>(&self, poses: Poses, mut out: BatchMut) {
+        match (!out.per_source[0].is_empty(), !out.min_limb.is_empty()) {
+            (false, false) => self.evaluate_groups::<S, false, false>(poses, &mut out),
+            (false, true) => self.evaluate_groups::<S, false, true>(poses, &mut out),
+            (true, false) => self.evaluate_groups::<S, true, false>(poses, &mut out),
+            (true, true) => self.evaluate_groups::<S, true, true>(poses, &mut out),
         }
     }
 
     #[inline(always)]
-    fn evaluate_groups<S: Unit, const PER_SOURCE: bool>(
+    fn evaluate_groups<S: Unit, const PER_SOURCE: bool, const MEASURES: bool>(
         &self,
         poses: Poses,
-        out: &mut [KernelOut],
+        out: &mut BatchMut,
     ) {
         let n = out.len();
         let full = n - n % S::LANES;
-        for (g, o) in out[..full].chunks_exact_mut(S::LANES).enumerate() {
-            let from = g * S::LANES;
+        for from in (0..full).step_by(S::LANES) {
             let lanes = |s: &[f64]| V::<S>::load(&s[from..]);
-            self.evaluate_lanes::<S, PER_SOURCE>(
+            let r = self.evaluate_lanes::<S, PER_SOURCE>(
                 lanes(poses.xi_z),
                 lanes(poses.xi_x),
                 lanes(poses.phi),
-                o,
             );
+            r.store_columns::<PER_SOURCE, MEASURES>(out, from, S::LANES);
         }
         if full < n {
             let lanes = |s: &[f64]| V::<S>::load_padded(&s[full..n]);
-            let mut o = [KernelOut::default(); MAX_LANES];
-            self.evaluate_lanes::<S, PER_SOURCE>(
+            let r = self.evaluate_lanes::<S, PER_SOURCE>(
                 lanes(poses.xi_z),
                 lanes(poses.xi_x),
                 lanes(poses.phi),
-                &mut o[..S::LANES],
             );
-            out[full..].copy_from_slice(&o[..n - full]);
+            r.store_columns::<PER_SOURCE, MEASURES>(out, full, n - full);
         }
-    }
-}
-
-/// Store `S::LANES` lanes of results into `out` (that long), zero where the outcome does not
-/// report them (as [`KernelOut`] documents): the index and shares only where ok, the
-/// determinants and least measures where every limb passed, the reach excess where
-/// unreachable.
-#[inline(always)]
-fn store<S: Unit>(l: &Limbs<S>, index: V<S>, shares: &[V<S>; 4], out: &mut [KernelOut]) {
-    let zero = V::splat(0.0);
-    let ok = l.code.eq(zero);
-    let passed = l.limbs_passed;
-    // The columns zeroed in lanes by selects, then put in memory as whole vectors and read
-    // back lane by lane into the records.
-    let columns = [
-        l.code.to_array(),
-        ok.select(index, zero).to_array(),
-        passed.select(l.det_q, zero).to_array(),
-        passed.select(l.det_m, zero).to_array(),
-        ok.select(shares[0], zero).to_array(),
-        ok.select(shares[1], zero).to_array(),
-        ok.select(shares[2], zero).to_array(),
-        ok.select(shares[3], zero).to_array(),
-        passed.select(l.min_limb, zero).to_array(),
-        passed.select(l.min_elbow, zero).to_array(),
-        // Zero unless this lane was decided out of reach.
-        l.reach_excess.to_array(),
-    ];
-    let out = &mut out[..S::LANES];
-    for j in 0..S::LANES {
-        let c = |k: usize| columns[k][j];
-        out[j] = KernelOut {
-            code: CODES[(c(0) as usize) & 3],
-            index: c(1),
-            det_q: c(2),
-            det_m: c(3),
-            per_source: [c(4), c(5), c(6), c(7)],
-            min_limb: c(8),
-            min_elbow: c(9),
-            reach_excess: c(10),
-        };
     }
 }
 
@@ -521,7 +547,7 @@ macro_rules! dispatched {
         }
     };
 }
-dispatched!(evaluate_chunk, evaluate_chunk, (poses: Poses, per_source: bool, out: &mut [KernelOut]));
+dispatched!(evaluate_chunk, evaluate_chunk, (poses: Poses, out: BatchMut));
 dispatched!(classes_poses_chunk, classes_poses_chunk, (poses: Poses, out: &mut [Option<(KernelOut, [f64; 4])>]));
 
 /// The vector unit the batch kernel uses on this CPU (ordered narrow to wide).
@@ -588,24 +614,26 @@ impl<'a> Poses<'a> {
 /// Poses per rayon task of [`evaluate_batch`].
 const CHUNK: usize = 4096;
 
-/// Evaluate every pose into `out` (the shortest of the four lengths), in parallel on the
-/// current rayon pool in chunks of 4096 poses.
-pub fn evaluate_batch(m: &Mechanism, poses: Poses, per_source: bool, out: &mut [KernelOut]) {
+/// Evaluate every pose into `out` (the shortest of the two lengths; the columns it holds), in
+/// parallel on the current rayon pool in runs of 4096 poses.
+pub fn evaluate_batch(m: &Mechanism, poses: Poses, out: &mut Batch) {
     let k = KernelDesign::new(m);
     let n = poses.len().min(out.len());
-    out[..n]
-        .par_chunks_mut(CHUNK)
+    let (rows, _) = out.as_mut().split_at(n);
+    rows.chunks(CHUNK)
+        .into_par_iter()
         .enumerate()
-        .for_each(|(c, chunk)| {
+        .for_each(|(c, run)| {
             let from = c * CHUNK;
-            let p = poses.range(from, from + chunk.len());
-            evaluate_chunk(*SIMD, &k, p, per_source, chunk);
+            let p = poses.range(from, from + run.len());
+            evaluate_chunk(*SIMD, &k, p, run);
         });
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::batch::Columns;
     use crate::eval::report::{evaluate_pose, Detail};
     use crate::model::outcome::Status;
     use crate::test_support::{arb_case, proptest_config, reference_mechanism};
@@ -687,18 +715,26 @@ mod tests {
             if simd > *SIMD {
                 continue;
             }
-            for per_source in [false, true] {
-                let mut out = vec![KernelOut::default(); n];
-                evaluate_chunk(simd, &k, poses, per_source, &mut out);
+            for columns in [
+                Columns::default(),
+                Columns { per_source: true, measures: false },
+                Columns { per_source: false, measures: true },
+                Columns::ALL,
+            ] {
+                let mut out = Batch::new(n, columns);
+                evaluate_chunk(simd, &k, poses, out.as_mut());
                 let mut seen = [0; 4];
                 for i in 0..n {
-                    assert_eq!(
-                        out[i],
-                        k.evaluate(z[i], x[i], p[i], per_source),
-                        "{simd:?} pose {i}"
-                    );
-                    seen[out[i].code as usize] += 1;
-                    assert_reported_only(&out[i]);
+                    let mut want = k.evaluate(z[i], x[i], p[i], columns.per_source);
+                    if !columns.measures {
+                        (want.min_limb, want.min_elbow, want.reach_excess) = (0.0, 0.0, 0.0);
+                    }
+                    let row = out.row(i);
+                    assert_eq!(row, want, "{simd:?} {columns:?} pose {i}");
+                    seen[row.code as usize] += 1;
+                    if columns.measures {
+                        assert_reported_only(&row);
+                    }
                 }
                 // Ok, not finite and (the short links) out of reach occur, mixed within groups.
                 assert!(
@@ -749,7 +785,7 @@ mod tests {
         let p: Vec<f64> = (0..n)
             .map(|i| (i as f64 * 0.911).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI)
             .collect();
-        let mut out = vec![KernelOut::default(); n];
+        let mut out = Batch::new(n, Columns::ALL);
         evaluate_batch(
             &m,
             Poses {
@@ -757,12 +793,11 @@ mod tests {
                 xi_x: &x,
                 phi: &p,
             },
-            true,
             &mut out,
         );
         let k = KernelDesign::new(&m);
         for i in (0..n).step_by(97) {
-            assert_eq!(out[i], k.evaluate(z[i], x[i], p[i], true));
+            assert_eq!(out.row(i), k.evaluate(z[i], x[i], p[i], true));
         }
     }
 }

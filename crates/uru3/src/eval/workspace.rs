@@ -154,7 +154,7 @@ impl ClassValues {
     /// From the kernel's class evaluation ([`KernelDesign::evaluate_classes`]); `None` where
     /// `margins` (when given) fail whatever the signs.
     pub fn from_kernel(
-        o: &crate::eval::kernel::KernelOut,
+        o: &crate::eval::batch::KernelOut,
         index: [f64; 4],
         margins: Option<&Margins>,
     ) -> Option<ClassValues> {

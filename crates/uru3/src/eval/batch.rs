@@ -1,0 +1,282 @@
+//! What the batch kernel ([`crate::eval::kernel`]) reports: one pose's outcome ([`Code`]) and
+//! record ([`KernelOut`]), and a batch's results as columns ([`Batch`], structure of arrays,
+//! stored by the kernel one vector register at a time), with the choice of optional columns
+//! ([`Columns`]).
+//!
+//! Every number is meaningful only where the pose's code is [`Code::Ok`] (the determinants and
+//! least measures also where the limbs passed but a determinant was too small); elsewhere it is
+//! zero, never NaN. Units: the index is `ΔEmax/(rp Δθ̄)` (dimensionless, SPEC §4), the
+//! determinants and measures are dimensionless (unit vectors), the reach excess is a length.
+
+/// Outcome code of one pose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(u8)]
+pub enum Code {
+    /// Computed.
+    #[default]
+    Ok = 0,
+    /// A limb cannot reach.
+    Unreachable = 1,
+    /// Limb singular, or `|det Q|` or `|det M|` below the tolerance.
+    Singular = 2,
+    /// Non-finite input.
+    NotFinite = 3,
+}
+
+impl Code {
+    /// The code of its number (`0..=3`, as [`Code`]'s discriminants); the low two bits are read.
+    #[inline(always)]
+    pub(crate) fn from_number(n: usize) -> Code {
+        // A table, not a `match`: no branch.
+        const CODES: [Code; 4] = [Code::Ok, Code::Unreachable, Code::Singular, Code::NotFinite];
+        CODES[n & 3]
+    }
+}
+
+/// One pose's results. Numbers are meaningful only when `code` is [`Code::Ok`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct KernelOut {
+    /// Outcome.
+    pub code: Code,
+    /// `ΔEmax/(rp Δθ̄)`.
+    pub index: f64,
+    /// `det Q`.
+    pub det_q: f64,
+    /// `det M`.
+    pub det_m: f64,
+    /// Per-source normalised indices (zero unless requested).
+    pub per_source: [f64; 4],
+    /// Smallest limb measure `|w1 × w5|`.
+    pub min_limb: f64,
+    /// Smallest elbow measure `|d2 × d3|`.
+    pub min_elbow: f64,
+    /// When unreachable: how far `|U2 − U1|` lies outside `[|l2 − l3|, l2 + l3]` (length).
+    pub reach_excess: f64,
+}
+
+/// The optional columns of a [`Batch`]: code, index, `det Q` and `det M` are always filled.
+/// What is not asked for is not computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Columns {
+    /// The four per-source shares ([`KernelOut::per_source`]).
+    pub per_source: bool,
+    /// The least limb and elbow measures and the reach excess ([`KernelOut::min_limb`],
+    /// [`KernelOut::min_elbow`], [`KernelOut::reach_excess`]).
+    pub measures: bool,
+}
+
+impl Columns {
+    /// Every column.
+    pub const ALL: Columns = Columns {
+        per_source: true,
+        measures: true,
+    };
+}
+
+/// The results of `len()` poses, one column per quantity (structure of arrays). Columns not
+/// asked for ([`Columns`]) are empty; [`Batch::row`] gives one pose's [`KernelOut`] with zeros
+/// in them.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Batch {
+    /// Outcome per pose.
+    pub code: Vec<Code>,
+    /// `ΔEmax/(rp Δθ̄)` per pose.
+    pub index: Vec<f64>,
+    /// `det Q` per pose.
+    pub det_q: Vec<f64>,
+    /// `det M` per pose.
+    pub det_m: Vec<f64>,
+    /// Per-source shares, one column per source (empty unless asked for).
+    pub per_source: [Vec<f64>; 4],
+    /// Least limb measure (empty unless the measures are asked for).
+    pub min_limb: Vec<f64>,
+    /// Least elbow measure (empty unless the measures are asked for).
+    pub min_elbow: Vec<f64>,
+    /// Reach excess (empty unless the measures are asked for).
+    pub reach_excess: Vec<f64>,
+}
+
+impl Batch {
+    /// `n` poses' columns, zeroed: the optional ones as `columns` asks.
+    pub fn new(n: usize, columns: Columns) -> Self {
+        let col = |on: bool| if on { vec![0.0; n] } else { Vec::new() };
+        Batch {
+            code: vec![Code::Ok; n],
+            index: vec![0.0; n],
+            det_q: vec![0.0; n],
+            det_m: vec![0.0; n],
+            per_source: [0, 1, 2, 3].map(|_| col(columns.per_source)),
+            min_limb: col(columns.measures),
+            min_elbow: col(columns.measures),
+            reach_excess: col(columns.measures),
+        }
+    }
+
+    /// Number of poses.
+    pub fn len(&self) -> usize {
+        self.code.len()
+    }
+
+    /// Whether there is no pose.
+    pub fn is_empty(&self) -> bool {
+        self.code.is_empty()
+    }
+
+    /// The optional columns it holds.
+    pub fn columns(&self) -> Columns {
+        Columns {
+            per_source: !self.per_source[0].is_empty() || self.is_empty(),
+            measures: !self.min_limb.is_empty() || self.is_empty(),
+        }
+    }
+
+    /// Pose `i`'s results (zeros in the columns it does not hold). Panics if `i >= len()`.
+    pub fn row(&self, i: usize) -> KernelOut {
+        let get = |c: &Vec<f64>| c.get(i).copied().unwrap_or(0.0);
+        KernelOut {
+            code: self.code[i],
+            index: self.index[i],
+            det_q: self.det_q[i],
+            det_m: self.det_m[i],
+            per_source: [0, 1, 2, 3].map(|s| get(&self.per_source[s])),
+            min_limb: get(&self.min_limb),
+            min_elbow: get(&self.min_elbow),
+            reach_excess: get(&self.reach_excess),
+        }
+    }
+
+    /// The columns as slices, to be split into runs ([`BatchMut::split_at`]).
+    pub(crate) fn as_mut(&mut self) -> BatchMut<'_> {
+        let [s0, s1, s2, s3] = &mut self.per_source;
+        BatchMut {
+            code: &mut self.code,
+            index: &mut self.index,
+            det_q: &mut self.det_q,
+            det_m: &mut self.det_m,
+            per_source: [s0, s1, s2, s3],
+            min_limb: &mut self.min_limb,
+            min_elbow: &mut self.min_elbow,
+            reach_excess: &mut self.reach_excess,
+        }
+    }
+}
+
+/// A run of a [`Batch`]'s rows: its columns as slices (the optional ones empty when the batch
+/// does not hold them).
+#[derive(Debug)]
+pub(crate) struct BatchMut<'a> {
+    pub(crate) code: &'a mut [Code],
+    pub(crate) index: &'a mut [f64],
+    pub(crate) det_q: &'a mut [f64],
+    pub(crate) det_m: &'a mut [f64],
+    pub(crate) per_source: [&'a mut [f64]; 4],
+    pub(crate) min_limb: &'a mut [f64],
+    pub(crate) min_elbow: &'a mut [f64],
+    pub(crate) reach_excess: &'a mut [f64],
+}
+
+/// `s` split at `mid`, an empty column staying empty on both sides.
+fn split<T>(s: &mut [T], mid: usize) -> (&mut [T], &mut [T]) {
+    if s.is_empty() {
+        (&mut [], &mut [])
+    } else {
+        s.split_at_mut(mid)
+    }
+}
+
+impl<'a> BatchMut<'a> {
+    /// Number of rows.
+    pub(crate) fn len(&self) -> usize {
+        self.code.len()
+    }
+
+    /// Rows `..mid` and `mid..`.
+    pub(crate) fn split_at(self, mid: usize) -> (BatchMut<'a>, BatchMut<'a>) {
+        let (c0, c1) = self.code.split_at_mut(mid);
+        let (i0, i1) = self.index.split_at_mut(mid);
+        let (q0, q1) = self.det_q.split_at_mut(mid);
+        let (m0, m1) = self.det_m.split_at_mut(mid);
+        let [p0, p1, p2, p3] = self.per_source;
+        let ((a0, a1), (b0, b1)) = (split(p0, mid), split(p1, mid));
+        let ((d0, d1), (e0, e1)) = (split(p2, mid), split(p3, mid));
+        let (l0, l1) = split(self.min_limb, mid);
+        let (w0, w1) = split(self.min_elbow, mid);
+        let (r0, r1) = split(self.reach_excess, mid);
+        (
+            BatchMut {
+                code: c0,
+                index: i0,
+                det_q: q0,
+                det_m: m0,
+                per_source: [a0, b0, d0, e0],
+                min_limb: l0,
+                min_elbow: w0,
+                reach_excess: r0,
+            },
+            BatchMut {
+                code: c1,
+                index: i1,
+                det_q: q1,
+                det_m: m1,
+                per_source: [a1, b1, d1, e1],
+                min_limb: l1,
+                min_elbow: w1,
+                reach_excess: r1,
+            },
+        )
+    }
+
+    /// Consecutive runs of `size` rows (the last shorter).
+    pub(crate) fn chunks(self, size: usize) -> Vec<BatchMut<'a>> {
+        let mut runs = Vec::with_capacity(self.len().div_ceil(size.max(1)));
+        let mut rest = self;
+        while rest.len() > size {
+            let (head, tail) = rest.split_at(size);
+            runs.push(head);
+            rest = tail;
+        }
+        runs.push(rest);
+        runs
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs cover the rows in order, each column split alike (empty ones stay empty), and a
+    /// row reads back what was written through its run.
+    #[test]
+    fn runs_cover_the_rows_and_rows_read_back() {
+        for columns in [Columns::default(), Columns::ALL] {
+            let n = 10;
+            let mut b = Batch::new(n, columns);
+            let runs = b.as_mut().chunks(4);
+            assert_eq!(runs.iter().map(|r| r.len()).collect::<Vec<_>>(), [4, 4, 2]);
+            for (c, r) in runs.into_iter().enumerate() {
+                for j in 0..r.len() {
+                    let i = (c * 4 + j) as f64;
+                    r.index[j] = i;
+                    r.det_q[j] = -i;
+                    r.code[j] = Code::from_number(c * 4 + j);
+                    if columns.measures {
+                        r.reach_excess[j] = 2.0 * i;
+                    }
+                    if columns.per_source {
+                        r.per_source[3][j] = 3.0 * i;
+                    }
+                }
+                assert_eq!(r.min_limb.len(), if columns.measures { r.len() } else { 0 });
+            }
+            assert_eq!(b.columns(), columns);
+            for i in 0..n {
+                let row = b.row(i);
+                let x = i as f64;
+                assert_eq!((row.index, row.det_q, row.code), (x, -x, Code::from_number(i)));
+                let m = if columns.measures { 2.0 * x } else { 0.0 };
+                let s = if columns.per_source { 3.0 * x } else { 0.0 };
+                assert_eq!((row.reach_excess, row.per_source[3]), (m, s));
+            }
+        }
+    }
+}
