@@ -694,17 +694,6 @@ pub(crate) fn dot<S: Simd>(a: V3<S>, b: V3<S>) -> V<S> {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-#[inline(always)]
-pub(crate) fn sub<S: Simd>(a: V3<S>, b: V3<S>) -> V3<S> {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-/// `s a + b`.
-#[inline(always)]
-pub(crate) fn axpy<S: Simd>(s: V<S>, a: V3<S>, b: V3<S>) -> V3<S> {
-    [s * a[0] + b[0], s * a[1] + b[1], s * a[2] + b[2]]
-}
-
 /// `s a`.
 #[inline(always)]
 pub(crate) fn scale<S: Simd>(s: V<S>, a: V3<S>) -> V3<S> {

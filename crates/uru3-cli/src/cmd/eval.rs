@@ -88,10 +88,14 @@ fn batch_to(
 fn batch_rows(design: &DesignFile, poses: &PoseBlock) -> Result<Vec<u8>> {
     let mut out = Batch::new(poses.len(), Columns::ALL);
     evaluate_batch(&design.mechanism, poses.poses(), &mut out);
-    block_rows(poses, |i| out.row(i), |i, rows| {
-        let pose = Pose::new(poses.xi_z[i], poses.xi_x[i], poses.phi[i]);
-        write_record(rows, csv_row(&summary(design, &pose)))
-    })
+    block_rows(
+        poses,
+        |i| out.row(i),
+        |i, rows| {
+            let pose = Pose::new(poses.xi_z[i], poses.xi_x[i], poses.phi[i]);
+            write_record(rows, csv_row(&summary(design, &pose)))
+        },
+    )
 }
 
 /// The scalar path's summary of one pose (finite or named, [`evaluate_pose`]): the row of

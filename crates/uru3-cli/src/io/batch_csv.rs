@@ -261,11 +261,15 @@ mod tests {
                 phi: vec![0.9],
             };
             let mut failed = 0;
-            let rows = block_rows(&poses, |_| k, |_, rows| {
-                failed += 1;
-                rows.extend_from_slice(b"named\n");
-                Ok(())
-            })
+            let rows = block_rows(
+                &poses,
+                |_| k,
+                |_, rows| {
+                    failed += 1;
+                    rows.extend_from_slice(b"named\n");
+                    Ok(())
+                },
+            )
             .unwrap();
             assert_eq!((failed, &rows[..]), (1, &b"named\n"[..]));
         }

@@ -272,7 +272,10 @@ mod tests {
             for i in 0..n {
                 let row = b.row(i);
                 let x = i as f64;
-                assert_eq!((row.index, row.det_q, row.code), (x, -x, Code::from_number(i)));
+                assert_eq!(
+                    (row.index, row.det_q, row.code),
+                    (x, -x, Code::from_number(i))
+                );
                 let m = if columns.measures { 2.0 * x } else { 0.0 };
                 let s = if columns.per_source { 3.0 * x } else { 0.0 };
                 assert_eq!((row.reach_excess, row.per_source[3]), (m, s));

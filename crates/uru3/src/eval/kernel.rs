@@ -21,13 +21,13 @@
 
 use crate::accuracy::error_model::DETERMINANT_SINGULAR_TOLERANCE;
 use crate::accuracy::worst_case::worst_over_signs_lanes;
+use crate::eval::batch::{Batch, BatchMut, Code, KernelOut};
 use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
 use crate::lanes::{
-    axpy, cross, dot, scale, sin_cos_all, splat3, sub, Mask, Scalar, Simd as Unit, MAX_LANES, V, V3,
+    cross, dot, scale, sin_cos_all, splat3, Mask, Scalar, Simd as Unit, MAX_LANES, V, V3,
 };
 #[cfg(target_arch = "x86_64")]
 use crate::lanes::{Avx2, Avx512, Sse2};
-use crate::eval::batch::{Batch, BatchMut, Code, KernelOut};
 use crate::model::mechanism::Mechanism;
 use rayon::prelude::*;
 
@@ -51,7 +51,6 @@ fn rotation<S: Unit>(xi_z: V<S>, xi_x: V<S>, phi: V<S>) -> [V3<S>; 3] {
 pub struct KernelDesign {
     w1: [[f64; 3]; 3],
     w5p: [[f64; 3]; 3],
-    u1: [[f64; 3]; 3],
     rho_b: f64,
     rho_p: f64,
     l2: f64,
@@ -201,7 +200,6 @@ impl KernelDesign {
         Self {
             w1: [0, 1, 2].map(|i| v(m.w1(i))),
             w5p: [0, 1, 2].map(|i| v(m.w5_platform(i))),
-            u1: [0, 1, 2].map(|i| v(m.u1(i))),
             rho_b: m.rho_b(),
             rho_p: m.rho_p(),
             l2: m.l2(),
@@ -372,10 +370,8 @@ impl KernelDesign {
             k3: [[zero; 2]; 3],
             ksum: [[zero; 2]; 3],
         };
-        // The least |(J3 − U1) × (U2 − J3)|², its square root taken once at the end: the
-        // square root and the positive scale are monotone, so this is the least measure bit
-        // for bit.
-        let mut min_elbow2 = V::splat(f64::INFINITY);
+        // The least |(J3 − U1) × (U2 − J3)| (= l2 l3 |d2 × d3|).
+        let mut min_elbow_raw = V::splat(f64::INFINITY);
         let (lo, hi) = ((self.l2 - self.l3).abs(), self.l2 + self.l3);
         let (lo2, hi2) = ((self.l2 - self.l3).powi(2), hi.powi(2));
         let limits = [lo, hi, lo2, hi2];
@@ -383,7 +379,7 @@ impl KernelDesign {
         // three limbs spelled out (LLVM kept a loop, with its values on the stack).
         macro_rules! limb {
             ($i:literal) => {
-                let (w2i, w5i) = self.limb::<S, BOTH>($i, r, limits, &mut l, &mut min_elbow2);
+                let (w2i, w5i) = self.limb::<S, BOTH>($i, r, limits, &mut l, &mut min_elbow_raw);
                 w2[$i] = w2i;
                 m[$i] = cross(w2i, w5i);
             };
@@ -391,7 +387,7 @@ impl KernelDesign {
         limb!(0);
         limb!(1);
         limb!(2);
-        l.min_elbow = min_elbow2.sqrt() * V::splat(self.inv_l2 * self.inv_l3);
+        l.min_elbow = min_elbow_raw * V::splat(self.inv_l2 * self.inv_l3);
         l.c = [
             cross(w2[1], w2[2]),
             cross(w2[2], w2[0]),
@@ -410,7 +406,7 @@ impl KernelDesign {
 
     /// Limb `i` of [`Self::limbs`] at rotation `r`: its `k` into `l`, its verdict (singular,
     /// else out of reach by how far) into the lanes no earlier limb failed, its least
-    /// `|(J3 − U1) × (U2 − J3)|²` into `min_elbow2`; returns its `w2` and `w5` (unit vectors).
+    /// `|(J3 − U1) × (U2 − J3)|` into `min_elbow_raw`; returns its `w2` and `w5` (unit vectors).
     /// `limits` are `|l2 − l3|`, `l2 + l3` and their squares.
     #[inline(always)]
     fn limb<S: Unit, const BOTH: bool>(
@@ -419,19 +415,24 @@ impl KernelDesign {
         r: &[V3<S>; 3],
         limits: [f64; 4],
         l: &mut Limbs<S>,
-        min_elbow2: &mut V<S>,
+        min_elbow_raw: &mut V<S>,
     ) -> (V3<S>, V3<S>) {
         let [lo, hi, lo2, hi2] = limits;
         let (zero, l2, l3) = (V::splat(0.0), V::splat(self.l2), V::splat(self.l3));
         let p = splat3(self.w5p[i]);
         let w = [dot(r[0], p), dot(r[1], p), dot(r[2], p)];
-        let c = cross(splat3(self.w1[i]), w);
+        let w1 = splat3(self.w1[i]);
+        let c = cross(w1, w);
         let measure = dot(c, c).sqrt();
         l.min_limb = l.min_limb.min(measure);
-        let u1 = splat3(self.u1[i]);
-        let u2 = scale(V::splat(self.rho_p), w);
-        let d = sub(u2, u1);
-        let dd = dot(d, d);
+        // With U1 = −ρB w1, U2 = ρP w and |w1| = |w| = 1, everything below depends on w only
+        // through cos = w1·w and |w1 × w| (the limb's closed form, SPEC §3, §4):
+        // d = U2 − U1, |d|² = ρP² + ρB² + 2 ρB ρP cos, d·U1 = −ρB ρP cos − ρB²,
+        // d·U2 = ρP² + ρB ρP cos.
+        let cos = dot(w1, w);
+        let (rb, rp) = (self.rho_b, self.rho_p);
+        let rbrp = V::splat(rb * rp);
+        let dd = V::splat(rp * rp + rb * rb) + V::splat(2.0 * rb * rp) * cos;
         // One division for `1/|c|` and `1/|d|²` (the divider is the kernel's scarcest unit).
         let inv = V::splat(1.0) / (measure * dd);
         let (inv_measure, inv_dd) = (dd * inv, measure * inv);
@@ -450,25 +451,28 @@ impl KernelDesign {
         l.reach_excess = (open & unreachable).select(excess, l.reach_excess);
         let verdict = singular.select(V::splat(2.0), V::splat(1.0));
         l.code = (open & (singular | unreachable)).select(verdict, l.code);
-        // J3 = U1 + t d ± s (n × d): t = a/|d| and s = b/|d| for the distance a of J3's foot
-        // from U1 along d and its height b (SPEC §3), without |d| itself.
+        // J3 = U1 + t d + σ s (n × d), σ the elbow: t = a/|d| and s = b/|d| for the distance
+        // a of J3's foot from U1 along d and its height b (SPEC §3), without |d| itself.
         let t = (l2 * l2 - l3 * l3 + dd) * V::splat(0.5) * inv_dd;
         let s = (l2 * l2 * inv_dd - t * t).max(zero).sqrt();
-        let side = cross(n, d);
-        let base = axpy(t, d, u1);
+        // n ⊥ w1, w, so n·U1 = n·U2 = n·d = 0, and n·(U1 × U2) = −ρB ρP |w1 × w| = A:
+        // k2 l2 = n·(U1 × J3) = t A + σ s d·U1, k3 l3 = n·(J3 × U2) = (1 − t) A − σ s d·U2.
+        let area = -(rbrp * measure);
+        let d_u1 = -(rbrp * cos) - V::splat(rb * rb);
+        let d_u2 = V::splat(rp * rp) + rbrp * cos;
+        let (t2, t3) = (t * area, (V::splat(1.0) - t) * area);
+        // |(J3 − U1) × (U2 − J3)| = |σ s d × (n × d)| = s |d|², the same for both elbows.
+        *min_elbow_raw = min_elbow_raw.min(s * dd);
         // Both elbows in slots `[+1, −1]`, or only the design's own, in slot 0 (a constant
         // slot keeps the vectors in registers).
         for e in 0..if BOTH { 2 } else { 1 } {
             let sign = if BOTH { [1.0, -1.0][e] } else { self.elbow[i] };
-            let j3 = axpy(V::splat(sign) * s, side, base);
-            let k2 = dot(n, cross(u1, j3)) * V::splat(self.inv_l2);
-            let k3 = dot(n, cross(j3, u2)) * V::splat(self.inv_l3);
+            let ss = V::splat(sign) * s;
+            let k2 = (t2 + ss * d_u1) * V::splat(self.inv_l2);
+            let k3 = (t3 - ss * d_u2) * V::splat(self.inv_l3);
             l.k2[i][e] = k2;
             l.k3[i][e] = k3;
             l.ksum[i][e] = V::splat(self.rho_b + self.rho_p) + k2.abs() + k3.abs();
-            // |d2 × d3| = |(J3 − U1) × (U2 − J3)| / (l2 l3), the same for both elbows.
-            let x = cross(sub(j3, u1), sub(u2, j3));
-            *min_elbow2 = min_elbow2.min(dot(x, x));
         }
         (n, w)
     }
@@ -717,8 +721,14 @@ mod tests {
             }
             for columns in [
                 Columns::default(),
-                Columns { per_source: true, measures: false },
-                Columns { per_source: false, measures: true },
+                Columns {
+                    per_source: true,
+                    measures: false,
+                },
+                Columns {
+                    per_source: false,
+                    measures: true,
+                },
                 Columns::ALL,
             ] {
                 let mut out = Batch::new(n, columns);
