@@ -10,7 +10,8 @@ use uru3::eval::batch::{Batch, Code, Columns};
 use uru3::eval::kernel::{evaluate_batch, Poses, Simd, SIMD};
 use uru3_cli::io::pose_csv::{PoseCsv, BLOCK_BYTES};
 
-/// Run `uru3 bench`: read the poses (not timed), evaluate them `repeat` times with the batch
+/// Run `uru3 bench`: read the poses (not timed), evaluate them once untimed (the output's first
+/// touch and the caches; the numba peer warms up alike), then `repeat` times with the batch
 /// kernel on `threads` threads, each evaluation timed on its own, print one JSON object: the
 /// total (`seconds`, and `poses_per_second` = poses × repeat / total, the mean-based rate it
 /// always was), the best, median, mean and slowest evaluation of the whole file (s), the rates of
@@ -43,6 +44,7 @@ pub fn run_bench(args: &BenchArgs) -> Result<i32> {
     };
     let mut times = Vec::with_capacity(repeat);
     pool.install(|| {
+        evaluate_batch(&design.mechanism, poses, &mut out);
         for _ in 0..repeat {
             let t = Instant::now();
             evaluate_batch(&design.mechanism, poses, &mut out);
