@@ -624,7 +624,7 @@ fn best_mode_in(rings: &mut Rings) -> ModeSearch {
         .into_iter()
         .filter_map(|m| rings.level(n - 1, m).map(|c| (m, c)))
         .collect();
-    order.sort_by(|a, b| a.1.total_cmp(&b.1));
+    order.sort_by(|a, b| tie_key(a.1).total_cmp(&tie_key(b.1)));
     let mut best: Option<ModeBound> = None;
     for (mode, outer) in order {
         let cap = best.map_or(f64::INFINITY, |b| b.surface);
@@ -649,7 +649,7 @@ fn best_mode_in(rings: &mut Rings) -> ModeSearch {
 }
 
 /// Every working mode that admits a continuous field (with the rate limit) up to `xi_x_max`,
-/// with its bounds, best surface first (ties in the order of [`Mode::all`]).
+/// with its bounds, best surface first (ties, to 2⁻³² relative, in the order of [`Mode::all`]).
 pub fn ranked_modes(
     mech: &Mechanism,
     xi_x_max: f64,
@@ -670,8 +670,17 @@ pub fn ranked_modes(
             })
         })
         .collect();
-    out.sort_by(|a, b| a.surface.total_cmp(&b.surface));
+    out.sort_by(|a, b| tie_key(a.surface).total_cmp(&tie_key(b.surface)));
     out
+}
+
+/// `level` with its last 20 mantissa bits cleared: bounds that agree to 2⁻³² relative rank as
+/// ties, which keep the order of [`Mode::all`]. Modes related by the mechanism's symmetry have
+/// equal bounds in exact arithmetic; their computed values differ in the last bits, and which
+/// one is delivered must not hang on rounding (a kernel evaluating the same formulas in another
+/// order would otherwise deliver the mirror mode).
+pub(crate) fn tie_key(level: f64) -> f64 {
+    f64::from_bits(level.to_bits() & !((1u64 << 20) - 1))
 }
 
 /// The surface grid of one mode over rings `i·xi_x_max/(n_rings − 1)` (kernel values, the

@@ -3,7 +3,7 @@
 //! workspace, and, when the specification cannot be met, find how far it can be met.
 
 use crate::design::bounds::{
-    fine_reach, mode_surface, ranked_modes, surface_against_rate, workspace_bounds,
+    fine_reach, mode_surface, ranked_modes, surface_against_rate, tie_key, workspace_bounds,
     BoundResolution, Bounds, Mode,
 };
 use crate::design::field_fit::{
@@ -303,13 +303,19 @@ pub fn finish(
     };
     // Fit, evaluate, and if the refined margins fall short between grid samples, fit again
     // against more inflated margins; modes whose bound is within 5 % of the best are tried in
-    // turn (equal bounds do not mean equally fittable fields). The first field that meets the
-    // margins is kept; otherwise the one with the smallest index among the last attempts.
+    // turn (equal bounds do not mean equally fittable fields). Of the modes whose bound ties
+    // with the best (mirror images under the mechanism's symmetry: `tie_key`), every one is
+    // fitted and the field with the least delivered index that meets the margins is kept, so
+    // that the choice does not hang on rounding; after them, the first field that meets the
+    // margins; otherwise the one with the best margins among the last attempts.
     let mut attempt: Option<(Mode, Field, WorkspaceEvaluation)> = None;
+    let mut attempt_met = false;
     let safe = safe_margins(&spec.margins);
+    let max_index = |e: &WorkspaceEvaluation| e.max_error_index.map_or(f64::INFINITY, |x| x.value);
     'modes: for mb in modes.iter().take(4) {
         let mode = mb.mode;
-        if mb.surface > best_bound * 1.05 {
+        let tied = tie_key(mb.surface) == tie_key(best_bound);
+        if mb.surface > best_bound * 1.05 || (attempt_met && !tied) {
             break;
         }
         let m = mech.with_elbows(mode.elbows());
@@ -367,17 +373,23 @@ pub fn finish(
                 3,
             );
             let met = evaluation.margins_met;
-            let better = attempt.as_ref().is_none_or(|(_, _, e)| {
-                margin_ratio(&evaluation, &spec.margins) > margin_ratio(e, &spec.margins)
-            });
-            if met || better {
+            let better = match &attempt {
+                None => true,
+                // A tied mode's field that meets the margins with a smaller index.
+                Some((_, _, e)) if attempt_met => met && max_index(&evaluation) < max_index(e),
+                Some((_, _, e)) => {
+                    met || margin_ratio(&evaluation, &spec.margins) > margin_ratio(e, &spec.margins)
+                }
+            };
+            if better {
                 attempt = Some((mode, field, evaluation));
-            }
-            if met {
-                break 'modes;
+                attempt_met |= met;
             }
             if spec.field == FieldKind::Paper {
                 break 'modes;
+            }
+            if met {
+                continue 'modes;
             }
         }
     }
