@@ -1,14 +1,18 @@
 //! This CPU's double-precision peak on one thread, measured with independent accumulator
 //! chains on the widest vector unit it has (AVX-512, else AVX2 + FMA, else SSE2): once with
 //! separate multiplies and adds (half the chains `p ← p·m`, half `s ← s + a`, one flop per
-//! lane each) and once with fused multiply-adds (`f ← f·m + a`, two flops per lane). The
-//! ceiling the batch kernel is measured against (PERFORMANCE.md).
+//! lane each) and once with fused multiply-adds (`f ← f·m + a`, two flops per lane); and the
+//! divider's throughput: square roots (`x ← √(x + 1.5)`, counted as one operation per lane;
+//! the add runs on another port) and divisions (`x ← 1.5 / x`). The ceilings the batch kernel
+//! is measured against (PERFORMANCE.md).
 //!
 //!     cargo run --release -p uru3 --example peak_flops [-- --json] [-- --unit avx2|sse2]
 //!
 //! Prints GFLOP/s (10⁹ double-precision operations per second, the best of five timed runs of
-//! about 0.25 s each, after a calibration); `--json` prints one JSON object instead: `unit`,
-//! `lanes`, `mul_add_gflops`, `fma_gflops` (`null` where the unit has no FMA), `chains`.
+//! about 0.25 s each, after a calibration) and divider operations per second (10⁹ lanes per
+//! second: `sqrt_glanes`, `div_glanes`); `--json` prints one JSON object instead: `unit`,
+//! `lanes`, `mul_add_gflops`, `fma_gflops` (`null` where the unit has no FMA), `sqrt_glanes`,
+//! `div_glanes`, `chains`.
 //! Run it on an idle core: another process on the same core halves the figure.
 //!
 //! The chains are long enough (8 + 8 and 12 in flight) to cover a latency of 4 cycles on two
@@ -78,12 +82,18 @@ impl Unit {
     }
 }
 
-/// The two kinds of loop.
+/// The kinds of loop.
 #[derive(Debug, Clone, Copy)]
 enum Kind {
     MulAdd,
     Fma,
+    Sqrt,
+    Div,
 }
+
+/// Independent chains of the divider loops (its latency is about its throughput; 8 keep it
+/// busy).
+const DIVIDER_CHAINS: usize = 8;
 
 #[cfg(target_arch = "x86_64")]
 mod kernels {
@@ -124,6 +134,47 @@ mod kernels {
             }
             )?
         )*};
+    }
+
+    /// For each unit: `$sqrt::<N>(iters)`, `N` chains `x ← √(x + 1.5)` (the values stay near
+    /// the irrational fixed point, so no early-out operand), and `$div::<N>(iters)`, `N` chains
+    /// `x ← 1.5 / x` (alternating between two non-trivial values); each returns the sum of its
+    /// accumulators' lanes.
+    macro_rules! dividers {
+        ($($feature:literal, $v:ty, $set1:ident, $zero:ident, $add:ident, $sqrtpd:ident,
+           $divpd:ident, $sum:path => $sqrt:ident, $div:ident;)*) => {$(
+            #[target_feature(enable = $feature)]
+            pub fn $sqrt<const N: usize>(iters: u64, a: f64) -> f64 {
+                let va = $set1(a);
+                let mut acc: [$v; N] = [$set1(1.1); N];
+                for _ in 0..iters {
+                    for x in acc.iter_mut() {
+                        *x = $sqrtpd($add(*x, va));
+                    }
+                }
+                $sum(acc.into_iter().fold($zero(), |t, x| $add(t, x)))
+            }
+            #[target_feature(enable = $feature)]
+            pub fn $div<const N: usize>(iters: u64, a: f64) -> f64 {
+                let va = $set1(a);
+                let mut acc: [$v; N] = [$set1(1.1); N];
+                for _ in 0..iters {
+                    for x in acc.iter_mut() {
+                        *x = $divpd(va, *x);
+                    }
+                }
+                $sum(acc.into_iter().fold($zero(), |t, x| $add(t, x)))
+            }
+        )*};
+    }
+
+    dividers! {
+        "avx512f", __m512d, _mm512_set1_pd, _mm512_setzero_pd, _mm512_add_pd, _mm512_sqrt_pd,
+            _mm512_div_pd, _mm512_reduce_add_pd => sqrt_512, div_512;
+        "avx2", __m256d, _mm256_set1_pd, _mm256_setzero_pd, _mm256_add_pd, _mm256_sqrt_pd,
+            _mm256_div_pd, sum256 => sqrt_256, div_256;
+        "sse2", __m128d, _mm_set1_pd, _mm_setzero_pd, _mm_add_pd, _mm_sqrt_pd, _mm_div_pd,
+            sum128 => sqrt_128, div_128;
     }
 
     /// The lanes of a `__m256d`, added.
@@ -171,6 +222,12 @@ fn run(unit: Unit, kind: Kind, iters: u64) -> Option<f64> {
                 (Unit::Avx2, Kind::Fma) => Some(kernels::fma_256::<12>(iters, m, a)),
                 (Unit::Sse2, Kind::MulAdd) => Some(kernels::mul_add_128::<12>(iters, m, a)),
                 (Unit::Sse2, Kind::Fma) => None,
+                (Unit::Avx512, Kind::Sqrt) => Some(kernels::sqrt_512::<DIVIDER_CHAINS>(iters, 1.5)),
+                (Unit::Avx512, Kind::Div) => Some(kernels::div_512::<DIVIDER_CHAINS>(iters, 1.5)),
+                (Unit::Avx2, Kind::Sqrt) => Some(kernels::sqrt_256::<DIVIDER_CHAINS>(iters, 1.5)),
+                (Unit::Avx2, Kind::Div) => Some(kernels::div_256::<DIVIDER_CHAINS>(iters, 1.5)),
+                (Unit::Sse2, Kind::Sqrt) => Some(kernels::sqrt_128::<DIVIDER_CHAINS>(iters, 1.5)),
+                (Unit::Sse2, Kind::Div) => Some(kernels::div_128::<DIVIDER_CHAINS>(iters, 1.5)),
             }
         }
     }
@@ -187,6 +244,7 @@ fn flops_per_round(unit: Unit, kind: Kind) -> f64 {
     let ops = match kind {
         Kind::MulAdd => mul + add,
         Kind::Fma => 2 * fma,
+        Kind::Sqrt | Kind::Div => DIVIDER_CHAINS,
     };
     (ops * unit.lanes()) as f64
 }
@@ -262,16 +320,20 @@ fn main() {
     }
     let mul_add = measure(unit, Kind::MulAdd);
     let fma = measure(unit, Kind::Fma);
+    let (sqrt, div) = (measure(unit, Kind::Sqrt), measure(unit, Kind::Div));
     let (mc, ac, fc) = unit.chains();
     let num = |g: Option<f64>| g.map_or("null".to_string(), |g| format!("{g:.2}"));
     if json {
         println!(
             "{{\"unit\": \"{}\", \"lanes\": {}, \"mul_add_gflops\": {}, \"fma_gflops\": {}, \
-             \"chains\": {{\"mul\": {mc}, \"add\": {ac}, \"fma\": {}}}}}",
+             \"sqrt_glanes\": {}, \"div_glanes\": {}, \
+             \"chains\": {{\"mul\": {mc}, \"add\": {ac}, \"fma\": {}, \"divider\": {DIVIDER_CHAINS}}}}}",
             unit.name(),
             unit.lanes(),
             num(mul_add),
             num(fma),
+            num(sqrt),
+            num(div),
             if fma.is_some() { fc } else { 0 },
         );
     } else {
@@ -291,6 +353,14 @@ fn main() {
             ),
             None => println!("  fused multiply-add:           not on this unit"),
         }
+        println!(
+            "  square roots:                 {} G lanes/s ({DIVIDER_CHAINS} chains)",
+            num(sqrt)
+        );
+        println!(
+            "  divisions:                    {} G lanes/s ({DIVIDER_CHAINS} chains)",
+            num(div)
+        );
     }
 }
 
@@ -329,6 +399,15 @@ mod tests {
         // Half the chains m^1000, half 1 + 1000·a, for every lane.
         let want = mc as f64 * lanes * (m.powi(1000) + 1.0 + 1000.0 * a);
         let got = run(unit, Kind::MulAdd, 1000).unwrap();
+        assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+        // x ← √(x + 1.5) from 1.1 reaches the fixed point (1 + √7)/2; x ← 1.5/x from 1.1
+        // returns to 1.1 after an even number of steps.
+        let fixed = (1.0 + 7f64.sqrt()) / 2.0;
+        let got = run(unit, Kind::Sqrt, 1000).unwrap();
+        let want = DIVIDER_CHAINS as f64 * lanes * fixed;
+        assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+        let got = run(unit, Kind::Div, 1000).unwrap();
+        let want = DIVIDER_CHAINS as f64 * lanes * 1.1;
         assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
         if let Some(got) = run(unit, Kind::Fma, 1000) {
             // f ← f·m + a from 1: close to m^1000 + 1000·a.
