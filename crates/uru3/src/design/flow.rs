@@ -26,6 +26,10 @@ pub const PAPER_MAX_ERROR_INDEX: f64 = 37.5;
 /// The one home of the number for the flow and the summary that reports it.
 pub const REFINEMENT_STABLE_TO: f64 = 0.005;
 
+/// A delivered field within this fraction above the surface bound ends the fitting of the modes
+/// tied with the best ([`finish`]): the bound is a lower bound for each of them (on its grid).
+pub const TIED_MODES_SLACK: f64 = 0.005;
+
 /// Resolutions and budgets of a design run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FlowSettings {
@@ -304,10 +308,12 @@ pub fn finish(
     // Fit, evaluate, and if the refined margins fall short between grid samples, fit again
     // against more inflated margins; modes whose bound is within 5 % of the best are tried in
     // turn (equal bounds do not mean equally fittable fields). Of the modes whose bound ties
-    // with the best (mirror images under the mechanism's symmetry: `tie_key`), every one is
-    // fitted and the field with the least delivered index that meets the margins is kept, so
-    // that the choice does not hang on rounding; after them, the first field that meets the
-    // margins; otherwise the one with the best margins among the last attempts.
+    // with the best (mirror images under the mechanism's symmetry: `tie_key`), each is fitted
+    // in turn until a field that meets the margins lies within `TIED_MODES_SLACK` of the bound
+    // (the bound holds for every tied mode, so no other can do better by more), and the field
+    // with the least delivered index that meets the margins is kept: the choice does not hang
+    // on rounding; after them, the first field that meets the margins; otherwise the one with
+    // the best margins among the last attempts.
     let mut attempt: Option<(Mode, Field, WorkspaceEvaluation)> = None;
     let mut attempt_met = false;
     let safe = safe_margins(&spec.margins);
@@ -389,6 +395,13 @@ pub fn finish(
                 break 'modes;
             }
             if met {
+                // Within the slack of the bound no tied mode can do better by more than it.
+                let kept = attempt
+                    .as_ref()
+                    .map_or(f64::INFINITY, |(_, _, e)| max_index(e));
+                if kept <= best_bound * (1.0 + TIED_MODES_SLACK) {
+                    break 'modes;
+                }
                 continue 'modes;
             }
         }
