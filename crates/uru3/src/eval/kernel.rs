@@ -2,19 +2,24 @@
 //! `det M` and the per-source shares of many poses of one design, with no heap allocation per
 //! pose, SIMD across poses, and rayon across cores.
 //!
-//! It computes exactly what [`crate::eval::report::evaluate_pose`] reports for the summary columns, by
-//! the same formulas (SPEC §3 inverse kinematics, SPEC §4 closed form), rewritten without the
-//! general-purpose types: per pose, three `sin_cos`, the three limbs' axes and middle joints,
-//! `k_2`, `k_3` in closed form (`k_1 = rhoB`, `k_4 = rhoP`), the cofactors of `Q`, and the four
-//! sign patterns of the worst case. The tests check it against the scalar path.
+//! It computes what [`crate::eval::report::evaluate_pose`] reports for the summary columns (SPEC
+//! §3 inverse kinematics, SPEC §4 closed form), rewritten without the general-purpose types and
+//! reduced to what the index needs: per pose, three `sin_cos`, `R`, and per limb `w = R w5`,
+//! `c = w1 × w` and `cos = w1·w`, from which `|d|² = ρP² + ρB² + 2 ρB ρP cos`, one division for
+//! `1/|c|` and `1/|d|²`, the middle joint's `t = a/|d|` and `s = b/|d|`, and `k_2`, `k_3` in
+//! closed form (`k_1 = rhoB`, `k_4 = rhoP`; see `KernelDesign::limb`) follow; then the
+//! cofactors of `Q`, `det M` and the four sign patterns of the worst case. The tests check it
+//! against the scalar path (1e-11 relative on random designs and poses).
 //!
-//! The arithmetic is written once, on `lanes::V<N>` lanes: `N = 1` for one pose, `N = 8`
-//! (AVX-512), `4` (AVX2 + FMA) or `2` (baseline) for the batch, the widest the CPU has (checked
-//! at run time). Every lane runs the whole computation; what fails (out of reach, singular) is
-//! decided in lanes, branch-free, as each limb is computed, in the same order as the scalar
-//! path (limb by limb: singular, then out of reach, the first failure wins; then the
-//! determinants), and each group of lanes is stored straight into the output. Only the design's
-//! own elbow is computed for the batch. One pose and a batch give identical bits.
+//! The arithmetic is written once, on `crate::lanes::V` over a vector unit: one lane for one
+//! pose, 8 (AVX-512), 4 (AVX2) or 2 (SSE2) for the batch, the widest the CPU has (checked at run
+//! time), each value in one register. Every lane runs the whole computation; what fails (out of
+//! reach, singular) is decided in lanes by masks and selects, as each limb is computed, in the
+//! same order as the scalar path (limb by limb: singular, then out of reach, the first failure
+//! wins; then the determinants), and each group of lanes is stored straight into the output's
+//! columns ([`crate::eval::batch::Batch`]), one vector store per quantity; a column not asked
+//! for is not computed. Only the design's own elbow is computed for the batch. One pose and a
+//! batch give identical bits on every unit.
 
 // Lane loops index several arrays by the lane number; iterators would hide that.
 #![allow(clippy::needless_range_loop)]
