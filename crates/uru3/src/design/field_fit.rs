@@ -114,19 +114,20 @@ pub fn field_objective(
             },
             &mut out,
         );
-        for d in (0..grid.n_z).map(|j| out.row(j)) {
-            match d.code {
+        // Column by column (no records built).
+        for j in 0..grid.n_z {
+            match out.code[j] {
                 Code::Ok => {}
                 // Graded, so the optimiser is led back into reach.
-                Code::Unreachable => return 1e4 * (1.0 + d.reach_excess),
+                Code::Unreachable => return 1e4 * (1.0 + out.reach_excess[j]),
                 _ => return 1e5,
             }
-            worst = worst.max(d.index);
+            worst = worst.max(out.index[j]);
             deficit = deficit
-                .max(margins.det_q - d.det_q * signs.det_q as f64)
-                .max(margins.det_m - d.det_m * signs.det_m as f64)
-                .max(margins.limb - d.min_limb)
-                .max(margins.limb - d.min_elbow);
+                .max(margins.det_q - out.det_q[j] * signs.det_q as f64)
+                .max(margins.det_m - out.det_m[j] * signs.det_m as f64)
+                .max(margins.limb - out.min_limb[j])
+                .max(margins.limb - out.min_elbow[j]);
         }
     }
     if deficit > 0.0 {
