@@ -390,6 +390,8 @@ fn write_outputs(
                 margins: spec.margins,
             }),
             field: Some(d.field.clone()),
+            // The design search does not take hardware limits yet (issue 15).
+            hardware: Default::default(),
         };
         let header = format!(
             "# uru3 design, seed {}: {}\n",

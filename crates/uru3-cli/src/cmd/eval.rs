@@ -9,6 +9,9 @@ use uru3::eval::batch::{Batch, Columns};
 use uru3::eval::kernel::evaluate_batch;
 use uru3::eval::report::{evaluate_pose, Detail, PoseEvaluation};
 use uru3::io::design_file::DesignFile;
+use uru3::kinematics::hardware::{check_hardware, HardwareCheck, Violation};
+use uru3::kinematics::ik::inverse_kinematics_at;
+use uru3::model::hardware::Hardware;
 use uru3::model::pose::Pose;
 use uru3_cli::io::batch_csv::{block_rows, csv_row, header_line, write_record, CSV_HEADER};
 use uru3_cli::io::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
@@ -25,12 +28,21 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                 &pose,
                 Detail::Full,
             );
+            let hardware = hardware_check(&design, &pose);
             let mut out = std::io::stdout().lock();
             if args.json {
-                serde_json::to_writer_pretty(&mut out, &e)?;
+                let mut v = serde_json::to_value(&e)?;
+                // Only for a design with `[hardware]`: other designs' JSON is unchanged.
+                if let (Some(h), Some(map)) = (&hardware, v.as_object_mut()) {
+                    map.insert("hardware".into(), serde_json::to_value(h)?);
+                }
+                serde_json::to_writer_pretty(&mut out, &v)?;
                 writeln!(out)?;
             } else {
                 write_table(&mut out, &design, &e)?;
+                if let Some(h) = &hardware {
+                    write_hardware(&mut out, &design.hardware, h)?;
+                }
             }
             Ok(())
         }
@@ -107,6 +119,84 @@ fn summary(design: &DesignFile, pose: &Pose) -> PoseEvaluation {
         pose,
         Detail::Summary,
     )
+}
+
+/// The pose against the design's `[hardware]` (none when the file has no limits or the pose
+/// does not assemble).
+fn hardware_check(design: &DesignFile, pose: &Pose) -> Option<HardwareCheck> {
+    if design.hardware.is_empty() {
+        return None;
+    }
+    let cfg = inverse_kinematics_at(&design.mechanism, pose).ok()?;
+    Some(check_hardware(&design.mechanism, &design.hardware, &cfg))
+}
+
+/// The hardware lines of the table: each limb's bends and elbow against the ranges, the least
+/// clearance and where, and what is broken.
+fn write_hardware(out: &mut impl Write, hw: &Hardware, h: &HardwareCheck) -> Result<()> {
+    let lim = |v: Option<f64>| v.map_or("not checked".to_string(), |x| format!("{x}"));
+    writeln!(out)?;
+    writeln!(
+        out,
+        "hardware (rad): U-joint bend ≤ {}, elbow's included angle in [{}, {}]",
+        lim(hw.u_joint_max_bend),
+        lim(hw.elbow_min),
+        lim(hw.elbow_max)
+    )?;
+    writeln!(out, "limb   U1 bend    U2 bend    elbow")?;
+    for (i, a) in h.angles.iter().enumerate() {
+        writeln!(
+            out,
+            "{:>4} {:>10.6} {:>10.6} {:>10.6}",
+            i + 1,
+            a.u1_bend,
+            a.u2_bend,
+            a.elbow
+        )?;
+    }
+    if let (Some(c), Some(min)) = (&h.clearance, hw.min_clearance) {
+        let at = match (c.point_a, c.point_b) {
+            (Some(p), Some(q)) => format!(
+                " at ({:.6}, {:.6}, {:.6}) and ({:.6}, {:.6}, {:.6})",
+                p[0], p[1], p[2], q[0], q[1], q[2]
+            ),
+            _ => " (touching or overlapping)".into(),
+        };
+        writeln!(
+            out,
+            "least clearance {:.6} between {} and {}{at}; required {min}",
+            c.distance, c.a, c.b
+        )?;
+    }
+    if h.holds() {
+        writeln!(out, "hardware limits: all held")?;
+    } else {
+        for v in &h.violations {
+            let line = match v {
+                Violation::Bend {
+                    limb,
+                    joint,
+                    angle,
+                    max,
+                } => format!(
+                    "limb {}: U{joint} bends {angle:.6} rad, beyond {max}",
+                    limb + 1
+                ),
+                Violation::Elbow { limb, angle, .. } => format!(
+                    "limb {}: elbow {angle:.6} rad, outside [{}, {}]",
+                    limb + 1,
+                    lim(hw.elbow_min),
+                    lim(hw.elbow_max)
+                ),
+                Violation::Clearance { at, min } => format!(
+                    "{} and {} {:.6} apart, less than {min}",
+                    at.a, at.b, at.distance
+                ),
+            };
+            writeln!(out, "BROKEN   {line}")?;
+        }
+    }
+    Ok(())
 }
 
 fn write_table(out: &mut impl Write, design: &DesignFile, e: &PoseEvaluation) -> Result<()> {

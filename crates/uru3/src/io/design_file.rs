@@ -43,12 +43,30 @@
 //! coefficients = [[1, 1, 1, 1], [1, 1, 1, 1], [1, 1, 1, 1], [1, 1, 1, 1]]  # (cells+3)², [i along u][j along v]
 //! ```
 //!
+//! Optionally `[hardware]`: joint ranges and body sizes ([`crate::model::hardware`], where the
+//! angles' zero positions and the bodies are defined); every key optional, an absent one is
+//! not checked:
+//!
+//! ```toml
+//! [hardware]
+//! u_joint_max_bend = 0.698  # largest bend of each U joint from the straight yoke, rad (0, π/2)
+//! elbow_min = 0.35          # the middle joint's included angle, rad, elbow_min < elbow_max
+//! elbow_max = 3.0           #   (π: the limb stretched straight)
+//! link_radius = 0.1         # links as capsules, length
+//! joint_radius = 0.12       # joint housings as balls at U1, J3, U2, length
+//! base_thickness = 0.1      # base and platform as solid discs, length
+//! platform_thickness = 0.1
+//! outline_margin = 0.1      # added to rb and rp for the discs' radii, length
+//! min_clearance = 0.02      # least distance between bodies not joined by a joint, length
+//! ```
+//!
 //! Unknown sections and keys are errors (a misspelt key must not be silently ignored), and so
 //! is a key of the other field shape; later versions add sections here.
 
 pub use crate::io::toml_text::DesignFileError;
 use crate::io::toml_text::{excerpt, line_of, read_text_file, toml_error};
 use crate::model::field::{Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
+use crate::model::hardware::Hardware;
 use crate::model::mechanism::{shown, Elbow, Mechanism, MechanismError};
 use crate::model::modes::{margin_admissible, Margins};
 use crate::model::tolerances::{
@@ -99,6 +117,8 @@ pub struct DesignFile {
     pub workspace: Option<WorkspaceSection>,
     /// The redundant-angle field (`[field]`), if saved.
     pub field: Option<Field>,
+    /// The hardware limits (`[hardware]`; every key optional, absent ones not checked).
+    pub hardware: Hardware,
 }
 
 #[derive(Deserialize)]
@@ -108,6 +128,55 @@ struct RawFile {
     tolerance: Option<RawTolerance>,
     workspace: Option<Spanned<RawWorkspace>>,
     field: Option<Spanned<RawField>>,
+    hardware: Option<RawHardware>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawHardware {
+    u_joint_max_bend: Option<Spanned<f64>>,
+    elbow_min: Option<Spanned<f64>>,
+    elbow_max: Option<Spanned<f64>>,
+    link_radius: Option<Spanned<f64>>,
+    joint_radius: Option<Spanned<f64>>,
+    base_thickness: Option<Spanned<f64>>,
+    platform_thickness: Option<Spanned<f64>>,
+    outline_margin: Option<Spanned<f64>>,
+    min_clearance: Option<Spanned<f64>>,
+}
+
+/// Each `[hardware]` key with the span of its value, if given.
+type KeySpans = [(&'static str, Option<Range<usize>>); 9];
+
+impl RawHardware {
+    /// The values, and the span of each key's value (for the error of [`Hardware::validate`]).
+    fn values(&self) -> (Hardware, KeySpans) {
+        let g = |v: &Option<Spanned<f64>>| v.as_ref().map(|s| *s.get_ref());
+        let s = |v: &Option<Spanned<f64>>| v.as_ref().map(|s| s.span());
+        let h = Hardware {
+            u_joint_max_bend: g(&self.u_joint_max_bend),
+            elbow_min: g(&self.elbow_min),
+            elbow_max: g(&self.elbow_max),
+            link_radius: g(&self.link_radius),
+            joint_radius: g(&self.joint_radius),
+            base_thickness: g(&self.base_thickness),
+            platform_thickness: g(&self.platform_thickness),
+            outline_margin: g(&self.outline_margin),
+            min_clearance: g(&self.min_clearance),
+        };
+        let spans = [
+            ("u_joint_max_bend", s(&self.u_joint_max_bend)),
+            ("elbow_min", s(&self.elbow_min)),
+            ("elbow_max", s(&self.elbow_max)),
+            ("link_radius", s(&self.link_radius)),
+            ("joint_radius", s(&self.joint_radius)),
+            ("base_thickness", s(&self.base_thickness)),
+            ("platform_thickness", s(&self.platform_thickness)),
+            ("outline_margin", s(&self.outline_margin)),
+            ("min_clearance", s(&self.min_clearance)),
+        ];
+        (h, spans)
+    }
 }
 
 #[derive(Deserialize)]
@@ -480,11 +549,30 @@ impl DesignFile {
                 "a saved design needs both [workspace] and [field], or neither".into(),
             ));
         }
+        let hardware = match &raw.hardware {
+            None => Hardware::default(),
+            Some(h) => {
+                let (hardware, spans) = h.values();
+                hardware.validate(mechanism.rp()).map_err(|e| {
+                    let span = spans
+                        .iter()
+                        .find(|(k, _)| *k == e.key)
+                        .and_then(|(_, s)| s.clone());
+                    err(
+                        span.as_ref(),
+                        Some(format!("hardware.{}", e.key)),
+                        e.to_string(),
+                    )
+                })?;
+                hardware
+            }
+        };
         Ok(Self {
             mechanism,
             tolerance,
             workspace,
             field,
+            hardware,
         })
     }
 
@@ -499,6 +587,9 @@ impl DesignFile {
         if let (Some(w), Some(f)) = (&self.workspace, &self.field) {
             sections.push(workspace_section(w));
             sections.push(field_section(f));
+        }
+        if !self.hardware.is_empty() {
+            sections.push(hardware_section(&self.hardware));
         }
         sections.join("\n")
     }
@@ -566,6 +657,20 @@ fn mechanism_section(m: &Mechanism) -> String {
         .number("l2", m.l2())
         .number("l3", m.l3())
         .value("elbow", format!("[{}, {}, {}]", e[0], e[1], e[2]))
+        .finish()
+}
+
+/// `[hardware]`: the keys given, in [`Hardware::entries`] order.
+fn hardware_section(h: &Hardware) -> String {
+    h.entries()
+        .into_iter()
+        .filter_map(|(key, v)| v.map(|x| (key, x)))
+        .fold(
+            Section::new("hardware").comment(
+                "angles in rad (bends from the straight yoke, the elbow's included angle), lengths in the design's unit",
+            ),
+            |s, (key, x)| s.number(key, x),
+        )
         .finish()
 }
 
@@ -861,6 +966,52 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(e.field.as_deref(), Some("field.cells"));
+    }
+
+    /// `[hardware]` reads, writes back the keys given, and is absent from a file without it.
+    #[test]
+    fn hardware_round_trips() {
+        let text = format!("{GOOD}\n[hardware]\nu_joint_max_bend = 0.7\nelbow_min = 0.3\nlink_radius = 0.1\nmin_clearance = 0.02\n");
+        let d = DesignFile::parse(&text, "d.toml").unwrap();
+        assert_eq!(d.hardware.u_joint_max_bend, Some(0.7));
+        assert_eq!(d.hardware.elbow_max, None);
+        let again = DesignFile::parse(&d.to_toml(), "d.toml").unwrap();
+        assert_eq!(again, d);
+        assert!(d.to_toml().contains("[hardware]\n"));
+        let plain = DesignFile::parse(GOOD, "d.toml").unwrap();
+        assert!(plain.hardware.is_empty() && !plain.to_toml().contains("[hardware]"));
+    }
+
+    /// Bad hardware values name the file, the line and the field.
+    #[test]
+    fn bad_hardware_names_file_line_and_field() {
+        for (body, line, field) in [
+            ("link_radius = -0.1", 14, "hardware.link_radius"),
+            ("elbow_min = 2.0\nelbow_max = 1.0", 14, "hardware.elbow_min"),
+            (
+                "min_clearance = 0.0\nu_joint_max_bend = 1.5707963267948966",
+                15,
+                "hardware.u_joint_max_bend",
+            ),
+            ("joint_radius = nan", 14, "hardware.joint_radius"),
+            ("link_radius = 11.0", 14, "hardware.link_radius"),
+        ] {
+            let text = format!("{GOOD}\n[hardware]\n{body}\n");
+            let e = DesignFile::parse(&text, "d.toml").unwrap_err();
+            assert_eq!(
+                (e.line, e.field.as_deref()),
+                (Some(line), Some(field)),
+                "{e}"
+            );
+            assert!(
+                e.to_string()
+                    .starts_with(&format!("d.toml:{line}: {field}:")),
+                "{e}"
+            );
+        }
+        let e = DesignFile::parse(&format!("{GOOD}\n[hardware]\nlink_radus = 0.1\n"), "d.toml")
+            .unwrap_err();
+        assert!(e.to_string().contains("link_radus"), "{e}");
     }
 
     #[test]

@@ -1,0 +1,711 @@
+//! A pose against the hardware (issue 15): every limb's joint bends and elbow angle against
+//! [`Hardware`]'s ranges, and the least distance between every two bodies not joined by a joint
+//! (definitions in [`crate::model::hardware`]). Distances by `parry3d-f64` (capsules, balls and
+//! cylinders, exact closest points); points relative to O in the base frame's axes (SPEC §1),
+//! lengths in the design's unit, angles in radians.
+
+use crate::kinematics::ik::{Configuration, LimbConfiguration};
+use crate::model::hardware::Hardware;
+use crate::model::mechanism::Mechanism;
+use nalgebra::{Matrix3, Vector3};
+use parry3d_f64::math::{Pose, Rotation, Vector};
+use parry3d_f64::query::closest_points::closest_points_segment_segment_with_locations;
+use parry3d_f64::query::{closest_points, ClosestPoints, PointQuery};
+use parry3d_f64::shape::{Cylinder, Segment};
+
+/// A body of the mechanism.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case", tag = "body", content = "limb")]
+pub enum Body {
+    /// Link 2 (`U1–J3`) of limb `0..3`.
+    Link2(usize),
+    /// Link 3 (`J3–U2`) of limb `0..3`.
+    Link3(usize),
+    /// The base.
+    Base,
+    /// The platform.
+    Platform,
+}
+
+impl std::fmt::Display for Body {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Body::Link2(i) => write!(f, "link 2 of limb {}", i + 1),
+            Body::Link3(i) => write!(f, "link 3 of limb {}", i + 1),
+            Body::Base => write!(f, "the base"),
+            Body::Platform => write!(f, "the platform"),
+        }
+    }
+}
+
+/// The pairs of bodies not joined by a joint, in a fixed order: links of different limbs, each
+/// link 3 with the base, each link 2 with the platform, the platform with the base.
+pub fn unjoined_pairs() -> Vec<(Body, Body)> {
+    let mut pairs = Vec::new();
+    for i in 0..3 {
+        for j in i + 1..3 {
+            for a in [Body::Link2(i), Body::Link3(i)] {
+                for b in [Body::Link2(j), Body::Link3(j)] {
+                    pairs.push((a, b));
+                }
+            }
+        }
+    }
+    pairs.extend((0..3).map(|i| (Body::Link3(i), Body::Base)));
+    pairs.extend((0..3).map(|i| (Body::Link2(i), Body::Platform)));
+    pairs.push((Body::Platform, Body::Base));
+    pairs
+}
+
+/// One limb's hardware angles (rad, module doc of [`crate::model::hardware`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct LimbAngles {
+    /// Bend of the base U joint from its straight position: `asin|w1·d2|`, in `[0, π/2]`.
+    pub u1_bend: f64,
+    /// Bend of the platform U joint: `asin|w5·d3|`, in `[0, π/2]`.
+    pub u2_bend: f64,
+    /// Included angle at the middle joint: `acos(−d2·d3)`, in `[0, π]`.
+    pub elbow: f64,
+}
+
+/// The angle between two unit vectors, accurate near 0 and π (`atan2(|a × b|, a·b)`).
+fn angle_between(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    a.cross(b).norm().atan2(a.dot(b))
+}
+
+/// The hardware angles of one limb.
+pub fn limb_angles(l: &LimbConfiguration) -> LimbAngles {
+    let (d2, d3) = (l.d2(), l.d3());
+    // The angle of a unit vector from the plane normal to a unit axis, in [0, π/2].
+    let from_plane = |axis: &Vector3<f64>, d: &Vector3<f64>| {
+        let along = axis.dot(d).abs();
+        along.atan2(axis.cross(d).norm())
+    };
+    LimbAngles {
+        u1_bend: from_plane(&l.w1, &d2),
+        u2_bend: from_plane(&l.w5, &d3),
+        elbow: angle_between(&(-d2), &d3),
+    }
+}
+
+/// The least distance between two bodies and where (points on each, relative to O).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Clearance {
+    /// Distance (length; `0` when they touch or overlap).
+    pub distance: f64,
+    /// The first body.
+    pub a: Body,
+    /// The second body.
+    pub b: Body,
+    /// The closest point of `a` (the contact region's point when they overlap: `None`).
+    pub point_a: Option<[f64; 3]>,
+    /// The closest point of `b`.
+    pub point_b: Option<[f64; 3]>,
+}
+
+/// A limit the pose breaks.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case", tag = "limit")]
+pub enum Violation {
+    /// A U joint bends beyond `u_joint_max_bend` (`joint` 1: at U1, 2: at U2).
+    Bend {
+        /// Limb `0..3`.
+        limb: usize,
+        /// 1 for the base U joint, 2 for the platform U joint.
+        joint: usize,
+        /// Its bend (rad).
+        angle: f64,
+        /// The limit (rad).
+        max: f64,
+    },
+    /// The elbow's included angle is outside `[elbow_min, elbow_max]`.
+    Elbow {
+        /// Limb `0..3`.
+        limb: usize,
+        /// Its angle (rad).
+        angle: f64,
+        /// The range (rad; `None` where not given).
+        min: Option<f64>,
+        /// The range's top.
+        max: Option<f64>,
+    },
+    /// Two bodies come closer than `min_clearance`.
+    Clearance {
+        /// The least clearance and where.
+        at: Clearance,
+        /// The limit (length).
+        min: f64,
+    },
+}
+
+/// A pose against the hardware.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct HardwareCheck {
+    /// Per limb.
+    pub angles: [LimbAngles; 3],
+    /// The least clearance over every unjoined pair (only when `min_clearance` is given).
+    pub clearance: Option<Clearance>,
+    /// What is broken, in the order: bends, elbows (limb by limb), clearance.
+    pub violations: Vec<Violation>,
+}
+
+impl HardwareCheck {
+    /// Whether every given limit holds.
+    pub fn holds(&self) -> bool {
+        self.violations.is_empty()
+    }
+}
+
+/// A body's convex core and the radius it is swept by: a link is its segment swept by
+/// `link_radius` and, where `joint_radius` is larger, its end points swept by that; the base and
+/// the platform are cylinders (radius 0).
+enum Core {
+    Segment(Segment, f64),
+    Point(Vector, f64),
+    Cylinder(Cylinder, Pose),
+}
+
+/// The cores of the bodies at a configuration.
+struct Solids {
+    /// Per limb: links 2 and 3 as segments.
+    links: [[Segment; 2]; 3],
+    r_link: f64,
+    /// Housing radius, when it exceeds the links' (else the capsules hold the housings).
+    r_joint: Option<f64>,
+    base: (Cylinder, Pose),
+    platform: (Cylinder, Pose),
+}
+
+fn v(x: &Vector3<f64>) -> Vector {
+    Vector::new(x.x, x.y, x.z)
+}
+
+impl Solids {
+    fn new(mech: &Mechanism, hw: &Hardware, cfg: &Configuration) -> Self {
+        let r_link = hw.link_radius.unwrap_or(0.0);
+        let r_joint = hw.joint_radius.filter(|&r| r > r_link);
+        let margin = hw.outline_margin.unwrap_or(0.0);
+        let links = [0, 1, 2].map(|i| {
+            let l = &cfg.limbs[i];
+            [
+                Segment::new(v(&l.u1), v(&l.j3)),
+                Segment::new(v(&l.j3), v(&l.u2)),
+            ]
+        });
+        // Parry's cylinders stand on their local Y axis: turned onto Z by +90° about X.
+        let y_to_z = Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2);
+        let t_base = hw.base_thickness.unwrap_or(0.0);
+        let base_centre = Vector::new(0.0, 0.0, -mech.center_height() - t_base / 2.0);
+        let base = (
+            Cylinder::new(t_base / 2.0, mech.rb() + margin),
+            Pose::from_parts(base_centre, y_to_z),
+        );
+        let t_platform = hw.platform_thickness.unwrap_or(0.0);
+        let r: &Matrix3<f64> = &cfg.rotation;
+        let centre = r * Vector3::new(0.0, 0.0, mech.rp() * mech.zeta().tan() + t_platform / 2.0);
+        let rot = Rotation::from_mat3(&parry3d_f64::math::Matrix::from_cols(
+            v(&r.column(0).into()),
+            v(&r.column(1).into()),
+            v(&r.column(2).into()),
+        ));
+        let platform = (
+            Cylinder::new(t_platform / 2.0, mech.rp() + margin),
+            Pose::from_parts(v(&centre), rot * y_to_z),
+        );
+        Solids {
+            links,
+            r_link,
+            r_joint,
+            base,
+            platform,
+        }
+    }
+
+    /// The cores of a body.
+    fn cores(&self, b: Body) -> Vec<Core> {
+        match b {
+            Body::Link2(i) | Body::Link3(i) => {
+                let s = self.links[i][usize::from(matches!(b, Body::Link3(_)))];
+                let mut c = vec![Core::Segment(s, self.r_link)];
+                if let Some(r) = self.r_joint {
+                    c.extend([Core::Point(s.a, r), Core::Point(s.b, r)]);
+                }
+                c
+            }
+            Body::Base => vec![Core::Cylinder(self.base.0, self.base.1)],
+            Body::Platform => vec![Core::Cylinder(self.platform.0, self.platform.1)],
+        }
+    }
+
+    /// The least distance between two bodies and where.
+    fn clearance(&self, a: Body, b: Body) -> Clearance {
+        let mut best = (f64::INFINITY, None);
+        for ca in self.cores(a) {
+            for cb in self.cores(b) {
+                if let Some((d, p, q)) = core_distance(&ca, &cb) {
+                    if d < best.0 {
+                        best = (d, Some((p, q)));
+                    }
+                }
+            }
+        }
+        let (distance, points) = (best.0.max(0.0), best.1);
+        let touch = distance == 0.0;
+        Clearance {
+            distance,
+            a,
+            b,
+            point_a: points.filter(|_| !touch).map(|(p, _)| [p.x, p.y, p.z]),
+            point_b: points.filter(|_| !touch).map(|(_, q)| [q.x, q.y, q.z]),
+        }
+    }
+}
+
+/// The minimiser in `[0, 1]` of a convex function (golden-section search, 90 steps: the
+/// bracket shrinks below 1e-18, the value is at its least to rounding), the ends included.
+fn golden_section(f: &dyn Fn(f64) -> f64) -> f64 {
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut lo, mut hi) = (0.0, 1.0);
+    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..90 {
+        if f1 <= f2 {
+            hi = x2;
+            (x2, f2) = (x1, f1);
+            x1 = hi - g * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            (x1, f1) = (x2, f2);
+            x2 = lo + g * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    let mid = 0.5 * (lo + hi);
+    [0.0, 1.0, mid]
+        .into_iter()
+        .min_by(|a, b| f(*a).total_cmp(&f(*b)))
+        .expect("three candidates")
+}
+
+/// The distance between two cores less their radii (negative where they overlap), with the
+/// closest points of the swept bodies. Segments and points by parry's exact segment and point
+/// queries; a cylinder against a segment by its support-map closest points (GJK), against a
+/// point by its exact projection.
+fn core_distance(a: &Core, b: &Core) -> Option<(f64, Vector, Vector)> {
+    let id = Pose::IDENTITY;
+    // Closest points of the cores and the radii to take off, then moved onto the surfaces.
+    let (p, q, ra, rb) = match (a, b) {
+        (Core::Segment(s, ra), Core::Segment(t, rb)) => {
+            let (la, lb) = closest_points_segment_segment_with_locations(&id, s, t);
+            (s.point_at(&la), t.point_at(&lb), *ra, *rb)
+        }
+        (Core::Segment(s, ra), Core::Point(x, rb)) => {
+            (s.project_local_point(*x, true).point, *x, *ra, *rb)
+        }
+        (Core::Point(x, ra), Core::Segment(s, rb)) => {
+            (*x, s.project_local_point(*x, true).point, *ra, *rb)
+        }
+        (Core::Point(x, ra), Core::Point(y, rb)) => (*x, *y, *ra, *rb),
+        (Core::Point(x, r), Core::Cylinder(c, pose)) => {
+            (*x, c.project_point(pose, *x, true).point, *r, 0.0)
+        }
+        (Core::Segment(s, r), Core::Cylinder(c, pose)) => {
+            // The distance from the segment's point to the (convex) cylinder is convex along
+            // the segment: its least value by golden-section search over parry's exact point
+            // projection (GJK's tolerance is about 1e-8 relative; this is exact to rounding).
+            let at = |u: f64| s.a + (s.b - s.a) * u;
+            let f = |u: f64| c.distance_to_point(pose, at(u), true);
+            let u = golden_section(&f);
+            let x = at(u);
+            (x, c.project_point(pose, x, true).point, *r, 0.0)
+        }
+        (Core::Cylinder(..), Core::Cylinder(..)) => {
+            let (Core::Cylinder(c, pc), Core::Cylinder(e, pe)) = (a, b) else {
+                unreachable!()
+            };
+            match closest_points(pc, c, pe, e, f64::INFINITY).ok()? {
+                ClosestPoints::WithinMargin(p, q) => (p, q, 0.0, 0.0),
+                ClosestPoints::Intersecting => return Some((0.0, Vector::ZERO, Vector::ZERO)),
+                ClosestPoints::Disjoint => return None,
+            }
+        }
+        (Core::Cylinder(..), _) => {
+            let (d, p, q) = core_distance(b, a)?;
+            return Some((d, q, p));
+        }
+    };
+    let gap = q - p;
+    let len = gap.length();
+    let dir = if len > 0.0 { gap / len } else { Vector::ZERO };
+    Some((len - ra - rb, p + dir * ra, q - dir * rb))
+}
+
+/// The least clearance over every unjoined pair ([`unjoined_pairs`]) at a configuration: the
+/// first pair in that order among equals.
+pub fn least_clearance(mech: &Mechanism, hw: &Hardware, cfg: &Configuration) -> Clearance {
+    let solids = Solids::new(mech, hw, cfg);
+    unjoined_pairs()
+        .into_iter()
+        .map(|(a, b)| solids.clearance(a, b))
+        .fold(None::<Clearance>, |best, c| match best {
+            Some(b) if b.distance <= c.distance => Some(b),
+            _ => Some(c),
+        })
+        .expect("there are unjoined pairs")
+}
+
+/// The distance between two given bodies at a configuration (for checks and the viewer).
+pub fn clearance_between(
+    mech: &Mechanism,
+    hw: &Hardware,
+    cfg: &Configuration,
+    a: Body,
+    b: Body,
+) -> Clearance {
+    Solids::new(mech, hw, cfg).clearance(a, b)
+}
+
+/// A configuration against the hardware: angles, the least clearance when `min_clearance` is
+/// given, and every broken limit.
+pub fn check_hardware(mech: &Mechanism, hw: &Hardware, cfg: &Configuration) -> HardwareCheck {
+    let angles = [0, 1, 2].map(|i| limb_angles(&cfg.limbs[i]));
+    let mut violations = Vec::new();
+    if let Some(max) = hw.u_joint_max_bend {
+        for (limb, a) in angles.iter().enumerate() {
+            for (joint, angle) in [(1, a.u1_bend), (2, a.u2_bend)] {
+                if angle > max {
+                    violations.push(Violation::Bend {
+                        limb,
+                        joint,
+                        angle,
+                        max,
+                    });
+                }
+            }
+        }
+    }
+    for (limb, a) in angles.iter().enumerate() {
+        let low = hw.elbow_min.is_some_and(|m| a.elbow < m);
+        let high = hw.elbow_max.is_some_and(|m| a.elbow > m);
+        if low || high {
+            violations.push(Violation::Elbow {
+                limb,
+                angle: a.elbow,
+                min: hw.elbow_min,
+                max: hw.elbow_max,
+            });
+        }
+    }
+    let clearance = hw.min_clearance.map(|_| least_clearance(mech, hw, cfg));
+    if let (Some(c), Some(min)) = (clearance, hw.min_clearance) {
+        if c.distance < min {
+            violations.push(Violation::Clearance { at: c, min });
+        }
+    }
+    HardwareCheck {
+        angles,
+        clearance,
+        violations,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::ik::{inverse_kinematics_at, limb_joint_angles};
+    use crate::model::mechanism::Elbow;
+    use crate::model::pose::Pose;
+    use crate::test_support::{arb_regular_case, proptest_config, reference_mechanism};
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    /// The least value of a convex function on `[lo, hi]` by ternary search (the bracket
+    /// shrinks by (2/3)^64 ≈ 5e-12, so the value is within about that times the slope): the
+    /// brute-force route of these tests.
+    fn ternary(f: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+        for _ in 0..64 {
+            let (a, b) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+            if f(a) <= f(b) {
+                hi = b;
+            } else {
+                lo = a;
+            }
+        }
+        f(0.5 * (lo + hi)).min(f(lo)).min(f(hi))
+    }
+
+    fn at(a: &Vector3<f64>, b: &Vector3<f64>, s: f64) -> Vector3<f64> {
+        a + (b - a) * s
+    }
+
+    /// Distance between segments `ab` and `cd`: nested ternary search (the distance from a
+    /// point of one segment to the other is convex along it).
+    fn segments(a: &Vector3<f64>, b: &Vector3<f64>, c: &Vector3<f64>, d: &Vector3<f64>) -> f64 {
+        ternary(
+            &|s| ternary(&|t| (at(a, b, s) - at(c, d, t)).norm(), 0.0, 1.0),
+            0.0,
+            1.0,
+        )
+    }
+
+    /// Distance from point `p` to the solid cylinder of axis `n` (unit) through `c`, radius
+    /// `r`, from `c` to `c + h n` (closed form).
+    fn point_cylinder(p: &Vector3<f64>, c: &Vector3<f64>, n: &Vector3<f64>, r: f64, h: f64) -> f64 {
+        let q = p - c;
+        let z = q.dot(n);
+        let rho = (q - n * z).norm();
+        let dz = if z < 0.0 { -z } else { (z - h).max(0.0) };
+        (rho - r).max(0.0).hypot(dz)
+    }
+
+    fn segment_cylinder(
+        a: &Vector3<f64>,
+        b: &Vector3<f64>,
+        cyl: (&Vector3<f64>, &Vector3<f64>, f64, f64),
+    ) -> f64 {
+        ternary(
+            &|s| point_cylinder(&at(a, b, s), cyl.0, cyl.1, cyl.2, cyl.3),
+            0.0,
+            1.0,
+        )
+    }
+
+    /// The brute-force distance of two bodies (links as capsules with housing balls, the base
+    /// and the platform as cylinders, by the module's definitions), independent of parry.
+    fn brute(mech: &Mechanism, hw: &Hardware, cfg: &Configuration, a: Body, b: Body) -> f64 {
+        let (rl, rj) = (
+            hw.link_radius.unwrap_or(0.0),
+            hw.joint_radius.unwrap_or(0.0),
+        );
+        let margin = hw.outline_margin.unwrap_or(0.0);
+        let seg = |body: Body| {
+            let (i, k) = match body {
+                Body::Link2(i) => (i, 0),
+                Body::Link3(i) => (i, 1),
+                _ => unreachable!(),
+            };
+            let l = &cfg.limbs[i];
+            let p = [l.u1, l.j3, l.u2];
+            (p[k], p[k + 1])
+        };
+        let z = Vector3::z();
+        let tb = hw.base_thickness.unwrap_or(0.0);
+        let base_c = Vector3::new(0.0, 0.0, -mech.center_height() - tb);
+        let base = (base_c, z, mech.rb() + margin, tb);
+        let n = cfg.rotation * z;
+        let plat_c = cfg.rotation * Vector3::new(0.0, 0.0, mech.rp() * mech.zeta().tan());
+        let tp = hw.platform_thickness.unwrap_or(0.0);
+        let plat = (plat_c, n, mech.rp() + margin, tp);
+        let link_to = |body: Body, cyl: &(Vector3<f64>, Vector3<f64>, f64, f64)| {
+            let (p, q) = seg(body);
+            let caps = segment_cylinder(&p, &q, (&cyl.0, &cyl.1, cyl.2, cyl.3)) - rl;
+            let balls = [p, q]
+                .iter()
+                .map(|e| point_cylinder(e, &cyl.0, &cyl.1, cyl.2, cyl.3) - rj)
+                .fold(f64::INFINITY, f64::min);
+            caps.min(balls).max(0.0)
+        };
+        match (a, b) {
+            (Body::Platform, Body::Base) => {
+                // Over the platform's solid: the distance to the base is convex in the point;
+                // radius and height by ternary search for each direction of a dense sweep,
+                // refined around the best direction.
+                let e1 = cfg.rotation * Vector3::x();
+                let e2 = cfg.rotation * Vector3::y();
+                let f = |th: f64| {
+                    let dir = e1 * th.cos() + e2 * th.sin();
+                    ternary(
+                        &|rho| {
+                            ternary(
+                                &|h| {
+                                    let p = plat.0 + dir * rho + n * h;
+                                    point_cylinder(&p, &base.0, &base.1, base.2, base.3)
+                                },
+                                0.0,
+                                tp,
+                            )
+                        },
+                        0.0,
+                        plat.2,
+                    )
+                };
+                let k = 180;
+                let (mut best, mut th0) = (f64::INFINITY, 0.0);
+                for j in 0..k {
+                    let th = 2.0 * PI * j as f64 / k as f64;
+                    let d = f(th);
+                    if d < best {
+                        (best, th0) = (d, th);
+                    }
+                }
+                let step = 2.0 * PI / k as f64;
+                ternary(&f, th0 - step, th0 + step).min(best)
+            }
+            (l, Body::Base) => link_to(l, &base),
+            (l, Body::Platform) => link_to(l, &plat),
+            (l, m) => {
+                let ((p, q), (r, s)) = (seg(l), seg(m));
+                let mut d = segments(&p, &q, &r, &s) - 2.0 * rl;
+                if rj > rl {
+                    for e in [p, q] {
+                        d = d.min(segments(&e, &e, &r, &s) - rl - rj);
+                        for f in [r, s] {
+                            d = d.min((e - f).norm() - 2.0 * rj);
+                        }
+                    }
+                    for f in [r, s] {
+                        d = d.min(segments(&p, &q, &f, &f) - rl - rj);
+                    }
+                }
+                d.max(0.0)
+            }
+        }
+    }
+
+    fn arb_hardware() -> impl Strategy<Value = Hardware> {
+        (
+            0.0f64..0.15,
+            0.0f64..0.25,
+            0.0f64..0.3,
+            0.0f64..0.3,
+            0.0f64..0.2,
+        )
+            .prop_map(|(rl, rj, tb, tp, margin)| Hardware {
+                link_radius: Some(rl),
+                joint_radius: Some(rj),
+                base_thickness: Some(tb),
+                platform_thickness: Some(tp),
+                outline_margin: Some(margin),
+                min_clearance: Some(0.0),
+                ..Hardware::default()
+            })
+    }
+
+    proptest! {
+        #![proptest_config(proptest_config(48))]
+        /// Every unjoined pair's distance agrees with the brute-force route to 1e-9 (relative
+        /// to rp) on random designs, poses and sizes (sizes in units of rp).
+        #[test]
+        fn distances_agree_with_brute_force((m, pose) in arb_regular_case(), hw in arb_hardware()) {
+            let rp = m.rp();
+            let scaled = |x: Option<f64>| x.map(|v| v * rp);
+            let hw = Hardware {
+                link_radius: scaled(hw.link_radius),
+                joint_radius: scaled(hw.joint_radius),
+                base_thickness: scaled(hw.base_thickness),
+                platform_thickness: scaled(hw.platform_thickness),
+                outline_margin: scaled(hw.outline_margin),
+                ..hw
+            };
+            let cfg = inverse_kinematics_at(&m, &pose).unwrap();
+            for (a, b) in unjoined_pairs() {
+                let got = clearance_between(&m, &hw, &cfg, a, b);
+                let want = brute(&m, &hw, &cfg, a, b);
+                prop_assert!((got.distance - want).abs() <= 1e-9 * rp,
+                    "{a} – {b}: parry {} brute force {want}", got.distance);
+                if let (Some(p), Some(q)) = (got.point_a, got.point_b) {
+                    let d = (Vector3::from(p) - Vector3::from(q)).norm();
+                    prop_assert!((d - got.distance).abs() <= 1e-9 * rp);
+                }
+            }
+            let least = least_clearance(&m, &hw, &cfg);
+            let all = unjoined_pairs().into_iter().map(|(a, b)| brute(&m, &hw, &cfg, a, b));
+            let min = all.fold(f64::INFINITY, f64::min);
+            prop_assert!((least.distance - min).abs() <= 1e-9 * rp);
+        }
+
+        /// The angles agree with the joint angles of the inverse kinematics (a separate route:
+        /// signed angles about w2, SPEC §3): bends |π/2 − |theta2||, |π/2 − |theta4||, elbow
+        /// π − |theta3|.
+        #[test]
+        fn angles_agree_with_the_joint_angles((m, pose) in arb_regular_case()) {
+            let cfg = inverse_kinematics_at(&m, &pose).unwrap();
+            for i in 0..3 {
+                let a = limb_angles(&cfg.limbs[i]);
+                let t = limb_joint_angles(&cfg.rotation, i, &cfg.limbs[i]);
+                let bend = |theta: f64| (PI / 2.0 - theta.abs()).abs();
+                prop_assert!((a.u1_bend - bend(t[1])).abs() < 1e-12);
+                prop_assert!((a.u2_bend - bend(t[3])).abs() < 1e-12);
+                prop_assert!((a.elbow - (PI - t[2].abs())).abs() < 1e-12);
+            }
+        }
+    }
+
+    /// Each limit is found exactly at its value: just below the pose's angle it is broken, just
+    /// above it holds.
+    #[test]
+    fn a_pose_at_each_joint_limit() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let cfg = inverse_kinematics_at(&m, &Pose::new(0.3, 0.9, 0.7)).unwrap();
+        let a = check_hardware(&m, &Hardware::default(), &cfg).angles;
+        let bend = a
+            .iter()
+            .flat_map(|a| [a.u1_bend, a.u2_bend])
+            .fold(0.0, f64::max);
+        let eps = 1e-9;
+        let with = |h: Hardware| check_hardware(&m, &h, &cfg);
+        assert!(with(Hardware {
+            u_joint_max_bend: Some(bend + eps),
+            ..Hardware::default()
+        })
+        .holds());
+        let broken = with(Hardware {
+            u_joint_max_bend: Some(bend - eps),
+            ..Hardware::default()
+        });
+        assert_eq!(broken.violations.len(), 1, "{broken:?}");
+        assert!(matches!(broken.violations[0], Violation::Bend { angle, .. } if angle == bend));
+        let lo = a.iter().map(|a| a.elbow).fold(PI, f64::min);
+        let hi = a.iter().map(|a| a.elbow).fold(0.0, f64::max);
+        assert!(with(Hardware {
+            elbow_min: Some(lo - eps),
+            elbow_max: Some(hi + eps),
+            ..Hardware::default()
+        })
+        .holds());
+        let low = with(Hardware {
+            elbow_min: Some(lo + eps),
+            ..Hardware::default()
+        });
+        assert!(matches!(low.violations[..], [Violation::Elbow { angle, .. }] if angle == lo));
+        let high = with(Hardware {
+            elbow_max: Some(hi - eps),
+            ..Hardware::default()
+        });
+        assert!(matches!(high.violations[..], [Violation::Elbow { angle, .. }] if angle == hi));
+    }
+
+    /// Thick links collide (the platform U joints of two limbs are rp·√3 apart: links of radius
+    /// 0.9 rp overlap there); thin ones keep their clearance and report where.
+    #[test]
+    fn a_pose_known_to_collide() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let cfg = inverse_kinematics_at(&m, &Pose::new(0.3, 0.5, 0.9)).unwrap();
+        let thick = Hardware {
+            link_radius: Some(0.9 * m.rp()),
+            min_clearance: Some(0.0),
+            ..Hardware::default()
+        };
+        let c = check_hardware(&m, &thick, &cfg);
+        assert_eq!(c.clearance.unwrap().distance, 0.0);
+        let thin = Hardware {
+            link_radius: Some(0.01 * m.rp()),
+            min_clearance: Some(1e-3 * m.rp()),
+            ..Hardware::default()
+        };
+        let c = check_hardware(&m, &thin, &cfg);
+        let least = c.clearance.unwrap();
+        assert!(least.distance > 1e-3 * m.rp() && c.holds(), "{c:?}");
+        assert!(least.point_a.is_some() && least.point_b.is_some());
+        // Asking for more clearance than there is names that pair.
+        let strict = Hardware {
+            min_clearance: Some(least.distance + 1e-6),
+            ..thin
+        };
+        let c = check_hardware(&m, &strict, &cfg);
+        assert!(
+            matches!(c.violations[..], [Violation::Clearance { at, .. }] if at.a == least.a && at.b == least.b)
+        );
+    }
+}
