@@ -1,9 +1,9 @@
 //! Evaluation: the index and the determinants of many poses by the batch [`kernel`] (its results
-//! as columns: [`batch`]), one pose's
-//! full record ([`report`]), and a design with its field over the workspace ([`workspace`],
-//! SPEC §5). Uses the model, kinematics and accuracy layers.
+//! as columns: [`batch`]), one pose's full record ([`report`]), a design with its field over
+//! the workspace ([`workspace`], SPEC §5) and against the [`hardware`] there. Uses the model, kinematics and accuracy layers.
 
 pub mod batch;
+pub mod hardware;
 pub mod kernel;
 pub mod report;
 pub mod workspace;
