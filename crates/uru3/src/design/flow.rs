@@ -315,13 +315,15 @@ pub fn finish(
     // on rounding; after them, the first field that meets the margins; otherwise the one with
     // the best margins among the last attempts.
     let mut attempt: Option<(Mode, Field, WorkspaceEvaluation)> = None;
-    let mut attempt_met = false;
+    let kept_met = |a: &Option<(Mode, Field, WorkspaceEvaluation)>| {
+        a.as_ref().is_some_and(|k| k.2.margins_met)
+    };
     let safe = safe_margins(&spec.margins);
     let max_index = |e: &WorkspaceEvaluation| e.max_error_index.map_or(f64::INFINITY, |x| x.value);
     'modes: for mb in modes.iter().take(4) {
         let mode = mb.mode;
         let tied = tie_key(mb.surface) == tie_key(best_bound);
-        if mb.surface > best_bound * 1.05 || (attempt_met && !tied) {
+        if mb.surface > best_bound * 1.05 || (kept_met(&attempt) && !tied) {
             break;
         }
         let m = mech.with_elbows(mode.elbows());
@@ -382,14 +384,13 @@ pub fn finish(
             let better = match &attempt {
                 None => true,
                 // A tied mode's field that meets the margins with a smaller index.
-                Some((_, _, e)) if attempt_met => met && max_index(&evaluation) < max_index(e),
+                Some((_, _, e)) if e.margins_met => met && max_index(&evaluation) < max_index(e),
                 Some((_, _, e)) => {
                     met || margin_ratio(&evaluation, &spec.margins) > margin_ratio(e, &spec.margins)
                 }
             };
             if better {
                 attempt = Some((mode, field, evaluation));
-                attempt_met |= met;
             }
             if spec.field == FieldKind::Paper {
                 break 'modes;

@@ -122,11 +122,11 @@ impl Batch {
         self.code.is_empty()
     }
 
-    /// The optional columns it holds.
+    /// The optional columns it holds (none for an empty batch).
     pub fn columns(&self) -> Columns {
         Columns {
-            per_source: !self.per_source[0].is_empty() || self.is_empty(),
-            measures: !self.min_limb.is_empty() || self.is_empty(),
+            per_source: !self.per_source[0].is_empty(),
+            measures: !self.min_limb.is_empty(),
         }
     }
 

@@ -31,7 +31,7 @@ pub struct HardwareSummary {
     pub checked: usize,
     /// Largest bend of any U joint (base or platform), over all limbs.
     pub max_bend: Option<AtPose>,
-    /// Least and largest elbow angle.
+    /// Least elbow angle.
     pub min_elbow: Option<AtPose>,
     /// Largest elbow angle.
     pub max_elbow: Option<AtPose>,
@@ -48,14 +48,14 @@ impl HardwareSummary {
     }
 }
 
+/// `b` where it is strictly larger (`larger`) or smaller than `a`, else `a` (the earlier
+/// pose among equal values).
 fn better(a: Option<AtPose>, b: Option<AtPose>, larger: bool) -> Option<AtPose> {
     match (a, b) {
-        (Some(x), Some(y)) => Some(if (y.value > x.value) == larger && y.value != x.value {
-            y
-        } else {
-            x
-        }),
-        (x, None) => x,
+        (Some(x), Some(y)) if (y.value > x.value && larger) || (y.value < x.value && !larger) => {
+            Some(y)
+        }
+        (Some(x), _) => Some(x),
         (None, y) => y,
     }
 }
@@ -71,16 +71,15 @@ impl HardwareSummary {
         let elbows = c.angles.iter().map(|a| a.elbow);
         let lo = elbows.clone().fold(f64::INFINITY, f64::min);
         let hi = elbows.fold(0.0, f64::max);
+        // This pose breaks a bend, an elbow, the clearance (each counted once).
         let mut broken = [0; 3];
-        for (k, pred) in [
-            |v: &Violation| matches!(v, Violation::Bend { .. }),
-            |v: &Violation| matches!(v, Violation::Elbow { .. }),
-            |v: &Violation| matches!(v, Violation::Clearance { .. }),
-        ]
-        .iter()
-        .enumerate()
-        {
-            broken[k] = usize::from(c.violations.iter().any(pred));
+        for v in &c.violations {
+            let kind = match v {
+                Violation::Bend { .. } => 0,
+                Violation::Elbow { .. } => 1,
+                Violation::Clearance { .. } => 2,
+            };
+            broken[kind] = 1;
         }
         HardwareSummary {
             poses: 1,

@@ -26,7 +26,7 @@
 
 use crate::accuracy::error_model::DETERMINANT_SINGULAR_TOLERANCE;
 use crate::accuracy::worst_case::worst_over_signs_lanes;
-use crate::eval::batch::{Batch, BatchMut, Code, KernelOut};
+use crate::eval::batch::{Batch, BatchMut, Code, Columns, KernelOut};
 use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
 use crate::lanes::{
     cross, dot, scale, sin_cos_all, splat3, Mask, Scalar, Simd as Unit, MAX_LANES, V, V3,
@@ -241,8 +241,9 @@ impl KernelDesign {
     /// has): to compare the paths. Every path gives the same bits.
     pub fn evaluate_many_with(&self, simd: Simd, poses: Poses, out: &mut Batch) {
         let n = poses.len().min(out.len());
+        let columns = out.columns();
         let (run, _) = out.as_mut().split_at(n);
-        evaluate_chunk(simd, self, poses.range(0, n), run);
+        evaluate_chunk(simd, self, poses.range(0, n), columns, run);
     }
 
     /// Evaluate `S::LANES` poses (paper eq. 1 angles per lane); the per-source shares when
@@ -482,12 +483,12 @@ impl KernelDesign {
         (n, w)
     }
 
-    /// Evaluate a run of poses into `out` (as long; the columns it holds) on the calling
+    /// Evaluate a run of poses into `out` (as long; the optional `columns`, which `out` holds) on the calling
     /// thread, in groups of `S::LANES` lanes (the last group padded), each group stored
     /// straight into the columns.
     #[inline(always)]
-    fn evaluate_chunk<S: Unit>(&self, poses: Poses, mut out: BatchMut) {
-        match (!out.per_source[0].is_empty(), !out.min_limb.is_empty()) {
+    fn evaluate_chunk<S: Unit>(&self, poses: Poses, columns: Columns, mut out: BatchMut) {
+        match (columns.per_source, columns.measures) {
             (false, false) => self.evaluate_groups::<S, false, false>(poses, &mut out),
             (false, true) => self.evaluate_groups::<S, false, true>(poses, &mut out),
             (true, false) => self.evaluate_groups::<S, true, false>(poses, &mut out),
@@ -556,7 +557,7 @@ macro_rules! dispatched {
         }
     };
 }
-dispatched!(evaluate_chunk, evaluate_chunk, (poses: Poses, out: BatchMut));
+dispatched!(evaluate_chunk, evaluate_chunk, (poses: Poses, columns: Columns, out: BatchMut));
 dispatched!(classes_poses_chunk, classes_poses_chunk, (poses: Poses, out: &mut [Option<(KernelOut, [f64; 4])>]));
 
 /// The vector unit the batch kernel uses on this CPU (ordered narrow to wide).
@@ -628,6 +629,7 @@ const CHUNK: usize = 4096;
 pub fn evaluate_batch(m: &Mechanism, poses: Poses, out: &mut Batch) {
     let k = KernelDesign::new(m);
     let n = poses.len().min(out.len());
+    let columns = out.columns();
     let (rows, _) = out.as_mut().split_at(n);
     rows.chunks(CHUNK)
         .into_par_iter()
@@ -635,14 +637,13 @@ pub fn evaluate_batch(m: &Mechanism, poses: Poses, out: &mut Batch) {
         .for_each(|(c, run)| {
             let from = c * CHUNK;
             let p = poses.range(from, from + run.len());
-            evaluate_chunk(*SIMD, &k, p, run);
+            evaluate_chunk(*SIMD, &k, p, columns, run);
         });
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::batch::Columns;
     use crate::eval::report::{evaluate_pose, Detail};
     use crate::model::outcome::Status;
     use crate::test_support::{arb_case, proptest_config, reference_mechanism};
@@ -737,7 +738,7 @@ mod tests {
                 Columns::ALL,
             ] {
                 let mut out = Batch::new(n, columns);
-                evaluate_chunk(simd, &k, poses, out.as_mut());
+                evaluate_chunk(simd, &k, poses, columns, out.as_mut());
                 let mut seen = [0; 4];
                 for i in 0..n {
                     let mut want = k.evaluate(z[i], x[i], p[i], columns.per_source);

@@ -145,37 +145,24 @@ struct RawHardware {
     min_clearance: Option<Spanned<f64>>,
 }
 
-/// Each `[hardware]` key with the span of its value, if given.
-type KeySpans = [(&'static str, Option<Range<usize>>); 9];
-
 impl RawHardware {
-    /// The values, and the span of each key's value (for the error of [`Hardware::validate`]).
-    fn values(&self) -> (Hardware, KeySpans) {
-        let g = |v: &Option<Spanned<f64>>| v.as_ref().map(|s| *s.get_ref());
-        let s = |v: &Option<Spanned<f64>>| v.as_ref().map(|s| s.span());
-        let h = Hardware {
-            u_joint_max_bend: g(&self.u_joint_max_bend),
-            elbow_min: g(&self.elbow_min),
-            elbow_max: g(&self.elbow_max),
-            link_radius: g(&self.link_radius),
-            joint_radius: g(&self.joint_radius),
-            base_thickness: g(&self.base_thickness),
-            platform_thickness: g(&self.platform_thickness),
-            outline_margin: g(&self.outline_margin),
-            min_clearance: g(&self.min_clearance),
-        };
-        let spans = [
-            ("u_joint_max_bend", s(&self.u_joint_max_bend)),
-            ("elbow_min", s(&self.elbow_min)),
-            ("elbow_max", s(&self.elbow_max)),
-            ("link_radius", s(&self.link_radius)),
-            ("joint_radius", s(&self.joint_radius)),
-            ("base_thickness", s(&self.base_thickness)),
-            ("platform_thickness", s(&self.platform_thickness)),
-            ("outline_margin", s(&self.outline_margin)),
-            ("min_clearance", s(&self.min_clearance)),
+    /// The values, and the span of each one given, in [`Hardware::KEYS`] order.
+    fn values(&self) -> (Hardware, [Option<Range<usize>>; 9]) {
+        let raw = [
+            &self.u_joint_max_bend,
+            &self.elbow_min,
+            &self.elbow_max,
+            &self.link_radius,
+            &self.joint_radius,
+            &self.base_thickness,
+            &self.platform_thickness,
+            &self.outline_margin,
+            &self.min_clearance,
         ];
-        (h, spans)
+        (
+            Hardware::from_values(raw.map(|v| v.as_ref().map(|s| *s.get_ref()))),
+            raw.map(|v| v.as_ref().map(|s| s.span())),
+        )
     }
 }
 
@@ -554,10 +541,8 @@ impl DesignFile {
             Some(h) => {
                 let (hardware, spans) = h.values();
                 hardware.validate(mechanism.rp()).map_err(|e| {
-                    let span = spans
-                        .iter()
-                        .find(|(k, _)| *k == e.key)
-                        .and_then(|(_, s)| s.clone());
+                    let at = Hardware::KEYS.iter().position(|k| *k == e.key);
+                    let span = at.and_then(|i| spans[i].clone());
                     err(
                         span.as_ref(),
                         Some(format!("hardware.{}", e.key)),

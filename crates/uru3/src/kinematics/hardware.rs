@@ -38,23 +38,21 @@ impl std::fmt::Display for Body {
     }
 }
 
-/// The pairs of bodies not joined by a joint, in a fixed order: links of different limbs, each
-/// link 3 with the base, each link 2 with the platform, the platform with the base.
-pub fn unjoined_pairs() -> Vec<(Body, Body)> {
-    let mut pairs = Vec::new();
-    for i in 0..3 {
-        for j in i + 1..3 {
-            for a in [Body::Link2(i), Body::Link3(i)] {
-                for b in [Body::Link2(j), Body::Link3(j)] {
-                    pairs.push((a, b));
-                }
-            }
+/// The 19 pairs of bodies not joined by a joint, in a fixed order: links of different limbs
+/// (limbs 1–2, 1–3, 2–3; links 2–2, 2–3, 3–2, 3–3), each link 3 with the base, each link 2 with
+/// the platform, the platform with the base.
+pub fn unjoined_pairs() -> [(Body, Body); 19] {
+    let link = |limb: usize, k: usize| [Body::Link2(limb), Body::Link3(limb)][k];
+    let limbs = [(0, 1), (0, 2), (1, 2)];
+    std::array::from_fn(|n| match n {
+        0..12 => {
+            let (i, j) = limbs[n / 4];
+            (link(i, n % 4 / 2), link(j, n % 2))
         }
-    }
-    pairs.extend((0..3).map(|i| (Body::Link3(i), Body::Base)));
-    pairs.extend((0..3).map(|i| (Body::Link2(i), Body::Platform)));
-    pairs.push((Body::Platform, Body::Base));
-    pairs
+        12..15 => (Body::Link3(n - 12), Body::Base),
+        15..18 => (Body::Link2(n - 15), Body::Platform),
+        _ => (Body::Platform, Body::Base),
+    })
 }
 
 /// One limb's hardware angles (rad, module doc of [`crate::model::hardware`]).
@@ -159,6 +157,7 @@ impl HardwareCheck {
 /// A body's convex core and the radius it is swept by: a link is its segment swept by
 /// `link_radius` and, where `joint_radius` is larger, its end points swept by that; the base and
 /// the platform are cylinders (radius 0).
+#[derive(Clone, Copy)]
 enum Core {
     Segment(Segment, f64),
     Point(Vector, f64),
@@ -221,27 +220,34 @@ impl Solids {
         }
     }
 
-    /// The cores of a body.
-    fn cores(&self, b: Body) -> Vec<Core> {
+    /// The cores of a body (at most three; no allocation: this runs for every pair at every pose).
+    fn cores(&self, b: Body) -> [Option<Core>; 3] {
         match b {
             Body::Link2(i) | Body::Link3(i) => {
                 let s = self.links[i][usize::from(matches!(b, Body::Link3(_)))];
-                let mut c = vec![Core::Segment(s, self.r_link)];
-                if let Some(r) = self.r_joint {
-                    c.extend([Core::Point(s.a, r), Core::Point(s.b, r)]);
-                }
-                c
+                let ends = self
+                    .r_joint
+                    .map(|r| (Core::Point(s.a, r), Core::Point(s.b, r)));
+                [
+                    Some(Core::Segment(s, self.r_link)),
+                    ends.map(|e| e.0),
+                    ends.map(|e| e.1),
+                ]
             }
-            Body::Base => vec![Core::Cylinder(self.base.0, self.base.1)],
-            Body::Platform => vec![Core::Cylinder(self.platform.0, self.platform.1)],
+            Body::Base => [Some(Core::Cylinder(self.base.0, self.base.1)), None, None],
+            Body::Platform => [
+                Some(Core::Cylinder(self.platform.0, self.platform.1)),
+                None,
+                None,
+            ],
         }
     }
 
     /// The least distance between two bodies and where.
     fn clearance(&self, a: Body, b: Body) -> Clearance {
         let mut best = (f64::INFINITY, None);
-        for ca in self.cores(a) {
-            for cb in self.cores(b) {
+        for ca in self.cores(a).into_iter().flatten() {
+            for cb in self.cores(b).into_iter().flatten() {
                 if let Some((d, p, q)) = core_distance(&ca, &cb) {
                     if d < best.0 {
                         best = (d, Some((p, q)));
@@ -320,10 +326,7 @@ fn core_distance(a: &Core, b: &Core) -> Option<(f64, Vector, Vector)> {
             let x = at(u);
             (x, c.project_point(pose, x, true).point, *r, 0.0)
         }
-        (Core::Cylinder(..), Core::Cylinder(..)) => {
-            let (Core::Cylinder(c, pc), Core::Cylinder(e, pe)) = (a, b) else {
-                unreachable!()
-            };
+        (Core::Cylinder(c, pc), Core::Cylinder(e, pe)) => {
             match closest_points(pc, c, pe, e, f64::INFINITY).ok()? {
                 ClosestPoints::WithinMargin(p, q) => (p, q, 0.0, 0.0),
                 ClosestPoints::Intersecting => return Some((0.0, Vector::ZERO, Vector::ZERO)),
@@ -345,17 +348,15 @@ fn core_distance(a: &Core, b: &Core) -> Option<(f64, Vector, Vector)> {
 /// first pair in that order among equals.
 pub fn least_clearance(mech: &Mechanism, hw: &Hardware, cfg: &Configuration) -> Clearance {
     let solids = Solids::new(mech, hw, cfg);
+    // `min_by` keeps the first of equal distances.
     unjoined_pairs()
         .into_iter()
         .map(|(a, b)| solids.clearance(a, b))
-        .fold(None::<Clearance>, |best, c| match best {
-            Some(b) if b.distance <= c.distance => Some(b),
-            _ => Some(c),
-        })
+        .min_by(|x, y| x.distance.total_cmp(&y.distance))
         .expect("there are unjoined pairs")
 }
 
-/// The distance between two given bodies at a configuration (for checks and the viewer).
+/// The distance between two given bodies at a configuration.
 pub fn clearance_between(
     mech: &Mechanism,
     hw: &Hardware,

@@ -69,29 +69,60 @@ pub struct HardwareError {
 pub const MAX_RELATIVE_SIZE: f64 = 10.0;
 
 impl Hardware {
+    /// The keys of `[hardware]`, in the order of the file and of [`Self::entries`].
+    pub const KEYS: [&'static str; 9] = [
+        "u_joint_max_bend",
+        "elbow_min",
+        "elbow_max",
+        "link_radius",
+        "joint_radius",
+        "base_thickness",
+        "platform_thickness",
+        "outline_margin",
+        "min_clearance",
+    ];
+
     /// Whether no limit is given (nothing is checked).
     pub fn is_empty(&self) -> bool {
         *self == Hardware::default()
     }
 
-    /// Whether the clearance between the bodies is checked (`min_clearance` given).
-    pub fn checks_clearance(&self) -> bool {
-        self.min_clearance.is_some()
+    /// The values in [`Self::KEYS`] order.
+    fn values(&self) -> [Option<f64>; 9] {
+        [
+            self.u_joint_max_bend,
+            self.elbow_min,
+            self.elbow_max,
+            self.link_radius,
+            self.joint_radius,
+            self.base_thickness,
+            self.platform_thickness,
+            self.outline_margin,
+            self.min_clearance,
+        ]
+    }
+
+    /// From values in [`Self::KEYS`] order.
+    pub fn from_values(v: [Option<f64>; 9]) -> Self {
+        let [u_joint_max_bend, elbow_min, elbow_max, link_radius, joint_radius, base_thickness, platform_thickness, outline_margin, min_clearance] =
+            v;
+        Hardware {
+            u_joint_max_bend,
+            elbow_min,
+            elbow_max,
+            link_radius,
+            joint_radius,
+            base_thickness,
+            platform_thickness,
+            outline_margin,
+            min_clearance,
+        }
     }
 
     /// The key-value pairs in `[hardware]` order (for writing a design file back).
     pub fn entries(&self) -> [(&'static str, Option<f64>); 9] {
-        [
-            ("u_joint_max_bend", self.u_joint_max_bend),
-            ("elbow_min", self.elbow_min),
-            ("elbow_max", self.elbow_max),
-            ("link_radius", self.link_radius),
-            ("joint_radius", self.joint_radius),
-            ("base_thickness", self.base_thickness),
-            ("platform_thickness", self.platform_thickness),
-            ("outline_margin", self.outline_margin),
-            ("min_clearance", self.min_clearance),
-        ]
+        let v = self.values();
+        std::array::from_fn(|i| (Self::KEYS[i], v[i]))
     }
 
     /// Check every given value against its range (`rp` scales the lengths' upper bound); the
