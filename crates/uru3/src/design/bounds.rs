@@ -406,7 +406,7 @@ fn ring_values(
         );
         values.extend(out.iter().map(|o| {
             o.as_ref()
-                .and_then(|(o, idx)| ClassValues::from_kernel(o, *idx, Some(margins)))
+                .and_then(|c| ClassValues::from_kernel(c, Some(margins)))
         }));
     }
     values
@@ -442,7 +442,11 @@ struct Ring {
     values: RingValues,
     shape: TorusGrid,
     by_signs: [Vec<u32>; 4],
-    loops: [std::cell::OnceCell<bool>; 4],
+    /// Whether the mechanism limits its joints: then a cell's admissibility also depends on
+    /// the elbow class ([`ClassValues::joints_in_range`]).
+    limited: bool,
+    /// [`Ring::has_loop`] per sign pair and, when `limited`, elbow class (`p·4 + class`).
+    loops: [std::cell::OnceCell<bool>; 16],
 }
 
 impl Ring {
@@ -457,11 +461,10 @@ impl Ring {
             .get(p)
             .into_iter()
             .flatten()
-            .map(move |&cell| {
-                let v = self.values[cell as usize]
-                    .as_ref()
-                    .map_or(f64::INFINITY, |v| v.index[c]);
-                (cell as usize, v)
+            .filter_map(move |&cell| {
+                let v = self.values[cell as usize].as_ref()?;
+                // Joints out of range with this elbow class: inadmissible, like a singular cell.
+                (!self.limited || v.joints_in_range(c)).then_some((cell as usize, v.index[c]))
             })
     }
 
@@ -472,13 +475,15 @@ impl Ring {
     }
 
     /// Whether `mode` has a (1, 0) loop at all (no sorting needed). That depends only on which
-    /// cells are admissible, so only on the mode's signs: computed once per sign pair.
+    /// cells are admissible, so only on the mode's signs (and its elbow class when the joints
+    /// are limited): computed once per sign pair (and class).
     fn has_loop(&self, mode: Mode) -> bool {
         let p = Signs::ALL
             .iter()
             .position(|&s| s == mode.signs)
             .unwrap_or(0);
-        *self.loops[p].get_or_init(|| has_cycle_of(&self.shape, self.cells(mode), (1, 0)))
+        let key = 4 * p + if self.limited { mode.elbow_class } else { 0 };
+        *self.loops[key].get_or_init(|| has_cycle_of(&self.shape, self.cells(mode), (1, 0)))
     }
 
     /// The mode's cost of every cell, row-major `(j, s)`, `+∞` where not admissible.
@@ -490,7 +495,7 @@ impl Ring {
         }
     }
 
-    fn new(values: RingValues, res: &BoundResolution, margins: &Margins) -> Self {
+    fn new(values: RingValues, res: &BoundResolution, margins: &Margins, limited: bool) -> Self {
         let mut by_signs: [Vec<u32>; 4] = Default::default();
         for (cell, v) in values.iter().enumerate() {
             if let Some(v) = v {
@@ -505,6 +510,7 @@ impl Ring {
             values,
             shape: TorusGrid::from_fn(res.n_z, res.n_s, |_, _| 0.0),
             by_signs,
+            limited,
             loops: Default::default(),
         }
     }
@@ -554,8 +560,10 @@ impl<'a> Rings<'a> {
     fn ring(&mut self, i: usize) -> &Ring {
         let x = self.ring_x(i);
         let (mech, res, margins) = (self.mech, self.res, self.margins);
-        self.grid[i]
-            .get_or_insert_with(|| Ring::new(ring_values(mech, x, res, margins), res, margins))
+        let limited = !mech.joint_limits().is_none();
+        self.grid[i].get_or_insert_with(|| {
+            Ring::new(ring_values(mech, x, res, margins), res, margins, limited)
+        })
     }
 
     fn fresh_ring(&self, x: f64) -> Ring {
@@ -563,6 +571,7 @@ impl<'a> Rings<'a> {
             ring_values(self.mech, x, self.res, self.margins),
             self.res,
             self.margins,
+            !self.mech.joint_limits().is_none(),
         )
     }
 
@@ -882,12 +891,17 @@ mod tests {
                 }
             }
             assert!(some > res.n_z * res.n_s / 4, "only {some} admissible nodes");
-            let ring = Ring::new(values.clone(), &res, &margins);
+            let ring = Ring::new(values.clone(), &res, &margins, !m.joint_limits().is_none());
             let mut with_loop = 0;
             for mode in Mode::all() {
                 let grid =
                     TorusGrid::from_fn(res.n_z, res.n_s, |j, s| match &values[j * res.n_s + s] {
-                        Some(c) if c.admissible(&margins, mode.signs) => c.index[mode.elbow_class],
+                        Some(c)
+                            if c.admissible(&margins, mode.signs)
+                                && c.joints_in_range(mode.elbow_class) =>
+                        {
+                            c.index[mode.elbow_class]
+                        }
                         _ => f64::INFINITY,
                     });
                 let want = min_level_with_cycle(&grid, (1, 0));

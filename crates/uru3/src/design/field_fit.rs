@@ -74,7 +74,7 @@ pub enum FitError {
 }
 
 /// Penalised worst index of a field over a grid: the largest index if every sample is
-/// admissible, else `1e3 + 1e3 · (largest margin deficit)`, `1e4 · (1 + reach excess)` at the
+/// admissible, else `1e3 + 1e3 · (largest margin or joint-range deficit)`, `1e4 · (1 + reach excess)` at the
 /// first unreachable sample, `1e5` at a singular one, so that the optimiser is drawn back into
 /// the admissible set.
 pub fn field_objective(
@@ -127,7 +127,9 @@ pub fn field_objective(
                 .max(margins.det_q - out.det_q[j] * signs.det_q as f64)
                 .max(margins.det_m - out.det_m[j] * signs.det_m as f64)
                 .max(margins.limb - out.min_limb[j])
-                .max(margins.limb - out.min_elbow[j]);
+                .max(margins.limb - out.min_elbow[j])
+                // Joint ranges (SPEC-free, issue 15): the slack is `−∞`-safe, `+∞` unlimited.
+                .max(-out.joint_slack[j]);
         }
     }
     if deficit > 0.0 {

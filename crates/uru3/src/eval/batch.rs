@@ -52,6 +52,23 @@ pub struct KernelOut {
     pub min_elbow: f64,
     /// When unreachable: how far `|U2 − U1|` lies outside `[|l2 − l3|, l2 + l3]` (length).
     pub reach_excess: f64,
+    /// The least joint slack of the limbs
+    /// ([`crate::model::mechanism::JointLimits::limb_slack`]; `≥ 0`: every joint in its
+    /// range; `+∞` when the design limits no joint).
+    pub joint_slack: f64,
+}
+
+/// One pose's results for every elbow class of [`crate::model::modes::ELBOW_CLASSES`] (the
+/// kernel's class evaluation): the elbow-independent ones, and per class the index and the
+/// joint slack.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassOut {
+    /// Code, determinants and least measures (index, shares and slack not filled).
+    pub out: KernelOut,
+    /// The normalised index per class.
+    pub index: [f64; 4],
+    /// The least joint slack of the limbs per class (as [`KernelOut::joint_slack`]).
+    pub joint_slack: [f64; 4],
 }
 
 /// The optional columns of a [`Batch`]: code, index, `det Q` and `det M` are always filled.
@@ -60,8 +77,9 @@ pub struct KernelOut {
 pub struct Columns {
     /// The four per-source shares ([`KernelOut::per_source`]).
     pub per_source: bool,
-    /// The least limb and elbow measures and the reach excess ([`KernelOut::min_limb`],
-    /// [`KernelOut::min_elbow`], [`KernelOut::reach_excess`]).
+    /// The least limb and elbow measures, the reach excess and the joint slack
+    /// ([`KernelOut::min_limb`], [`KernelOut::min_elbow`], [`KernelOut::reach_excess`],
+    /// [`KernelOut::joint_slack`]).
     pub measures: bool,
 }
 
@@ -94,6 +112,8 @@ pub struct Batch {
     pub min_elbow: Vec<f64>,
     /// Reach excess (empty unless the measures are asked for).
     pub reach_excess: Vec<f64>,
+    /// Least joint slack (empty unless the measures are asked for).
+    pub joint_slack: Vec<f64>,
 }
 
 impl Batch {
@@ -109,6 +129,7 @@ impl Batch {
             min_limb: col(columns.measures),
             min_elbow: col(columns.measures),
             reach_excess: col(columns.measures),
+            joint_slack: col(columns.measures),
         }
     }
 
@@ -142,6 +163,7 @@ impl Batch {
             min_limb: get(&self.min_limb),
             min_elbow: get(&self.min_elbow),
             reach_excess: get(&self.reach_excess),
+            joint_slack: get(&self.joint_slack),
         }
     }
 
@@ -157,6 +179,7 @@ impl Batch {
             min_limb: &mut self.min_limb,
             min_elbow: &mut self.min_elbow,
             reach_excess: &mut self.reach_excess,
+            joint_slack: &mut self.joint_slack,
         }
     }
 }
@@ -173,6 +196,7 @@ pub(crate) struct BatchMut<'a> {
     pub(crate) min_limb: &'a mut [f64],
     pub(crate) min_elbow: &'a mut [f64],
     pub(crate) reach_excess: &'a mut [f64],
+    pub(crate) joint_slack: &'a mut [f64],
 }
 
 /// `s` split at `mid`, an empty column staying empty on both sides.
@@ -202,6 +226,7 @@ impl<'a> BatchMut<'a> {
         let (l0, l1) = split(self.min_limb, mid);
         let (w0, w1) = split(self.min_elbow, mid);
         let (r0, r1) = split(self.reach_excess, mid);
+        let (j0, j1) = split(self.joint_slack, mid);
         (
             BatchMut {
                 code: c0,
@@ -212,6 +237,7 @@ impl<'a> BatchMut<'a> {
                 min_limb: l0,
                 min_elbow: w0,
                 reach_excess: r0,
+                joint_slack: j0,
             },
             BatchMut {
                 code: c1,
@@ -222,6 +248,7 @@ impl<'a> BatchMut<'a> {
                 min_limb: l1,
                 min_elbow: w1,
                 reach_excess: r1,
+                joint_slack: j1,
             },
         )
     }

@@ -5,7 +5,9 @@
 //! radians, lengths in the design's unit (definitions: [`crate::model::hardware`]).
 
 use crate::eval::workspace::Resolution;
-use crate::kinematics::hardware::{check_hardware, Clearance, HardwareCheck, Violation};
+use crate::kinematics::hardware::{
+    check_hardware, least_clearance, Clearance, HardwareCheck, Violation,
+};
 use crate::kinematics::ik::inverse_kinematics_at;
 use crate::model::field::Field;
 use crate::model::hardware::Hardware;
@@ -23,7 +25,7 @@ pub struct AtPose {
 }
 
 /// The hardware over a workspace grid.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct HardwareSummary {
     /// Poses of the grid.
     pub poses: usize,
@@ -152,6 +154,27 @@ pub fn hardware_over_workspace(
         .fold(HardwareSummary::empty(0), HardwareSummary::merge)
 }
 
+/// The least clearance ([`least_clearance`]) at every pose of the grid `res` under `field`,
+/// row-major in (`xi_x`, `xi_z`) as [`Resolution::field_poses`]; `None` where the pose does not
+/// assemble. In parallel on the current rayon pool. For the report's map.
+pub fn clearance_grid(
+    mech: &Mechanism,
+    hw: &Hardware,
+    field: &Field,
+    xi_x_max: f64,
+    res: Resolution,
+) -> Vec<Option<Clearance>> {
+    let poses: Vec<Pose> = res.field_poses(field, xi_x_max).collect();
+    poses
+        .par_iter()
+        .map(|pose| {
+            inverse_kinematics_at(mech, pose)
+                .ok()
+                .map(|cfg| least_clearance(mech, hw, &cfg))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -206,5 +229,15 @@ mod tests {
             .zip(broken)
             .all(|(a, b)| *a <= b && (*a == 0) == (b == 0)));
         assert!(!s.holds());
+        // The map's least value is the summary's, at the same grid.
+        let map = clearance_grid(&m, &hw, &field, 1.0, res);
+        assert_eq!(map.len(), 60);
+        assert_eq!(map.iter().flatten().count(), checked);
+        let least = map
+            .iter()
+            .flatten()
+            .map(|c| c.distance)
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(least, clear);
     }
 }

@@ -26,7 +26,7 @@
 
 use crate::accuracy::error_model::DETERMINANT_SINGULAR_TOLERANCE;
 use crate::accuracy::worst_case::worst_over_signs_lanes;
-use crate::eval::batch::{Batch, BatchMut, Code, Columns, KernelOut};
+use crate::eval::batch::{Batch, BatchMut, ClassOut, Code, Columns, KernelOut};
 use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
 use crate::lanes::{
     cross, dot, scale, sin_cos_all, splat3, Mask, Scalar, Simd as Unit, MAX_LANES, V, V3,
@@ -64,11 +64,16 @@ pub struct KernelDesign {
     inv_l3: f64,
     elbow: [f64; 3],
     inv_rp: f64,
+    /// Whether the design limits a joint: only then are the joint slacks computed.
+    limited: bool,
+    /// [`crate::model::mechanism::JointLimits::slack_constants`].
+    joint: [f64; 3],
 }
 
 /// Per-lane intermediate of [`KernelDesign`]: the outcome decided in lanes ([`Self::code`]),
 /// the determinants, the least limb and elbow measures, the reach excess, the cofactor columns
-/// of `Q`, the scale, and per limb and elbow (`[+1, −1]`) the `k_2`, `k_3` and `K = Σ|k|`.
+/// of `Q`, the scale, and per limb and elbow (`[+1, −1]`) the `k_2`, `k_3`, `K = Σ|k|` and the
+/// joint slack (`+∞` unless the design limits a joint).
 #[derive(Clone, Copy)]
 struct Limbs<S: Unit> {
     /// Outcome per lane, as a [`Code`] number (`0.0` ok, `1.0` unreachable, `2.0` singular,
@@ -88,6 +93,7 @@ struct Limbs<S: Unit> {
     k2: [[V<S>; 2]; 3],
     k3: [[V<S>; 2]; 3],
     ksum: [[V<S>; 2]; 3],
+    joint: [[V<S>; 2]; 3],
 }
 
 /// One group's results as they are reported: zero where the outcome does not report them (as
@@ -104,11 +110,13 @@ struct Reported<S: Unit> {
     min_limb: V<S>,
     min_elbow: V<S>,
     reach_excess: V<S>,
+    joint_slack: V<S>,
 }
 
 impl<S: Unit> Reported<S> {
+    /// `joint_slack`: the pose's least joint slack (reported where every limb passed).
     #[inline(always)]
-    fn new(l: &Limbs<S>, index: V<S>, shares: &[V<S>; 4]) -> Self {
+    fn new(l: &Limbs<S>, index: V<S>, shares: &[V<S>; 4], joint_slack: V<S>) -> Self {
         let zero = V::splat(0.0);
         let (ok, passed) = (l.code.eq(zero), l.limbs_passed);
         Reported {
@@ -126,6 +134,7 @@ impl<S: Unit> Reported<S> {
             min_elbow: passed.select(l.min_elbow, zero),
             // Zero unless this lane was decided out of reach.
             reach_excess: l.reach_excess,
+            joint_slack: passed.select(joint_slack, zero),
         }
     }
 
@@ -144,6 +153,7 @@ impl<S: Unit> Reported<S> {
             self.min_limb.to_array(),
             self.min_elbow.to_array(),
             self.reach_excess.to_array(),
+            self.joint_slack.to_array(),
         ];
         let out = &mut out[..S::LANES];
         for j in 0..S::LANES {
@@ -157,6 +167,7 @@ impl<S: Unit> Reported<S> {
                 min_limb: c(8),
                 min_elbow: c(9),
                 reach_excess: c(10),
+                joint_slack: c(11),
             };
         }
     }
@@ -194,6 +205,7 @@ impl<S: Unit> Reported<S> {
             put(self.min_limb, out.min_limb, at, k);
             put(self.min_elbow, out.min_elbow, at, k);
             put(self.reach_excess, out.reach_excess, at, k);
+            put(self.joint_slack, out.joint_slack, at, k);
         }
     }
 }
@@ -213,6 +225,8 @@ impl KernelDesign {
             inv_l3: 1.0 / m.l3(),
             elbow: m.elbows().map(|e| e.sign()),
             inv_rp: 1.0 / m.rp(),
+            limited: !m.joint_limits().is_none(),
+            joint: m.joint_limits().slack_constants(),
         }
     }
 
@@ -282,13 +296,15 @@ impl KernelDesign {
         } else {
             [zero; 4]
         };
-        Reported::new(&l, index, &shares)
+        let joint = l.joint[0][0].min(l.joint[1][0]).min(l.joint[2][0]);
+        Reported::new(&l, index, &shares, joint)
     }
 
-    /// The normalised index of every elbow class of [`crate::model::modes::ELBOW_CLASSES`] at
-    /// rotation `r` (rows), with the determinants, least limb and elbow measures; `None` where
-    /// a limb is singular or out of reach or `Jx` is singular.
-    pub fn evaluate_classes(&self, r: &[[f64; 3]; 3]) -> Option<(KernelOut, [f64; 4])> {
+    /// The normalised index and joint slack of every elbow class of
+    /// [`crate::model::modes::ELBOW_CLASSES`] at rotation `r` (rows), with the determinants,
+    /// least limb and elbow measures; `None` where a limb is singular or out of reach or `Jx`
+    /// is singular.
+    pub fn evaluate_classes(&self, r: &[[f64; 3]; 3]) -> Option<ClassOut> {
         let mut out = [None];
         self.classes_lanes::<Scalar>(&r.map(|row| row.map(V::splat)), &mut out);
         out[0]
@@ -297,17 +313,13 @@ impl KernelDesign {
     /// [`Self::evaluate_classes`] at the rotations of many poses (paper eq. 1, computed in the
     /// kernel's own arithmetic), into `out` (the shortest length), on the calling thread.
     /// Non-finite angles give `None`.
-    pub fn evaluate_classes_poses(&self, poses: Poses, out: &mut [Option<(KernelOut, [f64; 4])>]) {
+    pub fn evaluate_classes_poses(&self, poses: Poses, out: &mut [Option<ClassOut>]) {
         let n = poses.len().min(out.len());
         classes_poses_chunk(*SIMD, self, poses.range(0, n), &mut out[..n])
     }
 
     #[inline(always)]
-    fn classes_poses_chunk<S: Unit>(
-        &self,
-        poses: Poses,
-        out: &mut [Option<(KernelOut, [f64; 4])>],
-    ) {
+    fn classes_poses_chunk<S: Unit>(&self, poses: Poses, out: &mut [Option<ClassOut>]) {
         let n = out.len();
         let full = n - n % S::LANES;
         // Non-finite angles need no care: their sin_cos is NaN (libm), so the lane is
@@ -329,23 +341,33 @@ impl KernelDesign {
 
     /// The classes of [`Self::evaluate_classes`] in `S::LANES` lanes into `out` (that long).
     #[inline(always)]
-    fn classes_lanes<S: Unit>(&self, r: &[V3<S>; 3], out: &mut [Option<(KernelOut, [f64; 4])>]) {
+    fn classes_lanes<S: Unit>(&self, r: &[V3<S>; 3], out: &mut [Option<ClassOut>]) {
         let zero = V::splat(0.0);
         let l = self.limbs::<S, true>(r, zero);
         // A loop, not `array::map`: its closure would not inline into the vector context.
         let mut idx = [[0.0; MAX_LANES]; 4];
+        let mut slack = [[0.0; MAX_LANES]; 4];
         for (c, elbows) in crate::model::modes::ELBOW_CLASSES.iter().enumerate() {
             let e = |i: usize| usize::from(elbows[i].sign() < 0.0);
             let k = [l.ksum[0][e(0)], l.ksum[1][e(1)], l.ksum[2][e(2)]];
             idx[c] = (worst_over_signs_lanes(&l.c, k) * l.scale).to_array();
+            slack[c] = l.joint[0][e(0)]
+                .min(l.joint[1][e(1)])
+                .min(l.joint[2][e(2)])
+                .to_array();
         }
         let mut k = [KernelOut::default(); MAX_LANES];
-        Reported::new(&l, zero, &[zero; 4]).store_rows(&mut k[..S::LANES]);
+        Reported::new(&l, zero, &[zero; 4], zero).store_rows(&mut k[..S::LANES]);
         let out = &mut out[..S::LANES];
         for lane in 0..S::LANES {
             out[lane] = if k[lane].code == Code::Ok {
-                let at = [idx[0][lane], idx[1][lane], idx[2][lane], idx[3][lane]];
-                Some((k[lane], at))
+                let at =
+                    |v: &[[f64; MAX_LANES]; 4]| [v[0][lane], v[1][lane], v[2][lane], v[3][lane]];
+                Some(ClassOut {
+                    out: k[lane],
+                    index: at(&idx),
+                    joint_slack: at(&slack),
+                })
             } else {
                 None
             };
@@ -375,6 +397,7 @@ impl KernelDesign {
             k2: [[zero; 2]; 3],
             k3: [[zero; 2]; 3],
             ksum: [[zero; 2]; 3],
+            joint: [[V::splat(f64::INFINITY); 2]; 3],
         };
         // The least |(J3 − U1) × (U2 − J3)| (= l2 l3 |d2 × d3|).
         let mut min_elbow_raw = V::splat(f64::INFINITY);
@@ -469,6 +492,23 @@ impl KernelDesign {
         let (t2, t3) = (t * area, (V::splat(1.0) - t) * area);
         // |(J3 − U1) × (U2 − J3)| = |σ s d × (n × d)| = s |d|², the same for both elbows.
         *min_elbow_raw = min_elbow_raw.min(s * dd);
+        // The joint slack (`JointLimits::limb_slack`) only for a design that limits a joint:
+        // with d2 = (t d + σ s n × d)/l2, d3 = ((1 − t) d − σ s n × d)/l3, w1·d = ρP cos + ρB,
+        // w·d = ρP + ρB cos, w1·(n × d) = −ρP |w1 × w|, w·(n × d) = ρB |w1 × w|:
+        // sin(bend at U1) = |t (ρP cos + ρB) − σ s ρP |w1 × w|| / l2,
+        // sin(bend at U2) = |(1 − t)(ρP + ρB cos) − σ s ρB |w1 × w|| / l3, and the elbow's
+        // cos = −d2·d3 = (l2² + l3² − |d|²)/(2 l2 l3) (the law of cosines; both elbows).
+        let (mut a1, mut b1, mut a2, mut b2, mut elbow_slack) = (zero, zero, zero, zero, zero);
+        if self.limited {
+            let cos_elbow = (V::splat(self.l2 * self.l2 + self.l3 * self.l3) - dd)
+                * V::splat(0.5 * self.inv_l2 * self.inv_l3);
+            elbow_slack =
+                (V::splat(self.joint[1]) - cos_elbow).min(cos_elbow - V::splat(self.joint[2]));
+            a1 = t * (V::splat(rp) * cos + V::splat(rb));
+            b1 = s * (V::splat(rp) * measure);
+            a2 = (V::splat(1.0) - t) * (V::splat(rp) + V::splat(rb) * cos);
+            b2 = s * (V::splat(rb) * measure);
+        }
         // Both elbows in slots `[+1, −1]`, or only the design's own, in slot 0 (a constant
         // slot keeps the vectors in registers).
         for e in 0..if BOTH { 2 } else { 1 } {
@@ -479,6 +519,13 @@ impl KernelDesign {
             l.k2[i][e] = k2;
             l.k3[i][e] = k3;
             l.ksum[i][e] = V::splat(self.rho_b + self.rho_p) + k2.abs() + k3.abs();
+            if self.limited {
+                let sg = V::splat(sign);
+                let sin1 = ((a1 - sg * b1) * V::splat(self.inv_l2)).abs();
+                let sin2 = ((a2 - sg * b2) * V::splat(self.inv_l3)).abs();
+                let sb = V::splat(self.joint[0]);
+                l.joint[i][e] = (sb - sin1).min(sb - sin2).min(elbow_slack);
+            }
         }
         (n, w)
     }
@@ -558,7 +605,7 @@ macro_rules! dispatched {
     };
 }
 dispatched!(evaluate_chunk, evaluate_chunk, (poses: Poses, columns: Columns, out: BatchMut));
-dispatched!(classes_poses_chunk, classes_poses_chunk, (poses: Poses, out: &mut [Option<(KernelOut, [f64; 4])>]));
+dispatched!(classes_poses_chunk, classes_poses_chunk, (poses: Poses, out: &mut [Option<ClassOut>]));
 
 /// The vector unit the batch kernel uses on this CPU (ordered narrow to wide).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -684,6 +731,56 @@ mod tests {
         }
     }
 
+    /// Random joint ranges for [`joint_slack_equals_scalar_path`]: a bend limit in
+    /// `(0.1, 1.5)` and an elbow range inside `[0, π]` (either end possibly absent).
+    fn arb_limits() -> impl Strategy<Value = crate::model::mechanism::JointLimits> {
+        use std::f64::consts::PI;
+        (
+            proptest::option::of(0.1f64..1.5),
+            proptest::option::of(0.0f64..PI / 2.0),
+            proptest::option::of(PI / 2.0..PI),
+        )
+            .prop_map(|(max_bend, elbow_min, elbow_max)| {
+                crate::model::mechanism::JointLimits {
+                    max_bend,
+                    elbow_min,
+                    elbow_max,
+                }
+            })
+    }
+
+    proptest! {
+        #![proptest_config(proptest_config(512))]
+        /// The kernel's joint slack (the design's elbows, and every elbow class) equals the
+        /// scalar one from the configuration's joint axes ([`crate::kinematics::hardware::joint_slack`]).
+        #[test]
+        fn joint_slack_equals_scalar_path((m, pose) in arb_case(), limits in arb_limits()) {
+            use crate::kinematics::hardware::joint_slack;
+            use crate::kinematics::ik::inverse_kinematics_at;
+            let m = m.with_joint_limits(limits);
+            let k = KernelDesign::new(&m).evaluate(pose.xi_z, pose.xi_x, pose.phi, false);
+            if k.code == Code::Ok {
+                let cfg = inverse_kinematics_at(&m, &pose).unwrap();
+                let want = joint_slack(&limits, &cfg);
+                // Equal (both `+∞` when nothing is limited) or within 1e-12.
+                let near = |a: f64, b: f64| a == b || (a - b).abs() < 1e-12;
+                prop_assert!(near(k.joint_slack, want), "{} vs {}", k.joint_slack, want);
+                let r = pose.rotation();
+                let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
+                let classes = KernelDesign::new(&m).evaluate_classes(&rows).unwrap();
+                for (c, elbows) in crate::model::modes::ELBOW_CLASSES.iter().enumerate() {
+                    let mc = m.with_elbows(*elbows);
+                    let cfg = inverse_kinematics_at(&mc, &pose).unwrap();
+                    let want = joint_slack(&limits, &cfg);
+                    prop_assert!(near(classes.joint_slack[c], want), "class {c}: {} vs {}", classes.joint_slack[c], want);
+                }
+            }
+            if limits.is_none() {
+                prop_assert!(k.code != Code::Ok || k.joint_slack == f64::INFINITY);
+            }
+        }
+    }
+
     /// Every vector path this CPU has gives the bits of the one-pose path, also for a padded
     /// last group, non-finite and far-out angles.
     #[test]
@@ -695,6 +792,13 @@ mod tests {
         let short = Mechanism::try_new(1.0, 1.4, 0.9, 0.5, 1.5, 1.5, elbows).unwrap();
         every_simd_path_equals_one_pose_for(&reference_mechanism([Elbow::Plus; 3]), false);
         every_simd_path_equals_one_pose_for(&short, true);
+        // With joint ranges: the slack's lanes too.
+        let limits = crate::model::mechanism::JointLimits {
+            max_bend: Some(0.7),
+            elbow_min: Some(0.4),
+            elbow_max: Some(2.6),
+        };
+        every_simd_path_equals_one_pose_for(&short.with_joint_limits(limits), true);
     }
 
     fn every_simd_path_equals_one_pose_for(m: &Mechanism, out_of_reach: bool) {
@@ -744,6 +848,7 @@ mod tests {
                     let mut want = k.evaluate(z[i], x[i], p[i], columns.per_source);
                     if !columns.measures {
                         (want.min_limb, want.min_elbow, want.reach_excess) = (0.0, 0.0, 0.0);
+                        want.joint_slack = 0.0;
                     }
                     let row = out.row(i);
                     assert_eq!(row, want, "{simd:?} {columns:?} pose {i}");
@@ -778,8 +883,8 @@ mod tests {
         }
         if matches!(o.code, Code::Unreachable | Code::NotFinite) {
             assert_eq!(
-                [o.det_q, o.det_m, o.min_limb, o.min_elbow],
-                [0.0; 4],
+                [o.det_q, o.det_m, o.min_limb, o.min_elbow, o.joint_slack],
+                [0.0; 5],
                 "{o:?}"
             );
         }

@@ -6,7 +6,9 @@
 //! and limb measure `|w1 × w5|`.
 
 use crate::accuracy::error_model::error_index;
+use crate::eval::batch::ClassOut;
 use crate::eval::kernel::KernelDesign;
+use crate::kinematics::hardware::joint_slack;
 use crate::kinematics::ik::{inverse_kinematics, Configuration, IkError};
 use crate::kinematics::singularity::singularity_measures;
 use crate::model::field::Field;
@@ -42,11 +44,14 @@ pub struct PointData {
     pub min_limb: f64,
     /// Smallest elbow measure `|d2 × d3|` (see [`crate::kinematics::ik::LimbConfiguration::elbow_measure`]).
     pub min_elbow: f64,
+    /// Least joint slack of the limbs ([`joint_slack`]; `+∞` when no joint is limited).
+    #[serde(skip)]
+    pub joint_slack: f64,
 }
 
 impl PointData {
-    /// Whether the margins hold with the given signs. The limb margin applies to both the
-    /// limb measure and the elbow measure.
+    /// Whether the margins hold with the given signs and every joint is in its range. The
+    /// limb margin applies to both the limb measure and the elbow measure.
     pub fn admissible(&self, margins: &Margins, signs: Signs) -> bool {
         admissible(
             self.det_q,
@@ -55,12 +60,13 @@ impl PointData {
             self.min_elbow,
             margins,
             signs,
-        )
+        ) && self.joint_slack >= 0.0
     }
 }
 
-/// The one home of the admissibility test: signed determinants at least their margins, limb
-/// and elbow measures at least the limb margin.
+/// The one home of the margins' test: signed determinants at least their margins, limb
+/// and elbow measures at least the limb margin. (A pose is admissible when, besides, every
+/// joint is in its range: joint slack `≥ 0`.)
 fn admissible(
     det_q: f64,
     det_m: f64,
@@ -100,6 +106,7 @@ pub fn evaluate_rotation(mech: &Mechanism, r: &Matrix3<f64>) -> PointValue {
             det_m: s.det_m,
             min_limb: s.min_limb_measure(),
             min_elbow: min_elbow(&cfg),
+            joint_slack: joint_slack(&mech.joint_limits(), &cfg),
         }),
         Err(_) => PointValue::Singular,
     }
@@ -120,11 +127,13 @@ pub struct ClassValues {
     pub min_elbow: f64,
     /// Normalised index per elbow class.
     pub index: [f64; 4],
+    /// Least joint slack of the limbs per elbow class (`+∞` when no joint is limited).
+    pub joint_slack: [f64; 4],
 }
 
 impl ClassValues {
     /// Whether the margins hold with the given signs (limb margin on both limb and elbow
-    /// measures, as [`PointData::admissible`]).
+    /// measures, as [`PointData::admissible`]), whatever the elbow class.
     pub fn admissible(&self, margins: &Margins, signs: Signs) -> bool {
         admissible(
             self.det_q,
@@ -135,34 +144,38 @@ impl ClassValues {
             signs,
         )
     }
+
+    /// Whether elbow class `class` keeps every joint in its range.
+    pub fn joints_in_range(&self, class: usize) -> bool {
+        self.joint_slack[class] >= 0.0
+    }
 }
 
 /// [`ClassValues`] at rotation `r`; `None` where a limb is singular or out of reach, or `Jx` is
 /// singular (the same outcomes as [`evaluate_rotation`] for every elbow class), and, when
-/// `margins` is given, also where they fail whatever the signs (the index is then not computed).
+/// `margins` is given, also where they fail whatever the signs or no elbow class keeps its
+/// joints in range.
 pub fn evaluate_rotation_classes(
     mech: &Mechanism,
     r: &Matrix3<f64>,
     margins: Option<&Margins>,
 ) -> Option<ClassValues> {
     let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
-    let (o, index) = KernelDesign::new(mech).evaluate_classes(&rows)?;
-    ClassValues::from_kernel(&o, index, margins)
+    let c = KernelDesign::new(mech).evaluate_classes(&rows)?;
+    ClassValues::from_kernel(&c, margins)
 }
 
 impl ClassValues {
     /// From the kernel's class evaluation ([`KernelDesign::evaluate_classes`]); `None` where
-    /// `margins` (when given) fail whatever the signs.
-    pub fn from_kernel(
-        o: &crate::eval::batch::KernelOut,
-        index: [f64; 4],
-        margins: Option<&Margins>,
-    ) -> Option<ClassValues> {
+    /// `margins` (when given) fail whatever the signs, or no class keeps its joints in range.
+    pub fn from_kernel(c: &ClassOut, margins: Option<&Margins>) -> Option<ClassValues> {
+        let o = &c.out;
         if let Some(m) = margins {
             if o.det_q.abs() < m.det_q
                 || o.det_m.abs() < m.det_m
                 || o.min_limb < m.limb
                 || o.min_elbow < m.limb
+                || c.joint_slack.iter().all(|s| *s < 0.0)
             {
                 return None;
             }
@@ -172,7 +185,8 @@ impl ClassValues {
             det_m: o.det_m,
             min_limb: o.min_limb,
             min_elbow: o.min_elbow,
-            index,
+            index: c.index,
+            joint_slack: c.joint_slack,
         })
     }
 }
@@ -192,6 +206,15 @@ pub struct Resolution {
 }
 
 impl Resolution {
+    /// The next grid of [`evaluate_workspace`]'s refinement: every interval halved (the
+    /// samples of `self` among its own).
+    pub fn doubled(&self) -> Resolution {
+        Resolution {
+            n_x: 2 * self.n_x - 1,
+            n_z: 2 * self.n_z,
+        }
+    }
+
     /// The `xi_x` of sample `i`.
     pub fn xi_x(&self, xi_x_max: f64, i: usize) -> f64 {
         xi_x_max * i as f64 / (self.n_x - 1).max(1) as f64
@@ -242,10 +265,18 @@ pub struct Extremum {
     pub xi_z: f64,
 }
 
+impl WorkspaceEvaluation {
+    /// The finest grid evaluated: `resolution` doubled `refinement_levels` times.
+    pub fn finest_resolution(&self) -> Resolution {
+        (0..self.refinement_levels).fold(self.resolution, |r, _| r.doubled())
+    }
+}
+
 /// The result of evaluating a design and field over the workspace.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct WorkspaceEvaluation {
-    /// The grid the samples are on.
+    /// The grid the samples are on (the first: the refinement doubled it
+    /// `refinement_levels` times, [`Self::finest_resolution`]).
     pub resolution: Resolution,
     /// Inclination limit, rad.
     pub xi_x_max: f64,
@@ -265,6 +296,10 @@ pub struct WorkspaceEvaluation {
     pub min_limb_measure: Option<f64>,
     /// Least elbow measure over the regular samples.
     pub min_elbow_measure: Option<f64>,
+    /// Least joint slack ([`joint_slack`], dimensionless; `≥ 0`: every joint in its range)
+    /// over the regular samples of every grid evaluated, refined; `None` when the design
+    /// limits no joint or no sample is regular.
+    pub min_joint_slack: Option<Extremum>,
     /// Samples out of reach.
     pub unreachable: usize,
     /// Singular samples.
@@ -273,7 +308,8 @@ pub struct WorkspaceEvaluation {
     pub det_q_changes_sign: bool,
     /// Whether `det M` takes both signs over the samples.
     pub det_m_changes_sign: bool,
-    /// Whether the margins hold everywhere with one sign of each determinant.
+    /// Whether the margins hold everywhere with one sign of each determinant, and every joint
+    /// keeps its range.
     pub margins_met: bool,
     /// The grid samples, row-major in (`xi_x`, `xi_z`), for plots.
     #[serde(skip)]
@@ -417,6 +453,22 @@ pub fn evaluate_workspace(
     let index_at = |x: f64, z: f64| at(x, z).map(|d| d.index);
     let neg_abs_q = |x: f64, z: f64| at(x, z).map(|d| -d.det_q.abs());
     let neg_abs_m = |x: f64, z: f64| at(x, z).map(|d| -d.det_m.abs());
+    let neg_slack = |x: f64, z: f64| at(x, z).map(|d| -d.joint_slack);
+    let limited = !mech.joint_limits().is_none();
+    // The least joint slack of every grid evaluated, refined from each grid's worst samples.
+    let mut least_slack: Option<Extremum> = None;
+    let mut slack_of = |grid: &[Sample], r: Resolution| {
+        if limited {
+            let e = refine_top(grid, &|d| -d.joint_slack, &neg_slack, r, xi_x_max, 4);
+            if let Some(e) = e.filter(|e| least_slack.is_none_or(|l| -e.value < l.value)) {
+                least_slack = Some(Extremum {
+                    value: -e.value,
+                    ..e
+                });
+            }
+        }
+    };
+    slack_of(&samples, res);
 
     let mut max_error_index = None;
     let mut refinement_change = None;
@@ -425,11 +477,9 @@ pub fn evaluate_workspace(
         let mut current = refine_top(&samples, &|d| d.index, &index_at, res, xi_x_max, 6);
         let mut r = res;
         while levels < max_levels {
-            r = Resolution {
-                n_x: 2 * r.n_x - 1,
-                n_z: 2 * r.n_z,
-            };
+            r = r.doubled();
             let finer = sample_grid(mech, field, xi_x_max, r);
+            slack_of(&finer, r);
             let next = refine_top(&finer, &|d| d.index, &index_at, r, xi_x_max, 6);
             levels += 1;
             let (Some(a), Some(b)) = (current, next) else {
@@ -477,7 +527,8 @@ pub fn evaluate_workspace(
         && min_abs_det_q.is_some_and(|e| e.value >= margins.det_q)
         && min_abs_det_m.is_some_and(|e| e.value >= margins.det_m)
         && min_limb.is_some_and(|v| v >= margins.limb)
-        && min_elb.is_some_and(|v| v >= margins.limb);
+        && min_elb.is_some_and(|v| v >= margins.limb)
+        && least_slack.is_none_or(|e| e.value >= 0.0);
     WorkspaceEvaluation {
         resolution: res,
         xi_x_max,
@@ -489,6 +540,7 @@ pub fn evaluate_workspace(
         min_abs_det_m,
         min_limb_measure: min_limb,
         min_elbow_measure: min_elb,
+        min_joint_slack: least_slack,
         unreachable,
         singular,
         det_q_changes_sign,

@@ -66,7 +66,7 @@
 pub use crate::io::toml_text::DesignFileError;
 use crate::io::toml_text::{excerpt, line_of, read_text_file, toml_error};
 use crate::model::field::{Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
-use crate::model::hardware::Hardware;
+use crate::model::hardware::{Hardware, HardwareError};
 use crate::model::mechanism::{shown, Elbow, Mechanism, MechanismError};
 use crate::model::modes::{margin_admissible, Margins};
 use crate::model::tolerances::{
@@ -131,9 +131,10 @@ struct RawFile {
     hardware: Option<RawHardware>,
 }
 
+/// `[hardware]` as read (a design file's and a spec file's: one home of its keys and rules).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawHardware {
+pub(crate) struct RawHardware {
     u_joint_max_bend: Option<Spanned<f64>>,
     elbow_min: Option<Spanned<f64>>,
     elbow_max: Option<Spanned<f64>>,
@@ -163,6 +164,20 @@ impl RawHardware {
             Hardware::from_values(raw.map(|v| v.as_ref().map(|s| *s.get_ref()))),
             raw.map(|v| v.as_ref().map(|s| s.span())),
         )
+    }
+
+    /// The values validated for a design of platform radius `rp`
+    /// ([`Hardware::validate`]), or the error with the span of the key at fault.
+    pub(crate) fn validated(
+        &self,
+        rp: f64,
+    ) -> Result<Hardware, (Option<Range<usize>>, HardwareError)> {
+        let (hardware, spans) = self.values();
+        hardware.validate(rp).map_err(|e| {
+            let at = Hardware::KEYS.iter().position(|k| *k == e.key);
+            (at.and_then(|i| spans[i].clone()), e)
+        })?;
+        Ok(hardware)
     }
 }
 
@@ -538,22 +553,17 @@ impl DesignFile {
         }
         let hardware = match &raw.hardware {
             None => Hardware::default(),
-            Some(h) => {
-                let (hardware, spans) = h.values();
-                hardware.validate(mechanism.rp()).map_err(|e| {
-                    let at = Hardware::KEYS.iter().position(|k| *k == e.key);
-                    let span = at.and_then(|i| spans[i].clone());
-                    err(
-                        span.as_ref(),
-                        Some(format!("hardware.{}", e.key)),
-                        e.to_string(),
-                    )
-                })?;
-                hardware
-            }
+            Some(h) => h.validated(mechanism.rp()).map_err(|(span, e)| {
+                err(
+                    span.as_ref(),
+                    Some(format!("hardware.{}", e.key)),
+                    e.to_string(),
+                )
+            })?,
         };
         Ok(Self {
-            mechanism,
+            // The joint ranges are part of the model: every analysis of the design keeps them.
+            mechanism: mechanism.with_joint_limits(hardware.joint_limits()),
             tolerance,
             workspace,
             field,

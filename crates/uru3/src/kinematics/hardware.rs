@@ -6,7 +6,7 @@
 
 use crate::kinematics::ik::{Configuration, LimbConfiguration};
 use crate::model::hardware::Hardware;
-use crate::model::mechanism::Mechanism;
+use crate::model::mechanism::{JointLimits, Mechanism};
 use nalgebra::{Matrix3, Vector3};
 use parry3d_f64::math::{Pose, Rotation, Vector};
 use parry3d_f64::query::closest_points::closest_points_segment_segment_with_locations;
@@ -84,6 +84,20 @@ pub fn limb_angles(l: &LimbConfiguration) -> LimbAngles {
         u2_bend: from_plane(&l.w5, &d3),
         elbow: angle_between(&(-d2), &d3),
     }
+}
+
+/// The least joint slack of a configuration's limbs
+/// ([`JointLimits::limb_slack`] of `|w1·d2|`, `|w5·d3|` and `−d2·d3`): `≥ 0` exactly when
+/// every joint is in its range, `+∞` when no joint is limited. The design loop's test of a pose
+/// against the joint ranges (the batch kernel computes the same in closed form).
+pub fn joint_slack(limits: &JointLimits, cfg: &Configuration) -> f64 {
+    cfg.limbs
+        .iter()
+        .map(|l| {
+            let (d2, d3) = (l.d2(), l.d3());
+            limits.limb_slack([l.w1.dot(&d2).abs(), l.w5.dot(&d3).abs()], -d2.dot(&d3))
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The least distance between two bodies and where (points on each, relative to O).
@@ -630,6 +644,32 @@ mod tests {
                 prop_assert!((a.u2_bend - bend(t[3])).abs() < 1e-12);
                 prop_assert!((a.elbow - (PI - t[2].abs())).abs() < 1e-12);
             }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(proptest_config(256))]
+        /// The design loop's joint slack is `≥ 0` exactly when [`check_hardware`] finds no bend
+        /// or elbow violation (random ranges around the pose's own angles).
+        #[test]
+        fn slack_sign_agrees_with_the_check(
+            (m, pose) in arb_regular_case(),
+            bend in 0.05f64..1.5,
+            lo in 0.0f64..1.6,
+            hi in 1.5f64..PI,
+        ) {
+            let hw = Hardware {
+                u_joint_max_bend: Some(bend),
+                elbow_min: Some(lo),
+                elbow_max: Some(hi),
+                ..Hardware::default()
+            };
+            let cfg = inverse_kinematics_at(&m, &pose).unwrap();
+            let slack = joint_slack(&hw.joint_limits(), &cfg);
+            prop_assume!(slack.abs() > 1e-12);
+            let check = check_hardware(&m, &hw, &cfg);
+            prop_assert_eq!(slack >= 0.0, check.holds(), "slack {} {:?}", slack, check);
+            prop_assert_eq!(joint_slack(&JointLimits::NONE, &cfg), f64::INFINITY);
         }
     }
 

@@ -27,29 +27,38 @@
 //! neighbours: the base for link 2, the platform for link 3, the other link of its limb) are
 //! never compared; every other pair must keep `min_clearance`.
 
-use crate::model::mechanism::shown;
+use crate::model::mechanism::{shown, JointLimits};
 use std::f64::consts::FRAC_PI_2;
 
 /// The hardware limits of a design; `None` is "not checked" (module doc).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Hardware {
     /// Largest bend of every U joint (rad, `0 < b < π/2`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub u_joint_max_bend: Option<f64>,
     /// Least included angle of the middle joint (rad, `0 ≤ e < elbow_max`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub elbow_min: Option<f64>,
     /// Largest included angle of the middle joint (rad, `elbow_min < e ≤ π`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub elbow_max: Option<f64>,
     /// Radius of the links' capsules (length, `≥ 0`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub link_radius: Option<f64>,
     /// Radius of the joint housings' balls (length, `≥ 0`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub joint_radius: Option<f64>,
     /// Height of the base's solid below the base plane (length, `≥ 0`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub base_thickness: Option<f64>,
     /// Height of the platform's solid beyond the platform plane (length, `≥ 0`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub platform_thickness: Option<f64>,
     /// Margin added to the base's and the platform's radii `rb`, `rp` (length, `≥ 0`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub outline_margin: Option<f64>,
     /// Least distance between two bodies not joined by a joint (length, `≥ 0`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub min_clearance: Option<f64>,
 }
 
@@ -85,6 +94,26 @@ impl Hardware {
     /// Whether no limit is given (nothing is checked).
     pub fn is_empty(&self) -> bool {
         *self == Hardware::default()
+    }
+
+    /// The joint ranges it gives, as the mechanism carries them
+    /// ([`crate::model::mechanism::Mechanism::with_joint_limits`]).
+    pub fn joint_limits(&self) -> JointLimits {
+        JointLimits {
+            max_bend: self.u_joint_max_bend,
+            elbow_min: self.elbow_min,
+            elbow_max: self.elbow_max,
+        }
+    }
+
+    /// The same hardware with these joint ranges (the sizes unchanged).
+    pub fn with_joint_limits(&self, l: JointLimits) -> Hardware {
+        Hardware {
+            u_joint_max_bend: l.max_bend,
+            elbow_min: l.elbow_min,
+            elbow_max: l.elbow_max,
+            ..*self
+        }
     }
 
     /// The values in [`Self::KEYS`] order.

@@ -1,4 +1,5 @@
-//! The kinematic constants of a 3-URU design (SPEC §1), validated on construction and immutable.
+//! The kinematic constants of a 3-URU design (SPEC §1), validated on construction and immutable,
+//! with the ranges of its passive joints ([`JointLimits`], issue 15; none unless given).
 //!
 //! Frames: base frame B has its origin at the base centre, XY the base plane and X through the
 //! first base U joint. The centre of rotation O lies on B's Z axis at height `h = rb·tan psi`.
@@ -68,8 +69,64 @@ pub enum MechanismError {
     },
 }
 
-/// The kinematic constants of one 3-URU design (SPEC §1). Lengths in the user's unit, angles in
-/// radians. Built only through [`Mechanism::try_new`], so every instance is valid.
+/// The ranges of a design's passive joints (issue 15; the angles' definitions are
+/// [`crate::model::hardware`]'s): the largest U-joint bend and the middle joint's included-angle
+/// range, radians; `None` is "not limited". Part of the model (as a robot model's joint limits
+/// are): every pose outside them is inadmissible for the design search, its bounds and its
+/// field, as a pose too near a singularity is. Validated with the rest of `[hardware]`
+/// ([`crate::model::hardware::Hardware::validate`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct JointLimits {
+    /// Largest bend of every U joint (rad, in `(0, π/2)`).
+    pub max_bend: Option<f64>,
+    /// Least included angle of the middle joint (rad, in `[0, π]`).
+    pub elbow_min: Option<f64>,
+    /// Largest included angle of the middle joint (rad, in `[0, π]`).
+    pub elbow_max: Option<f64>,
+}
+
+impl JointLimits {
+    /// No joint limited.
+    pub const NONE: JointLimits = JointLimits {
+        max_bend: None,
+        elbow_min: None,
+        elbow_max: None,
+    };
+
+    /// Whether no joint is limited.
+    pub fn is_none(&self) -> bool {
+        *self == Self::NONE
+    }
+
+    /// The limits as the slack compares them: `sin(max_bend)` (`+∞` when absent),
+    /// `cos(elbow_min)` (`+∞`), `cos(elbow_max)` (`−∞`).
+    pub fn slack_constants(&self) -> [f64; 3] {
+        [
+            self.max_bend.map_or(f64::INFINITY, f64::sin),
+            self.elbow_min.map_or(f64::INFINITY, f64::cos),
+            self.elbow_max.map_or(f64::NEG_INFINITY, f64::cos),
+        ]
+    }
+
+    /// The joint slack of one limb (dimensionless): the least of `sin(max_bend) − sin(bend)`
+    /// for its two U joints, `cos(elbow_min) − cos(elbow)` and `cos(elbow) − cos(elbow_max)`;
+    /// `≥ 0` exactly when every joint of the limb is in its range (the bends lie in
+    /// `[0, π/2]`, where the sine increases, the elbow in `[0, π]`, where the cosine
+    /// decreases). `sin_bends` are `|w1·d2|` and `|w5·d3|`, `cos_elbow` is `−d2·d3`; `+∞`
+    /// when nothing is limited. The one home of the rule; the batch kernel computes the same
+    /// in lanes from these constants ([`Self::slack_constants`]).
+    pub fn limb_slack(&self, sin_bends: [f64; 2], cos_elbow: f64) -> f64 {
+        let [sb, ce_min, ce_max] = self.slack_constants();
+        (sb - sin_bends[0])
+            .min(sb - sin_bends[1])
+            .min(ce_min - cos_elbow)
+            .min(cos_elbow - ce_max)
+    }
+}
+
+/// The kinematic constants of one 3-URU design (SPEC §1) and its joint ranges. Lengths in the
+/// user's unit, angles in radians. Built only through [`Mechanism::try_new`], so every instance
+/// is valid.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Mechanism {
     rp: f64,
@@ -79,6 +136,9 @@ pub struct Mechanism {
     l2: f64,
     l3: f64,
     elbows: [Elbow; 3],
+    /// The passive joints' ranges (none unless given by [`Mechanism::with_joint_limits`]).
+    #[serde(skip_serializing_if = "JointLimits::is_none")]
+    joint_limits: JointLimits,
     /// Derived on construction: the joint-1 axes (fixed in B).
     #[serde(skip)]
     w1_axes: [Vector3<f64>; 3],
@@ -201,6 +261,7 @@ impl Mechanism {
             l2,
             l3,
             elbows,
+            joint_limits: JointLimits::NONE,
             w1_axes,
             w5_axes,
             rho_b: rb / cp,
@@ -247,6 +308,19 @@ impl Mechanism {
     /// The same design with other elbows.
     pub fn with_elbows(&self, elbows: [Elbow; 3]) -> Self {
         Self { elbows, ..*self }
+    }
+
+    /// The same design with these joint ranges (validated by the caller, as `[hardware]` is).
+    pub fn with_joint_limits(&self, joint_limits: JointLimits) -> Self {
+        Self {
+            joint_limits,
+            ..*self
+        }
+    }
+
+    /// The passive joints' ranges.
+    pub fn joint_limits(&self) -> JointLimits {
+        self.joint_limits
     }
 
     /// `rhoB = rb / cos psi`: distance from O to each base U joint (SPEC §1).
