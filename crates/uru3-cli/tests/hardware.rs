@@ -72,3 +72,173 @@ fn without_hardware_nothing_is_added_and_bad_hardware_is_named() {
         "bad.toml:14: hardware.link_radius: link_radius = -0.1 is out of range",
     );
 }
+
+/// `uru3 design --quiet` on the spec `text` (written as `NAME.toml` in `dir`) into `dir/NAME`:
+/// its output, folder and summary; it must succeed.
+fn design_run(
+    dir: &std::path::Path,
+    name: &str,
+    text: &str,
+) -> (std::process::Output, std::path::PathBuf, serde_json::Value) {
+    let spec = write(dir, &format!("{name}.toml"), text);
+    let out = dir.join(name);
+    let o = uru3(&[
+        "design",
+        "--spec",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let summary =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    (o, out, summary)
+}
+
+/// The joint ranges of the spec used in the design tests: 0.5 rad of U-joint bend, the elbow in
+/// [0.5, 2.8] rad (the plain design of the same spec bends its U joints past 1.2 rad).
+const RANGES: &str = "[hardware]\nu_joint_max_bend = 0.5\nelbow_min = 0.5\nelbow_max = 2.8\n";
+
+/// Every limb's bend and elbow over the poses of a `n_x × n_z` grid of the design's field, from
+/// the inverse kinematics' joint angles (SPEC §3: bends `|π/2 − |theta2||`, `|π/2 − |theta4||`,
+/// elbow `π − |theta3|`), a route apart from the hardware check's joint axes: (largest bend,
+/// least elbow, largest elbow).
+fn joint_ranges_over(d: &DesignFile, n_x: usize, n_z: usize) -> (f64, f64, f64) {
+    use std::f64::consts::PI;
+    use uru3::eval::workspace::Resolution;
+    use uru3::kinematics::ik::limb_joint_angles;
+    let field = d.field.as_ref().unwrap();
+    let xi_x_max = d.workspace.as_ref().unwrap().xi_x_max;
+    let (mut bend, mut lo, mut hi) = (0.0f64, PI, 0.0f64);
+    for pose in (Resolution { n_x, n_z }).field_poses(field, xi_x_max) {
+        let cfg = inverse_kinematics_at(&d.mechanism, &pose).unwrap();
+        for i in 0..3 {
+            let t = limb_joint_angles(&cfg.rotation, i, &cfg.limbs[i]);
+            let b = |theta: f64| (PI / 2.0 - theta.abs()).abs();
+            bend = bend.max(b(t[1])).max(b(t[3]));
+            lo = lo.min(PI - t[2].abs());
+            hi = hi.max(PI - t[2].abs());
+        }
+    }
+    (bend, lo, hi)
+}
+
+/// A design run with joint ranges in the spec: the plain design of the same spec breaks them,
+/// the delivered one keeps every joint in its range at every pose of the refined evaluation
+/// grid (checked from the joint angles), `design.toml` carries the ranges, and the summary's
+/// ranges are the ones found pose by pose.
+#[test]
+fn a_design_with_joint_ranges_keeps_them_on_the_refined_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = "[spec]\nxi_x_max = 0.5\nbudget = 96\n";
+    let run = |name: &str, text: &str| {
+        let (_, out, summary) = design_run(dir.path(), name, text);
+        (DesignFile::load(&out.join("design.toml")).unwrap(), summary)
+    };
+    let (plain, plain_summary) = run("plain", base);
+    assert!(plain.hardware.is_empty() && plain_summary["design"].get("hardware").is_none());
+    let (bend, ..) = joint_ranges_over(&plain, 27, 144);
+    assert!(
+        bend > 0.5,
+        "the plain design bends only {bend}: the ranges would not bind"
+    );
+
+    let (d, summary) = run("limited", &format!("{base}{RANGES}"));
+    assert_eq!(summary["spec_met"], true, "{summary:#}");
+    assert_eq!(d.hardware.u_joint_max_bend, Some(0.5));
+    assert_eq!(d.mechanism.joint_limits().elbow_max, Some(2.8));
+    let h = &summary["design"]["hardware"];
+    assert_eq!(h["holds"], true, "{h:#}");
+    let grid: Vec<usize> = h["grid"]
+        .as_str()
+        .unwrap()
+        .split('x')
+        .map(|n| n.parse().unwrap())
+        .collect();
+    // The refined grid, at least the evaluation's first one doubled once.
+    assert!(grid[0] >= 27 && grid[1] >= 144, "{grid:?}");
+    let (bend, lo, hi) = joint_ranges_over(&d, grid[0], grid[1]);
+    assert!(bend <= 0.5 && lo >= 0.5 && hi <= 2.8, "{bend} {lo} {hi}");
+    let near = |key: &str, want: f64| {
+        let got = h[key]["value"].as_f64().unwrap();
+        assert!((got - want).abs() < 1e-9, "{key}: {got} vs {want}");
+    };
+    near("max_bend", bend);
+    near("min_elbow", lo);
+    near("max_elbow", hi);
+    assert!(
+        summary["design"]["hardware"]["min_joint_slack"]
+            .as_f64()
+            .unwrap()
+            >= 0.0
+    );
+}
+
+/// Bad `[hardware]` in a spec file names the file, the line and the field.
+#[test]
+fn bad_spec_hardware_names_file_line_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    for (body, line, field) in [
+        ("u_joint_max_bend = 1.6", 4, "hardware.u_joint_max_bend"),
+        ("elbow_min = 2.0\nelbow_max = 1.0", 4, "hardware.elbow_min"),
+        ("link_radius = -0.1", 4, "hardware.link_radius"),
+    ] {
+        let spec = write(
+            dir.path(),
+            "bad.toml",
+            &format!("[spec]\nxi_x_max = 0.5\n[hardware]\n{body}\n"),
+        );
+        let o = uru3(&[
+            "design",
+            "--spec",
+            spec.to_str().unwrap(),
+            "--out",
+            dir.path().join("out").to_str().unwrap(),
+        ]);
+        assert_bad_input(&o, &format!("bad.toml:{line}: {field}: "));
+    }
+}
+
+/// A spec the joint ranges put out of reach: the verdict names the U-joint bend as the binding
+/// limit, with the reaches that show it (the search without the ranges reaches the request;
+/// the delivered design with the elbow range alone reaches further than with the bend limit).
+#[test]
+fn the_verdict_names_the_binding_joint_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let (o, out, s) = design_run(
+        dir.path(),
+        "tight",
+        "[spec]\nxi_x_max = 0.9\nbudget = 60\n[hardware]\nu_joint_max_bend = 0.35\nelbow_min = 0.3\n",
+    );
+    assert_eq!(s["spec_met"], false);
+    let j = &s["joint_ranges"];
+    assert_eq!(j["binding"], "u_joint_bend", "{j:#}");
+    let with = j["reach_with_ranges"].as_f64().unwrap();
+    assert_eq!(with, s["largest_feasible_xi_x_max"].as_f64().unwrap());
+    assert!(
+        j["reach_without_ranges"].as_f64().unwrap() > with + 0.1,
+        "{j:#}"
+    );
+    let d = &j["delivered_design"];
+    let (bend, elbow) = (
+        d["bend_only"].as_f64().unwrap(),
+        d["elbow_only"].as_f64().unwrap(),
+    );
+    assert!(bend < elbow - 0.1, "{d:#}");
+    let verdict = s["verdict"].as_str().unwrap();
+    assert!(
+        verdict.contains("the binding limit is the U-joints' bend (u_joint_max_bend = 0.3500 rad)"),
+        "{verdict}"
+    );
+    let stdout = String::from_utf8(o.stdout).unwrap();
+    assert!(stdout.contains(verdict), "{stdout}");
+    let report = std::fs::read_to_string(out.join("report.html")).unwrap();
+    // The hardware section (no clearance asked for: the ranges only, no map).
+    assert!(report.contains("<section id=\"hardware\">"));
+    assert!(report.contains("largest U-joint bend"));
+    assert!(
+        report.contains("the binding limit is the U-joints&#39; bend")
+            || report.contains("the binding limit is the U-joints' bend")
+    );
+}

@@ -2,6 +2,7 @@
 
 use crate::args::DesignArgs;
 use crate::output::{outln, OutputSet};
+use crate::render::limits::{clearance_text, joint_ranges_text, missed_limits};
 use crate::settings::{progress_target, settle_spec};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -16,8 +17,10 @@ use uru3::design::optimisation::{Observer, Spec};
 use uru3::design::verdict::{
     verdict, AlternativeStatus, AlternativeVerdict, Finding, FreeZeta, Verdict, ZetaRequest,
 };
+use uru3::eval::hardware::{AtPose, HardwareSummary};
 use uru3::io::design_file::{DesignFile, WorkspaceSection, DEFAULT_ANGLE_TOLERANCE};
 use uru3::model::field::{Field, FieldKind};
+use uru3::model::hardware::Hardware;
 use uru3::model::tolerances::Tolerance;
 
 /// Progress on stderr through indicatif; hidden when stderr is not a terminal or with --quiet.
@@ -99,7 +102,7 @@ fn field_json(field: &Field, note: Option<String>) -> Value {
 fn design_json(d: &Designed) -> Value {
     let m = &d.mechanism;
     let e = &d.evaluation;
-    json!({
+    let mut v = json!({
         "xi_x_max": d.xi_x_max,
         "mechanism": {
             "rp": m.rp(), "rb": m.rb(), "psi": m.psi(), "zeta": m.zeta(), "l2": m.l2(), "l3": m.l3(),
@@ -132,6 +135,33 @@ fn design_json(d: &Designed) -> Value {
         "field": field_json(&d.field, field_note(d)),
         "max_error_index_over_regular_samples": opt(e.grid_max_error_index),
         "evaluations": d.evaluations,
+    });
+    // Only for a spec with `[hardware]`: other summaries are unchanged.
+    if let (Some(h), Some(map)) = (&d.hardware, v.as_object_mut()) {
+        map.insert("hardware".into(), hardware_json(d, h));
+    }
+    v
+}
+
+/// The spec's hardware over the delivered field's workspace: the ranges the joints use (each
+/// extreme with its pose), the least clearance with its bodies, points and pose, how many poses
+/// break each limit, on the evaluation's finest grid.
+fn hardware_json(d: &Designed, h: &HardwareSummary) -> Value {
+    let r = d.evaluation.finest_resolution();
+    json!({
+        "grid": format!("{}x{}", r.n_x, r.n_z),
+        "poses": h.poses,
+        "checked": h.checked,
+        "max_bend": h.max_bend,
+        "min_elbow": h.min_elbow,
+        "max_elbow": h.max_elbow,
+        "least_clearance": h.least_clearance.map(|(c, pose)| json!({
+            "distance": c.distance, "between": [c.a.to_string(), c.b.to_string()],
+            "point_a": c.point_a, "point_b": c.point_b, "pose": pose,
+        })),
+        "poses_breaking": { "bend": h.broken[0], "elbow": h.broken[1], "clearance": h.broken[2] },
+        "min_joint_slack": opt(d.evaluation.min_joint_slack.map(|x| x.value)),
+        "holds": h.holds(),
     })
 }
 
@@ -141,7 +171,7 @@ pub fn summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Value {
     let design = d.map(design_json);
     let pick = |k: &str| design.as_ref().map(|v| v[k].clone()).unwrap_or(Value::Null);
     let v = verdict(outcome, spec);
-    json!({
+    let mut s = json!({
         "spec_met": v.is_met(),
         "verdict": verdict_text(&v),
         "largest_feasible_xi_x_max": outcome.largest_feasible_xi_x_max,
@@ -170,7 +200,16 @@ pub fn summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Value {
         },
         "seconds": seconds,
         "stage_seconds": outcome.stages.iter().map(|(n, t)| json!({"stage": n, "seconds": t})).collect::<Vec<_>>(),
-    })
+    });
+    // Only for a spec with `[hardware]`: other summaries are unchanged.
+    if !spec.hardware.is_empty() {
+        s["spec"]["hardware"] = json!(spec.hardware);
+        s["joint_ranges"] = json!(outcome.joint_ranges.map(|j| json!({
+            "reach_with_ranges": j.with_ranges, "reach_without_ranges": j.without_ranges,
+            "search_budget": j.budget, "delivered_design": j.design, "binding": j.binding(),
+        })));
+    }
+    s
 }
 
 /// One or two sentences saying whether the spec is met and what was delivered instead: the
@@ -194,12 +233,11 @@ pub fn verdict_text(v: &Verdict) -> String {
         }
         Finding::MarginMissed(m) => {
             return format!(
-                "spec NOT met: at zeta = {} rad the surface bound ({}, rate ≤ {rate}) finds a continuous field on its grid up to xi_x_max = {} rad, but the delivered field misses a margin (min |det Q| {}, min |det M| {}); delivered as it is, no field is claimed.",
+                "spec NOT met: at zeta = {} rad the surface bound ({}, rate ≤ {rate}) finds a continuous field on its grid up to xi_x_max = {} rad, but the delivered field misses {}; delivered as it is, no field is claimed.",
                 m.zeta,
                 fmt(m.surface_bound),
                 req.xi_x_max,
-                fmt(m.min_abs_det_q),
-                fmt(m.min_abs_det_m),
+                missed_limits(m, req),
             );
         }
         Finding::NotReached(n) => n,
@@ -213,10 +251,23 @@ pub fn verdict_text(v: &Verdict) -> String {
         req.margins.det_q, req.margins.det_m, req.margins.limb, req.xi_x_max, n.largest_feasible_xi_x_max
     );
     if let Some(d) = &n.delivered {
+        let broken = d
+            .hardware
+            .filter(|h| !h.holds())
+            .map_or(String::new(), |h| {
+                if h.broken[2] > 0 {
+                    format!("; its field breaks {}", clearance_text(&h, &req.hardware))
+                } else {
+                    "; its field breaks a joint range".into()
+                }
+            });
         t.push_str(&format!(
-            " (delivered: the design for {} rad at zeta = {} rad)",
+            " (delivered: the design for {} rad at zeta = {} rad{broken})",
             d.xi_x_max, d.zeta
         ));
+    }
+    if let Some(j) = &n.joint_ranges {
+        t.push_str(&joint_ranges_text(j, &req.hardware));
     }
     match &n.free_zeta {
         FreeZeta::Reaches {
@@ -246,7 +297,11 @@ pub fn verdict_text(v: &Verdict) -> String {
             a.xi_x_max,
             a.zeta,
             if a.status == AlternativeStatus::MarginMissed {
-                " (its field misses a margin)"
+                if req.hardware.is_empty() {
+                    " (its field misses a margin)"
+                } else {
+                    " (its field misses a margin or breaks a hardware limit: its summary says which)"
+                }
             } else {
                 " (margins met at that inclination)"
             }
@@ -254,6 +309,48 @@ pub fn verdict_text(v: &Verdict) -> String {
         None => t.push('.'),
     }
     t
+}
+
+/// The hardware line of the terminal summary.
+fn hardware_lines(d: &Designed, hw: &Hardware) -> Option<String> {
+    let h = d.hardware.as_ref()?;
+    let r = d.evaluation.finest_resolution();
+    let f = |v: Option<f64>| v.map_or("not checked".into(), |x| format!("{x:.4}"));
+    let at = |a: Option<AtPose>| a.map(|a| a.value);
+    let mut t = format!(
+        "  hardware on the {}x{} grid ({} of {} poses assemble): largest U-joint bend {} rad (limit {}), elbow {}..{} rad (range [{}, {}])",
+        r.n_x,
+        r.n_z,
+        h.checked,
+        h.poses,
+        f(at(h.max_bend)),
+        f(hw.u_joint_max_bend),
+        f(at(h.min_elbow)),
+        f(at(h.max_elbow)),
+        f(hw.elbow_min),
+        f(hw.elbow_max),
+    );
+    if let Some((c, p)) = h.least_clearance {
+        t.push_str(&format!(
+            "\n    least clearance {:.4} (required {}) between {} and {} at xi_z = {:.3}, xi_x = {:.3}, phi = {:.3} rad",
+            c.distance,
+            f(hw.min_clearance),
+            c.a,
+            c.b,
+            p.xi_z,
+            p.xi_x,
+            p.phi
+        ));
+    }
+    t.push_str(&if h.holds() {
+        "\n    every hardware limit held".to_string()
+    } else {
+        format!(
+            "\n    poses breaking: bend {}, elbow {}, clearance {}",
+            h.broken[0], h.broken[1], h.broken[2]
+        )
+    });
+    Some(t)
 }
 
 fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> std::io::Result<()> {
@@ -335,6 +432,9 @@ fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> std::io:
         spec.margins.limb,
         if e.margins_met { "met" } else { "NOT met" }
     )?;
+    if let Some(t) = hardware_lines(d, &spec.hardware) {
+        outln!("{t}")?;
+    }
     outln!("  time {seconds:.1} s")
 }
 
@@ -390,8 +490,8 @@ fn write_outputs(
                 margins: spec.margins,
             }),
             field: Some(d.field.clone()),
-            // The design search does not take hardware limits yet (issue 15).
-            hardware: Default::default(),
+            // The spec's (lengths in units of rp, and the design has rp = 1).
+            hardware: spec.hardware,
         };
         let header = format!(
             "# uru3 design, seed {}: {}\n",
@@ -422,6 +522,7 @@ fn write_outputs(
             design: Some(a.design.clone()),
             best_zeta: None,
             alternative: None,
+            joint_ranges: None,
             stages: Vec::new(),
         };
         write_outputs(set, &sub.join("alternative"), &alt, &alt_spec, seconds)?;

@@ -19,6 +19,7 @@
 
 pub(crate) mod chart_pages;
 mod charts;
+pub(crate) mod limits;
 mod mechanism;
 mod page;
 

@@ -10,15 +10,17 @@ use super::charts::{
     bounds_chart, heat_map, rate_chart, ring_maxima_chart, Grid, HLine, HeatMap, Mark, Scale,
     SOURCE_NAMES,
 };
+use super::limits::{clearance_text, joint_ranges_text, missed_limits};
 use super::mechanism::{draw_mechanism, FORCE_LENGTH};
 use super::{angle, num, opt_num};
 use anyhow::Result;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
-use plotters::style::colors::BLACK;
+use plotters::style::colors::{BLACK, RED};
 use uru3::design::bounds::{wall_map, WallResolution};
 use uru3::design::flow::{DesignOutcome, Designed, PAPER_MAX_ERROR_INDEX};
 use uru3::design::optimisation::Spec;
 use uru3::design::verdict::{verdict, AlternativeStatus, Finding, FreeZeta, Verdict, ZetaRequest};
+use uru3::eval::hardware::{clearance_grid, AtPose, HardwareSummary};
 use uru3::eval::workspace::PointValue;
 use uru3::model::mechanism::Elbow;
 
@@ -45,6 +47,9 @@ pub fn render_report(
         ]);
         if !verdict.is_met() {
             figures.push(figure_walls(outcome, d, spec)?);
+        }
+        if let Some(h) = &d.hardware {
+            figures.push(figure_hardware(d, h, spec)?);
         }
     }
     let page = html! {
@@ -187,10 +192,8 @@ fn verdict_paragraph(v: &Verdict, outcome: &DesignOutcome, spec: &Spec, seconds:
                      singularity-free field on its grid up to the requested ξx_max = "
                     (angle(req.xi_x_max)) " (surface bound "
                     (opt_num(m.surface_bound, 2, "not computed"))
-                    "), but the delivered field misses a margin (min |det Q| = "
-                    (opt_num(m.min_abs_det_q, 4, "—")) ", min |det M| = "
-                    (opt_num(m.min_abs_det_m, 4, "—"))
-                    "); it is delivered as it is, and no field is claimed. "
+                    "), but the delivered field misses " (missed_limits(m, req))
+                    "; it is delivered as it is, and no field is claimed. "
                 }
                 Finding::NotReached(n) => {
                     b { "Specification not met." }
@@ -198,6 +201,15 @@ fn verdict_paragraph(v: &Verdict, outcome: &DesignOutcome, spec: &Spec, seconds:
                      to the requested ξx_max = " (angle(req.xi_x_max)) " at " (at_zeta)
                     "; the largest feasible ξx_max there is "
                     b { (angle(n.largest_feasible_xi_x_max)) } ". "
+                    @if let Some(h) = n.delivered.and_then(|d| d.hardware).filter(|h| !h.holds()) {
+                        b { "The delivered design's field breaks "
+                            @if h.broken[2] > 0 { (clearance_text(&h, &req.hardware)) }
+                            @else { "a joint range" }
+                            "." } " "
+                    }
+                    @if let Some(j) = &n.joint_ranges {
+                        (joint_ranges_text(j, &req.hardware).trim_start_matches("; ")) ". "
+                    }
                     @match &n.free_zeta {
                         FreeZeta::Reaches { zeta, surface_bound } => {
                             "Freeing ζ, the requested inclination becomes feasible at ζ = "
@@ -397,6 +409,90 @@ fn figure_singularity(d: &Designed, spec: &Spec) -> Result<Markup> {
         "fig12",
         "Fig. 12 — singularity measures det Q and det M",
         &(svg_q + &svg_m),
+        caption,
+        None,
+    ))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hardware: the ranges the joints use and the least clearance over the workspace
+
+fn figure_hardware(d: &Designed, h: &HardwareSummary, spec: &Spec) -> Result<Markup> {
+    let hw = &spec.hardware;
+    let res = d.evaluation.resolution;
+    let limit = |v: Option<f64>| v.map_or("not checked".to_string(), |x| num(x, 4));
+    let at = |a: Option<AtPose>| {
+        a.map_or("—".to_string(), |a| {
+            format!(
+                "{} rad at ξz = {}, ξx = {}, φ = {}",
+                num(a.value, 4),
+                num(a.pose.xi_z, 3),
+                num(a.pose.xi_x, 3),
+                num(a.pose.phi, 3)
+            )
+        })
+    };
+    let fine = d.evaluation.finest_resolution();
+    let ranges = html! {
+        "On the " (fine.n_x) " × " (fine.n_z) " grid of the evaluation (" (h.checked) " of "
+        (h.poses) " poses assemble): largest U-joint bend " (at(h.max_bend)) " (limit "
+        (limit(hw.u_joint_max_bend)) "); elbow from " (at(h.min_elbow)) " to " (at(h.max_elbow))
+        " (range [" (limit(hw.elbow_min)) ", " (limit(hw.elbow_max)) "]). "
+        @if h.holds() { "Every hardware limit is held." } @else {
+            b { "Poses breaking a limit: bend " (h.broken[0]) ", elbow " (h.broken[1])
+                ", clearance " (h.broken[2]) "." }
+        }
+    };
+    // The map only when a clearance is asked for (its distances are computed then).
+    let Some(min) = hw.min_clearance else {
+        return Ok(html! {
+            section id="hardware" { "\n" h2 { "Hardware" } "\n" p { (ranges) } "\n" }
+            "\n"
+        });
+    };
+    let map = clearance_grid(&d.mechanism, hw, &d.field, d.evaluation.xi_x_max, res);
+    let g = Grid {
+        n_x: res.n_x,
+        n_z: res.n_z,
+        x_max: d.evaluation.xi_x_max,
+        values: map.iter().map(|c| c.map(|c| c.distance)).collect(),
+    };
+    let marks = h
+        .least_clearance
+        .map(|(c, p)| Mark {
+            xi_z: p.xi_z,
+            xi_x: p.xi_x,
+            label: format!("least {}", num(c.distance, 3)),
+        })
+        .into_iter()
+        .collect();
+    let svg = heat_map(&HeatMap {
+        marks,
+        zero: Some(RED),
+        ..HeatMap::new(
+            "least clearance between unjoined bodies",
+            &g,
+            Scale::sequential(g.finite()),
+            "clearance",
+            (900, 420),
+        )
+    })?;
+    let caption = html! {
+        "The least distance between any two bodies not joined by a joint (links as capsules of          radius " (limit(hw.link_radius)) ", joint housings " (limit(hw.joint_radius))
+        ", base and platform as discs) at each pose of the delivered field, on the "
+        (res.n_x) " × " (res.n_z) " grid; red where bodies touch or overlap. Required "
+        b { (num(min, 4)) } ". "
+        @if let Some((c, p)) = h.least_clearance {
+            "Least " b { (num(c.distance, 4)) } " between " (c.a.to_string()) " and "
+            (c.b.to_string()) " at ξz = " (num(p.xi_z, 3)) ", ξx = " (num(p.xi_x, 3))
+            ", φ = " (num(p.phi, 3)) " (cross; on the finer grid). "
+        }
+        (ranges)
+    };
+    Ok(figure(
+        "hardware",
+        "Hardware — joint ranges and least clearance",
+        &svg,
         caption,
         None,
     ))
@@ -734,6 +830,7 @@ mod tests {
             rate_curve: vec![(1.0, Some(5.0)), (2.0, Some(4.0)), (4.0, None)],
             field,
             evaluation,
+            hardware: None,
             evaluations: 0,
         }
     }
@@ -792,6 +889,7 @@ mod tests {
             largest_feasible_xi_x_max: 0.4,
             best_zeta: None,
             alternative: None,
+            joint_ranges: None,
             stages: vec![],
         };
         let page = render_report(&outcome, &spec(0.4), 12.34, SUMMARY).unwrap();
@@ -836,6 +934,7 @@ mod tests {
                 reach: 0.5,
             }),
             alternative: None,
+            joint_ranges: None,
             stages: vec![
                 ("search".to_string(), 0.75),
                 ("fit <field>".to_string(), 0.25),
@@ -875,6 +974,7 @@ mod tests {
             largest_feasible_xi_x_max: 0.4,
             best_zeta: None,
             alternative: None,
+            joint_ranges: None,
             stages: vec![],
         };
         let page = render_report(&outcome, &spec(0.4), 0.5, SUMMARY).unwrap();
@@ -900,6 +1000,7 @@ mod tests {
                 reach: 1.3,
             }),
             alternative: None,
+            joint_ranges: None,
             stages: vec![],
         };
         let page = render_report(&outcome, &spec(1.3), 2.0, SUMMARY).unwrap();

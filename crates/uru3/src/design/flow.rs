@@ -11,11 +11,12 @@ use crate::design::field_fit::{
     SurfaceFitSettings,
 };
 use crate::design::optimisation::{
-    minimise, DesignProblem, Goal, Observer, SolverSettings, Spec, INFEASIBLE,
+    minimise, DesignProblem, Goal, Observer, SolverSettings, Spec, INFEASIBLE, REACH_TOLERANCE,
 };
+use crate::eval::hardware::{hardware_over_workspace, HardwareSummary};
 use crate::eval::workspace::{evaluate_workspace, Resolution, WorkspaceEvaluation};
 use crate::model::field::{Field, FieldKind};
-use crate::model::mechanism::Mechanism;
+use crate::model::mechanism::{JointLimits, Mechanism};
 
 /// The paper's optimum `Max(ΔEmax)/(rp·Δθ̄)` for `xi_x_max = 1.3`, `zeta = 0` (Huda et al. 2011,
 /// §5.3): the figure every output compares a delivered design with.
@@ -121,8 +122,21 @@ pub struct Designed {
     pub field: Field,
     /// The field evaluated over the workspace.
     pub evaluation: WorkspaceEvaluation,
+    /// The spec's `[hardware]` over the evaluation's finest grid ([`hardware_over_workspace`]):
+    /// the joint angles' ranges used, the least clearance and where; `None` when the spec
+    /// gives no hardware.
+    pub hardware: Option<HardwareSummary>,
     /// Objective evaluations of the search that found it.
     pub evaluations: usize,
+}
+
+impl Designed {
+    /// Whether the delivered field keeps every margin and every hardware limit (joint ranges
+    /// on the refined evaluation, [`WorkspaceEvaluation::margins_met`]; clearance on its finest
+    /// grid).
+    pub fn keeps_limits(&self) -> bool {
+        self.evaluation.margins_met && self.hardware.as_ref().is_none_or(|h| h.holds())
+    }
 }
 
 /// How a requested `zeta` search came out.
@@ -158,8 +172,135 @@ pub struct DesignOutcome {
     /// [`FlowSettings::zeta_range`]) reaches further: that design, finished at the requested
     /// inclination if it meets it, else at its own largest feasible inclination.
     pub alternative: Option<Box<Alternative>>,
+    /// When the spec is not reached and gives joint ranges: how far the delivered design
+    /// reaches with them, without them and with each alone (which one binds).
+    pub joint_ranges: Option<JointRangeReach>,
     /// Wall-clock seconds of each stage, in order.
     pub stages: Vec<(String, f64)>,
+}
+
+/// How a spec's joint ranges limit the reach (rad): the flow's largest feasible inclination
+/// with every range of the spec against what a design search without them finds (the same
+/// search with a share [`JOINT_RANGE_BUDGET_SHARE`] of the budget: at least that far, at most
+/// the requested inclination), and, for the delivered design, its [`fine_reach`] with each kind
+/// of range alone (which one stops it).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct JointRangeReach {
+    /// With every range of the spec (the flow's largest feasible inclination).
+    pub with_ranges: f64,
+    /// What the search without any joint range reaches.
+    pub without_ranges: f64,
+    /// Objective evaluations of that search.
+    pub budget: usize,
+    /// The delivered design's own reach with the ranges, without, and with each kind alone.
+    pub design: DesignRangeReach,
+}
+
+/// One design's [`fine_reach`] (fine grid, every working mode, the spec's margins and rate
+/// limit, to [`REACH_TOLERANCE`], up to the requested inclination) under kinds of joint range.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct DesignRangeReach {
+    /// With every range of the spec.
+    pub with_ranges: f64,
+    /// With none.
+    pub without_ranges: f64,
+    /// With the U-joint bend limit alone (`None`: the spec gives none).
+    pub bend_only: Option<f64>,
+    /// With the elbow range alone (`None`: the spec gives none).
+    pub elbow_only: Option<f64>,
+}
+
+/// The share of the spec's budget of [`JointRangeReach`]'s search.
+pub const JOINT_RANGE_BUDGET_SHARE: f64 = 0.25;
+
+/// Which joint limit binds a design's reach ([`JointRangeReach::binding`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BindingLimit {
+    /// The ranges cost no reach: singularities and margins bind.
+    None,
+    /// The U-joints' bend limit alone costs as much reach as every range together.
+    UJointBend,
+    /// The elbow range alone does.
+    ElbowRange,
+    /// Neither alone does: both together.
+    Both,
+}
+
+impl JointRangeReach {
+    /// The limit that binds: the ranges bind when the search without them reaches further
+    /// (by more than half of [`REACH_TOLERANCE`]); then one kind binds when the delivered
+    /// design with it alone reaches no further than with every range.
+    pub fn binding(&self) -> BindingLimit {
+        let tol = REACH_TOLERANCE / 2.0;
+        let d = &self.design;
+        let as_short = |r: Option<f64>| r.is_some_and(|r| r <= d.with_ranges + tol);
+        if self.without_ranges <= self.with_ranges + tol {
+            BindingLimit::None
+        } else if as_short(d.bend_only) {
+            BindingLimit::UJointBend
+        } else if as_short(d.elbow_only) {
+            BindingLimit::ElbowRange
+        } else {
+            BindingLimit::Both
+        }
+    }
+
+    /// For `spec`, whose flow reached `with_ranges` (rad) and delivered `mech` (its elbows do
+    /// not matter: every mode is tried).
+    pub fn of(
+        spec: &Spec,
+        with_ranges: f64,
+        mech: &Mechanism,
+        settings: &FlowSettings,
+        observer: &dyn Observer,
+    ) -> Self {
+        let limits = spec.hardware.joint_limits();
+        let budget = ((spec.budget as f64 * JOINT_RANGE_BUDGET_SHARE) as usize).max(1);
+        let free = Spec {
+            hardware: spec.hardware.with_joint_limits(JointLimits::NONE),
+            budget,
+            ..spec.clone()
+        };
+        let p = DesignProblem::new(search_spec(&free), settings.search, Goal::Bound);
+        let m = minimise(&p, &solver(settings, &free), observer, None);
+        let c = p.evaluate(&m.x);
+        let without_ranges = if c.objective < INFEASIBLE {
+            spec.xi_x_max
+        } else {
+            ((c.reach / REACH_TOLERANCE + 1e-9).floor() * REACH_TOLERANCE).min(spec.xi_x_max)
+        };
+        let reach = |l: JointLimits| {
+            fine_reach(
+                &mech.with_joint_limits(l),
+                spec.xi_x_max,
+                &settings.fine,
+                &safe_margins(&spec.margins),
+                spec.max_torsion_rate,
+                REACH_TOLERANCE,
+            )
+        };
+        let bend = JointLimits {
+            elbow_min: None,
+            elbow_max: None,
+            ..limits
+        };
+        let elbow = JointLimits {
+            max_bend: None,
+            ..limits
+        };
+        Self {
+            with_ranges,
+            without_ranges,
+            budget,
+            design: DesignRangeReach {
+                with_ranges: reach(limits),
+                without_ranges: reach(JointLimits::NONE),
+                bend_only: limits.max_bend.map(|_| reach(bend)),
+                elbow_only: (!elbow.is_none()).then(|| reach(elbow)),
+            },
+        }
+    }
 }
 
 /// The design delivered beside the main one when freeing `zeta` reaches further.
@@ -443,6 +584,15 @@ pub fn finish(
         mode,
         &RATE_CURVE,
     );
+    let hardware = (!spec.hardware.is_empty()).then(|| {
+        hardware_over_workspace(
+            &m,
+            &spec.hardware,
+            &field,
+            spec.xi_x_max,
+            evaluation.finest_resolution(),
+        )
+    });
     Ok(Some(Designed {
         xi_x_max: spec.xi_x_max,
         mechanism: m,
@@ -453,6 +603,7 @@ pub fn finish(
         rate_curve,
         field,
         evaluation,
+        hardware,
         evaluations,
     }))
 }
@@ -478,13 +629,14 @@ pub fn run(
             st.begin("field fit and evaluation");
             let d = finish(&mech, spec, settings, m.evaluations, observer)?;
             match d {
-                Some(d) if d.xi_x_max >= spec.xi_x_max && d.evaluation.margins_met => {
+                Some(d) if d.xi_x_max >= spec.xi_x_max && d.keeps_limits() => {
                     return Ok(DesignOutcome {
                         spec_met: true,
                         largest_feasible_xi_x_max: spec.xi_x_max,
                         design: Some(d),
                         best_zeta: None,
                         alternative: None,
+                        joint_ranges: None,
                         stages: st.finish(),
                     });
                 }
@@ -498,6 +650,7 @@ pub fn run(
                         design: Some(d),
                         best_zeta: None,
                         alternative: None,
+                        joint_ranges: None,
                         stages: st.finish(),
                     });
                 }
@@ -527,6 +680,7 @@ pub fn run(
             largest_feasible_xi_x_max: largest,
             best_zeta: None,
             alternative: None,
+            joint_ranges: None,
             stages: st.finish(),
         });
     }
@@ -584,7 +738,7 @@ pub fn run(
             };
             alternative = finish(&mech, &fixed, settings, m3.evaluations, observer)?.map(|d| {
                 Box::new(Alternative {
-                    spec_met: d.xi_x_max >= spec.xi_x_max && d.evaluation.margins_met,
+                    spec_met: d.xi_x_max >= spec.xi_x_max && d.keeps_limits(),
                     design: d,
                 })
             });
@@ -593,12 +747,65 @@ pub fn run(
     } else {
         None
     };
+    // Which joint limit binds the reach (only when the spec limits joints and a design was
+    // delivered).
+    let joint_ranges = (!spec.hardware.joint_limits().is_none())
+        .then_some(design.as_ref())
+        .flatten()
+        .map(|d| {
+            st.begin("reach without the joint ranges");
+            JointRangeReach::of(spec, largest, &d.mechanism, settings, observer)
+        });
     Ok(DesignOutcome {
         spec_met: false,
         design,
         largest_feasible_xi_x_max: largest,
         best_zeta,
         alternative,
+        joint_ranges,
         stages: st.finish(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reach(with: f64, without: f64, bend: Option<f64>, elbow: Option<f64>) -> JointRangeReach {
+        JointRangeReach {
+            with_ranges: with,
+            without_ranges: without,
+            budget: 300,
+            design: DesignRangeReach {
+                with_ranges: with,
+                without_ranges: without,
+                bend_only: bend,
+                elbow_only: elbow,
+            },
+        }
+    }
+
+    /// The ranges bind only when the search without them reaches further by more than half the
+    /// reach tolerance; then the kind that alone stops the design as short binds.
+    #[test]
+    fn binding_limit_follows_the_reaches() {
+        let b = |r: JointRangeReach| r.binding();
+        assert_eq!(
+            b(reach(1.0, 1.004, Some(1.0), Some(1.0))),
+            BindingLimit::None
+        );
+        assert_eq!(
+            b(reach(1.0, 1.3, Some(1.0), Some(1.3))),
+            BindingLimit::UJointBend
+        );
+        assert_eq!(
+            b(reach(1.0, 1.3, Some(1.2), Some(1.004))),
+            BindingLimit::ElbowRange
+        );
+        assert_eq!(b(reach(1.0, 1.3, Some(1.2), Some(1.1))), BindingLimit::Both);
+        assert_eq!(
+            b(reach(1.0, 1.3, None, Some(1.0))),
+            BindingLimit::ElbowRange
+        );
+    }
 }

@@ -15,6 +15,7 @@
 
 use crate::design::bounds::{best_mode_or_reach, fine_reach, BoundResolution, Mode};
 use crate::model::field::FieldKind;
+use crate::model::hardware::Hardware;
 use crate::model::mechanism::{Elbow, Mechanism};
 use crate::model::modes::Margins;
 use metaheuristics_nature as mh;
@@ -46,6 +47,11 @@ pub struct Spec {
     pub budget: usize,
     /// Random seed.
     pub seed: u64,
+    /// The hardware the design must keep (lengths in units of rp; nothing checked by
+    /// default): its joint ranges constrain every candidate and field, its clearance the
+    /// delivered design ([`crate::design::flow`]).
+    #[serde(skip_serializing_if = "Hardware::is_empty")]
+    pub hardware: Hardware,
 }
 
 impl Default for Spec {
@@ -63,6 +69,7 @@ impl Default for Spec {
             max_torsion_rate: DEFAULT_MAX_TORSION_RATE,
             budget: 1200,
             seed: 1,
+            hardware: Hardware::default(),
         }
     }
 }
@@ -176,7 +183,9 @@ impl DesignProblem {
         let height = rb * psi.tan() + zeta.tan();
         let shortfall = (self.spec.min_height_ratio - height).max(0.0);
         (
-            Mechanism::try_new(1.0, rb, psi, zeta, l2, l3, [Elbow::Plus; 3]).ok(),
+            Mechanism::try_new(1.0, rb, psi, zeta, l2, l3, [Elbow::Plus; 3])
+                .ok()
+                .map(|m| m.with_joint_limits(self.spec.hardware.joint_limits())),
             shortfall,
         )
     }

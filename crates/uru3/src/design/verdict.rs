@@ -7,9 +7,11 @@
 //! are radians of torsion per radian of tool-axis motion. A number that could not be computed
 //! is `None`, never NaN or infinite.
 
-use crate::design::flow::{DesignOutcome, Designed};
+use crate::design::flow::{DesignOutcome, Designed, JointRangeReach};
 use crate::design::optimisation::Spec;
+use crate::eval::hardware::HardwareSummary;
 use crate::model::field::FieldKind;
+use crate::model::hardware::Hardware;
 use crate::model::modes::Margins;
 
 /// The verdict on one run of the design flow: what was asked and what was found.
@@ -32,6 +34,8 @@ pub struct Request {
     pub margins: Margins,
     /// Rate limit of the field (rad of torsion per rad of tool-axis motion).
     pub max_torsion_rate: f64,
+    /// The hardware the design must keep (lengths in units of rp; empty: none checked).
+    pub hardware: Hardware,
 }
 
 /// The requested `zeta`: fixed, or free in a range.
@@ -55,7 +59,8 @@ pub enum Finding {
     /// evaluation up to the requested inclination.
     Met(MetDesign),
     /// The surface criterion finds a continuous field up to the requested inclination, but the
-    /// delivered field misses a margin; the design is delivered as it is, no field is claimed.
+    /// delivered field misses a margin or a hardware limit (clearance on the delivered field);
+    /// the design is delivered as it is, no field is claimed.
     MarginMissed(MarginMiss),
     /// No design admits a continuous singularity-free field up to the requested inclination at
     /// the requested `zeta`.
@@ -91,6 +96,11 @@ pub struct MarginMiss {
     pub min_abs_det_q: Option<f64>,
     /// Least `|det M|` the field reaches (`None`: no regular sample).
     pub min_abs_det_m: Option<f64>,
+    /// Whether the field keeps every joint in its range (`None`: the spec limits no joint).
+    pub joints_in_range: Option<bool>,
+    /// The spec's hardware over the workspace (`None`: the spec gives none): which limits the
+    /// field breaks, the least clearance and where.
+    pub hardware: Option<HardwareSummary>,
 }
 
 /// How far the request is out of reach, and what was delivered instead.
@@ -105,6 +115,9 @@ pub struct Shortfall {
     pub free_zeta: FreeZeta,
     /// The free-`zeta` design delivered beside it, if freeing `zeta` reaches further.
     pub alternative: Option<AlternativeVerdict>,
+    /// When the spec limits joints: the delivered design's reach with and without them, and
+    /// which limit binds.
+    pub joint_ranges: Option<JointRangeReach>,
 }
 
 /// Where a delivered design stands.
@@ -114,6 +127,8 @@ pub struct Delivered {
     pub xi_x_max: f64,
     /// Its `zeta` (rad).
     pub zeta: f64,
+    /// The spec's hardware over its field's workspace (`None`: the spec gives none).
+    pub hardware: Option<HardwareSummary>,
 }
 
 /// What the search over a free `zeta` found at the requested inclination.
@@ -158,9 +173,9 @@ pub enum AlternativeStatus {
         /// Its refined Max(ΔEmax)/(rp·Δθ̄).
         max_error_index: Option<f64>,
     },
-    /// Its field keeps every margin, at an inclination below the request.
+    /// Its field keeps every margin (and hardware limit), at an inclination below the request.
     MarginsMetBelowRequest,
-    /// Its field misses a margin.
+    /// Its field misses a margin or a hardware limit.
     MarginMissed,
 }
 
@@ -182,6 +197,7 @@ impl Request {
             },
             margins: spec.margins,
             max_torsion_rate: spec.max_torsion_rate,
+            hardware: spec.hardware,
         }
     }
 }
@@ -209,12 +225,15 @@ pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> Verdict {
             surface_bound: d.bounds.surface,
             min_abs_det_q: d.evaluation.min_abs_det_q.map(|e| e.value),
             min_abs_det_m: d.evaluation.min_abs_det_m.map(|e| e.value),
+            joints_in_range: d.evaluation.min_joint_slack.map(|e| e.value >= 0.0),
+            hardware: d.hardware,
         }),
         _ => Finding::NotReached(Shortfall {
             largest_feasible_xi_x_max: outcome.largest_feasible_xi_x_max,
             delivered: outcome.design.as_ref().map(|d| Delivered {
                 xi_x_max: d.xi_x_max,
                 zeta: d.mechanism.zeta(),
+                hardware: d.hardware,
             }),
             free_zeta: match &outcome.best_zeta {
                 None => FreeZeta::NotSearched,
@@ -234,12 +253,13 @@ pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> Verdict {
                     AlternativeStatus::Met {
                         max_error_index: max_error_index(&a.design),
                     }
-                } else if a.design.evaluation.margins_met {
+                } else if a.design.keeps_limits() {
                     AlternativeStatus::MarginsMetBelowRequest
                 } else {
                     AlternativeStatus::MarginMissed
                 },
             }),
+            joint_ranges: outcome.joint_ranges,
         }),
     };
     Verdict {
@@ -302,6 +322,7 @@ mod tests {
                 min_abs_det_m: extremum(min_m),
                 min_limb_measure: Some(0.3),
                 min_elbow_measure: Some(0.3),
+                min_joint_slack: None,
                 unreachable: 0,
                 singular: 0,
                 det_q_changes_sign: false,
@@ -309,6 +330,7 @@ mod tests {
                 margins_met: min_q >= 0.05 && min_m >= 0.05,
                 samples: Vec::new(),
             },
+            hardware: None,
             evaluations: 10,
         }
     }
@@ -320,6 +342,7 @@ mod tests {
             largest_feasible_xi_x_max: largest,
             best_zeta: None,
             alternative: None,
+            joint_ranges: None,
             stages: Vec::new(),
         }
     }
@@ -346,6 +369,7 @@ mod tests {
                 zeta: ZetaRequest::Fixed(0.1),
                 margins: Margins::default(),
                 max_torsion_rate: Spec::default().max_torsion_rate,
+                hardware: Hardware::default(),
             }
         );
         assert_eq!(
@@ -389,6 +413,8 @@ mod tests {
                 surface_bound: Some(31.5),
                 min_abs_det_q: Some(0.03),
                 min_abs_det_m: Some(0.06),
+                joints_in_range: None,
+                hardware: None,
             })
         );
     }
@@ -426,7 +452,8 @@ mod tests {
                 largest_feasible_xi_x_max: 1.2,
                 delivered: Some(Delivered {
                     xi_x_max: 1.2,
-                    zeta: 0.1
+                    zeta: 0.1,
+                    hardware: None,
                 }),
                 free_zeta: FreeZeta::FallsShort {
                     zeta: 0.19,
@@ -437,6 +464,7 @@ mod tests {
                     zeta: 0.1,
                     status: AlternativeStatus::MarginsMetBelowRequest,
                 }),
+                joint_ranges: None,
             })
         );
         assert_eq!(
@@ -493,6 +521,7 @@ mod tests {
                 delivered: None,
                 free_zeta: FreeZeta::NotSearched,
                 alternative: None,
+                joint_ranges: None,
             })
         );
     }

@@ -19,11 +19,14 @@
 //! ```
 //!
 //! Every key is optional; absent keys take the paper's case ([`Spec::default`]). An optional
+//! `[hardware]` section (the keys of a design file's, [`crate::model::hardware`], lengths in
+//! units of rp, as the delivered design has rp = 1) makes the joint ranges constraints of the
+//! search and of the field, and the clearance a condition of the delivered design. An optional
 //! `[chart]` section gives `uru3 chart` its sweep: `xi_x_max = "0.3,0.9,1.3"`,
 //! `zeta = "-0.2:0.2:0.1"`.
 
 use crate::design::optimisation::Spec;
-use crate::io::design_file::{xi_x_max_admissible, XI_X_MAX_RANGE};
+use crate::io::design_file::{xi_x_max_admissible, RawHardware, XI_X_MAX_RANGE};
 use crate::io::toml_text::{excerpt, line_of, read_text_file, toml_error, DesignFileError};
 use crate::model::field::FieldKind;
 use crate::model::mechanism::{shown, MIN_RATIO};
@@ -66,6 +69,8 @@ pub fn zeta_range(name: &str) -> String {
 #[serde(deny_unknown_fields)]
 struct RawFile {
     spec: Option<RawSpec>,
+    /// The hardware the delivered design must keep (lengths in units of rp).
+    hardware: Option<RawHardware>,
     /// A sweep for `uru3 chart` (read there, see [`parse_chart_sweep`]).
     #[allow(dead_code)]
     chart: Option<RawChart>,
@@ -281,6 +286,15 @@ pub fn parse_spec(text: &str, path: &str) -> Result<Spec, DesignFileError> {
             ));
         }
         spec.seed = v as u64;
+    }
+    if let Some(h) = &raw.hardware {
+        // The search designs with rp = 1: the lengths are in units of rp.
+        spec.hardware = h.validated(1.0).map_err(|(span, e)| DesignFileError {
+            path: path.to_string(),
+            line: span.map(|s| line_of(text, &s)),
+            field: Some(format!("hardware.{}", e.key)),
+            message: e.to_string(),
+        })?;
     }
     Ok(spec)
 }
