@@ -368,3 +368,59 @@ fn surface_field_design_summary_grid_and_field() {
     let want = design.field.as_ref().unwrap().pose(0.45, 4.1);
     assert_eq!(a["phi"].as_f64(), Some(want.phi));
 }
+
+/// `examples/optimum.toml` with the `[hardware]` of `examples/hardware.toml`: a design with
+/// hardware that some poses do not assemble (the reference mechanism reaches every tilt).
+fn optimum_with_hardware(dir: &Path) -> std::path::PathBuf {
+    let hw = std::fs::read_to_string(example("hardware.toml")).unwrap();
+    let section = &hw[hw.find("[hardware]").expect("a [hardware] section")..];
+    let file = dir.join("optimum-hardware.toml");
+    let main = std::fs::read_to_string(example("optimum.toml")).unwrap();
+    std::fs::write(&file, format!("{main}\n{section}")).unwrap();
+    file
+}
+
+#[test]
+fn hardware_design_eval_and_design_carry_its_hardware() {
+    let design = example("hardware.toml");
+    let file = uru3::io::design_file::DesignFile::load(&design).unwrap();
+    let server = Server::start(&design);
+    // Every limit held, and broken (a bend and the clearance; a bend at each U2 at the
+    // vertical): `/api/eval` answers what `uru3 eval --json` prints, `hardware` included.
+    let mut broken = 0;
+    for (pose, holds) in [
+        ((0.3, 0.5, 0.9), true),
+        ((0.3, 1.0, 0.9), false),
+        ((0.0, 0.0, 0.0), false),
+    ] {
+        let api = server.eval(pose);
+        assert_eq!(api, cli_eval(&design, pose), "pose {pose:?}");
+        let h = &api["hardware"];
+        assert_eq!(h["angles"].as_array().map(Vec::len), Some(3), "{h}");
+        assert!(h["clearance"]["distance"].as_f64().is_some(), "{h}");
+        let violations = h["violations"].as_array().unwrap().len();
+        assert_eq!(violations == 0, holds, "pose {pose:?}: {h}");
+        broken += violations;
+    }
+    assert!(broken > 0, "no pose broke a limit");
+    // The sizes the page draws, every key of `[hardware]` as the file gives it.
+    let d = server.json("/api/design");
+    let h = d["hardware"].as_object().expect("a hardware object");
+    let entries = file.hardware.entries();
+    assert_eq!(h.len(), entries.len());
+    for (k, v) in entries {
+        assert_eq!(h[k].as_f64(), v, "{k}");
+    }
+    // A pose that does not assemble is not checked: no `hardware` key, as `uru3 eval` prints.
+    let dir = tempfile::tempdir().unwrap();
+    let mixed = optimum_with_hardware(dir.path());
+    let far = (0.0, 1.5, 2.1);
+    let api = Server::start(&mixed).eval(far);
+    assert_eq!(api, cli_eval(&mixed, far));
+    assert_eq!(api["status"], "unreachable", "{api}");
+    assert!(api.get("hardware").is_none(), "{api}");
+    // A design without `[hardware]`: neither answer has the key.
+    let plain = Server::start(&example("reference.toml"));
+    assert!(plain.json("/api/design").get("hardware").is_none());
+    assert!(plain.eval((0.3, 1.0, 0.9)).get("hardware").is_none());
+}

@@ -22,25 +22,16 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     match (&args.pose, &args.poses) {
         (Some(p), None) => {
             let pose = parse_pose(p)?;
-            let e = evaluate_pose(
-                &design.mechanism,
-                design.tolerance.angle,
-                &pose,
-                Detail::Full,
-            );
-            let hardware = hardware_check(&design, &pose);
+            let answer = pose_answer(&design, &pose);
             let mut out = std::io::stdout().lock();
             if args.json {
-                let mut v = serde_json::to_value(&e)?;
-                // Only for a design with `[hardware]`: other designs' JSON is unchanged.
-                if let (Some(h), Some(map)) = (&hardware, v.as_object_mut()) {
-                    map.insert("hardware".into(), serde_json::to_value(h)?);
-                }
-                serde_json::to_writer_pretty(&mut out, &v)?;
+                // Through a `Value`: its keys in alphabetical order, as this command has
+                // always printed them.
+                serde_json::to_writer_pretty(&mut out, &serde_json::to_value(&answer)?)?;
                 writeln!(out)?;
             } else {
-                write_table(&mut out, &design, &e)?;
-                if let Some(h) = &hardware {
+                write_table(&mut out, &design, &answer.evaluation)?;
+                if let Some(h) = &answer.hardware {
                     write_hardware(&mut out, &design.hardware, h)?;
                 }
             }
@@ -119,6 +110,32 @@ fn summary(design: &DesignFile, pose: &Pose) -> PoseEvaluation {
         pose,
         Detail::Summary,
     )
+}
+
+/// One pose in full: what `uru3 eval --pose --json` prints and `POST /api/eval` of `uru3 serve`
+/// answers (the one place both are built).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PoseAnswer {
+    /// [`evaluate_pose`] with [`Detail::Full`]; its keys are the answer's top-level keys.
+    #[serde(flatten)]
+    pub evaluation: PoseEvaluation,
+    /// [`hardware_check`]: only for a design with `[hardware]` at a pose that assembles, so
+    /// that other designs' answers are unchanged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hardware: Option<HardwareCheck>,
+}
+
+/// The [`PoseAnswer`] of `design` at `pose`.
+pub fn pose_answer(design: &DesignFile, pose: &Pose) -> PoseAnswer {
+    PoseAnswer {
+        evaluation: evaluate_pose(
+            &design.mechanism,
+            design.tolerance.angle,
+            pose,
+            Detail::Full,
+        ),
+        hardware: hardware_check(design, pose),
+    }
 }
 
 /// The pose against the design's `[hardware]` (none when the file has no limits or the pose

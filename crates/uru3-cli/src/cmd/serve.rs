@@ -7,11 +7,11 @@
 //! | --- | --- |
 //! | `GET /` | the viewer page |
 //! | `GET /viewer.js` | the page's bundled script |
-//! | `POST /api/eval` `{"xi_z", "xi_x", "phi"}` | the object `uru3 eval --json` prints for that pose |
+//! | `POST /api/eval` `{"xi_z", "xi_x", "phi"}` | the object `uru3 eval --json` prints for that pose ([`super::eval::PoseAnswer`], with `hardware` for a design with `[hardware]`) |
 //! | `POST /api/geometry` (same body) | [`uru3::kinematics::ik::PoseGeometry`]: joints, axes, constraint-force lines, per limb, also at unreachable or singular poses |
 //! | `GET /api/field?xi_x=&xi_z=` | the redundant angle the heat map's field gives at that tilt |
 //! | `GET /api/grid?nx=&nz=` | the index over an `nx × nz` workspace grid under that field |
-//! | `GET /api/design` | the design's file name (not its path), the mechanism constants (elbows as `±1`, as in design files), tolerance, workspace, margins, field summary (`source`, `kind`, and `order` and `knots` for the Fourier kinds or `extent` and `cells` for the surface kind) and the pose `limits` |
+//! | `GET /api/design` | the design's file name (not its path), the mechanism constants (elbows as `±1`, as in design files), tolerance, workspace, margins, field summary (`source`, `kind`, and `order` and `knots` for the Fourier kinds or `extent` and `cells` for the surface kind), the pose `limits`, and for a design with `[hardware]` its `hardware` (every key, `null` where not given) |
 //!
 //! Pose angles have one admissible range, [`POSE_LIMITS`] (rad): `/api/eval` and
 //! `/api/geometry` check bodies against it, `/api/field` its query; `/api/field` and
@@ -41,6 +41,7 @@
 
 mod conn;
 
+use super::eval::{pose_answer, PoseAnswer};
 use crate::args::ServeArgs;
 use crate::input::{load_design, InputError};
 use anyhow::{Context, Result};
@@ -553,19 +554,10 @@ async fn pose_of(app: &App, req: Request) -> Result<Pose, ApiError> {
     parse_pose_body(&body)
 }
 
-async fn eval(
-    State(app): State<Arc<App>>,
-    req: Request,
-) -> ApiResult<uru3::eval::report::PoseEvaluation> {
+async fn eval(State(app): State<Arc<App>>, req: Request) -> ApiResult<PoseAnswer> {
     let pose = pose_of(&app, req).await?;
-    let d = &app.design;
-    // The same call and serialisation as `uru3 eval --json`.
-    Ok(Json(evaluate_pose(
-        &d.mechanism,
-        d.tolerance.angle,
-        &pose,
-        Detail::Full,
-    )))
+    // The same answer as `uru3 eval --json` (its `hardware` key for a `[hardware]` design).
+    Ok(Json(pose_answer(&app.design, &pose)))
 }
 
 async fn geometry(
@@ -806,6 +798,10 @@ struct DesignAnswer {
     field: FieldSummary,
     /// [`POSE_LIMITS`]: what `/api/eval` accepts and `/api/field` gives (rad).
     limits: PoseLimits,
+    /// The design's `[hardware]` (every key, `null` where not given), only for a design with
+    /// one: the page draws the bodies at these sizes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    hardware: Option<serde_json::Map<String, serde_json::Value>>,
 }
 
 async fn design(State(app): State<Arc<App>>) -> Json<DesignAnswer> {
@@ -842,6 +838,14 @@ async fn design(State(app): State<Arc<App>>) -> Json<DesignAnswer> {
             torsion: (!saved).then_some(DEFAULT_TORSION),
         },
         limits: POSE_LIMITS,
+        hardware: (!app.design.hardware.is_empty()).then(|| {
+            app.design
+                .hardware
+                .entries()
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+                .collect()
+        }),
     })
 }
 
