@@ -1,15 +1,23 @@
 // Front end of `uru3 serve`: the mechanism in 3-D (three.js), pose sliders, the read-outs of
 // `/api/eval` and a workspace heat map from `/api/grid`. Every number shown comes from the
 // server (the uru3 library); this file only draws. Frame: base axes with origin at O, z up.
+// For a design with `[hardware]` the bodies are drawn at their sizes (the solids of
+// crate::model::hardware) and a body the pose's hardware check names is drawn red.
 import {
   AmbientLight, BufferGeometry, CircleGeometry, Color, CylinderGeometry, DirectionalLight,
   DoubleSide, Float32BufferAttribute, Group, Line, LineBasicMaterial, LineDashedMaterial,
-  LineSegments, Mesh, MeshStandardMaterial, PerspectiveCamera, Quaternion, Scene,
+  LineSegments, Matrix4, Mesh, MeshStandardMaterial, PerspectiveCamera, Quaternion, Scene,
   SphereGeometry, Vector3, WebGLRenderer,
 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 
 const LIMB_COLOURS = [0xd62728, 0x2ca02c, 0x1f77b4];
+// With hardware, red means a broken limit: limb 1 is drawn purple instead.
+const HW_LIMB_COLOURS = [0x9467bd, 0x2ca02c, 0x1f77b4];
+const BROKEN_COLOUR = 0xff1f1f;
+const BASE_COLOUR = 0x8a96a3;
+const PLATFORM_COLOUR = 0xf0a030;
+const JOINT_COLOUR = 0x333333;
 const $ = (id) => document.getElementById(id);
 const fmt6 = (x) => (x === null || x === undefined ? '—' : Number(x).toPrecision(6));
 
@@ -57,6 +65,7 @@ async function refresh() {
         const body = JSON.stringify({ xi_z: q.xi_z, xi_x: q.xi_x, phi: q.phi });
         const [ev, geo] = await Promise.all([getJSON('/api/eval', body), getJSON('/api/geometry', body)]);
         showEvaluation(ev);
+        showHardware(ev.hardware);
         drawGeometry(geo);
       } catch (e) {
         showError(e.message);
@@ -153,6 +162,82 @@ function showError(message) {
   st.textContent = `error: ${message}`;
 }
 
+// ---------------------------------------------------------------- hardware
+
+// The body sizes of a design's `[hardware]` (absent sizes are zero, as the check takes them),
+// or null for a design without one.
+function hardwareSizes(d) {
+  if (!d.hardware) return null;
+  const z = (k) => d.hardware[k] ?? 0;
+  return {
+    link: z('link_radius'), joint: z('joint_radius'), base: z('base_thickness'),
+    platform: z('platform_thickness'), margin: z('outline_margin'),
+  };
+}
+
+// A body of the hardware check (`{"body": "link2", "limb": 0}`, `{"body": "base"}`) as a key
+// of model.bodies and in words.
+const bodyKey = (b) => (b.limb === undefined ? b.body : `${b.body}-${b.limb + 1}`);
+function bodyName(b) {
+  if (b.limb === undefined) return `the ${b.body}`;
+  return `link ${b.body === 'link2' ? 2 : 3} of limb ${b.limb + 1}`;
+}
+
+// The bodies a violation names: a bend, the link at that U joint (U1: link 2, U2: link 3);
+// an elbow, both links of the limb; a clearance, both bodies.
+function brokenBodies(v) {
+  if (v.limit === 'bend') return [`${v.joint === 1 ? 'link2' : 'link3'}-${v.limb + 1}`];
+  if (v.limit === 'elbow') return [`link2-${v.limb + 1}`, `link3-${v.limb + 1}`];
+  return [bodyKey(v.at.a), bodyKey(v.at.b)];
+}
+
+const f3 = (x) => (x === null || x === undefined ? '—' : Number(x).toFixed(3));
+
+function violationText(v) {
+  if (v.limit === 'bend') return `bend of limb ${v.limb + 1} at U${v.joint} ${f3(v.angle)} > ${f3(v.max)} rad`;
+  if (v.limit === 'elbow') return `elbow of limb ${v.limb + 1} ${f3(v.angle)} rad outside [${f3(v.min)}, ${f3(v.max)}]`;
+  return `clearance ${f3(v.at.distance)} < ${v.min} between ${bodyName(v.at.a)} and ${bodyName(v.at.b)}`;
+}
+
+// The hardware line and the bodies' colours for `/api/eval`'s `hardware` (absent where the
+// pose does not assemble: nothing is checked, every body in its normal colour).
+function showHardware(h) {
+  if (!model || !model.hw) return;
+  const el = $('hardware');
+  const broken = new Set(h ? h.violations.flatMap(brokenBodies) : []);
+  if (!h) {
+    el.dataset.state = 'unchecked';
+    el.textContent = 'hardware: not checked (the pose does not assemble)';
+  } else if (h.violations.length === 0) {
+    el.dataset.state = 'held';
+    const c = h.clearance;
+    el.textContent = 'hardware: all limits held' +
+      (c ? `; least clearance ${f3(c.distance)} between ${bodyName(c.a)} and ${bodyName(c.b)}` : '');
+  } else {
+    el.dataset.state = 'broken';
+    el.textContent = `hardware: ${h.violations.map(violationText).join('; ')}`;
+  }
+  for (const [key, body] of Object.entries(model.bodies)) {
+    for (const part of body.parts) {
+      const red = part.owners.some((k) => broken.has(k));
+      part.mesh.material.color.setHex(red ? BROKEN_COLOUR : part.colour);
+      part.mesh.material.emissive.setHex(red ? 0x550000 : 0x000000);
+    }
+    body.broken = broken.has(key);
+  }
+}
+
+// Test hook (viewer/tests/browser.mjs): every body's drawn colour and size, from the scene.
+window.uru3Scene = () => {
+  if (!model) return null;
+  const hex = (m) => `#${m.material.color.getHexString()}`;
+  const bodies = {};
+  for (const [key, body] of Object.entries(model.bodies)) {
+    bodies[key] = { colour: hex(body.parts[0].mesh), colours: body.parts.map((p) => hex(p.mesh)), ...body.size };
+  }
+  return { hardware: model.hw !== null, broken: `#${new Color(BROKEN_COLOUR).getHexString()}`, bodies };
+};
+
 // ---------------------------------------------------------------- 3-D view
 
 const view = $('view3d');
@@ -222,11 +307,26 @@ let model = null;
 function buildModel(d) {
   const m = d.mechanism;
   const s = m.rp;
+  const hw = hardwareSizes(d);
   const g = new Group();
-  const base = new Mesh(new CircleGeometry(m.rb * 1.25, 64), mat(0x8a96a3, { transparent: true, opacity: 0.4, side: DoubleSide }));
-  base.position.set(0, 0, -d.derived.center_height);
-  g.add(base);
-  const platform = new Mesh(new BufferGeometry(), mat(0xf0a030, { transparent: true, opacity: 0.45, side: DoubleSide }));
+  const baseMat = mat(BASE_COLOUR, { transparent: true, opacity: 0.4, side: DoubleSide });
+  let base;
+  let platformSolid = null;
+  if (hw) {
+    // The solids the hardware check uses: the base −t ≤ z_B ≤ 0, the platform 0 ≤ z_P ≤ t.
+    base = solidDisc(m.rb + hw.margin, -hw.base, hw.base, baseMat);
+    platformSolid = solidDisc(m.rp + hw.margin, 0, hw.platform,
+      mat(PLATFORM_COLOUR, { transparent: true, opacity: 0.5, side: DoubleSide }));
+    g.add(platformSolid.group);
+  } else {
+    base = { group: new Mesh(new CircleGeometry(m.rb * 1.25, 64), baseMat) };
+    base.mesh = base.group;
+  }
+  base.group.position.set(0, 0, -d.derived.center_height);
+  g.add(base.group);
+  const platform = new Mesh(new BufferGeometry(), mat(PLATFORM_COLOUR, { transparent: true, opacity: 0.45, side: DoubleSide }));
+  // With hardware the solid disc holds the joint triangle (its bottom face): only its edge is drawn.
+  platform.visible = !hw;
   g.add(platform);
   const normal = new Line(new BufferGeometry(), new LineBasicMaterial({ color: 0x8a5200 }));
   g.add(normal);
@@ -237,26 +337,65 @@ function buildModel(d) {
   g.add(axisLines);
   const platformEdge = new Line(new BufferGeometry(), new LineBasicMaterial({ color: 0x8a5200 }));
   g.add(platformEdge);
-  const limbs = LIMB_COLOURS.map((c) => {
+  // With hardware: links of link_radius, joint housings of joint_radius (the larger of the two:
+  // a link's capsule ends in balls of its own radius), every body its own material.
+  const rodRadius = hw && hw.link > 0 ? hw.link : 0.025 * s;
+  const ballRadius = hw ? Math.max(hw.link, hw.joint) : 0;
+  const own = (material) => (hw ? material.clone() : material);
+  const limbs = (hw ? HW_LIMB_COLOURS : LIMB_COLOURS).map((c) => {
     const rodMat = mat(c);
     const l = {
-      upper: new Mesh(unitCylinder, rodMat), lower: new Mesh(unitCylinder, rodMat),
-      u1: new Mesh(unitSphere, mat(0x333333)), j3: new Mesh(unitSphere, rodMat), u2: new Mesh(unitSphere, mat(0x333333)),
+      upper: new Mesh(unitCylinder, own(rodMat)), lower: new Mesh(unitCylinder, own(rodMat)),
+      u1: new Mesh(unitSphere, mat(JOINT_COLOUR)), j3: new Mesh(unitSphere, own(rodMat)), u2: new Mesh(unitSphere, mat(JOINT_COLOUR)),
       force: new Line(new BufferGeometry(), new LineDashedMaterial({ color: c, dashSize: 0.06 * s, gapSize: 0.04 * s })),
       broken: new Line(new BufferGeometry(), new LineDashedMaterial({ color: 0xc62828, dashSize: 0.02 * s, gapSize: 0.03 * s })),
     };
-    for (const k of ['u1', 'j3', 'u2']) l[k].scale.setScalar((k === 'j3' ? 0.05 : 0.06) * s);
+    for (const k of ['u1', 'j3', 'u2']) l[k].scale.setScalar(ballRadius > 0 ? ballRadius : (k === 'j3' ? 0.05 : 0.06) * s);
     for (const o of Object.values(l)) g.add(o);
     return l;
   });
+  // The bodies of the hardware check and the meshes drawing each; a joint housing belongs to
+  // the links it ends (the check sweeps a link's ends by joint_radius), so J3's to both.
+  const bodies = {};
+  const part = (mesh, colour, owners) => ({ mesh, colour, owners });
+  limbs.forEach((l, i) => {
+    const [k2, k3] = [`link2-${i + 1}`, `link3-${i + 1}`];
+    const c = (hw ? HW_LIMB_COLOURS : LIMB_COLOURS)[i];
+    const size = { radius: rodRadius, joint_radius: l.u1.scale.x };
+    bodies[k2] = { parts: [part(l.upper, c, [k2]), part(l.u1, JOINT_COLOUR, [k2]), part(l.j3, c, [k2, k3])], size };
+    bodies[k3] = { parts: [part(l.lower, c, [k3]), part(l.u2, JOINT_COLOUR, [k3]), part(l.j3, c, [k2, k3])], size };
+  });
+  bodies.base = {
+    parts: [part(base.mesh, BASE_COLOUR, ['base'])],
+    size: hw ? { radius: m.rb + hw.margin, thickness: hw.base } : { radius: m.rb * 1.25, thickness: 0 },
+  };
+  bodies.platform = platformSolid
+    ? { parts: [part(platformSolid.mesh, PLATFORM_COLOUR, ['platform'])], size: { radius: m.rp + hw.margin, thickness: hw.platform } }
+    : { parts: [part(platform, PLATFORM_COLOUR, ['platform'])], size: { radius: m.rp, thickness: 0 } };
   scene.add(g);
   const reach = d.derived.rho_b + Math.max(m.l2, m.l3);
   camera.position.set(1.75 * reach, -2.1 * reach, 0.75 * reach);
   const target = new Vector3(0, 0, -0.45 * d.derived.center_height);
   camera.lookAt(target);
   if (controls) { controls.target.copy(target); controls.update(); }
-  model = { s, base, platform, normal, axisLines, platformEdge, limbs };
+  model = { s, hw, rodRadius, base, platform, platformSolid, normal, axisLines, platformEdge, limbs, bodies };
   resize();
+}
+
+// A solid disc of radius r about its group's z axis, from z0 to z0 + t (flat when t = 0).
+function solidDisc(r, z0, t, material) {
+  const group = new Group();
+  let mesh;
+  if (t > 0) {
+    mesh = new Mesh(new CylinderGeometry(r, r, t, 64), material);
+    mesh.rotation.x = Math.PI / 2; // the cylinder stands on y: turned onto z
+    mesh.position.z = z0 + t / 2;
+  } else {
+    mesh = new Mesh(new CircleGeometry(r, 64), material);
+    mesh.position.z = z0;
+  }
+  group.add(mesh);
+  return { group, mesh };
 }
 
 function drawGeometry(geo) {
@@ -267,6 +406,12 @@ function drawGeometry(geo) {
   setLine(model.normal, [pc, pc.clone().addScaledVector(v3(geo.platform_axes[2]), 0.6 * s)]);
   setLine(model.platform, geo.limbs.map((lg) => v3(lg.u2)));
   model.platform.geometry.computeVertexNormals();
+  if (model.platformSolid) {
+    // The platform frame: origin its centre, axes the columns of R.
+    const [x, y, z] = geo.platform_axes.map(v3);
+    model.platformSolid.group.position.copy(pc);
+    model.platformSolid.group.quaternion.setFromRotationMatrix(new Matrix4().makeBasis(x, y, z));
+  }
   const axisPts = [];
   const axis = (p, w, len) => {
     const half = w.clone().multiplyScalar(len / 2);
@@ -287,8 +432,8 @@ function drawGeometry(geo) {
     l.broken.visible = !whole;
     if (whole) {
       const j3 = v3(lg.j3);
-      placeRod(l.upper, u1, j3, 0.025 * s);
-      placeRod(l.lower, j3, u2, 0.025 * s);
+      placeRod(l.upper, u1, j3, model.rodRadius);
+      placeRod(l.lower, j3, u2, model.rodRadius);
       l.j3.position.copy(j3);
       const w2 = v3(lg.w2);
       for (const p of [u1, j3, u2]) axis(p, w2, 0.3 * s);
@@ -440,6 +585,19 @@ async function start() {
   $('margins-note').textContent = `Margins (${design.margins_source}): |det Q| ≥ ${mg.det_q}, |det M| ≥ ${mg.det_m}, ` +
     `limb and elbow ≥ ${mg.limb}; amber below twice the margin, red below it.`;
   state.follow = fromDesign;
+  if (design.hardware) {
+    const h = design.hardware;
+    const hwNote = $('hardware');
+    hwNote.hidden = false;
+    hwNote.textContent = 'hardware: waiting for the server…';
+    $('legend-limb1').style.background = `#${new Color(HW_LIMB_COLOURS[0]).getHexString()}`;
+    $('legend-hw').hidden = false;
+    $('hardware-note').hidden = false;
+    $('hardware-note').textContent = `Hardware (the design's [hardware]): links of radius ${h.link_radius ?? 0}, ` +
+      `joint housings ${h.joint_radius ?? 0}, base and platform ${h.base_thickness ?? 0} and ${h.platform_thickness ?? 0} thick ` +
+      `with a rim of ${h.outline_margin ?? 0}; U-joint bend ≤ ${f3(h.u_joint_max_bend)} rad, elbow in ` +
+      `[${f3(h.elbow_min)}, ${f3(h.elbow_max)}] rad, clearance ≥ ${h.min_clearance ?? '—'}. A body drawn red breaks a limit.`;
+  }
   buildModel(design);
   showSliders();
   await refresh();
