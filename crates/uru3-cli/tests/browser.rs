@@ -2,7 +2,9 @@
 //! Debian's Chromium) against this build's `uru3 serve`. It loads the page, moves the sliders
 //! (mouse and keyboard), clicks the heat map, tries an unreachable and a singular pose, and
 //! compares every read-out with `uru3 eval --json` at the pose the page shows; then saves a
-//! screenshot (to `$URU3_SCREENSHOT`, default this test's temporary folder).
+//! screenshot (to `$URU3_SCREENSHOT`, default this test's temporary folder). Then, on
+//! `examples/hardware.toml`, checks that the links are drawn at `link_radius` and exactly the
+//! bodies `uru3 eval --json` finds breaking a hardware limit are red (screenshot `…-hardware.png`).
 //!
 //! Without node, Chromium or `viewer/node_modules` (`npm ci` in `viewer/`) it prints why and
 //! passes, unless `URU3_REQUIRE_BROWSER=1` (set by `.ci/run`), where it fails.
@@ -51,6 +53,8 @@ fn viewer_in_chromium_agrees_with_uru3_eval() {
         .arg(env!("CARGO_BIN_EXE_uru3"))
         .arg("--design")
         .arg(root.join("examples/optimum.toml"))
+        .arg("--hardware-design")
+        .arg(root.join("examples/hardware.toml"))
         .arg("--screenshot")
         .arg(&shot)
         .env("URU3_CHROMIUM", &chromium)
@@ -61,4 +65,13 @@ fn viewer_in_chromium_agrees_with_uru3_eval() {
         "viewer/tests/browser.mjs failed: {status}"
     );
     assert!(shot.is_file(), "no screenshot at {}", shot.display());
+    let hardware_shot = shot.with_file_name(format!(
+        "{}-hardware.png",
+        shot.file_stem().unwrap().to_string_lossy()
+    ));
+    assert!(
+        hardware_shot.is_file(),
+        "no screenshot at {}",
+        hardware_shot.display()
+    );
 }
