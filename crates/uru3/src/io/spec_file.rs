@@ -313,6 +313,27 @@ mod tests {
         assert_eq!(s.seed, 7);
     }
 
+    /// `examples/hardware-spec.toml` is the paper's case with exactly the `[hardware]` of
+    /// `examples/hardware.toml` (whose design has rp = 1, so the lengths agree as given).
+    #[test]
+    fn the_example_hardware_spec_is_the_reference_set() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/");
+        let spec = load_spec(format!("{root}hardware-spec.toml").as_ref()).unwrap();
+        let design =
+            crate::io::design_file::DesignFile::load(format!("{root}hardware.toml").as_ref())
+                .unwrap();
+        assert_eq!(design.mechanism.rp(), 1.0);
+        assert_eq!(spec.hardware, design.hardware);
+        assert!(!spec.hardware.joint_limits().is_none());
+        assert_eq!(
+            Spec {
+                hardware: Default::default(),
+                ..spec
+            },
+            Spec::default()
+        );
+    }
+
     /// The rules' bounds, each side of each, and the texts messages state them by.
     #[test]
     fn rules_at_their_bounds() {
