@@ -43,7 +43,8 @@ pub(crate) fn missed_limits(m: &MarginMiss, req: &Request) -> String {
     missed.join(" and ")
 }
 
-/// The clearance a field breaks: at how many poses, the least distance, its bodies and pose.
+/// The clearance a field breaks: at how many poses, the least distance, its bodies and pose,
+/// and that the clearance was checked, not searched.
 pub(crate) fn clearance_text(h: &HardwareSummary, hw: &Hardware) -> String {
     let least = h.least_clearance.map_or(String::new(), |(c, p)| {
         format!(
@@ -51,8 +52,9 @@ pub(crate) fn clearance_text(h: &HardwareSummary, hw: &Hardware) -> String {
             c.distance, c.a, c.b, p.xi_z, p.xi_x, p.phi
         )
     });
+    // Said where it is claimed: the search and the field do not take the clearance yet.
     format!(
-        "the clearance {} at {} of {} poses{least}",
+        "the clearance {} at {} of {} poses{least} (the clearance is checked on the delivered field; the search does not avoid collisions)",
         hw.min_clearance.unwrap_or(0.0),
         h.broken[2],
         h.poses
