@@ -11,7 +11,8 @@ use crate::design::field_fit::{
     SurfaceFitSettings,
 };
 use crate::design::optimisation::{
-    minimise, DesignProblem, Goal, Observer, SolverSettings, Spec, INFEASIBLE, REACH_TOLERANCE,
+    floor_to_tolerance, minimise, DesignProblem, Goal, Observer, SolverSettings, Spec, INFEASIBLE,
+    REACH_TOLERANCE,
 };
 use crate::eval::hardware::{hardware_over_workspace, HardwareSummary};
 use crate::eval::workspace::{evaluate_workspace, Resolution, WorkspaceEvaluation};
@@ -268,7 +269,7 @@ impl JointRangeReach {
         let without_ranges = if c.objective < INFEASIBLE {
             spec.xi_x_max
         } else {
-            ((c.reach / REACH_TOLERANCE + 1e-9).floor() * REACH_TOLERANCE).min(spec.xi_x_max)
+            floor_to_tolerance(c.reach).min(spec.xi_x_max)
         };
         let reach = |l: JointLimits| {
             fine_reach(
@@ -422,7 +423,7 @@ pub fn finish(
         if !modes.is_empty() {
             break;
         }
-        let tol = crate::design::optimisation::REACH_TOLERANCE;
+        let tol = REACH_TOLERANCE;
         let reach = fine_reach(
             mech,
             spec.xi_x_max,
@@ -431,7 +432,7 @@ pub fn finish(
             spec.max_torsion_rate,
             tol,
         );
-        let next = ((reach / tol + 1e-9).floor() * tol).min(spec.xi_x_max - tol);
+        let next = floor_to_tolerance(reach).min(spec.xi_x_max - tol);
         if next <= 0.0 {
             return Ok(None);
         }
@@ -661,7 +662,7 @@ pub fn run(
     if !settings.deliver_when_unmet {
         // Report the reach of the best design as checked on the fine grid (denser rings than
         // the search's), so that it does not depend on where the search's rings fell.
-        let tol = crate::design::optimisation::REACH_TOLERANCE;
+        let tol = REACH_TOLERANCE;
         let fine = best.mechanism.map(|m| {
             fine_reach(
                 &m,
@@ -673,7 +674,7 @@ pub fn run(
             )
         });
         let reach = fine.unwrap_or(best.reach);
-        let largest = fine_largest.unwrap_or((reach / tol + 1e-9).floor() * tol);
+        let largest = fine_largest.unwrap_or(floor_to_tolerance(reach));
         return Ok(DesignOutcome {
             spec_met: false,
             design: None,
@@ -686,8 +687,7 @@ pub fn run(
     }
     // Not met. Every candidate was infeasible, so the search maximised the reach: its best
     // design reaches furthest. Design for that inclination, starting from it.
-    let tol = crate::design::optimisation::REACH_TOLERANCE;
-    let largest = (best.reach / tol + 1e-9).floor() * tol;
+    let largest = floor_to_tolerance(best.reach);
     if largest <= 0.0 {
         return Err(DesignError::NothingFeasible { reach: best.reach });
     }
@@ -728,7 +728,7 @@ pub fn run(
             let x = if finding.feasible {
                 spec.xi_x_max
             } else {
-                (finding.reach / tol + 1e-9).floor() * tol
+                floor_to_tolerance(finding.reach)
             };
             let fixed = Spec {
                 xi_x_max: x,
