@@ -192,7 +192,14 @@ fn verdict_paragraph(v: &Verdict, outcome: &DesignOutcome, spec: &Spec, seconds:
                      singularity-free field on its grid up to the requested ξx_max = "
                     (angle(req.xi_x_max)) " (surface bound "
                     (opt_num(m.surface_bound, 2, "not computed"))
-                    "), but the delivered field misses " (missed_limits(m, req))
+                    "), but the delivered field misses "
+                    @if m.joints_in_range == Some(false)
+                        || m.hardware.is_some_and(|h| h.broken[2] > 0) {
+                        (missed_limits(m, req))
+                    } @else {
+                        "a margin (min |det Q| = " (opt_num(m.min_abs_det_q, 4, "—"))
+                        ", min |det M| = " (opt_num(m.min_abs_det_m, 4, "—")) ")"
+                    }
                     "; it is delivered as it is, and no field is claimed. "
                 }
                 Finding::NotReached(n) => {
