@@ -55,7 +55,9 @@
 #   out/**/{chart,reach,margin}.html  the `seconds` cells of the table whose header has it
 #   out/**/chart.lock         the process id it holds
 #   res/chart-*.stdout        T in "(K computed now in T s)"
-#   res/bench-*.stdout        the values of "seconds" and "poses_per_second"
+#   res/bench-*.stdout        the values of "seconds", "poses_per_second" and the repeat
+#                             statistics ("best_/median_poses_per_second", "best_/median_/
+#                             mean_/max_seconds")
 #   res/example-surface_rate.stdout  the `seconds` column (last) of its table
 #   res/serve-*               the server's port (from its "listening on" line) where it follows
 #                             127.0.0.1:, localhost: or [::1]: in its stdout, stderr, answers
@@ -448,7 +450,7 @@ sub mask {
         $t =~ s/(computed now in )\S+( s\))/$1#$2/g;
     }
     if ($rel =~ m{^res/bench-[^/]*\.stdout$}) {
-        $t =~ s/("(?:seconds|poses_per_second)": )[-+0-9.eE]+/$1#/g;
+        $t =~ s/("(?:(?:best_|median_|mean_|max_)?seconds|(?:best_|median_)?poses_per_second)": )[-+0-9.eE]+/$1#/g;
     }
     if ($rel eq 'res/example-surface_rate.stdout') {
         my @lines = split /\n/, $t, -1;
