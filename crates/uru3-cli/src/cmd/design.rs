@@ -2,7 +2,7 @@
 
 use crate::args::DesignArgs;
 use crate::output::{outln, OutputSet};
-use crate::render::limits::{clearance_text, joint_ranges_text, missed_limits};
+use crate::render::limits::{broken_hardware, joint_ranges_text, missed_limits};
 use crate::settings::{progress_target, settle_spec};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -253,14 +253,8 @@ pub fn verdict_text(v: &Verdict) -> String {
     if let Some(d) = &n.delivered {
         let broken = d
             .hardware
-            .filter(|h| !h.holds())
-            .map_or(String::new(), |h| {
-                if h.broken[2] > 0 {
-                    format!("; its field breaks {}", clearance_text(&h, &req.hardware))
-                } else {
-                    "; its field breaks a joint range".into()
-                }
-            });
+            .and_then(|h| broken_hardware(&h, &req.hardware))
+            .map_or(String::new(), |b| format!("; its field breaks {b}"));
         t.push_str(&format!(
             " (delivered: the design for {} rad at zeta = {} rad{broken})",
             d.xi_x_max, d.zeta

@@ -5,7 +5,7 @@
 
 use uru3::design::flow::{BindingLimit, JointRangeReach};
 use uru3::design::verdict::{MarginMiss, Request};
-use uru3::eval::hardware::HardwareSummary;
+use uru3::eval::hardware::{AtPose, HardwareSummary};
 use uru3::model::hardware::Hardware;
 
 /// What a delivered field at the requested inclination misses: the margins (with the least
@@ -28,19 +28,36 @@ pub(crate) fn missed_limits(m: &MarginMiss, req: &Request) -> String {
         ));
     }
     if joints {
-        let bend = hardware.and_then(|h| h.max_bend).map(|a| a.value);
+        // Both kinds, with their limits: either may be the one broken.
+        let value = |a: Option<AtPose>| a.map(|a| a.value);
+        let limit = |v: Option<f64>| v.map_or("none".into(), |b| format!("{b:.3}"));
+        let hw = &req.hardware;
         missed.push(format!(
-            "a joint range (largest U-joint bend {} rad, limit {})",
-            fmt(bend),
-            req.hardware
-                .u_joint_max_bend
-                .map_or("none".into(), |b| format!("{b:.3}"))
+            "a joint range (largest U-joint bend {} rad, limit {}; elbow {}..{} rad, range [{}, {}])",
+            fmt(hardware.and_then(|h| value(h.max_bend))),
+            limit(hw.u_joint_max_bend),
+            fmt(hardware.and_then(|h| value(h.min_elbow))),
+            fmt(hardware.and_then(|h| value(h.max_elbow))),
+            limit(hw.elbow_min),
+            limit(hw.elbow_max),
         ));
     }
     if let (true, Some(h)) = (clearance, hardware) {
         missed.push(clearance_text(h, &req.hardware));
     }
     missed.join(" and ")
+}
+
+/// What a delivered field breaks of the hardware (`None` when it holds every limit): the
+/// clearance ([`clearance_text`]) if it breaks that, else a joint range.
+pub(crate) fn broken_hardware(h: &HardwareSummary, hw: &Hardware) -> Option<String> {
+    (!h.holds()).then(|| {
+        if h.broken[2] > 0 {
+            clearance_text(h, hw)
+        } else {
+            "a joint range".to_string()
+        }
+    })
 }
 
 /// The clearance a field breaks: at how many poses, the least distance, its bodies and pose,
@@ -82,7 +99,7 @@ pub(crate) fn joint_ranges_text(j: &JointRangeReach, hw: &Hardware) -> String {
     let limit = |v: Option<f64>| v.map_or("none".into(), |x| format!("{x:.4}"));
     match j.binding() {
         BindingLimit::None => {
-            format!("; the joint ranges are not what limits the reach ({search}; {own})")
+            format!("; without the joint ranges the reach is no larger ({search}; {own})")
         }
         BindingLimit::UJointBend => format!(
             "; the binding limit is the U-joints' bend (u_joint_max_bend = {} rad): {search}, and {own}",

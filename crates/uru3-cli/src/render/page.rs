@@ -10,7 +10,7 @@ use super::charts::{
     bounds_chart, heat_map, rate_chart, ring_maxima_chart, Grid, HLine, HeatMap, Mark, Scale,
     SOURCE_NAMES,
 };
-use super::limits::{clearance_text, joint_ranges_text, missed_limits};
+use super::limits::{broken_hardware, joint_ranges_text, missed_limits};
 use super::mechanism::{draw_mechanism, FORCE_LENGTH};
 use super::{angle, num, opt_num};
 use anyhow::Result;
@@ -208,11 +208,9 @@ fn verdict_paragraph(v: &Verdict, outcome: &DesignOutcome, spec: &Spec, seconds:
                      to the requested ξx_max = " (angle(req.xi_x_max)) " at " (at_zeta)
                     "; the largest feasible ξx_max there is "
                     b { (angle(n.largest_feasible_xi_x_max)) } ". "
-                    @if let Some(h) = n.delivered.and_then(|d| d.hardware).filter(|h| !h.holds()) {
-                        b { "The delivered design's field breaks "
-                            @if h.broken[2] > 0 { (clearance_text(&h, &req.hardware)) }
-                            @else { "a joint range" }
-                            "." } " "
+                    @if let Some(b) = n.delivered.and_then(|d| d.hardware)
+                        .and_then(|h| broken_hardware(&h, &req.hardware)) {
+                        b { "The delivered design's field breaks " (b) "." } " "
                     }
                     @if let Some(j) = &n.joint_ranges {
                         (joint_ranges_text(j, &req.hardware).trim_start_matches("; ")) ". "

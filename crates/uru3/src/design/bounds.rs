@@ -443,7 +443,7 @@ struct Ring {
     shape: TorusGrid,
     by_signs: [Vec<u32>; 4],
     /// Whether the mechanism limits its joints: then a cell's admissibility also depends on
-    /// the elbow class ([`ClassValues::joints_in_range`]).
+    /// the elbow class ([`ClassValues::joints_in_range`]), and so does [`Ring::has_loop`].
     limited: bool,
     /// [`Ring::has_loop`] per sign pair and, when `limited`, elbow class (`p·4 + class`).
     loops: [std::cell::OnceCell<bool>; 16],
@@ -463,8 +463,9 @@ impl Ring {
             .flatten()
             .filter_map(move |&cell| {
                 let v = self.values[cell as usize].as_ref()?;
-                // Joints out of range with this elbow class: inadmissible, like a singular cell.
-                (!self.limited || v.joints_in_range(c)).then_some((cell as usize, v.index[c]))
+                // Joints out of range with this elbow class: inadmissible, like a singular cell
+                // (an unlimited design's slack is `+∞`: always in range).
+                v.joints_in_range(c).then_some((cell as usize, v.index[c]))
             })
     }
 
@@ -560,9 +561,13 @@ impl<'a> Rings<'a> {
     fn ring(&mut self, i: usize) -> &Ring {
         let x = self.ring_x(i);
         let (mech, res, margins) = (self.mech, self.res, self.margins);
-        let limited = !mech.joint_limits().is_none();
         self.grid[i].get_or_insert_with(|| {
-            Ring::new(ring_values(mech, x, res, margins), res, margins, limited)
+            Ring::new(
+                ring_values(mech, x, res, margins),
+                res,
+                margins,
+                mech.limits_joints(),
+            )
         })
     }
 
@@ -571,7 +576,7 @@ impl<'a> Rings<'a> {
             ring_values(self.mech, x, self.res, self.margins),
             self.res,
             self.margins,
-            !self.mech.joint_limits().is_none(),
+            self.mech.limits_joints(),
         )
     }
 
@@ -891,7 +896,7 @@ mod tests {
                 }
             }
             assert!(some > res.n_z * res.n_s / 4, "only {some} admissible nodes");
-            let ring = Ring::new(values.clone(), &res, &margins, !m.joint_limits().is_none());
+            let ring = Ring::new(values.clone(), &res, &margins, m.limits_joints());
             let mut with_loop = 0;
             for mode in Mode::all() {
                 let grid =

@@ -128,7 +128,7 @@ pub fn field_objective(
                 .max(margins.det_m - out.det_m[j] * signs.det_m as f64)
                 .max(margins.limb - out.min_limb[j])
                 .max(margins.limb - out.min_elbow[j])
-                // Joint ranges (SPEC-free, issue 15): the slack is `−∞`-safe, `+∞` unlimited.
+                // Joint ranges (issue 15): a negative slack is the deficit; `+∞` when unlimited.
                 .max(-out.joint_slack[j]);
         }
     }

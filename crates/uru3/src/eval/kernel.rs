@@ -225,7 +225,7 @@ impl KernelDesign {
             inv_l3: 1.0 / m.l3(),
             elbow: m.elbows().map(|e| e.sign()),
             inv_rp: 1.0 / m.rp(),
-            limited: !m.joint_limits().is_none(),
+            limited: m.limits_joints(),
             joint: m.joint_limits().slack_constants(),
         }
     }

@@ -454,17 +454,28 @@ pub fn evaluate_workspace(
     let neg_abs_q = |x: f64, z: f64| at(x, z).map(|d| -d.det_q.abs());
     let neg_abs_m = |x: f64, z: f64| at(x, z).map(|d| -d.det_m.abs());
     let neg_slack = |x: f64, z: f64| at(x, z).map(|d| -d.joint_slack);
-    let limited = !mech.joint_limits().is_none();
+    // A refined maximum of `−v` as the least `v`.
+    let flip = |e: Option<Extremum>| {
+        e.map(|e| Extremum {
+            value: -e.value,
+            ..e
+        })
+    };
+    let limited = mech.limits_joints();
     // The least joint slack of every grid evaluated, refined from each grid's worst samples.
     let mut least_slack: Option<Extremum> = None;
     let mut slack_of = |grid: &[Sample], r: Resolution| {
         if limited {
-            let e = refine_top(grid, &|d| -d.joint_slack, &neg_slack, r, xi_x_max, 4);
-            if let Some(e) = e.filter(|e| least_slack.is_none_or(|l| -e.value < l.value)) {
-                least_slack = Some(Extremum {
-                    value: -e.value,
-                    ..e
-                });
+            let e = flip(refine_top(
+                grid,
+                &|d| -d.joint_slack,
+                &neg_slack,
+                r,
+                xi_x_max,
+                4,
+            ));
+            if let Some(e) = e.filter(|e| least_slack.is_none_or(|l| e.value < l.value)) {
+                least_slack = Some(e);
             }
         }
     };
@@ -497,12 +508,6 @@ pub fn evaluate_workspace(
         }
         max_error_index = current;
     }
-    let flip = |e: Option<Extremum>| {
-        e.map(|e| Extremum {
-            value: -e.value,
-            ..e
-        })
-    };
     let min_abs_det_q = flip(refine_top(
         &samples,
         &|d| -d.det_q.abs(),

@@ -323,6 +323,11 @@ impl Mechanism {
         self.joint_limits
     }
 
+    /// Whether any passive joint is limited (then every analysis computes the joint slack).
+    pub fn limits_joints(&self) -> bool {
+        !self.joint_limits.is_none()
+    }
+
     /// `rhoB = rb / cos psi`: distance from O to each base U joint (SPEC §1).
     pub fn rho_b(&self) -> f64 {
         self.rho_b
