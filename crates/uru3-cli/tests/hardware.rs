@@ -96,6 +96,19 @@ fn design_run(
     (o, out, summary)
 }
 
+/// The grid `summary.json`'s `design.hardware` was checked on (`"27x144"`): the refined grid,
+/// at least the evaluation's first one.
+fn refined_grid(h: &serde_json::Value) -> [usize; 2] {
+    let grid: Vec<usize> = h["grid"]
+        .as_str()
+        .unwrap()
+        .split('x')
+        .map(|n| n.parse().unwrap())
+        .collect();
+    assert!(grid[0] >= 27 && grid[1] >= 144, "{grid:?}");
+    [grid[0], grid[1]]
+}
+
 /// The joint ranges of the spec used in the design tests: 0.5 rad of U-joint bend, the elbow in
 /// [0.5, 2.8] rad (the plain design of the same spec bends its U joints past 1.2 rad).
 const RANGES: &str = "[hardware]\nu_joint_max_bend = 0.5\nelbow_min = 0.5\nelbow_max = 2.8\n";
@@ -150,14 +163,7 @@ fn a_design_with_joint_ranges_keeps_them_on_the_refined_grid() {
     assert_eq!(d.mechanism.joint_limits().elbow_max, Some(2.8));
     let h = &summary["design"]["hardware"];
     assert_eq!(h["holds"], true, "{h:#}");
-    let grid: Vec<usize> = h["grid"]
-        .as_str()
-        .unwrap()
-        .split('x')
-        .map(|n| n.parse().unwrap())
-        .collect();
-    // The refined grid, at least the evaluation's first one doubled once.
-    assert!(grid[0] >= 27 && grid[1] >= 144, "{grid:?}");
+    let grid = refined_grid(h);
     let (bend, lo, hi) = joint_ranges_over(&d, grid[0], grid[1]);
     assert!(bend <= 0.5 && lo >= 0.5 && hi <= 2.8, "{bend} {lo} {hi}");
     let near = |key: &str, want: f64| {
@@ -173,6 +179,80 @@ fn a_design_with_joint_ranges_keeps_them_on_the_refined_grid() {
             .unwrap()
             >= 0.0
     );
+}
+
+/// The bodies of the clearance design test: the reference set's sizes and clearance
+/// (`examples/hardware.toml`), no joint range.
+const BODIES: &str = "[hardware]\nlink_radius = 0.1\njoint_radius = 0.15\nbase_thickness = 0.1\n\
+    platform_thickness = 0.1\noutline_margin = 0.1\nmin_clearance = 0.02\n";
+
+/// The least clearance over the poses of a `n_x × n_z` grid of the design's field with the
+/// bodies `hw`, pose by pose by the analysis (parry's closest points: not the batch kernel's
+/// lanes, which constrain the design search): the distance and how many poses break `hw`'s
+/// `min_clearance`.
+fn least_clearance_over(
+    d: &DesignFile,
+    hw: &uru3::model::hardware::Hardware,
+    n_x: usize,
+    n_z: usize,
+) -> (f64, usize) {
+    use uru3::eval::workspace::Resolution;
+    use uru3::kinematics::hardware::least_clearance;
+    let field = d.field.as_ref().unwrap();
+    let xi_x_max = d.workspace.as_ref().unwrap().xi_x_max;
+    let c = hw.min_clearance.unwrap();
+    let (mut least, mut breaking) = (f64::INFINITY, 0);
+    for pose in (Resolution { n_x, n_z }).field_poses(field, xi_x_max) {
+        let cfg = inverse_kinematics_at(&d.mechanism, &pose).unwrap();
+        let dist = least_clearance(&d.mechanism, hw, &cfg).distance;
+        least = least.min(dist);
+        breaking += usize::from(dist < c);
+    }
+    (least, breaking)
+}
+
+/// A design run with a clearance in the spec: the plain design of the same spec brings its
+/// bodies closer than `min_clearance` with those sizes, the delivered one keeps the clearance at
+/// every pose of the refined evaluation grid (pose by pose by the analysis), and the summary's
+/// least clearance is the one found there.
+#[test]
+fn a_design_with_a_clearance_keeps_it_on_the_refined_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = "[spec]\nxi_x_max = 0.5\nbudget = 96\n";
+    let bodies = uru3::model::hardware::Hardware {
+        link_radius: Some(0.1),
+        joint_radius: Some(0.15),
+        base_thickness: Some(0.1),
+        platform_thickness: Some(0.1),
+        outline_margin: Some(0.1),
+        min_clearance: Some(0.02),
+        ..Default::default()
+    };
+    let run = |name: &str, text: &str| {
+        let (_, out, summary) = design_run(dir.path(), name, text);
+        (DesignFile::load(&out.join("design.toml")).unwrap(), summary)
+    };
+    let (plain, _) = run("plain", base);
+    let (least, breaking) = least_clearance_over(&plain, &bodies, 27, 144);
+    assert!(
+        breaking > 0 && least < 0.02,
+        "the plain design keeps {least} at every pose: the clearance would not bind"
+    );
+
+    let (d, summary) = run("clear", &format!("{base}{BODIES}"));
+    assert_eq!(summary["spec_met"], true, "{summary:#}");
+    assert_eq!(d.hardware, bodies);
+    let h = &summary["design"]["hardware"];
+    assert_eq!(h["holds"], true, "{h:#}");
+    assert_eq!(h["poses_breaking"]["clearance"], 0, "{h:#}");
+    let grid = refined_grid(h);
+    let (least, breaking) = least_clearance_over(&d, &bodies, grid[0], grid[1]);
+    assert!(
+        least >= 0.02 && breaking == 0,
+        "{least} at {breaking} poses"
+    );
+    let got = h["least_clearance"]["distance"].as_f64().unwrap();
+    assert!((got - least).abs() < 1e-9, "{got} vs {least}");
 }
 
 /// Bad `[hardware]` in a spec file names the file, the line and the field.

@@ -61,7 +61,7 @@ pub(crate) fn broken_hardware(h: &HardwareSummary, hw: &Hardware) -> Option<Stri
 }
 
 /// The clearance a field breaks: at how many poses, the least distance, its bodies and pose,
-/// and that the clearance was checked, not searched.
+/// and where it was checked.
 pub(crate) fn clearance_text(h: &HardwareSummary, hw: &Hardware) -> String {
     let least = h.least_clearance.map_or(String::new(), |(c, p)| {
         format!(
@@ -69,9 +69,10 @@ pub(crate) fn clearance_text(h: &HardwareSummary, hw: &Hardware) -> String {
             c.distance, c.a, c.b, p.xi_z, p.xi_x, p.phi
         )
     });
-    // Said where it is claimed: the search and the field do not take the clearance yet.
+    // Said where it is claimed: the search and the field keep the clearance on their own
+    // grids, so a break lies between their samples.
     format!(
-        "the clearance {} at {} of {} poses{least} (the clearance is checked on the delivered field; the search does not avoid collisions)",
+        "the clearance {} at {} of {} poses{least} (checked pose by pose on the finest grid; the search and the field keep it on their own grids)",
         hw.min_clearance.unwrap_or(0.0),
         h.broken[2],
         h.poses
@@ -81,8 +82,14 @@ pub(crate) fn clearance_text(h: &HardwareSummary, hw: &Hardware) -> String {
 /// Which joint limit binds the reach, with the reaches that show it.
 pub(crate) fn joint_ranges_text(j: &JointRangeReach, hw: &Hardware) -> String {
     let d = &j.design;
+    // The clearance stays a constraint of these searches and reaches.
+    let kept = if hw.min_clearance.is_some() {
+        " (the clearance kept)"
+    } else {
+        ""
+    };
     let search = format!(
-        "a search of {} evaluations without the joint ranges reaches {:.2} rad",
+        "a search of {} evaluations without the joint ranges{kept} reaches {:.2} rad",
         j.budget, j.without_ranges
     );
     let own = format!(

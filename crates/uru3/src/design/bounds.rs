@@ -442,8 +442,9 @@ struct Ring {
     values: RingValues,
     shape: TorusGrid,
     by_signs: [Vec<u32>; 4],
-    /// Whether the mechanism limits its joints: then a cell's admissibility also depends on
-    /// the elbow class ([`ClassValues::joints_in_range`]), and so does [`Ring::has_loop`].
+    /// Whether the mechanism limits its joints or keeps a clearance: then a cell's admissibility
+    /// also depends on the elbow class ([`ClassValues::keeps_limits`]), and so does
+    /// [`Ring::has_loop`].
     limited: bool,
     /// [`Ring::has_loop`] per sign pair and, when `limited`, elbow class (`p·4 + class`).
     loops: [std::cell::OnceCell<bool>; 16],
@@ -463,9 +464,9 @@ impl Ring {
             .flatten()
             .filter_map(move |&cell| {
                 let v = self.values[cell as usize].as_ref()?;
-                // Joints out of range with this elbow class: inadmissible, like a singular cell
-                // (an unlimited design's slack is `+∞`: always in range).
-                v.joints_in_range(c).then_some((cell as usize, v.index[c]))
+                // Joints out of range or bodies too close with this elbow class: inadmissible,
+                // like a singular cell (an unlimited design's slack is `+∞`, its shortfall 0).
+                v.keeps_limits(c).then_some((cell as usize, v.index[c]))
             })
     }
 
@@ -477,7 +478,7 @@ impl Ring {
 
     /// Whether `mode` has a (1, 0) loop at all (no sorting needed). That depends only on which
     /// cells are admissible, so only on the mode's signs (and its elbow class when the joints
-    /// are limited): computed once per sign pair (and class).
+    /// are limited or a clearance kept): computed once per sign pair (and class).
     fn has_loop(&self, mode: Mode) -> bool {
         let p = Signs::ALL
             .iter()
@@ -566,7 +567,7 @@ impl<'a> Rings<'a> {
                 ring_values(mech, x, res, margins),
                 res,
                 margins,
-                mech.limits_joints(),
+                mech.limits_hardware(),
             )
         })
     }
@@ -576,7 +577,7 @@ impl<'a> Rings<'a> {
             ring_values(self.mech, x, self.res, self.margins),
             self.res,
             self.margins,
-            self.mech.limits_joints(),
+            self.mech.limits_hardware(),
         )
     }
 
@@ -896,14 +897,14 @@ mod tests {
                 }
             }
             assert!(some > res.n_z * res.n_s / 4, "only {some} admissible nodes");
-            let ring = Ring::new(values.clone(), &res, &margins, m.limits_joints());
+            let ring = Ring::new(values.clone(), &res, &margins, m.limits_hardware());
             let mut with_loop = 0;
             for mode in Mode::all() {
                 let grid =
                     TorusGrid::from_fn(res.n_z, res.n_s, |j, s| match &values[j * res.n_s + s] {
                         Some(c)
                             if c.admissible(&margins, mode.signs)
-                                && c.joints_in_range(mode.elbow_class) =>
+                                && c.keeps_limits(mode.elbow_class) =>
                         {
                             c.index[mode.elbow_class]
                         }

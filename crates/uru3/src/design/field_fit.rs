@@ -74,7 +74,8 @@ pub enum FitError {
 }
 
 /// Penalised worst index of a field over a grid: the largest index if every sample is
-/// admissible, else `1e3 + 1e3 · (largest margin or joint-range deficit)`, `1e4 · (1 + reach excess)` at the
+/// admissible, else `1e3 + 1e3 · (largest margin, joint-range or clearance deficit; the
+/// clearance's relative to rp)`, `1e4 · (1 + reach excess)` at the
 /// first unreachable sample, `1e5` at a singular one, so that the optimiser is drawn back into
 /// the admissible set.
 pub fn field_objective(
@@ -86,6 +87,7 @@ pub fn field_objective(
     signs: Signs,
 ) -> f64 {
     let k = KernelDesign::new(mech);
+    let inv_rp = 1.0 / mech.rp();
     let xi_z: Vec<f64> = (0..grid.n_z).map(|j| grid.xi_z(j)).collect();
     let trig: Vec<Vec<(f64, f64)>> = xi_z.iter().map(|&z| harmonics(field.order(), z)).collect();
     let mut xi_x = vec![0.0; grid.n_z];
@@ -129,7 +131,9 @@ pub fn field_objective(
                 .max(margins.limb - out.min_limb[j])
                 .max(margins.limb - out.min_elbow[j])
                 // Joint ranges (issue 15): a negative slack is the deficit; `+∞` when unlimited.
-                .max(-out.joint_slack[j]);
+                .max(-out.joint_slack[j])
+                // Clearance: the shortfall relative to rp (0 when kept or not checked).
+                .max(out.clearance_shortfall[j] * inv_rp);
         }
     }
     if deficit > 0.0 {

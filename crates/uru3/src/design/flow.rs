@@ -702,7 +702,13 @@ pub fn run(
     st.begin("field fit and evaluation");
     let design = match (c2.mechanism, c2.objective < INFEASIBLE) {
         (Some(mech), true) => finish(&mech, &reduced, settings, m2.evaluations, observer)?,
-        _ => None,
+        // The second search's rings found none of its designs feasible at that inclination
+        // (the hardware limits can make feasibility hang on where the rings fall): finish the
+        // first search's best, which reached it (`finish` steps down to the fine grid's reach).
+        _ => match best.mechanism {
+            Some(mech) => finish(&mech, &reduced, settings, m.evaluations, observer)?,
+            None => None,
+        },
     };
     // The fine grid may have stepped the inclination down: that is the verified largest.
     let largest = design.as_ref().map_or(largest, |d| d.xi_x_max);

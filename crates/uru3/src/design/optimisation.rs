@@ -185,7 +185,11 @@ impl DesignProblem {
         (
             Mechanism::try_new(1.0, rb, psi, zeta, l2, l3, [Elbow::Plus; 3])
                 .ok()
-                .map(|m| m.with_joint_limits(self.spec.hardware.joint_limits())),
+                .map(|m| {
+                    let hw = &self.spec.hardware;
+                    m.with_joint_limits(hw.joint_limits())
+                        .with_bodies(hw.bodies())
+                }),
             shortfall,
         )
     }

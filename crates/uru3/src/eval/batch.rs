@@ -56,11 +56,15 @@ pub struct KernelOut {
     /// ([`crate::model::mechanism::JointLimits::limb_slack`]; `≥ 0`: every joint in its
     /// range; `+∞` when the design limits no joint).
     pub joint_slack: f64,
+    /// How far the least distance between two bodies not joined by a joint falls short of
+    /// `min_clearance` (length, in `[0, min_clearance]`; `0`: every pair keeps it, or the design
+    /// keeps no clearance; [`crate::model::mechanism::Bodies`]).
+    pub clearance_shortfall: f64,
 }
 
 /// One pose's results for every elbow class of [`crate::model::modes::ELBOW_CLASSES`] (the
-/// kernel's class evaluation): the elbow-independent ones, and per class the index and the
-/// joint slack.
+/// kernel's class evaluation): the elbow-independent ones, and per class the index, the
+/// joint slack and the clearance shortfall.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClassOut {
     /// Code, determinants and least measures (index, shares and slack not filled).
@@ -69,6 +73,10 @@ pub struct ClassOut {
     pub index: [f64; 4],
     /// The least joint slack of the limbs per class (as [`KernelOut::joint_slack`]).
     pub joint_slack: [f64; 4],
+    /// The clearance shortfall per class (as [`KernelOut::clearance_shortfall`]) where the
+    /// class keeps every joint in range (`joint_slack ≥ 0`); where it does not (inadmissible
+    /// whatever its clearance), only the bodies of the limbs in range are counted.
+    pub clearance_shortfall: [f64; 4],
 }
 
 /// The optional columns of a [`Batch`]: code, index, `det Q` and `det M` are always filled.
@@ -77,9 +85,10 @@ pub struct ClassOut {
 pub struct Columns {
     /// The four per-source shares ([`KernelOut::per_source`]).
     pub per_source: bool,
-    /// The least limb and elbow measures, the reach excess and the joint slack
-    /// ([`KernelOut::min_limb`], [`KernelOut::min_elbow`], [`KernelOut::reach_excess`],
-    /// [`KernelOut::joint_slack`]).
+    /// The least limb and elbow measures, the reach excess, the joint slack and the clearance
+    /// shortfall ([`KernelOut::min_limb`], [`KernelOut::min_elbow`],
+    /// [`KernelOut::reach_excess`], [`KernelOut::joint_slack`],
+    /// [`KernelOut::clearance_shortfall`]).
     pub measures: bool,
 }
 
@@ -114,6 +123,8 @@ pub struct Batch {
     pub reach_excess: Vec<f64>,
     /// Least joint slack (empty unless the measures are asked for).
     pub joint_slack: Vec<f64>,
+    /// Clearance shortfall (empty unless the measures are asked for).
+    pub clearance_shortfall: Vec<f64>,
 }
 
 impl Batch {
@@ -130,6 +141,7 @@ impl Batch {
             min_elbow: col(columns.measures),
             reach_excess: col(columns.measures),
             joint_slack: col(columns.measures),
+            clearance_shortfall: col(columns.measures),
         }
     }
 
@@ -164,6 +176,7 @@ impl Batch {
             min_elbow: get(&self.min_elbow),
             reach_excess: get(&self.reach_excess),
             joint_slack: get(&self.joint_slack),
+            clearance_shortfall: get(&self.clearance_shortfall),
         }
     }
 
@@ -180,6 +193,7 @@ impl Batch {
             min_elbow: &mut self.min_elbow,
             reach_excess: &mut self.reach_excess,
             joint_slack: &mut self.joint_slack,
+            clearance_shortfall: &mut self.clearance_shortfall,
         }
     }
 }
@@ -197,6 +211,7 @@ pub(crate) struct BatchMut<'a> {
     pub(crate) min_elbow: &'a mut [f64],
     pub(crate) reach_excess: &'a mut [f64],
     pub(crate) joint_slack: &'a mut [f64],
+    pub(crate) clearance_shortfall: &'a mut [f64],
 }
 
 /// `s` split at `mid`, an empty column staying empty on both sides.
@@ -227,6 +242,7 @@ impl<'a> BatchMut<'a> {
         let (w0, w1) = split(self.min_elbow, mid);
         let (r0, r1) = split(self.reach_excess, mid);
         let (j0, j1) = split(self.joint_slack, mid);
+        let (s0, s1) = split(self.clearance_shortfall, mid);
         (
             BatchMut {
                 code: c0,
@@ -238,6 +254,7 @@ impl<'a> BatchMut<'a> {
                 min_elbow: w0,
                 reach_excess: r0,
                 joint_slack: j0,
+                clearance_shortfall: s0,
             },
             BatchMut {
                 code: c1,
@@ -249,6 +266,7 @@ impl<'a> BatchMut<'a> {
                 min_elbow: w1,
                 reach_excess: r1,
                 joint_slack: j1,
+                clearance_shortfall: s1,
             },
         )
     }

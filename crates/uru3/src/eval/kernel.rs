@@ -27,6 +27,7 @@
 use crate::accuracy::error_model::DETERMINANT_SINGULAR_TOLERANCE;
 use crate::accuracy::worst_case::worst_over_signs_lanes;
 use crate::eval::batch::{Batch, BatchMut, ClassOut, Code, Columns, KernelOut};
+use crate::eval::clearance::{ClearanceConstants, LimbPoints};
 use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
 use crate::lanes::{
     cross, dot, scale, sin_cos_all, splat3, Mask, Scalar, Simd as Unit, MAX_LANES, V, V3,
@@ -68,6 +69,8 @@ pub struct KernelDesign {
     limited: bool,
     /// [`crate::model::mechanism::JointLimits::slack_constants`].
     joint: [f64; 3],
+    /// The bodies' clearance check, when the design keeps one (`crate::eval::clearance`).
+    clearance: Option<ClearanceConstants>,
 }
 
 /// Per-lane intermediate of [`KernelDesign`]: the outcome decided in lanes ([`Self::code`]),
@@ -94,6 +97,8 @@ struct Limbs<S: Unit> {
     k3: [[V<S>; 2]; 3],
     ksum: [[V<S>; 2]; 3],
     joint: [[V<S>; 2]; 3],
+    /// The limbs' points, computed only when the design keeps a clearance.
+    points: LimbPoints<S>,
 }
 
 /// One group's results as they are reported: zero where the outcome does not report them (as
@@ -111,12 +116,15 @@ struct Reported<S: Unit> {
     min_elbow: V<S>,
     reach_excess: V<S>,
     joint_slack: V<S>,
+    clearance_shortfall: V<S>,
 }
 
 impl<S: Unit> Reported<S> {
-    /// `joint_slack`: the pose's least joint slack (reported where every limb passed).
+    /// `limits`: the pose's least joint slack and its clearance shortfall (reported where every
+    /// limb passed).
     #[inline(always)]
-    fn new(l: &Limbs<S>, index: V<S>, shares: &[V<S>; 4], joint_slack: V<S>) -> Self {
+    fn new(l: &Limbs<S>, index: V<S>, shares: &[V<S>; 4], limits: [V<S>; 2]) -> Self {
+        let [joint_slack, clearance_shortfall] = limits;
         let zero = V::splat(0.0);
         let (ok, passed) = (l.code.eq(zero), l.limbs_passed);
         Reported {
@@ -135,6 +143,7 @@ impl<S: Unit> Reported<S> {
             // Zero unless this lane was decided out of reach.
             reach_excess: l.reach_excess,
             joint_slack: passed.select(joint_slack, zero),
+            clearance_shortfall: passed.select(clearance_shortfall, zero),
         }
     }
 
@@ -154,6 +163,7 @@ impl<S: Unit> Reported<S> {
             self.min_elbow.to_array(),
             self.reach_excess.to_array(),
             self.joint_slack.to_array(),
+            self.clearance_shortfall.to_array(),
         ];
         let out = &mut out[..S::LANES];
         for j in 0..S::LANES {
@@ -168,6 +178,7 @@ impl<S: Unit> Reported<S> {
                 min_elbow: c(9),
                 reach_excess: c(10),
                 joint_slack: c(11),
+                clearance_shortfall: c(12),
             };
         }
     }
@@ -206,6 +217,7 @@ impl<S: Unit> Reported<S> {
             put(self.min_elbow, out.min_elbow, at, k);
             put(self.reach_excess, out.reach_excess, at, k);
             put(self.joint_slack, out.joint_slack, at, k);
+            put(self.clearance_shortfall, out.clearance_shortfall, at, k);
         }
     }
 }
@@ -227,6 +239,7 @@ impl KernelDesign {
             inv_rp: 1.0 / m.rp(),
             limited: m.limits_joints(),
             joint: m.joint_limits().slack_constants(),
+            clearance: ClearanceConstants::new(m),
         }
     }
 
@@ -278,7 +291,14 @@ impl KernelDesign {
             finite.select(phi, zero),
         );
         let code = finite.select(zero, V::splat(3.0));
-        let l = self.limbs::<S, false>(&rotation(z, x, p), code);
+        let r = rotation(z, x, p);
+        // The limbs' points only for a design that keeps a clearance (a constant, so a plain
+        // design's lanes do not carry them).
+        let l = if self.clearance.is_some() {
+            self.limbs::<S, false, true>(&r, code)
+        } else {
+            self.limbs::<S, false, false>(&r, code)
+        };
         // Plain arrays and `if`, not `array::map` or closures: those would not inline into the
         // vector context.
         // The design's own elbows are in slot 0 (see `Self::limb`).
@@ -297,7 +317,39 @@ impl KernelDesign {
             [zero; 4]
         };
         let joint = l.joint[0][0].min(l.joint[1][0]).min(l.joint[2][0]);
-        Reported::new(&l, index, &shares, joint)
+        let clear = self.own_clearance(&l, &r);
+        Reported::new(&l, index, &shares, [joint, clear])
+    }
+
+    /// The clearance shortfall of the design's own elbows ([`KernelOut::clearance_shortfall`])
+    /// in the lanes of `l`, computed at rotation `r` (rows); `0` when it keeps no clearance.
+    #[inline(always)]
+    fn own_clearance<S: Unit>(&self, l: &Limbs<S>, r: &[V3<S>; 3]) -> V<S> {
+        let Some(c) = &self.clearance else {
+            return V::splat(0.0);
+        };
+        let n = [r[0][2], r[1][2], r[2][2]];
+        let p = &l.points;
+        let mut s = c.platform_base(r);
+        for i in 0..3 {
+            s = s.max(c.limb_solids(p, i, 0, n));
+        }
+        s.max(c.limb_pair(p, (0, 0), (1, 0)))
+            .max(c.limb_pair(p, (0, 0), (2, 0)))
+            .max(c.limb_pair(p, (1, 0), (2, 0)))
+    }
+
+    /// The clearance shortfall of the design's own elbows at rotation `r` (rows; length, `0`
+    /// when every two bodies keep `min_clearance` or none is kept), as
+    /// [`KernelOut::clearance_shortfall`]: for the scalar path's poses
+    /// ([`crate::eval::workspace::evaluate_rotation`]). Meaningful where every limb reaches.
+    pub fn clearance_shortfall(&self, r: &[[f64; 3]; 3]) -> f64 {
+        if self.clearance.is_none() {
+            return 0.0;
+        }
+        let r = r.map(|row| row.map(V::<Scalar>::splat));
+        let l = self.limbs::<Scalar, false, true>(&r, V::splat(0.0));
+        self.own_clearance(&l, &r).to_array()[0]
     }
 
     /// The normalised index and joint slack of every elbow class of
@@ -343,10 +395,49 @@ impl KernelDesign {
     #[inline(always)]
     fn classes_lanes<S: Unit>(&self, r: &[V3<S>; 3], out: &mut [Option<ClassOut>]) {
         let zero = V::splat(0.0);
-        let l = self.limbs::<S, true>(r, zero);
+        let l = if self.clearance.is_some() {
+            self.limbs::<S, true, true>(r, zero)
+        } else {
+            self.limbs::<S, true, false>(r, zero)
+        };
         // A loop, not `array::map`: its closure would not inline into the vector context.
         let mut idx = [[0.0; MAX_LANES]; 4];
         let mut slack = [[0.0; MAX_LANES]; 4];
+        let mut short = [[0.0; MAX_LANES]; 4];
+        // The clearance per class: the pairs of limbs and the limbs' solids per elbow slot
+        // (`[+1, −1]`), each computed once; the classes take only the slot pairs `++`, `−−`, `+−`.
+        // The clearance per class: the pairs of limbs and the limbs' solids per elbow slot
+        // (`[+1, −1]`), each computed once; the classes take only the slot pairs `++`, `−−`, `+−`.
+        let mut base = zero;
+        let mut solids = [[zero; 2]; 3];
+        let mut pairs = [[zero; 3]; 3];
+        if let Some(c) = &self.clearance {
+            let n = [r[0][2], r[1][2], r[2][2]];
+            let p = &l.points;
+            base = c.platform_base(r);
+            // Only limbs whose joints are in range with that elbow count (a class with a limb
+            // out of range is inadmissible whatever its clearance): elsewhere 0, and a group of
+            // lanes with none in range is not computed.
+            let mut in_range = [[zero.eq(zero); 2]; 3];
+            for i in 0..3 {
+                for e in 0..2 {
+                    in_range[i][e] = zero.le(l.joint[i][e]);
+                    if !(!in_range[i][e]).all() {
+                        solids[i][e] = in_range[i][e].select(c.limb_solids(p, i, e, n), zero);
+                    }
+                }
+            }
+            const LIMB_PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+            const SLOT_PAIRS: [(usize, usize); 3] = [(0, 0), (1, 1), (0, 1)];
+            for (q, &(i, j)) in LIMB_PAIRS.iter().enumerate() {
+                for (k, &(ei, ej)) in SLOT_PAIRS.iter().enumerate() {
+                    let both = in_range[i][ei] & in_range[j][ej];
+                    if !(!both).all() {
+                        pairs[q][k] = both.select(c.limb_pair(p, (i, ei), (j, ej)), zero);
+                    }
+                }
+            }
+        }
         for (c, elbows) in crate::model::modes::ELBOW_CLASSES.iter().enumerate() {
             let e = |i: usize| usize::from(elbows[i].sign() < 0.0);
             let k = [l.ksum[0][e(0)], l.ksum[1][e(1)], l.ksum[2][e(2)]];
@@ -355,9 +446,25 @@ impl KernelDesign {
                 .min(l.joint[1][e(1)])
                 .min(l.joint[2][e(2)])
                 .to_array();
+            if self.clearance.is_some() {
+                let combo = |i: usize, j: usize| match (e(i), e(j)) {
+                    (0, 0) => 0,
+                    (1, 1) => 1,
+                    (0, 1) => 2,
+                    _ => unreachable!("no elbow class has limb {i} at −1 and limb {j} at +1"),
+                };
+                short[c] = base
+                    .max(solids[0][e(0)])
+                    .max(solids[1][e(1)])
+                    .max(solids[2][e(2)])
+                    .max(pairs[0][combo(0, 1)])
+                    .max(pairs[1][combo(0, 2)])
+                    .max(pairs[2][combo(1, 2)])
+                    .to_array();
+            }
         }
         let mut k = [KernelOut::default(); MAX_LANES];
-        Reported::new(&l, zero, &[zero; 4], zero).store_rows(&mut k[..S::LANES]);
+        Reported::new(&l, zero, &[zero; 4], [zero; 2]).store_rows(&mut k[..S::LANES]);
         let out = &mut out[..S::LANES];
         for lane in 0..S::LANES {
             out[lane] = if k[lane].code == Code::Ok {
@@ -367,6 +474,7 @@ impl KernelDesign {
                     out: k[lane],
                     index: at(&idx),
                     joint_slack: at(&slack),
+                    clearance_shortfall: at(&short),
                 })
             } else {
                 None
@@ -380,7 +488,11 @@ impl KernelDesign {
     /// `code` (`3.0` marks a lane already decided not finite): limbs in order (singular, then
     /// out of reach; the first failure wins), then `det Q`, `det M`.
     #[inline(always)]
-    fn limbs<S: Unit, const BOTH: bool>(&self, r: &[V3<S>; 3], code: V<S>) -> Limbs<S> {
+    fn limbs<S: Unit, const BOTH: bool, const POINTS: bool>(
+        &self,
+        r: &[V3<S>; 3],
+        code: V<S>,
+    ) -> Limbs<S> {
         let zero = V::splat(0.0);
         let mut w2 = [[zero; 3]; 3];
         let mut m = [[zero; 3]; 3];
@@ -398,6 +510,11 @@ impl KernelDesign {
             k3: [[zero; 2]; 3],
             ksum: [[zero; 2]; 3],
             joint: [[V::splat(f64::INFINITY); 2]; 3],
+            points: LimbPoints {
+                u1: [[zero; 3]; 3],
+                u2: [[zero; 3]; 3],
+                j3: [[[zero; 3]; 2]; 3],
+            },
         };
         // The least |(J3 − U1) × (U2 − J3)| (= l2 l3 |d2 × d3|).
         let mut min_elbow_raw = V::splat(f64::INFINITY);
@@ -408,7 +525,8 @@ impl KernelDesign {
         // three limbs spelled out (LLVM kept a loop, with its values on the stack).
         macro_rules! limb {
             ($i:literal) => {
-                let (w2i, w5i) = self.limb::<S, BOTH>($i, r, limits, &mut l, &mut min_elbow_raw);
+                let (w2i, w5i) =
+                    self.limb::<S, BOTH, POINTS>($i, r, limits, &mut l, &mut min_elbow_raw);
                 w2[$i] = w2i;
                 m[$i] = cross(w2i, w5i);
             };
@@ -438,7 +556,7 @@ impl KernelDesign {
     /// `|(J3 − U1) × (U2 − J3)|` into `min_elbow_raw`; returns its `w2` and `w5` (unit vectors).
     /// `limits` are `|l2 − l3|`, `l2 + l3` and their squares.
     #[inline(always)]
-    fn limb<S: Unit, const BOTH: bool>(
+    fn limb<S: Unit, const BOTH: bool, const POINTS: bool>(
         &self,
         i: usize,
         r: &[V3<S>; 3],
@@ -509,6 +627,18 @@ impl KernelDesign {
             a2 = (V::splat(1.0) - t) * (V::splat(rp) + V::splat(rb) * cos);
             b2 = s * (V::splat(rb) * measure);
         }
+        let (mut d, mut nd) = ([zero; 3], [zero; 3]);
+        if POINTS {
+            let p = &mut l.points;
+            p.u1[i] = scale(V::splat(-rb), w1);
+            p.u2[i] = scale(V::splat(rp), w);
+            d = [
+                p.u2[i][0] - p.u1[i][0],
+                p.u2[i][1] - p.u1[i][1],
+                p.u2[i][2] - p.u1[i][2],
+            ];
+            nd = cross(n, d);
+        }
         // Both elbows in slots `[+1, −1]`, or only the design's own, in slot 0 (a constant
         // slot keeps the vectors in registers).
         for e in 0..if BOTH { 2 } else { 1 } {
@@ -519,6 +649,16 @@ impl KernelDesign {
             l.k2[i][e] = k2;
             l.k3[i][e] = k3;
             l.ksum[i][e] = V::splat(self.rho_b + self.rho_p) + k2.abs() + k3.abs();
+            if POINTS {
+                // J3 = U1 + t d + σ s (n × d) (SPEC §3), with U1 = −ρB w1, U2 = ρP w.
+                let p = &mut l.points;
+                let u = p.u1[i];
+                p.j3[i][e] = [
+                    u[0] + t * d[0] + ss * nd[0],
+                    u[1] + t * d[1] + ss * nd[1],
+                    u[2] + t * d[2] + ss * nd[2],
+                ];
+            }
             if self.limited {
                 let sg = V::splat(sign);
                 let sin1 = ((a1 - sg * b1) * V::splat(self.inv_l2)).abs();
@@ -781,6 +921,93 @@ mod tests {
         }
     }
 
+    /// Random bodies for [`clearance_equals_the_analysis`], in units of `rp`: thick enough that
+    /// links, base and platform often come within `min_clearance`, with joint ranges or none.
+    fn arb_bodies() -> impl Strategy<Value = crate::model::hardware::Hardware> {
+        (
+            0.0f64..0.12,
+            0.0f64..0.2,
+            0.0f64..0.2,
+            0.0f64..0.2,
+            0.0f64..0.3,
+            0.0f64..0.1,
+        )
+            .prop_map(
+                |(rl, rj, tb, tp, margin, c)| crate::model::hardware::Hardware {
+                    link_radius: Some(rl),
+                    joint_radius: Some(rj),
+                    base_thickness: Some(tb),
+                    platform_thickness: Some(tp),
+                    outline_margin: Some(margin),
+                    min_clearance: Some(c),
+                    ..Default::default()
+                },
+            )
+    }
+
+    /// The analysis's shortfall of `min_clearance` at a pose (parry's closest points).
+    fn analysis_shortfall(
+        m: &Mechanism,
+        hw: &crate::model::hardware::Hardware,
+        pose: &crate::model::pose::Pose,
+    ) -> f64 {
+        let cfg = crate::kinematics::ik::inverse_kinematics_at(m, pose).unwrap();
+        let d = crate::kinematics::hardware::least_clearance(m, hw, &cfg).distance;
+        let c = hw.min_clearance.unwrap();
+        (c - d).max(0.0)
+    }
+
+    proptest! {
+        #![proptest_config(proptest_config(384))]
+        /// The kernel's clearance shortfall (the design's elbows, and every elbow class) equals
+        /// the analysis's (parry's exact closest points over every unjoined pair) to 1e-9 rp,
+        /// on random designs, poses and bodies.
+        #[test]
+        fn clearance_equals_the_analysis(
+            (m, pose) in crate::test_support::arb_regular_case(),
+            hw in arb_bodies(),
+            limits in proptest::option::of(arb_limits()),
+        ) {
+            let rp = m.rp();
+            let s = |x: Option<f64>| x.map(|v| v * rp);
+            let hw = crate::model::hardware::Hardware {
+                link_radius: s(hw.link_radius),
+                joint_radius: s(hw.joint_radius),
+                base_thickness: s(hw.base_thickness),
+                platform_thickness: s(hw.platform_thickness),
+                outline_margin: s(hw.outline_margin),
+                min_clearance: s(hw.min_clearance),
+                ..hw
+            };
+            let m = m
+                .with_bodies(hw.bodies())
+                .with_joint_limits(limits.unwrap_or(crate::model::mechanism::JointLimits::NONE));
+            let k = KernelDesign::new(&m).evaluate(pose.xi_z, pose.xi_x, pose.phi, false);
+            prop_assert_eq!(k.code, Code::Ok);
+            let want = analysis_shortfall(&m, &hw, &pose);
+            prop_assert!((k.clearance_shortfall - want).abs() <= 1e-9 * rp,
+                "kernel {} analysis {want}", k.clearance_shortfall);
+            let r = pose.rotation();
+            let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
+            let classes = KernelDesign::new(&m).evaluate_classes(&rows).unwrap();
+            for (c, elbows) in crate::model::modes::ELBOW_CLASSES.iter().enumerate() {
+                let want = analysis_shortfall(&m.with_elbows(*elbows), &hw, &pose);
+                let got = classes.clearance_shortfall[c];
+                // Exact where the class keeps its joints in range; elsewhere the bodies of the
+                // limbs in range only, so no more than the whole.
+                if classes.joint_slack[c] >= 0.0 {
+                    prop_assert!((got - want).abs() <= 1e-9 * rp,
+                        "class {c}: kernel {got} analysis {want}");
+                } else {
+                    prop_assert!(got <= want + 1e-9 * rp, "class {c}: kernel {got} analysis {want}");
+                }
+            }
+            // Without bodies nothing is checked.
+            let plain = KernelDesign::new(&m.with_bodies(None)).evaluate(pose.xi_z, pose.xi_x, pose.phi, false);
+            prop_assert_eq!(plain.clearance_shortfall, 0.0);
+        }
+    }
+
     /// Every vector path this CPU has gives the bits of the one-pose path, also for a padded
     /// last group, non-finite and far-out angles.
     #[test]
@@ -799,6 +1026,22 @@ mod tests {
             elbow_max: Some(2.6),
         };
         every_simd_path_equals_one_pose_for(&short.with_joint_limits(limits), true);
+        // With bodies kept clear: the clearance's lanes, with its bounds deciding some groups
+        // and not others, and parry's lanes for the platform against the base.
+        let thick = crate::model::mechanism::Bodies {
+            link_radius: 0.12,
+            joint_radius: 0.2,
+            base_thickness: 0.2,
+            platform_thickness: 0.3,
+            outline_margin: 0.4,
+            min_clearance: 0.05,
+        };
+        every_simd_path_equals_one_pose_for(&short.with_bodies(Some(thick)), true);
+        // Both: the classes' clearance only where their limbs are in range.
+        every_simd_path_equals_one_pose_for(
+            &short.with_joint_limits(limits).with_bodies(Some(thick)),
+            true,
+        );
     }
 
     fn every_simd_path_equals_one_pose_for(m: &Mechanism, out_of_reach: bool) {
@@ -848,7 +1091,7 @@ mod tests {
                     let mut want = k.evaluate(z[i], x[i], p[i], columns.per_source);
                     if !columns.measures {
                         (want.min_limb, want.min_elbow, want.reach_excess) = (0.0, 0.0, 0.0);
-                        want.joint_slack = 0.0;
+                        (want.joint_slack, want.clearance_shortfall) = (0.0, 0.0);
                     }
                     let row = out.row(i);
                     assert_eq!(row, want, "{simd:?} {columns:?} pose {i}");

@@ -47,11 +47,16 @@ pub struct PointData {
     /// Least joint slack of the limbs ([`joint_slack`]; `+∞` when no joint is limited).
     #[serde(skip)]
     pub joint_slack: f64,
+    /// Clearance shortfall of the bodies
+    /// ([`crate::eval::batch::KernelOut::clearance_shortfall`]; `0` when kept or not checked).
+    #[serde(skip)]
+    pub clearance_shortfall: f64,
 }
 
 impl PointData {
-    /// Whether the margins hold with the given signs and every joint is in its range. The
-    /// limb margin applies to both the limb measure and the elbow measure.
+    /// Whether the margins hold with the given signs, every joint is in its range and every two
+    /// bodies keep their clearance. The limb margin applies to both the limb measure and the
+    /// elbow measure.
     pub fn admissible(&self, margins: &Margins, signs: Signs) -> bool {
         admissible(
             self.det_q,
@@ -61,6 +66,7 @@ impl PointData {
             margins,
             signs,
         ) && self.joint_slack >= 0.0
+            && self.clearance_shortfall == 0.0
     }
 }
 
@@ -107,6 +113,13 @@ pub fn evaluate_rotation(mech: &Mechanism, r: &Matrix3<f64>) -> PointValue {
             min_limb: s.min_limb_measure(),
             min_elbow: min_elbow(&cfg),
             joint_slack: joint_slack(&mech.joint_limits(), &cfg),
+            clearance_shortfall: match mech.bodies() {
+                None => 0.0,
+                Some(_) => {
+                    let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
+                    KernelDesign::new(mech).clearance_shortfall(&rows)
+                }
+            },
         }),
         Err(_) => PointValue::Singular,
     }
@@ -129,6 +142,9 @@ pub struct ClassValues {
     pub index: [f64; 4],
     /// Least joint slack of the limbs per elbow class (`+∞` when no joint is limited).
     pub joint_slack: [f64; 4],
+    /// Clearance shortfall per elbow class ([`crate::eval::batch::KernelOut::clearance_shortfall`];
+    /// `0` when the design keeps no clearance).
+    pub clearance_shortfall: [f64; 4],
 }
 
 impl ClassValues {
@@ -145,16 +161,17 @@ impl ClassValues {
         )
     }
 
-    /// Whether elbow class `class` keeps every joint in its range.
-    pub fn joints_in_range(&self, class: usize) -> bool {
-        self.joint_slack[class] >= 0.0
+    /// Whether elbow class `class` keeps every joint in its range and every two bodies not
+    /// joined by a joint at least `min_clearance` apart.
+    pub fn keeps_limits(&self, class: usize) -> bool {
+        self.joint_slack[class] >= 0.0 && self.clearance_shortfall[class] == 0.0
     }
 }
 
 /// [`ClassValues`] at rotation `r`; `None` where a limb is singular or out of reach, or `Jx` is
 /// singular (the same outcomes as [`evaluate_rotation`] for every elbow class), and, when
 /// `margins` is given, also where they fail whatever the signs or no elbow class keeps its
-/// joints in range.
+/// joints in range and its bodies clear.
 pub fn evaluate_rotation_classes(
     mech: &Mechanism,
     r: &Matrix3<f64>,
@@ -167,7 +184,8 @@ pub fn evaluate_rotation_classes(
 
 impl ClassValues {
     /// From the kernel's class evaluation ([`KernelDesign::evaluate_classes`]); `None` where
-    /// `margins` (when given) fail whatever the signs, or no class keeps its joints in range.
+    /// `margins` (when given) fail whatever the signs, or no class keeps its joints in range and
+    /// its bodies clear.
     pub fn from_kernel(c: &ClassOut, margins: Option<&Margins>) -> Option<ClassValues> {
         let o = &c.out;
         if let Some(m) = margins {
@@ -175,7 +193,7 @@ impl ClassValues {
                 || o.det_m.abs() < m.det_m
                 || o.min_limb < m.limb
                 || o.min_elbow < m.limb
-                || c.joint_slack.iter().all(|s| *s < 0.0)
+                || (0..4).all(|k| c.joint_slack[k] < 0.0 || c.clearance_shortfall[k] > 0.0)
             {
                 return None;
             }
@@ -187,6 +205,7 @@ impl ClassValues {
             min_elbow: o.min_elbow,
             index: c.index,
             joint_slack: c.joint_slack,
+            clearance_shortfall: c.clearance_shortfall,
         })
     }
 }

@@ -562,8 +562,10 @@ impl DesignFile {
             })?,
         };
         Ok(Self {
-            // The joint ranges are part of the model: every analysis of the design keeps them.
-            mechanism: mechanism.with_joint_limits(hardware.joint_limits()),
+            // The joint ranges and bodies are part of the model: every analysis of the design keeps them.
+            mechanism: mechanism
+                .with_joint_limits(hardware.joint_limits())
+                .with_bodies(hardware.bodies()),
             tolerance,
             workspace,
             field,

@@ -2,11 +2,13 @@
 //! [`Hardware`]'s ranges, and the least distance between every two bodies not joined by a joint
 //! (definitions in [`crate::model::hardware`]). Distances by `parry3d-f64` (capsules, balls and
 //! cylinders, exact closest points); points relative to O in the base frame's axes (SPEC §1),
-//! lengths in the design's unit, angles in radians.
+//! lengths in the design's unit, angles in radians. This is the reference of the design loop's
+//! fast routes: the batch kernel's joint slack and its clearance shortfall in SIMD lanes
+//! (`crate::eval::clearance`), which the tests hold to these functions.
 
 use crate::kinematics::ik::{Configuration, LimbConfiguration};
 use crate::model::hardware::Hardware;
-use crate::model::mechanism::{JointLimits, Mechanism};
+use crate::model::mechanism::{Bodies, JointLimits, Mechanism};
 use nalgebra::{Matrix3, Vector3};
 use parry3d_f64::math::{Pose, Rotation, Vector};
 use parry3d_f64::query::closest_points::closest_points_segment_segment_with_locations;
@@ -193,11 +195,47 @@ fn v(x: &Vector3<f64>) -> Vector {
     Vector::new(x.x, x.y, x.z)
 }
 
+/// The base's and the platform's solid cylinders at platform rotation `r` (parry's cylinders
+/// stand on their local Y axis: turned onto Z by +90° about X).
+fn discs(mech: &Mechanism, b: &Bodies, r: &Matrix3<f64>) -> [(Cylinder, Pose); 2] {
+    let y_to_z = Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2);
+    let t_base = b.base_thickness;
+    let base_centre = Vector::new(0.0, 0.0, -mech.center_height() - t_base / 2.0);
+    let base = (
+        Cylinder::new(t_base / 2.0, mech.rb() + b.outline_margin),
+        Pose::from_parts(base_centre, y_to_z),
+    );
+    let t_platform = b.platform_thickness;
+    let centre = r * Vector3::new(0.0, 0.0, mech.rp() * mech.zeta().tan() + t_platform / 2.0);
+    let rot = Rotation::from_mat3(&parry3d_f64::math::Matrix::from_cols(
+        v(&r.column(0).into()),
+        v(&r.column(1).into()),
+        v(&r.column(2).into()),
+    ));
+    let platform = (
+        Cylinder::new(t_platform / 2.0, mech.rp() + b.outline_margin),
+        Pose::from_parts(v(&centre), rot * y_to_z),
+    );
+    [base, platform]
+}
+
+/// The distance between the platform and the base at platform rotation `r` (rows as columns of
+/// the base frame's axes, SPEC §1; length, `0` where they touch or overlap), by parry's
+/// closest points of the two cylinders: the analysis's route, which the batch kernel also takes
+/// where its own bound does not decide ([`crate::eval::kernel`]).
+pub fn platform_base_distance(mech: &Mechanism, b: &Bodies, r: &Matrix3<f64>) -> f64 {
+    let [base, platform] = discs(mech, b, r);
+    core_distance(
+        &Core::Cylinder(platform.0, platform.1),
+        &Core::Cylinder(base.0, base.1),
+    )
+    .map_or(f64::INFINITY, |d| d.0.max(0.0))
+}
+
 impl Solids {
-    fn new(mech: &Mechanism, hw: &Hardware, cfg: &Configuration) -> Self {
-        let r_link = hw.link_radius.unwrap_or(0.0);
-        let r_joint = hw.joint_radius.filter(|&r| r > r_link);
-        let margin = hw.outline_margin.unwrap_or(0.0);
+    fn new(mech: &Mechanism, b: &Bodies, cfg: &Configuration) -> Self {
+        let r_link = b.link_radius;
+        let r_joint = Some(b.joint_radius).filter(|&r| r > r_link);
         let links = [0, 1, 2].map(|i| {
             let l = &cfg.limbs[i];
             [
@@ -205,26 +243,7 @@ impl Solids {
                 Segment::new(v(&l.j3), v(&l.u2)),
             ]
         });
-        // Parry's cylinders stand on their local Y axis: turned onto Z by +90° about X.
-        let y_to_z = Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2);
-        let t_base = hw.base_thickness.unwrap_or(0.0);
-        let base_centre = Vector::new(0.0, 0.0, -mech.center_height() - t_base / 2.0);
-        let base = (
-            Cylinder::new(t_base / 2.0, mech.rb() + margin),
-            Pose::from_parts(base_centre, y_to_z),
-        );
-        let t_platform = hw.platform_thickness.unwrap_or(0.0);
-        let r: &Matrix3<f64> = &cfg.rotation;
-        let centre = r * Vector3::new(0.0, 0.0, mech.rp() * mech.zeta().tan() + t_platform / 2.0);
-        let rot = Rotation::from_mat3(&parry3d_f64::math::Matrix::from_cols(
-            v(&r.column(0).into()),
-            v(&r.column(1).into()),
-            v(&r.column(2).into()),
-        ));
-        let platform = (
-            Cylinder::new(t_platform / 2.0, mech.rp() + margin),
-            Pose::from_parts(v(&centre), rot * y_to_z),
-        );
+        let [base, platform] = discs(mech, b, &cfg.rotation);
         Solids {
             links,
             r_link,
@@ -361,7 +380,7 @@ fn core_distance(a: &Core, b: &Core) -> Option<(f64, Vector, Vector)> {
 /// The least clearance over every unjoined pair ([`unjoined_pairs`]) at a configuration: the
 /// first pair in that order among equals.
 pub fn least_clearance(mech: &Mechanism, hw: &Hardware, cfg: &Configuration) -> Clearance {
-    let solids = Solids::new(mech, hw, cfg);
+    let solids = Solids::new(mech, &hw.sizes(), cfg);
     // `min_by` keeps the first of equal distances.
     unjoined_pairs()
         .into_iter()
@@ -378,7 +397,7 @@ pub fn clearance_between(
     a: Body,
     b: Body,
 ) -> Clearance {
-    Solids::new(mech, hw, cfg).clearance(a, b)
+    Solids::new(mech, &hw.sizes(), cfg).clearance(a, b)
 }
 
 /// A configuration against the hardware: angles, the least clearance when `min_clearance` is

@@ -25,9 +25,12 @@
 //! bottom face the plane of the platform U-joint centres). Absent sizes are zero (a segment, a
 //! flat disc). Bodies joined by a joint (a link and its own
 //! neighbours: the base for link 2, the platform for link 3, the other link of its limb) are
-//! never compared; every other pair must keep `min_clearance`.
+//! never compared; every other pair must keep `min_clearance`. With `min_clearance` given the
+//! sizes are part of the model ([`crate::model::mechanism::Bodies`], as the joint ranges are):
+//! a pose where two bodies come closer is inadmissible for the design search, its bounds and its
+//! field.
 
-use crate::model::mechanism::{shown, JointLimits};
+use crate::model::mechanism::{shown, Bodies, JointLimits};
 use std::f64::consts::FRAC_PI_2;
 
 /// The hardware limits of a design; `None` is "not checked" (module doc).
@@ -104,6 +107,25 @@ impl Hardware {
             elbow_min: self.elbow_min,
             elbow_max: self.elbow_max,
         }
+    }
+
+    /// The bodies' sizes, an absent one zero (`min_clearance` too).
+    pub fn sizes(&self) -> Bodies {
+        let z = |x: Option<f64>| x.unwrap_or(0.0);
+        Bodies {
+            link_radius: z(self.link_radius),
+            joint_radius: z(self.joint_radius),
+            base_thickness: z(self.base_thickness),
+            platform_thickness: z(self.platform_thickness),
+            outline_margin: z(self.outline_margin),
+            min_clearance: z(self.min_clearance),
+        }
+    }
+
+    /// The bodies the mechanism keeps clear ([`crate::model::mechanism::Mechanism::with_bodies`]):
+    /// [`Self::sizes`] when `min_clearance` is given, else `None` (no clearance checked).
+    pub fn bodies(&self) -> Option<Bodies> {
+        self.min_clearance.map(|_| self.sizes())
     }
 
     /// The same hardware with these joint ranges (the sizes unchanged).

@@ -124,6 +124,27 @@ impl JointLimits {
     }
 }
 
+/// The bodies of a design as its clearance check sees them (issue 15; the bodies are defined in
+/// [`crate::model::hardware`]): the sizes in the design's unit, an absent size zero, and the least
+/// distance `min_clearance` every two bodies not joined by a joint keep. Part of the model when
+/// `[hardware]` gives `min_clearance` (as [`JointLimits`] are): a pose where two bodies come
+/// closer is inadmissible for the design search, its bounds and its field.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Bodies {
+    /// Radius of the links' capsules.
+    pub link_radius: f64,
+    /// Radius of the joint housings' balls (inside the capsules unless larger than `link_radius`).
+    pub joint_radius: f64,
+    /// Height of the base's solid below the base plane.
+    pub base_thickness: f64,
+    /// Height of the platform's solid beyond the platform plane.
+    pub platform_thickness: f64,
+    /// Margin added to the radii `rb` and `rp` of the base's and the platform's discs.
+    pub outline_margin: f64,
+    /// Least distance between two bodies not joined by a joint.
+    pub min_clearance: f64,
+}
+
 /// The kinematic constants of one 3-URU design (SPEC §1) and its joint ranges. Lengths in the
 /// user's unit, angles in radians. Built only through [`Mechanism::try_new`], so every instance
 /// is valid.
@@ -139,6 +160,10 @@ pub struct Mechanism {
     /// The passive joints' ranges (none unless given by [`Mechanism::with_joint_limits`]).
     #[serde(skip_serializing_if = "JointLimits::is_none")]
     joint_limits: JointLimits,
+    /// The bodies whose clearance every pose keeps (none unless given by
+    /// [`Mechanism::with_bodies`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    bodies: Option<Bodies>,
     /// Derived on construction: the joint-1 axes (fixed in B).
     #[serde(skip)]
     w1_axes: [Vector3<f64>; 3],
@@ -262,6 +287,7 @@ impl Mechanism {
             l3,
             elbows,
             joint_limits: JointLimits::NONE,
+            bodies: None,
             w1_axes,
             w5_axes,
             rho_b: rb / cp,
@@ -326,6 +352,23 @@ impl Mechanism {
     /// Whether any passive joint is limited (then every analysis computes the joint slack).
     pub fn limits_joints(&self) -> bool {
         !self.joint_limits.is_none()
+    }
+
+    /// The same design with these bodies kept clear (`None`: no clearance checked; validated by
+    /// the caller, as `[hardware]` is).
+    pub fn with_bodies(&self, bodies: Option<Bodies>) -> Self {
+        Self { bodies, ..*self }
+    }
+
+    /// The bodies whose clearance every pose keeps (`None`: not checked).
+    pub fn bodies(&self) -> Option<Bodies> {
+        self.bodies
+    }
+
+    /// Whether the design limits a joint or keeps a clearance: the hardware the design loop
+    /// checks at every pose.
+    pub fn limits_hardware(&self) -> bool {
+        self.limits_joints() || self.bodies.is_some()
     }
 
     /// `rhoB = rb / cos psi`: distance from O to each base U joint (SPEC §1).
