@@ -93,7 +93,7 @@ pub(crate) fn joint_ranges_text(j: &JointRangeReach, hw: &Hardware) -> String {
         j.budget, j.without_ranges
     );
     let own = format!(
-        "the delivered design reaches {:.2} rad with every range{}{}, {:.2} rad with none",
+        "the delivered design reaches {:.2} rad with every range{}{}, {:.2} rad with none{}",
         d.with_ranges,
         d.bend_only.map_or(String::new(), |r| format!(
             ", {r:.2} rad with the bend limit alone"
@@ -102,6 +102,9 @@ pub(crate) fn joint_ranges_text(j: &JointRangeReach, hw: &Hardware) -> String {
             ", {r:.2} rad with the elbow range alone"
         )),
         d.without_ranges,
+        d.without_clearance.map_or(String::new(), |r| format!(
+            ", {r:.2} rad with every range and no clearance"
+        )),
     );
     let limit = |v: Option<f64>| v.map_or("none".into(), |x| format!("{x:.4}"));
     match j.binding() {

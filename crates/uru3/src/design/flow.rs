@@ -193,7 +193,8 @@ pub struct JointRangeReach {
     pub without_ranges: f64,
     /// Objective evaluations of that search.
     pub budget: usize,
-    /// The delivered design's own reach with the ranges, without, and with each kind alone.
+    /// The delivered design's own reach with the ranges, without, with each kind alone, and
+    /// without the clearance.
     pub design: DesignRangeReach,
 }
 
@@ -209,6 +210,10 @@ pub struct DesignRangeReach {
     pub bend_only: Option<f64>,
     /// With the elbow range alone (`None`: the spec gives none).
     pub elbow_only: Option<f64>,
+    /// With every range of the spec but no clearance kept (`None`: the spec keeps none; every
+    /// other reach keeps the spec's clearance).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub without_clearance: Option<f64>,
 }
 
 /// The share of the spec's budget of [`JointRangeReach`]'s search.
@@ -299,6 +304,16 @@ impl JointRangeReach {
                 without_ranges: reach(JointLimits::NONE),
                 bend_only: limits.max_bend.map(|_| reach(bend)),
                 elbow_only: (!elbow.is_none()).then(|| reach(elbow)),
+                without_clearance: mech.bodies().map(|_| {
+                    fine_reach(
+                        &mech.with_joint_limits(limits).with_bodies(None),
+                        spec.xi_x_max,
+                        &settings.fine,
+                        &safe_margins(&spec.margins),
+                        spec.max_torsion_rate,
+                        REACH_TOLERANCE,
+                    )
+                }),
             },
         }
     }
@@ -787,6 +802,7 @@ mod tests {
                 without_ranges: without,
                 bend_only: bend,
                 elbow_only: elbow,
+                without_clearance: None,
             },
         }
     }
