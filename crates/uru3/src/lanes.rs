@@ -694,6 +694,18 @@ pub(crate) fn dot<S: Simd>(a: V3<S>, b: V3<S>) -> V<S> {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// `a + b`.
+#[inline(always)]
+pub(crate) fn add3<S: Simd>(a: V3<S>, b: V3<S>) -> V3<S> {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// `a − b`.
+#[inline(always)]
+pub(crate) fn sub3<S: Simd>(a: V3<S>, b: V3<S>) -> V3<S> {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
 /// `s a`.
 #[inline(always)]
 pub(crate) fn scale<S: Simd>(s: V<S>, a: V3<S>) -> V3<S> {

@@ -185,11 +185,7 @@ impl DesignProblem {
         (
             Mechanism::try_new(1.0, rb, psi, zeta, l2, l3, [Elbow::Plus; 3])
                 .ok()
-                .map(|m| {
-                    let hw = &self.spec.hardware;
-                    m.with_joint_limits(hw.joint_limits())
-                        .with_bodies(hw.bodies())
-                }),
+                .map(|m| m.with_hardware(&self.spec.hardware)),
             shortfall,
         )
     }

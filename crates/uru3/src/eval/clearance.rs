@@ -30,7 +30,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::kinematics::hardware::platform_base_distance;
-use crate::lanes::{dot, scale, Mask, Simd as Unit, MAX_LANES, V, V3};
+use crate::lanes::{add3, dot, scale, sub3, Mask, Simd as Unit, MAX_LANES, V, V3};
 use crate::model::mechanism::{Bodies, Mechanism};
 use nalgebra::Matrix3;
 
@@ -75,16 +75,6 @@ pub(crate) struct LimbPoints<S: Unit> {
     pub(crate) j3: [[V3<S>; 2]; 3],
 }
 
-#[inline(always)]
-fn sub<S: Unit>(a: V3<S>, b: V3<S>) -> V3<S> {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-#[inline(always)]
-fn add<S: Unit>(a: V3<S>, b: V3<S>) -> V3<S> {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
 /// `x` clamped to `[0, 1]`.
 #[inline(always)]
 fn clamp01<S: Unit>(x: V<S>) -> V<S> {
@@ -94,16 +84,16 @@ fn clamp01<S: Unit>(x: V<S>) -> V<S> {
 /// `|p − q|²`.
 #[inline(always)]
 fn distance_sq<S: Unit>(p: V3<S>, q: V3<S>) -> V<S> {
-    let g = sub(p, q);
+    let g = sub3(p, q);
     dot(g, g)
 }
 
 /// `|p − (a + clamp(u) d)|²` for the `u` closest to `p`, `inv_dd = 1/|d|²`.
 #[inline(always)]
 fn point_segment_sq<S: Unit>(p: V3<S>, a: V3<S>, d: V3<S>, inv_dd: V<S>) -> V<S> {
-    let ap = sub(p, a);
+    let ap = sub3(p, a);
     let u = clamp01(dot(ap, d) * inv_dd);
-    let q = sub(ap, scale(u, d));
+    let q = sub3(ap, scale(u, d));
     dot(q, q)
 }
 
@@ -112,7 +102,7 @@ fn point_segment_sq<S: Unit>(p: V3<S>, a: V3<S>, d: V3<S>, inv_dd: V<S>) -> V<S>
 #[inline(always)]
 fn segment_segment_sq<S: Unit>(p1: V3<S>, d1: V3<S>, p2: V3<S>, d2: V3<S>, a: f64, e: f64) -> V<S> {
     let (zero, one) = (V::splat(0.0), V::splat(1.0));
-    let r = sub(p1, p2);
+    let r = sub3(p1, p2);
     let (b, c, f) = (dot(d1, d2), dot(d1, r), dot(d2, r));
     let (va, ve) = (V::splat(a), V::splat(e));
     let denom = va * ve - b * b;
@@ -126,7 +116,7 @@ fn segment_segment_sq<S: Unit>(p1: V3<S>, d1: V3<S>, p2: V3<S>, d2: V3<S>, a: f6
     let ia = V::splat(1.0 / a);
     let s = below.select(clamp01(-c * ia), above.select(clamp01((b - c) * ia), s0));
     let t = below.select(zero, above.select(one, t0));
-    let q = sub(add(r, scale(s, d1)), scale(t, d2));
+    let q = sub3(add3(r, scale(s, d1)), scale(t, d2));
     dot(q, q)
 }
 
@@ -135,7 +125,7 @@ fn segment_segment_sq<S: Unit>(p1: V3<S>, d1: V3<S>, p2: V3<S>, d2: V3<S>, a: f6
 fn point_disc_sq<S: Unit>(p: V3<S>, n: V3<S>, d: &Disc) -> V<S> {
     let zero = V::splat(0.0);
     let z = dot(p, n);
-    let q = sub(p, scale(z, n));
+    let q = sub3(p, scale(z, n));
     let dr = (dot(q, q).sqrt() - V::splat(d.radius)).max(zero);
     let dz = (V::splat(d.z0) - z).max(z - V::splat(d.z1)).max(zero);
     dr * dr + dz * dz
@@ -145,11 +135,11 @@ fn point_disc_sq<S: Unit>(p: V3<S>, n: V3<S>, d: &Disc) -> V<S> {
 /// golden-section search (module doc), the ends and the bracket's last points included.
 #[inline(always)]
 fn segment_disc_sq<S: Unit>(a: V3<S>, b: V3<S>, n: V3<S>, d: &Disc) -> V<S> {
-    let ab = sub(b, a);
+    let ab = sub3(b, a);
     // (Helper functions, not closures: a closure would not inline into the vector context.)
     #[inline(always)]
     fn f<S: Unit>(a: V3<S>, ab: V3<S>, u: V<S>, n: V3<S>, d: &Disc) -> V<S> {
-        point_disc_sq(add(a, scale(u, ab)), n, d)
+        point_disc_sq(add3(a, scale(u, ab)), n, d)
     }
     let g = V::splat((5f64.sqrt() - 1.0) / 2.0);
     let (mut lo, mut hi) = (V::splat(0.0), V::splat(1.0));
@@ -288,13 +278,13 @@ impl ClearanceConstants {
     #[inline(always)]
     fn link_link<S: Unit>(&self, a: [V3<S>; 2], la: f64, b: [V3<S>; 2], lb: f64) -> V<S> {
         // Twice the midpoints' distance against twice the spheres' reach.
-        let gap = sub(add(a[0], a[1]), add(b[0], b[1]));
+        let gap = sub3(add3(a[0], a[1]), add3(b[0], b[1]));
         let reach = la + lb + 4.0 * self.r_max + 2.0 * self.min;
         // Every lane's links are farther apart than their spheres reach: nothing to add.
         if dot(gap, gap).gt(V::splat(reach * reach)).all() {
             return V::splat(0.0);
         }
-        let (da, db) = (sub(a[1], a[0]), sub(b[1], b[0]));
+        let (da, db) = (sub3(a[1], a[0]), sub3(b[1], b[0]));
         let axes = segment_segment_sq(a[0], da, b[0], db, la * la, lb * lb).sqrt();
         let capsules = axes - V::splat(2.0 * self.r_link);
         let d = match self.r_ball {
@@ -330,12 +320,12 @@ impl ClearanceConstants {
     fn link_disc<S: Unit>(&self, a: V3<S>, b: V3<S>, n: V3<S>, disc: &Disc) -> V<S> {
         let zero = V::splat(0.0);
         let (za, zb) = (dot(a, n), dot(b, n));
-        let ab = sub(b, a);
+        let ab = sub3(b, a);
         let dz = zb - za;
         let flat = dz.eq(zero);
         let inv_dz = V::splat(1.0) / flat.select(V::splat(1.0), dz);
         // The segment's part off the axis: a⊥ + u ab⊥.
-        let (ap, abp) = (sub(a, scale(za, n)), sub(ab, scale(dz, n)));
+        let (ap, abp) = (sub3(a, scale(za, n)), sub3(ab, scale(dz, n)));
         let radial = Radial::new(ap, abp);
         let (r, delta) = (self.r_link, self.min + self.r_link);
         let (z0, z1, rc) = (disc.z0, disc.z1, disc.radius);

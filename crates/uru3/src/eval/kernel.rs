@@ -19,7 +19,8 @@
 //! wins; then the determinants), and each group of lanes is stored straight into the output's
 //! columns ([`crate::eval::batch::Batch`]), one vector store per quantity; a column not asked
 //! for is not computed. Only the design's own elbow is computed for the batch. One pose and a
-//! batch give identical bits on every unit.
+//! batch give identical bits on every unit. With `[hardware]` the lanes also give the joint
+//! slack (closed form, below) and the bodies' clearance shortfall (`crate::eval::clearance`).
 
 // Lane loops index several arrays by the lane number; iterators would hide that.
 #![allow(clippy::needless_range_loop)]
@@ -30,7 +31,8 @@ use crate::eval::batch::{Batch, BatchMut, ClassOut, Code, Columns, KernelOut};
 use crate::eval::clearance::{ClearanceConstants, LimbPoints};
 use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
 use crate::lanes::{
-    cross, dot, scale, sin_cos_all, splat3, Mask, Scalar, Simd as Unit, MAX_LANES, V, V3,
+    add3, cross, dot, scale, sin_cos_all, splat3, sub3, Mask, Scalar, Simd as Unit, MAX_LANES, V,
+    V3,
 };
 #[cfg(target_arch = "x86_64")]
 use crate::lanes::{Avx2, Avx512, Sse2};
@@ -50,6 +52,11 @@ fn rotation<S: Unit>(xi_z: V<S>, xi_x: V<S>, phi: V<S>) -> [V3<S>; 3] {
         ],
         [sx * sp, sx * cp, cx],
     ]
+}
+
+/// The rows of a rotation matrix, as the kernel's class and clearance entry points take it.
+pub fn rows_of(r: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
+    [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]])
 }
 
 /// The design's constants in the kernel's layout.
@@ -406,8 +413,6 @@ impl KernelDesign {
         let mut short = [[0.0; MAX_LANES]; 4];
         // The clearance per class: the pairs of limbs and the limbs' solids per elbow slot
         // (`[+1, −1]`), each computed once; the classes take only the slot pairs `++`, `−−`, `+−`.
-        // The clearance per class: the pairs of limbs and the limbs' solids per elbow slot
-        // (`[+1, −1]`), each computed once; the classes take only the slot pairs `++`, `−−`, `+−`.
         let mut base = zero;
         let mut solids = [[zero; 2]; 3];
         let mut pairs = [[zero; 3]; 3];
@@ -632,11 +637,7 @@ impl KernelDesign {
             let p = &mut l.points;
             p.u1[i] = scale(V::splat(-rb), w1);
             p.u2[i] = scale(V::splat(rp), w);
-            d = [
-                p.u2[i][0] - p.u1[i][0],
-                p.u2[i][1] - p.u1[i][1],
-                p.u2[i][2] - p.u1[i][2],
-            ];
+            d = sub3(p.u2[i], p.u1[i]);
             nd = cross(n, d);
         }
         // Both elbows in slots `[+1, −1]`, or only the design's own, in slot 0 (a constant
@@ -652,12 +653,7 @@ impl KernelDesign {
             if POINTS {
                 // J3 = U1 + t d + σ s (n × d) (SPEC §3), with U1 = −ρB w1, U2 = ρP w.
                 let p = &mut l.points;
-                let u = p.u1[i];
-                p.j3[i][e] = [
-                    u[0] + t * d[0] + ss * nd[0],
-                    u[1] + t * d[1] + ss * nd[1],
-                    u[2] + t * d[2] + ss * nd[2],
-                ];
+                p.j3[i][e] = add3(p.u1[i], add3(scale(t, d), scale(ss, nd)));
             }
             if self.limited {
                 let sg = V::splat(sign);
@@ -906,7 +902,7 @@ mod tests {
                 let near = |a: f64, b: f64| a == b || (a - b).abs() < 1e-12;
                 prop_assert!(near(k.joint_slack, want), "{} vs {}", k.joint_slack, want);
                 let r = pose.rotation();
-                let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
+                let rows = rows_of(&r);
                 let classes = KernelDesign::new(&m).evaluate_classes(&rows).unwrap();
                 for (c, elbows) in crate::model::modes::ELBOW_CLASSES.iter().enumerate() {
                     let mc = m.with_elbows(*elbows);
@@ -988,7 +984,7 @@ mod tests {
             prop_assert!((k.clearance_shortfall - want).abs() <= 1e-9 * rp,
                 "kernel {} analysis {want}", k.clearance_shortfall);
             let r = pose.rotation();
-            let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
+            let rows = rows_of(&r);
             let classes = KernelDesign::new(&m).evaluate_classes(&rows).unwrap();
             for (c, elbows) in crate::model::modes::ELBOW_CLASSES.iter().enumerate() {
                 let want = analysis_shortfall(&m.with_elbows(*elbows), &hw, &pose);

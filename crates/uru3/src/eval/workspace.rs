@@ -7,7 +7,7 @@
 
 use crate::accuracy::error_model::error_index;
 use crate::eval::batch::ClassOut;
-use crate::eval::kernel::KernelDesign;
+use crate::eval::kernel::{rows_of, KernelDesign};
 use crate::kinematics::hardware::joint_slack;
 use crate::kinematics::ik::{inverse_kinematics, Configuration, IkError};
 use crate::kinematics::singularity::singularity_measures;
@@ -65,14 +65,13 @@ impl PointData {
             self.min_elbow,
             margins,
             signs,
-        ) && self.joint_slack >= 0.0
-            && self.clearance_shortfall == 0.0
+        ) && keeps_hardware(self.joint_slack, self.clearance_shortfall)
     }
 }
 
 /// The one home of the margins' test: signed determinants at least their margins, limb
-/// and elbow measures at least the limb margin. (A pose is admissible when, besides, every
-/// joint is in its range: joint slack `≥ 0`.)
+/// and elbow measures at least the limb margin. (A pose is admissible when, besides, it keeps
+/// the hardware: [`keeps_hardware`].)
 fn admissible(
     det_q: f64,
     det_m: f64,
@@ -85,6 +84,13 @@ fn admissible(
         && det_m * signs.det_m as f64 >= margins.det_m
         && min_limb >= margins.limb
         && min_elbow >= margins.limb
+}
+
+/// The one home of the hardware's test at a pose: every joint in its range (joint slack `≥ 0`,
+/// `+∞` when none is limited) and every two bodies at least `min_clearance` apart (clearance
+/// shortfall `0`, also when none is kept).
+fn keeps_hardware(joint_slack: f64, clearance_shortfall: f64) -> bool {
+    joint_slack >= 0.0 && clearance_shortfall == 0.0
 }
 
 fn min_elbow(cfg: &Configuration) -> f64 {
@@ -115,10 +121,7 @@ pub fn evaluate_rotation(mech: &Mechanism, r: &Matrix3<f64>) -> PointValue {
             joint_slack: joint_slack(&mech.joint_limits(), &cfg),
             clearance_shortfall: match mech.bodies() {
                 None => 0.0,
-                Some(_) => {
-                    let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
-                    KernelDesign::new(mech).clearance_shortfall(&rows)
-                }
+                Some(_) => KernelDesign::new(mech).clearance_shortfall(&rows_of(r)),
             },
         }),
         Err(_) => PointValue::Singular,
@@ -164,7 +167,7 @@ impl ClassValues {
     /// Whether elbow class `class` keeps every joint in its range and every two bodies not
     /// joined by a joint at least `min_clearance` apart.
     pub fn keeps_limits(&self, class: usize) -> bool {
-        self.joint_slack[class] >= 0.0 && self.clearance_shortfall[class] == 0.0
+        keeps_hardware(self.joint_slack[class], self.clearance_shortfall[class])
     }
 }
 
@@ -177,8 +180,7 @@ pub fn evaluate_rotation_classes(
     r: &Matrix3<f64>,
     margins: Option<&Margins>,
 ) -> Option<ClassValues> {
-    let rows = [0, 1, 2].map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]);
-    let c = KernelDesign::new(mech).evaluate_classes(&rows)?;
+    let c = KernelDesign::new(mech).evaluate_classes(&rows_of(r))?;
     ClassValues::from_kernel(&c, margins)
 }
 
@@ -193,7 +195,7 @@ impl ClassValues {
                 || o.det_m.abs() < m.det_m
                 || o.min_limb < m.limb
                 || o.min_elbow < m.limb
-                || (0..4).all(|k| c.joint_slack[k] < 0.0 || c.clearance_shortfall[k] > 0.0)
+                || (0..4).all(|k| !keeps_hardware(c.joint_slack[k], c.clearance_shortfall[k]))
             {
                 return None;
             }

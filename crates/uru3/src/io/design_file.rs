@@ -563,9 +563,7 @@ impl DesignFile {
         };
         Ok(Self {
             // The joint ranges and bodies are part of the model: every analysis of the design keeps them.
-            mechanism: mechanism
-                .with_joint_limits(hardware.joint_limits())
-                .with_bodies(hardware.bodies()),
+            mechanism: mechanism.with_hardware(&hardware),
             tolerance,
             workspace,
             field,
