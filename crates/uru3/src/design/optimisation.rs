@@ -185,7 +185,7 @@ impl DesignProblem {
         (
             Mechanism::try_new(1.0, rb, psi, zeta, l2, l3, [Elbow::Plus; 3])
                 .ok()
-                .map(|m| m.with_hardware(&self.spec.hardware)),
+                .map(|m| self.spec.hardware.applied_to(&m)),
             shortfall,
         )
     }

@@ -563,7 +563,7 @@ impl DesignFile {
         };
         Ok(Self {
             // The joint ranges and bodies are part of the model: every analysis of the design keeps them.
-            mechanism: mechanism.with_hardware(&hardware),
+            mechanism: hardware.applied_to(&mechanism),
             tolerance,
             workspace,
             field,

@@ -30,7 +30,7 @@
 //! a pose where two bodies come closer is inadmissible for the design search, its bounds and its
 //! field.
 
-use crate::model::mechanism::{shown, Bodies, JointLimits};
+use crate::model::mechanism::{shown, Bodies, JointLimits, Mechanism};
 use std::f64::consts::FRAC_PI_2;
 
 /// The hardware limits of a design; `None` is "not checked" (module doc).
@@ -126,6 +126,13 @@ impl Hardware {
     /// [`Self::sizes`] when `min_clearance` is given, else `None` (no clearance checked).
     pub fn bodies(&self) -> Option<Bodies> {
         self.min_clearance.map(|_| self.sizes())
+    }
+
+    /// `m` with these joint ranges and bodies: how a design or spec file's `[hardware]` enters
+    /// the model (validated by the caller).
+    pub fn applied_to(&self, m: &Mechanism) -> Mechanism {
+        m.with_joint_limits(self.joint_limits())
+            .with_bodies(self.bodies())
     }
 
     /// The same hardware with these joint ranges (the sizes unchanged).

@@ -360,13 +360,6 @@ impl Mechanism {
         Self { bodies, ..*self }
     }
 
-    /// The same design with `hw`'s joint ranges and bodies: how a design or spec file's
-    /// `[hardware]` enters the model (validated by the caller).
-    pub fn with_hardware(&self, hw: &crate::model::hardware::Hardware) -> Self {
-        self.with_joint_limits(hw.joint_limits())
-            .with_bodies(hw.bodies())
-    }
-
     /// The bodies whose clearance every pose keeps (`None`: not checked).
     pub fn bodies(&self) -> Option<Bodies> {
         self.bodies
