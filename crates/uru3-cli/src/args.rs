@@ -40,9 +40,10 @@ pub enum Command {
     ///
     /// Limits: a request head must arrive within 10 s (also the longest idle time of a
     /// kept-alive connection), a request body within 10 s (else 408), and a response the client
-    /// stops reading for 10 s ends the connection; at most 64 connections at once (more wait to
-    /// be accepted), request heads of at most 8 KiB (else 431) and bodies of at most 4 KiB (else
-    /// 413); at most 2 /api/grid answers at once (else 503, Retry-After: 1). Bodies must be
+    /// stops reading for 10 s ends the connection; at most 1024 connections at once, beyond
+    /// which the one silent for longest with no request being answered is closed; request heads
+    /// of at most 8 KiB (else 431) and bodies of at most 4 KiB (else 413, from the header); at
+    /// most 2 /api/grid answers at once (else 503, Retry-After: 1). Bodies must be
     /// application/json (else 415) with each key once (else 400 naming it). Bound to a loopback
     /// address, only requests with Host localhost, 127.0.0.1, [::1] or the bound address, with
     /// the port, are answered (else 421): a guard against DNS rebinding. Refusals are JSON

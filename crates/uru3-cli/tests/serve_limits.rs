@@ -1,13 +1,16 @@
 //! The limits of `uru3 serve` (its module docs): timeouts on idle and slow connections, the
 //! connection cap under a small `ulimit -n`, the concurrency limit of `/api/grid`, the `Host`
 //! guard of a loopback server, strict JSON bodies; and what `/api/design` and `/api/field` tell
-//! (file name only, elbows as ±1, `phi` within the range `/api/eval` accepts). Timeouts are
-//! shortened with the hidden `--timeout-ms` so that the tests stay fast.
+//! (file name only, elbows as ±1, `phi` within the range `/api/eval` accepts); crowds of idle
+//! and slow clients that must not delay a request; heads refused from their bytes alone.
+//! Timeouts are shortened with the hidden `--timeout-ms` so that the tests stay fast.
 
 mod serve_common;
 
+use proptest::prelude::*;
+use proptest::test_runner::{Config, TestRunner};
 use serde_json::Value;
-use serve_common::{bin, error_of, example, split_answer, Server};
+use serve_common::{bin, error_of, example, read_answer, split_answer, Server};
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::process::Command;
@@ -93,6 +96,271 @@ fn two_hundred_idle_sockets_do_not_starve_a_server_under_ulimit_128() {
     assert_eq!(status, 200, "{text}");
     assert!(t.elapsed() < Duration::from_secs(20), "{:?}", t.elapsed());
     drop(idle);
+    assert_eq!(server.eval((0.3, 0.5, 0.9))["status"], "ok");
+}
+
+/// Raise this process's soft limit on open files (to at most `want`), so that a test can hold
+/// hundreds of sockets where the default soft limit is 1024 or less.
+fn raise_open_files(want: u64) {
+    // SAFETY: getrlimit/setrlimit with a valid pointer to a local struct.
+    unsafe {
+        let mut r = libc::rlimit {
+            rlim_cur: 0,
+            rlim_max: 0,
+        };
+        if libc::getrlimit(libc::RLIMIT_NOFILE, &mut r) == 0 && r.rlim_cur < want {
+            r.rlim_cur = want.min(r.rlim_max);
+            libc::setrlimit(libc::RLIMIT_NOFILE, &r);
+        }
+    }
+}
+
+#[test]
+fn five_hundred_idle_sockets_do_not_delay_a_request() {
+    raise_open_files(4096);
+    // The default timeout (10 s): the idle sockets stay open for the whole test.
+    let server = Server::start(&example("reference.toml"));
+    let addr = server.addr().parse().unwrap();
+    let idle: Vec<TcpStream> = (0..500)
+        .filter_map(|_| TcpStream::connect_timeout(&addr, Duration::from_secs(2)).ok())
+        .collect();
+    assert_eq!(idle.len(), 500, "connects timed out");
+    // Answered while all of them are held, far within the 10 s they may stay idle (the bound
+    // is 30 times the target of 100 ms, so that a loaded machine cannot fail it).
+    let mut took = Vec::new();
+    for _ in 0..20 {
+        let t = Instant::now();
+        assert_eq!(server.eval((0.3, 0.5, 0.9))["status"], "ok");
+        took.push(t.elapsed());
+    }
+    took.sort();
+    eprintln!(
+        "with 500 idle sockets: /api/eval answered in {:?} (median), {:?} (slowest of 20)",
+        took[10], took[19]
+    );
+    assert!(took[19] < Duration::from_secs(3), "{:?}", took[19]);
+    drop(idle);
+}
+
+/// The clients of a crowd: silent, slow heads, slow bodies, and heads cut off by a half close.
+#[derive(Debug, Clone)]
+struct Crowd {
+    idle: usize,
+    slow_heads: usize,
+    slow_bodies: usize,
+    half_closed: usize,
+    /// The server under `ulimit -n 128`, far fewer descriptors than clients.
+    few_files: bool,
+}
+
+#[test]
+fn generated_crowds_of_idle_and_slow_clients_do_not_delay_a_request() {
+    raise_open_files(4096);
+    let crowd = (
+        0usize..300,
+        0usize..300,
+        0usize..300,
+        0usize..100,
+        any::<bool>(),
+    )
+        .prop_map(
+            |(idle, slow_heads, slow_bodies, half_closed, few_files)| Crowd {
+                idle,
+                slow_heads,
+                slow_bodies,
+                half_closed,
+                few_files,
+            },
+        );
+    let mut runner = TestRunner::new(Config {
+        cases: 10,
+        failure_persistence: None,
+        ..Config::default()
+    });
+    runner
+        .run(&crowd, |c| {
+            let mut cmd = Command::new("sh");
+            let limit = if c.few_files { "ulimit -n 128" } else { "true" };
+            cmd.args(["-c", &format!("{limit} && exec \"$0\" \"$@\""), bin()])
+                .args(["serve", "--port", "0", "--design"])
+                .arg(example("reference.toml"));
+            let server = Server::spawn(cmd);
+            let host = server.addr().to_string();
+            let addr = server.addr().parse().unwrap();
+            let open = || TcpStream::connect_timeout(&addr, Duration::from_secs(2));
+            let head = format!("GET /api/design HTTP/1.1\r\nHost: {host}\r\nX-A: ");
+            let body_head = format!("POST /api/eval HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\nContent-Length: 4000\r\n\r\n{{");
+            let mut idle = Vec::new();
+            let mut trickling = Vec::new();
+            for _ in 0..c.idle {
+                idle.push(open().expect("connect an idle client"));
+            }
+            for i in 0..c.slow_heads + c.slow_bodies + c.half_closed {
+                let mut s = open().expect("connect a slow client");
+                let first = if i < c.slow_heads || i >= c.slow_heads + c.slow_bodies {
+                    &head
+                } else {
+                    &body_head
+                };
+                // A client the server has shed already is fine.
+                let _ = s.write_all(first.as_bytes());
+                if i >= c.slow_heads + c.slow_bodies {
+                    let _ = s.shutdown(std::net::Shutdown::Write);
+                    idle.push(s);
+                } else {
+                    trickling.push(s);
+                }
+            }
+            // The slow clients send one byte each in turn while the requests are made.
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            let trickle = {
+                let stop = stop.clone();
+                std::thread::spawn(move || {
+                    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                        for s in &mut trickling {
+                            let _ = s.write_all(b"a");
+                        }
+                        std::thread::sleep(Duration::from_millis(20));
+                    }
+                    trickling
+                })
+            };
+            for _ in 0..3 {
+                let t = Instant::now();
+                prop_assert_eq!(&server.eval((0.3, 0.5, 0.9))["status"], "ok");
+                prop_assert!(t.elapsed() < Duration::from_secs(3), "{:?}", t.elapsed());
+            }
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            let trickling = trickle.join().unwrap();
+            // With enough descriptors nobody silent was shed: they are all still open.
+            let still_open = idle[..c.idle]
+                .iter_mut()
+                .filter(|s| {
+                    s.set_nonblocking(true).unwrap();
+                    let mut s: &TcpStream = s;
+                    matches!(s.read(&mut [0u8; 1]), Err(e) if e.kind() == std::io::ErrorKind::WouldBlock)
+                })
+                .count();
+            if !c.few_files {
+                prop_assert_eq!(still_open, c.idle);
+            }
+            drop((idle, trickling));
+            prop_assert_eq!(&server.eval((0.3, 0.5, 0.9))["status"], "ok");
+            Ok(())
+        })
+        .unwrap();
+}
+
+#[test]
+fn a_declared_body_over_the_limit_is_refused_from_the_header() {
+    // The default timeout: waiting for the body would take 10 s.
+    let server = Server::start(&example("reference.toml"));
+    let host = server.addr().to_string();
+    let mut s = server.connect();
+    s.write_all(
+        format!("POST /api/eval HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\nContent-Length: 10485760\r\n\r\n")
+            .as_bytes(),
+    )
+    .unwrap();
+    let t = Instant::now();
+    let (status, _, body) = read_answer(&mut s).expect("an answer");
+    let text = String::from_utf8_lossy(&body);
+    assert_eq!(status, 413, "{text}");
+    assert!(
+        error_of(&text).starts_with("Content-Length: 10485760 bytes is over the limit of 4096"),
+        "{text}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(3), "{:?}", t.elapsed());
+}
+
+#[test]
+fn malformed_heads_get_a_json_refusal_naming_the_field() {
+    let server = Server::start(&example("reference.toml"));
+    let host = server.addr().to_string();
+    let post = |headers: &str| {
+        format!(
+            "POST /api/eval HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\n{headers}\r\n"
+        )
+    };
+    for (request, status, start) in [
+        (
+            post("Content-Length: -1\r\n"),
+            400,
+            "Content-Length: '-1' is not",
+        ),
+        (
+            post("Content-Length: 12abc\r\n"),
+            400,
+            "Content-Length: '12abc' is not",
+        ),
+        (
+            post("Content-Length: \r\n"),
+            400,
+            "Content-Length: '' is not",
+        ),
+        (
+            post("Content-Length: 99999999999999999999999\r\n"),
+            400,
+            "Content-Length: '99999999999999999999999' is",
+        ),
+        (
+            post("Content-Length: 5\r\nContent-Length: 6\r\n"),
+            400,
+            "Content-Length: conflicting values 5 and 6",
+        ),
+        (
+            post("Content-Length: 5, 5\r\n"),
+            400,
+            "Content-Length: '5, 5' is not",
+        ),
+        (
+            post("Transfer-Encoding: chunked\r\n"),
+            411,
+            "Transfer-Encoding: 'chunked' is not accepted",
+        ),
+        (post("Bad Name: 1\r\n"), 400, "header line 4: 'Bad Name: 1'"),
+        (post("NoColon\r\n"), 400, "header line 4: 'NoColon'"),
+        (
+            "\x01\x02 garbage\r\n\r\n".to_string(),
+            400,
+            "request line: ",
+        ),
+        ("GET\r\n\r\n".to_string(), 400, "request line: 'GET'"),
+        (
+            format!("GET /api/design HTTP/9.9\r\nHost: {host}\r\n\r\n"),
+            505,
+            "request line: 'GET /api/design HTTP/9.9'",
+        ),
+        (
+            format!("GET /a\x7fb HTTP/1.1\r\nHost: {host}\r\n\r\n"),
+            400,
+            "request line: ",
+        ),
+    ] {
+        let mut s = server.connect();
+        s.write_all(request.as_bytes()).unwrap();
+        let t = Instant::now();
+        let (got, head, body) =
+            read_answer(&mut s).unwrap_or_else(|| panic!("no answer to {request:?}"));
+        let text = String::from_utf8_lossy(&body);
+        assert_eq!(got, status, "{request:?}: {head}\n{text}");
+        let msg = error_of(&text);
+        assert!(
+            msg.starts_with(start),
+            "{request:?}: '{msg}' should start with '{start}'"
+        );
+        assert!(t.elapsed() < Duration::from_secs(3), "{:?}", t.elapsed());
+    }
+    // A bad head after a good one on the same kept-alive connection.
+    let mut s = server.connect();
+    s.write_all(format!("GET /api/design HTTP/1.1\r\nHost: {host}\r\n\r\n").as_bytes())
+        .unwrap();
+    assert_eq!(read_answer(&mut s).expect("first answer").0, 200);
+    s.write_all(b"GET /api/design HTTP/1.1\r\nContent-Length: x\r\n\r\n")
+        .unwrap();
+    let (got, _, body) = read_answer(&mut s).expect("second answer");
+    assert_eq!(got, 400);
+    assert!(error_of(&String::from_utf8_lossy(&body)).starts_with("Content-Length: 'x' is not"));
     assert_eq!(server.eval((0.3, 0.5, 0.9))["status"], "ok");
 }
 

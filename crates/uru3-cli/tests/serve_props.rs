@@ -2,14 +2,18 @@
 //! mutated (truncated, garbage bytes, huge and non-finite numbers, duplicate, missing and
 //! unknown keys, wrong types), sent to one real server. Every answer comes within a time bound,
 //! is 200 with finite numbers where the pose is `ok`, or a 4xx JSON error that names the field
-//! the mutation touched; the server survives all of it.
+//! the mutation touched; the server survives all of it. Generated request heads, well formed
+//! and not (bytes in the request line and header lines, every kind of `Content-Length`, any
+//! `Transfer-Encoding`), sent as raw bytes: each gets a whole answer in time with a JSON body,
+//! the status the rules give.
 
 mod serve_common;
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
 use serde_json::Value;
-use serve_common::{example, Server};
+use serve_common::{example, read_answer, Server};
+use std::io::Write;
 use std::time::{Duration, Instant};
 
 const FIELDS: [&str; 3] = ["xi_z", "xi_x", "phi"];
@@ -297,4 +301,235 @@ fn generated_field_and_grid_queries_get_an_answer_or_a_named_refusal() {
             Ok(())
         })
         .unwrap();
+}
+
+/// A header line of a generated head.
+#[derive(Debug, Clone)]
+enum HeaderLine {
+    /// `X-name: value`, well formed.
+    Plain(String, String),
+    /// Bytes that need not be a header at all (no line break).
+    Bytes(Vec<u8>),
+    /// `Content-Length: value`, the value as written.
+    Length(String),
+    /// `Transfer-Encoding: value`.
+    Encoding(&'static str),
+}
+
+impl HeaderLine {
+    fn bytes(&self) -> Vec<u8> {
+        match self {
+            Self::Plain(k, v) => format!("X-{k}: {v}").into_bytes(),
+            Self::Bytes(b) => b.clone(),
+            Self::Length(v) => format!("Content-Length: {v}").into_bytes(),
+            Self::Encoding(v) => format!("Transfer-Encoding: {v}").into_bytes(),
+        }
+    }
+}
+
+/// A request line: well formed, or bytes that need not be one.
+#[derive(Debug, Clone)]
+enum RequestLine {
+    Post,
+    Get,
+    Version(u8, u8),
+    Bytes(Vec<u8>),
+    /// The POST line with the byte at this index replaced.
+    Flipped(usize, u8),
+}
+
+const POST: &str = "POST /api/eval HTTP/1.1";
+
+impl RequestLine {
+    fn bytes(&self) -> Vec<u8> {
+        match self {
+            Self::Post => POST.into(),
+            Self::Get => "GET /api/design HTTP/1.1".into(),
+            Self::Version(a, b) => format!("POST /api/eval HTTP/{a}.{b}").into_bytes(),
+            Self::Bytes(b) => b.clone(),
+            Self::Flipped(i, b) => {
+                let mut l = POST.as_bytes().to_vec();
+                l[i % POST.len()] = *b;
+                l
+            }
+        }
+    }
+}
+
+/// Bytes of one line: anything but a line break.
+fn line_bytes() -> impl Strategy<Value = Vec<u8>> {
+    prop::collection::vec(
+        any::<u8>().prop_filter("no line break", |b| *b != b'\n'),
+        0..40,
+    )
+}
+
+fn length_value() -> impl Strategy<Value = String> {
+    prop_oneof![
+        3 => (0u64..6000).prop_map(|n| n.to_string()),
+        1 => "[0-9]{1,30}",
+        1 => prop::sample::select(vec![
+            "-1", "+5", "5,5", "5, 6", "0x10", "", "1e3", "٣", "4096", "4097", "10485760",
+            "18446744073709551615", "18446744073709551616",
+        ])
+        .prop_map(String::from),
+        1 => "[ -~]{0,8}",
+    ]
+}
+
+fn header_line() -> impl Strategy<Value = HeaderLine> {
+    prop_oneof![
+        2 => ("[A-Za-z0-9-]{1,10}", "[!-~][ -~]{0,20}").prop_map(|(k, v)| HeaderLine::Plain(k, v)),
+        1 => line_bytes().prop_map(HeaderLine::Bytes),
+        2 => length_value().prop_map(HeaderLine::Length),
+        1 => prop::sample::select(vec!["chunked", "gzip", "gzip, chunked", ""]).prop_map(HeaderLine::Encoding),
+    ]
+}
+
+fn request_line() -> impl Strategy<Value = RequestLine> {
+    prop_oneof![
+        2 => Just(RequestLine::Post),
+        1 => Just(RequestLine::Get),
+        1 => (0u8..10, 0u8..10).prop_map(|(a, b)| RequestLine::Version(a, b)),
+        1 => line_bytes().prop_map(RequestLine::Bytes),
+        2 => (0usize..64, any::<u8>().prop_filter("no line break", |b| *b != b'\n'))
+            .prop_map(|(i, b)| RequestLine::Flipped(i, b)),
+    ]
+}
+
+/// What the server must answer a head whose lines are all well formed (a well-formed request
+/// line and only `Plain`, `Length` and `Encoding` headers), by RFC 9110/9112 as this server
+/// applies them, header by header: `Some(status)` for a refusal of the head, `None` when the
+/// head is accepted with the body length returned in `length`.
+fn expected_refusal(headers: &[HeaderLine], length: &mut u64) -> Option<u16> {
+    let mut declared: Option<u64> = None;
+    for h in headers {
+        match h {
+            HeaderLine::Encoding(_) => return Some(411),
+            HeaderLine::Length(v) => {
+                if v.is_empty() || !v.bytes().all(|b| b.is_ascii_digit()) {
+                    return Some(400);
+                }
+                let Ok(n) = v.parse::<u64>() else {
+                    return Some(400);
+                };
+                if declared.is_some_and(|d| d != n) {
+                    return Some(400);
+                }
+                declared = Some(n);
+            }
+            _ => {}
+        }
+    }
+    *length = declared.unwrap_or(0);
+    (*length > 4096).then_some(413)
+}
+
+/// The body length the generated headers declare, if one well-formed length is given.
+fn declared_length(headers: &[HeaderLine]) -> Option<u64> {
+    let lengths: Vec<u64> = headers
+        .iter()
+        .filter_map(|h| match h {
+            HeaderLine::Length(v) if v.bytes().all(|b| b.is_ascii_digit()) => v.parse().ok(),
+            _ => None,
+        })
+        .collect();
+    match lengths[..] {
+        [] => Some(0),
+        [n, ..] if lengths.iter().all(|&m| m == n) => Some(n),
+        _ => None,
+    }
+}
+
+#[test]
+fn generated_malformed_heads_get_a_json_answer_in_time() {
+    let server = Server::start_with(&example("reference.toml"), &["--timeout-ms", "3000"]);
+    let host = server.addr().to_string();
+    let pose = br#"{"xi_z": 0.3, "xi_x": 0.5, "phi": 0.9}"#;
+    let mut runner = TestRunner::new(Config {
+        cases: 400,
+        failure_persistence: None,
+        ..Config::default()
+    });
+    let (refused, answered) = (std::cell::Cell::new(0), std::cell::Cell::new(0));
+    runner
+        .run(
+            &(request_line(), prop::collection::vec(header_line(), 0..5)),
+            |(line, headers)| {
+                let mut head = line.bytes();
+                head.extend_from_slice(
+                    format!("\r\nHost: {host}\r\nContent-Type: application/json\r\n").as_bytes(),
+                );
+                for h in &headers {
+                    head.extend(h.bytes());
+                    head.extend_from_slice(b"\r\n");
+                }
+                head.extend_from_slice(b"\r\n");
+                // The body as long as declared (the pose padded with spaces or cut), when
+                // the declared length is one the server could wait for.
+                if let Some(n) = declared_length(&headers).filter(|&n| n <= 4096) {
+                    let mut body = pose.to_vec();
+                    body.resize(n as usize, b' ');
+                    head.extend(body);
+                }
+                let mut s = server.connect();
+                s.set_read_timeout(Some(BOUND)).unwrap();
+                let t = Instant::now();
+                let _ = s.write_all(&head);
+                let answer = read_answer(&mut s);
+                prop_assert!(t.elapsed() < BOUND, "{:?}", t.elapsed());
+                let Some((status, head_text, body)) = answer else {
+                    return Err(TestCaseError::fail(format!(
+                        "no whole answer to {:?}",
+                        String::from_utf8_lossy(&head)
+                    )));
+                };
+                let text = String::from_utf8_lossy(&body);
+                let v: Value = serde_json::from_str(&text).map_err(|e| {
+                    TestCaseError::fail(format!("{status} {head_text}: not JSON ({e}): {text:?}"))
+                })?;
+                prop_assert!(
+                    [200, 400, 404, 405, 411, 413, 415, 431, 505].contains(&status),
+                    "{} {}",
+                    status,
+                    text
+                );
+                if status >= 400 {
+                    let msg = v["error"].as_str().unwrap_or_default();
+                    prop_assert!(!msg.is_empty() && !msg.contains('\n'), "{}", text);
+                }
+                // Well-formed lines: the status is the one the rules give.
+                let well_formed = matches!(line, RequestLine::Post | RequestLine::Get)
+                    && headers.iter().all(|h| !matches!(h, HeaderLine::Bytes(_)));
+                if well_formed {
+                    let mut length = 0;
+                    match expected_refusal(&headers, &mut length) {
+                        Some(want) => {
+                            prop_assert_eq!(status, want, "{}", text);
+                            refused.set(refused.get() + 1);
+                        }
+                        None => {
+                            prop_assert!(
+                                ![411, 413, 431, 505].contains(&status),
+                                "{} {}",
+                                status,
+                                text
+                            );
+                            answered.set(answered.get() + 1);
+                        }
+                    }
+                }
+                if let RequestLine::Version(a, b) = line {
+                    if (a, b) != (1, 0) && (a, b) != (1, 1) && status != 400 {
+                        prop_assert_eq!(status, 505, "{}", text);
+                    }
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
+    let (refused, answered) = (refused.get(), answered.get());
+    eprintln!("well-formed heads: {refused} refused by their headers, {answered} passed on");
+    assert!(refused > 20 && answered > 20, "{refused} {answered}");
+    assert_eq!(server.eval((0.3, 0.5, 0.9))["status"], "ok");
 }

@@ -24,9 +24,13 @@
 //! - the timeout ([`DEFAULT_TIMEOUT`], 10 s): a request head must arrive within it (also the
 //!   longest idle time of a kept-alive connection), a request body within it (else 408), and a
 //!   response the client stops reading for that long ends the connection;
-//! - at most [`conn::MAX_CONNECTIONS`] connections at once (more wait to be accepted), request
-//!   heads of at most [`conn::MAX_HEAD_BYTES`] (else 431), bodies of at most [`BODY_LIMIT`]
-//!   (else 413);
+//! - at most [`conn::MAX_CONNECTIONS`] connections at once (fewer if file descriptors run
+//!   out): beyond them the one silent for longest with no request being answered is closed to
+//!   admit the new one, so idle and slow clients cannot delay others ([`conn`]);
+//! - request heads of at most [`conn::MAX_HEAD_BYTES`] (else 431), judged whole before any
+//!   handler runs ([`gate`]): a declared body over [`BODY_LIMIT`] is 413 from the header, a
+//!   `Content-Length` that is not one length in digits 400, any `Transfer-Encoding` 411, a
+//!   request line or header line that is not HTTP/1.1 400 (505 for another version);
 //! - at most [`GRID_JOBS`] `/api/grid` answers computed or being sent at once; beyond them 503
 //!   with `Retry-After: 1`;
 //! - bodies must be `Content-Type: application/json` (else 415), one JSON object with exactly
@@ -35,11 +39,12 @@
 //!   `localhost`, `127.0.0.1`, `[::1]` or the bound address, with the served port (else 421): a
 //!   web page elsewhere cannot reach the API through DNS rebinding.
 //!
-//! Every refusal of the API is `{"error": "..."}` naming the field, header or limit (hyper's own,
-//! 431 for a long head and the closing of a late one, carry no body); no request can make a
-//! handler panic (no `unwrap` on request data).
+//! Every refusal is `{"error": "..."}` naming the field, line, header or limit (a head that does
+//! not arrive within the timeout is closed without an answer); no request can make a handler
+//! panic (no `unwrap` on request data).
 
 mod conn;
+mod gate;
 
 use crate::args::ServeArgs;
 use crate::input::{load_design, InputError};
@@ -168,26 +173,26 @@ pub fn run_serve(args: &ServeArgs) -> Result<i32> {
         .file_name()
         .map(|f| f.to_string_lossy().into_owned());
     let app = Arc::new(App::new(file, design, timeout)?);
-    let listener =
-        std::net::TcpListener::bind(SocketAddr::new(ip, args.port)).with_context(|| {
-            format!(
-                "cannot listen on {ip}:{}; choose another --port (0 picks a free one)",
-                args.port
-            )
-        })?;
-    listener.set_nonblocking(true)?;
-    let addr = listener.local_addr()?;
-    if !ip.is_loopback() {
-        eprintln!("warning: serving on {ip}, which is not a loopback address: the API has no authentication and no Host check");
-    }
-    let hosts = Arc::new(HostGuard::for_address(addr));
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .context("starting the tokio runtime")?;
+    let listener = {
+        let _in_runtime = runtime.enter();
+        conn::listen(SocketAddr::new(ip, args.port)).with_context(|| {
+            format!(
+                "cannot listen on {ip}:{}; choose another --port (0 picks a free one)",
+                args.port
+            )
+        })?
+    };
+    let addr = listener.local_addr()?;
+    if !ip.is_loopback() {
+        eprintln!("warning: serving on {ip}, which is not a loopback address: the API has no authentication and no Host check");
+    }
+    let hosts = Arc::new(HostGuard::for_address(addr));
     runtime.block_on(async move {
-        let listener = tokio::net::TcpListener::from_std(listener)?;
         {
             let mut out = std::io::stdout().lock();
             writeln!(out, "listening on http://{addr}/")?;
@@ -342,13 +347,14 @@ impl ApiError {
     }
 }
 
+/// The body of every refusal: `{"error": message}`.
+fn error_json(message: &str) -> serde_json::Value {
+    serde_json::json!({ "error": message })
+}
+
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let mut r = (
-            self.status,
-            Json(serde_json::json!({ "error": self.message })),
-        )
-            .into_response();
+        let mut r = (self.status, Json(error_json(&self.message))).into_response();
         if self.status == StatusCode::SERVICE_UNAVAILABLE {
             r.headers_mut()
                 .insert(header::RETRY_AFTER, header::HeaderValue::from_static("1"));
