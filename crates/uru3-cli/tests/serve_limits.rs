@@ -156,8 +156,9 @@ struct Crowd {
 #[test]
 fn generated_crowds_of_idle_and_slow_clients_do_not_delay_a_request() {
     raise_open_files(4096);
+    // Up to 1 400 clients: beyond the server's bound of 1 024 connections too.
     let crowd = (
-        0usize..300,
+        0usize..700,
         0usize..300,
         0usize..300,
         0usize..100,
@@ -173,10 +174,12 @@ fn generated_crowds_of_idle_and_slow_clients_do_not_delay_a_request() {
             },
         );
     let mut runner = TestRunner::new(Config {
-        cases: 10,
+        cases: 16,
         failure_persistence: None,
         ..Config::default()
     });
+    // Cases beyond the bound, under the small ulimit, and the slowest answer.
+    let seen = std::cell::Cell::new((0, 0, Duration::ZERO));
     runner
         .run(&crowd, |c| {
             let mut cmd = Command::new("sh");
@@ -225,14 +228,18 @@ fn generated_crowds_of_idle_and_slow_clients_do_not_delay_a_request() {
                     trickling
                 })
             };
+            let mut slowest = Duration::ZERO;
             for _ in 0..3 {
                 let t = Instant::now();
                 prop_assert_eq!(&server.eval((0.3, 0.5, 0.9))["status"], "ok");
+                slowest = slowest.max(t.elapsed());
                 prop_assert!(t.elapsed() < Duration::from_secs(3), "{:?}", t.elapsed());
             }
             stop.store(true, std::sync::atomic::Ordering::Relaxed);
             let trickling = trickle.join().unwrap();
-            // With enough descriptors nobody silent was shed: they are all still open.
+            // Within the bound and with enough descriptors nobody was shed: the silent clients
+            // are all still open. Beyond the bound the silent ones, the oldest with no step
+            // forward, gave way first.
             let still_open = idle[..c.idle]
                 .iter_mut()
                 .filter(|s| {
@@ -241,14 +248,31 @@ fn generated_crowds_of_idle_and_slow_clients_do_not_delay_a_request() {
                     matches!(s.read(&mut [0u8; 1]), Err(e) if e.kind() == std::io::ErrorKind::WouldBlock)
                 })
                 .count();
-            if !c.few_files {
+            let lasting = c.idle + c.slow_heads + c.slow_bodies;
+            // (The half-closed ones count while the server reads their end, and the test's
+            // own connection too.)
+            if !c.few_files && lasting + c.half_closed + 1 < 1024 {
                 prop_assert_eq!(still_open, c.idle);
             }
+            if c.idle > 0 && lasting > 1100 {
+                prop_assert!(still_open < c.idle, "{} of {} open", still_open, c.idle);
+            }
+            let (over, few, slow) = seen.get();
+            seen.set((
+                over + usize::from(lasting > 1024),
+                few + usize::from(c.few_files),
+                slow.max(slowest),
+            ));
             drop((idle, trickling));
             prop_assert_eq!(&server.eval((0.3, 0.5, 0.9))["status"], "ok");
             Ok(())
         })
         .unwrap();
+    let (over, few, slow) = seen.get();
+    eprintln!(
+        "{} crowds: {over} beyond 1024 clients, {few} under ulimit -n 128; slowest answer {slow:?}",
+        runner.config().cases
+    );
 }
 
 #[test]

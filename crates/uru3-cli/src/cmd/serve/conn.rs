@@ -90,31 +90,34 @@ pub async fn serve(
     let clients = Arc::new(Clients::default());
     let graceful = GracefulShutdown::new();
     let mut shutdown = pin!(shutdown);
-    loop {
-        if clients.open() >= MAX_CONNECTIONS {
-            clients.shed_one();
-            if clients.wait_for_room(&mut shutdown).await.is_break() {
-                break;
-            }
-            continue;
-        }
+    'accept: loop {
         let stream = tokio::select! {
             accepted = listener.accept() => match accepted {
                 Ok((stream, _)) => stream,
                 Err(e) => {
-                    // Out of file descriptors: the least recently active idle connection
-                    // gives its one up; any other failure is waited out.
+                    // Out of file descriptors: one connection gives its one up (as at the
+                    // bound below); any other failure is waited out.
                     if out_of_descriptors(&e) {
                         clients.shed_one();
                     }
                     if clients.wait_for_room(&mut shutdown).await.is_break() {
-                        break;
+                        break 'accept;
                     }
                     continue;
                 }
             },
-            () = &mut shutdown => break,
+            () = &mut shutdown => break 'accept,
         };
+        // At the bound, one connection gives way to the new one; if every one has a request
+        // being answered, the new one waits for room (and later ones in the kernel's queue).
+        if clients.open() >= MAX_CONNECTIONS && !clients.shed_one() {
+            while clients.open() >= MAX_CONNECTIONS {
+                if clients.wait_for_room(&mut shutdown).await.is_break() {
+                    break 'accept;
+                }
+                clients.shed_one();
+            }
+        }
         // Small answers go out at once (the viewer's requests are round trips).
         let _ = stream.set_nodelay(true);
         let (id, client) = clients.admit();
@@ -234,17 +237,19 @@ impl Clients {
     }
 
     /// Close the connection that has gone longest without a step forward among those with no
-    /// request being answered (none if every one is busy or already being shed).
-    fn shed_one(&self) {
+    /// request being answered; `false` if every one is busy or already being shed.
+    fn shed_one(&self) -> bool {
         let table = self.table();
         let victim = table
             .values()
             .filter(|c| !c.busy.load(Ordering::Relaxed) && !c.shedding.load(Ordering::Relaxed))
             .min_by_key(|c| c.last.load(Ordering::Relaxed));
-        if let Some(c) = victim {
-            c.shedding.store(true, Ordering::Relaxed);
-            c.shed.notify_one();
-        }
+        let Some(c) = victim else {
+            return false;
+        };
+        c.shedding.store(true, Ordering::Relaxed);
+        c.shed.notify_one();
+        true
     }
 
     /// Wait until a connection closes (at most [`ACCEPT_BACKOFF`]); `Break` on shutdown.
