@@ -9,10 +9,11 @@
 //!   connection layer knows where the next head starts.
 //!
 //! The rules are hyper's (`httparse` with its default configuration and hyper's 100 header
-//! lines, one `Content-Length` of digits only, repeated only with the same value), with two
-//! refusals of its own: a head over [`super::conn::MAX_HEAD_BYTES`] (431) and any
-//! `Transfer-Encoding` (411: the API's bodies are small and sent whole, so the length must be
-//! declared and can be judged up front).
+//! lines, one `Content-Length` of digits only, repeated only with the same value), with
+//! refusals of its own: a head over [`super::conn::MAX_HEAD_BYTES`] (431), a body declared over
+//! [`super::BODY_LIMIT`] (413), any `Transfer-Encoding` (411: the API's bodies are small and
+//! sent whole, so the length must be declared and can be judged up front), and 505 rather than
+//! 400 for an HTTP version other than 1.0 and 1.1.
 
 use axum::http::{HeaderName, Method, StatusCode, Uri};
 use uru3::io::toml_text::excerpt;
