@@ -22,9 +22,12 @@
 //!   base's disc (the half-space bound and that point's distance agree); elsewhere parry's
 //!   closest points, lane by lane ([`crate::kinematics::hardware::platform_base_distance`]).
 //!
-//! A bound clears a lane only when the exact distance is at least `min_clearance`, where the
+//! A bound clears a lane only when the exact distance exceeds `min_clearance`, where the
 //! shortfall is zero either way, so the result of a lane does not depend on its neighbours: one
-//! pose and a batch give the same bits.
+//! pose and a batch give the same bits. Each pair's separation is computed signed where it is
+//! computed (the cores' distance less the radii: negative where the bodies overlap, `0` where an
+//! overlap test decides it), and [`Bodies::shortfall`]'s rule turns it into the shortfall, so
+//! that bodies that touch or overlap miss the clearance at every `min_clearance ≥ 0`.
 
 // Lane loops index several arrays by the lane number; iterators would hide that.
 #![allow(clippy::needless_range_loop)]
@@ -56,6 +59,8 @@ pub(crate) struct ClearanceConstants {
     r_max: f64,
     /// `min_clearance`.
     min: f64,
+    /// The shortfall of bodies that touch or overlap ([`Bodies::shortfall`]).
+    intersection: f64,
     /// The base about the Z axis: `−h − base_thickness ≤ z ≤ −h`.
     base: Disc,
     /// The platform about `R e_z`: `rp tan zeta ≤ z ≤ rp tan zeta + platform_thickness`.
@@ -250,6 +255,7 @@ impl ClearanceConstants {
             r_ball: Some(b.joint_radius).filter(|&r| r > b.link_radius),
             r_max: b.link_radius.max(b.joint_radius),
             min: b.min_clearance,
+            intersection: b.intersection_shortfall(m.rp()),
             base: Disc {
                 z0: -h - b.base_thickness,
                 z1: -h,
@@ -266,12 +272,11 @@ impl ClearanceConstants {
         })
     }
 
-    /// The shortfall `min(max(min_clearance − D, 0), min_clearance)` of a body distance `D`
-    /// (the distance itself floored at 0, as the analysis reports it).
+    /// The shortfall ([`Bodies::shortfall`]) of a pair's separation `d` (length; signed, `≤ 0`
+    /// where the bodies touch or overlap).
     #[inline(always)]
     fn shortfall<S: Unit>(&self, d: V<S>) -> V<S> {
-        let c = V::splat(self.min);
-        (c - d).max(V::splat(0.0)).min(c)
+        self.bodies.shortfall_in_lanes(self.intersection, d)
     }
 
     /// The shortfall between link `a` (`a0 → a1`, length `la`) and link `b` of another limb.
@@ -290,8 +295,8 @@ impl ClearanceConstants {
         let d = match self.r_ball {
             // The balls lie on the axes, so no two are nearer than the axes are: they matter
             // only where the axes come within `min_clearance + 2 joint_radius` (the balls are
-            // larger than the links here).
-            Some(rj) if !V::splat(self.min + 2.0 * rj).le(axes).all() => {
+            // larger than the links here; at exactly that distance they may touch).
+            Some(rj) if !V::splat(self.min + 2.0 * rj).lt(axes).all() => {
                 let (ia, ib) = (V::splat(1.0 / (la * la)), V::splat(1.0 / (lb * lb)));
                 let ball_link = point_segment_sq(a[0], b[0], db, ib)
                     .min(point_segment_sq(a[1], b[0], db, ib))
@@ -313,9 +318,10 @@ impl ClearanceConstants {
     /// The shortfall between a link (`a → b`, its ball ends included) and a disc about `n`.
     /// The capsule is decided in lanes where it can be (module doc): clear, when the segment
     /// misses the disc's `delta`-neighbourhood's bounding cylinder (`delta = min_clearance +
-    /// link_radius`), so the capsule keeps `min_clearance`; overlapping, when it meets the disc
-    /// widened by `link_radius` radially or axially (both inside the capsule's reach), so the
-    /// shortfall is all of `min_clearance`; else by the exact distance. The balls are exact.
+    /// link_radius`), so the capsule is farther than `min_clearance`; touching or overlapping,
+    /// when it meets the disc widened by `link_radius` radially or axially (both inside the
+    /// capsule's reach), so its separation is at most 0; else by the exact distance. The balls
+    /// are exact.
     #[inline(always)]
     fn link_disc<S: Unit>(&self, a: V3<S>, b: V3<S>, n: V3<S>, disc: &Disc) -> V<S> {
         let zero = V::splat(0.0);
@@ -333,13 +339,14 @@ impl ClearanceConstants {
             slab_part(za, inv_dz, flat, z0 - delta, z1 + delta),
             radial.part(rc + delta),
         );
-        // The capsule's distance where it decides the shortfall (`min_clearance`: at least that).
-        let c = V::splat(self.min);
-        let mut capsule = c;
+        // The capsule's separation where it decides the shortfall (cleared: more than
+        // `min_clearance`, which `+∞` stands for; touching or overlapping: `0`).
+        let far = V::splat(f64::INFINITY);
+        let mut capsule = far;
         if !(!reach).all() {
             let overlap = meets(slab_part(za, inv_dz, flat, z0, z1), radial.part(rc + r))
                 | meets(slab_part(za, inv_dz, flat, z0 - r, z1 + r), radial.part(rc));
-            capsule = reach.select(zero, c);
+            capsule = reach.select(zero, far);
             let ambiguous = reach & !overlap;
             if !(!ambiguous).all() {
                 let exact = segment_disc_sq(a, b, n, disc).sqrt() - V::splat(r);
@@ -401,7 +408,8 @@ impl ClearanceConstants {
         let rim = V::splat(self.platform.radius);
         let low_z = face * nz - rim * tilt;
         let gap = low_z - V::splat(self.base_top);
-        let clear = V::splat(self.min).le(gap);
+        // Above the base's plane by at least `min_clearance` (and by more than 0: disjoint).
+        let clear = V::splat(self.min).le(gap) & gap.gt(zero);
         // Over the base's disc, the lowest point's distance equals the half-space bound.
         let inv_tilt = V::splat(1.0) / tilt.gt(zero).select(tilt, V::splat(1.0));
         let x = face * n[0] + rim * (nz * n[0]) * inv_tilt;
@@ -409,9 +417,10 @@ impl ClearanceConstants {
         let over = (x * x + y * y).le(V::splat(self.base.radius.powi(2)))
             & V::splat(self.base.z0).le(low_z);
         let decided = clear | over;
-        let exact = self.shortfall(gap.max(zero));
+        // Where decided, `gap` is the bodies' signed separation or (clear) exceeds `min_clearance`.
+        let exact = self.shortfall(gap);
         if decided.all() {
-            return clear.select(zero, exact);
+            return exact;
         }
         // Elsewhere parry, lane by lane (rare: the platform reaches past the base's rim).
         let mut rows = [[[0.0; MAX_LANES]; 3]; 3];
@@ -422,7 +431,7 @@ impl ClearanceConstants {
         }
         let (decided_lanes, exact_lanes) = (
             decided.select(V::splat(1.0), zero).to_array(),
-            clear.select(zero, exact).to_array(),
+            exact.to_array(),
         );
         let mut out = [0.0; MAX_LANES];
         for k in 0..S::LANES {
@@ -432,7 +441,7 @@ impl ClearanceConstants {
                 let m = Matrix3::from_fn(|a, b| rows[a][b][k]);
                 if m.iter().all(|x| x.is_finite()) {
                     let d = platform_base_distance(&self.mech, &self.bodies, &m);
-                    (self.min - d).max(0.0).min(self.min)
+                    self.bodies.shortfall(self.mech.rp(), d)
                 } else {
                     0.0
                 }

@@ -143,7 +143,8 @@ pub enum Violation {
         /// The range's top.
         max: Option<f64>,
     },
-    /// Two bodies come closer than `min_clearance`.
+    /// Two bodies come closer than `min_clearance`, or touch or overlap
+    /// ([`Bodies::keeps`]; `at.distance` is `0` for an overlap).
     Clearance {
         /// The least clearance and where.
         at: Clearance,
@@ -433,7 +434,8 @@ pub fn check_hardware(mech: &Mechanism, hw: &Hardware, cfg: &Configuration) -> H
     }
     let clearance = hw.min_clearance.map(|_| least_clearance(mech, hw, cfg));
     if let (Some(c), Some(min)) = (clearance, hw.min_clearance) {
-        if c.distance < min {
+        // The least distance decides: the pair nearest is the one that breaks it if any does.
+        if !hw.sizes().keeps(mech.rp(), c.distance) {
             violations.push(Violation::Clearance { at: c, min });
         }
     }
@@ -450,152 +452,12 @@ mod tests {
     use crate::kinematics::ik::{inverse_kinematics_at, limb_joint_angles};
     use crate::model::mechanism::Elbow;
     use crate::model::pose::Pose;
-    use crate::test_support::{arb_regular_case, proptest_config, reference_mechanism};
+    use crate::test_support::{
+        arb_regular_case, brute_force_separation, hardware_in_units_of, proptest_config,
+        reference_mechanism,
+    };
     use proptest::prelude::*;
     use std::f64::consts::PI;
-
-    /// The least value of a convex function on `[lo, hi]` by ternary search (the bracket
-    /// shrinks by (2/3)^64 ≈ 5e-12, so the value is within about that times the slope): the
-    /// brute-force route of these tests.
-    fn ternary(f: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
-        for _ in 0..64 {
-            let (a, b) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
-            if f(a) <= f(b) {
-                hi = b;
-            } else {
-                lo = a;
-            }
-        }
-        f(0.5 * (lo + hi)).min(f(lo)).min(f(hi))
-    }
-
-    fn at(a: &Vector3<f64>, b: &Vector3<f64>, s: f64) -> Vector3<f64> {
-        a + (b - a) * s
-    }
-
-    /// Distance between segments `ab` and `cd`: nested ternary search (the distance from a
-    /// point of one segment to the other is convex along it).
-    fn segments(a: &Vector3<f64>, b: &Vector3<f64>, c: &Vector3<f64>, d: &Vector3<f64>) -> f64 {
-        ternary(
-            &|s| ternary(&|t| (at(a, b, s) - at(c, d, t)).norm(), 0.0, 1.0),
-            0.0,
-            1.0,
-        )
-    }
-
-    /// Distance from point `p` to the solid cylinder of axis `n` (unit) through `c`, radius
-    /// `r`, from `c` to `c + h n` (closed form).
-    fn point_cylinder(p: &Vector3<f64>, c: &Vector3<f64>, n: &Vector3<f64>, r: f64, h: f64) -> f64 {
-        let q = p - c;
-        let z = q.dot(n);
-        let rho = (q - n * z).norm();
-        let dz = if z < 0.0 { -z } else { (z - h).max(0.0) };
-        (rho - r).max(0.0).hypot(dz)
-    }
-
-    fn segment_cylinder(
-        a: &Vector3<f64>,
-        b: &Vector3<f64>,
-        cyl: (&Vector3<f64>, &Vector3<f64>, f64, f64),
-    ) -> f64 {
-        ternary(
-            &|s| point_cylinder(&at(a, b, s), cyl.0, cyl.1, cyl.2, cyl.3),
-            0.0,
-            1.0,
-        )
-    }
-
-    /// The brute-force distance of two bodies (links as capsules with housing balls, the base
-    /// and the platform as cylinders, by the module's definitions), independent of parry.
-    fn brute(mech: &Mechanism, hw: &Hardware, cfg: &Configuration, a: Body, b: Body) -> f64 {
-        let (rl, rj) = (
-            hw.link_radius.unwrap_or(0.0),
-            hw.joint_radius.unwrap_or(0.0),
-        );
-        let margin = hw.outline_margin.unwrap_or(0.0);
-        let seg = |body: Body| {
-            let (i, k) = match body {
-                Body::Link2(i) => (i, 0),
-                Body::Link3(i) => (i, 1),
-                _ => unreachable!(),
-            };
-            let l = &cfg.limbs[i];
-            let p = [l.u1, l.j3, l.u2];
-            (p[k], p[k + 1])
-        };
-        let z = Vector3::z();
-        let tb = hw.base_thickness.unwrap_or(0.0);
-        let base_c = Vector3::new(0.0, 0.0, -mech.center_height() - tb);
-        let base = (base_c, z, mech.rb() + margin, tb);
-        let n = cfg.rotation * z;
-        let plat_c = cfg.rotation * Vector3::new(0.0, 0.0, mech.rp() * mech.zeta().tan());
-        let tp = hw.platform_thickness.unwrap_or(0.0);
-        let plat = (plat_c, n, mech.rp() + margin, tp);
-        let link_to = |body: Body, cyl: &(Vector3<f64>, Vector3<f64>, f64, f64)| {
-            let (p, q) = seg(body);
-            let caps = segment_cylinder(&p, &q, (&cyl.0, &cyl.1, cyl.2, cyl.3)) - rl;
-            let balls = [p, q]
-                .iter()
-                .map(|e| point_cylinder(e, &cyl.0, &cyl.1, cyl.2, cyl.3) - rj)
-                .fold(f64::INFINITY, f64::min);
-            caps.min(balls).max(0.0)
-        };
-        match (a, b) {
-            (Body::Platform, Body::Base) => {
-                // Over the platform's solid: the distance to the base is convex in the point;
-                // radius and height by ternary search for each direction of a dense sweep,
-                // refined around the best direction.
-                let e1 = cfg.rotation * Vector3::x();
-                let e2 = cfg.rotation * Vector3::y();
-                let f = |th: f64| {
-                    let dir = e1 * th.cos() + e2 * th.sin();
-                    ternary(
-                        &|rho| {
-                            ternary(
-                                &|h| {
-                                    let p = plat.0 + dir * rho + n * h;
-                                    point_cylinder(&p, &base.0, &base.1, base.2, base.3)
-                                },
-                                0.0,
-                                tp,
-                            )
-                        },
-                        0.0,
-                        plat.2,
-                    )
-                };
-                let k = 180;
-                let (mut best, mut th0) = (f64::INFINITY, 0.0);
-                for j in 0..k {
-                    let th = 2.0 * PI * j as f64 / k as f64;
-                    let d = f(th);
-                    if d < best {
-                        (best, th0) = (d, th);
-                    }
-                }
-                let step = 2.0 * PI / k as f64;
-                ternary(&f, th0 - step, th0 + step).min(best)
-            }
-            (l, Body::Base) => link_to(l, &base),
-            (l, Body::Platform) => link_to(l, &plat),
-            (l, m) => {
-                let ((p, q), (r, s)) = (seg(l), seg(m));
-                let mut d = segments(&p, &q, &r, &s) - 2.0 * rl;
-                if rj > rl {
-                    for e in [p, q] {
-                        d = d.min(segments(&e, &e, &r, &s) - rl - rj);
-                        for f in [r, s] {
-                            d = d.min((e - f).norm() - 2.0 * rj);
-                        }
-                    }
-                    for f in [r, s] {
-                        d = d.min(segments(&p, &q, &f, &f) - rl - rj);
-                    }
-                }
-                d.max(0.0)
-            }
-        }
-    }
 
     fn arb_hardware() -> impl Strategy<Value = Hardware> {
         (
@@ -623,19 +485,12 @@ mod tests {
         #[test]
         fn distances_agree_with_brute_force((m, pose) in arb_regular_case(), hw in arb_hardware()) {
             let rp = m.rp();
-            let scaled = |x: Option<f64>| x.map(|v| v * rp);
-            let hw = Hardware {
-                link_radius: scaled(hw.link_radius),
-                joint_radius: scaled(hw.joint_radius),
-                base_thickness: scaled(hw.base_thickness),
-                platform_thickness: scaled(hw.platform_thickness),
-                outline_margin: scaled(hw.outline_margin),
-                ..hw
-            };
+            // The sizes in units of rp, min_clearance 0.
+            let hw = hardware_in_units_of(&hw, rp);
             let cfg = inverse_kinematics_at(&m, &pose).unwrap();
             for (a, b) in unjoined_pairs() {
                 let got = clearance_between(&m, &hw, &cfg, a, b);
-                let want = brute(&m, &hw, &cfg, a, b);
+                let want = brute_force_separation(&m, &hw, &cfg, a, b).max(0.0);
                 prop_assert!((got.distance - want).abs() <= 1e-9 * rp,
                     "{a} – {b}: parry {} brute force {want}", got.distance);
                 if let (Some(p), Some(q)) = (got.point_a, got.point_b) {
@@ -644,7 +499,9 @@ mod tests {
                 }
             }
             let least = least_clearance(&m, &hw, &cfg);
-            let all = unjoined_pairs().into_iter().map(|(a, b)| brute(&m, &hw, &cfg, a, b));
+            let all = unjoined_pairs()
+                .into_iter()
+                .map(|(a, b)| brute_force_separation(&m, &hw, &cfg, a, b).max(0.0));
             let min = all.fold(f64::INFINITY, f64::min);
             prop_assert!((least.distance - min).abs() <= 1e-9 * rp);
         }
@@ -749,6 +606,11 @@ mod tests {
         };
         let c = check_hardware(&m, &thick, &cfg);
         assert_eq!(c.clearance.unwrap().distance, 0.0);
+        // Overlapping bodies break a clearance of 0 too.
+        assert!(
+            matches!(c.violations[..], [Violation::Clearance { at, min: 0.0 }] if at.distance == 0.0),
+            "{c:?}"
+        );
         let thin = Hardware {
             link_radius: Some(0.01 * m.rp()),
             min_clearance: Some(1e-3 * m.rp()),
@@ -767,5 +629,40 @@ mod tests {
         assert!(
             matches!(c.violations[..], [Violation::Clearance { at, .. }] if at.a == least.a && at.b == least.b)
         );
+    }
+
+    /// A platform dipping into a thick base (a wide rim tilted below the base's plane) and a
+    /// platform whose solid reaches through the base's: overlaps, so every clearance `≥ 0` is
+    /// broken, and a clearance of 0 holds only where they are apart (the brute-force route's
+    /// separation, independent of parry, says which).
+    #[test]
+    fn the_platform_inside_the_base_breaks_a_zero_clearance() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let pose = Pose::new(0.3, 0.9, 0.2);
+        let cfg = inverse_kinematics_at(&m, &pose).unwrap();
+        let thick = |margin: f64| Hardware {
+            base_thickness: Some(10.0),
+            platform_thickness: Some(10.0),
+            outline_margin: Some(margin),
+            min_clearance: Some(0.0),
+            ..Hardware::default()
+        };
+        // The wide rim's case is an overlap (the test below is not vacuous).
+        assert!(brute_force_separation(&m, &thick(3.0), &cfg, Body::Platform, Body::Base) < -0.1);
+        for margin in [3.0, 0.1] {
+            let hw = thick(margin);
+            let pb = clearance_between(&m, &hw, &cfg, Body::Platform, Body::Base);
+            let brute = brute_force_separation(&m, &hw, &cfg, Body::Platform, Body::Base);
+            let c = check_hardware(&m, &hw, &cfg);
+            if brute < -1e-6 {
+                assert_eq!(pb.distance, 0.0, "margin {margin}: {pb:?}");
+                assert!(!c.holds(), "margin {margin}: {c:?}");
+            } else {
+                assert!(
+                    brute > 1e-6 && (pb.distance - brute).abs() < 1e-9,
+                    "{brute} {pb:?}"
+                );
+            }
+        }
     }
 }

@@ -5,6 +5,7 @@
 //! first base U joint. The centre of rotation O lies on B's Z axis at height `h = rb·tan psi`.
 //! Every vector this crate returns is expressed in axes parallel to B with origin at O.
 
+use crate::lanes::{Scalar, Simd, V};
 use nalgebra::Vector3;
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -128,7 +129,8 @@ impl JointLimits {
 /// [`crate::model::hardware`]): the sizes in the design's unit, an absent size zero, and the least
 /// distance `min_clearance` every two bodies not joined by a joint keep. Part of the model when
 /// `[hardware]` gives `min_clearance` (as [`JointLimits`] are): a pose where two bodies come
-/// closer is inadmissible for the design search, its bounds and its field.
+/// closer, or touch or overlap, is inadmissible for the design search, its bounds and its field
+/// ([`Bodies::keeps`], the one rule).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Bodies {
     /// Radius of the links' capsules.
@@ -143,6 +145,51 @@ pub struct Bodies {
     pub outline_margin: f64,
     /// Least distance between two bodies not joined by a joint.
     pub min_clearance: f64,
+}
+
+/// The least shortfall of two bodies that touch or overlap, relative to `rp`
+/// ([`Bodies::shortfall`]): an intersection falls short by all of `min_clearance` and never by
+/// less than this, so that it is inadmissible also at `min_clearance = 0`. Below the accuracy of
+/// every distance computed here (1e-9·rp, tested), so it is no claim about a depth.
+pub const INTERSECTION_SHORTFALL: f64 = 1e-9;
+
+impl Bodies {
+    /// The clearance rule, its one home: two bodies not joined by a joint at distance `d` (length,
+    /// `0` where they touch or overlap: the distance of closed solids is zero exactly when they
+    /// intersect) keep it when they are disjoint, `d > 0`, and `d ≥ min_clearance`. So any
+    /// overlap is inadmissible at every `min_clearance ≥ 0`; a NaN distance is not kept.
+    /// `rp` (length) scales [`INTERSECTION_SHORTFALL`] only.
+    pub fn keeps(&self, rp: f64, d: f64) -> bool {
+        self.shortfall(rp, d) == 0.0
+    }
+
+    /// By how much two bodies at distance `d` miss the clearance (length, [`Self::keeps`]
+    /// exactly when `0`): `min_clearance − d` where they are disjoint and closer than that (in
+    /// `(0, min_clearance)`, growing as they approach: what the design loop's objective needs to
+    /// lead a field out of a near miss), and where they touch or overlap (`d ≤ 0`, also a
+    /// signed separation's negative values) all of `min_clearance`, at least
+    /// `INTERSECTION_SHORTFALL·rp`. Flat inside an overlap: parry's cylinder queries give no exact
+    /// penetration depth to agree with, and the objective needs none (any shortfall makes a field
+    /// infeasible).
+    pub fn shortfall(&self, rp: f64, d: f64) -> f64 {
+        let floor = self.intersection_shortfall(rp);
+        self.shortfall_in_lanes::<Scalar>(floor, V::splat(d))
+            .to_array()[0]
+    }
+
+    /// The shortfall of an intersection, `max(min_clearance, INTERSECTION_SHORTFALL·rp)`.
+    pub(crate) fn intersection_shortfall(&self, rp: f64) -> f64 {
+        self.min_clearance.max(INTERSECTION_SHORTFALL * rp)
+    }
+
+    /// [`Self::shortfall`] in SIMD lanes (the batch kernel's), `intersection` from
+    /// [`Self::intersection_shortfall`].
+    #[inline(always)]
+    pub(crate) fn shortfall_in_lanes<S: Simd>(&self, intersection: f64, d: V<S>) -> V<S> {
+        let zero = V::splat(0.0);
+        let c = V::splat(self.min_clearance);
+        d.gt(zero).select((c - d).max(zero), V::splat(intersection))
+    }
 }
 
 /// The kinematic constants of one 3-URU design (SPEC §1) and its joint ranges. Lengths in the
