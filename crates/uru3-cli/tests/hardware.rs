@@ -96,6 +96,12 @@ fn design_run(
     (o, out, summary)
 }
 
+/// [`design_run`]'s delivered design file and summary.
+fn delivered(dir: &std::path::Path, name: &str, text: &str) -> (DesignFile, serde_json::Value) {
+    let (_, out, summary) = design_run(dir, name, text);
+    (DesignFile::load(&out.join("design.toml")).unwrap(), summary)
+}
+
 /// The grid `summary.json`'s `design.hardware` was checked on (`"27x144"`): the refined grid,
 /// at least the evaluation's first one.
 fn refined_grid(h: &serde_json::Value) -> [usize; 2] {
@@ -145,10 +151,7 @@ fn joint_ranges_over(d: &DesignFile, n_x: usize, n_z: usize) -> (f64, f64, f64) 
 fn a_design_with_joint_ranges_keeps_them_on_the_refined_grid() {
     let dir = tempfile::tempdir().unwrap();
     let base = "[spec]\nxi_x_max = 0.5\nbudget = 96\n";
-    let run = |name: &str, text: &str| {
-        let (_, out, summary) = design_run(dir.path(), name, text);
-        (DesignFile::load(&out.join("design.toml")).unwrap(), summary)
-    };
+    let run = |name: &str, text: &str| delivered(dir.path(), name, text);
     let (plain, plain_summary) = run("plain", base);
     assert!(plain.hardware.is_empty() && plain_summary["design"].get("hardware").is_none());
     let (bend, ..) = joint_ranges_over(&plain, 27, 144);
@@ -189,7 +192,7 @@ const BODIES: &str = "[hardware]\nlink_radius = 0.1\njoint_radius = 0.15\nbase_t
 /// The least clearance over the poses of a `n_x × n_z` grid of the design's field with the
 /// bodies `hw`, pose by pose by the analysis (parry's closest points: not the batch kernel's
 /// lanes, which constrain the design search): the distance and how many poses break `hw`'s
-/// `min_clearance`.
+/// `min_clearance` (bodies that touch or overlap break every clearance, 0 included).
 fn least_clearance_over(
     d: &DesignFile,
     hw: &uru3::model::hardware::Hardware,
@@ -206,7 +209,8 @@ fn least_clearance_over(
         let cfg = inverse_kinematics_at(&d.mechanism, &pose).unwrap();
         let dist = least_clearance(&d.mechanism, hw, &cfg).distance;
         least = least.min(dist);
-        breaking += usize::from(dist < c);
+        // Closer than the clearance, or touching or overlapping (distance 0): breaking any.
+        breaking += usize::from(dist < c || dist == 0.0);
     }
     (least, breaking)
 }
@@ -228,10 +232,7 @@ fn a_design_with_a_clearance_keeps_it_on_the_refined_grid() {
         min_clearance: Some(0.02),
         ..Default::default()
     };
-    let run = |name: &str, text: &str| {
-        let (_, out, summary) = design_run(dir.path(), name, text);
-        (DesignFile::load(&out.join("design.toml")).unwrap(), summary)
-    };
+    let run = |name: &str, text: &str| delivered(dir.path(), name, text);
     let (plain, _) = run("plain", base);
     let (least, breaking) = least_clearance_over(&plain, &bodies, 27, 144);
     assert!(
@@ -321,4 +322,76 @@ fn the_verdict_names_the_binding_joint_limit() {
         report.contains("the binding limit is the U-joints&#39; bend")
             || report.contains("the binding limit is the U-joints' bend")
     );
+}
+
+/// Overlapping bodies break a clearance of 0: `uru3 eval` names the pair, and a design asked for
+/// `min_clearance = 0` with thick links (the plain design of its spec overlaps them) delivers a
+/// field whose bodies are apart at every pose of the refined grid (parry, pose by pose) when it
+/// says the hardware holds, and says so only then.
+#[test]
+fn a_zero_clearance_admits_no_overlap() {
+    let dir = tempfile::tempdir().unwrap();
+    // The example without its joint ranges and with a clearance of 0: at this pose link 3 of
+    // limb 3 enters the base.
+    let example = std::fs::read_to_string(EXAMPLE).unwrap();
+    let zero: String = example
+        .lines()
+        .filter(|l| !l.starts_with("u_joint_max_bend") && !l.starts_with("elbow_"))
+        .map(|l| l.replace("min_clearance = 0.02", "min_clearance = 0.0") + "\n")
+        .collect();
+    let design = write(dir.path(), "zero.toml", &zero);
+    let args = [
+        "eval",
+        "--design",
+        design.to_str().unwrap(),
+        "--pose",
+        "0.3,1.0,0.9",
+    ];
+    let o = uru3(&args);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        text.contains("BROKEN   link 3 of limb 3 and the base touch or overlap; required 0 apart"),
+        "{text}"
+    );
+    assert!(!text.contains("all held"), "{text}");
+    let o = uru3(&[&args[..], &["--json"]].concat());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        v["hardware"]["violations"][0]["limit"], "clearance",
+        "{v:#}"
+    );
+    assert_eq!(v["hardware"]["clearance"]["distance"], 0.0, "{v:#}");
+
+    let base = "[spec]\nxi_x_max = 0.5\nbudget = 96\n";
+    let bodies = uru3::model::hardware::Hardware {
+        link_radius: Some(0.1),
+        joint_radius: Some(0.15),
+        min_clearance: Some(0.0),
+        ..Default::default()
+    };
+    let run = |name: &str, text: &str| delivered(dir.path(), name, text);
+    let (plain, _) = run("plain", base);
+    let (least, breaking) = least_clearance_over(&plain, &bodies, 27, 144);
+    assert!(
+        least == 0.0 && breaking > 0,
+        "the plain design keeps {least} at every pose: no overlap to avoid"
+    );
+    let spec =
+        format!("{base}[hardware]\nlink_radius = 0.1\njoint_radius = 0.15\nmin_clearance = 0.0\n");
+    let (d, summary) = run("zero", &spec);
+    let h = &summary["design"]["hardware"];
+    let grid = refined_grid(h);
+    let (least, breaking) = least_clearance_over(&d, &bodies, grid[0], grid[1]);
+    assert_eq!(
+        h["holds"],
+        breaking == 0,
+        "{least} at {breaking} poses: {h:#}"
+    );
+    assert_eq!(h["poses_breaking"]["clearance"], breaking, "{h:#}");
+    if summary["spec_met"] == true {
+        assert!(least > 0.0 && breaking == 0, "{least} at {breaking} poses");
+    }
+    let got = h["least_clearance"]["distance"].as_f64().unwrap();
+    assert!((got - least).abs() < 1e-9, "{got} vs {least}");
 }

@@ -169,6 +169,11 @@ fn write_hardware(out: &mut impl Write, hw: &Hardware, h: &HardwareCheck) -> Res
                     lim(hw.elbow_min),
                     lim(hw.elbow_max)
                 ),
+                // Distance 0: they touch or overlap, which breaks every clearance (also 0).
+                Violation::Clearance { at, min } if at.distance == 0.0 => format!(
+                    "{} and {} touch or overlap; required {min} apart",
+                    at.a, at.b
+                ),
                 Violation::Clearance { at, min } => format!(
                     "{} and {} {:.6} apart, less than {min}",
                     at.a, at.b, at.distance
