@@ -73,6 +73,20 @@ pub fn arb_regular_case() -> impl Strategy<Value = (Mechanism, Pose)> {
     )
 }
 
+/// The bodies of link radius, housing radius, base and platform thickness, outline margin
+/// and `min_clearance` (no joint ranges).
+pub fn sized_hardware((rl, rj, tb, tp, margin, c): (f64, f64, f64, f64, f64, f64)) -> Hardware {
+    Hardware {
+        link_radius: Some(rl),
+        joint_radius: Some(rj),
+        base_thickness: Some(tb),
+        platform_thickness: Some(tp),
+        outline_margin: Some(margin),
+        min_clearance: Some(c),
+        ..Default::default()
+    }
+}
+
 /// `hw` with its lengths (the sizes and `min_clearance`) given in units of `rp` turned into
 /// lengths of a design with that `rp`.
 pub fn hardware_in_units_of(hw: &Hardware, rp: f64) -> Hardware {

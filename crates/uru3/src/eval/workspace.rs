@@ -583,6 +583,7 @@ mod tests {
     use crate::model::mechanism::Elbow;
     use crate::model::modes::ELBOW_CLASSES;
     use crate::test_support::reference_mechanism;
+    use proptest::prelude::*;
 
     #[test]
     fn refined_max_matches_a_fine_brute_force() {
@@ -661,5 +662,108 @@ mod tests {
         assert!(ev.singular > 0);
         assert!(ev.max_error_index.is_none());
         assert!(!ev.margins_met);
+    }
+
+    /// Random bodies that overlap often: links up to 0.5 rp thick, housings up to 0.6 rp, base
+    /// and platform up to 10 rp thick with rims up to 3 rp (units of `rp`), each in half of the
+    /// cases only up to a tenth of that or less; the clearance 0 in half of the cases.
+    fn arb_overlapping_bodies() -> impl Strategy<Value = crate::model::hardware::Hardware> {
+        (
+            prop_oneof![0.0f64..0.03, 0.0f64..0.5],
+            prop_oneof![0.0f64..0.05, 0.0f64..0.6],
+            prop_oneof![0.0f64..0.3, 0.0f64..10.0],
+            prop_oneof![0.0f64..0.3, 0.0f64..10.0],
+            prop_oneof![0.0f64..0.3, 0.0f64..3.0],
+            prop_oneof![Just(0.0), 0.0f64..0.1],
+        )
+            .prop_map(crate::test_support::sized_hardware)
+    }
+
+    /// Bodies that overlap are inadmissible at every clearance `≥ 0`, in the kernel's lanes
+    /// (its shortfall, the design's elbows), the analysis ([`check_hardware`]) and the
+    /// admissibility of a pose ([`crate::eval::workspace::evaluate_rotation`]), and bodies
+    /// farther apart than the clearance are admitted by all three; the brute-force route
+    /// ([`crate::test_support::brute_force_least_separation`], neither parry nor the lanes)
+    /// decides which, wherever it is more than 1e-9·rp from either boundary. Over 300 random
+    /// designs, poses and bodies, and the cases of each kind are counted so that the test
+    /// cannot pass on cases that never overlap.
+    ///
+    /// [`check_hardware`]: crate::kinematics::hardware::check_hardware
+    #[test]
+    fn overlapping_bodies_are_inadmissible_at_every_clearance() {
+        use crate::kinematics::hardware::check_hardware;
+        use crate::kinematics::ik::inverse_kinematics_at;
+        use crate::model::modes::{Margins, Signs};
+        use proptest::test_runner::TestRunner;
+        use std::cell::Cell;
+        let counts = [Cell::new(0usize), Cell::new(0), Cell::new(0), Cell::new(0)];
+        let mut runner = TestRunner::new(crate::test_support::proptest_config(300));
+        let cases = (
+            crate::test_support::arb_regular_case(),
+            arb_overlapping_bodies(),
+        );
+        runner
+            .run(&cases, |((m, pose), hw)| {
+                let rp = m.rp();
+                let hw = crate::test_support::hardware_in_units_of(&hw, rp);
+                let m = m.with_bodies(hw.bodies());
+                let c = hw.min_clearance.unwrap();
+                let cfg = inverse_kinematics_at(&m, &pose).unwrap();
+                let brute = crate::test_support::brute_force_least_separation(&m, &hw, &cfg);
+                let tol = 1e-9 * rp;
+                let (overlap, clear) = (brute < -tol, brute > c + tol);
+                if !overlap && !clear {
+                    counts[3].set(counts[3].get() + 1);
+                    return Ok(());
+                }
+                let k = crate::eval::kernel::KernelDesign::new(&m)
+                    .evaluate(pose.xi_z, pose.xi_x, pose.phi, false);
+                prop_assert_eq!(k.code, crate::eval::batch::Code::Ok);
+                let check = check_hardware(&m, &hw, &cfg);
+                let PointValue::Ok(point) = evaluate_rotation(&m, &pose.rotation()) else {
+                    return Err(TestCaseError::fail("the pose is regular"));
+                };
+                // Any signs and no margins: only the hardware decides.
+                let signs = Signs {
+                    det_q: point.det_q.signum() as i8,
+                    det_m: point.det_m.signum() as i8,
+                };
+                let none = Margins {
+                    det_q: 0.0,
+                    det_m: 0.0,
+                    limb: 0.0,
+                };
+                let admitted = point.admissible(&none, signs);
+                if overlap {
+                    counts[usize::from(c > 0.0)].set(counts[usize::from(c > 0.0)].get() + 1);
+                    let want = c.max(crate::model::mechanism::INTERSECTION_SHORTFALL * rp);
+                    prop_assert_eq!(k.clearance_shortfall, want, "separation {}", brute);
+                    prop_assert!(
+                        !check.holds() && !admitted,
+                        "separation {} {:?}",
+                        brute,
+                        check
+                    );
+                } else {
+                    counts[2].set(counts[2].get() + 1);
+                    prop_assert_eq!(k.clearance_shortfall, 0.0, "separation {}", brute);
+                    prop_assert!(
+                        check.holds() && admitted,
+                        "separation {} {:?}",
+                        brute,
+                        check
+                    );
+                }
+                Ok(())
+            })
+            .unwrap();
+        let [at_zero, at_positive, clear, near] = [0, 1, 2, 3].map(|i| counts[i].get());
+        eprintln!(
+            "overlapping at clearance 0: {at_zero}, at a positive clearance: {at_positive}, clear: {clear}, within 1e-9 rp of a boundary: {near}"
+        );
+        assert!(
+            at_zero >= 30 && at_positive >= 30 && clear >= 30,
+            "{counts:?}"
+        );
     }
 }
