@@ -924,7 +924,8 @@ mod tests {
     }
 
     /// Random bodies for [`clearance_equals_the_analysis`], in units of `rp`: thick enough that
-    /// links, base and platform often come within `min_clearance`, with joint ranges or none.
+    /// links, base and platform often come within `min_clearance` or overlap, with a
+    /// clearance of 0 in about a third of the cases.
     fn arb_bodies() -> impl Strategy<Value = crate::model::hardware::Hardware> {
         (
             0.0f64..0.12,
@@ -932,19 +933,9 @@ mod tests {
             0.0f64..0.2,
             0.0f64..0.2,
             0.0f64..0.3,
-            0.0f64..0.1,
+            prop_oneof![Just(0.0), 0.0f64..0.1, 0.0f64..0.1],
         )
-            .prop_map(
-                |(rl, rj, tb, tp, margin, c)| crate::model::hardware::Hardware {
-                    link_radius: Some(rl),
-                    joint_radius: Some(rj),
-                    base_thickness: Some(tb),
-                    platform_thickness: Some(tp),
-                    outline_margin: Some(margin),
-                    min_clearance: Some(c),
-                    ..Default::default()
-                },
-            )
+            .prop_map(crate::test_support::sized_hardware)
     }
 
     /// The analysis's shortfall of `min_clearance` at a pose (parry's closest points).
@@ -955,8 +946,7 @@ mod tests {
     ) -> f64 {
         let cfg = crate::kinematics::ik::inverse_kinematics_at(m, pose).unwrap();
         let d = crate::kinematics::hardware::least_clearance(m, hw, &cfg).distance;
-        let c = hw.min_clearance.unwrap();
-        (c - d).max(0.0)
+        hw.sizes().shortfall(m.rp(), d)
     }
 
     proptest! {
@@ -971,16 +961,7 @@ mod tests {
             limits in proptest::option::of(arb_limits()),
         ) {
             let rp = m.rp();
-            let s = |x: Option<f64>| x.map(|v| v * rp);
-            let hw = crate::model::hardware::Hardware {
-                link_radius: s(hw.link_radius),
-                joint_radius: s(hw.joint_radius),
-                base_thickness: s(hw.base_thickness),
-                platform_thickness: s(hw.platform_thickness),
-                outline_margin: s(hw.outline_margin),
-                min_clearance: s(hw.min_clearance),
-                ..hw
-            };
+            let hw = crate::test_support::hardware_in_units_of(&hw, rp);
             let m = m
                 .with_bodies(hw.bodies())
                 .with_joint_limits(limits.unwrap_or(crate::model::mechanism::JointLimits::NONE));
