@@ -63,6 +63,7 @@ use uru3::eval::workspace::Resolution;
 use uru3::io::design_file::DesignFile;
 use uru3::kinematics::ik::pose_geometry;
 use uru3::model::field::Field;
+use uru3::model::mechanism::shown;
 use uru3::model::modes::Margins;
 use uru3::model::outcome::Status;
 use uru3::model::pose::{wrap_angle, Pose};
@@ -400,8 +401,10 @@ fn check_angle(name: &str, v: f64, range: (f64, f64)) -> Result<f64, ApiError> {
     }
     if v < range.0 || v > range.1 {
         return Err(ApiError::bad(format!(
-            "{name}: {v} is out of range: it must lie in [{}, {}] rad",
-            range.0, range.1
+            "{name}: {} is out of range: it must lie in [{}, {}] rad",
+            shown(v),
+            shown(range.0),
+            shown(range.1)
         )));
     }
     Ok(v)

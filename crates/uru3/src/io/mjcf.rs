@@ -30,7 +30,8 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 pub enum MjcfError {
     /// The pose does not assemble.
     #[error(
-        "the pose (xi_z, xi_x, phi) = ({xi_z}, {xi_x}, {phi}) rad does not assemble: {source}"
+        "the pose (xi_z, xi_x, phi) = ({}, {}, {}) rad does not assemble: {source}",
+        crate::model::mechanism::shown(*xi_z), crate::model::mechanism::shown(*xi_x), crate::model::mechanism::shown(*phi)
     )]
     NotAssembled {
         /// The pose's angles (rad).

@@ -43,6 +43,7 @@
 //! Angles in radians. [`Field::max_torsion_rate`] measures how fast any field's torsion turns
 //! per radian of tool-axis motion.
 
+use crate::model::mechanism::shown;
 use crate::model::pose::Pose;
 
 /// Which form the field takes (see the module docs).
@@ -120,7 +121,7 @@ pub enum FieldError {
     #[error("a surface field is built from its control grid (Field::try_surface), not from Fourier coefficients")]
     NotFourier,
     /// Surface extent not a finite number > 0.
-    #[error("surface extent = {0} must be a finite number > 0 (rad)")]
+    #[error("surface extent = {} must be a finite number > 0 (rad)", shown(*.0))]
     BadExtent(f64),
     /// Surface cell count out of range.
     #[error("surface cells = {0} must be in 1..={max}", max = MAX_SURFACE_CELLS)]
@@ -167,7 +168,7 @@ pub enum FieldError {
     #[error("the field is of kind '{0}', not 'surface': it has no surface parameters")]
     NotSurface(&'static str),
     /// A sample of [`Field::fit_surface`] is not usable.
-    #[error("surface sample {index}: {what} = {value} must be {need}")]
+    #[error("surface sample {index}: {what} = {} must be {need}", shown(*value))]
     BadSample {
         /// Sample position.
         index: usize,
@@ -179,10 +180,10 @@ pub enum FieldError {
         need: &'static str,
     },
     /// Smoothing weight not a finite number ≥ 0.
-    #[error("smoothing = {0} must be a finite number >= 0")]
+    #[error("smoothing = {} must be a finite number >= 0", shown(*.0))]
     BadSmoothing(f64),
     /// The samples and the smoothing do not determine every control coefficient.
-    #[error("the {samples} samples (weights > 0) and smoothing {smoothing} do not determine the {unknowns} control coefficients: give samples at three or more non-collinear tilts, or smoothing > 0")]
+    #[error("the {samples} samples (weights > 0) and smoothing {} do not determine the {unknowns} control coefficients: give samples at three or more non-collinear tilts, or smoothing > 0", shown(*smoothing))]
     Underdetermined {
         /// Samples with positive weight.
         samples: usize,
@@ -192,7 +193,7 @@ pub enum FieldError {
         unknowns: usize,
     },
     /// A torsion field has a non-zero `xi_z` term at the vertical.
-    #[error("torsion field: the xi_z-dependent coefficients must vanish at xi_x = 0 (continuity at the vertical); coefficient {index} is {value}")]
+    #[error("torsion field: the xi_z-dependent coefficients must vanish at xi_x = 0 (continuity at the vertical); coefficient {index} is {}", shown(*value))]
     NotContinuousAtVertical {
         /// Coefficient position (1.. in the order a1, b1, a2, b2, …).
         index: usize,
