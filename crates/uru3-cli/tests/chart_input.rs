@@ -467,3 +467,262 @@ fn oversized_tables_and_sweeps_are_refused_at_once() {
     );
     assert!(!out.exists());
 }
+
+/// The rows of `rows()` with cell (row, column) replaced.
+fn with_cell(r: usize, c: usize, v: &str) -> Vec<Vec<String>> {
+    let mut x = rows();
+    x[r][c] = v.into();
+    x
+}
+
+/// A folder holding the valid table and its record (written by a resume of it), and the
+/// record's text.
+fn recorded_folder(root: &Path, name: &str) -> (PathBuf, String) {
+    let d = folder(root, name, csv_text(CHART_HEADER, &rows()).as_bytes());
+    let o = resume(&d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("chart.csv: no record of the spec its rows were computed with"),
+        "{}",
+        stderr(&o)
+    );
+    let record = std::fs::read_to_string(d.join("chart.spec.json")).unwrap();
+    (d, record)
+}
+
+/// Reused rows are checked against the ranges a design of the spec can have (the design
+/// search's box, `l3 = l2` without `separate_l3`, the height of the platform centre, the
+/// margins an `ok` row keeps), the measures' range [0, 1] and the ordering of the bounds, in
+/// a resume and in a merge whose shard has the spec's record; each refusal names file, line
+/// and column, and the table is left as it was. (Before, every one of these rows was kept and
+/// charted.)
+#[test]
+fn rows_no_design_of_the_spec_can_have_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    // (cells set: (row, column, text), the refusal)
+    type Edits = &'static [(usize, usize, &'static str)];
+    let cases: Vec<(Edits, &str)> = vec![
+        (
+            &[(1, 4, "1.6")],
+            "chart.csv:3: psi: 1.6 is outside [0.05, 1.52]",
+        ),
+        (
+            &[(1, 4, "-1")],
+            "chart.csv:3: psi: -1 is outside [0.05, 1.52]",
+        ),
+        (
+            &[(0, 3, "0.1")],
+            "chart.csv:2: rb_over_rp: 0.1 is outside [0.5, 3]",
+        ),
+        (
+            &[(1, 5, "1e11"), (1, 6, "1e11")],
+            "chart.csv:3: l2_over_rp: 100000000000 is outside [0.3, 4]",
+        ),
+        (
+            &[(1, 6, "1.4")],
+            "chart.csv:3: l3_over_rp: 1.4 differs from l2_over_rp = 1.3185",
+        ),
+        (
+            &[(1, 12, "5")],
+            "chart.csv:3: min_abs_det_q: 5 is out of range [0, 1]",
+        ),
+        (
+            &[(0, 14, "1.5")],
+            "chart.csv:2: min_limb_measure: 1.5 is out of range [0, 1]",
+        ),
+        (
+            &[(1, 8, "7")],
+            "chart.csv:3: lower_bound: 7 is above continuity_bound = 6.055",
+        ),
+        (
+            &[(1, 13, "0.01")],
+            "chart.csv:3: min_abs_det_m: 0.01 is below the spec's margin_det_m = 0.05",
+        ),
+        (
+            &[(1, 3, "0.6"), (1, 4, "0.3")],
+            "chart.csv:3: psi: rb/rp = 0.6, psi = 0.3 at zeta = 0 is not a design of this spec",
+        ),
+    ];
+    let mut tables: Vec<(Vec<Vec<String>>, &str)> = cases
+        .into_iter()
+        .map(|(edits, want)| {
+            let mut r = rows();
+            for &(i, c, v) in edits {
+                r[i][c] = v.into();
+            }
+            (r, want)
+        })
+        .collect();
+    let mut reach_above = rows();
+    reach_above[1] = chart_row_no_field("0.300000", "0.000000", 1, 48);
+    reach_above[1][15] = "0.9".into();
+    tables.push((
+        reach_above,
+        "chart.csv:3: largest_feasible_xi_x_max: 0.9 is above the point's own xi_x_max 0.3",
+    ));
+    let (shard, _) = recorded_folder(dir.path(), "recorded");
+    for (i, (r, want)) in tables.into_iter().enumerate() {
+        let text = csv_text(CHART_HEADER, &r);
+        let d = folder(dir.path(), &format!("c{i}"), text.as_bytes());
+        assert_refused(&resume(&d), want);
+        assert_eq!(std::fs::read_to_string(d.join("chart.csv")).unwrap(), text);
+        assert!(
+            !d.join("chart.spec.json").exists(),
+            "a record for refused rows"
+        );
+        // Merged with a shard whose record gives the spec, the rows are checked against it.
+        let o = merge(&dir.path().join(format!("m{i}")), &[&d, &shard]);
+        assert_refused(&o, want);
+    }
+}
+
+/// A table records the spec its rows were computed with (`chart.spec.json`); a resume with
+/// another spec (margins, rate, field kind, separate_l3, hardware) or another shard is refused,
+/// naming the record and the first differing key, and nothing is written. A table without a
+/// record (an older uru3's) is resumed with one warning and gets its record. (Before, a resume
+/// with another spec file mixed the two specs' rows in one chart.)
+#[test]
+fn a_resume_with_another_spec_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (d, record) = recorded_folder(dir.path(), "a");
+    assert!(
+        record.contains("\"det_q\": 0.05") && record.contains("\"field\": \"surface\""),
+        "{record}"
+    );
+    let o = resume(&d);
+    assert!(
+        o.status.success() && stderr(&o).is_empty(),
+        "{}",
+        stderr(&o)
+    );
+    let table = std::fs::read_to_string(d.join("chart.csv")).unwrap();
+    let cases = [
+        ("margin_det_q = 0.08", "chart.spec.json: spec.margins.det_q: the table's rows were computed with margins.det_q = 0.05, this run's spec has 0.08"),
+        ("max_torsion_rate = 3.0", "spec.max_torsion_rate: the table's rows were computed with max_torsion_rate = 2.0, this run's spec has 3.0"),
+        ("field = \"torsion\"", "spec.field: the table's rows were computed with field = \"surface\""),
+        ("separate_l3 = true", "spec.separate_l3:"),
+        ("min_height_ratio = 0.9", "spec.min_height_ratio:"),
+    ];
+    for (i, (line, want)) in cases.into_iter().enumerate() {
+        let spec = dir.path().join(format!("s{i}.toml"));
+        std::fs::write(&spec, format!("[spec]\n{line}\n")).unwrap();
+        let mut a = vec!["chart", "--quiet", "--out", s(&d), "--spec", s(&spec)];
+        a.extend(SWEEP);
+        assert_refused(&uru3_quick(&a), want);
+        assert_eq!(std::fs::read_to_string(d.join("chart.csv")).unwrap(), table);
+        assert_eq!(
+            std::fs::read_to_string(d.join("chart.spec.json")).unwrap(),
+            record
+        );
+    }
+    let mut a = vec!["chart", "--quiet", "--out", s(&d), "--shard", "0/2"];
+    a.extend(SWEEP);
+    assert_refused(
+        &uru3_quick(&a),
+        "chart.spec.json: shard: the table holds the whole sweep, this run computes shard 0/2",
+    );
+    // A record that is not one is refused by name.
+    std::fs::write(d.join("chart.spec.json"), "{\"table\": 1}").unwrap();
+    assert_refused(
+        &resume(&d),
+        "chart.spec.json:1: not a record uru3 chart wrote",
+    );
+}
+
+/// A merge of shards with records checks that they are the whole sweep: a missing shard is
+/// named, a shard whose run stopped early is named with its count, and shards of two specs
+/// are refused. The merged folder gets the record of the whole sweep. (Before, a merge of an
+/// incomplete set of shards drew a chart with holes.)
+#[test]
+fn a_merge_names_missing_and_unfinished_shards() {
+    let dir = tempfile::tempdir().unwrap();
+    let shard = |name: &str, k: usize, rows: &[Vec<String>]| {
+        let d = folder(dir.path(), name, csv_text(CHART_HEADER, rows).as_bytes());
+        let shard = format!("{k}/2");
+        let mut a = vec!["chart", "--quiet", "--out", s(&d), "--shard", &shard];
+        a.extend(SWEEP);
+        let o = uru3_quick(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        d
+    };
+    let r = rows();
+    let s0 = shard("s0", 0, &r[..1]);
+    let s1 = shard("s1", 1, &r[1..]);
+    assert_refused(
+        &merge(&dir.path().join("m0"), &[&s0]),
+        "chart merge: the sweep has 2 shards and shard 1/2 is missing",
+    );
+    let m = dir.path().join("m");
+    let o = merge(&m, &[&s0, &s1]);
+    assert!(
+        o.status.success() && stderr(&o).is_empty(),
+        "{}",
+        stderr(&o)
+    );
+    let merged = std::fs::read_to_string(m.join("chart.spec.json")).unwrap();
+    assert!(
+        merged.contains("\"shard\": null") && merged.contains("\"sweep_points\": 2"),
+        "{merged}"
+    );
+    // Shard 1 with its record but without its row: its run stopped before the point.
+    let unfinished = folder(dir.path(), "u1", CHART_HEADER.as_bytes());
+    std::fs::write(unfinished.join("chart.csv"), format!("{CHART_HEADER}\n")).unwrap();
+    std::fs::copy(
+        s1.join("chart.spec.json"),
+        unfinished.join("chart.spec.json"),
+    )
+    .unwrap();
+    assert_refused(
+        &merge(&dir.path().join("m1"), &[&s0, &unfinished]),
+        "u1/chart.csv: shard 1/2 holds 0 of its 1 points (its run did not finish",
+    );
+    // Shard 1 computed with another spec.
+    let other = folder(dir.path(), "o1", csv_text(CHART_HEADER, &r[1..]).as_bytes());
+    let rec = std::fs::read_to_string(s1.join("chart.spec.json")).unwrap();
+    std::fs::write(
+        other.join("chart.spec.json"),
+        rec.replace("\"limb\": 0.05", "\"limb\": 0.1"),
+    )
+    .unwrap();
+    assert_refused(
+        &merge(&dir.path().join("m2"), &[&s0, &other]),
+        "o1/chart.spec.json: spec.margins.limb: this shard was computed with margins.limb = 0.1",
+    );
+}
+
+/// Numbers in refusals are short: a bound or value is shown as the shortest text that reads
+/// back to it, in exponent form when very small or large. (Before, the bound of a ratio was
+/// printed with 308 digits: `out of range [0.0000…, 1e12]`.)
+#[test]
+fn numbers_in_refusals_are_short() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, (c, v)) in [
+        (3, "5e-324"),
+        (7, "-1e-300"),
+        (12, "-2e-308"),
+        (19, "1e300"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let d = folder(
+            dir.path(),
+            &format!("n{i}"),
+            csv_text(CHART_HEADER, &with_cell(1, c, v)).as_bytes(),
+        );
+        let o = resume(&d);
+        assert_refused(
+            &o,
+            &format!(
+                "chart.csv:3: {}: {v} is out of range [",
+                CHART_HEADER.split(',').nth(c).unwrap()
+            ),
+        );
+        let e = stderr(&o);
+        assert!(
+            e.trim_end().chars().count() < 200,
+            "{} characters: {e}",
+            e.len()
+        );
+    }
+}

@@ -47,13 +47,41 @@ fn gen() -> impl Strategy<Value = Gen> {
         })
 }
 
+/// Columns 3–14 of a row with a design, from twelve values in (0.01, 6): a design the default
+/// spec can have (`rb/rp` in [0.5, 3], `psi` in [0.05, 1.52] with the platform centre at least
+/// rp above the base for `zeta ≥ −0.1`, `l3 = l2` in [0.3, 4]), `lower_bound ≤
+/// continuity_bound`, and measures between the margin 0.05 and 1.
+fn design_values(v: &[f64; 12]) -> [f64; 12] {
+    let f = |x: f64| x / 6.0;
+    let rb = 0.5 + 2.5 * f(v[0]);
+    // tan(0.1) < 0.11: rb tan psi + tan zeta ≥ 1 at zeta = −0.1.
+    let psi = ((1.11 + f(v[1])) / rb).atan();
+    let l2 = 0.3 + 3.7 * f(v[2]);
+    let measure = |x: f64| 0.05 + 0.95 * f(x);
+    [
+        rb,
+        psi,
+        l2,
+        l2,
+        v[4],
+        v[5].min(v[6]),
+        v[5].max(v[6]),
+        v[7],
+        v[8],
+        measure(v[9]),
+        measure(v[10]),
+        measure(v[11]),
+    ]
+}
+
 fn row(xi: f64, zeta: f64, g: &Gen) -> Vec<String> {
     let mut r = vec![format!("{xi:.6}"), format!("{zeta:.6}")];
     let num = |v: f64| format!("{v:?}");
     if g.status < 2 {
         r.push(["ok", "field misses a margin"][g.status as usize].into());
+        let values = design_values(&g.values);
         let mut opt = g.empty.iter();
-        for (c, &v) in (3..=14).zip(&g.values) {
+        for (c, &v) in (3..=14).zip(&values) {
             let optional = [7, 8, 9, 10, 12, 13, 14].contains(&c);
             if optional && *opt.next().unwrap() {
                 r.push(String::new());
@@ -94,8 +122,58 @@ enum Mutation {
     SameTwoWays(usize),
     /// Another seed (true) or budget (false) in a row.
     Settings(usize, bool),
+    /// A value no design of the spec can have in a row (which kind, and how far out, in
+    /// (0, 1)).
+    Corrupt(usize, u8, f64),
     /// Another header.
     Header,
+}
+
+/// The row `r` with a value no design of the default spec can have (`kind`, `x` in (0, 1)),
+/// and the column the refusal must name.
+fn corrupt(r: &mut [String], kind: u8, x: f64) -> usize {
+    let num = |v: f64| format!("{v:?}");
+    match kind % 8 {
+        0 => {
+            r[4] = num(1.52 + 1.5 * x);
+            4
+        }
+        1 => {
+            r[4] = num(-x);
+            4
+        }
+        2 => {
+            r[3] = num(0.5 * (1.0 - 0.99 * x));
+            3
+        }
+        3 => {
+            let l = num(4.0 + 10f64.powf(11.0 * x));
+            r[5] = l.clone();
+            r[6] = l;
+            5
+        }
+        4 => {
+            let l2: f64 = r[5].parse().unwrap_or(1.0);
+            r[6] = num(l2 + 0.01 + 0.1 * x);
+            6
+        }
+        5 => {
+            let c = 12 + (x * 2.99) as usize;
+            r[c] = num(1.0 + x);
+            c
+        }
+        6 => {
+            let cont: f64 = r[9].parse().unwrap_or(1.0);
+            r[9] = num(cont);
+            r[8] = num(cont * (1.0 + x) + 1e-3);
+            8
+        }
+        _ => {
+            // Below the margin 0.05: refused under `ok` only.
+            r[13] = num(0.05 * (1.0 - 0.99 * x));
+            13
+        }
+    }
 }
 
 fn mutation() -> impl Strategy<Value = Mutation> {
@@ -122,6 +200,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         1 => (0usize..4).prop_map(Mutation::Conflict),
         1 => (0usize..4).prop_map(Mutation::SameTwoWays),
         1 => (0usize..4, any::<bool>()).prop_map(|(r, s)| Mutation::Settings(r, s)),
+        4 => (0usize..4, any::<u8>(), 0.001f64..0.999).prop_map(|(r, k, x)| Mutation::Corrupt(r, k, x)),
         1 => Just(Mutation::Header),
     ]
 }
@@ -258,7 +337,8 @@ proptest! {
                 let mut rs = rows.clone();
                 let mut x = rows[r].clone();
                 if gens[r].status < 2 {
-                    x[3] = "7.25".into();
+                    // Another design of the spec: the largest base keeps the height.
+                    x[3] = "3".into();
                 } else {
                     x[2] = "no design: another failure".into();
                 }
@@ -287,6 +367,22 @@ proptest! {
                     Expect::Refused(format!("chart.csv:{}: {name}: the row for", r + 2)),
                     Expect::Refused(format!(": {name}: the row for")),
                 )
+            }
+            Mutation::Corrupt(r, kind, x) => {
+                let r = r % n;
+                let mut rs = rows.clone();
+                let c = corrupt(&mut rs[r], *kind, *x);
+                // Under 'field misses a margin' a measure below the margin is a valid row.
+                let e = if kind % 8 == 7 && gens[r].status == 1 {
+                    Expect::Either
+                } else {
+                    Expect::Refused(format!("chart.csv:{}: {}", r + 2, header()[c]))
+                };
+                let e2 = match &e {
+                    Expect::Refused(w) => Expect::Refused(w.clone()),
+                    _ => Expect::Either,
+                };
+                (csv_text(CHART_HEADER, &rs).into_bytes(), e, e2)
             }
             Mutation::Header => {
                 let h = CHART_HEADER.replace("seed,budget", "budget,seed");
@@ -338,6 +434,12 @@ proptest! {
         let mut copy = rows[0].clone();
         copy[19] = "0.5".into();
         std::fs::write(b.join("chart.csv"), csv_text(CHART_HEADER, &[copy])).unwrap();
+        // Resumed alone, the valid shard gets the record of its spec, against which the
+        // merge checks the other shard's rows.
+        let (bx, bz) = (points[0].0.to_string(), points[0].1.to_string());
+        let o = uru3_quick(&["chart", "--quiet", "--out", s(&b), "--budget", "48", "--xi-x-max", &bx, "--zeta", &bz]);
+        prop_assert!(o.status.success(), "{}", stderr(&o));
+        prop_assert!(b.join("chart.spec.json").exists());
         let m = dir.path().join("merged");
         let o = uru3_quick(&["chart", "merge", "--out", s(&m), s(&a), s(&b)]);
         check(&o, &m, &merge_expect)?;
@@ -362,16 +464,23 @@ fn reach_or_margin(
                     zeta.into(),
                     num(v[0]),
                     opt(0, v[1] * 50.0),
-                    opt(1, v[2] * 50.0),
-                    opt(2, v[3] * 50.0),
+                    // lower_bound ≤ continuity_bound.
+                    opt(1, v[2].min(v[3]) * 50.0),
+                    opt(2, v[2].max(v[3]) * 50.0),
                     opt(3, v[4] * 50.0),
                 ]
             } else {
                 let margin = ["0.020000", "0.080000"][i];
                 vec![
                     margin.into(),
-                    opt(0, v[0]),
-                    opt(1, v[1]),
+                    // zeta 0 lies in the free range: the free reach is the better of the
+                    // two, given whenever the fixed one is.
+                    if e[1] {
+                        String::new()
+                    } else {
+                        opt(0, v[0].min(v[1]))
+                    },
+                    opt(1, v[0].max(v[1])),
                     opt(2, v[2] - 0.6),
                     "0.000000".into(),
                     "2.0".into(),

@@ -12,7 +12,7 @@ fn rows() -> Vec<Vec<String>> {
     let mut misses = chart_row("0.400000", "-0.100000", 1, 48);
     misses[2] = "field misses a margin".into();
     misses[7] = String::new();
-    misses[4] = "-0.5".into();
+    misses[4] = "1.2".into();
     misses[8] = "3.2597976975036026e-12".into();
     let mut failed = chart_row_no_field("0.400000", "0.000000", 1, 48);
     failed[2] = "no design: the \"flow\" failed; <b> & more".into();
@@ -77,7 +77,7 @@ fn a_table_is_read_into_rows_and_written_again_byte_for_byte() {
     // Findings from typed fields: by zeta (two inclinations, two zeta values: by xi_x_max),
     // the points without a field named with their reach.
     assert!(html.contains(
-        "xi_x_max = 0.200000: no continuous singularity-free field; one reaches 1.12 rad."
+        "xi_x_max = 0.200000: no continuous singularity-free field; one reaches 0.1 rad."
     ));
     assert!(html.contains(
         "xi_x_max = 0.400000: no continuous singularity-free field; one reaches 0.0 rad."

@@ -9,6 +9,7 @@
 //! every other output is written to a temporary name and renamed, the table before the pages
 //! drawn from it.
 
+mod record;
 pub(crate) mod rows;
 mod table;
 
@@ -28,6 +29,7 @@ use uru3::design::optimisation::{search_reach, Silent, SolverSettings, Spec};
 use uru3::io::spec_file::{parse_chart_sweep, SweepText};
 use uru3::model::modes::Margins;
 
+use record::Record;
 use rows::{
     cell_text, value, ChartRow, Elbows, Key, Kind, MarginRow, MarginSettings, Num, ReachRow, Row,
     RunSettings, Status, REACH_LIMIT,
@@ -705,8 +707,9 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
 fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Result<i32> {
     let kind = R::KIND;
     let mut sweep_name = "this sweep".to_string();
-    if let Some(s) = &args.shard {
-        let (k, n) = parse_shard(s)?;
+    let sweep_points = points.len();
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    if let Some((k, n)) = shard {
         sweep_name = format!("this sweep's shard {k}/{n}");
         points = points
             .into_iter()
@@ -718,13 +721,37 @@ fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Re
     let _lock = lock_folder(&args.out)?;
     prepare_outputs(&args.out, kind)?;
     let path = args.out.join(kind.file());
+    let record_path = args.out.join(kind.record_file());
+    let record = Record::of(kind, spec, shard, sweep_points);
+    let recorded = Record::read(&record_path)?;
+    let has_rows = record::holds_rows(&path)?;
+    // Rows computed with another spec, shard or sweep would be charted as this run's.
+    if let Some(old) = recorded.as_ref().filter(|old| has_rows && **old != record) {
+        return Err(record_mismatch(&record_path, old, &record).into());
+    }
     let keys: BTreeSet<R::Key> = points.iter().map(|&p| R::key_at(p)).collect();
-    let mut table = Table::<R>::new(Some((keys, sweep_name)), Some(R::expected(spec)));
+    let mut table = Table::<R>::new(
+        Some((keys, sweep_name)),
+        Some(R::expected(spec)),
+        Some(spec.clone()),
+    );
     let split = if path.exists() {
         Some(table.read(&path, TornTail::Drop)?)
     } else {
         None
     };
+    if recorded.is_none() && has_rows {
+        // Said once the rows are known to be valid, so that a refusal stays one line.
+        eprintln!(
+            "warning: {}: no record of the spec its rows were computed with ({} is missing: a table of an older uru3); its rows were checked against this run's spec and are kept",
+            path.display(),
+            record_path.display()
+        );
+    }
+    // Before the first row is appended, so that no row is ever in the table without it.
+    if recorded.as_ref() != Some(&record) {
+        record.write(&record_path)?;
+    }
     match split {
         // No table, or not one complete line of it: start one (atomically, so that a kill
         // leaves either no table or its whole header).
@@ -736,6 +763,7 @@ fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Re
         Some(table::Split {
             complete,
             torn: true,
+            ..
         }) => {
             let f = std::fs::OpenOptions::new().write(true).open(&path)?;
             f.set_len(complete as u64)?;
@@ -786,6 +814,30 @@ fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Re
         args.out.display()
     )?;
     Ok(0)
+}
+
+/// Why a resumed run may not reuse a table whose record is `old` (`new`: this run's).
+fn record_mismatch(at: &Path, old: &Record, new: &Record) -> InputError {
+    let shown = at.display();
+    if let Some((key, was, now)) = old.spec_difference(new) {
+        return InputError(format!(
+            "{shown}: spec.{key}: the table's rows were computed with {key} = {was}, this run's spec has {now} (mixing them would chart two specs as one; use another --out)"
+        ));
+    }
+    let shard = |s: Option<[usize; 2]>| {
+        s.map_or("the whole sweep".into(), |[k, n]| format!("shard {k}/{n}"))
+    };
+    if old.shard != new.shard {
+        return InputError(format!(
+            "{shown}: shard: the table holds {}, this run computes {} (use another --out)",
+            shard(old.shard),
+            shard(new.shard)
+        ));
+    }
+    InputError(format!(
+        "{shown}: sweep_points: the table's sweep has {} points, this run's {} (the table holds another sweep; use another --out)",
+        old.sweep_points, new.sweep_points
+    ))
 }
 
 /// Which table a shard given to `merge` is, and its file: a folder holding one of chart.csv,
@@ -889,29 +941,143 @@ fn merge_shard(p: &Path, out: &Path) -> Result<(Kind, PathBuf)> {
 /// Merge the shards of `args` (the first one checked already: its table is `first`) into one
 /// `R` table in `args.out` (canonical `out`), and draw its page.
 fn merge_into<R: Sweep>(args: &ChartArgs, out: &Path, first: PathBuf) -> Result<i32> {
-    let mut table = Table::<R>::new(None, None);
-    table.read(&first, TornTail::Refuse)?;
+    let kind = R::KIND;
+    let mut files = vec![first.clone()];
     for p in &args.inputs[1..] {
         let (k, file) = merge_shard(p, out)?;
-        if k != R::KIND {
+        if k != kind {
             return Err(InputError(format!(
                 "chart merge: {} is a {} table but {} is a {} table",
                 file.display(),
                 k.file(),
                 first.display(),
-                R::KIND.file()
+                kind.file()
             ))
             .into());
         }
-        table.read(&file, TornTail::Refuse)?;
+        files.push(file);
     }
-    let kind = R::KIND;
+    // Every shard's record first: the first one sets the spec the rows are checked against,
+    // and every other must agree with it.
+    let mut reference: Option<(Record, PathBuf)> = None;
+    let mut records = Vec::with_capacity(files.len());
+    let mut warnings = Vec::new();
+    for file in &files {
+        let at = file.with_file_name(kind.record_file());
+        let rec = Record::read(&at)?;
+        match (&rec, &reference) {
+            (Some(r), None) => reference = Some((r.clone(), at.clone())),
+            (Some(r), Some((first, first_at))) => {
+                if let Some((key, a, b)) = first.spec_difference(r) {
+                    return Err(InputError(format!(
+                        "{}: spec.{key}: this shard was computed with {key} = {b}, {} with {a} (mixing them would chart two specs as one)",
+                        at.display(),
+                        first_at.display()
+                    ))
+                    .into());
+                }
+                if r.sweep_points != first.sweep_points
+                    || r.shard.map(|s| s[1]) != first.shard.map(|s| s[1])
+                {
+                    return Err(InputError(format!(
+                        "{}: shard: this shard is of a sweep of {} points in {} shards, {} of one of {} points in {} (shards of two sweeps)",
+                        at.display(),
+                        r.sweep_points,
+                        r.shard.map_or(1, |s| s[1]),
+                        first_at.display(),
+                        first.sweep_points,
+                        first.shard.map_or(1, |s| s[1])
+                    ))
+                    .into());
+                }
+            }
+            (None, _) => warnings.push(format!(
+                "warning: {}: no record of the spec its rows were computed with ({} is missing: a table of an older uru3); merged without a check of its spec or its shard",
+                file.display(),
+                at.display()
+            )),
+        }
+        records.push(rec);
+    }
+    let mut table = Table::<R>::new(None, None, None);
+    if let Some((r, at)) = &reference {
+        table.spec = Some(r.rules(at)?);
+    }
+    let mut read = Vec::with_capacity(files.len());
+    for file in &files {
+        read.push(table.read(file, TornTail::Refuse)?.rows);
+    }
+    if let Some((r, _)) = &reference {
+        check_shard_set(&files, &records, &read, r)?;
+    }
+    // Said once every shard is known to be valid, so that a refusal stays one line.
+    for w in warnings {
+        eprintln!("{w}");
+    }
     prepare_outputs(&args.out, kind)?;
     let path = args.out.join(kind.file());
+    let record_path = args.out.join(kind.record_file());
+    match &reference {
+        Some((r, _)) => Record {
+            shard: None,
+            ..r.clone()
+        }
+        .write(&record_path)?,
+        // No shard says what decided its rows: neither may the merged table.
+        None => match std::fs::remove_file(&record_path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(
+                    InputError(format!("{}: cannot remove: {e}", record_path.display())).into(),
+                )
+            }
+            _ => {}
+        },
+    }
     write_table(&path, &table.rows)?;
     R::write_page(&args.out, &table.rows)?;
     outln!("merged {} points into {}", table.rows.len(), path.display())?;
     Ok(0)
+}
+
+/// The shards given to a merge (`files`, their `records`, the rows `read` from each) make the
+/// whole sweep of `reference`: every shard `K/N` is there, and each holds all of its points.
+fn check_shard_set(
+    files: &[PathBuf],
+    records: &[Option<Record>],
+    read: &[usize],
+    reference: &Record,
+) -> Result<(), InputError> {
+    let n = reference.shard.map_or(1, |s| s[1]);
+    let total = reference.sweep_points;
+    let given: BTreeSet<usize> = records
+        .iter()
+        .flatten()
+        .map(|r| r.shard.map_or(0, |s| s[0]))
+        .collect();
+    let missing: Vec<String> = (0..n)
+        .filter(|k| !given.contains(k))
+        .map(|k| format!("{k}/{n}"))
+        .collect();
+    if !missing.is_empty() && records.iter().all(Option::is_some) {
+        return Err(InputError(format!(
+            "chart merge: the sweep has {n} shards and shard{} {} {} missing; give every shard's folder",
+            if missing.len() == 1 { "" } else { "s" },
+            missing.join(", "),
+            if missing.len() == 1 { "is" } else { "are" }
+        )));
+    }
+    for ((file, rec), &rows) in files.iter().zip(records).zip(read) {
+        let Some(rec) = rec else { continue };
+        let k = rec.shard.map_or(0, |s| s[0]);
+        let want = record::shard_points(k, n, total);
+        if rows < want {
+            return Err(InputError(format!(
+                "{}: shard {k}/{n} holds {rows} of its {want} points (its run did not finish; resume it, then merge)",
+                file.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -62,15 +62,17 @@ pub fn chart_row(xi: &str, zeta: &str, seed: u64, budget: usize) -> Vec<String> 
     r
 }
 
-/// A valid `chart.csv` row for a point without a continuous field.
+/// A valid `chart.csv` row for a point without a continuous field (one reaches half the
+/// point's inclination).
 pub fn chart_row_no_field(xi: &str, zeta: &str, seed: u64, budget: usize) -> Vec<String> {
+    let reach = 0.5 * xi.parse::<f64>().unwrap();
     let mut r = vec![
         xi.to_string(),
         zeta.to_string(),
         "no continuous singularity-free field".into(),
     ];
     r.extend(std::iter::repeat_n(String::new(), 12));
-    r.push("1.12".into());
+    r.push(format!("{reach:?}"));
     r.push(String::new());
     r.extend([seed.to_string(), budget.to_string(), "3.5".into()]);
     r

@@ -17,7 +17,16 @@ use crate::input::InputError;
 use serde::{Serialize, Serializer};
 use std::cmp::Ordering;
 use std::f64::consts::{FRAC_PI_2, TAU};
+use uru3::design::flow::FlowSettings;
+use uru3::design::optimisation::{DesignProblem, Goal, Spec};
 use uru3::io::spec_file::BUDGET_RANGE;
+use uru3::io::toml_text::excerpt;
+use uru3::model::mechanism::shown;
+
+/// A cell's text as a message shows it: escaped and cut short (a cell may be 1 MiB long).
+fn echo(t: &str) -> String {
+    excerpt(t, 40)
+}
 
 /// Columns of `chart.csv`, in order (the field names of [`ChartRow`]).
 pub const CHART_HEADER: [&str; 20] = [
@@ -77,6 +86,11 @@ pub const REACH_LIMIT: f64 = 1.5;
 /// stays finite.
 const MAX_MAGNITUDE: f64 = 1e12;
 
+/// Largest singularity measure: `|det Q|` and `|det M|` are determinants of three unit
+/// vectors (at most 1 by Hadamard's inequality) and a limb measure is `|w1 × w5|` of two unit
+/// vectors.
+const MAX_MEASURE: f64 = 1.0;
+
 /// The three tables `uru3 chart` writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -107,6 +121,15 @@ impl Kind {
         }
     }
 
+    /// The record of the spec its rows were computed with ([`super::record`]), beside it.
+    pub fn record_file(self) -> &'static str {
+        match self {
+            Kind::Chart => "chart.spec.json",
+            Kind::Reach => "reach.spec.json",
+            Kind::Margin => "margin.spec.json",
+        }
+    }
+
     /// Leading columns that identify a point.
     pub fn key_cols(self) -> usize {
         match self {
@@ -115,11 +138,13 @@ impl Kind {
         }
     }
 
-    /// Every file a run of this kind writes in its folder (the table first).
+    /// Every file a run of this kind writes in its folder (the table first, its record
+    /// second).
     pub fn outputs(self) -> &'static [&'static str] {
         match self {
             Kind::Chart => &[
                 "chart.csv",
+                "chart.spec.json",
                 "max_error_index.svg",
                 "continuity_bound.svg",
                 "surface_bound.svg",
@@ -129,8 +154,19 @@ impl Kind {
                 "largest_feasible.svg",
                 "chart.html",
             ],
-            Kind::Reach => &["reach.csv", "reach.svg", "reach_error.svg", "reach.html"],
-            Kind::Margin => &["margin.csv", "margin.svg", "margin.html"],
+            Kind::Reach => &[
+                "reach.csv",
+                "reach.spec.json",
+                "reach.svg",
+                "reach_error.svg",
+                "reach.html",
+            ],
+            Kind::Margin => &[
+                "margin.csv",
+                "margin.spec.json",
+                "margin.svg",
+                "margin.html",
+            ],
         }
     }
 }
@@ -415,8 +451,10 @@ pub trait Row: Serialize + Clone {
     type Settings: PartialEq + Serialize;
     fn key(&self) -> Self::Key;
     fn settings(&self) -> Self::Settings;
-    /// The row of a record's cells, every cell checked.
-    fn from_cells(c: &Cells) -> Result<Self, InputError>;
+    /// The row of a record's cells, every cell checked: its type and range, the orderings
+    /// between its columns, and, given the spec the row was computed with (`spec`: the run's
+    /// when resuming, the table's record when merging), the ranges that spec allows.
+    fn from_cells(c: &Cells, spec: Option<&Spec>) -> Result<Self, InputError>;
 }
 
 impl Row for ChartRow {
@@ -435,7 +473,7 @@ impl Row for ChartRow {
         }
     }
 
-    fn from_cells(c: &Cells) -> Result<Self, InputError> {
+    fn from_cells(c: &Cells, spec: Option<&Spec>) -> Result<Self, InputError> {
         let m = MAX_MAGNITUDE;
         let xi = c.key(0, 0.0, FRAC_PI_2, false)?;
         let zeta = Key::new(c.key(1, -FRAC_PI_2, FRAC_PI_2, false)?);
@@ -444,7 +482,7 @@ impl Row for ChartRow {
                 2,
                 &format!(
                     "unknown status '{}' (expected '{}', '{}', '{}' or '{}…')",
-                    c.text(2),
+                    echo(c.text(2)),
                     Status::OK,
                     Status::MISSES,
                     Status::NO_FIELD,
@@ -459,8 +497,11 @@ impl Row for ChartRow {
                 design[col - 3] = Some(c.number(col, f64::MIN_POSITIVE, m)?);
             }
             design[1] = Some(c.number(4, -TAU, TAU)?);
-            for col in [7, 8, 9, 10, 12, 13, 14] {
+            for col in [7, 8, 9, 10] {
                 design[col - 3] = c.opt(col, 0.0, m)?;
+            }
+            for col in [12, 13, 14] {
+                design[col - 3] = c.opt(col, 0.0, MAX_MEASURE)?;
             }
             design[8] = Some(c.number(11, 0.0, m)?);
             largest = c.number(15, 0.0, FRAC_PI_2)?;
@@ -468,15 +509,16 @@ impl Row for ChartRow {
                 return Err(c.err(
                     15,
                     &format!(
-                        "{} where the status '{}' says the point's own xi_x_max {xi} is reached",
-                        largest.value,
-                        c.text(2)
+                        "{} where the status '{}' says the point's own xi_x_max {} is reached",
+                        shown(largest.value),
+                        echo(c.text(2)),
+                        shown(xi)
                     ),
                 ));
             }
             let e = c.text(16);
             if e.len() != 3 || !e.chars().all(|ch| ch == '+' || ch == '-') {
-                return Err(c.err(16, &format!("'{e}' is not three signs (+ or -)")));
+                return Err(c.err(16, &format!("'{}' is not three signs (+ or -)", echo(e))));
             }
             let b = e.as_bytes();
             elbow = Some(Elbows([b[0] == b'+', b[1] == b'+', b[2] == b'+']));
@@ -486,7 +528,24 @@ impl Row for ChartRow {
                 c.empty(col, &why)?;
             }
             largest = c.number(15, 0.0, FRAC_PI_2)?;
+            if largest.value > xi {
+                return Err(c.err(
+                    15,
+                    &format!(
+                        "{} is above the point's own xi_x_max {} (a reach is at most the inclination asked for)",
+                        shown(largest.value),
+                        shown(xi)
+                    ),
+                ));
+            }
             elbow = None;
+        }
+        if status.designed() {
+            // pointwise ≤ ring-wise on the one fine grid of the reported bounds.
+            c.ordered(8, &design[5], 9, &design[6])?;
+            if let Some(spec) = spec {
+                check_design(c, spec, xi, zeta.value(), &status, &design)?;
+            }
         }
         let (seed, budget, seconds) = c.tail(17)?;
         let [rb_over_rp, psi, l2_over_rp, l3_over_rp, max_error_index, lower_bound, continuity_bound, surface_bound, field_max_torsion_rate, min_abs_det_q, min_abs_det_m, min_limb_measure] =
@@ -532,13 +591,14 @@ impl Row for ReachRow {
         }
     }
 
-    fn from_cells(c: &Cells) -> Result<Self, InputError> {
+    fn from_cells(c: &Cells, _: Option<&Spec>) -> Result<Self, InputError> {
         let m = MAX_MAGNITUDE;
         let zeta = Key::new(c.key(0, -FRAC_PI_2, FRAC_PI_2, false)?);
         let largest_feasible_xi_x_max = c.number(1, 0.0, REACH_LIMIT)?;
         let max_error_index = c.opt(2, 0.0, m)?;
         let lower_bound = c.opt(3, 0.0, m)?;
         let continuity_bound = c.opt(4, 0.0, m)?;
+        c.ordered(3, &lower_bound, 4, &continuity_bound)?;
         let surface_bound = c.opt(5, 0.0, m)?;
         let (seed, budget, seconds) = c.tail(6)?;
         Ok(ReachRow {
@@ -573,12 +633,27 @@ impl Row for MarginRow {
         }
     }
 
-    fn from_cells(c: &Cells) -> Result<Self, InputError> {
+    fn from_cells(c: &Cells, _: Option<&Spec>) -> Result<Self, InputError> {
         let margin = Key::new(c.key(0, 0.0, 1.0, true)?);
         let largest_xi_x_max_fixed_zeta = c.opt(1, 0.0, REACH_LIMIT)?;
         let largest_xi_x_max_free_zeta = c.opt(2, 0.0, REACH_LIMIT)?;
-        let best_zeta = c.opt(3, -FRAC_PI_2, FRAC_PI_2)?;
+        // The free-zeta search's range, where its design's zeta lies.
+        let (lo, hi) = FlowSettings::default().zeta_range;
+        let best_zeta = c.opt(3, lo, hi)?;
         let zeta = Key::new(c.key(4, -FRAC_PI_2, FRAC_PI_2, false)?);
+        if (lo..=hi).contains(&zeta.value()) {
+            // The fixed zeta is one of the free search's designs, so the free column is the
+            // better of the two: never lower, and present whenever the fixed one is.
+            match (&largest_xi_x_max_fixed_zeta, &largest_xi_x_max_free_zeta) {
+                (Some(_), None) => {
+                    return Err(c.err(
+                        2,
+                        "empty where the fixed zeta lies in the free range and reaches (the free column is the better of the two)",
+                    ))
+                }
+                _ => c.ordered(1, &largest_xi_x_max_fixed_zeta, 2, &largest_xi_x_max_free_zeta)?,
+            }
+        }
         let max_torsion_rate = c.num(5, f64::MIN_POSITIVE, MAX_MAGNITUDE)?;
         let (seed, budget, seconds) = c.tail(6)?;
         Ok(MarginRow {
@@ -593,6 +668,94 @@ impl Row for MarginRow {
             seconds,
         })
     }
+}
+
+/// The design columns of a `chart.csv` row (`design`: columns 3–14 in order) against the spec
+/// it was computed with, by the design problem's own rules ([`DesignProblem`], one home): each
+/// dimension inside the search box, `l3 = l2` unless the spec optimises them apart, a
+/// mechanism that exists with the platform centre at least at the spec's height, and, when the
+/// status says the field keeps every margin, the least measures at least those margins.
+fn check_design(
+    c: &Cells,
+    spec: &Spec,
+    xi: f64,
+    zeta: f64,
+    status: &Status,
+    design: &[Option<Num>; 12],
+) -> Result<(), InputError> {
+    let at = Spec {
+        xi_x_max: xi,
+        zeta,
+        zeta_range: None,
+        ..spec.clone()
+    };
+    let problem = DesignProblem::new(at, FlowSettings::default().search, Goal::Bound);
+    let v = |col: usize| value(&design[col - 3]).unwrap_or(f64::NAN);
+    let mut u = vec![v(3), v(4), v(5)];
+    let mut cols = vec![3, 4, 5];
+    if spec.separate_l3 {
+        u.push(v(6));
+        cols.push(6);
+    } else if v(6) != v(5) {
+        return Err(c.err(
+            6,
+            &format!(
+                "{} differs from l2_over_rp = {}, but the spec does not optimise l3 apart (separate_l3 = false)",
+                shown(v(6)),
+                shown(v(5))
+            ),
+        ));
+    }
+    for (&col, (&x, &[lo, hi])) in cols.iter().zip(u.iter().zip(problem.search_box())) {
+        if !(lo..=hi).contains(&x) {
+            return Err(c.err(
+                col,
+                &format!(
+                    "{} is outside [{}, {}], the design search's range for this spec",
+                    shown(x),
+                    shown(lo),
+                    shown(hi)
+                ),
+            ));
+        }
+    }
+    let (mech, shortfall) = problem.decode(&u);
+    // The table holds zeta to six decimals, so the height `rb tan psi + tan zeta` it gives may
+    // differ from the one the design was searched at by half a unit of the sixth decimal times
+    // d(tan zeta)/d(zeta) = 1/cos² zeta.
+    let zeta_rounding = 0.5e-6 / zeta.cos().powi(2);
+    if mech.is_none() || shortfall > zeta_rounding {
+        return Err(c.err(
+            4,
+            &format!(
+                "rb/rp = {}, psi = {} at zeta = {} is not a design of this spec (the platform centre must be at least {} rp above the base)",
+                shown(u[0]),
+                shown(u[1]),
+                shown(zeta),
+                shown(spec.min_height_ratio)
+            ),
+        ));
+    }
+    if *status == Status::Ok {
+        let m = &spec.margins;
+        for (col, margin, name) in [
+            (12, m.det_q, "margin_det_q"),
+            (13, m.det_m, "margin_det_m"),
+            (14, m.limb, "margin_limb"),
+        ] {
+            if let Some(x) = value(&design[col - 3]).filter(|&x| x < margin) {
+                return Err(c.err(
+                    col,
+                    &format!(
+                        "{} is below the spec's {name} = {} where the status 'ok' says every margin is kept",
+                        shown(x),
+                        shown(margin)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The cells of one record of a table, with its location (`file:line`) for messages.
@@ -624,12 +787,20 @@ impl<'a> Cells<'a> {
         let t = self.text(c);
         let v: f64 = t
             .parse()
-            .map_err(|_| self.err(c, &format!("'{t}' is not a number")))?;
+            .map_err(|_| self.err(c, &format!("'{}' is not a number", echo(t))))?;
         if !v.is_finite() {
-            return Err(self.err(c, &format!("'{t}' is not a finite number")));
+            return Err(self.err(c, &format!("'{}' is not a finite number", echo(t))));
         }
         if !(lo..=hi).contains(&v) {
-            return Err(self.err(c, &format!("{t} is out of range [{lo}, {hi}]")));
+            return Err(self.err(
+                c,
+                &format!(
+                    "{} is out of range [{}, {}]",
+                    shown(v),
+                    shown(lo),
+                    shown(hi)
+                ),
+            ));
         }
         Ok(v)
     }
@@ -652,11 +823,33 @@ impl<'a> Cells<'a> {
         }
     }
 
+    /// Two cells that must be ordered, `lo ≤ hi` (either may be empty: nothing to compare).
+    fn ordered(
+        &self,
+        c_lo: usize,
+        lo: &Option<Num>,
+        c_hi: usize,
+        hi: &Option<Num>,
+    ) -> Result<(), InputError> {
+        match (lo, hi) {
+            (Some(a), Some(b)) if a.value > b.value => Err(self.err(
+                c_lo,
+                &format!(
+                    "{} is above {} = {}, which it cannot exceed",
+                    shown(a.value),
+                    self.header[c_hi],
+                    shown(b.value)
+                ),
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// A key coordinate strictly inside `(lo, hi)` (or `[lo, hi)` with `closed_lo`), as read.
     fn key(&self, c: usize, lo: f64, hi: f64, closed_lo: bool) -> Result<f64, InputError> {
         let v = self.num(c, lo, hi)?;
         if v == hi || (v == lo && !closed_lo) {
-            return Err(self.err(c, &format!("{v} is out of range")));
+            return Err(self.err(c, &format!("{} is out of range", shown(v))));
         }
         Ok(v)
     }
@@ -664,7 +857,7 @@ impl<'a> Cells<'a> {
     fn empty(&self, c: usize, why: &str) -> Result<(), InputError> {
         match self.text(c) {
             "" => Ok(()),
-            t => Err(self.err(c, &format!("'{t}' where {why}"))),
+            t => Err(self.err(c, &format!("'{}' where {why}", echo(t)))),
         }
     }
 
@@ -673,7 +866,7 @@ impl<'a> Cells<'a> {
         let t = self.text(c);
         let v: u64 = t
             .parse()
-            .map_err(|_| self.err(c, &format!("'{t}' is not a whole number")))?;
+            .map_err(|_| self.err(c, &format!("'{}' is not a whole number", echo(t))))?;
         if !(lo..=hi).contains(&v) {
             return Err(self.err(c, &format!("{v} is out of range [{lo}, {hi}]")));
         }
@@ -806,7 +999,7 @@ mod tests {
                 "0.000"
             ]
         );
-        let back = ChartRow::from_cells(&Cells::new(rec, Kind::Chart, "t:2")).unwrap();
+        let back = ChartRow::from_cells(&Cells::new(rec, Kind::Chart, "t:2"), None).unwrap();
         let want = ChartRow {
             continuity_bound: None,
             seconds: Num::seconds(0.0),
@@ -821,7 +1014,8 @@ mod tests {
         cells[3] = "1.08630".into();
         cells[17] = "007".into();
         cells[19] = "5.5".into();
-        let read = ChartRow::from_cells(&Cells::new(&cells.into(), Kind::Chart, "t:2")).unwrap();
+        let read =
+            ChartRow::from_cells(&Cells::new(&cells.into(), Kind::Chart, "t:2"), None).unwrap();
         let again: Vec<String> = records(&[&read]).unwrap()[0]
             .iter()
             .map(String::from)
@@ -850,13 +1044,13 @@ mod tests {
             .collect();
         assert_eq!(names, REACH_HEADER);
         let rec = &records(&[&reach]).unwrap()[0];
-        let back = ReachRow::from_cells(&Cells::new(rec, Kind::Reach, "t:2")).unwrap();
+        let back = ReachRow::from_cells(&Cells::new(rec, Kind::Reach, "t:2"), None).unwrap();
         assert_eq!(back, reach);
 
         let margin = MarginRow {
             margin: Key::new(0.05),
-            largest_xi_x_max_fixed_zeta: Some(Num::new(1.2)),
-            largest_xi_x_max_free_zeta: None,
+            largest_xi_x_max_fixed_zeta: None,
+            largest_xi_x_max_free_zeta: Some(Num::new(1.2)),
             best_zeta: Some(Num::new(-0.19)),
             zeta: Key::new(0.0),
             max_torsion_rate: 2.5,
@@ -871,7 +1065,7 @@ mod tests {
             .collect();
         assert_eq!(names, MARGIN_HEADER);
         let rec = &records(&[&margin]).unwrap()[0];
-        let back = MarginRow::from_cells(&Cells::new(rec, Kind::Margin, "t:2")).unwrap();
+        let back = MarginRow::from_cells(&Cells::new(rec, Kind::Margin, "t:2"), None).unwrap();
         assert_eq!(back, margin);
         let settings: Vec<String> = show_fields(&margin.settings())
             .unwrap()

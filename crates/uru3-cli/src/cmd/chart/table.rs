@@ -13,6 +13,7 @@ use super::rows::{records, show_fields, Cells, Row};
 use crate::input::InputError;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
+use uru3::design::optimisation::Spec;
 
 /// What to do with a last line that has no line end (a row torn by an interrupted run).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,6 +30,8 @@ pub struct Split {
     pub complete: usize,
     /// Whether a torn last line follows them.
     pub torn: bool,
+    /// Rows read (a point given twice counted twice).
+    pub rows: usize,
 }
 
 /// Rows read so far, keyed by their points, and what they must satisfy.
@@ -41,18 +44,25 @@ pub struct Table<R: Row> {
     sweep: Option<(BTreeSet<R::Key>, String)>,
     /// The settings every row must have, and where they come from.
     settings: Option<(R::Settings, String)>,
+    /// The spec the rows were computed with, when known: their ranges are checked against it.
+    pub spec: Option<Spec>,
 }
 
 impl<R: Row> Table<R> {
     /// An empty table. `sweep`: the points a row may have (resume: the run's) and their name
     /// in messages; `settings`: the settings every row must have (resume: the run's), else the
     /// first row read sets them (merge).
-    pub fn new(sweep: Option<(BTreeSet<R::Key>, String)>, settings: Option<R::Settings>) -> Self {
+    pub fn new(
+        sweep: Option<(BTreeSet<R::Key>, String)>,
+        settings: Option<R::Settings>,
+        spec: Option<Spec>,
+    ) -> Self {
         Table {
             rows: BTreeMap::new(),
             origin: BTreeMap::new(),
             sweep,
             settings: settings.map(|s| (s, "this run".to_string())),
+            spec,
         }
     }
 
@@ -110,6 +120,7 @@ impl<R: Row> Table<R> {
             return Ok(Split {
                 complete: 0,
                 torn: !rest.is_empty(),
+                rows: 0,
             });
         }
         let mut r = csv::ReaderBuilder::new()
@@ -124,6 +135,7 @@ impl<R: Row> Table<R> {
             )));
         }
         let width = kind.header().len();
+        let mut rows = 0;
         for rec in r.records() {
             let rec = rec.map_err(|e| {
                 let line = e.position().map_or(0, |p| p.line());
@@ -137,12 +149,14 @@ impl<R: Row> Table<R> {
             })?;
             let line = rec.position().map_or(0, |p| p.line());
             let at = format!("{shown}:{line}");
-            let row = R::from_cells(&Cells::new(&rec, kind, &at))?;
+            let row = R::from_cells(&Cells::new(&rec, kind, &at), self.spec.as_ref())?;
             self.insert(row, at)?;
+            rows += 1;
         }
         Ok(Split {
             complete,
             torn: !rest.is_empty(),
+            rows,
         })
     }
 
