@@ -361,6 +361,11 @@ fn worst_case_point(t: &Matrix3xX<f64>) -> Vector3<f64> {
                         fixed += g * signs[l];
                     }
                 }
+                // `fixed` is a vertex (every generator with a sign) when rounding left no
+                // generator orthogonal to `dir`, as with nearly parallel generators.
+                if zero_set.is_empty() && fixed.norm() > best.norm() {
+                    best = fixed;
+                }
                 // The columns in `zero_set` span the plane orthogonal to `dir`: enumerate the
                 // vertices of their zonogon around each of their normal directions.
                 for &l in &zero_set {
@@ -382,7 +387,28 @@ fn worst_case_point(t: &Matrix3xX<f64>) -> Vector3<f64> {
             }
         }
     }
-    best
+    ascend(&gens, best)
+}
+
+/// From a vertex `x` of the zonotope of `gens`, the vertex extreme in the direction `x`,
+/// repeated while the norm grows: `|Σ sign(g·x) g| ≥ (Σ sign(g·x) g)·x/|x| ≥ |x|`, so each step
+/// is a vertex at least as far out. Where rounding hid a cell from the enumeration above
+/// (generators a few 1e-4 rad from parallel, when `t_j·(t_j × t_k)` is rounding noise) this
+/// reaches the farthest vertex from the one found.
+fn ascend(gens: &[Vector3<f64>], mut x: Vector3<f64>) -> Vector3<f64> {
+    // Each step strictly increases |x| over finitely many vertices; 2·N + 2 bounds what
+    // rounding could add.
+    for _ in 0..2 * gens.len() + 2 {
+        let next: Vector3<f64> = gens
+            .iter()
+            .map(|g| if g.dot(&x) >= 0.0 { *g } else { -*g })
+            .sum();
+        if next.norm() <= x.norm() {
+            break;
+        }
+        x = next;
+    }
+    x
 }
 
 /// The uncompensatable error index at one configuration, **normalised** by `rp·Δθ̄`.
@@ -559,6 +585,26 @@ mod tests {
             prop_assert!(s.iter().all(|x| x.abs() == 1.0));
             let at = (&t * nalgebra::DVector::from_vec(s)).norm();
             prop_assert!((at - slow).abs() <= 1e-12 * (1.0 + slow), "{} vs {}", at, slow);
+        }
+
+        /// Nearly parallel columns (the position rows of `S` near a constraint singularity,
+        /// all along the null direction of `Q^T`): within 1e-12 and 1e-2 rad of one direction,
+        /// against brute force. (The enumeration alone returned 0 for them: rounding left no
+        /// generator orthogonal to a cross product of two.)
+        #[test]
+        fn worst_case_norm_of_nearly_parallel_columns(
+            dir in (-1.0f64..1.0, -1.0f64..1.0, 0.1f64..1.0),
+            spread in -12.0f64..-2.0,
+            cols in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0, 0.01f64..3.0, any::<bool>()), 2..11),
+        ) {
+            let d = Vector3::new(dir.0, dir.1, dir.2).normalize();
+            let eps = 10f64.powf(spread);
+            let t = Matrix3xX::from_columns(&cols.iter().map(|&(a, b, c, len, flip)| {
+                let v = (d + eps * Vector3::new(a, b, c)).normalize() * len;
+                if flip { -v } else { v }
+            }).collect::<Vec<_>>());
+            let (fast, slow) = (worst_case_norm(&t), brute_force(&t));
+            prop_assert!((fast - slow).abs() <= 1e-9 * slow, "{} vs {}", fast, slow);
         }
 
         /// The closed form, the general path and the 4096-vertex brute force agree; k_1 = rhoB,

@@ -94,6 +94,7 @@ pub use parameters::{Parameter, ParameterKind};
 
 use crate::accuracy::error_model::{error_index, twist_sensitivity, ErrorModelError};
 use crate::kinematics::ik::{inverse_kinematics_at, Configuration, IkError};
+use crate::kinematics::singularity::singularity_measures;
 #[cfg(test)]
 use crate::model::mechanism::Elbow;
 use crate::model::mechanism::Mechanism;
@@ -257,6 +258,29 @@ pub struct ClassWorstCase {
     pub linear_worst_case: f64,
 }
 
+/// Why the first-order model cannot be trusted at a pose whose largest first-order worst case
+/// is `index` (normalised by `rp·Δθ̄`) at the angle tolerance `angle` (Δθ̄, rad), if it cannot:
+/// a number that is not finite, or `index·Δθ̄ ≥ 1`. The linearisation's remainder relative to
+/// what it reports grows as `index·Δθ̄` (the second derivative of the loop closure carries
+/// `Jx⁻¹` twice, the first once): at 1 the neglected second-order terms are as large as the
+/// first-order worst case, which then moves O by `rp` or more, and nothing it reports (nor the
+/// exact re-closure near the nominal assembly it starts from) describes the mechanism. Near a
+/// singularity `index` grows as `1/|det Q|` or `1/|det M|`, so this is where a pose that
+/// `eval` still computes (`|det| ≥ 1e-10`) stops having a tolerance analysis.
+pub fn first_order_breaks(index: f64, angle: f64) -> Option<String> {
+    if !index.is_finite() {
+        return Some(
+            "not computable in floating point: the first-order worst case is not finite".into(),
+        );
+    }
+    let moved = index * angle;
+    (moved >= 1.0).then(|| {
+        format!(
+            "not computable at these tolerances: the first-order worst case moves O by {moved:.3e}·rp (index {index:.3e} × Δθ̄ {angle:.0e}), as much as the terms the first-order model neglects"
+        )
+    })
+}
+
 /// Analyse one pose: first-order worst case, exact error at its vertex, Monte Carlo, budget.
 pub fn analyse_pose(
     mech: &Mechanism,
@@ -298,6 +322,15 @@ pub fn analyse_pose(
     };
     let linear = model.linear_worst_case();
     let paper = model.paper_index();
+    if let Some(why) = first_order_breaks(linear.max(paper), tolerance.angle) {
+        out.status = Status::Singular;
+        let s = singularity_measures(&model.cfg);
+        out.reason = Some(format!(
+            "{why}; det Q = {:.3e}, det M = {:.3e}",
+            s.det_q, s.det_m
+        ));
+        return out;
+    }
     out.paper_index = Some(paper);
     out.linear_worst_case = Some(linear);
     out.paper_share = (linear > 0.0).then(|| paper / linear);
@@ -412,5 +445,74 @@ mod tests {
             json.contains("\"status\":\"unreachable\"") && !json.contains("NaN"),
             "{json}"
         );
+    }
+
+    /// At `xi_x = 3.141592653` (det Q = 6e-10, which `eval` computes) the paper's index is
+    /// 4.6e10 and the worst case over all parameters was reported as 0 under `ok`, with most
+    /// Monte Carlo samples failing to close: the pose is now `singular`, named, no numbers.
+    #[test]
+    // The pose as a user typed it, 5.9e-10 short of π: not π.
+    #[allow(clippy::approx_constant)]
+    fn a_nearly_singular_pose_is_not_ok() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let opts = MonteCarloOptions {
+            samples: 20,
+            distribution: Distribution::Uniform,
+            seed: 1,
+        };
+        let pose = Pose::new(0.3, 3.141592653, 0.9);
+        let r = analyse_pose(&m, &Tolerance::with_angle(1e-4), &pose, &opts);
+        assert_eq!(r.status, Status::Singular, "{r:?}");
+        let why = r.reason.unwrap();
+        assert!(
+            why.starts_with("not computable at these tolerances"),
+            "{why}"
+        );
+        assert!(r.linear_worst_case.is_none() && r.paper_index.is_none() && r.mc_max.is_none());
+    }
+
+    proptest::proptest! {
+        #![proptest_config(crate::test_support::proptest_config(48))]
+
+        /// Poses approaching the constraint singularity along a path (`xi_x → π` at the
+        /// reference design, det Q → 0 as `π − xi_x`, and `sigma → 0` at `xi_x = 0.05`), at
+        /// tolerances from 1e-5 to 1e-2: a pose is `ok` only with finite numbers, a worst case
+        /// over all parameters at least the paper's four sources' (a subset of its box),
+        /// `linear·Δθ̄ < 1`, and its exact re-closure at the worst-case vertex within a factor
+        /// two of the linear prediction when it closes; otherwise `singular` with a reason and
+        /// no numbers.
+        #[test]
+        fn near_singular_poses_are_ok_only_when_first_order_holds(
+            path in 0usize..2,
+            e in -9.5f64..-0.5,
+            azimuth in 0.0f64..std::f64::consts::TAU,
+            angle_exp in -5.0f64..-2.0,
+        ) {
+            let eps = 10f64.powf(e);
+            let (m, pose) = if path == 0 {
+                (reference_mechanism([Elbow::Plus; 3]), Pose::new(azimuth, std::f64::consts::PI - eps, 0.9))
+            } else {
+                (reference_mechanism([Elbow::Plus; 3]), Pose::new(azimuth, 0.05, -azimuth + eps))
+            };
+            let angle = 10f64.powf(angle_exp);
+            let opts = MonteCarloOptions { samples: 8, distribution: Distribution::Uniform, seed: 3 };
+            let r = analyse_pose(&m, &Tolerance::with_angle(angle), &pose, &opts);
+            match r.status {
+                Status::Ok => {
+                    let (paper, linear) = (r.paper_index.unwrap(), r.linear_worst_case.unwrap());
+                    proptest::prop_assert!(paper.is_finite() && linear.is_finite());
+                    proptest::prop_assert!(linear >= paper * (1.0 - 1e-9), "linear {} < paper {}", linear, paper);
+                    proptest::prop_assert!(linear * angle < 1.0);
+                    if let Some(ratio) = r.exact_over_linear {
+                        proptest::prop_assert!((0.5..2.0).contains(&ratio), "exact/linear {}", ratio);
+                    }
+                }
+                Status::Singular => {
+                    proptest::prop_assert!(r.reason.is_some());
+                    proptest::prop_assert!(r.linear_worst_case.is_none() && r.mc_max.is_none());
+                }
+                Status::Unreachable => {}
+            }
+        }
     }
 }
