@@ -54,7 +54,10 @@ fn swept(kind: Kind) -> &'static [&'static str] {
 struct DesignRules {
     min_base_ratio: f64,
     min_height_ratio: f64,
-    margins: Margins,
+    /// Absent from a margin table's record: its rows sweep the margins (and only design rows,
+    /// of `chart.csv`, are checked against them).
+    #[serde(default)]
+    margins: Option<Margins>,
     separate_l3: bool,
 }
 
@@ -85,7 +88,7 @@ impl Record {
         Ok(Spec {
             min_base_ratio: r.min_base_ratio,
             min_height_ratio: r.min_height_ratio,
-            margins: r.margins,
+            margins: r.margins.unwrap_or_default(),
             separate_l3: r.separate_l3,
             ..Spec::default()
         })
