@@ -46,7 +46,15 @@ fn design_with_a_closed_stdout_still_writes_its_set() {
         .map(|e| e.unwrap().file_name().into_string().unwrap())
         .collect();
     files.sort();
-    assert_eq!(files, ["design.toml", "report.html", "summary.json"]);
+    assert_eq!(
+        files,
+        [
+            ".uru3-set.json",
+            "design.toml",
+            "report.html",
+            "summary.json"
+        ]
+    );
     // The tiny design (the paper's field form) misses a margin: --strict still says so.
     args.push("--strict");
     quits_with(tmp.path(), &args, 1);

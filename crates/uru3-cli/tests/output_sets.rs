@@ -34,16 +34,30 @@ fn names(dir: &Path) -> Vec<String> {
     v
 }
 
-/// A complete set of the run with `seed`: exactly the three files, the design file equal to
-/// the first run's, the summary whole JSON of that seed, the report whole.
+/// The files of a set of `uru3 design` (without an alternative), in name order.
+const SET: [&str; 4] = [
+    ".uru3-set.json",
+    "design.toml",
+    "report.html",
+    "summary.json",
+];
+
+/// A complete set of the run with `seed`: exactly the three files and the marker listing them,
+/// the design file equal to the first run's, the summary whole JSON of that seed, the report
+/// whole.
 fn is_complete_set(set: &[(String, Vec<u8>)], design_toml: &[u8], seed: u64) -> bool {
     let files: Vec<&str> = set.iter().map(|(n, _)| n.as_str()).collect();
-    if files != ["design.toml", "report.html", "summary.json"] {
+    if files != SET {
         return false;
     }
-    let summary: Option<serde_json::Value> = serde_json::from_slice(&set[2].1).ok();
-    set[0].1 == design_toml
-        && set[1].1.ends_with(b"</html>\n")
+    let marker: Option<serde_json::Value> = serde_json::from_slice(&set[0].1).ok();
+    let summary: Option<serde_json::Value> = serde_json::from_slice(&set[3].1).ok();
+    marker.is_some_and(|m| {
+        m["written_by"] == "uru3"
+            && m["set"] == "design"
+            && m["files"] == serde_json::json!(["design.toml", "summary.json", "report.html"])
+    }) && set[1].1 == design_toml
+        && set[2].1.ends_with(b"</html>\n")
         && summary.is_some_and(|s| s["spec"]["seed"] == seed)
 }
 
@@ -91,9 +105,9 @@ fn a_run_killed_at_any_step_leaves_the_old_set_or_the_new_one() {
         // Files of a killed run never land in the set under a temporary name.
         assert!(names(&out).iter().all(|n| !n.ends_with(".tmp")));
     }
-    // Staging folder; three files created, written, fsynced; folder fsync; exchange; removal
-    // of the old set; parent fsync.
-    assert_eq!(steps, 14, "file-system steps counted");
+    // Staging folder; three files and the marker created, written, fsynced; folder fsync;
+    // exchange; removal of the old set; parent fsync.
+    assert_eq!(steps, 17, "file-system steps counted");
     assert!(kept_old > 0 && got_new > 0, "old {kept_old}, new {got_new}");
     // The run that is not killed succeeds and leaves nothing beside its set.
     assert!(is_complete_set(&snapshot(&out), &new_design, 1));
@@ -114,7 +128,7 @@ fn leftovers_of_killed_runs_are_removed_and_never_read() {
     let o = design(&out, "1", None);
     assert!(o.status.success(), "{}", common::stderr(&o));
     assert_eq!(names(tmp.path()), ["o"]);
-    assert_eq!(names(&out), ["design.toml", "report.html", "summary.json"]);
+    assert_eq!(names(&out), SET);
     let s: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     assert!(s.get("foreign").is_none() && s["spec"]["seed"] == 1);
@@ -172,11 +186,72 @@ fn the_default_out_creates_its_parent_and_an_existing_set_is_replaced_whole() {
     let o = run_within(&mut c, LIMIT, false);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let out = tmp.path().join("out/design");
-    assert_eq!(names(&out), ["design.toml", "report.html", "summary.json"]);
-    // A file a user added to a uru3 design folder goes with the old set.
-    common::write(&out, "added.txt", "x");
+    assert_eq!(names(&out), SET);
+    // A set uru3 wrote is replaced whole.
     let o = design(&out, "1", None);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    assert_eq!(names(&out), ["design.toml", "report.html", "summary.json"]);
+    assert_eq!(names(&out), SET);
     assert_eq!(names(&tmp.path().join("out")), ["design"]);
+    // A file a user added to it makes it no longer provably uru3's: refused, and kept.
+    common::write(&out, "added.txt", "x");
+    let before = snapshot(&out);
+    refused_at_once(&out, "it holds what uru3 did not write: added.txt");
+    assert_eq!(snapshot(&out), before);
+}
+
+/// The folder of the report: a file named summary.json does not make a folder uru3's.
+#[test]
+fn a_users_folder_with_a_summary_json_is_refused_and_kept() {
+    let tmp = tempfile::tempdir().unwrap();
+    let proj = tmp.path().join("proj");
+    std::fs::create_dir_all(proj.join("src")).unwrap();
+    common::write(&proj, "summary.json", "{}\n");
+    common::write(&proj, "thesis.tex", "precious\n");
+    common::write(&proj.join("src"), "main.c", "code\n");
+    let before = snapshot(&proj);
+    refused_at_once(
+        &proj,
+        "not a uru3 design folder: it has no uru3 marker .uru3-set.json (folders written by uru3 before it wrote markers have none); it holds src/, summary.json, thesis.tex",
+    );
+    assert_eq!(snapshot(&proj), before);
+    assert_eq!(names(&proj), ["src", "summary.json", "thesis.tex"]);
+}
+
+/// A set as a uru3 that wrote no marker left it: refused, saying why, and kept.
+#[test]
+fn a_set_without_the_marker_is_refused_and_kept() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("o");
+    let o = design(&out, "1", None);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    std::fs::remove_file(out.join(".uru3-set.json")).unwrap();
+    let before = snapshot(&out);
+    refused_at_once(
+        &out,
+        "folders written by uru3 before it wrote markers have none); it holds design.toml, report.html, summary.json",
+    );
+    assert_eq!(snapshot(&out), before);
+}
+
+/// A read-only folder, empty or a set uru3 wrote, is refused rather than swapped for a
+/// writable one (root included, whom its mode does not stop).
+#[test]
+fn a_read_only_folder_is_refused_and_kept() {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let empty = tmp.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let set = tmp.path().join("set");
+    let o = design(&set, "1", None);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    for dir in [&empty, &set] {
+        let before = snapshot(dir);
+        std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o555)).unwrap();
+        refused_at_once(dir, "the folder is read-only; refusing to replace it");
+        let mode = std::fs::metadata(dir).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o555);
+        assert_eq!(snapshot(dir), before);
+        std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    assert_eq!(names(tmp.path()), ["empty", "set"]);
 }

@@ -165,6 +165,14 @@ pub fn summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Value {
     s
 }
 
+/// Whether `bytes` are a `summary.json` as [`summary`] writes it: a JSON object with its
+/// verdict (a boolean `spec_met`, a text `verdict`) and its `spec` (an object with a `seed`).
+pub fn is_summary(bytes: &[u8]) -> bool {
+    serde_json::from_slice::<Value>(bytes).is_ok_and(|v| {
+        v["spec_met"].is_boolean() && v["verdict"].is_string() && v["spec"]["seed"].is_u64()
+    })
+}
+
 /// One or two sentences saying whether the spec is met and what was delivered instead: the
 /// [`Verdict`] as text (terminal, `summary.json`'s `verdict`, the header of `design.toml`). Every
 /// claim names the zeta it is about.

@@ -1,7 +1,7 @@
 //! `uru3 design`: the optimum design for a specification, written to a folder.
 
 use crate::args::DesignArgs;
-use crate::output::{outln, OutputSet};
+use crate::output::{outln, OutputSet, SetKind};
 use crate::settings::{progress_target, settle_spec};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -14,7 +14,15 @@ use uru3::design::verdict::verdict;
 use uru3::eval::hardware::AtPose;
 use uru3::model::hardware::Hardware;
 use uru3_cli::answers::design::{
-    delivered_design_file, design_toml, field_note, summary, verdict_text,
+    delivered_design_file, design_toml, field_note, is_summary, summary, verdict_text,
+};
+
+/// The output set of `uru3 design`: a folder replaced only when uru3's marker says it is a
+/// design set and its `summary.json` is one.
+static DESIGN_SET: SetKind = SetKind {
+    name: "design",
+    summary: "summary.json",
+    is_summary,
 };
 
 /// Progress on stderr through indicatif; hidden when stderr is not a terminal or with --quiet.
@@ -188,8 +196,8 @@ fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> std::io:
 pub fn run_design(args: &DesignArgs) -> Result<i32> {
     let spec = settle_spec(&args.into())?;
     let mut set = match &args.out {
-        Some(out) => OutputSet::prepare(out, false)?,
-        None => OutputSet::prepare(&PathBuf::from("out/design"), true)?,
+        Some(out) => OutputSet::prepare(out, false, &DESIGN_SET)?,
+        None => OutputSet::prepare(&PathBuf::from("out/design"), true, &DESIGN_SET)?,
     };
     let settings = FlowSettings::default();
     let progress = Progress::new(args.quiet);

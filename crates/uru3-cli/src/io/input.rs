@@ -152,7 +152,8 @@ pub fn parse_grid(text: &str) -> Result<Resolution, InputError> {
     let (a, b) = text.split_once(['x', 'X']).ok_or_else(bad)?;
     let n_x: usize = a.trim().parse().map_err(|_| bad())?;
     let n_z: usize = b.trim().parse().map_err(|_| bad())?;
-    if n_x < 2 || n_z < 3 || n_x * n_z > 100_000_000 {
+    // Checked: a product that wraps would pass the bound.
+    if n_x < 2 || n_z < 3 || n_x.checked_mul(n_z).is_none_or(|n| n > 100_000_000) {
         return Err(bad());
     }
     Ok(Resolution { n_x, n_z })

@@ -1,7 +1,9 @@
 //! Input and tabular output shared by the binary and the other targets: bad-input errors
-//! ([`input`]), the parallel reader of pose CSV files ([`pose_csv`]) and the rows of batch CSV
-//! output ([`batch_csv`]), and the settings that override a spec file ([`spec_overrides`]).
+//! ([`input`]), the one atomic writer of single files ([`atomic`]), the parallel reader of pose
+//! CSV files ([`pose_csv`]) and the rows of batch CSV output ([`batch_csv`]), and the settings
+//! that override a spec file ([`spec_overrides`]).
 
+pub mod atomic;
 pub mod batch_csv;
 pub mod input;
 pub mod pose_csv;

@@ -65,14 +65,16 @@ pub fn settle_spec(o: &SpecOverrides) -> Result<Spec, InputError> {
     }
     if let Some(b) = o.budget {
         if !budget_admissible(b) {
-            return Err(InputError(format!(
-                "--budget: {b} must be in {}",
-                budget_range()
-            )));
+            return Err(budget_refusal(b));
         }
         spec.budget = b;
     }
     Ok(spec)
+}
+
+/// The refusal of `--budget` `b` (as the user wrote it: Python's whole numbers have no bound).
+pub fn budget_refusal(b: impl std::fmt::Display) -> InputError {
+    InputError(format!("--budget: {b} must be in {}", budget_range()))
 }
 
 /// The refusal of a value `v` of `--flag` outside its `range`.
