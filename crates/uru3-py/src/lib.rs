@@ -7,26 +7,31 @@
 //! lengths are in the design's unit, vectors are relative to O in base axes.
 //!
 //! Errors: bad input raises `ValueError` with the library's one-line message (file, line and
-//! field where there is a file); nothing here panics on user input.
+//! field where there is a file), a value of the wrong Python type `TypeError` (PyO3's argument
+//! conversion, or [`whole`]), a file that cannot be written `OSError`. Nothing here panics on
+//! user input, and no panic crosses into Python: every exported function runs its body through
+//! [`guard`], which turns one into `RuntimeError` naming the function (a bug to report, not
+//! bad input).
 
 use numpy::ndarray::Axis;
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayMethods, PyReadonlyArray2,
     PyUntypedArray, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use uru3_cli::answers::design::{delivered_design_file, design_toml, summary};
 use uru3_cli::answers::fk::solution_json;
 use uru3_cli::answers::pose::pose_answer;
+use uru3_cli::io::atomic::write_atomically;
 use uru3_cli::io::batch_csv::CSV_HEADER;
 use uru3_cli::io::input::{grid_poses, load_design};
-use uru3_cli::io::spec_overrides::{settle_spec, SpecOverrides};
+use uru3_cli::io::spec_overrides::{budget_refusal, settle_spec, SpecOverrides};
 use uru3_core::accuracy::tolerance::{
     analyse_pose, Distribution, MonteCarloOptions, DEFAULT_SAMPLES, DEFAULT_SEED, MAX_SAMPLES,
 };
@@ -36,6 +41,7 @@ use uru3_core::eval::batch::{row_is_finite, BatchMut, Code};
 use uru3_core::eval::kernel::{evaluate_rows, Poses};
 use uru3_core::eval::report::{evaluate_pose, limb_reports, Detail};
 use uru3_core::io::design_file::{DesignFile, DEFAULT_ANGLE_TOLERANCE};
+use uru3_core::io::toml_text::MAX_TOML_BYTES;
 use uru3_core::kinematics::fk::forward_kinematics;
 use uru3_core::kinematics::ik::{actuator_angles, inverse_kinematics_at};
 use uru3_core::model::hardware::Hardware;
@@ -49,6 +55,54 @@ fn value_error(e: impl ToString) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
+/// Run the body of the exported function `what`, the last resort against a panic crossing into
+/// Python (PyO3 would raise `PanicException`, which is not an `Exception`): a panic, here or on
+/// a rayon thread of the body, becomes `RuntimeError` with its message.
+fn guard<T>(what: &str, body: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(body)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "no message".into());
+            Err(PyRuntimeError::new_err(format!(
+                "uru3.{what}: internal error (please report it): {msg}"
+            )))
+        }
+    }
+}
+
+/// A whole number argument `name` in `0..=u64::MAX`: `TypeError` unless it is a Python or NumPy
+/// integer (a bool is not); `refuse(text)`, with the number as Python prints it, when it does not
+/// fit (negative, or ≥ 2⁶⁴: Python's integers have no bound).
+fn whole(v: &Bound<'_, PyAny>, name: &str, refuse: impl Fn(String) -> PyErr) -> PyResult<u64> {
+    let int = integer(v, name)?;
+    int.extract::<u64>()
+        .map_err(|_| refuse(int.str().map(|s| s.to_string()).unwrap_or_default()))
+}
+
+/// The Python integer of `v` (its `__index__`): `TypeError` naming `name` unless it is a Python
+/// or NumPy integer (a bool is not).
+fn integer<'py>(v: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    if v.hasattr("__index__")? && !v.is_instance_of::<pyo3::types::PyBool>() {
+        return v.call_method0("__index__");
+    }
+    Err(PyTypeError::new_err(format!(
+        "{name}: expected a whole number, got {} {}",
+        v.get_type().name()?,
+        v.repr()?
+    )))
+}
+
+/// A test hook, not a feature: panics inside [`guard`] with `message`, so that the tests can
+/// check that a panic reaches Python as `RuntimeError`.
+#[pyfunction]
+fn _panic_for_test(message: String) -> PyResult<()> {
+    guard("_panic_for_test", || panic!("{message}"))
+}
+
 /// A 3-URU design (SPEC §1): lengths in the user's unit, angles in rad.
 #[pyclass(name = "Mechanism", module = "uru3", frozen, eq)]
 #[derive(Clone, PartialEq)]
@@ -59,7 +113,7 @@ struct PyMechanism {
 #[pymethods]
 impl PyMechanism {
     #[new]
-    #[pyo3(signature = (rp, rb, psi, zeta, l2, l3, elbow = (1, 1, 1)))]
+    #[pyo3(signature = (rp, rb, psi, zeta, l2, l3, elbow = None))]
     fn new(
         rp: f64,
         rb: f64,
@@ -67,22 +121,34 @@ impl PyMechanism {
         zeta: f64,
         l2: f64,
         l3: f64,
-        elbow: (i64, i64, i64),
+        elbow: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>, Bound<'_, PyAny>)>,
     ) -> PyResult<Self> {
-        let e = |s: i64| {
-            Elbow::from_sign(s).ok_or_else(|| value_error(format!("elbow: {s} is not +1 or -1")))
-        };
-        let elbows = [e(elbow.0)?, e(elbow.1)?, e(elbow.2)?];
-        Mechanism::try_new(rp, rb, psi, zeta, l2, l3, elbows)
-            .map(|inner| PyMechanism { inner })
-            .map_err(value_error)
+        guard("Mechanism", || {
+            let e = |s: &Bound<'_, PyAny>| {
+                let int = integer(s, "elbow")?;
+                int.extract::<i64>()
+                    .ok()
+                    .and_then(Elbow::from_sign)
+                    .ok_or_else(|| value_error(format!("elbow: {} is not +1 or -1", int)))
+            };
+            // None: the default elbows (+1, +1, +1).
+            let elbows = match &elbow {
+                Some((a, b, c)) => [e(a)?, e(b)?, e(c)?],
+                None => [Elbow::Plus; 3],
+            };
+            Mechanism::try_new(rp, rb, psi, zeta, l2, l3, elbows)
+                .map(|inner| PyMechanism { inner })
+                .map_err(value_error)
+        })
     }
 
     /// The `[mechanism]` of a design file (with its `[hardware]` limits, as the CLI reads it).
     #[staticmethod]
     fn from_file(path: PathBuf) -> PyResult<Self> {
-        Ok(PyMechanism {
-            inner: load_design(&path).map_err(value_error)?.mechanism,
+        guard("Mechanism.from_file", || {
+            Ok(PyMechanism {
+                inner: load_design(&path).map_err(value_error)?.mechanism,
+            })
         })
     }
 
@@ -146,30 +212,53 @@ impl PyDesign {
     /// line and field.
     #[staticmethod]
     fn from_file(path: PathBuf) -> PyResult<Self> {
-        Ok(PyDesign {
-            inner: load_design(&path).map_err(value_error)?,
-            path: path.display().to_string(),
+        guard("Design.from_file", || {
+            Ok(PyDesign {
+                inner: load_design(&path).map_err(value_error)?,
+                path: path.display().to_string(),
+            })
         })
     }
 
-    /// Parse design-file text; `name` stands for the file in messages.
+    /// Parse design-file text; `name` stands for the file in messages. Text over 1 MiB (the
+    /// limit of a design file read from disk) raises `ValueError` before it is parsed.
     #[staticmethod]
     #[pyo3(signature = (text, name = "<string>"))]
     fn from_toml(text: &str, name: &str) -> PyResult<Self> {
-        Ok(PyDesign {
-            inner: DesignFile::parse(text, name).map_err(value_error)?,
-            path: name.to_string(),
+        guard("Design.from_toml", || {
+            if text.len() > MAX_TOML_BYTES {
+                return Err(value_error(format!(
+                    "{}: the design file is longer than {MAX_TOML_BYTES} bytes (1 MiB), the limit of a design file",
+                    uru3_core::io::toml_text::excerpt(name, 80)
+                )));
+            }
+            Ok(PyDesign {
+                inner: DesignFile::parse(text, name).map_err(value_error)?,
+                path: name.to_string(),
+            })
         })
     }
 
     /// The file's text, as `uru3` writes design files.
-    fn to_toml(&self) -> String {
-        self.inner.to_toml()
+    fn to_toml(&self) -> PyResult<String> {
+        guard("Design.to_toml", || Ok(self.inner.to_toml()))
     }
 
-    /// Write the file (atomically: a temporary file in the same folder, then renamed).
+    /// Write the file atomically, through the CLI's one writer (`uru3_cli::io::atomic`): a
+    /// temporary file beside it, fsynced, renamed over it, the folder fsynced. A target that is
+    /// not a regular file (device, FIFO, socket, folder) or in a missing folder raises
+    /// `ValueError`, a failed write (no space left) `OSError`; both name the file, and no
+    /// temporary file is left.
     fn to_file(&self, path: PathBuf) -> PyResult<()> {
-        write_atomically(&path, self.inner.to_toml().as_bytes())
+        guard("Design.to_file", || {
+            write_atomically(&path, self.inner.to_toml()).map_err(|e| {
+                if e.is_bad_input() {
+                    value_error(e)
+                } else {
+                    PyOSError::new_err(e.to_string())
+                }
+            })
+        })
     }
 
     #[getter]
@@ -199,31 +288,36 @@ impl PyDesign {
 
     /// The field's redundant rotation `phi(xi_x, xi_z)` (rad); `ValueError` without a field.
     fn phi(&self, xi_x: f64, xi_z: f64) -> PyResult<f64> {
-        match &self.inner.field {
+        guard("Design.phi", || match &self.inner.field {
             Some(f) => Ok(f.phi(xi_x, xi_z)),
             None => Err(value_error(format!(
                 "{}: the design has no [field]",
                 self.path
             ))),
-        }
+        })
     }
 
     /// The poses of `uru3 eval --grid NXxNZ`, an `(n_x·n_z, 3)` array of `(xi_z, xi_x, phi)`
-    /// rows, row-major in (xi_x, xi_z).
+    /// rows, row-major in (xi_x, xi_z). `n_x`, `n_z` whole numbers (`TypeError` otherwise), in
+    /// the range of `--grid` (`ValueError` otherwise, however large).
     fn grid<'py>(
         &self,
         py: Python<'py>,
-        n_x: usize,
-        n_z: usize,
+        n_x: &Bound<'py, PyAny>,
+        n_z: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        // One flat row-major buffer (no vector per pose), shaped (n, 3).
-        let flat: Vec<f64> = grid_poses(&self.inner, &self.path, &format!("{n_x}x{n_z}"))
-            .map_err(value_error)?
-            .flat_map(|p| [p.xi_z, p.xi_x, p.phi])
-            .collect();
-        let n = flat.len() / 3;
-        let a = numpy::ndarray::Array2::from_shape_vec((n, 3), flat).map_err(value_error)?;
-        Ok(a.into_pyarray(py))
+        guard("Design.grid", || {
+            // As `--grid NXxNZ` spells them, so that its own rule refuses what it refuses.
+            let (n_x, n_z) = (integer(n_x, "n_x")?, integer(n_z, "n_z")?);
+            // One flat row-major buffer (no vector per pose), shaped (n, 3).
+            let flat: Vec<f64> = grid_poses(&self.inner, &self.path, &format!("{n_x}x{n_z}"))
+                .map_err(value_error)?
+                .flat_map(|p| [p.xi_z, p.xi_x, p.phi])
+                .collect();
+            let n = flat.len() / 3;
+            let a = numpy::ndarray::Array2::from_shape_vec((n, 3), flat).map_err(value_error)?;
+            Ok(a.into_pyarray(py))
+        })
     }
 
     fn __repr__(&self) -> String {
@@ -239,24 +333,6 @@ impl PyDesign {
             .__repr__()
         )
     }
-}
-
-/// Write `bytes` to `path` through a temporary file in the same folder and a rename.
-fn write_atomically(path: &Path, bytes: &[u8]) -> PyResult<()> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| value_error(format!("{}: not a file name", path.display())))?;
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let io = |e: std::io::Error| value_error(format!("{}: {e}", path.display()));
-    std::fs::write(&tmp, bytes).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
-    })
 }
 
 /// What a function evaluates: a design file, or a mechanism alone (with the default angle
@@ -312,6 +388,12 @@ fn pose_array<'py>(poses: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray2<'py, 
     if !arr.is_c_contiguous() && !arr.is_fortran_contiguous() {
         return Err(value_error(
             "poses: the array is not contiguous (use numpy.ascontiguousarray)",
+        ));
+    }
+    if !arr.is_aligned() {
+        // A view at an odd byte offset of another buffer: its float64s cannot be read in place.
+        return Err(value_error(
+            "poses: the array is not aligned for float64 (a view at an odd byte offset; use numpy.ascontiguousarray or .copy())",
         ));
     }
     poses
@@ -378,8 +460,29 @@ impl<'a> PoseLayout<'a> {
 }
 
 thread_local! {
-    /// The pose columns copied from C-ordered arrays, kept between calls.
+    /// The pose columns copied from C-ordered arrays, kept between calls up to [`KEPT_ROWS`].
     static POSE_COLUMNS: std::cell::RefCell<[Vec<f64>; 3]> = std::cell::RefCell::default();
+}
+
+/// The most rows of scratch a calling thread keeps between calls of `evaluate` ([`Scratch`],
+/// [`POSE_COLUMNS`]): 2²⁰, at most 64 MiB per thread (40 MiB for poses in Fortran order). A
+/// larger call allocates its scratch and frees it when it returns, so memory never grows
+/// with the largest call; calls up to 2²⁰ rows (`bench/python_binding.py`'s 10⁶) reuse it.
+const KEPT_ROWS: usize = 1 << 20;
+
+/// Free the calling thread's scratch if it holds more than [`KEPT_ROWS`] rows.
+fn bound_scratch() {
+    let big = |v: usize| v > KEPT_ROWS;
+    POSE_COLUMNS.with_borrow_mut(|cols| {
+        if cols.iter().any(|c| big(c.capacity())) {
+            *cols = Default::default();
+        }
+    });
+    SCRATCH.with_borrow_mut(|s| {
+        if big(s.code.capacity()) || s.measures.iter().any(|c| big(c.capacity())) {
+            *s = Scratch::default();
+        }
+    });
 }
 
 /// The columns of `evaluate`: those of `uru3 eval --poses`' CSV from `status` to
@@ -399,8 +502,8 @@ const RUN: usize = 4096;
 
 /// The kernel's own columns that `evaluate` does not return (the codes, and the measures the CSV
 /// has no column for), kept per thread between calls so that a call allocates and clears none of
-/// them: about 40 bytes per pose of the largest call so far (with `POSE_COLUMNS`, 64 for poses
-/// given in C order).
+/// them: about 40 bytes per pose (with `POSE_COLUMNS`, 64 for poses given in C order), of the
+/// largest call so far up to [`KEPT_ROWS`] rows; a larger call's are freed as it returns.
 #[derive(Default)]
 struct Scratch {
     code: Vec<Code>,
@@ -433,10 +536,11 @@ fn output_column<'py, T: numpy::Element>(
             "out['{name}']: not a 1-D array of the dtype evaluate returns"
         ))
     })?;
-    if a.len() != n || !a.is_c_contiguous() {
+    if a.len() != n || !a.is_c_contiguous() || !a.is_aligned() {
         return Err(value_error(format!(
-            "out['{name}']: expected a contiguous writeable array of {n} rows, got shape {:?}",
-            a.shape()
+            "out['{name}']: expected a contiguous, aligned, writeable array of {n} rows, got shape {:?}{}",
+            a.shape(),
+            if a.is_aligned() { "" } else { " (not aligned)" }
         )));
     }
     Ok(a.clone())
@@ -450,6 +554,20 @@ fn output_column<'py, T: numpy::Element>(
 fn evaluate<'py>(
     py: Python<'py>,
     target: Target<'py>,
+    poses: &Bound<'py, PyAny>,
+    out: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    guard("evaluate", || {
+        let r = evaluate_into(py, &target, poses, out);
+        bound_scratch();
+        r
+    })
+}
+
+/// The body of [`evaluate`].
+fn evaluate_into<'py>(
+    py: Python<'py>,
+    target: &Target<'py>,
     poses: &Bound<'py, PyAny>,
     out: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -721,51 +839,69 @@ fn code_status(c: Code) -> Option<Status> {
 
 /// The names of the status codes of `evaluate`, in code order.
 #[pyfunction]
-fn status_names() -> Vec<&'static str> {
-    STATUSES.iter().map(|s| s.as_str()).collect()
+fn status_names() -> PyResult<Vec<&'static str>> {
+    guard("status_names", || {
+        Ok(STATUSES.iter().map(|s| s.as_str()).collect())
+    })
 }
 
 /// `uru3 eval --pose --json` at `pose`, as JSON text.
 #[pyfunction]
 fn evaluate_pose_json(target: Target<'_>, pose: (f64, f64, f64)) -> PyResult<String> {
-    let answer = pose_answer(&target.design(), &pose_of(pose)?);
-    // Through a `Value`: its keys in alphabetical order, as the CLI prints them.
-    let v = serde_json::to_value(&answer).map_err(value_error)?;
-    Ok(v.to_string())
+    guard("evaluate_pose", || {
+        let answer = pose_answer(&target.design(), &pose_of(pose)?);
+        // Through a `Value`: its keys in alphabetical order, as the CLI prints them.
+        let v = serde_json::to_value(&answer).map_err(value_error)?;
+        Ok(v.to_string())
+    })
 }
 
 /// Inverse kinematics at `pose`, as JSON text: the rotation (platform → base, row-major), the
 /// actuated angles and the limbs of `eval --json`; `ValueError` where a limb cannot assemble.
 #[pyfunction]
 fn ik_json(target: Target<'_>, pose: (f64, f64, f64)) -> PyResult<String> {
-    let d = target.design();
-    let pose = pose_of(pose)?;
-    let cfg = inverse_kinematics_at(&d.mechanism, &pose)
-        .map_err(|e| value_error(format!("ik at {pose:?}: {e}")))?;
-    let r = &cfg.rotation;
-    let rows: Vec<[f64; 3]> = (0..3).map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]).collect();
-    let v = serde_json::json!({
-        "pose": pose,
-        "rotation": rows,
-        "actuated": actuator_angles(&cfg),
-        "limbs": limb_reports(&cfg),
-    });
-    Ok(v.to_string())
+    guard("ik", || {
+        let d = target.design();
+        let pose = pose_of(pose)?;
+        let cfg = inverse_kinematics_at(&d.mechanism, &pose).map_err(|e| {
+            value_error(format!(
+                // `{:?}`: the shortest round trip, short at every magnitude (`{}` writes 1e-300 in
+                // full).
+                "pose ({:?}, {:?}, {:?}) rad: {e}",
+                pose.xi_z, pose.xi_x, pose.phi
+            ))
+        })?;
+        let r = &cfg.rotation;
+        let rows: Vec<[f64; 3]> = (0..3).map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]).collect();
+        let v = serde_json::json!({
+            "pose": pose,
+            "rotation": rows,
+            "actuated": actuator_angles(&cfg),
+            "limbs": limb_reports(&cfg),
+        });
+        Ok(v.to_string())
+    })
 }
 
 /// Forward kinematics at the actuated angles, as the JSON text of `uru3 fk --theta --json`, and
 /// the reason the solution count is not certified (None when it is).
 #[pyfunction]
 fn fk_json(target: Target<'_>, theta: (f64, f64, f64)) -> PyResult<(String, Option<String>)> {
-    let d = target.design();
-    let t = [theta.0, theta.1, theta.2];
-    let fk = forward_kinematics(&d.mechanism, t)
-        .map_err(|e| value_error(format!("fk at theta = {t:?}: {e}")))?;
-    let list: Vec<serde_json::Value> = fk.solutions.iter().map(solution_json).collect();
-    Ok((
-        serde_json::Value::from(list).to_string(),
-        fk.certificate.incomplete_reason().map(|r| r.to_string()),
-    ))
+    guard("fk", || {
+        let d = target.design();
+        let t = [theta.0, theta.1, theta.2];
+        let fk = forward_kinematics(&d.mechanism, t).map_err(|e| {
+            value_error(format!(
+                "theta ({:?}, {:?}, {:?}) rad: {e}",
+                t[0], t[1], t[2]
+            ))
+        })?;
+        let list: Vec<serde_json::Value> = fk.solutions.iter().map(solution_json).collect();
+        Ok((
+            serde_json::Value::from(list).to_string(),
+            fk.certificate.incomplete_reason().map(|r| r.to_string()),
+        ))
+    })
 }
 
 /// `uru3 tolerance --pose --json` at `pose`, as JSON text.
@@ -775,17 +911,37 @@ fn tolerance_json(
     py: Python<'_>,
     target: Target<'_>,
     pose: (f64, f64, f64),
-    samples: usize,
-    seed: u64,
+    samples: &Bound<'_, PyAny>,
+    seed: &Bound<'_, PyAny>,
+    distribution: &str,
+) -> PyResult<String> {
+    guard("tolerance", || {
+        tolerance_of(py, &target, pose, samples, seed, distribution)
+    })
+}
+
+/// The body of [`tolerance_json`].
+fn tolerance_of(
+    py: Python<'_>,
+    target: &Target<'_>,
+    pose: (f64, f64, f64),
+    samples: &Bound<'_, PyAny>,
+    seed: &Bound<'_, PyAny>,
     distribution: &str,
 ) -> PyResult<String> {
     let d = target.design();
     let pose = pose_of(pose)?;
-    if !(1..=MAX_SAMPLES).contains(&samples) {
-        return Err(value_error(format!(
-            "samples: expected a whole number of samples from 1 to {MAX_SAMPLES}, got {samples}"
-        )));
-    }
+    let refuse_samples = |got: String| {
+        value_error(format!(
+            "samples: expected a whole number of samples from 1 to {MAX_SAMPLES}, got {got}"
+        ))
+    };
+    let samples = whole(samples, "samples", refuse_samples)?;
+    let samples = usize::try_from(samples)
+        .ok()
+        .filter(|s| (1..=MAX_SAMPLES).contains(s))
+        .ok_or_else(|| refuse_samples(samples.to_string()))?;
+    let seed = whole(seed, "seed", seed_refusal)?;
     let distribution = match distribution {
         "uniform" => Distribution::Uniform,
         "normal" => Distribution::Normal,
@@ -855,19 +1011,45 @@ fn design_json(
     xi_x_max: Option<f64>,
     zeta: Option<f64>,
     field: Option<String>,
-    seed: Option<u64>,
-    budget: Option<usize>,
+    seed: Option<Bound<'_, PyAny>>,
+    budget: Option<Bound<'_, PyAny>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<(String, Option<String>)> {
-    let spec = settle_spec(&SpecOverrides {
-        spec: spec.as_deref(),
-        xi_x_max,
-        zeta,
-        field: field.as_deref(),
-        seed,
-        budget,
+    guard("design", || {
+        let seed = seed.map(|s| whole(&s, "seed", seed_refusal)).transpose()?;
+        let budget = budget
+            .map(|b| {
+                whole(&b, "budget", |t| value_error(budget_refusal(t)))
+                    .and_then(|b| usize::try_from(b).map_err(|_| value_error(budget_refusal(b))))
+            })
+            .transpose()?;
+        let spec = settle_spec(&SpecOverrides {
+            spec: spec.as_deref(),
+            xi_x_max,
+            zeta,
+            field: field.as_deref(),
+            seed,
+            budget,
+        })
+        .map_err(|e| value_error(e.0))?;
+        design_run(py, &spec, progress)
     })
-    .map_err(|e| value_error(e.0))?;
+}
+
+/// The refusal of a seed that is not in `0..=u64::MAX` (`got` as Python prints it).
+fn seed_refusal(got: String) -> PyErr {
+    value_error(format!(
+        "seed: expected a whole number from 0 to {}, got {got}",
+        u64::MAX
+    ))
+}
+
+/// The run of [`design_json`] for a settled spec.
+fn design_run(
+    py: Python<'_>,
+    spec: &uru3_core::design::optimisation::Spec,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<(String, Option<String>)> {
     let observer = PyProgress {
         callback: progress,
         stage: Mutex::new(String::new()),
@@ -876,7 +1058,7 @@ fn design_json(
     };
     let settings = FlowSettings::default();
     let t0 = std::time::Instant::now();
-    let outcome = py.detach(|| run(&spec, &settings, &observer));
+    let outcome = py.detach(|| run(spec, &settings, &observer));
     let seconds = t0.elapsed().as_secs_f64();
     if let Some(e) = observer
         .error
@@ -887,8 +1069,8 @@ fn design_json(
     }
     let outcome = outcome.map_err(value_error)?;
     let text =
-        serde_json::to_string_pretty(&summary(&outcome, &spec, seconds)).map_err(value_error)?;
-    let toml = delivered_design_file(&outcome, &spec).map(|f| design_toml(&f, &outcome, &spec));
+        serde_json::to_string_pretty(&summary(&outcome, spec, seconds)).map_err(value_error)?;
+    let toml = delivered_design_file(&outcome, spec).map(|f| design_toml(&f, &outcome, spec));
     Ok((text, toml))
 }
 
@@ -903,6 +1085,7 @@ fn _uru3(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fk_json, m)?)?;
     m.add_function(wrap_pyfunction!(tolerance_json, m)?)?;
     m.add_function(wrap_pyfunction!(design_json, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add("COLUMNS", evaluate_columns().to_vec())?;
     m.add("DEFAULT_SAMPLES", DEFAULT_SAMPLES)?;
     m.add("DEFAULT_SEED", DEFAULT_SEED)?;

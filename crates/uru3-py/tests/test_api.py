@@ -89,7 +89,6 @@ def test_tolerance_is_the_clis_json():
     "kwargs, message",
     [
         (dict(samples=0), "samples"),
-        (dict(samples=1.5), "samples"),
         (dict(seed=-1), "seed"),
         (dict(distribution="cauchy"), "expected uniform or normal, got 'cauchy'"),
     ],
@@ -104,7 +103,6 @@ def test_bad_tolerance_settings_are_value_errors(kwargs, message):
     [
         lambda d: uru3.evaluate_pose(d, (0.1, 0.2)),
         lambda d: uru3.evaluate_pose(d, (0.1, float("nan"), 0.2)),
-        lambda d: uru3.ik(d, "abc"),
         lambda d: uru3.fk(d, (0.1, 0.2, float("inf"))),
     ],
 )

@@ -113,7 +113,7 @@ def test_out_receives_every_value_in_place():
     "spoil, message",
     [
         (lambda o: o.pop("det_q"), "no array 'det_q'"),
-        (lambda o: o.__setitem__("e2", np.zeros(3)), r"out\['e2'\]: expected a contiguous writeable array of 4 rows"),
+        (lambda o: o.__setitem__("e2", np.zeros(3)), r"out\['e2'\]: expected a contiguous, aligned, writeable array of 4 rows"),
         (lambda o: o.__setitem__("status", np.zeros(4)), r"out\['status'\]: not a 1-D array"),
         (lambda o: o.__setitem__("e3", np.zeros(8)[::2]), r"out\['e3'\]: expected a contiguous"),
         (lambda o: o.__setitem__("e4", o["e3"]), r"out\['e4'\]"),

@@ -9,8 +9,14 @@ rotation); lengths are in the design's unit; vectors are relative to the fixed p
 axes. The error index is ``ΔEmax/(rp·Δθ̄)`` (dimensionless, paper eq. 9).
 
 Bad input raises ``ValueError`` with a one-line message (file, line and field where there is a
-file). Numbers that cannot be computed are ``None`` in the objects (JSON ``null``) and NaN in the
-arrays of :func:`evaluate`, with the status saying why.
+file): a value out of its range, however large a whole number (``budget=2**70`` included), a
+malformed file, an array of the wrong shape, dtype, layout or alignment. A value of the wrong
+type raises ``TypeError``: a ``str`` (or a ``bool``) where a number belongs, a float where a whole
+number belongs; there is no conversion from text. A file that cannot be written raises
+``OSError`` naming it. No other exception comes out of the native module: an internal error
+would be a ``RuntimeError`` naming the function, never a ``PanicException``. Numbers that cannot
+be computed are ``None`` in the objects (JSON ``null``) and NaN in the arrays of
+:func:`evaluate`, with the status saying why.
 
 Example::
 
@@ -24,6 +30,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import numbers
 import warnings
 from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence, Union
 
@@ -137,14 +145,30 @@ def _wrap(v: Any) -> Any:
     return v
 
 
-def _triple(value: Sequence[float], what: str, names: Sequence[str]) -> tuple:
-    """Three finite floats from any sequence (tuple, list, NumPy array)."""
+def _real(value: Any, what: str) -> float:
+    """A number as a float: ``TypeError`` for anything that is not a real number (text, a bool,
+    None), ``ValueError`` for an integer too large for a float."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{what}: expected a number, got {type(value).__name__} {value!r}")
     try:
-        vals = [float(x) for x in value]
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}: expected three numbers ({', '.join(names)}), got {value!r}") from None
-    if len(vals) != 3:
-        raise ValueError(f"{what}: expected three numbers ({', '.join(names)}), got {len(vals)}")
+        return float(value)
+    except OverflowError:
+        raise ValueError(f"{what}: {value} is too large for a float") from None
+
+
+def _triple(value: Sequence[float], what: str, names: Sequence[str]) -> tuple:
+    """Three finite floats from any sequence of numbers (tuple, list, NumPy array): ``TypeError``
+    for text or anything that is not three numbers, ``ValueError`` for a value not finite."""
+    expected = f"{what}: expected three numbers ({', '.join(names)}), got {value!r}"
+    if isinstance(value, (str, bytes)):
+        raise TypeError(expected)
+    try:
+        items = list(value)
+    except TypeError:
+        raise TypeError(expected) from None
+    if len(items) != 3:
+        raise ValueError(f"{what}: expected three numbers ({', '.join(names)}), got {len(items)}")
+    vals = [_real(x, f"{what}: {n}") for n, x in zip(names, items)]
     for n, v in zip(names, vals):
         if not math.isfinite(v):
             raise ValueError(f"{what}: {n} = {v} is not finite")
@@ -226,13 +250,10 @@ def tolerance(
     ``normal`` from ``seed``, the error budget), with the tolerances of the design's
     ``[tolerance]`` section. The same seed gives the same digits.
     """
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)):
-        raise ValueError(f"samples: expected a whole number, got {samples!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
-        raise ValueError(f"seed: expected a whole number from 0 to {2**64 - 1}, got {seed!r}")
-    if samples < 1:
-        raise ValueError(f"samples: expected a whole number of samples from 1, got {samples}")
-    text = _uru3.tolerance_json(target, _triple(pose, "pose", _POSE), int(samples), int(seed), str(distribution))
+    if not isinstance(distribution, str):
+        raise TypeError(f"distribution: expected uniform or normal, got {distribution!r}")
+    # samples and seed are checked by the native module (TypeError, or ValueError out of range).
+    text = _uru3.tolerance_json(target, _triple(pose, "pose", _POSE), samples, seed, distribution)
     return Record(json.loads(text))
 
 
@@ -298,18 +319,24 @@ def design(
     search itself runs to its end), or a tqdm-like bar. The run
     releases the GIL. The same seed gives the same design and summary as the CLI (apart from the
     times ``seconds`` and ``stage_seconds``).
+
+    Types: ``xi_x_max`` and ``zeta`` numbers (rad), ``seed`` and ``budget`` whole numbers,
+    ``field`` a str; another type raises ``TypeError`` (``xi_x_max="0.5"`` included: text is not
+    converted), a value out of range ``ValueError`` with the CLI's message, however large.
     """
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64):
-        raise ValueError(f"seed: expected a whole number from 0 to {2**64 - 1}, got {seed!r}")
-    if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 0):
-        raise ValueError(f"budget: expected a whole number, got {budget!r}")
+    if field is not None and not isinstance(field, str):
+        raise TypeError(f"field: expected the name of a field kind, got {type(field).__name__} {field!r}")
+    if spec is not None and not isinstance(spec, (str, os.PathLike)):
+        raise TypeError(f"spec: expected a file name, got {type(spec).__name__} {spec!r}")
+    # seed and budget are checked by the native module (TypeError, or ValueError out of range,
+    # with the CLI's message: `--budget: 1180591620717411303424 must be in 10..=10000000`).
     summary_text, toml = _uru3.design_json(
-        None if spec is None else str(spec),
-        None if xi_x_max is None else float(xi_x_max),
-        None if zeta is None else float(zeta),
+        None if spec is None else os.fspath(spec),
+        None if xi_x_max is None else _real(xi_x_max, "xi_x_max"),
+        None if zeta is None else _real(zeta, "zeta"),
         field,
-        None if seed is None else int(seed),
-        None if budget is None else int(budget),
+        seed,
+        budget,
         _progress_adapter(progress),
     )
     delivered = None if toml is None else Design.from_toml(toml, "design.toml")

@@ -25,10 +25,11 @@ class Mechanism:
         zeta: float,
         l2: float,
         l3: float,
-        elbow: tuple[int, int, int] = (1, 1, 1),
+        elbow: Optional[tuple[int, int, int]] = None,
     ) -> None:
         """Platform joint radius rp, base joint radius rb, joint-1 axis elevation psi (rad),
-        joint-5 axis elevation zeta (rad), link lengths l2 and l3, elbow signs ±1 per limb.
+        joint-5 axis elevation zeta (rad), link lengths l2 and l3, elbow signs ±1 per limb (None:
+        (1, 1, 1)).
         Raises ValueError for a value outside the model's domain."""
     @staticmethod
     def from_file(path: _Path) -> "Mechanism":
@@ -58,11 +59,15 @@ class Design:
         """Read and validate a design file; ValueError names the file, line and field."""
     @staticmethod
     def from_toml(text: str, name: str = "<string>") -> "Design":
-        """Parse design-file text; `name` stands for the file in messages."""
+        """Parse design-file text; `name` stands for the file in messages. Text over 1 MiB (the
+        limit of a design file on disk) raises ValueError."""
     def to_toml(self) -> str:
         """The file's text, as uru3 writes design files."""
     def to_file(self, path: _Path) -> None:
-        """Write the file atomically (temporary file, then rename)."""
+        """Write the file atomically, through the CLI's writer (a temporary file beside it, fsynced,
+        renamed over it, the folder fsynced). A target that is not a regular file (device, FIFO,
+        socket, folder) or a missing folder raises ValueError, a failed write (no space) OSError;
+        both name the file, and no temporary file is left."""
     @property
     def mechanism(self) -> Mechanism: ...
     @property
@@ -99,3 +104,5 @@ def design_json(
     budget: Optional[int],
     progress: Optional[Callable[[str, int, int, float], object]],
 ) -> tuple[str, Optional[str]]: ...
+def _panic_for_test(message: str) -> None:
+    """A test hook, not a feature: panics in the native code, which raises RuntimeError."""
