@@ -52,18 +52,22 @@ fn state(dir: &Path, out: &Path) -> (Vec<String>, Option<String>, Vec<u8>) {
 
 #[test]
 fn a_device_is_refused_and_stays_a_device() {
-    for dev in ["/dev/full", "/dev/null"] {
-        let o = export(Path::new(dev));
+    let tmp = tempfile::tempdir().unwrap();
+    for minor in [7, 3] {
+        let dev = common::device_node(tmp.path(), minor);
+        let o = export(&dev);
         assert_bad_input(
             &o,
             &format!(
-                "error: {dev}: is a character device, not a regular file; refusing to replace it"
+                "error: {}: is a character device, not a regular file; refusing to replace it",
+                dev.display()
             ),
         );
-        let m = std::fs::symlink_metadata(dev).unwrap();
+        let m = std::fs::symlink_metadata(&dev).unwrap();
         assert!(
             m.file_type().is_char_device(),
-            "{dev} is no longer a device"
+            "{} is no longer a device",
+            dev.display()
         );
     }
 }
@@ -126,7 +130,7 @@ proptest! {
                 std::fs::create_dir(&real).unwrap();
                 link(&real);
             }
-            Target::LinkToDevice => link(Path::new("/dev/null")),
+            Target::LinkToDevice => link(&common::device_node(d, 3)),
             Target::DanglingLink => link(&d.join("nowhere")),
         }
         let before = (state(d, &out), state(d, &real));

@@ -287,15 +287,32 @@ def test_to_file_refuses_what_is_not_a_regular_file(tmp_path, kind):
     assert sorted((p, os.lstat(tmp_path / p).st_mode) for p in os.listdir(tmp_path)) == before
 
 
+def device_node(folder, minor):
+    """A node of the kernel's null (minor 3) or full (minor 7) driver made in `folder`, so that a
+    test of a refusal never aims at the machine's own /dev (a regression would replace the node,
+    not /dev/null). Without root, the machine's own node, which such a user cannot replace."""
+    node = folder / f"dev-1-{minor}"
+    try:
+        os.mknod(node, stat.S_IFCHR | 0o666, os.makedev(1, minor))
+        return str(node)
+    except PermissionError:
+        assert os.geteuid() != 0, "root cannot make a device node; refusing to test on /dev"
+        return "/dev/full" if minor == 7 else "/dev/null"
+
+
 def test_to_file_refuses_a_device_and_a_missing_folder(tmp_path):
     d = uru3.Design.from_file(REFERENCE)
-    for dev in ("/dev/null", "/dev/full"):
-        with pytest.raises(ValueError, match=rf"^{dev}: is a character device"):
+    devices = tmp_path / "devices"
+    devices.mkdir()
+    for minor in (3, 7):
+        dev = device_node(devices, minor)
+        with pytest.raises(ValueError, match=rf"^{re.escape(dev)}: is a character device"):
             d.to_file(dev)
-        assert stat.S_ISCHR(os.stat(dev).st_mode)
+        assert stat.S_ISCHR(os.lstat(dev).st_mode)
     with pytest.raises(ValueError, match="missing/t.toml: cannot create a temporary file beside it"):
         d.to_file(tmp_path / "missing" / "t.toml")
-    assert os.listdir(tmp_path) == []
+    assert os.listdir(tmp_path) == ["devices"]
+    assert sorted(os.listdir(devices)) == sorted(p for p in ("dev-1-3", "dev-1-7") if (devices / p).exists())
 
 
 def test_to_file_through_a_link_replaces_the_file_it_names(tmp_path):

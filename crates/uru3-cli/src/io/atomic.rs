@@ -501,13 +501,34 @@ mod tests {
 
     #[test]
     fn a_device_is_refused_by_name() {
-        let e = write_atomically(Path::new("/dev/full"), b"x").unwrap_err();
+        // A node of the `full` driver made for the test (as root), so that a regression
+        // replaces it and not the machine's /dev/full; without root, /dev/full itself, which
+        // an unprivileged user cannot replace.
+        let tmp = tempfile::tempdir().unwrap();
+        let node = tmp.path().join("full");
+        let c = std::ffi::CString::new(node.to_str().unwrap()).unwrap();
+        // SAFETY: a valid NUL-terminated path; mknod only creates the node.
+        let made = unsafe { libc::mknod(c.as_ptr(), libc::S_IFCHR | 0o666, libc::makedev(1, 7)) };
+        // SAFETY: geteuid has no preconditions.
+        assert!(
+            made == 0 || unsafe { libc::geteuid() } != 0,
+            "root cannot make a device node"
+        );
+        let dev = if made == 0 {
+            node
+        } else {
+            PathBuf::from("/dev/full")
+        };
+        let e = write_atomically(&dev, b"x").unwrap_err();
         assert_eq!(
             e.to_string(),
-            "/dev/full: is a character device, not a regular file; refusing to replace it (name a regular file or a new one)"
+            format!(
+                "{}: is a character device, not a regular file; refusing to replace it (name a regular file or a new one)",
+                dev.display()
+            )
         );
         assert!(e.is_bad_input());
-        assert!(irregular(&std::fs::symlink_metadata("/dev/full").unwrap()).is_some());
+        assert!(irregular(&std::fs::symlink_metadata(&dev).unwrap()).is_some());
     }
 
     #[test]

@@ -65,3 +65,27 @@ pub fn surface_design() -> uru3::io::design_file::DesignFile {
     d.field = Some(Field::fit_surface(0.6, 4, &samples, 1e-6).unwrap());
     d
 }
+
+/// A character device node of the kernel's `null` (minor 3) or `full` (minor 7) driver, made in
+/// `dir` for a test of a refusal, so that the test never aims at the machine's own `/dev`: a
+/// regression that renamed over its target would then replace this node, not `/dev/null`. As
+/// root the node is made with mknod; an unprivileged user, who cannot make one, gets the
+/// machine's own node, which such a user cannot replace either (`/dev` is not theirs to write).
+pub fn device_node(dir: &Path, minor: u32) -> PathBuf {
+    use std::os::unix::ffi::OsStrExt;
+    let p = dir.join(format!("dev-1-{minor}"));
+    let c = std::ffi::CString::new(p.as_os_str().as_bytes()).unwrap();
+    // SAFETY: a valid NUL-terminated path; mknod only creates the node.
+    let made = unsafe { libc::mknod(c.as_ptr(), libc::S_IFCHR | 0o666, libc::makedev(1, minor)) };
+    if made == 0 {
+        return p;
+    }
+    // SAFETY: geteuid has no preconditions.
+    assert_ne!(
+        unsafe { libc::geteuid() },
+        0,
+        "root cannot make a device node here ({}); refusing to test on the machine's /dev",
+        std::io::Error::last_os_error()
+    );
+    PathBuf::from(if minor == 7 { "/dev/full" } else { "/dev/null" })
+}
