@@ -36,7 +36,7 @@ use crate::lanes::{
 };
 #[cfg(target_arch = "x86_64")]
 use crate::lanes::{Avx2, Avx512, Sse2};
-use crate::model::mechanism::Mechanism;
+use crate::model::mechanism::{Mechanism, SlackConstants};
 use rayon::prelude::*;
 
 /// `R = Rz(xi_z) Rx(xi_x) Rz(phi)` (paper eq. 1), rows, per lane: the kernel's one home of it.
@@ -75,7 +75,7 @@ pub struct KernelDesign {
     /// Whether the design limits a joint: only then are the joint slacks computed.
     limited: bool,
     /// [`crate::model::mechanism::JointLimits::slack_constants`].
-    joint: [f64; 3],
+    joint: SlackConstants,
     /// The bodies' clearance check, when the design keeps one (`crate::eval::clearance`).
     clearance: Option<ClearanceConstants>,
 }
@@ -615,22 +615,33 @@ impl KernelDesign {
         let (t2, t3) = (t * area, (V::splat(1.0) - t) * area);
         // |(J3 − U1) × (U2 − J3)| = |σ s d × (n × d)| = s |d|², the same for both elbows.
         *min_elbow_raw = min_elbow_raw.min(s * dd);
-        // The joint slack (`JointLimits::limb_slack`) only for a design that limits a joint:
-        // with d2 = (t d + σ s n × d)/l2, d3 = ((1 − t) d − σ s n × d)/l3, w1·d = ρP cos + ρB,
-        // w·d = ρP + ρB cos, w1·(n × d) = −ρP |w1 × w|, w·(n × d) = ρB |w1 × w|:
-        // sin(bend at U1) = |t (ρP cos + ρB) − σ s ρP |w1 × w|| / l2,
-        // sin(bend at U2) = |(1 − t)(ρP + ρB cos) − σ s ρB |w1 × w|| / l3, and the elbow's
-        // cos = −d2·d3 = (l2² + l3² − |d|²)/(2 l2 l3) (the law of cosines; both elbows).
-        let (mut a1, mut b1, mut a2, mut b2, mut elbow_slack) = (zero, zero, zero, zero, zero);
+        // The joint slack (`JointLimits::limb_slack`) only for a design that limits a joint,
+        // from each joint's sine and cosine. With d2 = (t d + σ s n × d)/l2,
+        // d3 = ((1 − t) d − σ s n × d)/l3, n = (w1 × w)/|w1 × w|, w1·d = ρP cos + ρB,
+        // w·d = ρP + ρB cos, w1 × d = ρP |w1 × w| n, w × d = −ρB |w1 × w| n,
+        // w1 × (n × d) = (w1·d) n and w × (n × d) = (w·d) n:
+        // sin(bend at U1) = |w1·d2| = |t (ρP cos + ρB) − σ s ρP |w1 × w|| / l2,
+        // cos(bend at U1) = |w1 × d2| = |t ρP |w1 × w| + σ s (ρP cos + ρB)| / l2,
+        // sin(bend at U2) = |w·d3| = |(1 − t)(ρP + ρB cos) − σ s ρB |w1 × w|| / l3,
+        // cos(bend at U2) = |w × d3| = |(1 − t) ρB |w1 × w| + σ s (ρP + ρB cos)| / l3, and the
+        // elbow's cos = −d2·d3 = (l2² + l3² − |d|²)/(2 l2 l3) (the law of cosines) and
+        // sin = |d2 × d3| = s |d|²/(l2 l3) (both elbows).
+        let zero4 = [zero; 4];
+        let (mut u1, mut u2, mut elbow_slack) = (zero4, zero4, zero);
         if self.limited {
+            let inv_l23 = V::splat(self.inv_l2 * self.inv_l3);
             let cos_elbow = (V::splat(self.l2 * self.l2 + self.l3 * self.l3) - dd)
                 * V::splat(0.5 * self.inv_l2 * self.inv_l3);
-            elbow_slack =
-                (V::splat(self.joint[1]) - cos_elbow).min(cos_elbow - V::splat(self.joint[2]));
-            a1 = t * (V::splat(rp) * cos + V::splat(rb));
-            b1 = s * (V::splat(rp) * measure);
-            a2 = (V::splat(1.0) - t) * (V::splat(rp) + V::splat(rb) * cos);
-            b2 = s * (V::splat(rb) * measure);
+            let sin_elbow = s * dd * inv_l23;
+            elbow_slack = self.joint.elbow_in_lanes([sin_elbow, cos_elbow]);
+            let (along1, along2) = (
+                V::splat(rp) * cos + V::splat(rb),
+                V::splat(rp) + V::splat(rb) * cos,
+            );
+            let (across1, across2) = (V::splat(rp) * measure, V::splat(rb) * measure);
+            let u = V::splat(1.0) - t;
+            u1 = [t * along1, s * across1, t * across1, s * along1];
+            u2 = [u * along2, s * across2, u * across2, s * along2];
         }
         let (mut d, mut nd) = ([zero; 3], [zero; 3]);
         if POINTS {
@@ -657,10 +668,14 @@ impl KernelDesign {
             }
             if self.limited {
                 let sg = V::splat(sign);
-                let sin1 = ((a1 - sg * b1) * V::splat(self.inv_l2)).abs();
-                let sin2 = ((a2 - sg * b2) * V::splat(self.inv_l3)).abs();
-                let sb = V::splat(self.joint[0]);
-                l.joint[i][e] = (sb - sin1).min(sb - sin2).min(elbow_slack);
+                // [|a − σ b|, |c + σ e|]/l: a joint's sine and cosine from the terms above.
+                let sin_cos = |[a, b, c, e]: [V<S>; 4], inv_l: f64| {
+                    let inv_l = V::splat(inv_l);
+                    [((a - sg * b) * inv_l).abs(), ((c + sg * e) * inv_l).abs()]
+                };
+                let bend1 = self.joint.bend_in_lanes(sin_cos(u1, self.inv_l2));
+                let bend2 = self.joint.bend_in_lanes(sin_cos(u2, self.inv_l3));
+                l.joint[i][e] = bend1.min(bend2).min(elbow_slack);
             }
         }
         (n, w)

@@ -68,36 +68,49 @@ pub struct LimbAngles {
     pub elbow: f64,
 }
 
-/// The angle between two unit vectors, accurate near 0 and π (`atan2(|a × b|, a·b)`).
-fn angle_between(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    a.cross(b).norm().atan2(a.dot(b))
+/// The sine and cosine of a U joint's bend (module doc of [`crate::model::hardware`]): the
+/// angle of the unit link direction `d` from the plane normal to the unit axis `w`,
+/// `[|w·d|, |w × d|]`, each accurate where it is small.
+fn bend_sin_cos(w: &Vector3<f64>, d: &Vector3<f64>) -> [f64; 2] {
+    [w.dot(d).abs(), w.cross(d).norm()]
 }
 
-/// The hardware angles of one limb.
-pub fn limb_angles(l: &LimbConfiguration) -> LimbAngles {
+/// The sine and cosine of a limb's included angle at the middle joint, `[|d2 × d3|, −d2·d3]`
+/// (the angle between `−d2` and `d3`).
+fn elbow_sin_cos(d2: &Vector3<f64>, d3: &Vector3<f64>) -> [f64; 2] {
+    [d2.cross(d3).norm(), -d2.dot(d3)]
+}
+
+/// The sines and cosines of a limb's two bends and its elbow, as the joint slack takes them.
+fn limb_sin_cos(l: &LimbConfiguration) -> ([[f64; 2]; 2], [f64; 2]) {
     let (d2, d3) = (l.d2(), l.d3());
-    // The angle of a unit vector from the plane normal to a unit axis, in [0, π/2].
-    let from_plane = |axis: &Vector3<f64>, d: &Vector3<f64>| {
-        let along = axis.dot(d).abs();
-        along.atan2(axis.cross(d).norm())
-    };
+    (
+        [bend_sin_cos(&l.w1, &d2), bend_sin_cos(&l.w5, &d3)],
+        elbow_sin_cos(&d2, &d3),
+    )
+}
+
+/// The hardware angles of one limb (each `atan2` of its sine and cosine, accurate everywhere).
+pub fn limb_angles(l: &LimbConfiguration) -> LimbAngles {
+    let ([b1, b2], e) = limb_sin_cos(l);
+    let angle = |[s, c]: [f64; 2]| s.atan2(c);
     LimbAngles {
-        u1_bend: from_plane(&l.w1, &d2),
-        u2_bend: from_plane(&l.w5, &d3),
-        elbow: angle_between(&(-d2), &d3),
+        u1_bend: angle(b1),
+        u2_bend: angle(b2),
+        elbow: angle(e),
     }
 }
 
-/// The least joint slack of a configuration's limbs
-/// ([`JointLimits::limb_slack`] of `|w1·d2|`, `|w5·d3|` and `−d2·d3`): `≥ 0` exactly when
-/// every joint is in its range, `+∞` when no joint is limited. The design loop's test of a pose
-/// against the joint ranges (the batch kernel computes the same in closed form).
+/// The least joint slack of a configuration's limbs ([`JointLimits::limb_slack`] of their
+/// bends' and elbows' sines and cosines): `≥ 0` exactly when every joint is in its range, `+∞`
+/// when no joint is limited. The design loop's test of a pose against the joint ranges (the
+/// batch kernel computes the same in closed form).
 pub fn joint_slack(limits: &JointLimits, cfg: &Configuration) -> f64 {
     cfg.limbs
         .iter()
         .map(|l| {
-            let (d2, d3) = (l.d2(), l.d3());
-            limits.limb_slack([l.w1.dot(&d2).abs(), l.w5.dot(&d3).abs()], -d2.dot(&d3))
+            let (bends, elbow) = limb_sin_cos(l);
+            limits.limb_slack(bends, elbow)
         })
         .fold(f64::INFINITY, f64::min)
 }
@@ -405,11 +418,16 @@ pub fn clearance_between(
 /// given, and every broken limit.
 pub fn check_hardware(mech: &Mechanism, hw: &Hardware, cfg: &Configuration) -> HardwareCheck {
     let angles = [0, 1, 2].map(|i| limb_angles(&cfg.limbs[i]));
+    let sin_cos = [0, 1, 2].map(|i| limb_sin_cos(&cfg.limbs[i]));
+    let limits = hw.joint_limits();
+    // Each joint is decided by its slack, the rule of the design loop, never by comparing the
+    // angles: the two would part where rounding decides.
     let mut violations = Vec::new();
     if let Some(max) = hw.u_joint_max_bend {
         for (limb, a) in angles.iter().enumerate() {
-            for (joint, angle) in [(1, a.u1_bend), (2, a.u2_bend)] {
-                if angle > max {
+            let bends = sin_cos[limb].0;
+            for (joint, angle, bend) in [(1, a.u1_bend, bends[0]), (2, a.u2_bend, bends[1])] {
+                if limits.bend_slack(bend) < 0.0 {
                     violations.push(Violation::Bend {
                         limb,
                         joint,
@@ -421,9 +439,7 @@ pub fn check_hardware(mech: &Mechanism, hw: &Hardware, cfg: &Configuration) -> H
         }
     }
     for (limb, a) in angles.iter().enumerate() {
-        let low = hw.elbow_min.is_some_and(|m| a.elbow < m);
-        let high = hw.elbow_max.is_some_and(|m| a.elbow > m);
-        if low || high {
+        if limits.elbow_slack(sin_cos[limb].1) < 0.0 {
             violations.push(Violation::Elbow {
                 limb,
                 angle: a.elbow,
@@ -542,10 +558,90 @@ mod tests {
             };
             let cfg = inverse_kinematics_at(&m, &pose).unwrap();
             let slack = joint_slack(&hw.joint_limits(), &cfg);
-            prop_assume!(slack.abs() > 1e-12);
             let check = check_hardware(&m, &hw, &cfg);
             prop_assert_eq!(slack >= 0.0, check.holds(), "slack {} {:?}", slack, check);
             prop_assert_eq!(joint_slack(&JointLimits::NONE, &cfg), f64::INFINITY);
+        }
+    }
+
+    /// A limb whose link directions are `d2` and `d3` (any lengths), with joint axes `w1` and
+    /// `w5`, three times: only the angles matter to the joint checks.
+    fn limb_with(w1: Vector3<f64>, d2: Vector3<f64>, d3: Vector3<f64>) -> Configuration {
+        let u1 = -0.7 * w1;
+        let j3 = u1 + 1.3 * d2;
+        let l = LimbConfiguration {
+            w1,
+            w2: w1.cross(&d2).normalize(),
+            w5: w1,
+            u1,
+            j3,
+            u2: j3 + 0.9 * d3,
+            limb_measure: 1.0,
+        };
+        Configuration {
+            rotation: nalgebra::Matrix3::identity(),
+            limbs: [l; 3],
+        }
+    }
+
+    /// A unit vector at angle `a` from the unit `v`, turned towards the unit `p ⊥ v`.
+    fn at_angle(v: Vector3<f64>, p: Vector3<f64>, a: f64) -> Vector3<f64> {
+        (a.cos() * v + a.sin() * p).normalize()
+    }
+
+    proptest! {
+        #![proptest_config(proptest_config(2048))]
+        /// Near the ends of the angles' ranges (a bend within 1e-7 rad of π/2, an elbow within
+        /// 1e-7 of 0 or π), where a difference of sines or cosines cannot tell the angles apart:
+        /// with the limit 1e-14 rad or more to either side of the limb's own angle, the joint
+        /// slack has the sign of `limit − angle` and [`check_hardware`] agrees with it exactly,
+        /// also with the limit at the angle itself and 1 ulp to either side.
+        #[test]
+        fn the_slack_resolves_angles_at_the_ends_of_their_ranges(
+            (theta, psi, spin) in (0.0f64..PI, 0.0f64..2.0 * PI, 0.0f64..2.0 * PI),
+            log_gap in -13.0f64..-7.0,
+            joint in 0usize..3,
+            shift in prop_oneof![
+                (-3.0f64..3.0).prop_map(|k| k * 1e-14),
+                (-1.0f64..1.0).prop_map(|k| k * 1e-9),
+                Just(0.0),
+            ],
+            ulps in -1i64..=1,
+        ) {
+            let w1 = Vector3::new(theta.sin() * psi.cos(), theta.sin() * psi.sin(), theta.cos());
+            let p = w1.cross(&Vector3::new(spin.cos(), spin.sin(), 0.3)).normalize();
+            let gap = 10f64.powf(log_gap);
+            // joint 0: the base U joint bent to π/2 − gap (d2 almost along w1); 1: the elbow
+            // straight to π − gap (d3 ≈ d2); 2: the elbow folded to gap (d3 ≈ −d2).
+            let (cfg, hw_of): (Configuration, fn(f64) -> Hardware) = match joint {
+                0 => (
+                    limb_with(w1, at_angle(w1, p, gap), at_angle(p, w1, 0.4)),
+                    |m| Hardware { u_joint_max_bend: Some(m), ..Hardware::default() },
+                ),
+                1 => (
+                    limb_with(p, w1, at_angle(w1, p, gap)),
+                    |m| Hardware { elbow_max: Some(m), ..Hardware::default() },
+                ),
+                _ => (
+                    limb_with(p, w1, at_angle(-w1, p, gap)),
+                    |m| Hardware { elbow_min: Some(m), ..Hardware::default() },
+                ),
+            };
+            let a = limb_angles(&cfg.limbs[0]);
+            let angle = [a.u1_bend, a.elbow, a.elbow][joint];
+            let limit = f64::from_bits((angle + shift).to_bits().wrapping_add_signed(ulps));
+            let hw = hw_of(limit);
+            let m = reference_mechanism([Elbow::Plus; 3]);
+            let slack = joint_slack(&hw.joint_limits(), &cfg);
+            let check = check_hardware(&m, &hw, &cfg);
+            // One predicate: the check breaks a limit exactly where the slack is negative.
+            prop_assert_eq!(slack >= 0.0, check.holds(), "slack {} {:?}", slack, check);
+            // Upper limits (bend, elbow_max) hold above the angle, the lower one below it.
+            let inside = if joint == 2 { angle - limit } else { limit - angle };
+            if inside.abs() >= 1e-14 {
+                prop_assert_eq!(slack >= 0.0, inside > 0.0,
+                    "angle {} limit {} slack {}", angle, limit, slack);
+            }
         }
     }
 

@@ -99,29 +99,110 @@ impl JointLimits {
         *self == Self::NONE
     }
 
-    /// The limits as the slack compares them: `sin(max_bend)` (`+∞` when absent),
-    /// `cos(elbow_min)` (`+∞`), `cos(elbow_max)` (`−∞`).
-    pub fn slack_constants(&self) -> [f64; 3] {
-        [
-            self.max_bend.map_or(f64::INFINITY, f64::sin),
-            self.elbow_min.map_or(f64::INFINITY, f64::cos),
-            self.elbow_max.map_or(f64::NEG_INFINITY, f64::cos),
-        ]
+    /// The limits as the slack compares them: the sine and cosine of each limit, `None` where
+    /// absent ([`SlackConstants`]).
+    pub(crate) fn slack_constants(&self) -> SlackConstants {
+        let sc = |a: Option<f64>| a.map(|a| [a.sin(), a.cos()]);
+        SlackConstants {
+            max_bend: sc(self.max_bend),
+            elbow_min: sc(self.elbow_min),
+            elbow_max: sc(self.elbow_max),
+        }
     }
 
-    /// The joint slack of one limb (dimensionless): the least of `sin(max_bend) − sin(bend)`
-    /// for its two U joints, `cos(elbow_min) − cos(elbow)` and `cos(elbow) − cos(elbow_max)`;
-    /// `≥ 0` exactly when every joint of the limb is in its range (the bends lie in
-    /// `[0, π/2]`, where the sine increases, the elbow in `[0, π]`, where the cosine
-    /// decreases). `sin_bends` are `|w1·d2|` and `|w5·d3|`, `cos_elbow` is `−d2·d3`; `+∞`
-    /// when nothing is limited. The one home of the rule; the batch kernel computes the same
-    /// in lanes from these constants ([`Self::slack_constants`]).
-    pub fn limb_slack(&self, sin_bends: [f64; 2], cos_elbow: f64) -> f64 {
-        let [sb, ce_min, ce_max] = self.slack_constants();
-        (sb - sin_bends[0])
-            .min(sb - sin_bends[1])
-            .min(ce_min - cos_elbow)
-            .min(cos_elbow - ce_max)
+    /// The slack of one U joint (dimensionless; `+∞` when bends are not limited): the
+    /// [`angle_slack`] of its bend against `max_bend`, `≥ 0` exactly when the bend is in range.
+    /// `bend` is `[sin, cos]` of the bend, `[|w·d|, |w × d|]` for the joint's axis `w` and its
+    /// link's unit direction `d`.
+    pub fn bend_slack(&self, bend: [f64; 2]) -> f64 {
+        one_lane(
+            self.slack_constants()
+                .bend_in_lanes(bend.map(V::<Scalar>::splat)),
+        )
+    }
+
+    /// The slack of one middle joint (dimensionless; `+∞` when the elbow is not limited): the
+    /// least [`angle_slack`] of `elbow_min` against the elbow and of the elbow against
+    /// `elbow_max`, `≥ 0` exactly when the elbow is in range. `elbow` is `[sin, cos]` of the
+    /// included angle, `[|d2 × d3|, −d2·d3]`.
+    pub fn elbow_slack(&self, elbow: [f64; 2]) -> f64 {
+        one_lane(
+            self.slack_constants()
+                .elbow_in_lanes(elbow.map(V::<Scalar>::splat)),
+        )
+    }
+
+    /// The joint slack of one limb (dimensionless): the least of [`Self::bend_slack`] of its
+    /// two U joints (`bends`, each `[sin, cos]`) and [`Self::elbow_slack`]; `≥ 0` exactly when
+    /// every joint of the limb is in its range, `+∞` when nothing is limited. The one home of
+    /// the rule: the batch kernel computes the same in lanes ([`SlackConstants`]), and the
+    /// hardware check decides each joint by it.
+    pub fn limb_slack(&self, bends: [[f64; 2]; 2], elbow: [f64; 2]) -> f64 {
+        self.bend_slack(bends[0])
+            .min(self.bend_slack(bends[1]))
+            .min(self.elbow_slack(elbow))
+    }
+}
+
+/// The first lane of a one-lane value.
+fn one_lane(v: V<Scalar>) -> f64 {
+    v.to_array()[0]
+}
+
+/// Whether an angle `a` keeps below a limit `lim`, both in `[0, π]` and given by their sines
+/// and cosines, as one number (dimensionless) that is `≥ 0` exactly when `a ≤ lim`: a
+/// continuous increasing function of `lim − a`, `sin(lim − a)` where `|lim − a| ≤ π/2`
+/// (`sin(lim)cos(a) − cos(lim)sin(a)`) and `±(2 − |sin(lim − a)|)` beyond, with the sign of
+/// `cos(a) − cos(lim)` (which is at least 1 in size there, so it cannot be rounded wrong).
+/// Accurate to a few ulps of angle at every `a` and `lim`, also near `0`, `π/2` and `π`, where
+/// a difference of sines or of cosines of the angles is not (`sin(π/2 − δ)` rounds to 1 for
+/// `δ` below about 1.5e-8).
+pub fn angle_slack(a: [f64; 2], lim: [f64; 2]) -> f64 {
+    one_lane(angle_slack_in_lanes::<Scalar>(
+        a.map(V::splat),
+        lim.map(V::splat),
+    ))
+}
+
+/// [`angle_slack`] in SIMD lanes (the batch kernel's).
+#[inline(always)]
+pub(crate) fn angle_slack_in_lanes<S: Simd>(a: [V<S>; 2], lim: [V<S>; 2]) -> V<S> {
+    let ([sa, ca], [sl, cl]) = (a, lim);
+    let sin_d = sl * ca - cl * sa;
+    let cos_d = cl * ca + sl * sa;
+    let beyond = V::splat(2.0) - sin_d.abs();
+    let far = cl.le(ca).select(beyond, -beyond);
+    V::splat(0.0).le(cos_d).select(sin_d, far)
+}
+
+/// A design's joint ranges as the slack uses them: `[sin, cos]` of each limit, `None` where
+/// absent ([`JointLimits::slack_constants`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SlackConstants {
+    max_bend: Option<[f64; 2]>,
+    elbow_min: Option<[f64; 2]>,
+    elbow_max: Option<[f64; 2]>,
+}
+
+impl SlackConstants {
+    /// [`JointLimits::bend_slack`] in lanes.
+    #[inline(always)]
+    pub(crate) fn bend_in_lanes<S: Simd>(&self, bend: [V<S>; 2]) -> V<S> {
+        self.max_bend.map_or(V::splat(f64::INFINITY), |m| {
+            angle_slack_in_lanes(bend, m.map(V::splat))
+        })
+    }
+
+    /// [`JointLimits::elbow_slack`] in lanes.
+    #[inline(always)]
+    pub(crate) fn elbow_in_lanes<S: Simd>(&self, elbow: [V<S>; 2]) -> V<S> {
+        let low = self.elbow_min.map_or(V::splat(f64::INFINITY), |m| {
+            angle_slack_in_lanes(m.map(V::splat), elbow)
+        });
+        let high = self.elbow_max.map_or(V::splat(f64::INFINITY), |m| {
+            angle_slack_in_lanes(elbow, m.map(V::splat))
+        });
+        low.min(high)
     }
 }
 
@@ -540,5 +621,58 @@ mod tests {
             Mechanism::try_new(s, 0.8 * s, 0.9, 0.1, 1.2 * s, 1.3 * s, p).unwrap();
         }
         Mechanism::try_new(1e3, 1.0, 0.9, 0.1, 1e6, 1.0, p).unwrap();
+    }
+
+    /// The reported case: a bend limit 9.7e-14 rad below π/2, whose sine is 1.0, and a U joint
+    /// bent to π/2 − 1e-11 whose computed sine rounds up to 1 + 2⁻⁵²: in range, with the slack
+    /// of the angles' difference (the difference of the sines was −2.2e-16). A bend nearer π/2
+    /// than the limit is out of range.
+    #[test]
+    fn a_bend_limit_next_to_a_right_angle() {
+        let limits = JointLimits {
+            max_bend: Some(1.5707963267948),
+            ..JointLimits::NONE
+        };
+        let slack = limits.bend_slack([1.0 + f64::EPSILON, 1e-11]);
+        // sin(max − bend) = sin(1e-11 − (π/2 − max)); π/2 is FRAC_PI_2 + 6.123e-17 (its next
+        // binary digits).
+        let want =
+            1e-11 - ((std::f64::consts::FRAC_PI_2 - 1.5707963267948) + 6.123233995736766e-17);
+        assert!((slack - want).abs() < 1e-24, "{slack} vs {want}");
+        assert!(limits.bend_slack([1.0, 1e-14]) < 0.0);
+        assert_eq!(JointLimits::NONE.bend_slack([1.0, 0.0]), f64::INFINITY);
+    }
+
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(crate::test_support::proptest_config(4096))]
+        /// [`angle_slack`] has the sign of `lim − a` for every two angles of `[0, π]` at least
+        /// 1e-14 rad apart (near the ends, at π/2, and far apart, where it changes form), and
+        /// a size within 1e-15 of `sin(lim − a)` where `|lim − a| ≤ π/2`.
+        #[test]
+        fn angle_slack_has_the_sign_of_the_difference(
+            a in prop_oneof![
+                0.0f64..std::f64::consts::PI,
+                (0.0f64..1e-6),
+                (0.0f64..1e-6).prop_map(|x| std::f64::consts::PI - x),
+                (-1e-6f64..1e-6).prop_map(|x| std::f64::consts::FRAC_PI_2 + x),
+            ],
+            d in prop_oneof![
+                -std::f64::consts::PI..std::f64::consts::PI,
+                (-1e-9f64..1e-9),
+                (-1e-12f64..1e-12),
+            ],
+        ) {
+            let lim = (a + d).clamp(0.0, std::f64::consts::PI);
+            let gap = lim - a;
+            let slack = angle_slack([a.sin(), a.cos()], [lim.sin(), lim.cos()]);
+            if gap.abs() >= 1e-14 {
+                prop_assert_eq!(slack >= 0.0, gap > 0.0, "a {} lim {} slack {}", a, lim, slack);
+            }
+            if gap.abs() <= std::f64::consts::FRAC_PI_2 - 1e-9 {
+                prop_assert!((slack - gap.sin()).abs() <= 1e-15, "{} vs {}", slack, gap.sin());
+            }
+        }
     }
 }
