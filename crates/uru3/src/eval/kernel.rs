@@ -668,13 +668,16 @@ impl KernelDesign {
             }
             if self.limited {
                 let sg = V::splat(sign);
-                // [|a − σ b|, |c + σ e|]/l: a joint's sine and cosine from the terms above.
-                let sin_cos = |[a, b, c, e]: [V<S>; 4], inv_l: f64| {
-                    let inv_l = V::splat(inv_l);
-                    [((a - sg * b) * inv_l).abs(), ((c + sg * e) * inv_l).abs()]
-                };
-                let bend1 = self.joint.bend_in_lanes(sin_cos(u1, self.inv_l2));
-                let bend2 = self.joint.bend_in_lanes(sin_cos(u2, self.inv_l3));
+                // A joint's [sin, cos] = [|a − σ b|, |c + σ e|]/l from the terms above.
+                let (il2, il3) = (V::splat(self.inv_l2), V::splat(self.inv_l3));
+                let bend1 = self.joint.bend_in_lanes([
+                    ((u1[0] - sg * u1[1]) * il2).abs(),
+                    ((u1[2] + sg * u1[3]) * il2).abs(),
+                ]);
+                let bend2 = self.joint.bend_in_lanes([
+                    ((u2[0] - sg * u2[1]) * il3).abs(),
+                    ((u2[2] + sg * u2[3]) * il3).abs(),
+                ]);
                 l.joint[i][e] = bend1.min(bend2).min(elbow_slack);
             }
         }

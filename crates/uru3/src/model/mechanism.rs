@@ -184,24 +184,29 @@ pub(crate) struct SlackConstants {
     elbow_max: Option<[f64; 2]>,
 }
 
+// No closures here (`map_or`, `array::map`): a closure does not take the vector unit's target
+// features of the kernel function it is called from, and its lanes' operations would be calls.
 impl SlackConstants {
     /// [`JointLimits::bend_slack`] in lanes.
     #[inline(always)]
     pub(crate) fn bend_in_lanes<S: Simd>(&self, bend: [V<S>; 2]) -> V<S> {
-        self.max_bend.map_or(V::splat(f64::INFINITY), |m| {
-            angle_slack_in_lanes(bend, m.map(V::splat))
-        })
+        match self.max_bend {
+            Some([s, c]) => angle_slack_in_lanes(bend, [V::splat(s), V::splat(c)]),
+            None => V::splat(f64::INFINITY),
+        }
     }
 
     /// [`JointLimits::elbow_slack`] in lanes.
     #[inline(always)]
     pub(crate) fn elbow_in_lanes<S: Simd>(&self, elbow: [V<S>; 2]) -> V<S> {
-        let low = self.elbow_min.map_or(V::splat(f64::INFINITY), |m| {
-            angle_slack_in_lanes(m.map(V::splat), elbow)
-        });
-        let high = self.elbow_max.map_or(V::splat(f64::INFINITY), |m| {
-            angle_slack_in_lanes(elbow, m.map(V::splat))
-        });
+        let low = match self.elbow_min {
+            Some([s, c]) => angle_slack_in_lanes([V::splat(s), V::splat(c)], elbow),
+            None => V::splat(f64::INFINITY),
+        };
+        let high = match self.elbow_max {
+            Some([s, c]) => angle_slack_in_lanes(elbow, [V::splat(s), V::splat(c)]),
+            None => V::splat(f64::INFINITY),
+        };
         low.min(high)
     }
 }
