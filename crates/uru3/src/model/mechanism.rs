@@ -633,6 +633,8 @@ mod tests {
     /// of the angles' difference (the difference of the sines was −2.2e-16). A bend nearer π/2
     /// than the limit is out of range.
     #[test]
+    // The limit is this near π/2 on purpose.
+    #[allow(clippy::approx_constant)]
     fn a_bend_limit_next_to_a_right_angle() {
         let limits = JointLimits {
             max_bend: Some(1.5707963267948),
