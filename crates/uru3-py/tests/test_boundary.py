@@ -65,13 +65,13 @@ def test_the_repro_of_a_misaligned_array():
 
 
 @pytest.mark.parametrize("offset", range(1, 8))
-@pytest.mark.parametrize("column", ["status", "error_index", "det_m", "min_limb_measure"])
+@pytest.mark.parametrize("column", ["error_index", "det_m", "min_limb_measure"])
 def test_misaligned_out_arrays_are_value_errors(offset, column):
+    # `status` (uint8) is left out: a one-byte column is aligned at every offset.
     poses = np.full((6, 3), 0.3)
     out = uru3.evaluate(mechanism(), poses)
     dtype = out[column].dtype
-    if dtype.itemsize == 1:
-        pytest.skip("a one-byte column is aligned at every offset")
+    assert dtype.itemsize == 8
     buf = np.zeros(6 * dtype.itemsize + 8, np.uint8)
     out[column] = buf[offset : offset + 6 * dtype.itemsize].view(dtype)
     with pytest.raises(ValueError, match=rf"out\['{column}'\].*not aligned"):
