@@ -135,7 +135,7 @@ impl JointLimits {
     /// The joint slack of one limb (dimensionless): the least of [`Self::bend_slack`] of its
     /// two U joints (`bends`, each `[sin, cos]`) and [`Self::elbow_slack`]; `≥ 0` exactly when
     /// every joint of the limb is in its range, `+∞` when nothing is limited. The one home of
-    /// the rule: the batch kernel computes the same in lanes ([`SlackConstants`]), and the
+    /// the rule: the batch kernel computes the same in lanes (`SlackConstants`), and the
     /// hardware check decides each joint by it.
     pub fn limb_slack(&self, bends: [[f64; 2]; 2], elbow: [f64; 2]) -> f64 {
         self.bend_slack(bends[0])
