@@ -533,3 +533,44 @@ fn generated_malformed_heads_get_a_json_answer_in_time() {
     assert!(refused > 20 && answered > 20, "{refused} {answered}");
     assert_eq!(server.eval((0.3, 0.5, 0.9))["status"], "ok");
 }
+
+/// A request followed on the same connection by a head the gate refuses (here the case the
+/// generated heads found: an empty header line ends the first head, so `X-A: a` is read as the
+/// next request line): the first request's answer arrives whole before the refusal closes the
+/// connection, every time, also when the first answer is slow to start. The end of the stream
+/// that a refusal gives hyper used to race that answer, and could drop it.
+#[test]
+fn a_refused_pipelined_head_does_not_cut_off_the_answer_before_it() {
+    let server = Server::start_with(&example("reference.toml"), &["--timeout-ms", "3000"]);
+    let host = server.addr().to_string();
+    let pose = r#"{"xi_z": 0.3, "xi_x": 0.5, "phi": 0.9}"#;
+    let firsts = [
+        format!("POST /api/eval HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\n\r\n"),
+        format!(
+            "POST /api/eval HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{pose}",
+            pose.len()
+        ),
+        format!("GET /api/design HTTP/1.1\r\nHost: {host}\r\n\r\n"),
+    ];
+    for round in 0..60 {
+        let first = &firsts[round % firsts.len()];
+        let mut s = server.connect();
+        s.set_read_timeout(Some(BOUND)).unwrap();
+        let bytes = format!("{first}X-A: a\r\n\r\n");
+        s.write_all(bytes.as_bytes()).unwrap();
+        let answer = read_answer(&mut s);
+        let Some((status, _, body)) = answer else {
+            panic!("round {round}: no whole answer to {bytes:?}");
+        };
+        let v: Value = serde_json::from_slice(&body).unwrap_or_else(|e| {
+            panic!(
+                "round {round}: {status}: not JSON ({e}): {:?}",
+                String::from_utf8_lossy(&body)
+            )
+        });
+        assert!(
+            status == 200 || v["error"].is_string(),
+            "round {round}: {status} {v}"
+        );
+    }
+}

@@ -301,6 +301,9 @@ struct ClientIo {
     state: Inbound,
     /// The client has closed its side.
     eof: bool,
+    /// hyper's read, held back after a refused head while the request before it is still
+    /// unanswered: woken when that answer starts.
+    held: Option<std::task::Waker>,
 }
 
 impl ClientIo {
@@ -314,6 +317,7 @@ impl ClientIo {
             cleared: 0,
             state: Inbound::Head { scanned: 0 },
             eof: false,
+            held: None,
         }
     }
 
@@ -386,10 +390,13 @@ impl ClientIo {
 
     /// A write's progress: the connection moved a byte, and its answer has started (it may be
     /// shed again if it stalls).
-    fn wrote(&self, poll: &Poll<io::Result<usize>>) {
+    fn wrote(&mut self, poll: &Poll<io::Result<usize>>) {
         if matches!(poll, Poll::Ready(Ok(n)) if *n > 0) {
             self.client.touch(self.epoch);
             self.client.busy.store(false, Ordering::Relaxed);
+            if let Some(w) = self.held.take() {
+                w.wake();
+            }
         }
     }
 
@@ -477,6 +484,13 @@ impl AsyncRead for ClientIo {
                 return Poll::Ready(Ok(()));
             }
             if matches!(this.state, Inbound::Refused(_)) {
+                // A pipelined head was refused while the request before it is unanswered: at
+                // the end of the stream hyper would close the connection and drop that answer,
+                // so the end is held back until the answer starts.
+                if this.client.busy.load(Ordering::Relaxed) {
+                    this.held = Some(cx.waker().clone());
+                    return Poll::Pending;
+                }
                 // The end of the stream for hyper: it closes the connection, and the shutdown
                 // sends the refusal.
                 return Poll::Ready(Ok(()));
