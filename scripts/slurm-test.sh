@@ -49,8 +49,19 @@ chmod 0400 "$work/munge/munge.key"
 munged --force --key-file="$work/munge/munge.key" --socket="$work/munge/munge.socket" \
   --pid-file="$work/munge/munged.pid" --log-file="$work/munge/munged.log" \
   --seed-file="$work/munge/munged.seed"
-for _ in $(seq 50); do [ -s "$work/munge/munged.pid" ] && break; sleep 0.1; done
-pids+=("$(cat "$work/munge/munged.pid")")
+# A daemon's PID file, waited for up to 60 s (a loaded machine can take more than a few seconds
+# to start one); a daemon that never writes it stops the test with its log's end.
+wait_for_pid() {
+  local file=$1 log=$2
+  for _ in $(seq 600); do [ -s "$file" ] && break; sleep 0.1; done
+  if [ ! -s "$file" ]; then
+    echo "slurm-test: no PID file $file after 60 s" >&2
+    tail -5 "$log" >&2 || true
+    exit 1
+  fi
+  pids+=("$(cat "$file")")
+}
+wait_for_pid "$work/munge/munged.pid" "$work/munge/munged.log"
 
 # slurm.conf: one node (this machine, its CPUs), one partition, no accounting, no cgroups.
 host=$(hostname -s)
@@ -88,11 +99,9 @@ PartitionName=test Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
 export SLURM_CONF="$conf"
 slurmctld -f "$conf"
-for _ in $(seq 50); do [ -s "$work/slurmctld.pid" ] && break; sleep 0.1; done
-pids+=("$(cat "$work/slurmctld.pid")")
+wait_for_pid "$work/slurmctld.pid" "$work/log/slurmctld.log"
 slurmd -f "$conf" -N "$host"
-for _ in $(seq 50); do [ -s "$work/slurmd.pid" ] && break; sleep 0.1; done
-pids+=("$(cat "$work/slurmd.pid")")
+wait_for_pid "$work/slurmd.pid" "$work/log/slurmd.log"
 # The node up and idle.
 for _ in $(seq 100); do
   state=$(sinfo -h -n "$host" -o %T 2>/dev/null || true)
