@@ -19,6 +19,7 @@
 //! | [`accuracy`] | `error_model`, `exact`, `tolerance` | the uncompensatable error index (SPEC §4), the exact error by re-closure, the full geometric error model |
 //! | [`eval`] | `kernel`, `report`, `workspace` | the batch kernel, one pose's record, a field over the workspace |
 //! | [`design`] | `torus`, `surface`, `bounds`, `optimisation`, `field_fit`, `flow` | lower bounds, the surface bound, the design problem and its solver, the flow end to end |
+//! | [`calibration`] | `geometry`, `measurement` | a built mechanism's geometric errors, its measurements, their identification |
 //! | [`io`] | `design_file`, `spec_file` | the TOML files with line-numbered errors |
 //!
 //! ```
@@ -32,6 +33,7 @@
 #![warn(missing_docs)]
 
 pub mod accuracy;
+pub mod calibration;
 pub mod design;
 pub mod eval;
 pub mod io;

@@ -1,7 +1,7 @@
 //! The architecture as a test (issue 13): the library's folders are layers, and a module may
 //! use only modules of its own layer or of the layers below,
 //!
-//! `model` ← `kinematics` ← `accuracy` ← `eval` ← `design`, with `io` above them all,
+//! `model` ← `kinematics` ← `accuracy` ← `eval` ← `design` ← `calibration`, with `io` above them all,
 //!
 //! and no two modules use each other, directly or through others (no import cycle). The check
 //! reads the sources: every `crate::LAYER::MODULE` path outside comments, tests included, is an
@@ -11,7 +11,15 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-const LAYERS: [&str; 6] = ["model", "kinematics", "accuracy", "eval", "design", "io"];
+const LAYERS: [&str; 7] = [
+    "model",
+    "kinematics",
+    "accuracy",
+    "eval",
+    "design",
+    "calibration",
+    "io",
+];
 
 /// Rank of a top-level module: its layer's index; the utilities below them all.
 fn rank(top: &str) -> Option<usize> {
