@@ -186,41 +186,15 @@ pub fn exact_displacement_from(
     start: Option<&ExactDisplacement>,
     opts: &NewtonOptions,
 ) -> Result<ExactDisplacement, ExactError> {
-    // Each limb's chain: [slot 0] J1 [slot 1] J2 [slot 2] J3 [slot 3] J4 [slot 4] J5 [slot 5],
-    // with J1 locked at 0, so the chain starts with slot 0 · slot 1.
     let joints: [[Twist; 5]; 3] = [0, 1, 2].map(|i| limb_joint_twists(cfg, i));
-    let head: [Transform; 3] = [0, 1, 2].map(|i| errors.slots[i][0].compose(&errors.slots[i][1]));
-
     let (mut g, mut theta) = match start {
         Some(s) => (s.transform, s.passive),
         None => (Transform::identity(), [[0.0f64; 4]; 3]),
     };
     let mut residual = f64::INFINITY;
     for iteration in 0..=opts.max_iterations {
-        let mut a = SMatrix::<f64, 18, 18>::zeros();
-        let mut rhs = SVector::<f64, 18>::zeros();
-        let g_inv = g.inverse();
-        residual = 0.0;
-        for i in 0..3 {
-            let mut prefix = head[i];
-            for k in 0..4 {
-                let twist = &joints[i][k + 1];
-                // Space Jacobian column: Ad_prefix ξ.
-                let col = prefix.adjoint(twist).to_vector();
-                for r in 0..6 {
-                    a[(6 * i + r, 6 + 4 * i + k)] = col[r];
-                }
-                prefix = prefix
-                    .compose(&Transform::exp(twist, theta[i][k]))
-                    .compose(&errors.slots[i][k + 2]);
-            }
-            let r: Vector6<f64> = prefix.compose(&g_inv).log().to_vector();
-            for k in 0..6 {
-                a[(6 * i + k, k)] = -1.0;
-                rhs[6 * i + k] = -r[k];
-            }
-            residual = residual.max(r.amax());
-        }
+        let system = assemble(&joints, errors, &g, &theta);
+        residual = system.residual.amax();
         if residual <= opts.tolerance {
             return Ok(ExactDisplacement {
                 transform: g,
@@ -234,9 +208,10 @@ pub fn exact_displacement_from(
         if iteration == opts.max_iterations {
             break;
         }
-        let step = a
+        let step = system
+            .matrix
             .lu()
-            .solve(&rhs)
+            .solve(&(-system.residual))
             .ok_or(ExactError::Singular { iteration })?;
         let delta = Twist::from_vector(&step.fixed_rows::<6>(0).into_owned());
         g = Transform::exp(&delta, 1.0).compose(&g);
@@ -249,6 +224,108 @@ pub fn exact_displacement_from(
     Err(ExactError::NotConverged {
         iterations: opts.max_iterations,
         residual,
+    })
+}
+
+/// The closure equations at `(g, θ)`: the residuals `r_i = log(g_i(θ_i) g⁻¹)` (rows `6i..6i+6`),
+/// their 18×18 derivative in the unknowns `[δg; δθ]` (`δg` a twist about O, `g ← exp(δg) g`;
+/// columns `6 + 4i + k` for joint `k + 2` of limb i: the space-Jacobian column `Ad_prefix ξ`)
+/// and, per limb, the chain's product in front of each slot (`prefix[i][s]`, slot 0 at the
+/// identity). Exact derivative only where the residual vanishes (the log's Jacobian is the
+/// identity there), which is where Newton ends and where [`closure_linearisation`] uses it.
+struct ClosureSystem {
+    matrix: SMatrix<f64, 18, 18>,
+    residual: SVector<f64, 18>,
+    prefix: [[Transform; 6]; 3],
+}
+
+fn assemble(
+    joints: &[[Twist; 5]; 3],
+    errors: &SlotDisplacements,
+    g: &Transform,
+    theta: &[[f64; 4]; 3],
+) -> ClosureSystem {
+    // Each limb's chain: [slot 0] J1 [slot 1] J2 [slot 2] J3 [slot 3] J4 [slot 4] J5 [slot 5],
+    // with J1 locked at 0, so the chain starts with slot 0 · slot 1.
+    let mut matrix = SMatrix::<f64, 18, 18>::zeros();
+    let mut residual = SVector::<f64, 18>::zeros();
+    let mut prefixes = [[Transform::identity(); 6]; 3];
+    let g_inv = g.inverse();
+    for i in 0..3 {
+        prefixes[i][1] = errors.slots[i][0];
+        let mut prefix = errors.slots[i][0].compose(&errors.slots[i][1]);
+        for k in 0..4 {
+            let twist = &joints[i][k + 1];
+            // Space Jacobian column: Ad_prefix ξ.
+            let col = prefix.adjoint(twist).to_vector();
+            for r in 0..6 {
+                matrix[(6 * i + r, 6 + 4 * i + k)] = col[r];
+            }
+            prefix = prefix.compose(&Transform::exp(twist, theta[i][k]));
+            prefixes[i][k + 2] = prefix;
+            prefix = prefix.compose(&errors.slots[i][k + 2]);
+        }
+        let r: Vector6<f64> = prefix.compose(&g_inv).log().to_vector();
+        for k in 0..6 {
+            matrix[(6 * i + k, k)] = -1.0;
+            residual[6 * i + k] = r[k];
+        }
+    }
+    ClosureSystem {
+        matrix,
+        residual,
+        prefix: prefixes,
+    }
+}
+
+/// The re-closed loops linearised at a solution of [`exact_displacement_from`]: how the
+/// platform moves when an element of the chains moves a little, every other element and
+/// joint 1 of every limb held. The exact derivative of the solution (implicit function
+/// theorem on the closure equations, which hold there).
+#[derive(Debug, Clone)]
+pub struct ClosureLinearisation {
+    lu: nalgebra::LU<f64, nalgebra::Const<18>, nalgebra::Const<18>>,
+    prefix: [[Transform; 6]; 3],
+}
+
+impl ClosureLinearisation {
+    /// The chain's product in front of slot `slot` of limb `limb` at the solution (slot 0: the
+    /// identity): an element of that slot with twist `ξ` (nominal configuration, about O)
+    /// moves, at the solution, along the spatial twist `Ad_prefix ξ` (elements already in the
+    /// slot before it compose into the prefix: see [`ClosureLinearisation::platform_twist`]).
+    pub fn prefix(&self, limb: usize, slot: usize) -> &Transform {
+        &self.prefix[limb][slot]
+    }
+
+    /// The platform's twist `[δω; δp]` (about O, base axes: `δp` the velocity of the platform
+    /// point at O) per unit motion of limb `limb`'s chain along the spatial twist `spatial`
+    /// at the solution.
+    pub fn platform_twist(&self, limb: usize, spatial: &Twist) -> Option<Vector6<f64>> {
+        let mut b = SVector::<f64, 18>::zeros();
+        let v = spatial.to_vector();
+        for r in 0..6 {
+            b[6 * limb + r] = -v[r];
+        }
+        self.lu.solve(&b).map(|x| x.fixed_rows::<6>(0).into_owned())
+    }
+}
+
+/// The linearisation of the closure at `solution` (see [`ClosureLinearisation`]); `None`
+/// when the 18×18 matrix is singular there.
+pub fn closure_linearisation(
+    cfg: &Configuration,
+    errors: &SlotDisplacements,
+    solution: &ExactDisplacement,
+) -> Option<ClosureLinearisation> {
+    let joints: [[Twist; 5]; 3] = [0, 1, 2].map(|i| limb_joint_twists(cfg, i));
+    let system = assemble(&joints, errors, &solution.transform, &solution.passive);
+    let lu = system.matrix.lu();
+    if !lu.is_invertible() {
+        return None;
+    }
+    Some(ClosureLinearisation {
+        lu,
+        prefix: system.prefix,
     })
 }
 

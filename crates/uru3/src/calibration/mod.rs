@@ -17,5 +17,6 @@
 //! the positions of points fixed on the platform, in the measuring instrument's frame I, in the
 //! design's length unit ([`measurement`]).
 
+pub mod built;
 pub mod geometry;
 pub mod measurement;

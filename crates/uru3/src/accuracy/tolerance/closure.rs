@@ -7,6 +7,7 @@ use crate::accuracy::exact::{
     exact_displacement_from, exact_displacement_slots, ExactDisplacement, ExactError,
     NewtonOptions, SlotDisplacements,
 };
+use crate::kinematics::ik::Configuration;
 use crate::model::mechanism::Mechanism;
 
 /// The loops could not be re-closed for a set of parameter errors, even by continuation.
@@ -61,35 +62,48 @@ impl ToleranceModel {
             self.parameters.len(),
             "one value per parameter"
         );
-        let opts = newton_options(&self.mech);
-        let slots = |scale: f64| {
+        reclose(&self.mech, &self.cfg, |scale| {
             let mut slots = SlotDisplacements::default();
             for (p, v) in self.parameters.iter().zip(values) {
                 slots.push(p.limb, p.kind.slot(), &p.twist, scale * v);
             }
             slots
-        };
-        let mut result = exact_displacement_slots(&self.cfg, &slots(1.0), &opts);
-        let mut reached = 0.0f64;
-        for steps in [8u32, 64] {
-            if result.is_ok() {
-                break;
-            }
-            let mut at: Option<ExactDisplacement> = None;
-            for k in 1..=steps {
-                let scale = f64::from(k) / f64::from(steps);
-                result = exact_displacement_from(&self.cfg, &slots(scale), at.as_ref(), &opts);
-                match &result {
-                    Ok(d) => at = Some(*d),
-                    Err(_) => {
-                        reached = reached.max(f64::from(k - 1) / f64::from(steps));
-                        break;
-                    }
+        })
+    }
+}
+
+/// Re-close the loops of `mech` about the nominal configuration `cfg` with the slot
+/// displacements `slots(1.0)`: Newton from the nominal configuration; if it does not converge
+/// (large errors), the displacements `slots(s)` are grown from `s = 0` to 1 in 8, then 64 equal
+/// steps, each solve started from the previous one (continuation, on the nominal assembly
+/// branch). When that fails too the branch ends (a fold), and the error says how far along the
+/// continuation got. `slots(s)` must be the displacements of the errors scaled by `s`.
+pub fn reclose(
+    mech: &Mechanism,
+    cfg: &Configuration,
+    slots: impl Fn(f64) -> SlotDisplacements,
+) -> Result<ExactDisplacement, ClosureError> {
+    let opts = newton_options(mech);
+    let mut result = exact_displacement_slots(cfg, &slots(1.0), &opts);
+    let mut reached = 0.0f64;
+    for steps in [8u32, 64] {
+        if result.is_ok() {
+            break;
+        }
+        let mut at: Option<ExactDisplacement> = None;
+        for k in 1..=steps {
+            let scale = f64::from(k) / f64::from(steps);
+            result = exact_displacement_from(cfg, &slots(scale), at.as_ref(), &opts);
+            match &result {
+                Ok(d) => at = Some(*d),
+                Err(_) => {
+                    reached = reached.max(f64::from(k - 1) / f64::from(steps));
+                    break;
                 }
             }
         }
-        result.map_err(|last| ClosureError { reached, last })
     }
+    result.map_err(|last| ClosureError { reached, last })
 }
 
 #[cfg(test)]

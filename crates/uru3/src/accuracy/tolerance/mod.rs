@@ -84,7 +84,7 @@ mod first_order;
 mod monte_carlo;
 mod parameters;
 
-pub use closure::ClosureError;
+pub use closure::{reclose, ClosureError};
 pub use first_order::BudgetEntry;
 pub use monte_carlo::{
     nearest_rank, Distribution, MonteCarlo, MonteCarloOptions, DEFAULT_SAMPLES, DEFAULT_SEED,
