@@ -20,3 +20,4 @@
 pub mod built;
 pub mod geometry;
 pub mod measurement;
+pub mod prototype;

@@ -18,6 +18,15 @@ pub enum Distribution {
 }
 
 impl Distribution {
+    /// One draw of a parameter's error as a fraction of its tolerance: uniform on `[−1, 1]`,
+    /// or normal with `σ = 1/3`.
+    pub fn draw(self, rng: &mut impl Rng) -> f64 {
+        match self {
+            Distribution::Uniform => rng.gen_range(-1.0..=1.0),
+            Distribution::Normal => rng.sample::<f64, _>(rand_distr::StandardNormal) / 3.0,
+        }
+    }
+
     /// `uniform` or `normal`.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -83,11 +92,7 @@ impl ToleranceModel {
         let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
         rng.set_stream(k as u64);
         for (v, p) in values.iter_mut().zip(&self.parameters) {
-            *v = p.tolerance
-                * match opts.distribution {
-                    Distribution::Uniform => rng.gen_range(-1.0..=1.0),
-                    Distribution::Normal => rng.sample::<f64, _>(rand_distr::StandardNormal) / 3.0,
-                };
+            *v = p.tolerance * opts.distribution.draw(&mut rng);
         }
         let exact = self.exact(values).ok()?.center_displacement;
         let linear = self.linear_center(values);
