@@ -19,5 +19,9 @@
 
 pub mod built;
 pub mod geometry;
+pub mod identifiability;
+pub mod identification;
 pub mod measurement;
+pub mod observation;
 pub mod prototype;
+mod visibility;
