@@ -353,6 +353,7 @@ impl Target<'_> {
                 workspace: None,
                 field: None,
                 hardware: Hardware::default(),
+                calibration: None,
             },
         }
     }

@@ -279,6 +279,7 @@ pub fn delivered_design_file(outcome: &DesignOutcome, spec: &Spec) -> Option<Des
         }),
         field: Some(d.field.clone()),
         hardware: spec.hardware,
+        calibration: None,
     })
 }
 

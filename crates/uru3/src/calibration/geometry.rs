@@ -4,6 +4,14 @@
 
 use crate::accuracy::tolerance::ParameterKind;
 
+/// The largest magnitude of an angular error of a built mechanism (rad); why:
+/// [`GeometryErrors::max_error`].
+pub const MAX_ANGULAR_ERROR: f64 = 0.1;
+
+/// The largest magnitude of a length error of a built mechanism, as a fraction of the platform
+/// radius `rp`; why: [`GeometryErrors::max_error`].
+pub const MAX_RELATIVE_LENGTH_ERROR: f64 = 0.1;
+
 /// Number of geometric parameters: 23 per limb.
 pub const PARAMETER_COUNT: usize = 3 * ParameterKind::ALL.len();
 
@@ -48,6 +56,19 @@ impl GeometryErrors {
     /// The index of a full name, if it names a parameter.
     pub fn index_of(name: &str) -> Option<usize> {
         (0..PARAMETER_COUNT).find(|&j| Self::name(j) == name)
+    }
+
+    /// The largest admissible magnitude of parameter `index`'s error in a design of platform
+    /// radius `rp`: [`MAX_ANGULAR_ERROR`] rad for an angular parameter,
+    /// [`MAX_RELATIVE_LENGTH_ERROR`]`·rp` (length unit) for a length. The built mechanism's pose
+    /// is found by re-closing its perturbed chains starting from the nominal assembly; for
+    /// larger errors that start is no longer assured to lead to the same assembly (or to any).
+    pub fn max_error(index: usize, rp: f64) -> f64 {
+        if Self::parameter(index).1.class().is_length() {
+            MAX_RELATIVE_LENGTH_ERROR * rp
+        } else {
+            MAX_ANGULAR_ERROR
+        }
     }
 }
 

@@ -60,9 +60,24 @@
 //! min_clearance = 0.02      # least distance between bodies not joined by a joint, length
 //! ```
 //!
+//! Optionally `[calibration]`: the geometric errors of the built mechanism, as a calibration
+//! identified them ([`crate::calibration::geometry`]: rad for angles, the design's length unit
+//! for lengths, signs of the tolerance model), by the tolerance model's names, which hold dots
+//! and so are quoted; every name optional (an absent one is 0), each value at most 0.1 rad or
+//! 0.1·rp in magnitude ([`GeometryErrors::max_error`] says why):
+//!
+//! ```toml
+//! [calibration]
+//! errors = { "limb1.base_radius" = 1.2e-5, "limb2.joint1.zero" = -3e-4 }
+//! # or, as `to_toml` writes it, one line per parameter:
+//! # [calibration.errors]
+//! # "limb1.base_radius" = 1.2e-5
+//! ```
+//!
 //! Unknown sections and keys are errors (a misspelt key must not be silently ignored), and so
 //! is a key of the other field shape; later versions add sections here.
 
+use crate::calibration::geometry::{GeometryErrors, MAX_RELATIVE_LENGTH_ERROR, PARAMETER_COUNT};
 pub use crate::io::toml_text::DesignFileError;
 use crate::io::toml_text::{excerpt, line_of, read_text_file, toml_error};
 use crate::model::field::{Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
@@ -74,6 +89,7 @@ use crate::model::tolerances::{
     MIN_ANGLE_TOLERANCE,
 };
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
@@ -119,6 +135,8 @@ pub struct DesignFile {
     pub field: Option<Field>,
     /// The hardware limits (`[hardware]`; every key optional, absent ones not checked).
     pub hardware: Hardware,
+    /// The built mechanism's geometric errors (`[calibration]`), if calibrated.
+    pub calibration: Option<GeometryErrors>,
 }
 
 #[derive(Deserialize)]
@@ -129,6 +147,14 @@ struct RawFile {
     workspace: Option<Spanned<RawWorkspace>>,
     field: Option<Spanned<RawField>>,
     hardware: Option<RawHardware>,
+    calibration: Option<RawCalibration>,
+}
+
+/// `[calibration]` as read: the errors by name, each name and value with its span.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCalibration {
+    errors: Option<BTreeMap<Spanned<String>, Spanned<toml::Value>>>,
 }
 
 /// `[hardware]` as read (a design file's and a spec file's: one home of its keys and rules).
@@ -561,6 +587,18 @@ impl DesignFile {
                 )
             })?,
         };
+        let calibration = match &raw.calibration {
+            None => None,
+            Some(c) => Some(
+                calibration_errors(c, mechanism.rp()).map_err(|(span, key, m)| {
+                    let field = match key {
+                        Some(k) => format!("calibration.errors.\"{}\"", excerpt(&k, 60)),
+                        None => "calibration.errors".into(),
+                    };
+                    err(Some(&span), Some(field), m)
+                })?,
+            ),
+        };
         Ok(Self {
             // The joint ranges and bodies are part of the model: every analysis of the design keeps them.
             mechanism: hardware.applied_to(&mechanism),
@@ -568,6 +606,7 @@ impl DesignFile {
             workspace,
             field,
             hardware,
+            calibration,
         })
     }
 
@@ -586,8 +625,70 @@ impl DesignFile {
         if !self.hardware.is_empty() {
             sections.push(hardware_section(&self.hardware));
         }
+        if let Some(c) = &self.calibration {
+            sections.push(calibration_section(c));
+        }
         sections.join("\n")
     }
+}
+
+/// The errors of `[calibration]` for a design of platform radius `rp`, or what is wrong: the
+/// span, the key (when one is at fault) and the message.
+fn calibration_errors(
+    raw: &RawCalibration,
+    rp: f64,
+) -> Result<GeometryErrors, (Range<usize>, Option<String>, String)> {
+    let mut errors = GeometryErrors::default();
+    for (key, value) in raw.errors.iter().flatten() {
+        let name = key.get_ref();
+        let fail = |span: Range<usize>, message: String| Err((span, Some(name.clone()), message));
+        let Some(j) = GeometryErrors::index_of(name) else {
+            // An unquoted dotted name makes a table of its first part.
+            let hint = if value.get_ref().is_table() {
+                ": a name holds dots, so write it quoted, e.g. \"limb1.base_radius\" = 1e-5"
+            } else {
+                " (a name is limb1, limb2 or limb3, a dot and a parameter of the tolerance model, e.g. limb1.joint23.offset)"
+            };
+            return fail(
+                key.span(),
+                format!("'{}' is not a geometric parameter{hint}", excerpt(name, 60)),
+            );
+        };
+        let x = match value.get_ref() {
+            toml::Value::Float(x) => *x,
+            toml::Value::Integer(i) => *i as f64,
+            other => {
+                return fail(
+                    value.span(),
+                    format!("{name} must be a number, got a {}", other.type_str()),
+                )
+            }
+        };
+        let unit = GeometryErrors::parameter(j).1.class().unit();
+        if !x.is_finite() {
+            return fail(
+                value.span(),
+                format!("{name} = {} is not a finite number ({unit})", shown(x)),
+            );
+        }
+        let max = GeometryErrors::max_error(j, rp);
+        if x.abs() > max {
+            let bound = if GeometryErrors::parameter(j).1.class().is_length() {
+                format!("{MAX_RELATIVE_LENGTH_ERROR}·rp = {}", shown(max))
+            } else {
+                shown(max)
+            };
+            return fail(
+                value.span(),
+                format!(
+                    "{name} = {} is out of range: it must satisfy |{name}| <= {bound} ({unit}), where re-closing the built mechanism from the nominal assembly is assured",
+                    shown(x)
+                ),
+            );
+        }
+        errors.values[j] = x;
+    }
+    Ok(errors)
 }
 
 /// One `[table]` of a written design file, line by line. Numbers are written with `{:?}`, the
@@ -680,6 +781,19 @@ fn tolerance_section(t: &Tolerance) -> String {
             |s, (key, v)| s.number(key, v),
         )
         .finish()
+}
+
+/// `[calibration]`: a comment on units and signs, then `[calibration.errors]` with all
+/// [`PARAMETER_COUNT`] errors in parameter order, in shortest round-trip form.
+fn calibration_section(c: &GeometryErrors) -> String {
+    let head = Section::new("calibration")
+        .comment("the built mechanism's geometric errors as identified: rad for angles, the design's length unit")
+        .comment("for lengths, signs of the tolerance model; a name left out is 0")
+        .finish();
+    let errors = (0..PARAMETER_COUNT).fold(Section::new("calibration.errors"), |s, j| {
+        s.number(&format!("\"{}\"", GeometryErrors::name(j)), c.values[j])
+    });
+    format!("{head}\n{}", errors.finish())
 }
 
 /// `[workspace]`: the inclination and the margins the design was made for.
@@ -1181,6 +1295,197 @@ mod tests {
             .message
             .contains("missing field"));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// `[calibration]` text with `entries` (name, value as written) as an inline table.
+    fn calibrated(entries: &[(&str, &str)]) -> String {
+        let body: Vec<String> = entries
+            .iter()
+            .map(|(k, v)| format!("\"{k}\" = {v}"))
+            .collect();
+        format!(
+            "{GOOD}\n[calibration]\nerrors = {{ {} }}\n",
+            body.join(", ")
+        )
+    }
+
+    /// The line of `[calibration]` in [`calibrated`]'s text (GOOD has 11 lines).
+    const CALIBRATION_LINE: usize = 13;
+
+    #[test]
+    fn calibration_reads_names_and_defaults_to_zero() {
+        let text = calibrated(&[
+            ("limb1.base_radius", "1.2e-5"),
+            ("limb3.joint5.azimuth", "-0.1"),
+            ("limb2.link3.length", "0"),
+            ("limb2.joint1.zero", "0.1"),
+        ]);
+        let d = DesignFile::parse(&text, "d.toml").unwrap();
+        let c = d.calibration.unwrap();
+        // Indices by hand from the table's order: 23 per limb, joint5.azimuth last,
+        // link3.length 16th, joint1.zero 6th.
+        let mut want = [0.0; PARAMETER_COUNT];
+        want[0] = 1.2e-5;
+        want[46 + 22] = -0.1;
+        want[23 + 5] = 0.1;
+        assert_eq!(c.values, want);
+        // The table form reads the same.
+        let table = format!("{GOOD}\n[calibration.errors]\n\"limb1.base_radius\" = 1.2e-5\n'limb3.joint5.azimuth' = -0.1\n\"limb2.joint1.zero\" = 0.1\n");
+        assert_eq!(
+            DesignFile::parse(&table, "d.toml").unwrap().calibration,
+            Some(c)
+        );
+        // An empty section is a calibrated design with no errors; none is not calibrated.
+        let empty = format!("{GOOD}\n[calibration]\n");
+        assert_eq!(
+            DesignFile::parse(&empty, "d.toml").unwrap().calibration,
+            Some(GeometryErrors::default())
+        );
+        let plain = DesignFile::parse(GOOD, "d.toml").unwrap();
+        assert_eq!(plain.calibration, None);
+        assert!(!plain.to_toml().contains("calibration"));
+    }
+
+    #[test]
+    fn written_calibration_lists_every_parameter_in_order() {
+        let mut d = DesignFile::parse(GOOD, "d.toml").unwrap();
+        let mut c = GeometryErrors::default();
+        c.values[7] = -2.5e-7;
+        d.calibration = Some(c);
+        let text = d.to_toml();
+        let lines: Vec<&str> = text
+            .lines()
+            .skip_while(|l| *l != "[calibration.errors]")
+            .skip(1)
+            .collect();
+        assert_eq!(lines.len(), PARAMETER_COUNT, "{text}");
+        for (j, line) in lines.iter().enumerate() {
+            let value = if j == 7 { "-2.5e-7" } else { "0.0" };
+            assert_eq!(*line, format!("\"{}\" = {value}", GeometryErrors::name(j)));
+        }
+        assert_eq!(lines[7], "\"limb1.joint12.offset\" = -2.5e-7");
+    }
+
+    #[test]
+    fn bad_calibration_names_file_line_and_field() {
+        let at = CALIBRATION_LINE + 1;
+        for (entries, line, field, message) in [
+            (
+                vec![("limb4.base_radius", "1e-5")],
+                at,
+                "calibration.errors.\"limb4.base_radius\"",
+                "'limb4.base_radius' is not a geometric parameter (a name is limb1",
+            ),
+            (
+                vec![("limb1.base_radius", "0.1000001")],
+                at,
+                "calibration.errors.\"limb1.base_radius\"",
+                "limb1.base_radius = 0.1000001 is out of range: it must satisfy |limb1.base_radius| <= 0.1·rp = 0.1 (length unit of the design)",
+            ),
+            (
+                vec![("limb1.base_radius", "0"), ("limb2.joint23.tilt", "-0.2")],
+                at,
+                "calibration.errors.\"limb2.joint23.tilt\"",
+                "limb2.joint23.tilt = -0.2 is out of range: it must satisfy |limb2.joint23.tilt| <= 0.1 (rad)",
+            ),
+            (
+                vec![("limb1.joint1.zero", "nan")],
+                at,
+                "calibration.errors.\"limb1.joint1.zero\"",
+                "limb1.joint1.zero = NaN is not a finite number (rad)",
+            ),
+            (
+                vec![("limb1.joint1.zero", "-inf")],
+                at,
+                "calibration.errors.\"limb1.joint1.zero\"",
+                "limb1.joint1.zero = -inf is not a finite number (rad)",
+            ),
+            (
+                vec![("limb1.joint1.zero", "\"small\"")],
+                at,
+                "calibration.errors.\"limb1.joint1.zero\"",
+                "limb1.joint1.zero must be a number, got a string",
+            ),
+        ] {
+            let e = DesignFile::parse(&calibrated(&entries), "d.toml").unwrap_err();
+            assert_eq!(
+                (e.line, e.field.as_deref()),
+                (Some(line), Some(field)),
+                "{e}"
+            );
+            assert!(e.message.starts_with(message), "{e}");
+            assert_eq!(e.to_string().lines().count(), 1);
+        }
+        // Lengths scale with rp: 0.15 is inside 0.1·rp for rp = 2, outside for rp = 1.
+        let wide = calibrated(&[("limb1.link2.length", "0.15")]);
+        assert!(DesignFile::parse(&wide, "d.toml").is_err());
+        DesignFile::parse(&wide.replace("rp = 1\n", "rp = 2\n"), "d.toml").unwrap();
+        // An unquoted dotted name, on its own line of the table form.
+        let text = format!(
+            "{GOOD}\n[calibration.errors]\n\"limb1.base_radius\" = 0\nlimb1.base_height = 1e-5\n"
+        );
+        let e = DesignFile::parse(&text, "d.toml").unwrap_err();
+        assert_eq!(
+            (e.line, e.field.as_deref()),
+            (Some(15), Some("calibration.errors.\"limb1\"")),
+            "{e}"
+        );
+        assert!(e.message.contains("write it quoted"), "{e}");
+        // A key of the section that is not `errors`, and a name given twice.
+        let e = DesignFile::parse(&format!("{GOOD}\n[calibration]\nerror = {{}}\n"), "d.toml")
+            .unwrap_err();
+        assert_eq!(e.line, Some(at), "{e}");
+        assert!(e.message.contains("error"), "{e}");
+        let twice = calibrated(&[("limb1.base_radius", "0"), ("limb1.base_radius", "1e-5")]);
+        let e = DesignFile::parse(&twice, "d.toml").unwrap_err();
+        assert_eq!(e.line, Some(at), "{e}");
+        assert!(e.message.contains("duplicate"), "{e}");
+    }
+
+    proptest::proptest! {
+        #![proptest_config(crate::test_support::proptest_config(64))]
+
+        /// Any admissible errors come back bit for bit, whatever their size (zeros of either
+        /// sign, subnormals, the bounds themselves), and a file with only some names given
+        /// (written here by hand, not by `to_toml`) reads those and zero for the rest.
+        #[test]
+        fn calibration_round_trips_bit_exactly(
+            raw in proptest::collection::vec((0u8..6, -1.0f64..1.0), PARAMETER_COUNT),
+            rp in 0.5f64..3.0,
+            given in proptest::collection::btree_set(0..PARAMETER_COUNT, 0..10),
+        ) {
+            let text = GOOD.replace("rp = 1\n", &format!("rp = {rp:?}\n"));
+            let mut d = DesignFile::parse(&text, "d.toml").unwrap();
+            let mut c = GeometryErrors::default();
+            for (j, (shape, u)) in raw.iter().enumerate() {
+                let max = GeometryErrors::max_error(j, rp);
+                c.values[j] = match shape {
+                    0 => u * max,
+                    1 => u * 1e-6 * max,
+                    2 => u.signum() * max,
+                    3 => u * 1e-310,
+                    4 => if *u < 0.0 { -0.0 } else { 0.0 },
+                    _ => u * max * 1e-12,
+                };
+            }
+            d.calibration = Some(c);
+            let back = DesignFile::parse(&d.to_toml(), "x").unwrap();
+            let got = back.calibration.unwrap();
+            for j in 0..PARAMETER_COUNT {
+                proptest::prop_assert_eq!(got.values[j].to_bits(), c.values[j].to_bits(), "{}", GeometryErrors::name(j));
+            }
+            proptest::prop_assert_eq!(&back, &d);
+            let entries: Vec<String> = given
+                .iter()
+                .map(|&j| format!("\"{}\" = {:e}", GeometryErrors::name(j), c.values[j]))
+                .collect();
+            let partial = format!("{text}\n[calibration.errors]\n{}\n", entries.join("\n"));
+            let read = DesignFile::parse(&partial, "p.toml").unwrap().calibration.unwrap();
+            for j in 0..PARAMETER_COUNT {
+                let want = if given.contains(&j) { c.values[j] } else { 0.0 };
+                proptest::prop_assert_eq!(read.values[j].to_bits(), want.to_bits(), "{}", GeometryErrors::name(j));
+            }
+        }
     }
 
     #[test]
