@@ -111,18 +111,28 @@ pub fn load_design(path: &Path) -> Result<DesignFile, InputError> {
 /// Parse one finite number (surrounding whitespace ignored); `what` names the field in the
 /// message.
 pub fn parse_number(text: &str, what: &dyn Fn() -> String) -> Result<f64, InputError> {
+    number(text).map_err(|problem| InputError(format!("{}: {problem}", what())))
+}
+
+/// One finite number (surrounding whitespace ignored), or what is wrong with the text (the
+/// part of a message after the field's name, e.g. `'abc' is not a number`).
+pub fn number(text: &str) -> Result<f64, String> {
     let t = text.trim();
     match t.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
-        Ok(v) => Err(InputError(format!(
-            "{}: {v} is not a finite number",
-            what()
-        ))),
-        Err(_) => Err(InputError(format!(
-            "{}: '{}' is not a number",
-            what(),
-            excerpt(t, 40)
-        ))),
+        Ok(v) => Err(format!("{v} is not a finite number")),
+        Err(_) => Err(format!("'{}' is not a number", excerpt(t, 40))),
+    }
+}
+
+/// What is wrong with a CSV record the csv crate refused, on one line: a row with the wrong
+/// number of fields in words, anything else in the crate's own words.
+pub fn csv_problem(e: &csv::Error) -> String {
+    match e.kind() {
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => format!("row has {len} fields, the header has {expected_len}"),
+        _ => e.to_string(),
     }
 }
 
@@ -277,15 +287,11 @@ impl TripleReader {
                     .position()
                     .map(|p| p.line().to_string())
                     .unwrap_or_else(|| "?".into());
-                let msg = match e.kind() {
-                    csv::ErrorKind::UnequalLengths {
-                        expected_len, len, ..
-                    } => {
-                        format!("row has {len} fields, the header has {expected_len}")
-                    }
-                    _ => e.to_string(),
-                };
-                Err(InputError(format!("{}:{line}: {msg}", shown())))
+                Err(InputError(format!(
+                    "{}:{line}: {}",
+                    shown(),
+                    csv_problem(&e)
+                )))
             }
         }
     }

@@ -35,8 +35,8 @@
 //!   and rescanned the growing block for minutes).
 
 use crate::io::input::{
-    header_error, is_too_long, parse_number, record_too_long, InputError, RecordTooLong,
-    MAX_RECORD_BYTES,
+    csv_problem, header_error, is_too_long, parse_number, record_too_long, InputError,
+    RecordTooLong, MAX_RECORD_BYTES,
 };
 use anyhow::{anyhow, Result};
 use std::collections::BTreeMap;
@@ -144,6 +144,16 @@ impl Read for Recorder {
 
 fn is_terminator(b: u8) -> bool {
     b == b'\n' || b == b'\r'
+}
+
+/// The line breaks at the start of `data` that the csv crate's reader skips before a record
+/// (blank lines, the `\n` of CRLF endings): where a record's position points there, the record
+/// itself starts this many lines after the position's line.
+pub(crate) fn skipped_line_breaks(data: &[u8]) -> u64 {
+    data.iter()
+        .take_while(|&&b| is_terminator(b))
+        .filter(|&&b| b == b'\n')
+        .count() as u64
 }
 
 impl PoseCsv {
@@ -303,12 +313,7 @@ impl PoseCsv {
                         Outcome::TooLong(head) => {
                             // The record starts after the blank lines and CRLF ends at the
                             // block's start.
-                            let skipped = head
-                                .iter()
-                                .take_while(|&&b| is_terminator(b))
-                                .filter(|&&b| b == b'\n')
-                                .count();
-                            let line = at.line() + skipped as u64;
+                            let line = at.line() + skipped_line_breaks(&head);
                             break 'run Err(record_too_long(&layout.shown, line).into());
                         }
                         Outcome::Failed(e) => break 'run Err(e),
@@ -443,22 +448,13 @@ impl Layout {
         };
         let at =
             usize::try_from(pos.byte()).map_or(data.len(), |b| b.saturating_sub(self.prefix.len()));
-        let skipped = data
-            .get(at..)
-            .unwrap_or_default()
-            .iter()
-            .take_while(|&&b| is_terminator(b))
-            .filter(|&&b| b == b'\n')
-            .count();
-        (self.shift(start, pos).line() + skipped as u64).to_string()
+        let skipped = skipped_line_breaks(data.get(at..).unwrap_or_default());
+        (self.shift(start, pos).line() + skipped).to_string()
     }
 
     fn csv_error(&self, data: &[u8], start: &csv::Position, e: &csv::Error) -> InputError {
         let line = self.line(data, start, e.position());
         let msg = match e.kind() {
-            csv::ErrorKind::UnequalLengths {
-                expected_len, len, ..
-            } => format!("row has {len} fields, the header has {expected_len}"),
             // The csv crate's own message, with the whole-file reader's numbers.
             csv::ErrorKind::Utf8 {
                 pos: Some(pos),
@@ -473,7 +469,7 @@ impl Layout {
                     p.byte()
                 )
             }
-            _ => e.to_string(),
+            _ => csv_problem(e),
         };
         InputError(format!("{}:{line}: {msg}", self.shown))
     }
