@@ -1001,6 +1001,9 @@ mod tests {
         assert!(refused > 450, "{refused} of 600 corrupted files refused");
     }
 
+    /// A reader of either file, its value dropped.
+    type Reader = fn(&Path) -> Result<(), MeasurementFileError>;
+
     /// Both files written from `seed`'s set and markers, corrupted by `edits` random edits,
     /// each read by both readers: how many files their own reader refused, or the first refusal whose
     /// message is not one line naming the file and one of its lines.
@@ -1014,7 +1017,7 @@ mod tests {
             marker_coordinates_to_csv(&markers).into_bytes(),
         ];
         // Each file by its own reader (counted), then by the other one.
-        let readers: [fn(&Path) -> Result<(), MeasurementFileError>; 2] = [
+        let readers: [Reader; 2] = [
             |p| read_measurements(p).map(|_| ()),
             |p| read_marker_coordinates(p).map(|_| ()),
         ];
