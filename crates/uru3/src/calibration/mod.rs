@@ -17,5 +17,7 @@
 //! the positions of points fixed on the platform, in the measuring instrument's frame I, in the
 //! design's length unit ([`measurement`]).
 
+pub mod built;
 pub mod geometry;
 pub mod measurement;
+pub mod prototype;
