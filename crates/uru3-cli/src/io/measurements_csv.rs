@@ -948,24 +948,8 @@ mod tests {
         #[test]
         fn measurements_round_trip(seed in any::<u64>()) {
             let set = generated_set(seed);
-            let text = measurements_to_csv(&set);
-            let (back, _) = with_file(text.as_bytes(), read_measurements);
-            let back = back.unwrap();
-            prop_assert_eq!(back.orientation_form, set.orientation_form);
-            prop_assert_eq!(back.marker_count, set.marker_count);
-            prop_assert_eq!(back.rows.len(), set.rows.len());
-            for (a, b) in set.rows.iter().zip(&back.rows) {
-                prop_assert_eq!(a.line, b.line);
-                prop_assert_eq!(a.readings.map(f64::to_bits), b.readings.map(f64::to_bits));
-                let bits = |m: &Vec<Option<Vector3<f64>>>| -> Vec<Option<[u64; 3]>> {
-                    m.iter().map(|v| v.map(|v| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])).collect()
-                };
-                prop_assert_eq!(bits(&a.markers), bits(&b.markers));
-                prop_assert_eq!(a.orientation.is_some(), b.orientation.is_some());
-                if let (Some(ra), Some(rb)) = (a.orientation, b.orientation) {
-                    let d = (ra.matrix() - rb.matrix()).amax();
-                    prop_assert!(d < 2e-15, "orientation off by {d:e} in line {}", a.line);
-                }
+            if let Err(m) = reads_back(&set) {
+                prop_assert!(false, "{}", m);
             }
         }
 
@@ -1042,6 +1026,78 @@ mod tests {
             }
         }
         Ok(refused)
+    }
+
+    /// Write `set`, read it back and compare: the same form, marker count, rows and lines, the
+    /// readings and marker positions bit for bit, each orientation the same rotation to
+    /// rounding (entries within 2e-15); or the first difference.
+    fn reads_back(set: &MeasurementSet) -> Result<(), String> {
+        let text = measurements_to_csv(set);
+        let back = with_file(text.as_bytes(), read_measurements)
+            .0
+            .map_err(|e| e.to_string())?;
+        let same = (back.orientation_form, back.marker_count, back.rows.len())
+            == (set.orientation_form, set.marker_count, set.rows.len());
+        if !same {
+            return Err(format!("header or row count differ:\n{text}"));
+        }
+        let bits = |m: &[Option<Vector3<f64>>]| -> Vec<Option<[u64; 3]>> {
+            m.iter()
+                .map(|v| v.map(|v| v.map(f64::to_bits).into()))
+                .collect()
+        };
+        for (a, b) in set.rows.iter().zip(&back.rows) {
+            let line = a.line;
+            if a.line != b.line
+                || a.readings.map(f64::to_bits) != b.readings.map(f64::to_bits)
+                || bits(&a.markers) != bits(&b.markers)
+                || a.orientation.is_some() != b.orientation.is_some()
+            {
+                return Err(format!("line {line} differs: {a:?} read back as {b:?}"));
+            }
+            if let (Some(ra), Some(rb)) = (a.orientation, b.orientation) {
+                let d = (ra.matrix() - rb.matrix()).amax();
+                if d >= 2e-15 {
+                    return Err(format!("orientation off by {d:e} in line {line}"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A simulated prototype's measurements, markers and true errors (a calibrated design
+    /// file) read back from the files written for them.
+    #[test]
+    fn a_prototype_reads_back_from_its_files() {
+        use uru3::calibration::prototype::{simulate, PrototypeOptions};
+        use uru3::io::design_file::DesignFile;
+        let text = "[mechanism]\nrp = 1.5\nrb = 1.2\npsi = 0.9599310885968813\nzeta = 0.1\nl2 = 1.8\nl3 = 1.95\n\n[tolerance]\nangle = 1e-3\n";
+        let mut d = DesignFile::parse(text, "d.toml").unwrap();
+        let poses = [
+            Pose::new(0.3, 0.5, 0.9),
+            Pose::new(1.3, 0.6, 0.6),
+            Pose::new(4.5, 0.05, 1.2),
+            Pose::new(2.5, 0.3, 0.8),
+        ];
+        let mut opts = PrototypeOptions::for_design(&d.mechanism);
+        opts.outliers = 1;
+        let p = simulate(&d.mechanism, &d.tolerance, &poses, &opts).unwrap();
+        reads_back(&p.measurements).unwrap();
+        opts.orientation = false;
+        let p = simulate(&d.mechanism, &d.tolerance, &poses, &opts).unwrap();
+        reads_back(&p.measurements).unwrap();
+        let (markers, _) = with_file(
+            marker_coordinates_to_csv(&opts.markers).as_bytes(),
+            read_marker_coordinates,
+        );
+        assert_eq!(markers.unwrap(), opts.markers);
+        d.calibration = Some(p.truth);
+        let back = DesignFile::parse(&d.to_toml(), "c.toml").unwrap();
+        assert_eq!(
+            back.calibration.map(|c| c.values.map(f64::to_bits)),
+            Some(p.truth.values.map(f64::to_bits))
+        );
+        assert!(p.truth.values.iter().any(|x| *x != 0.0));
     }
 
     /// One random corruption of a file's text.
