@@ -16,6 +16,12 @@
 //! error `limbI.joint1.zero`), and what was measured: the platform's orientation `R` (P in B) and
 //! the positions of points fixed on the platform, in the measuring instrument's frame I, in the
 //! design's length unit ([`measurement`]).
+//!
+//! ## Observability
+//!
+//! How well a set of poses determines the parameters, and the choice of the poses that
+//! determine them best, is linear algebra on the identification Jacobian ([`observability`]).
 
 pub mod geometry;
 pub mod measurement;
+pub mod observability;
