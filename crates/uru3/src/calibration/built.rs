@@ -34,6 +34,14 @@ pub enum BuiltError {
         "the built mechanism is at a singular configuration (the closure's derivative is singular)"
     )]
     Singular,
+    /// Newton on the readings did not reach the wanted orientation.
+    #[error("the readings for the wanted orientation were not found: {angle:.3e} rad off after {iterations} iterations")]
+    NotReached {
+        /// Angle still between the built and the wanted orientation, rad.
+        angle: f64,
+        /// Iterations done.
+        iterations: usize,
+    },
     /// The built rotation is further than 0.1 rad from every nominal configuration tried.
     #[error("the built pose is {angle:.3} rad from the nominal configuration after {tries} re-centrings")]
     Far {
@@ -272,6 +280,41 @@ pub fn built_derivatives(
     Ok(out)
 }
 
+/// The encoder readings (rad) that put the built mechanism `errors` at the orientation
+/// `wanted` (P in B): the built mechanism's inverse kinematics, by Newton on the readings from
+/// the nominal inverse kinematics of `wanted` (the orientation error `log(R W⁻¹)` against its
+/// exact derivative in the readings). Stops when the error is below 1e-14 rad.
+pub fn compensated_readings(
+    mech: &Mechanism,
+    errors: &GeometryErrors,
+    wanted: &Matrix3<f64>,
+) -> Result<[f64; 3], BuiltError> {
+    let mut readings = actuator_angles(&inverse_kinematics(mech, wanted)?);
+    let mut near = *wanted;
+    let mut angle = f64::INFINITY;
+    let iterations = 20;
+    for _ in 0..iterations {
+        let d = built_derivatives(mech, errors, readings, &near)?;
+        let phi = Transform {
+            rotation: d.pose.rotation * wanted.transpose(),
+            translation: Vector3::zeros(),
+        }
+        .log()
+        .angular;
+        angle = phi.norm();
+        if angle <= 1e-14 {
+            return Ok(readings);
+        }
+        let a: Matrix3<f64> = d.readings.fixed_view::<3, 3>(0, 0).into_owned();
+        let step = a.lu().solve(&phi).ok_or(BuiltError::Singular)?;
+        for (r, s) in readings.iter_mut().zip(step.iter()) {
+            *r -= s;
+        }
+        near = d.pose.rotation;
+    }
+    Err(BuiltError::NotReached { angle, iterations })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -342,6 +385,23 @@ mod tests {
             let b = built_pose(&m, &e, readings, &near.rotation()).unwrap();
             assert!(rotation_angle(&a.rotation, &b.rotation) < 1e-12);
             assert_relative_eq!(a.center, b.center, epsilon = 1e-12);
+        }
+    }
+
+    /// The compensated readings put the built mechanism at the wanted orientation (checked by
+    /// its forward re-closure), and differ from the nominal ones by about the errors.
+    #[test]
+    fn compensated_readings_reach_the_wanted_orientation() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        for seed in 0..4 {
+            let e = random_errors(seed, 2e-4);
+            let wanted = Pose::new(0.3 + seed as f64, 0.5, 0.9).rotation();
+            let r = compensated_readings(&m, &e, &wanted).unwrap();
+            let p = built_pose(&m, &e, r, &wanted).unwrap();
+            assert!(rotation_angle(&p.rotation, &wanted) < 1e-13);
+            let nominal = actuator_angles(&inverse_kinematics(&m, &wanted).unwrap());
+            let moved: f64 = r.iter().zip(&nominal).map(|(a, b)| (a - b).abs()).sum();
+            assert!(moved > 1e-6 && moved < 1e-2, "{moved}");
         }
     }
 

@@ -870,7 +870,7 @@ pub fn dimensions(set: &MeasurementSet) -> Vec<usize> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::calibration::prototype::{simulate, PrototypeOptions};
     use crate::model::mechanism::Elbow;

@@ -30,4 +30,5 @@ pub mod measurement;
 pub mod observability;
 pub mod observation;
 pub mod prototype;
+pub mod verification;
 mod visibility;
