@@ -19,7 +19,7 @@
 //! | [`accuracy`] | `error_model`, `exact`, `tolerance` | the uncompensatable error index (SPEC §4), the exact error by re-closure, the full geometric error model |
 //! | [`eval`] | `kernel`, `report`, `workspace` | the batch kernel, one pose's record, a field over the workspace |
 //! | [`design`] | `torus`, `surface`, `bounds`, `optimisation`, `field_fit`, `flow` | lower bounds, the surface bound, the design problem and its solver, the flow end to end |
-//! | [`calibration`] | `geometry`, `measurement` | a built mechanism's geometric errors, its measurements, their identification |
+//! | [`calibration`] | `geometry`, `built`, `measurement`, `observation`, `identifiability`, `identification`, `observability`, `plan`, `prototype`, `verification` | a built mechanism: its geometric errors and exact pose, its measurements and their model, what they identify, the identification, the choice of poses, a simulated prototype, compensation and its check |
 //! | [`io`] | `design_file`, `spec_file` | the TOML files with line-numbered errors |
 //!
 //! ```

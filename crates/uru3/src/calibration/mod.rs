@@ -29,6 +29,7 @@ pub mod identification;
 pub mod measurement;
 pub mod observability;
 pub mod observation;
+pub mod plan;
 pub mod prototype;
 pub mod verification;
 mod visibility;
