@@ -103,13 +103,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         worst_center = worst_center.max(center);
         worst_time = worst_time.max(dt);
         println!(
-            "seed {seed}: {} identified, {} within 3σ; outliers {:?} (true {:?}); after/floor {:.2}; O miss {:.2} %; {:.3} s",
+            "seed {seed}: {} identified, {} within 3σ; outliers {:?} (true {:?}); after/floor {:.2}; O miss {:.2} %; {} evaluations; {:.3} s",
             c.identified.len(),
             here,
             found,
             p.outlier_rows,
             floor,
             100.0 * center,
+            c.evaluations,
             dt
         );
     }

@@ -739,11 +739,11 @@ pub fn calibrate(
         near: RefCell::new(near.clone()),
     };
     let mut rejected: Vec<usize> = Vec::new();
-    let final_eval = loop {
+    loop {
         let (p, used) = solve(problem)?;
         problem = p;
         evaluations += used;
-        let e = problem.evaluate(true)?;
+        let e = problem.evaluate(false)?;
         let worst = e
             .rows
             .iter()
@@ -755,7 +755,7 @@ pub fn calibrate(
             .filter(|(_, q, t)| q > t)
             .max_by(|a, b| (a.1 / a.2).total_cmp(&(b.1 / b.2)));
         match worst {
-            None => break e,
+            None => break,
             Some((k, q, t)) => {
                 if (rejected.len() + 1) as f64 > opts.max_outlier_fraction * rows.len() as f64 {
                     return Err(CalibrationError::TooManyOutliers {
@@ -773,6 +773,7 @@ pub fn calibrate(
     };
 
     // Covariance of the weighted problem.
+    let final_eval = problem.evaluate(true)?;
     let jf = final_eval.jacobian.as_ref().expect("asked for it");
     let info = jf.transpose() * jf;
     let cov = info
