@@ -52,6 +52,115 @@ pub enum Command {
     /// Export a design to another tool's format: `mjcf`, a MuJoCo model of the whole linkage
     /// assembled at --pose (README: MuJoCo).
     Export(ExportArgs),
+    /// Simulate a built mechanism (a prototype): its 69 geometric errors drawn from the
+    /// design's [tolerance], an instrument placed at random, and what it would measure at
+    /// commanded poses (noise, optional gross errors); writes measurements.csv, markers.csv,
+    /// truth.toml and summary.json.
+    Prototype(PrototypeArgs),
+    /// Identify a built mechanism's geometric errors from measurements (Levenberg–Marquardt on
+    /// the exact closure; identifiability, standard errors, gross errors) and write the
+    /// calibrated design.toml, summary.json and report.html; `calibrate plan` chooses the poses.
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("where").args(["poses", "n"])))]
+pub struct PrototypeArgs {
+    /// Design file (TOML, sections [mechanism] and [tolerance]; [workspace] and [field] for --n).
+    #[arg(long, value_name = "FILE")]
+    pub design: PathBuf,
+    /// The commanded poses: a CSV with the header xi_z,xi_x,phi (what eval --poses reads).
+    #[arg(long, value_name = "POSES.csv")]
+    pub poses: Option<PathBuf>,
+    /// Number of commanded poses spread over the design's [workspace] with its [field]
+    /// (default 40).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub n: Option<String>,
+    /// Random seed of the errors, the instrument and the noise (default 1).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub seed: Option<String>,
+    /// Standard deviation of the orientation noise per axis, rad (default 1e-5).
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
+    pub sigma_orientation: Option<String>,
+    /// Standard deviation of each marker coordinate, length unit (default 1e-6·rp).
+    #[arg(long, value_name = "LEN", allow_hyphen_values = true)]
+    pub sigma_marker: Option<String>,
+    /// Do not measure the orientation (markers only).
+    #[arg(long)]
+    pub no_orientation: bool,
+    /// Number of markers on the platform (default 3; 0: orientation only).
+    #[arg(long, value_name = "K", allow_hyphen_values = true)]
+    pub markers: Option<String>,
+    /// Number of rows given a gross error (default 0).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub outliers: Option<String>,
+    /// Size of a gross error, rad (markers: this times rp; default 0.0175, 1°).
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
+    pub outlier_size: Option<String>,
+    /// Output folder: replaced as a whole, only if it is new, empty or a uru3 prototype folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct CalibrateArgs {
+    #[command(subcommand)]
+    pub plan: Option<CalibrateCommand>,
+    /// Design file (TOML, sections [mechanism] and [tolerance]).
+    #[arg(long, value_name = "FILE", required = true)]
+    pub design: Option<PathBuf>,
+    /// The measurement file (CSV: theta1,theta2,theta3, then qw,qx,qy,qz or xi_z,xi_x,phi,
+    /// and markers m1_x,m1_y,m1_z, ...).
+    #[arg(long, value_name = "M.csv", required = true)]
+    pub measurements: Option<PathBuf>,
+    /// The markers' coordinates in the platform frame (CSV marker,x,y,z); without it they are
+    /// identified with the instrument's frame.
+    #[arg(long, value_name = "P.csv")]
+    pub markers: Option<PathBuf>,
+    /// Standard deviation of the orientation measurement per axis, rad (default 1e-5).
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
+    pub sigma_orientation: Option<String>,
+    /// Standard deviation of each marker coordinate, length unit (default 1e-6·rp).
+    #[arg(long, value_name = "LEN", allow_hyphen_values = true)]
+    pub sigma_marker: Option<String>,
+    /// A prototype's truth.toml: compare the identified errors with the true ones and verify
+    /// the calibration on held-out rows.
+    #[arg(long, value_name = "T.toml")]
+    pub truth: Option<PathBuf>,
+    /// Rows held out of the identification for the verification: a fraction in [0, 1) or a
+    /// whole number of rows (default 0.2 with --truth, else 0).
+    #[arg(long, value_name = "FRACTION|N", allow_hyphen_values = true)]
+    pub held_out: Option<String>,
+    /// Output folder: replaced as a whole, only if it is new, empty or a uru3 calibration folder.
+    #[arg(long, value_name = "DIR", required = true)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum CalibrateCommand {
+    /// Choose the poses of a calibration (D-optimal) and compare their observability (O1-O4,
+    /// the worst standard error) with random poses of the same workspace.
+    Plan(PlanArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Design file (TOML, sections [mechanism], [tolerance], [workspace] and [field]).
+    #[arg(long, value_name = "FILE")]
+    pub design: PathBuf,
+    /// Number of poses to plan.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub n: String,
+    /// What will be measured at each pose: orientation, markers or both (default both).
+    #[arg(long, value_name = "LIST")]
+    pub kinds: Option<String>,
+    /// Random seed of the candidates and the random comparison (default 1).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub seed: Option<String>,
+    /// Output folder (poses.csv, summary.json).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
 }
 
 /// What `uru3 export` writes.

@@ -30,6 +30,8 @@ fn main() -> ExitCode {
         args::Command::Tolerance(a) => cmd::tolerance::run(&a).map(|()| 0),
         args::Command::Serve(a) => cmd::serve::run_serve(&a),
         args::Command::Export(a) => cmd::export::run(&a).map(|()| 0),
+        args::Command::Prototype(a) => cmd::prototype::run(&a).map(|()| 0),
+        args::Command::Calibrate(_) => Err(anyhow::anyhow!("calibrate: not yet")),
     };
     match result {
         Ok(code) => ExitCode::from(code as u8),

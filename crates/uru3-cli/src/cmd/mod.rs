@@ -8,5 +8,6 @@ pub mod design;
 pub mod eval;
 pub mod export;
 pub mod fk;
+pub mod prototype;
 pub mod serve;
 pub mod tolerance;

@@ -4,6 +4,7 @@
 
 use crate::args::ToleranceArgs;
 use crate::input::{grid_poses, load_design, parse_pose, InputError};
+use crate::settings::seed_flag;
 use anyhow::Result;
 use std::io::Write;
 use uru3::accuracy::tolerance::{
@@ -25,7 +26,7 @@ pub fn run(args: &ToleranceArgs) -> Result<()> {
     let opts = MonteCarloOptions {
         samples: parse_samples(args.samples.as_deref())?,
         distribution: parse_distribution(args.distribution.as_deref())?,
-        seed: parse_seed(args.seed.as_deref())?,
+        seed: seed_flag(args.seed.as_deref(), DEFAULT_SEED)?,
     };
     let path = args.design.display().to_string();
     let analyse = |pose: &Pose| analyse_pose(&design.mechanism, &design.tolerance, pose, &opts);
@@ -96,19 +97,6 @@ fn parse_distribution(text: Option<&str>) -> Result<Distribution, InputError> {
             "--distribution: expected uniform or normal, got '{other}'"
         ))),
     }
-}
-
-/// `--seed S`: a whole number from 0 to 2^64 − 1; default 1.
-fn parse_seed(text: Option<&str>) -> Result<u64, InputError> {
-    let Some(t) = text else {
-        return Ok(DEFAULT_SEED);
-    };
-    t.trim().parse::<u64>().map_err(|_| {
-        InputError(format!(
-            "--seed: expected a whole number from 0 to {}, got '{t}'",
-            u64::MAX
-        ))
-    })
 }
 
 fn tolerance_line(design: &DesignFile) -> String {

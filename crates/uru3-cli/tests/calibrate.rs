@@ -1,0 +1,297 @@
+//! `uru3 prototype` and `uru3 calibrate` end to end, through the binary in temporary folders:
+//! the prototype's files against the exact pose of the mechanism they describe, the same
+//! command giving the same bytes, and every bad input refused with status 2 and one line.
+
+mod common;
+
+use common::{assert_bad_input, surface_design, uru3, write, REFERENCE};
+use proptest::prelude::*;
+use std::path::{Path, PathBuf};
+use uru3::calibration::built::built_pose;
+use uru3::io::design_file::DesignFile;
+use uru3_cli::io::measurements_csv::{read_marker_coordinates, read_measurements};
+
+/// A saved design (workspace and field) in `dir`.
+fn saved_design(dir: &Path) -> PathBuf {
+    write(dir, "design.toml", &surface_design().to_toml())
+}
+
+fn run_ok(args: &[&str]) -> String {
+    let o = uru3(args);
+    assert_eq!(o.status.code(), Some(0), "{args:?}: {}", common::stderr(&o));
+    String::from_utf8(o.stdout).unwrap()
+}
+
+/// Every file of a folder, by name, with its bytes.
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// The prototype's files describe one mechanism: re-closing the loops of the design with the
+/// errors of truth.toml at each row's readings (the library's exact closure, an independent
+/// route from the files) puts the markers of markers.csv, seen through summary.json's
+/// instrument frame, where measurements.csv has them, and the platform at its measured
+/// orientation, to within 6σ of the noise asked for; only the rows summary.json names as
+/// gross errors are off, by the size asked for.
+#[test]
+fn prototype_files_describe_the_true_mechanism() {
+    let tmp = tempfile::tempdir().unwrap();
+    let design = saved_design(tmp.path());
+    let out = tmp.path().join("p");
+    let (so, sm) = (2e-6, 3e-6);
+    run_ok(&[
+        "prototype",
+        "--design",
+        design.to_str().unwrap(),
+        "--n",
+        "12",
+        "--seed",
+        "7",
+        "--sigma-orientation",
+        &so.to_string(),
+        "--sigma-marker",
+        &sm.to_string(),
+        "--markers",
+        "4",
+        "--outliers",
+        "2",
+        "--outlier-size",
+        "0.01",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let truth = DesignFile::load(&out.join("truth.toml")).unwrap();
+    let nominal = DesignFile::load(&design).unwrap();
+    assert_eq!(truth.mechanism, nominal.mechanism);
+    let errors = truth.calibration.expect("truth.toml has [calibration]");
+    assert!(errors.values.iter().all(|v| *v != 0.0));
+    let set = read_measurements(&out.join("measurements.csv")).unwrap();
+    let markers = read_marker_coordinates(&out.join("markers.csv")).unwrap();
+    assert_eq!(
+        (set.rows.len(), set.marker_count, markers.len()),
+        (12, 4, 4)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let inst = &summary["instrument"];
+    let r = nalgebra::Matrix3::from_fn(|i, j| inst["rotation"][i][j].as_f64().unwrap());
+    let t = nalgebra::Vector3::from_fn(|i, _| inst["translation"][i].as_f64().unwrap());
+    let outliers: Vec<u64> = summary["outlier_lines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(outliers.len(), 2);
+    let mech = &truth.mechanism;
+    let o_p = mech.center_in_platform();
+    for row in &set.rows {
+        let near = row.orientation.unwrap().into_inner();
+        let b = built_pose(mech, &errors, row.readings, &near).unwrap();
+        let off = uru3_cli::answers::calibration::rotation_angle(&near, &b.rotation);
+        if outliers.contains(&(row.line as u64)) {
+            assert!((off - 0.01).abs() < 1e-4, "line {}: {off}", row.line);
+        } else {
+            // The norm of a 3-vector of N(0, σ²): below 6σ but for odds of 1e-7.
+            assert!(off < 6.0 * so, "line {}: {off}", row.line);
+        }
+        for (y, m) in row.markers.iter().zip(&markers) {
+            let want = r * (b.center + b.rotation * (m - o_p)) + t;
+            assert!(
+                (y.unwrap() - want).norm() < 6.0 * sm,
+                "line {}: {}",
+                row.line,
+                (y.unwrap() - want).norm()
+            );
+        }
+    }
+}
+
+/// The same command gives the same bytes, in every file; another seed other measurements.
+#[test]
+fn prototype_is_reproducible() {
+    let tmp = tempfile::tempdir().unwrap();
+    let design = saved_design(tmp.path());
+    let run = |name: &str, seed: &str| {
+        let out = tmp.path().join(name);
+        run_ok(&[
+            "prototype",
+            "--design",
+            design.to_str().unwrap(),
+            "--n",
+            "8",
+            "--seed",
+            seed,
+            "--outliers",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        files(&out)
+    };
+    let a = run("a", "3");
+    assert_eq!(a, run("b", "3"));
+    // Again into the same folder: replaced as a uru3 prototype set.
+    assert_eq!(a, run("a", "3"));
+    let c = run("c", "4");
+    let m = |f: &[(String, Vec<u8>)]| f.iter().find(|(n, _)| n == "measurements.csv").cloned();
+    assert_ne!(m(&a), m(&c));
+}
+
+/// The poses of a pose file are the commanded ones: each row's readings are the nominal
+/// inverse kinematics of its pose (the controller commands the nominal design), by the
+/// library's closed form, bit for bit through the file.
+#[test]
+fn poses_file_gives_the_commanded_readings() {
+    use uru3::kinematics::ik::{actuator_angles, inverse_kinematics_at};
+    let tmp = tempfile::tempdir().unwrap();
+    let design = saved_design(tmp.path());
+    let d = surface_design();
+    let field = d.field.as_ref().unwrap();
+    let poses: Vec<_> = (0..7)
+        .map(|k| field.pose(0.08 * k as f64, 0.9 * k as f64 + 0.2))
+        .collect();
+    let mut text = String::from("phi,xi_x,xi_z\n");
+    for p in &poses {
+        text.push_str(&format!("{:?},{:?},{:?}\n", p.phi, p.xi_x, p.xi_z));
+    }
+    let file = write(tmp.path(), "poses.csv", &text);
+    let out = tmp.path().join("p");
+    run_ok(&[
+        "prototype",
+        "--design",
+        design.to_str().unwrap(),
+        "--poses",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let set = read_measurements(&out.join("measurements.csv")).unwrap();
+    assert_eq!(set.rows.len(), poses.len());
+    for (row, pose) in set.rows.iter().zip(&poses) {
+        let cfg = inverse_kinematics_at(&d.mechanism, pose).unwrap();
+        assert_eq!(row.readings, actuator_angles(&cfg));
+    }
+}
+
+/// A bad value of each flag, and what the message must name.
+const BAD_FLAGS: &[(&str, &str, &str)] = &[
+    ("--n", "0", "--n"),
+    ("--n", "-3", "--n"),
+    ("--n", "many", "--n"),
+    ("--n", "100001", "--n"),
+    ("--seed", "-1", "--seed"),
+    ("--seed", "1.5", "--seed"),
+    ("--sigma-orientation", "-1e-5", "--sigma-orientation"),
+    ("--sigma-orientation", "nan", "--sigma-orientation"),
+    ("--sigma-orientation", "inf", "--sigma-orientation"),
+    ("--sigma-marker", "x", "--sigma-marker"),
+    ("--sigma-marker", "-0.1", "--sigma-marker"),
+    ("--markers", "101", "--markers"),
+    ("--markers", "-1", "--markers"),
+    ("--outliers", "9", "--outliers"),
+    ("--outliers", "two", "--outliers"),
+    ("--outlier-size", "0", "--outlier-size"),
+    ("--outlier-size", "-1", "--outlier-size"),
+];
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Every bad flag value, alone or with a good flag before it, is refused with status 2 and
+    /// one line naming the flag, and no output folder appears.
+    #[test]
+    fn bad_flags_are_refused(k in 0..BAD_FLAGS.len(), seed in proptest::option::of(0u64..100)) {
+        let tmp = tempfile::tempdir().unwrap();
+        let design = saved_design(tmp.path());
+        let out = tmp.path().join("p");
+        let (flag, value, want) = BAD_FLAGS[k];
+        let seed_text = seed.map(|s| s.to_string());
+        let mut args = vec!["prototype", "--design", design.to_str().unwrap(), "--n", "8"];
+        if let Some(s) = &seed_text {
+            if flag != "--seed" {
+                args.extend_from_slice(&["--seed", s]);
+            }
+        }
+        args.extend_from_slice(&[flag, value, "--out", out.to_str().unwrap()]);
+        let o = uru3(&args);
+        assert_bad_input(&o, want);
+        prop_assert!(!out.exists());
+    }
+}
+
+/// Bad files and combinations: each names the file, line and column, or the flags at fault.
+#[test]
+fn bad_files_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let design = saved_design(tmp.path());
+    let plain = write(tmp.path(), "plain.toml", REFERENCE);
+    let out = tmp.path().join("p");
+    let o = out.to_str().unwrap();
+    let d = design.to_str().unwrap();
+    let bad_pose = write(
+        tmp.path(),
+        "bad.csv",
+        "xi_z,xi_x,phi\n0.1,0.2,0.3\n0.1,x,0.3\n",
+    );
+    let empty = write(tmp.path(), "empty.csv", "xi_z,xi_x,phi\n");
+    let missing = format!("{d}.missing");
+    let cases: Vec<(Vec<&str>, String)> = vec![
+        (
+            vec!["--design", plain.to_str().unwrap(), "--n", "4"],
+            "needs the design's [workspace] and [field]".into(),
+        ),
+        (
+            vec!["--design", d, "--poses", bad_pose.to_str().unwrap()],
+            format!("{}:3", bad_pose.display()),
+        ),
+        (
+            vec!["--design", d, "--poses", empty.to_str().unwrap()],
+            "no poses".into(),
+        ),
+        (
+            vec!["--design", d, "--no-orientation", "--markers", "0"],
+            "nothing would be measured".into(),
+        ),
+        (
+            vec![
+                "--design",
+                d,
+                "--n",
+                "3",
+                "--poses",
+                empty.to_str().unwrap(),
+            ],
+            "cannot be used with".into(),
+        ),
+        (vec!["--design", &missing, "--n", "3"], "cannot read".into()),
+    ];
+    for (mut args, want) in cases {
+        args.insert(0, "prototype");
+        args.extend_from_slice(&["--out", o]);
+        assert_bad_input(&uru3(&args), &want);
+        assert!(!out.exists(), "{args:?}");
+    }
+    // A folder that is not uru3's is never replaced.
+    std::fs::create_dir(&out).unwrap();
+    write(&out, "mine.txt", "keep");
+    assert_bad_input(
+        &uru3(&["prototype", "--design", d, "--n", "3", "--out", o]),
+        "not a uru3 prototype folder",
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("mine.txt")).unwrap(),
+        "keep"
+    );
+}
