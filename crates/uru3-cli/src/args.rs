@@ -59,7 +59,7 @@ pub enum Command {
     Prototype(PrototypeArgs),
     /// Identify a built mechanism's geometric errors from measurements (Levenberg–Marquardt on
     /// the exact closure; identifiability, standard errors, gross errors) and write the
-    /// calibrated design.toml, summary.json and report.html; `calibrate plan` chooses the poses.
+    /// calibrated design.toml, summary.json and report.html.
     Calibrate(CalibrateArgs),
 }
 
@@ -103,17 +103,14 @@ pub struct PrototypeArgs {
 }
 
 #[derive(Debug, Args)]
-#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct CalibrateArgs {
-    #[command(subcommand)]
-    pub plan: Option<CalibrateCommand>,
     /// Design file (TOML, sections [mechanism] and [tolerance]).
-    #[arg(long, value_name = "FILE", required = true)]
-    pub design: Option<PathBuf>,
+    #[arg(long, value_name = "FILE")]
+    pub design: PathBuf,
     /// The measurement file (CSV: theta1,theta2,theta3, then qw,qx,qy,qz or xi_z,xi_x,phi,
     /// and markers m1_x,m1_y,m1_z, ...).
-    #[arg(long, value_name = "M.csv", required = true)]
-    pub measurements: Option<PathBuf>,
+    #[arg(long, value_name = "M.csv")]
+    pub measurements: PathBuf,
     /// The markers' coordinates in the platform frame (CSV marker,x,y,z); without it they are
     /// identified with the instrument's frame.
     #[arg(long, value_name = "P.csv")]
@@ -133,32 +130,6 @@ pub struct CalibrateArgs {
     #[arg(long, value_name = "FRACTION|N", allow_hyphen_values = true)]
     pub held_out: Option<String>,
     /// Output folder: replaced as a whole, only if it is new, empty or a uru3 calibration folder.
-    #[arg(long, value_name = "DIR", required = true)]
-    pub out: Option<PathBuf>,
-}
-
-#[derive(Debug, Subcommand)]
-pub enum CalibrateCommand {
-    /// Choose the poses of a calibration (D-optimal) and compare their observability (O1-O4,
-    /// the worst standard error) with random poses of the same workspace.
-    Plan(PlanArgs),
-}
-
-#[derive(Debug, Args)]
-pub struct PlanArgs {
-    /// Design file (TOML, sections [mechanism], [tolerance], [workspace] and [field]).
-    #[arg(long, value_name = "FILE")]
-    pub design: PathBuf,
-    /// Number of poses to plan.
-    #[arg(long, value_name = "N", allow_hyphen_values = true)]
-    pub n: String,
-    /// What will be measured at each pose: orientation, markers or both (default both).
-    #[arg(long, value_name = "LIST")]
-    pub kinds: Option<String>,
-    /// Random seed of the candidates and the random comparison (default 1).
-    #[arg(long, value_name = "S", allow_hyphen_values = true)]
-    pub seed: Option<String>,
-    /// Output folder (poses.csv, summary.json).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
 }

@@ -31,7 +31,7 @@ fn main() -> ExitCode {
         args::Command::Serve(a) => cmd::serve::run_serve(&a),
         args::Command::Export(a) => cmd::export::run(&a).map(|()| 0),
         args::Command::Prototype(a) => cmd::prototype::run(&a).map(|()| 0),
-        args::Command::Calibrate(_) => Err(anyhow::anyhow!("calibrate: not yet")),
+        args::Command::Calibrate(a) => cmd::calibrate::run(&a).map(|()| 0),
     };
     match result {
         Ok(code) => ExitCode::from(code as u8),

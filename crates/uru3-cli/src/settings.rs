@@ -101,20 +101,28 @@ pub fn amount_flag(
 }
 
 /// `--sigma-orientation RAD` and `--sigma-marker LEN`, the noise of a measurement (prototype and
-/// calibration alike): each at least 0; `defaults` (rad, length unit) when absent.
+/// calibration alike): each at least 0 or, with `positive` (a noise model, which weighs
+/// residuals by its inverse), above 0; `defaults` (rad, length unit) when absent.
 pub fn sigma_flags(
     orientation: Option<&str>,
     marker: Option<&str>,
     defaults: (f64, f64),
+    positive: bool,
 ) -> Result<(f64, f64), InputError> {
     Ok((
-        amount_flag("--sigma-orientation", orientation, defaults.0, "rad", false)?,
+        amount_flag(
+            "--sigma-orientation",
+            orientation,
+            defaults.0,
+            "rad",
+            positive,
+        )?,
         amount_flag(
             "--sigma-marker",
             marker,
             defaults.1,
             "the design's length unit",
-            false,
+            positive,
         )?,
     ))
 }

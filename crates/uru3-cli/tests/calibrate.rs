@@ -99,7 +99,7 @@ fn prototype_files_describe_the_true_mechanism() {
     for row in &set.rows {
         let near = row.orientation.unwrap().into_inner();
         let b = built_pose(mech, &errors, row.readings, &near).unwrap();
-        let off = uru3_cli::answers::calibration::rotation_angle(&near, &b.rotation);
+        let off = uru3::calibration::identification::rotation_angle(&near, &b.rotation);
         if outliers.contains(&(row.line as u64)) {
             assert!((off - 0.01).abs() < 1e-4, "line {}: {off}", row.line);
         } else {
@@ -293,5 +293,219 @@ fn bad_files_are_refused() {
     assert_eq!(
         std::fs::read_to_string(out.join("mine.txt")).unwrap(),
         "keep"
+    );
+}
+
+/// A prototype of the saved design in `dir/p`: `n` poses, seed 5, `outliers` gross errors.
+fn prototype(dir: &Path, n: usize, outliers: usize) -> (PathBuf, PathBuf) {
+    let design = saved_design(dir);
+    let out = dir.join("p");
+    run_ok(&[
+        "prototype",
+        "--design",
+        design.to_str().unwrap(),
+        "--n",
+        &n.to_string(),
+        "--seed",
+        "5",
+        "--outliers",
+        &outliers.to_string(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    (design, out)
+}
+
+/// `uru3 calibrate` of the prototype in `p` with its truth, the flags `extra`, into `out`.
+fn calibrate(design: &Path, p: &Path, extra: &[&str], out: &Path) {
+    let (m, t) = (p.join("measurements.csv"), p.join("truth.toml"));
+    let mut args = vec![
+        "calibrate",
+        "--design",
+        design.to_str().unwrap(),
+        "--measurements",
+        m.to_str().unwrap(),
+        "--truth",
+        t.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    run_ok(&args);
+}
+
+fn json_file(p: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+}
+
+/// The round trip: a calibration of a prototype's measurements finds its true errors. Each
+/// identified combination's true value is recomputed here from truth.toml and the
+/// combination's terms (not taken from the summary); every estimate is within 4 standard
+/// errors of it and at least 90 % within 3 (Gaussian noise: 99.7 %); the rows with a gross
+/// error are the prototype's; the held-out rows fit better after than before; the calibrated
+/// design file loads with the identified errors as its [calibration].
+#[test]
+fn calibration_recovers_the_prototype() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (design, p) = prototype(tmp.path(), 40, 2);
+    let out = tmp.path().join("c");
+    let truth_path = p.join("truth.toml");
+    calibrate(
+        &design,
+        &p,
+        &[
+            "--markers",
+            p.join("markers.csv").to_str().unwrap(),
+            "--held-out",
+            "6",
+        ],
+        &out,
+    );
+    let truth = DesignFile::load(&truth_path).unwrap().calibration.unwrap();
+    let s = json_file(&out.join("summary.json"));
+    let identified = s["identified"].as_array().unwrap();
+    assert!(!identified.is_empty());
+    let mut within3 = 0;
+    for i in identified {
+        let value: f64 = i["combination"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| {
+                let j = uru3::calibration::geometry::GeometryErrors::index_of(
+                    t["parameter"].as_str().unwrap(),
+                )
+                .unwrap();
+                t["coefficient"].as_f64().unwrap() * truth.values[j]
+            })
+            .sum();
+        let z = (i["estimate"].as_f64().unwrap() - value) / i["standard_error"].as_f64().unwrap();
+        assert!(z.abs() < 4.0, "{}: {z}", i["name"]);
+        within3 += usize::from(z.abs() <= 3.0);
+    }
+    assert!(within3 as f64 >= 0.9 * identified.len() as f64);
+    let proto = json_file(&p.join("summary.json"));
+    let lines: Vec<u64> = s["outliers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o["line"].as_u64().unwrap())
+        .collect();
+    let held: Vec<u64> = s["held_out"]["per_row"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["line"].as_u64().unwrap())
+        .collect();
+    let want: Vec<u64> = proto["outlier_lines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .filter(|l| !held.contains(l))
+        .collect();
+    assert_eq!(lines, want);
+    let h = &s["held_out"];
+    assert_eq!(h["rows"], 6);
+    assert!(
+        h["rms_orientation_after"].as_f64().unwrap()
+            < h["rms_orientation_before"].as_f64().unwrap()
+    );
+    let calibrated = DesignFile::load(&out.join("design.toml")).unwrap();
+    assert!(calibrated.calibration.is_some());
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<svg") && !html.contains("NaN"));
+}
+
+/// The same calibration twice gives the same bytes, in every file.
+#[test]
+fn calibration_is_reproducible() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (design, p) = prototype(tmp.path(), 24, 0);
+    let run = |name: &str| {
+        let out = tmp.path().join(name);
+        calibrate(&design, &p, &[], &out);
+        files(&out)
+    };
+    assert_eq!(run("a"), run("b"));
+}
+
+/// Bad calibration input: each refused with status 2 and one line naming the file (and line,
+/// column) or flag, before any output folder appears.
+#[test]
+fn bad_calibration_input_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (design, p) = prototype(tmp.path(), 10, 0);
+    let d = design.to_str().unwrap();
+    let m = p.join("measurements.csv");
+    let m = m.to_str().unwrap();
+    let plain = write(tmp.path(), "plain.toml", REFERENCE);
+    let other = write(
+        tmp.path(),
+        "other.toml",
+        &REFERENCE.replace("rb = 0.8", "rb = 0.7"),
+    );
+    let two = write(
+        tmp.path(),
+        "two.csv",
+        "marker,x,y,z\n1,0.1,0.2,0.3\n2,0.3,0.1,0.2\n",
+    );
+    let mut text = std::fs::read_to_string(m).unwrap();
+    text.push_str("0.1,0.2,x,1,0,0,0,,,,,,,,,\n");
+    let bad_row = write(tmp.path(), "bad.csv", &text);
+    let out = tmp.path().join("c");
+    let o = out.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, String)> = vec![
+        (
+            vec!["--measurements", "/nonexistent/m.csv"],
+            "cannot read".into(),
+        ),
+        (
+            vec!["--measurements", bad_row.to_str().unwrap()],
+            format!("{}:12: column theta3", bad_row.display()),
+        ),
+        (
+            vec!["--measurements", m, "--markers", two.to_str().unwrap()],
+            "2 marker(s), but".into(),
+        ),
+        (
+            vec!["--measurements", m, "--truth", other.to_str().unwrap()],
+            "[mechanism] differs".into(),
+        ),
+        (
+            vec!["--measurements", m, "--truth", plain.to_str().unwrap()],
+            "no [calibration] section".into(),
+        ),
+        (
+            vec!["--measurements", m, "--held-out", "1.5"],
+            "--held-out".into(),
+        ),
+        (
+            vec!["--measurements", m, "--held-out", "10"],
+            "--held-out".into(),
+        ),
+        (
+            vec!["--measurements", m, "--held-out", "-1"],
+            "--held-out".into(),
+        ),
+        (
+            vec!["--measurements", m, "--sigma-orientation", "-1"],
+            "--sigma-orientation".into(),
+        ),
+        (
+            vec!["--measurements", m, "--sigma-marker", "nan"],
+            "--sigma-marker".into(),
+        ),
+    ];
+    for (mut args, want) in cases {
+        args.splice(0..0, ["calibrate", "--design", d]);
+        args.extend_from_slice(&["--out", o]);
+        assert_bad_input(&uru3(&args), &want);
+        assert!(!out.exists(), "{args:?}");
+    }
+    std::fs::create_dir(&out).unwrap();
+    write(&out, "mine.txt", "keep");
+    assert_bad_input(
+        &uru3(&["calibrate", "--design", d, "--measurements", m, "--out", o]),
+        "not a uru3 calibration folder",
     );
 }

@@ -1,10 +1,21 @@
-//! The answers of the calibration commands: `uru3 prototype`'s summary and truth file.
-//! Numbers that cannot be computed are `null` under a named key, never NaN.
+//! The answers of the calibration commands: `uru3 prototype`'s summary and truth file, and
+//! `uru3 calibrate`'s summary with its verification on held-out rows. Numbers that cannot be
+//! computed are `null` under a named key, never NaN; nothing depends on the clock, so a run
+//! repeated gives the same bytes.
 
 use nalgebra::{Matrix3, Vector3};
 use serde_json::{json, Value};
+use uru3::accuracy::error_model::error_index;
+use uru3::calibration::built::built_pose;
+use uru3::calibration::geometry::GeometryErrors;
+use uru3::calibration::identifiability::Combination;
+use uru3::calibration::identification::{
+    rotation_angle, Calibration, CalibrationOptions, RowResidual,
+};
+use uru3::calibration::measurement::MeasurementSet;
 use uru3::calibration::prototype::{Prototype, PrototypeOptions};
 use uru3::io::design_file::DesignFile;
+use uru3::kinematics::ik::inverse_kinematics_at;
 use uru3::model::mechanism::Mechanism;
 use uru3::model::pose::Pose;
 
@@ -33,12 +44,6 @@ pub fn outlier_lines(p: &Prototype) -> Vec<usize> {
         .iter()
         .map(|&k| p.measurements.rows[k].line)
         .collect()
-}
-
-/// The angle between two rotations (rad, in [0, π]).
-pub fn rotation_angle(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
-    let r = nalgebra::Rotation3::from_matrix_unchecked(a * b.transpose());
-    r.angle()
 }
 
 /// `summary.json` of `uru3 prototype`: how it was made (`design` names the design file as
@@ -152,4 +157,344 @@ pub fn truth_toml(
         ..design.clone()
     };
     head + &file.to_toml()
+}
+
+/// A finite number, or `None` (JSON `null` under its name) where it is not.
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// The rows (indices, ascending) held out of an identification of `rows` rows when `held` are
+/// held out: spread evenly over the file (row `k` when `⌊(k+1)·held/rows⌋ > ⌊k·held/rows⌋`),
+/// so that they cover the workspace as the rows do, and the same for the same file.
+pub fn held_out_rows(rows: usize, held: usize) -> Vec<usize> {
+    (0..rows)
+        .filter(|&k| (k + 1) * held / rows.max(1) > k * held / rows.max(1))
+        .collect()
+}
+
+/// A combination as JSON: its terms by parameter name.
+fn combination_json(c: &Combination) -> Value {
+    json!(c
+        .terms
+        .iter()
+        .map(|&(j, k)| json!({"parameter": GeometryErrors::name(j), "coefficient": k}))
+        .collect::<Vec<_>>())
+}
+
+/// The comparison of one identified combination with the truth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgainstTruth {
+    /// The true value of the combination (rad or length unit).
+    pub truth: f64,
+    /// `(estimate − truth) / standard error`; `None` where the standard error is 0.
+    pub z: Option<f64>,
+}
+
+/// What the truth says of a calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TruthCheck {
+    /// One per identified combination, in the calibration's order.
+    pub identified: Vec<AgainstTruth>,
+    /// The largest `|z|`.
+    pub largest_z: f64,
+    /// The held-out rows verified against the true mechanism.
+    pub held_out: Vec<HeldOutRow>,
+    /// The largest true displacement of O over them (length unit).
+    pub largest_center_true: f64,
+    /// The largest displacement of O the identified model predicts there (length unit).
+    pub largest_center_predicted: f64,
+    /// The largest bound `index·rp·Δθ̄` there (length unit).
+    pub largest_bound: f64,
+}
+
+/// A held-out row against the true mechanism: where the true, the nominal and the identified
+/// model put the platform at the row's readings (each re-closed near its measured orientation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldOutRow {
+    /// The row's file line.
+    pub line: usize,
+    /// The true pose of the platform (Z-X-Z, rad).
+    pub pose: Pose,
+    /// Angle between the nominal model's orientation and the true one, rad.
+    pub orientation_error_before: f64,
+    /// Angle between the identified model's orientation and the true one, rad.
+    pub orientation_error_after: f64,
+    /// The true displacement of O (B axes, length unit).
+    pub center_true: Vector3<f64>,
+    /// The displacement of O the identified model predicts (B axes, length unit).
+    pub center_predicted: Vector3<f64>,
+    /// The design's bound on it there, `index·rp·Δθ̄` (length unit); `None` where the index
+    /// cannot be computed (a singular pose).
+    pub bound: Option<f64>,
+}
+
+/// The verification of a calibration on the rows held out of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verification {
+    /// Rows held out.
+    pub rows: usize,
+    /// Each held-out row's line and the angle between its measured orientation and the one the
+    /// nominal (before) and the identified (after) model give at its readings, rad; `None`
+    /// where the row has no orientation or the model no pose there.
+    pub per_row: Vec<(usize, Option<f64>, Option<f64>)>,
+    /// RMS of the `before` angles that exist.
+    pub rms_before: Option<f64>,
+    /// RMS of the `after` angles that exist.
+    pub rms_after: Option<f64>,
+    /// With a truth.
+    pub truth: Option<TruthCheck>,
+}
+
+/// The root mean square of the values, `None` for none.
+pub fn rms(v: impl Iterator<Item = f64>) -> Option<f64> {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
+    (n > 0).then(|| (s / n as f64).sqrt())
+}
+
+impl Verification {
+    /// Verify `cal` on the held-out rows `held` (their measured orientations against the
+    /// nominal and the identified model's at their readings) and, with the true errors
+    /// `truth` (design tolerance `angle`, Δθ̄), compare it with them: each identified
+    /// combination's error in standard errors, and at each held-out row with an orientation
+    /// the true, nominal and identified poses ([`HeldOutRow`]). A pose a model cannot close at
+    /// is left out (`None` in `per_row`) rather than failing the run.
+    pub fn new(
+        mech: &Mechanism,
+        angle: f64,
+        cal: &Calibration,
+        held: &MeasurementSet,
+        truth: Option<&GeometryErrors>,
+    ) -> Self {
+        let nominal = GeometryErrors::default();
+        let per_row: Vec<_> = held
+            .rows
+            .iter()
+            .map(|r| {
+                let angle = |e: &GeometryErrors| {
+                    let m = r.orientation?.into_inner();
+                    let b = built_pose(mech, e, r.readings, &m).ok()?;
+                    finite(rotation_angle(&m, &b.rotation))
+                };
+                (r.line, angle(&nominal), angle(&cal.errors))
+            })
+            .collect();
+        let truth = truth.map(|t| {
+            let identified: Vec<AgainstTruth> = cal
+                .identified
+                .iter()
+                .map(|i| {
+                    let truth = i.combination.value(t);
+                    let z = (i.standard_error > 0.0)
+                        .then(|| (i.estimate - truth) / i.standard_error)
+                        .and_then(finite);
+                    AgainstTruth { truth, z }
+                })
+                .collect();
+            let held_out: Vec<HeldOutRow> = held
+                .rows
+                .iter()
+                .filter_map(|r| {
+                    let near = r.orientation?.into_inner();
+                    let at = |e: &GeometryErrors| built_pose(mech, e, r.readings, &near).ok();
+                    let (real, before, after) = (at(t)?, at(&nominal)?, at(&cal.errors)?);
+                    let pose = Pose::from_rotation(&real.rotation);
+                    let bound = inverse_kinematics_at(mech, &pose)
+                        .ok()
+                        .and_then(|cfg| error_index(mech, &cfg).ok())
+                        .map(|i| i.total * mech.rp() * angle)
+                        .and_then(finite);
+                    Some(HeldOutRow {
+                        line: r.line,
+                        pose,
+                        orientation_error_before: rotation_angle(&before.rotation, &real.rotation),
+                        orientation_error_after: rotation_angle(&after.rotation, &real.rotation),
+                        center_true: real.center_displacement,
+                        center_predicted: after.center_displacement,
+                        bound,
+                    })
+                })
+                .collect();
+            let largest =
+                |f: &dyn Fn(&HeldOutRow) -> f64| held_out.iter().map(f).fold(0.0, f64::max);
+            TruthCheck {
+                largest_z: identified
+                    .iter()
+                    .filter_map(|a| a.z)
+                    .fold(0.0, |m, z| m.max(z.abs())),
+                identified,
+                largest_center_true: largest(&|h| h.center_true.norm()),
+                largest_center_predicted: largest(&|h| h.center_predicted.norm()),
+                largest_bound: largest(&|h| h.bound.unwrap_or(0.0)),
+                held_out,
+            }
+        });
+        Self {
+            rows: held.rows.len(),
+            rms_before: rms(per_row.iter().filter_map(|r| r.1)),
+            rms_after: rms(per_row.iter().filter_map(|r| r.2)),
+            per_row,
+            truth,
+        }
+    }
+}
+
+/// Everything a calibration run reports.
+pub struct CalibrationRun<'a> {
+    /// The design calibrated.
+    pub design: &'a DesignFile,
+    /// Its file as given.
+    pub design_path: &'a str,
+    /// The measurement file as given.
+    pub measurements_path: &'a str,
+    /// The options of the identification.
+    pub options: &'a CalibrationOptions,
+    /// The identification.
+    pub calibration: &'a Calibration,
+    /// The true errors, with `--truth`.
+    pub truth: Option<&'a GeometryErrors>,
+    /// The verification on held-out rows.
+    pub verification: &'a Verification,
+}
+
+/// The RMS over rows of one residual (`pick`), over the rows that have it.
+pub fn residual_rms(rows: &[RowResidual], pick: fn(&RowResidual) -> Option<f64>) -> Option<f64> {
+    rms(rows.iter().filter_map(pick)).and_then(finite)
+}
+
+/// The correlations above this magnitude are listed: estimates that far from independent
+/// are worth a look (more or other poses separate them).
+pub const HIGH_CORRELATION: f64 = 0.9;
+
+/// `summary.json` of `uru3 calibrate` (module docs: nothing depends on the clock).
+pub fn calibration_summary(run: &CalibrationRun) -> Value {
+    let c = run.calibration;
+    let truth = run.verification.truth.as_ref();
+    let identified: Vec<Value> = c
+        .identified
+        .iter()
+        .enumerate()
+        .map(|(k, i)| {
+            let mut v = json!({
+                "name": i.name,
+                "combination": combination_json(&i.combination),
+                "estimate": finite(i.estimate),
+                "standard_error": finite(i.standard_error),
+            });
+            if let Some(t) = truth {
+                v["truth"] = json!(finite(t.identified[k].truth));
+                v["error_in_standard_errors"] = json!(t.identified[k].z);
+            }
+            v
+        })
+        .collect();
+    let mut correlations = Vec::new();
+    for a in 0..c.identified.len() {
+        for b in a + 1..c.identified.len() {
+            let r = c.correlations[(a, b)];
+            if r.abs() > HIGH_CORRELATION {
+                correlations.push(json!({
+                    "a": c.identified[a].name, "b": c.identified[b].name, "correlation": finite(r),
+                }));
+            }
+        }
+    }
+    let residual = |r: &RowResidual| json!({"line": r.line, "orientation": r.orientation.and_then(finite), "marker_rms": r.marker_rms.and_then(finite)});
+    let v = run.verification;
+    let mut s = json!({
+        "calibration": {
+            "design": run.design_path,
+            "measurements": run.measurements_path,
+            "rows": c.before.len(),
+            "sigma_orientation": run.options.sigma_orientation,
+            "sigma_marker": run.options.sigma_marker,
+            "markers_given": run.options.markers.is_some(),
+            "evaluations": c.evaluations,
+            "variance_factor": finite(c.variance_factor),
+        },
+        "identified": identified,
+        "unidentifiable": c.unidentifiable.iter().map(|u| json!({
+            "direction": combination_json(&u.direction),
+            "visible_with": u.visible_with,
+            "visible_with_text": u.visible_with.describe(),
+        })).collect::<Vec<_>>(),
+        "high_correlations": correlations,
+        "outliers": c.outliers.iter().map(|o| json!({
+            "line": o.line, "statistic": finite(o.statistic), "threshold": finite(o.threshold),
+        })).collect::<Vec<_>>(),
+        "residuals": {
+            "rms_orientation_before": residual_rms(&c.before, |r| r.orientation),
+            "rms_orientation_after": residual_rms(&c.after, |r| r.orientation),
+            "rms_marker_before": residual_rms(&c.before, |r| r.marker_rms),
+            "rms_marker_after": residual_rms(&c.after, |r| r.marker_rms),
+            "before": c.before.iter().map(residual).collect::<Vec<_>>(),
+            "after": c.after.iter().map(residual).collect::<Vec<_>>(),
+        },
+        "instrument": c.instrument.as_ref().map(|t| json!({
+            "rotation": matrix_json(&t.rotation), "translation": vector_json(&t.translation),
+        })),
+        "markers": c.markers.iter().map(vector_json).collect::<Vec<_>>(),
+        "held_out": {
+            "rows": v.rows,
+            "rms_orientation_before": v.rms_before,
+            "rms_orientation_after": v.rms_after,
+            "per_row": v.per_row.iter().map(|(l, b, a)| json!({"line": l, "orientation_before": b, "orientation_after": a})).collect::<Vec<_>>(),
+        },
+        "truth": Value::Null,
+    });
+    if let Some(t) = truth {
+        s["truth"] = json!({
+            "largest_error_in_standard_errors": t.largest_z,
+            "largest_center_displacement_true": t.largest_center_true,
+            "largest_center_displacement_predicted": t.largest_center_predicted,
+            "largest_bound": t.largest_bound,
+            "held_out": t.held_out.iter().map(|h| json!({
+                "line": h.line,
+                "pose": h.pose,
+                "orientation_error_before": finite(h.orientation_error_before),
+                "orientation_error_after": finite(h.orientation_error_after),
+                "center_displacement_true": vector_json(&h.center_true),
+                "center_displacement_predicted": vector_json(&h.center_predicted),
+                "bound": h.bound,
+            })).collect::<Vec<_>>(),
+        });
+    }
+    s
+}
+
+/// Whether `bytes` are a `summary.json` as [`calibration_summary`] writes it.
+pub fn is_calibration_summary(bytes: &[u8]) -> bool {
+    serde_json::from_slice::<Value>(bytes).is_ok_and(|v| {
+        v["calibration"]["measurements"].is_string()
+            && v["identified"].is_array()
+            && v["unidentifiable"].is_array()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Exactly `held` rows are held out, each once, and evenly: between two held-out rows
+        /// (and before the first) there are fewer than ⌈rows/held⌉ others.
+        #[test]
+        fn held_out_rows_are_evenly_spread(rows in 1usize..500, f in 0.0f64..1.0) {
+            let held = (f * rows as f64) as usize;
+            let h = held_out_rows(rows, held);
+            prop_assert_eq!(h.len(), held);
+            prop_assert!(h.windows(2).all(|w| w[0] < w[1]));
+            prop_assert!(h.iter().all(|&k| k < rows));
+            if held > 0 {
+                let step = rows.div_ceil(held);
+                let mut last = None;
+                for &k in &h {
+                    let gap = last.map_or(k, |l: usize| k - l - 1);
+                    prop_assert!(gap < step, "gap {} step {}", gap, step);
+                    last = Some(k);
+                }
+            }
+        }
+    }
 }

@@ -3,6 +3,7 @@
 //! [`crate::settings`]; pages are drawn in [`crate::render`].
 
 pub mod bench;
+pub mod calibrate;
 pub mod chart;
 pub mod design;
 pub mod eval;

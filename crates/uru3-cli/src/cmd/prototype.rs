@@ -45,6 +45,7 @@ pub fn run(args: &PrototypeArgs) -> Result<()> {
         args.sigma_orientation.as_deref(),
         args.sigma_marker.as_deref(),
         (opts.sigma_orientation, opts.sigma_marker),
+        false,
     )?;
     opts.outlier_size = amount_flag(
         "--outlier-size",

@@ -1,5 +1,5 @@
 //! The HTML pages and SVG figures of the binary: the design report of `uru3 design`
-//! ([`page`]), the pages of `uru3 chart`, `chart reach` and `chart margin` ([`chart_pages`]),
+//! ([`page`]), the calibration report of `uru3 calibrate` ([`calibration`]), the pages of `uru3 chart`, `chart reach` and `chart margin` ([`chart_pages`]),
 //! the plotters figures both draw ([`charts`]) and the custom mechanism drawing
 //! ([`mechanism`]). Every page is self-contained (inline CSS and SVG, no script or URL).
 //!
@@ -17,11 +17,13 @@
 //! and it also escapes `/`, which the pages hold in plain text. maud writes no whitespace of its
 //! own: every line break of a page is an explicit `"\n"`.
 
+mod calibration;
 pub(crate) mod chart_pages;
 mod charts;
 mod mechanism;
 mod page;
 
+pub use calibration::render_calibration;
 pub use page::render_report;
 
 /// A number with `digits` decimals, `∞` for +∞, or an em dash if it is not finite otherwise

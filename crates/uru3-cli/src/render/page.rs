@@ -52,6 +52,33 @@ pub fn render_report(
             figures.push(figure_hardware(d, h, spec)?);
         }
     }
+    let content = html! {
+        (verdict_paragraph(&verdict, outcome, spec, seconds))
+        @if outcome.design.is_none() {
+            p class="note" {
+                "No design was delivered, so the design figures (mechanism, singularity \
+                 measures, redundant angle, error index, bounds) are not drawn."
+            }
+            "\n"
+        }
+        @for f in &figures { (f) }
+    };
+    Ok(report_page(
+        "uru3 design report",
+        "3-URU pure rotational parallel mechanism: design report",
+        content,
+        summary_json,
+    ))
+}
+
+/// A report page: the head (`title`, the style sheet), the heading, the `content`, and the
+/// run summary (`summary_json`, shown verbatim, escaped) at the end.
+pub(super) fn report_page(
+    title: &str,
+    heading: &str,
+    content: Markup,
+    summary_json: &str,
+) -> String {
     let page = html! {
         (DOCTYPE) "\n"
         html lang="en" {
@@ -62,7 +89,7 @@ pub fn render_report(
                 "\n"
                 meta name="viewport" content="width=device-width, initial-scale=1";
                 "\n"
-                title { "uru3 design report" }
+                title { (title) }
                 "\n"
                 style { "\n" (PreEscaped(STYLE)) }
                 "\n"
@@ -70,17 +97,9 @@ pub fn render_report(
             "\n"
             body {
                 "\n"
-                h1 { "3-URU pure rotational parallel mechanism: design report" }
+                h1 { (heading) }
                 "\n"
-                (verdict_paragraph(&verdict, outcome, spec, seconds))
-                @if outcome.design.is_none() {
-                    p class="note" {
-                        "No design was delivered, so the design figures (mechanism, singularity \
-                         measures, redundant angle, error index, bounds) are not drawn."
-                    }
-                    "\n"
-                }
-                @for f in &figures { (f) }
+                (content)
                 section {
                     "\n"
                     h2 { "Run summary (JSON)" }
@@ -94,7 +113,7 @@ pub fn render_report(
         }
         "\n"
     };
-    Ok(page.into_string())
+    page.into_string()
 }
 
 const STYLE: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;\
