@@ -16,12 +16,19 @@
 //! error `limbI.joint1.zero`), and what was measured: the platform's orientation `R` (P in B) and
 //! the positions of points fixed on the platform, in the measuring instrument's frame I, in the
 //! design's length unit ([`measurement`]).
+//!
+//! ## Observability
+//!
+//! How well a set of poses determines the parameters, and the choice of the poses that
+//! determine them best, is linear algebra on the identification Jacobian ([`observability`]).
 
 pub mod built;
 pub mod geometry;
 pub mod identifiability;
 pub mod identification;
 pub mod measurement;
+pub mod observability;
 pub mod observation;
 pub mod prototype;
+pub mod verification;
 mod visibility;
