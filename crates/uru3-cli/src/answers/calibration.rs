@@ -5,7 +5,6 @@
 
 use nalgebra::{Matrix3, Vector3};
 use serde_json::{json, Value};
-use uru3::accuracy::error_model::error_index;
 use uru3::calibration::built::built_pose;
 use uru3::calibration::geometry::GeometryErrors;
 use uru3::calibration::identifiability::Combination;
@@ -14,10 +13,11 @@ use uru3::calibration::identification::{
 };
 use uru3::calibration::measurement::MeasurementSet;
 use uru3::calibration::prototype::{Prototype, PrototypeOptions};
+use uru3::calibration::verification::{verify, Verification as HeldOutPoses, VerificationError};
 use uru3::io::design_file::DesignFile;
-use uru3::kinematics::ik::inverse_kinematics_at;
 use uru3::model::mechanism::Mechanism;
 use uru3::model::pose::Pose;
+use uru3::model::tolerances::Tolerance;
 
 /// The name of each file of a prototype's output set.
 pub const MEASUREMENTS_FILE: &str = "measurements.csv";
@@ -198,35 +198,9 @@ pub struct TruthCheck {
     pub identified: Vec<AgainstTruth>,
     /// The largest `|z|`.
     pub largest_z: f64,
-    /// The held-out rows verified against the true mechanism.
-    pub held_out: Vec<HeldOutRow>,
-    /// The largest true displacement of O over them (length unit).
-    pub largest_center_true: f64,
-    /// The largest displacement of O the identified model predicts there (length unit).
-    pub largest_center_predicted: f64,
-    /// The largest bound `index·rp·Δθ̄` there (length unit).
-    pub largest_bound: f64,
-}
-
-/// A held-out row against the true mechanism: where the true, the nominal and the identified
-/// model put the platform at the row's readings (each re-closed near its measured orientation).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HeldOutRow {
-    /// The row's file line.
-    pub line: usize,
-    /// The true pose of the platform (Z-X-Z, rad).
-    pub pose: Pose,
-    /// Angle between the nominal model's orientation and the true one, rad.
-    pub orientation_error_before: f64,
-    /// Angle between the identified model's orientation and the true one, rad.
-    pub orientation_error_after: f64,
-    /// The true displacement of O (B axes, length unit).
-    pub center_true: Vector3<f64>,
-    /// The displacement of O the identified model predicts (B axes, length unit).
-    pub center_predicted: Vector3<f64>,
-    /// The design's bound on it there, `index·rp·Δθ̄` (length unit); `None` where the index
-    /// cannot be computed (a singular pose).
-    pub bound: Option<f64>,
+    /// Compensation verified against the true mechanism at the held-out rows' measured
+    /// orientations.
+    pub held_out: HeldOutPoses,
 }
 
 /// The verification of a calibration on the rows held out of it.
@@ -254,18 +228,17 @@ pub fn rms(v: impl Iterator<Item = f64>) -> Option<f64> {
 
 impl Verification {
     /// Verify `cal` on the held-out rows `held` (their measured orientations against the
-    /// nominal and the identified model's at their readings) and, with the true errors
-    /// `truth` (design tolerance `angle`, Δθ̄), compare it with them: each identified
-    /// combination's error in standard errors, and at each held-out row with an orientation
-    /// the true, nominal and identified poses ([`HeldOutRow`]). A pose a model cannot close at
-    /// is left out (`None` in `per_row`) rather than failing the run.
+    /// nominal and the identified model's at their readings; a pose a model cannot close at is
+    /// `None` in `per_row`) and, with the true errors `truth`, compare it with them: each
+    /// identified combination's error in standard errors, and compensation ([`verify`]) at
+    /// the held-out rows' measured orientations.
     pub fn new(
         mech: &Mechanism,
-        angle: f64,
+        tolerance: &Tolerance,
         cal: &Calibration,
         held: &MeasurementSet,
         truth: Option<&GeometryErrors>,
-    ) -> Self {
+    ) -> Result<Self, VerificationError> {
         let nominal = GeometryErrors::default();
         let per_row: Vec<_> = held
             .rows
@@ -279,63 +252,42 @@ impl Verification {
                 (r.line, angle(&nominal), angle(&cal.errors))
             })
             .collect();
-        let truth = truth.map(|t| {
-            let identified: Vec<AgainstTruth> = cal
-                .identified
-                .iter()
-                .map(|i| {
-                    let truth = i.combination.value(t);
-                    let z = (i.standard_error > 0.0)
-                        .then(|| (i.estimate - truth) / i.standard_error)
-                        .and_then(finite);
-                    AgainstTruth { truth, z }
-                })
-                .collect();
-            let held_out: Vec<HeldOutRow> = held
-                .rows
-                .iter()
-                .filter_map(|r| {
-                    let near = r.orientation?.into_inner();
-                    let at = |e: &GeometryErrors| built_pose(mech, e, r.readings, &near).ok();
-                    let (real, before, after) = (at(t)?, at(&nominal)?, at(&cal.errors)?);
-                    let pose = Pose::from_rotation(&real.rotation);
-                    let bound = inverse_kinematics_at(mech, &pose)
-                        .ok()
-                        .and_then(|cfg| error_index(mech, &cfg).ok())
-                        .map(|i| i.total * mech.rp() * angle)
-                        .and_then(finite);
-                    Some(HeldOutRow {
-                        line: r.line,
-                        pose,
-                        orientation_error_before: rotation_angle(&before.rotation, &real.rotation),
-                        orientation_error_after: rotation_angle(&after.rotation, &real.rotation),
-                        center_true: real.center_displacement,
-                        center_predicted: after.center_displacement,
-                        bound,
-                    })
-                })
-                .collect();
-            let largest =
-                |f: &dyn Fn(&HeldOutRow) -> f64| held_out.iter().map(f).fold(0.0, f64::max);
-            TruthCheck {
-                largest_z: identified
+        let truth = match truth {
+            None => None,
+            Some(t) => {
+                let identified: Vec<AgainstTruth> = cal
+                    .identified
                     .iter()
-                    .filter_map(|a| a.z)
-                    .fold(0.0, |m, z| m.max(z.abs())),
-                identified,
-                largest_center_true: largest(&|h| h.center_true.norm()),
-                largest_center_predicted: largest(&|h| h.center_predicted.norm()),
-                largest_bound: largest(&|h| h.bound.unwrap_or(0.0)),
-                held_out,
+                    .map(|i| {
+                        let truth = i.combination.value(t);
+                        let z = (i.standard_error > 0.0)
+                            .then(|| (i.estimate - truth) / i.standard_error)
+                            .and_then(finite);
+                        AgainstTruth { truth, z }
+                    })
+                    .collect();
+                let poses: Vec<Pose> = held
+                    .rows
+                    .iter()
+                    .filter_map(|r| r.orientation.map(|o| Pose::from_rotation(o.matrix())))
+                    .collect();
+                Some(TruthCheck {
+                    largest_z: identified
+                        .iter()
+                        .filter_map(|a| a.z)
+                        .fold(0.0, |m, z| m.max(z.abs())),
+                    identified,
+                    held_out: verify(mech, tolerance, t, &cal.errors, &poses)?,
+                })
             }
-        });
-        Self {
+        };
+        Ok(Self {
             rows: held.rows.len(),
             rms_before: rms(per_row.iter().filter_map(|r| r.1)),
             rms_after: rms(per_row.iter().filter_map(|r| r.2)),
             per_row,
             truth,
-        }
+        })
     }
 }
 
@@ -443,20 +395,26 @@ pub fn calibration_summary(run: &CalibrationRun) -> Value {
         "truth": Value::Null,
     });
     if let Some(t) = truth {
+        let h = &t.held_out;
+        let finite_or_null = |x: f64| json!(finite(x));
         s["truth"] = json!({
             "largest_error_in_standard_errors": t.largest_z,
-            "largest_center_displacement_true": t.largest_center_true,
-            "largest_center_displacement_predicted": t.largest_center_predicted,
-            "largest_bound": t.largest_bound,
-            "held_out": t.held_out.iter().map(|h| json!({
-                "line": h.line,
-                "pose": h.pose,
-                "orientation_error_before": finite(h.orientation_error_before),
-                "orientation_error_after": finite(h.orientation_error_after),
-                "center_displacement_true": vector_json(&h.center_true),
-                "center_displacement_predicted": vector_json(&h.center_predicted),
-                "bound": h.bound,
-            })).collect::<Vec<_>>(),
+            "held_out": {
+                "poses": h.poses.iter().map(|p| json!({
+                    "pose": p.pose,
+                    "orientation_error_before": finite_or_null(p.orientation_error_before),
+                    "orientation_error_after": finite_or_null(p.orientation_error_after),
+                    "center_displacement_true": p.center_true,
+                    "center_displacement_predicted": p.center_predicted,
+                    "bound_paper": finite_or_null(p.bound_paper),
+                    "bound_full": finite_or_null(p.bound_full),
+                })).collect::<Vec<_>>(),
+                "center_offset": h.center_offset,
+                "max_center_miss": finite_or_null(h.max_center_miss),
+                "max_center_true": finite_or_null(h.max_center_true),
+                "rms_orientation_before": finite_or_null(h.rms_orientation_before),
+                "rms_orientation_after": finite_or_null(h.rms_orientation_after),
+            },
         });
     }
     s

@@ -96,13 +96,13 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
             measurements_path.display()
         ))
     })?;
-    let verification = Verification::new(
-        mech,
-        design.tolerance.angle,
-        &cal,
-        &held_set,
-        truth.as_ref(),
-    );
+    let verification = Verification::new(mech, &design.tolerance, &cal, &held_set, truth.as_ref())
+        .map_err(|e| {
+            InputError(format!(
+                "{}: cannot verify on the held-out rows: {e}",
+                measurements_path.display()
+            ))
+        })?;
     let run = CalibrationRun {
         design: &design,
         design_path: &design_path.display().to_string(),
@@ -226,12 +226,21 @@ fn print_summary(run: &CalibrationRun) -> Result<()> {
         )?;
     }
     if let Some(t) = &v.truth {
+        let h = &t.held_out;
+        let bound = h.poses.iter().map(|p| p.bound_full).fold(0.0, f64::max);
         outln!(
-            "  against the truth: largest |estimate - truth| {:.2} standard errors over the identified combinations; O moved {:.3e} at most (predicted {:.3e}, bound {:.3e})",
-            t.largest_z,
-            t.largest_center_true,
-            t.largest_center_predicted,
-            t.largest_bound
+            "  against the truth: largest |estimate - truth| {:.2} standard errors over the identified combinations",
+            t.largest_z
+        )?;
+        outln!(
+            "  compensated at {} held-out orientations: rms orientation error {:.3e} rad before, {:.3e} after; O moved {:.3e} at most (bound {:.3e}), predicted to {:.3e} up to an offset of {:.3e}",
+            h.poses.len(),
+            h.rms_orientation_before,
+            h.rms_orientation_after,
+            h.max_center_true,
+            bound,
+            h.max_center_miss,
+            nalgebra::Vector3::from(h.center_offset).norm()
         )?;
     }
     Ok(())

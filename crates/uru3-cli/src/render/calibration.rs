@@ -9,7 +9,8 @@ use super::page::report_page;
 use anyhow::Result;
 use maud::{html, Markup, PreEscaped};
 use plotters::prelude::*;
-use uru3_cli::answers::calibration::{residual_rms, CalibrationRun, HeldOutRow};
+use uru3::calibration::verification::HeldOutPose;
+use uru3_cli::answers::calibration::{residual_rms, CalibrationRun};
 
 /// One series of points: a label, a colour and `(x, y)` points.
 struct Points {
@@ -102,6 +103,7 @@ fn points_chart(title: &str, x_label: &str, y_label: &str, series: &[Points]) ->
 const BEFORE: RGBColor = RGBColor(200, 80, 40);
 const AFTER: RGBColor = RGBColor(31, 119, 180);
 const TRUTH: RGBColor = RGBColor(30, 30, 30);
+const PURPLE: RGBColor = RGBColor(148, 103, 189);
 
 /// log10 of a positive number (residuals span decades: they are drawn on a log axis).
 fn log10(x: f64) -> Option<f64> {
@@ -206,40 +208,45 @@ fn estimates_figure(run: &CalibrationRun) -> Result<Option<String>> {
     )?))
 }
 
-/// O's displacement over the held-out poses: true, predicted, and the bound.
+/// O's displacement over the held-out poses (compensated): true, predicted (plus the offset
+/// no instrument sees), and the design's bounds.
 fn displacement_figure(run: &CalibrationRun) -> Result<Option<String>> {
-    let Some(t) = run
+    let Some(h) = run
         .verification
         .truth
         .as_ref()
-        .filter(|t| !t.held_out.is_empty())
+        .map(|t| &t.held_out)
+        .filter(|h| !h.poses.is_empty())
     else {
         return Ok(None);
     };
-    let series = |label: &str, colour, f: &dyn Fn(&HeldOutRow) -> f64| Points {
+    let offset = nalgebra::Vector3::from(h.center_offset);
+    let series = |label: &str, colour, f: &dyn Fn(&HeldOutPose) -> f64| Points {
         label: label.into(),
         colour,
-        points: t
-            .held_out
+        points: h
+            .poses
             .iter()
             .enumerate()
-            .map(|(k, h)| (k as f64, f(h)))
+            .map(|(k, p)| (k as f64, f(p)))
             .collect(),
         bars: Vec::new(),
         line: true,
     };
+    let norm = |v: [f64; 3]| nalgebra::Vector3::from(v).norm();
     Ok(Some(points_chart(
-        "displacement of O over the held-out poses",
+        "displacement of O over the held-out poses (compensated)",
         "held-out pose",
         "length unit",
         &[
-            series("true |ΔO|", TRUTH, &|h| h.center_true.norm()),
-            series("predicted by the identified model", AFTER, &|h| {
-                h.center_predicted.norm()
-            }),
-            series("bound index·rp·Δθ̄", BEFORE, &|h| {
-                h.bound.unwrap_or(f64::NAN)
-            }),
+            series("true |ΔO|", TRUTH, &|p| norm(p.center_true)),
+            series(
+                "predicted by the identified model (+ offset)",
+                AFTER,
+                &|p| (nalgebra::Vector3::from(p.center_predicted) + offset).norm(),
+            ),
+            series("bound: paper index·rp·Δθ̄", BEFORE, &|p| p.bound_paper),
+            series("bound: full model·rp·Δθ̄", PURPLE, &|p| p.bound_full),
         ],
     )?))
 }
@@ -292,9 +299,11 @@ pub fn render_calibration(run: &CalibrationRun, summary_json: &str) -> Result<St
         @if let Some(t) = truth {
             p {
                 "Against the truth: the largest |estimate − truth| is " (num(t.largest_z, 2))
-                " standard errors; over the held-out poses O moved " (format!("{:.3e}", t.largest_center_true))
-                " at most (predicted " (format!("{:.3e}", t.largest_center_predicted)) ", bound "
-                (format!("{:.3e}", t.largest_bound)) ")."
+                " standard errors. Compensated at " (t.held_out.poses.len()) " held-out orientations: RMS orientation error "
+                (format!("{:.3e}", t.held_out.rms_orientation_before)) " rad with the nominal commands, "
+                (format!("{:.3e}", t.held_out.rms_orientation_after)) " rad with the compensated ones; O moved "
+                (format!("{:.3e}", t.held_out.max_center_true)) " at most, predicted to "
+                (format!("{:.3e}", t.held_out.max_center_miss)) " up to a constant offset no instrument sees."
             }
             "\n"
         }
