@@ -3,10 +3,12 @@
 //! [`crate::settings`]; pages are drawn in [`crate::render`].
 
 pub mod bench;
+pub mod calibrate;
 pub mod chart;
 pub mod design;
 pub mod eval;
 pub mod export;
 pub mod fk;
+pub mod prototype;
 pub mod serve;
 pub mod tolerance;
