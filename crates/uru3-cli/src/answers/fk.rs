@@ -1,7 +1,9 @@
 //! One assembly of forward kinematics as JSON: the elements of the list `uru3 fk --theta --json`
 //! prints and the Python package's `fk` returns.
 
+use crate::answers::calibrated::{built_assembly, BuiltAssembly};
 use serde_json::{json, Value};
+use uru3::io::design_file::DesignFile;
 use uru3::kinematics::fk::FkSolution;
 use uru3::model::mechanism::Elbow;
 
@@ -31,4 +33,39 @@ pub fn solution_json(s: &FkSolution) -> Value {
         "multiplicity": s.multiplicity,
         "residual": s.residual,
     })
+}
+
+/// The built mechanism of `design`'s `[calibration]` at the readings `theta` (rad), one per
+/// assembly of `solutions`, each on the branch of that nominal solution; `None` for a design
+/// without `[calibration]`.
+pub fn built_assemblies(
+    design: &DesignFile,
+    theta: [f64; 3],
+    solutions: &[FkSolution],
+) -> Option<Vec<BuiltAssembly>> {
+    let errors = design.calibration.as_ref()?;
+    Some(
+        solutions
+            .iter()
+            .map(|s| built_assembly(&design.mechanism, errors, theta, &s.rotation, s.axis_signs))
+            .collect(),
+    )
+}
+
+/// The list `uru3 fk --theta --json` prints: [`solution_json`] of each assembly, with, for a
+/// design with `[calibration]`, its [`built_assemblies`] element under `calibrated`.
+pub fn solutions_json(
+    design: &DesignFile,
+    theta: [f64; 3],
+    solutions: &[FkSolution],
+) -> Vec<Value> {
+    let mut list: Vec<Value> = solutions.iter().map(solution_json).collect();
+    if let Some(built) = built_assemblies(design, theta, solutions) {
+        for (v, b) in list.iter_mut().zip(built) {
+            if let Value::Object(map) = v {
+                map.insert("calibrated".into(), json!(b));
+            }
+        }
+    }
+    list
 }

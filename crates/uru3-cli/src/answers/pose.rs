@@ -1,6 +1,7 @@
 //! One pose in full: the object `uru3 eval --pose --json` prints, `POST /api/eval` of `uru3
 //! serve` answers and the Python package's `evaluate_pose` returns (the one place it is built).
 
+use crate::answers::calibrated::{compensated_pose, CompensatedPose};
 use uru3::eval::report::{evaluate_pose, Detail, PoseEvaluation};
 use uru3::io::design_file::DesignFile;
 use uru3::kinematics::hardware::{check_hardware, HardwareCheck};
@@ -17,18 +18,33 @@ pub struct PoseAnswer {
     /// that other designs' answers are unchanged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hardware: Option<HardwareCheck>,
+    /// [`compensated_pose`]: only for a design with `[calibration]`, so that other designs'
+    /// answers are unchanged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub calibrated: Option<CompensatedPose>,
 }
 
 /// The [`PoseAnswer`] of `design` at `pose`.
 pub fn pose_answer(design: &DesignFile, pose: &Pose) -> PoseAnswer {
-    PoseAnswer {
-        evaluation: evaluate_pose(
+    let evaluation = evaluate_pose(
+        &design.mechanism,
+        design.tolerance.angle,
+        pose,
+        Detail::Full,
+    );
+    let calibrated = design.calibration.as_ref().map(|errors| {
+        compensated_pose(
             &design.mechanism,
-            design.tolerance.angle,
+            errors,
             pose,
-            Detail::Full,
-        ),
+            design.mechanism.rp() * design.tolerance.angle,
+            evaluation.error_index,
+        )
+    });
+    PoseAnswer {
+        evaluation,
         hardware: hardware_check(design, pose),
+        calibrated,
     }
 }
 

@@ -12,6 +12,7 @@ use uru3::io::design_file::DesignFile;
 use uru3::kinematics::hardware::{HardwareCheck, Violation};
 use uru3::model::hardware::Hardware;
 use uru3::model::pose::Pose;
+use uru3_cli::answers::calibrated::CompensatedPose;
 use uru3_cli::answers::pose::pose_answer;
 use uru3_cli::io::batch_csv::{block_rows, csv_row, header_line, write_record, CSV_HEADER};
 use uru3_cli::io::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
@@ -33,6 +34,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                 write_table(&mut out, &design, &answer.evaluation)?;
                 if let Some(h) = &answer.hardware {
                     write_hardware(&mut out, &design.hardware, h)?;
+                }
+                if let Some(c) = &answer.calibrated {
+                    write_calibrated(&mut out, c, answer.evaluation.error_index)?;
                 }
             }
             Ok(())
@@ -182,6 +186,49 @@ fn write_hardware(out: &mut impl Write, hw: &Hardware, h: &HardwareCheck) -> Res
             writeln!(out, "BROKEN   {line}")?;
         }
     }
+    Ok(())
+}
+
+/// The table's lines for a design with `[calibration]`: the readings that put the built
+/// mechanism at the pose, O's displacement there, and that on the error index's scale.
+fn write_calibrated(
+    out: &mut impl Write,
+    c: &CompensatedPose,
+    error_index: Option<f64>,
+) -> Result<()> {
+    writeln!(out)?;
+    writeln!(out, "calibrated: the built mechanism of [calibration]")?;
+    let (Some(t), Some(d), Some(n)) = (
+        c.compensated_readings,
+        c.center_displacement,
+        c.center_displacement_norm,
+    ) else {
+        writeln!(
+            out,
+            "  {}: {}",
+            c.status.as_str(),
+            c.reason.as_deref().unwrap_or("")
+        )?;
+        return Ok(());
+    };
+    let f = |v: Option<f64>| v.map(|x| format!("{x:.10}")).unwrap_or_else(|| "-".into());
+    writeln!(
+        out,
+        "  compensated readings  theta1 = {:.12}, theta2 = {:.12}, theta3 = {:.12} rad",
+        t[0], t[1], t[2]
+    )?;
+    writeln!(
+        out,
+        "  O displaced there     ({:.6e}, {:.6e}, {:.6e}), |dO| = {n:.6e} (base axes, length unit)",
+        d[0], d[1], d[2]
+    )?;
+    writeln!(
+        out,
+        "  |dO|/(rp·Δθ̄) = {}   against the error index {}: {} of it",
+        f(c.displacement_index),
+        f(error_index),
+        f(c.fraction_of_error_index)
+    )?;
     Ok(())
 }
 

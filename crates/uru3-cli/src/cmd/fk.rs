@@ -6,13 +6,13 @@
 use crate::args::FkArgs;
 use crate::input::{load_design, parse_triple, InputError, TripleReader, POSE_COLUMNS};
 use anyhow::{anyhow, Context, Result};
-use serde_json::Value;
 use std::io::Write;
 use std::path::Path;
 use uru3::io::design_file::DesignFile;
 use uru3::kinematics::fk::{forward_kinematics, FkSolutions, TrackError, TrackOptions, Tracker};
 use uru3::model::pose::Pose;
-use uru3_cli::answers::fk::{elbow_signs, solution_json};
+use uru3_cli::answers::calibrated::{BuiltAssembly, BuiltStatus};
+use uru3_cli::answers::fk::{built_assemblies, elbow_signs, solutions_json};
 
 /// The columns of an actuated-angle path, and the names of `--theta`'s values.
 pub const THETA_COLUMNS: [&str; 3] = ["theta1", "theta2", "theta3"];
@@ -35,7 +35,7 @@ pub fn run_fk(args: &FkArgs) -> Result<i32> {
             }
             let mut out = std::io::stdout().lock();
             if args.json {
-                let list: Vec<Value> = fk.solutions.iter().map(solution_json).collect();
+                let list = solutions_json(&design, theta, &fk.solutions);
                 serde_json::to_writer_pretty(&mut out, &list)?;
                 writeln!(out)?;
             } else {
@@ -166,6 +166,50 @@ fn write_table(
                 String::new()
             }
         )?;
+    }
+    if let Some(built) = built_assemblies(design, theta, &fk.solutions) {
+        write_built(out, &built)?;
+    }
+    Ok(())
+}
+
+/// The table's lines for a design with `[calibration]`: where the built mechanism is at these
+/// readings, per assembly (the same numbering), and O's displacement there.
+fn write_built(out: &mut impl Write, built: &[BuiltAssembly]) -> Result<()> {
+    writeln!(
+        out,
+        "calibrated: the built mechanism of [calibration] at these readings, per assembly; O's displacement in base axes (length unit)"
+    )?;
+    writeln!(
+        out,
+        "{:>2} {:>13} {:>13} {:>13} {:>13} {:>13} {:>13} {:>11}",
+        "#", "xi_z", "xi_x", "phi", "dO x", "dO y", "dO z", "|dO|"
+    )?;
+    for (k, b) in built.iter().enumerate() {
+        match (
+            b.status,
+            b.xi_z,
+            b.xi_x,
+            b.phi,
+            b.center_displacement,
+            b.center_displacement_norm,
+        ) {
+            (BuiltStatus::Ok, Some(z), Some(x), Some(p), Some(d), Some(n)) => writeln!(
+                out,
+                "{:>2} {z:>13.9} {x:>13.9} {p:>13.9} {:>13.6e} {:>13.6e} {:>13.6e} {n:>11.4e}",
+                k + 1,
+                d[0],
+                d[1],
+                d[2]
+            )?,
+            _ => writeln!(
+                out,
+                "{:>2} {}: {}",
+                k + 1,
+                b.status.as_str(),
+                b.reason.as_deref().unwrap_or("")
+            )?,
+        }
     }
     Ok(())
 }
