@@ -19,7 +19,7 @@ use uru3::model::pose::Pose;
 /// The reference design with `errors` as its `[calibration]`, written by the library.
 fn calibrated_design(dir: &Path, errors: &GeometryErrors) -> PathBuf {
     let mut d = DesignFile::parse(REFERENCE, "reference.toml").unwrap();
-    d.calibration = Some(errors.clone());
+    d.calibration = Some(*errors);
     write(dir, "calibrated.toml", &d.to_toml())
 }
 
