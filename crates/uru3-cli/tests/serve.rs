@@ -424,3 +424,23 @@ fn hardware_design_eval_and_design_carry_its_hardware() {
     assert!(plain.json("/api/design").get("hardware").is_none());
     assert!(plain.eval((0.3, 1.0, 0.9)).get("hardware").is_none());
 }
+
+/// A design with `[calibration]`: `POST /api/eval` answers with the same `calibrated` object
+/// as `uru3 eval --json` (the compensated readings, O's displacement, its ratios).
+#[test]
+fn calibrated_design_eval_carries_the_compensation() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut d = uru3::io::design_file::DesignFile::parse(common::REFERENCE, "r.toml").unwrap();
+    let mut errors = uru3::calibration::geometry::GeometryErrors::default();
+    for (j, v) in errors.values.iter_mut().enumerate() {
+        *v = 1e-4 * ((j * 37 % 23) as f64 / 11.0 - 1.0);
+    }
+    d.calibration = Some(errors);
+    let design = common::write(dir.path(), "calibrated.toml", &d.to_toml());
+    let server = Server::start(&design);
+    for pose in [(0.3, 0.5, 0.9), (2.0, 0.4, -0.4)] {
+        let answer = server.eval(pose);
+        assert_eq!(answer["calibrated"]["status"], "ok", "{answer}");
+        assert_eq!(answer, cli_eval(&design, pose), "pose {pose:?}");
+    }
+}
