@@ -26,7 +26,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use uru3_cli::answers::design::{delivered_design_file, design_toml, summary};
-use uru3_cli::answers::fk::solution_json;
+use uru3_cli::answers::fk::solutions_json;
 use uru3_cli::answers::pose::pose_answer;
 use uru3_cli::io::atomic::write_atomically;
 use uru3_cli::io::batch_csv::CSV_HEADER;
@@ -897,7 +897,7 @@ fn fk_json(target: Target<'_>, theta: (f64, f64, f64)) -> PyResult<(String, Opti
                 t[0], t[1], t[2]
             ))
         })?;
-        let list: Vec<serde_json::Value> = fk.solutions.iter().map(solution_json).collect();
+        let list = solutions_json(&d, t, &fk.solutions);
         Ok((
             serde_json::Value::from(list).to_string(),
             fk.certificate.incomplete_reason().map(|r| r.to_string()),

@@ -205,8 +205,10 @@ def evaluate_pose(target: Target, pose: Sequence[float]) -> Record:
 
     ``pose`` is ``(xi_z, xi_x, phi)`` in rad. The record has the status and reason, the index and
     its per-source shares, ``error_max`` (length unit, at the design's Δθ̄), the determinants, the
-    limbs (joint angles, axes, centres, k-values), the sensitivities and, for a design with
-    ``[hardware]``, the hardware check.
+    limbs (joint angles, axes, centres, k-values), the sensitivities, for a design with
+    ``[hardware]`` the hardware check, and for a design with ``[calibration]`` the ``calibrated``
+    record (the encoder readings that put the built mechanism at the pose, O's displacement there
+    in base axes and length unit, and that over ``rp·Δθ̄`` and over the error index).
     """
     return Record(json.loads(_uru3.evaluate_pose_json(target, _triple(pose, "pose", _POSE))))
 
@@ -226,7 +228,9 @@ def ik(target: Target, pose: Sequence[float]) -> Record:
 def fk(target: Target, theta: Sequence[float]) -> list:
     """Forward kinematics: every orientation the actuated angles ``theta`` (theta1..theta3, rad)
     assemble, as ``uru3 fk --theta … --json`` lists them (one :class:`Record` each: rotation,
-    pose, determinants, elbows, working mode, residual).
+    pose, determinants, elbows, working mode, residual; for a design with ``[calibration]``,
+    ``calibrated``: the built mechanism's orientation at the same readings on that assembly's
+    branch and O's displacement there, or a named status and reason).
 
     Warns with :class:`UncertifiedWarning` when the count of solutions could not be certified
     complete (the CLI's warning).
