@@ -7,7 +7,7 @@
 //! | --- | --- |
 //! | `GET /` | the viewer page |
 //! | `GET /viewer.js` | the page's bundled script |
-//! | `POST /api/eval` `{"xi_z", "xi_x", "phi"}` | the object `uru3 eval --json` prints for that pose ([`uru3_cli::answers::pose::PoseAnswer`], with `hardware` for a design with `[hardware]`) |
+//! | `POST /api/eval` `{"xi_z", "xi_x", "phi"}` | the object `uru3 eval --json` prints for that pose ([`uru3_cli::answers::pose::PoseAnswer`], with `hardware` for a design with `[hardware]` and `calibrated` for one with `[calibration]`) |
 //! | `POST /api/geometry` (same body) | [`uru3::kinematics::ik::PoseGeometry`]: joints, axes, constraint-force lines, per limb, also at unreachable or singular poses |
 //! | `GET /api/field?xi_x=&xi_z=` | the redundant angle the heat map's field gives at that tilt |
 //! | `GET /api/grid?nx=&nz=` | the index over an `nx × nz` workspace grid under that field |
