@@ -72,8 +72,8 @@ pub struct PrototypeArgs {
     /// The commanded poses: a CSV with the header xi_z,xi_x,phi (what eval --poses reads).
     #[arg(long, value_name = "POSES.csv")]
     pub poses: Option<PathBuf>,
-    /// Number of commanded poses spread over the design's [workspace] with its [field]
-    /// (default 40).
+    /// Number of commanded poses, planned over the design's [workspace] with its [field] as
+    /// calibrate plan chooses them for these measurements (default 40).
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub n: Option<String>,
     /// Random seed of the errors, the instrument and the noise (default 1).
@@ -103,14 +103,18 @@ pub struct PrototypeArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct CalibrateArgs {
+    /// `plan`: choose the poses of a calibration instead.
+    #[command(subcommand)]
+    pub command: Option<CalibrateCommand>,
     /// Design file (TOML, sections [mechanism] and [tolerance]).
-    #[arg(long, value_name = "FILE")]
-    pub design: PathBuf,
+    #[arg(long, value_name = "FILE", required = true)]
+    pub design: Option<PathBuf>,
     /// The measurement file (CSV: theta1,theta2,theta3, then qw,qx,qy,qz or xi_z,xi_x,phi,
     /// and markers m1_x,m1_y,m1_z, ...).
-    #[arg(long, value_name = "M.csv")]
-    pub measurements: PathBuf,
+    #[arg(long, value_name = "M.csv", required = true)]
+    pub measurements: Option<PathBuf>,
     /// The markers' coordinates in the platform frame (CSV marker,x,y,z); without it they are
     /// identified with the instrument's frame.
     #[arg(long, value_name = "P.csv")]
@@ -130,6 +134,47 @@ pub struct CalibrateArgs {
     #[arg(long, value_name = "FRACTION|N", allow_hyphen_values = true)]
     pub held_out: Option<String>,
     /// Output folder: replaced as a whole, only if it is new, empty or a uru3 calibration folder.
+    #[arg(long, value_name = "DIR", required = true)]
+    pub out: Option<PathBuf>,
+}
+
+/// The subcommands of `uru3 calibrate`.
+#[derive(Debug, Subcommand)]
+pub enum CalibrateCommand {
+    /// Choose N poses of the design's workspace (with its field) that make the identification
+    /// as well determined as possible (D-optimality), against N random ones: writes poses.csv
+    /// (what prototype --poses and eval --poses read), random-poses.csv and summary.json (the
+    /// observability indices O1–O4 and the worst standard error of both).
+    Plan(PlanArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Design file (TOML, sections [mechanism], [tolerance], [workspace] and [field]).
+    #[arg(long, value_name = "FILE")]
+    pub design: PathBuf,
+    /// Number of poses (default 60).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub n: Option<String>,
+    /// Do not plan orientation measurements (markers only).
+    #[arg(long)]
+    pub no_orientation: bool,
+    /// Number of markers measured (default 3, the layout of prototype; 0: orientation only).
+    #[arg(long, value_name = "K", allow_hyphen_values = true)]
+    pub markers: Option<String>,
+    /// The marker coordinates will be identified (not given in the platform frame).
+    #[arg(long)]
+    pub markers_unknown: bool,
+    /// Standard deviation of the orientation noise per axis, rad (default 1e-5).
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
+    pub sigma_orientation: Option<String>,
+    /// Standard deviation of each marker coordinate, length unit (default 1e-6·rp).
+    #[arg(long, value_name = "LEN", allow_hyphen_values = true)]
+    pub sigma_marker: Option<String>,
+    /// Seed of the random baseline (default 1).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub seed: Option<String>,
+    /// Output folder: replaced as a whole, only if it is new, empty or a uru3 plan folder.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
 }

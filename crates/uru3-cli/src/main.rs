@@ -31,6 +31,10 @@ fn main() -> ExitCode {
         args::Command::Serve(a) => cmd::serve::run_serve(&a),
         args::Command::Export(a) => cmd::export::run(&a).map(|()| 0),
         args::Command::Prototype(a) => cmd::prototype::run(&a).map(|()| 0),
+        args::Command::Calibrate(args::CalibrateArgs {
+            command: Some(args::CalibrateCommand::Plan(a)),
+            ..
+        }) => cmd::plan::run(&a).map(|()| 0),
         args::Command::Calibrate(a) => cmd::calibrate::run(&a).map(|()| 0),
     };
     match result {

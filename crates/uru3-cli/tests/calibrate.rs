@@ -509,3 +509,63 @@ fn bad_calibration_input_is_refused() {
         "not a uru3 calibration folder",
     );
 }
+
+/// `uru3 calibrate plan`: the planned poses file reads back as poses of the design's
+/// workspace, its worst standard error is below the random baseline's (summary), the same
+/// command gives the same bytes, and bad flags exit 2 with one line.
+#[test]
+fn plan_writes_poses_better_than_random() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let out = dir.join("p");
+    let design = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/optimum.toml");
+    let run = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "plan",
+            "--design",
+            design,
+            "--n",
+            "30",
+            "--out",
+        ];
+        args.push(out.to_str().unwrap());
+        args.extend_from_slice(extra);
+        std::process::Command::new(env!("CARGO_BIN_EXE_uru3"))
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let o = run(&out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let poses = std::fs::read_to_string(out.join("poses.csv")).unwrap();
+    let lines: Vec<&str> = poses.lines().collect();
+    assert_eq!(lines[0], "xi_z,xi_x,phi");
+    assert_eq!(lines.len(), 31);
+    for l in &lines[1..] {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        assert!(v[1] > 0.0 && v[1] <= 1.23 + 1e-12, "{l}");
+    }
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let w = |k: &str| s[k]["worst_standard_error"].as_f64().unwrap();
+    assert!(w("planned") < w("random"), "{s}");
+    let again = dir.join("q");
+    assert!(run(&again, &[]).status.success());
+    assert_eq!(
+        std::fs::read(out.join("poses.csv")).unwrap(),
+        std::fs::read(again.join("poses.csv")).unwrap()
+    );
+    for bad in [
+        ["--n", "0"],
+        ["--markers", "x"],
+        ["--sigma-orientation", "0"],
+        ["--seed", "-1"],
+    ] {
+        let o = run(&dir.join("bad"), &bad);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+        assert!(!dir.join("bad").exists());
+    }
+}

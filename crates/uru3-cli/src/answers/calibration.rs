@@ -108,6 +108,51 @@ pub fn is_prototype_summary(bytes: &[u8]) -> bool {
     })
 }
 
+/// Whether `bytes` is the `summary.json` of a `uru3 calibrate plan` set.
+pub fn is_plan_summary(bytes: &[u8]) -> bool {
+    serde_json::from_slice::<Value>(bytes).is_ok_and(|v| {
+        v["plan"]["poses"].is_u64() && v["planned"].is_object() && v["random"].is_object()
+    })
+}
+
+/// The `summary.json` of `uru3 calibrate plan`: what was planned, and the quality of the
+/// planned and of the random poses (observability indices O1–O4 of the reduced, scaled
+/// identification Jacobian; the worst standard error in tolerances, with the parameter).
+pub fn plan_summary(
+    design: &str,
+    opts: &uru3::calibration::plan::PlanOptions,
+    plan: &uru3::calibration::plan::Plan,
+) -> Value {
+    let quality = |q: &uru3::calibration::observability::DesignQuality| {
+        json!({
+            "o1": q.indices.o1,
+            "o2": q.indices.o2,
+            "o3": q.indices.o3,
+            "o4": q.indices.o4,
+            "worst_standard_error": q.worst_standard_error.as_ref().map(|s| s.value),
+            "worst_parameter": q.worst_standard_error.as_ref().map(|s| s.column),
+        })
+    };
+    json!({
+        "plan": {
+            "design": design,
+            "poses": opts.n,
+            "orientation": opts.orientation,
+            "markers": opts.markers.len(),
+            "markers_known": opts.markers_known,
+            "sigma_orientation": opts.sigma_orientation,
+            "sigma_marker": opts.sigma_marker,
+            "candidates": plan.candidates,
+            "identified_parameters": plan.identified,
+            "seed": opts.seed,
+        },
+        "standard_error_unit": "tolerances",
+        "planned": quality(&plan.planned),
+        "random": quality(&plan.random),
+        "files": {"poses": "poses.csv", "random_poses": "random-poses.csv"},
+    })
+}
+
 /// The text of `truth.toml`: the design with the prototype's true geometric errors as its
 /// `[calibration]` (so `uru3 eval --design truth.toml` evaluates the real mechanism, and
 /// `uru3 calibrate --truth` reads it as any design file), headed by comments that state the

@@ -33,9 +33,13 @@ pub const DEFAULT_HELD_OUT: f64 = 0.2;
 
 /// Run `uru3 calibrate`.
 pub fn run(args: &CalibrateArgs) -> Result<()> {
-    let design_path = args.design.as_path();
-    let measurements_path = args.measurements.as_path();
-    let out = args.out.as_path();
+    let (Some(design_path), Some(measurements_path), Some(out)) = (
+        args.design.as_deref(),
+        args.measurements.as_deref(),
+        args.out.as_deref(),
+    ) else {
+        return Err(InputError("calibrate needs --design, --measurements and --out".into()).into());
+    };
     let design = load_design(design_path)?;
     let mech = &design.mechanism;
     let set = read_measurements(measurements_path).map_err(InputError::from)?;

@@ -9,6 +9,7 @@ pub mod design;
 pub mod eval;
 pub mod export;
 pub mod fk;
+pub mod plan;
 pub mod prototype;
 pub mod serve;
 pub mod tolerance;

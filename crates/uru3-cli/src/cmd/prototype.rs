@@ -9,6 +9,7 @@ use crate::settings::{amount_flag, count_flag, seed_flag, sigma_flags};
 use anyhow::Result;
 use nalgebra::Vector3;
 use std::path::Path;
+use uru3::calibration::plan::{plan, PlanOptions};
 use uru3::calibration::prototype::{default_markers, simulate, Prototype, PrototypeOptions};
 use uru3::io::design_file::DesignFile;
 use uru3::model::mechanism::Mechanism;
@@ -83,10 +84,10 @@ pub fn run(args: &PrototypeArgs) -> Result<()> {
                 "--n",
                 args.n.as_deref(),
                 DEFAULT_POSES,
-                1..=MAX_POSES,
+                1..=crate::cmd::plan::MAX_POSES,
                 "poses",
             )?;
-            spread_poses(&design, &shown, n)?
+            spread_poses(&design, &shown, n, &opts)?
         }
     };
     if opts.outliers > poses.len() {
@@ -206,23 +207,31 @@ fn read_poses(path: &Path) -> Result<Vec<Pose>> {
     Ok(poses)
 }
 
-/// `n` poses spread evenly over the design's saved workspace with its field: inclinations
-/// `xi_x_max·√((k + ½)/n)` (equal areas of the tilt disc) and tilt directions `k` times the
-/// golden angle, each with the field's redundant angle.
-pub fn spread_poses(design: &DesignFile, shown: &str, n: usize) -> Result<Vec<Pose>, InputError> {
+/// `n` poses planned over the design's saved workspace with its field for the measurements
+/// this prototype makes (`uru3::calibration::plan`: D-optimal among rings × directions of
+/// candidates, at least twice as many as `n`).
+pub fn spread_poses(
+    design: &DesignFile,
+    shown: &str,
+    n: usize,
+    opts: &PrototypeOptions,
+) -> Result<Vec<Pose>, InputError> {
     let (Some(ws), Some(field)) = (&design.workspace, &design.field) else {
         return Err(InputError(format!(
             "{shown}: --n needs the design's [workspace] and [field] sections (a design saved by uru3 design); or give --poses"
         )));
     };
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    Ok((0..n)
-        .map(|k| {
-            let xi_x = ws.xi_x_max * ((k as f64 + 0.5) / n as f64).sqrt();
-            let xi_z = (golden * k as f64).rem_euclid(std::f64::consts::TAU);
-            field.pose(xi_x, xi_z)
-        })
-        .collect())
+    let mut plan_opts = PlanOptions::measuring(opts, n);
+    plan_opts.directions = plan_opts.directions.max((2 * n).div_ceil(plan_opts.rings));
+    plan(
+        &design.mechanism,
+        &design.tolerance,
+        field,
+        ws.xi_x_max,
+        &plan_opts,
+    )
+    .map(|p| p.poses)
+    .map_err(|e| InputError(format!("{shown}: cannot plan the poses: {e}")))
 }
 
 #[cfg(test)]

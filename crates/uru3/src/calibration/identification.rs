@@ -770,7 +770,7 @@ pub fn calibrate(
                 problem.active.retain(|r| *r != k);
             }
         }
-    };
+    }
 
     // Covariance of the weighted problem.
     let final_eval = problem.evaluate(true)?;
