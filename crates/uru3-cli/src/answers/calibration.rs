@@ -257,10 +257,13 @@ pub struct Verification {
     /// nominal (before) and the identified (after) model give at its readings, rad; `None`
     /// where the row has no orientation or the model no pose there.
     pub per_row: Vec<(usize, Option<f64>, Option<f64>)>,
-    /// RMS of the `before` angles that exist.
+    /// RMS of the `before` angles that exist, over the rows that pass the residual test.
     pub rms_before: Option<f64>,
-    /// RMS of the `after` angles that exist.
+    /// RMS of the `after` angles that exist, over the rows that pass the residual test.
     pub rms_after: Option<f64>,
+    /// Held-out rows whose orientation under the identified model fails the calibration's
+    /// residual test (a gross error in the row, as in the fitted rows): lines.
+    pub gross_lines: Vec<usize>,
     /// With a truth.
     pub truth: Option<TruthCheck>,
 }
@@ -283,6 +286,7 @@ impl Verification {
         cal: &Calibration,
         held: &MeasurementSet,
         truth: Option<&GeometryErrors>,
+        opts: &CalibrationOptions,
     ) -> Result<Self, VerificationError> {
         let nominal = GeometryErrors::default();
         let per_row: Vec<_> = held
@@ -326,10 +330,21 @@ impl Verification {
                 })
             }
         };
+        // The orientation part of the residual test: three weighted components.
+        let limit = opts.sigma_orientation
+            * uru3::calibration::identification::chi_square_quantile(3, opts.outlier_probability)
+                .sqrt();
+        let gross_lines: Vec<usize> = per_row
+            .iter()
+            .filter(|r| r.2.is_some_and(|a| a > limit))
+            .map(|r| r.0)
+            .collect();
+        let kept = || per_row.iter().filter(|r| !gross_lines.contains(&r.0));
         Ok(Self {
             rows: held.rows.len(),
-            rms_before: rms(per_row.iter().filter_map(|r| r.1)),
-            rms_after: rms(per_row.iter().filter_map(|r| r.2)),
+            rms_before: rms(kept().filter_map(|r| r.1)),
+            rms_after: rms(kept().filter_map(|r| r.2)),
+            gross_lines: gross_lines.clone(),
             per_row,
             truth,
         })
@@ -354,9 +369,16 @@ pub struct CalibrationRun<'a> {
     pub verification: &'a Verification,
 }
 
-/// The RMS over rows of one residual (`pick`), over the rows that have it.
-pub fn residual_rms(rows: &[RowResidual], pick: fn(&RowResidual) -> Option<f64>) -> Option<f64> {
-    rms(rows.iter().filter_map(pick)).and_then(finite)
+/// The RMS over rows of one residual (`pick`), over the rows that have it and that the
+/// residual test of `cal` kept (a rejected row's gross error would dominate it; the rejected
+/// rows are listed apart, with their statistics).
+pub fn residual_rms(
+    cal: &Calibration,
+    rows: &[RowResidual],
+    pick: fn(&RowResidual) -> Option<f64>,
+) -> Option<f64> {
+    let rejected = |r: &RowResidual| cal.outliers.iter().any(|o| o.line == r.line);
+    rms(rows.iter().filter(|r| !rejected(r)).filter_map(pick)).and_then(finite)
 }
 
 /// The correlations above this magnitude are listed: estimates that far from independent
@@ -420,10 +442,10 @@ pub fn calibration_summary(run: &CalibrationRun) -> Value {
             "line": o.line, "statistic": finite(o.statistic), "threshold": finite(o.threshold),
         })).collect::<Vec<_>>(),
         "residuals": {
-            "rms_orientation_before": residual_rms(&c.before, |r| r.orientation),
-            "rms_orientation_after": residual_rms(&c.after, |r| r.orientation),
-            "rms_marker_before": residual_rms(&c.before, |r| r.marker_rms),
-            "rms_marker_after": residual_rms(&c.after, |r| r.marker_rms),
+            "rms_orientation_before": residual_rms(c, &c.before, |r| r.orientation),
+            "rms_orientation_after": residual_rms(c, &c.after, |r| r.orientation),
+            "rms_marker_before": residual_rms(c, &c.before, |r| r.marker_rms),
+            "rms_marker_after": residual_rms(c, &c.after, |r| r.marker_rms),
             "before": c.before.iter().map(residual).collect::<Vec<_>>(),
             "after": c.after.iter().map(residual).collect::<Vec<_>>(),
         },
@@ -435,6 +457,7 @@ pub fn calibration_summary(run: &CalibrationRun) -> Value {
             "rows": v.rows,
             "rms_orientation_before": v.rms_before,
             "rms_orientation_after": v.rms_after,
+            "gross_lines": v.gross_lines,
             "per_row": v.per_row.iter().map(|(l, b, a)| json!({"line": l, "orientation_before": b, "orientation_after": a})).collect::<Vec<_>>(),
         },
         "truth": Value::Null,

@@ -100,13 +100,20 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
             measurements_path.display()
         ))
     })?;
-    let verification = Verification::new(mech, &design.tolerance, &cal, &held_set, truth.as_ref())
-        .map_err(|e| {
-            InputError(format!(
-                "{}: cannot verify on the held-out rows: {e}",
-                measurements_path.display()
-            ))
-        })?;
+    let verification = Verification::new(
+        mech,
+        &design.tolerance,
+        &cal,
+        &held_set,
+        truth.as_ref(),
+        &opts,
+    )
+    .map_err(|e| {
+        InputError(format!(
+            "{}: cannot verify on the held-out rows: {e}",
+            measurements_path.display()
+        ))
+    })?;
     let run = CalibrationRun {
         design: &design,
         design_path: &design_path.display().to_string(),
@@ -211,10 +218,10 @@ fn print_summary(run: &CalibrationRun) -> Result<()> {
     )?;
     outln!(
         "  rms orientation residual {} before, {} after; rms marker residual {} before, {} after",
-        f(residual_rms(&c.before, |r| r.orientation), "rad"),
-        f(residual_rms(&c.after, |r| r.orientation), "rad"),
-        f(residual_rms(&c.before, |r| r.marker_rms), ""),
-        f(residual_rms(&c.after, |r| r.marker_rms), "")
+        f(residual_rms(c, &c.before, |r| r.orientation), "rad"),
+        f(residual_rms(c, &c.after, |r| r.orientation), "rad"),
+        f(residual_rms(c, &c.before, |r| r.marker_rms), ""),
+        f(residual_rms(c, &c.after, |r| r.marker_rms), "")
     )?;
     if !c.outliers.is_empty() {
         let lines: Vec<String> = c.outliers.iter().map(|o| o.line.to_string()).collect();
@@ -228,6 +235,13 @@ fn print_summary(run: &CalibrationRun) -> Result<()> {
             f(v.rms_before, "rad"),
             f(v.rms_after, "rad")
         )?;
+        if !v.gross_lines.is_empty() {
+            let lines: Vec<String> = v.gross_lines.iter().map(|l| l.to_string()).collect();
+            outln!(
+                "  held-out rows failing the residual test (left out of those RMS): lines {}",
+                lines.join(", ")
+            )?;
+        }
     }
     if let Some(t) = &v.truth {
         let h = &t.held_out;

@@ -272,9 +272,9 @@ pub fn render_calibration(run: &CalibrationRun, summary_json: &str) -> Result<St
             (c.before.len()) " rows, " (c.identified.len()) " identified combinations, "
             (c.unidentifiable.len()) " not identifiable, " (c.outliers.len()) " outlier row(s); "
             (c.evaluations) " residual evaluations, variance factor " (num(c.variance_factor, 3)) ". "
-            "RMS orientation residual " (e(residual_rms(&c.before, |r| r.orientation))) " rad before, "
-            (e(residual_rms(&c.after, |r| r.orientation))) " rad after; RMS marker residual "
-            (e(residual_rms(&c.before, |r| r.marker_rms))) " before, " (e(residual_rms(&c.after, |r| r.marker_rms))) " after."
+            "RMS orientation residual " (e(residual_rms(c, &c.before, |r| r.orientation))) " rad before, "
+            (e(residual_rms(c, &c.after, |r| r.orientation))) " rad after; RMS marker residual "
+            (e(residual_rms(c, &c.before, |r| r.marker_rms))) " before, " (e(residual_rms(c, &c.after, |r| r.marker_rms))) " after."
         }
         "\n"
         @for (svg, caption) in &figures {

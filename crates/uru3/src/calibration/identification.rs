@@ -570,7 +570,9 @@ fn initial_instrument(
     })
 }
 
-fn chi_square_quantile(dof: usize, p: f64) -> f64 {
+/// The residual test's threshold for a row of `dof` weighted residuals: the chi-square quantile
+/// at `1 − p`, `p` the false-alarm probability.
+pub fn chi_square_quantile(dof: usize, p: f64) -> f64 {
     use statrs::distribution::{ChiSquared, ContinuousCDF};
     ChiSquared::new(dof as f64)
         .expect("positive degrees of freedom")
