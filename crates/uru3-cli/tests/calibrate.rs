@@ -569,3 +569,48 @@ fn plan_writes_poses_better_than_random() {
         assert!(!dir.join("bad").exists());
     }
 }
+
+/// Markers only (no orientation): each row is placed on the one nominal assembly of its
+/// readings in the design's working mode and workspace, and the calibration recovers the
+/// truth (every identified combination within 4σ of the value recomputed from truth.toml).
+#[test]
+fn markers_only_measurements_are_calibrated() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let design = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/optimum.toml");
+    let bin = env!("CARGO_BIN_EXE_uru3");
+    let p = dir.join("p");
+    let o = std::process::Command::new(bin)
+        .args([
+            "prototype",
+            "--design",
+            design,
+            "--n",
+            "60",
+            "--no-orientation",
+            "--out",
+        ])
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = dir.join("c");
+    let o = std::process::Command::new(bin)
+        .args(["calibrate", "--design", design, "--measurements"])
+        .arg(p.join("measurements.csv"))
+        .arg("--markers")
+        .arg(p.join("markers.csv"))
+        .arg("--truth")
+        .arg(p.join("truth.toml"))
+        .arg("--out")
+        .arg(&c)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(c.join("summary.json")).unwrap()).unwrap();
+    let largest = s["truth"]["largest_error_in_standard_errors"]
+        .as_f64()
+        .unwrap();
+    assert!(largest < 4.0, "{largest}");
+}

@@ -88,10 +88,23 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
         rows: kept.into_iter().map(|(_, r)| r.clone()).collect(),
         ..set.clone()
     };
+    // The design's working mode (the signs of det Q and det M along its field, which a saved
+    // design keeps over its workspace): which assembly a row without orientation is on.
+    let working_mode = design
+        .workspace
+        .zip(design.field.as_ref())
+        .and_then(|(ws, field)| {
+            let pose = field.pose(0.5 * ws.xi_x_max, 0.0);
+            let cfg = uru3::kinematics::ik::inverse_kinematics_at(mech, &pose).ok()?;
+            let s = uru3::kinematics::singularity::singularity_measures(&cfg);
+            Some((s.det_q.signum(), s.det_m.signum()))
+        });
     let opts = CalibrationOptions {
         sigma_orientation,
         sigma_marker,
         markers,
+        working_mode,
+        max_tilt: design.workspace.map(|ws| ws.xi_x_max),
         ..defaults
     };
     let cal = calibrate(mech, &design.tolerance, &identification, &opts).map_err(|e| {
@@ -250,6 +263,10 @@ fn print_summary(run: &CalibrationRun) -> Result<()> {
             "  against the truth: largest |estimate - truth| {:.2} standard errors over the identified combinations",
             t.largest_z
         )?;
+        if h.poses.is_empty() {
+            outln!("  compensation not checked: no held-out row measures the orientation (the wanted poses)")?;
+            return Ok(());
+        }
         outln!(
             "  compensated at {} held-out orientations: rms orientation error {:.3e} rad before, {:.3e} after; O moved {:.3e} at most (bound {:.3e}), predicted to {:.3e} up to an offset of {:.3e}",
             h.poses.len(),

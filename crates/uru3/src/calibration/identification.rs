@@ -50,6 +50,9 @@ pub struct CalibrationOptions {
     /// The signs of `det Q` and `det M` of the design's working mode: which nominal assembly
     /// of a row's readings is meant when the row has no orientation.
     pub working_mode: Option<(f64, f64)>,
+    /// The largest tilt `xi_x` (rad) of the design's workspace: a row without orientation is on
+    /// an assembly inside it.
+    pub max_tilt: Option<f64>,
     /// Further poses (beyond the rows') at which to test which measurement would show the
     /// directions these measurements cannot see.
     pub probe_poses: Vec<Pose>,
@@ -66,6 +69,7 @@ impl CalibrationOptions {
             outlier_probability: 1e-6,
             max_outlier_fraction: 0.2,
             working_mode: None,
+            max_tilt: None,
             probe_poses: Vec::new(),
         }
     }
@@ -411,6 +415,7 @@ fn near_of(
     mech: &Mechanism,
     row: &Measurement,
     working_mode: Option<(f64, f64)>,
+    max_tilt: Option<f64>,
 ) -> Result<Matrix3<f64>, CalibrationError> {
     if let Some(r) = &row.orientation {
         return Ok(r.into_inner());
@@ -423,6 +428,9 @@ fn near_of(
     let candidates: Vec<Matrix3<f64>> = fk
         .solutions
         .iter()
+        // A margin of 0.05 rad: the built mechanism is off its commands by about the
+        // tolerances, far less.
+        .filter(|s| max_tilt.is_none_or(|m| s.pose.xi_x <= m + 0.05))
         .filter(|s| {
             let Ok(cfg) = inverse_kinematics(mech, &s.rotation) else {
                 return false;
@@ -443,7 +451,7 @@ fn near_of(
             "the readings assemble {} orientations{}; measure the orientation in this row",
             candidates.len(),
             if working_mode.is_some() {
-                " in the design's working mode"
+                " in the design's working mode and workspace"
             } else {
                 " (no working mode given)"
             }
@@ -657,7 +665,7 @@ pub fn calibrate(
     };
     let near: Vec<Matrix3<f64>> = rows
         .iter()
-        .map(|r| near_of(mech, r, opts.working_mode))
+        .map(|r| near_of(mech, r, opts.working_mode, opts.max_tilt))
         .collect::<Result<_, _>>()?;
     let with_markers = count > 0 && rows.iter().any(|r| r.markers.iter().any(Option::is_some));
     let instrument = if with_markers {
