@@ -17,9 +17,7 @@ use crate::calibration::built::BuiltError;
 use crate::calibration::geometry::{GeometryErrors, PARAMETER_COUNT};
 use crate::calibration::identifiability::{nuisance_rank, project_out, split, Combination, Split};
 use crate::calibration::measurement::{Measurement, MeasurementSet};
-use crate::calibration::observation::{
-    rotation_vector, row_dimension, row_terms, Instrument, Noise,
-};
+use crate::calibration::observation::{rotation_vector, row_terms, Instrument, Noise};
 use crate::calibration::prototype::parameter_tolerances;
 use crate::kinematics::fk::forward_kinematics;
 use crate::kinematics::ik::inverse_kinematics;
@@ -873,11 +871,6 @@ pub fn calibrate(
 /// The angle between two rotations, rad.
 pub fn rotation_angle(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
     rotation_vector(&(a * b.transpose())).norm()
-}
-
-/// Rows of the set, the dimension of each.
-pub fn dimensions(set: &MeasurementSet) -> Vec<usize> {
-    set.rows.iter().map(row_dimension).collect()
 }
 
 #[cfg(test)]

@@ -10,12 +10,13 @@ use crate::accuracy::tolerance::{Distribution, ParameterKind};
 use crate::calibration::built::{built_pose, BuiltError, BuiltPose};
 use crate::calibration::geometry::{GeometryErrors, PARAMETER_COUNT};
 use crate::calibration::measurement::{Measurement, MeasurementSet, OrientationForm};
+use crate::calibration::observation::rotation_of;
 use crate::kinematics::ik::{actuator_angles, inverse_kinematics_at};
 use crate::model::mechanism::Mechanism;
 use crate::model::pose::Pose;
-use crate::model::screw::{Transform, Twist};
+use crate::model::screw::Transform;
 use crate::model::tolerances::Tolerance;
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -130,11 +131,6 @@ fn direction(rng: &mut ChaCha8Rng) -> Vector3<f64> {
 
 fn gaussian(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     Vector3::from_fn(|_, _| rng.sample::<f64, _>(rand_distr::StandardNormal))
-}
-
-/// A rotation by the rotation vector `w` (rad).
-pub(crate) fn rotation_of(w: &Vector3<f64>) -> Matrix3<f64> {
-    Transform::exp(&Twist::new(*w, Vector3::zeros()), 1.0).rotation
 }
 
 /// Why a prototype cannot be made.
@@ -274,6 +270,7 @@ mod tests {
     use super::*;
     use crate::model::mechanism::Elbow;
     use crate::test_support::reference_mechanism;
+    use nalgebra::Matrix3;
 
     /// The errors follow the tolerances: every draw inside ±tol for the uniform distribution,
     /// the same seed the same bits, another seed other values.
