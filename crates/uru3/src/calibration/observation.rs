@@ -209,11 +209,12 @@ pub fn row_terms(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::calibration::prototype::{default_markers, simulate, PrototypeOptions};
+    use crate::kinematics::ik::{actuator_angles, inverse_kinematics_at};
     use crate::model::mechanism::Elbow;
     use crate::model::pose::Pose;
-    use crate::model::tolerances::Tolerance;
+    use crate::model::screw::Transform;
     use crate::test_support::reference_mechanism;
+    use nalgebra::Rotation3;
 
     /// Every column of a row's derivatives against central differences of its residuals, for
     /// the errors, the instrument's rotation (away from its starting estimate) and translation,
@@ -221,21 +222,59 @@ mod tests {
     #[test]
     fn row_derivatives_match_finite_differences() {
         let m = reference_mechanism([Elbow::Plus; 3]);
-        let tol = Tolerance::with_angle(1e-4);
-        let opts = PrototypeOptions::for_design(&m);
-        let p = simulate(&m, &tol, &[Pose::new(0.3, 0.5, 0.9)], &opts).unwrap();
-        let row = &p.measurements.rows[0];
+        let rp = m.rp();
+        // Errors of a built mechanism (1e-4 rad or 1e-4·rp, every parameter different), a row
+        // measured at one pose with small reading errors in orientation and markers, and an
+        // instrument turned and moved a few platform radii away.
+        let mut errors = GeometryErrors::default();
+        for (k, v) in errors.values.iter_mut().enumerate() {
+            let (_, kind) = GeometryErrors::parameter(k);
+            *v = 1e-4
+                * (1.7 * k as f64 + 0.3).sin()
+                * if kind.class().is_length() { rp } else { 1.0 };
+        }
+        let cfg = inverse_kinematics_at(&m, &Pose::new(0.3, 0.5, 0.9)).unwrap();
+        let readings = actuator_angles(&cfg);
+        let built = built_pose(&m, &errors, readings, &cfg.rotation).unwrap();
+        let markers = vec![
+            Vector3::new(0.6 * rp, 0.1 * rp, 0.15 * rp),
+            Vector3::new(-0.2 * rp, 0.55 * rp, 0.25 * rp),
+            Vector3::new(-0.35 * rp, -0.4 * rp, 0.1 * rp),
+        ];
+        let instrument = Transform {
+            rotation: rotation_of(&Vector3::new(0.4, -1.1, 2.0)),
+            translation: Vector3::new(2.0 * rp, -1.5 * rp, 0.7 * rp),
+        };
+        let o_p = m.center_in_platform();
+        let row = &Measurement {
+            line: 0,
+            readings,
+            orientation: Some(Rotation3::from_matrix_unchecked(
+                rotation_of(&Vector3::new(2e-5, -1e-5, 3e-5)) * built.rotation,
+            )),
+            markers: markers
+                .iter()
+                .enumerate()
+                .map(|(k, mk)| {
+                    let x = built.center + built.rotation * (mk - o_p);
+                    Some(
+                        instrument.rotation * x
+                            + instrument.translation
+                            + Vector3::new(1e-6, -2e-6, 1.5e-6) * (k as f64 + 1.0),
+                    )
+                })
+                .collect(),
+        };
         let noise = Noise {
             orientation: 1e-5,
             marker: 1e-6,
         };
         let inst = Instrument {
-            rotation: p.instrument.rotation,
-            translation: p.instrument.translation,
-            markers: default_markers(&m),
+            rotation: instrument.rotation,
+            translation: instrument.translation,
+            markers,
             markers_unknown: true,
         };
-        let errors = p.truth;
         let eps = Vector3::new(0.01, -0.02, 0.015);
         let near = row.orientation.unwrap().into_inner();
         let n = PARAMETER_COUNT + inst.unknowns();
