@@ -2,11 +2,13 @@
 //! `uru3 serve`) and the Python package (`crates/uru3-py`): one pose in full ([`pose`]), the
 //! assemblies of forward kinematics ([`fk`]), the design's summary, verdict and design file
 //! ([`design`]), the hardware part of the verdict in words ([`limits`]), the calibration
-//! commands' summaries ([`calibration`]) and the built mechanism of a design file's
+//! commands' summaries ([`calibration`]), their runs from the flags' text to the files'
+//! ([`calibration_runs`]), and the built mechanism of a design file's
 //! `[calibration]` in the pose and assembly answers ([`calibrated`]).
 
 pub mod calibrated;
 pub mod calibration;
+pub mod calibration_runs;
 pub mod design;
 pub mod fk;
 pub mod limits;

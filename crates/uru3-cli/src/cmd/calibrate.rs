@@ -8,15 +8,11 @@
 use crate::args::CalibrateArgs;
 use crate::input::{load_design, InputError};
 use crate::output::{outln, OutputSet, SetKind};
-use crate::settings::sigma_flags;
 use anyhow::Result;
 use std::path::Path;
-use uru3::calibration::identification::{calibrate, CalibrationOptions};
-use uru3::calibration::measurement::MeasurementSet;
-use uru3::io::design_file::DesignFile;
-use uru3_cli::answers::calibration::{
-    calibration_summary, held_out_rows, is_calibration_summary, residual_rms, CalibrationRun,
-    Verification,
+use uru3_cli::answers::calibration::{is_calibration_summary, residual_rms, CalibrationRun};
+use uru3_cli::answers::calibration_runs::{
+    calibrated_design_toml, calibration_summary_text, run_calibration, CalibrateInputs,
 };
 use uru3_cli::io::measurements_csv::{read_marker_coordinates, read_measurements};
 
@@ -26,10 +22,6 @@ static CALIBRATION_SET: SetKind = SetKind {
     summary: "summary.json",
     is_summary: is_calibration_summary,
 };
-
-/// The fraction of rows held out for the verification when a truth is given and `--held-out`
-/// is not.
-pub const DEFAULT_HELD_OUT: f64 = 0.2;
 
 /// Run `uru3 calibrate`.
 pub fn run(args: &CalibrateArgs) -> Result<()> {
@@ -41,179 +33,47 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
         return Err(InputError("calibrate needs --design, --measurements and --out".into()).into());
     };
     let design = load_design(design_path)?;
-    let mech = &design.mechanism;
     let set = read_measurements(measurements_path).map_err(InputError::from)?;
-    let markers = match &args.markers {
-        Some(p) => {
-            let m = read_marker_coordinates(p).map_err(InputError::from)?;
-            if m.len() != set.marker_count {
-                return Err(InputError(format!(
-                    "{}: {} marker(s), but {} has columns for {}",
-                    p.display(),
-                    m.len(),
-                    measurements_path.display(),
-                    set.marker_count
-                ))
-                .into());
-            }
-            Some(m)
-        }
-        None => None,
-    };
-    let defaults = CalibrationOptions::for_design(mech);
-    let (sigma_orientation, sigma_marker) = sigma_flags(
-        args.sigma_orientation.as_deref(),
-        args.sigma_marker.as_deref(),
-        (defaults.sigma_orientation, defaults.sigma_marker),
-        true,
-    )?;
+    let markers = args
+        .markers
+        .as_deref()
+        .map(|p| read_marker_coordinates(p).map(|m| (m, p.display().to_string())))
+        .transpose()
+        .map_err(InputError::from)?;
     let truth = args
         .truth
         .as_deref()
-        .map(|t| load_truth(t, &design, design_path))
+        .map(|t| load_design(t).map(|d| (d, t.display().to_string())))
         .transpose()?;
-    let held = held_out_flag(args.held_out.as_deref(), set.rows.len(), truth.is_some())?;
-    let mut output = OutputSet::prepare(out, false, &CALIBRATION_SET)?;
-    let held_rows = held_out_rows(set.rows.len(), held);
-    let (used, kept): (Vec<_>, Vec<_>) = set
-        .rows
-        .iter()
-        .enumerate()
-        .partition(|(k, _)| !held_rows.contains(k));
-    let identification = MeasurementSet {
-        rows: used.into_iter().map(|(_, r)| r.clone()).collect(),
-        ..set.clone()
-    };
-    let held_set = MeasurementSet {
-        rows: kept.into_iter().map(|(_, r)| r.clone()).collect(),
-        ..set.clone()
-    };
-    // The design's working mode (the signs of det Q and det M along its field, which a saved
-    // design keeps over its workspace): which assembly a row without orientation is on.
-    let working_mode = design
-        .workspace
-        .zip(design.field.as_ref())
-        .and_then(|(ws, field)| {
-            let pose = field.pose(0.5 * ws.xi_x_max, 0.0);
-            let cfg = uru3::kinematics::ik::inverse_kinematics_at(mech, &pose).ok()?;
-            let s = uru3::kinematics::singularity::singularity_measures(&cfg);
-            Some((s.det_q.signum(), s.det_m.signum()))
-        });
-    let opts = CalibrationOptions {
-        sigma_orientation,
-        sigma_marker,
-        markers,
-        working_mode,
-        max_tilt: design.workspace.map(|ws| ws.xi_x_max),
-        ..defaults
-    };
-    let cal = calibrate(mech, &design.tolerance, &identification, &opts).map_err(|e| {
-        InputError(format!(
-            "{}: cannot calibrate: {e}",
-            measurements_path.display()
-        ))
-    })?;
-    let verification = Verification::new(
-        mech,
-        &design.tolerance,
-        &cal,
-        &held_set,
-        truth.as_ref(),
-        &opts,
-    )
-    .map_err(|e| {
-        InputError(format!(
-            "{}: cannot verify on the held-out rows: {e}",
-            measurements_path.display()
-        ))
-    })?;
-    let run = CalibrationRun {
+    let design_shown = design_path.display().to_string();
+    let measurements_shown = measurements_path.display().to_string();
+    let inputs = CalibrateInputs {
         design: &design,
-        design_path: &design_path.display().to_string(),
-        measurements_path: &measurements_path.display().to_string(),
-        options: &opts,
-        calibration: &cal,
-        truth: truth.as_ref(),
-        verification: &verification,
+        design_shown: &design_shown,
+        measurements: &set,
+        measurements_shown: &measurements_shown,
+        markers: markers.as_ref().map(|(m, s)| (&m[..], s.as_str())),
+        truth: truth.as_ref().map(|(d, s)| (d, s.as_str())),
+        held_out: args.held_out.as_deref(),
+        sigma_orientation: args.sigma_orientation.as_deref(),
+        sigma_marker: args.sigma_marker.as_deref(),
     };
-    let summary = calibration_summary(&run);
-    let summary_text = serde_json::to_string_pretty(&summary)?;
-    let calibrated = DesignFile {
-        calibration: Some(cal.errors),
-        ..design.clone()
-    };
-    let header = format!(
-        "# uru3 calibrate: {} calibrated from {} ({} rows, {} identified combinations, {} not identifiable)\n",
-        uru3::io::toml_text::excerpt(&design_path.display().to_string(), 200),
-        uru3::io::toml_text::excerpt(&measurements_path.display().to_string(), 200),
-        identification.rows.len(),
-        cal.identified.len(),
-        cal.unidentifiable.len()
-    );
+    let mut output = OutputSet::prepare(out, false, &CALIBRATION_SET)?;
+    let outcome = run_calibration(&inputs)?;
+    let run = outcome.run(&inputs);
+    let summary_text = calibration_summary_text(&run);
     output.write(
         Path::new("design.toml"),
-        (header + &calibrated.to_toml()).as_bytes(),
+        calibrated_design_toml(&outcome, &inputs).as_bytes(),
     )?;
-    output.write(
-        Path::new("summary.json"),
-        (summary_text.clone() + "\n").as_bytes(),
-    )?;
-    let html = crate::render::render_calibration(&run, &summary_text)?;
+    output.write(Path::new("summary.json"), summary_text.as_bytes())?;
+    let html = crate::render::render_calibration(&run, summary_text.trim_end())?;
     output.write(Path::new("report.html"), html.as_bytes())?;
     let shown = output.shown().to_path_buf();
     output.commit()?;
     print_summary(&run)?;
     outln!("wrote {}", shown.display())?;
     Ok(())
-}
-
-/// A prototype's `truth.toml`: a design file of the same mechanism with a `[calibration]`.
-fn load_truth(path: &Path, design: &DesignFile, design_path: &Path) -> Result<TruthErrors> {
-    let t = load_design(path)?;
-    if t.mechanism != design.mechanism {
-        return Err(InputError(format!(
-            "{}: [mechanism] differs from {}'s: the truth of another design",
-            path.display(),
-            design_path.display()
-        ))
-        .into());
-    }
-    t.calibration.ok_or_else(|| {
-        InputError(format!(
-            "{}: no [calibration] section: not a prototype's truth (uru3 prototype writes one)",
-            path.display()
-        ))
-        .into()
-    })
-}
-
-/// The true errors a `--truth` file gives.
-type TruthErrors = uru3::calibration::geometry::GeometryErrors;
-
-/// `--held-out FRACTION|N`: a fraction in [0, 1) of the rows or a whole number of rows, leaving
-/// at least one row to identify from; default [`DEFAULT_HELD_OUT`] with a truth, else none.
-pub fn held_out_flag(text: Option<&str>, rows: usize, truth: bool) -> Result<usize, InputError> {
-    let Some(t) = text else {
-        return Ok(if truth {
-            (DEFAULT_HELD_OUT * rows as f64).floor() as usize
-        } else {
-            0
-        });
-    };
-    let bad = || {
-        InputError(format!(
-            "--held-out: expected a fraction in [0, 1) or a whole number of rows below the {rows} of the file, got '{}'",
-            uru3::io::toml_text::excerpt(t, 40)
-        ))
-    };
-    let t = t.trim();
-    if let Ok(n) = t.parse::<usize>() {
-        return if n < rows { Ok(n) } else { Err(bad()) };
-    }
-    match t.parse::<f64>() {
-        Ok(f) if (0.0..1.0).contains(&f) => Ok((f * rows as f64).floor() as usize),
-        _ => Err(bad()),
-    }
 }
 
 fn print_summary(run: &CalibrationRun) -> Result<()> {

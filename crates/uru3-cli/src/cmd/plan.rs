@@ -3,100 +3,47 @@
 //! the observability indices of both.
 
 use crate::args::PlanArgs;
-use crate::cmd::prototype::marker_layout;
-use crate::input::{load_design, InputError};
+use crate::input::load_design;
 use crate::output::{outln, OutputSet, SetKind};
-use crate::settings::{count_flag, seed_flag, sigma_flags};
 use anyhow::Result;
-use std::fmt::Write;
 use std::path::Path;
-use uru3::calibration::plan::{plan, PlanOptions};
-use uru3::calibration::prototype::PrototypeOptions;
-use uru3::model::pose::Pose;
-use uru3_cli::answers::calibration::{is_plan_summary, plan_summary};
-use uru3_cli::io::measurements_csv::MAX_MARKERS;
+use uru3_cli::answers::calibration::is_plan_summary;
+use uru3_cli::answers::calibration_runs::{run_plan, MeasuringFlags, PlanFlags};
 
+/// The output set of `uru3 calibrate plan`.
 static PLAN_SET: SetKind = SetKind {
     name: "calibration plan",
     summary: "summary.json",
     is_summary: is_plan_summary,
 };
 
-/// Poses planned when `--n` is not given.
-pub const DEFAULT_POSES: usize = 60;
-
-/// The most poses one plan chooses (the candidates grow with it; the exchange's cost with
-/// their product).
-pub const MAX_POSES: usize = 1000;
-
-fn poses_csv(poses: &[Pose]) -> String {
-    let mut s = String::from("xi_z,xi_x,phi\n");
-    for p in poses {
-        let _ = writeln!(s, "{:?},{:?},{:?}", p.xi_z, p.xi_x, p.phi);
-    }
-    s
-}
-
 /// Run `uru3 calibrate plan`.
 pub fn run(args: &PlanArgs) -> Result<()> {
     let design = load_design(&args.design)?;
     let shown = args.design.display().to_string();
-    let mech = &design.mechanism;
-    let (Some(ws), Some(field)) = (&design.workspace, &design.field) else {
-        return Err(InputError(format!(
-            "{shown}: calibrate plan needs the design's [workspace] and [field] sections (a design saved by uru3 design)"
-        ))
-        .into());
+    let flags = PlanFlags {
+        measuring: MeasuringFlags {
+            no_orientation: args.no_orientation,
+            markers: args.markers.as_deref(),
+            sigma_orientation: args.sigma_orientation.as_deref(),
+            sigma_marker: args.sigma_marker.as_deref(),
+        },
+        n: args.n.as_deref(),
+        markers_unknown: args.markers_unknown,
+        seed: args.seed.as_deref(),
     };
-    let mut proto = PrototypeOptions::for_design(mech);
-    proto.orientation = !args.no_orientation;
-    let k = count_flag(
-        "--markers",
-        args.markers.as_deref(),
-        proto.markers.len(),
-        0..=MAX_MARKERS,
-        "markers",
-    )?;
-    proto.markers = marker_layout(mech, k);
-    if !proto.orientation && k == 0 {
-        return Err(InputError(
-            "--no-orientation with --markers 0: nothing would be measured".into(),
-        )
-        .into());
-    }
-    (proto.sigma_orientation, proto.sigma_marker) = sigma_flags(
-        args.sigma_orientation.as_deref(),
-        args.sigma_marker.as_deref(),
-        (proto.sigma_orientation, proto.sigma_marker),
-        true,
-    )?;
-    let n = count_flag(
-        "--n",
-        args.n.as_deref(),
-        DEFAULT_POSES,
-        1..=MAX_POSES,
-        "poses",
-    )?;
-    let mut opts = PlanOptions::measuring(&proto, n);
-    opts.markers_known = !args.markers_unknown;
-    opts.seed = seed_flag(args.seed.as_deref(), opts.seed)?;
-    // At least twice as many candidates as poses.
-    opts.directions = opts.directions.max((2 * n).div_ceil(opts.rings));
     let mut set = OutputSet::prepare(&args.out, false, &PLAN_SET)?;
-    let planned = plan(mech, &design.tolerance, field, ws.xi_x_max, &opts)
-        .map_err(|e| InputError(format!("{shown}: cannot plan the calibration: {e}")))?;
-    set.write(Path::new("poses.csv"), poses_csv(&planned.poses).as_bytes())?;
+    let planned = run_plan(&design, &shown, &flags)?;
+    set.write(Path::new("poses.csv"), planned.poses.as_bytes())?;
     set.write(
         Path::new("random-poses.csv"),
-        poses_csv(&planned.random_poses).as_bytes(),
+        planned.random_poses.as_bytes(),
     )?;
-    let summary = plan_summary(&shown, &opts, &planned);
-    set.write(
-        Path::new("summary.json"),
-        format!("{}\n", serde_json::to_string_pretty(&summary)?).as_bytes(),
-    )?;
+    set.write(Path::new("summary.json"), planned.summary.as_bytes())?;
     let out = set.shown().to_path_buf();
     set.commit()?;
+    let n = planned.options.n;
+    let planned = &planned.plan;
     let worst = |q: &uru3::calibration::observability::DesignQuality| {
         q.worst_standard_error
             .as_ref()

@@ -72,6 +72,23 @@ pub fn default_markers(mech: &Mechanism) -> Vec<Vector3<f64>> {
     ]
 }
 
+/// `k` markers on the platform (P frame, length unit): the first three are
+/// [`default_markers`]; more continue on a golden-angle spiral between 0.3·rp and 0.7·rp from
+/// the platform's axis at heights 0.05–0.3·rp, so that no two coincide.
+pub fn marker_layout(mech: &Mechanism, k: usize) -> Vec<Vector3<f64>> {
+    let rp = mech.rp();
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let mut m = default_markers(mech);
+    m.truncate(k);
+    for i in m.len()..k {
+        let a = golden * i as f64;
+        let r = rp * (0.3 + 0.4 * ((i as f64 * 0.618_033_988_75) % 1.0));
+        let h = rp * (0.05 + 0.05 * (i % 6) as f64);
+        m.push(Vector3::new(r * a.cos(), r * a.sin(), h));
+    }
+    m
+}
+
 /// A simulated built mechanism and its measurements.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Prototype {
@@ -271,6 +288,7 @@ mod tests {
     use crate::model::mechanism::Elbow;
     use crate::test_support::reference_mechanism;
     use nalgebra::Matrix3;
+    use proptest::prelude::*;
 
     /// The errors follow the tolerances: every draw inside ±tol for the uniform distribution,
     /// the same seed the same bits, another seed other values.
@@ -326,5 +344,30 @@ mod tests {
             assert!(miss > 1e-6 && miss < 1e-2, "{miss}");
         }
         assert_eq!(p.outlier_rows.len(), 1);
+    }
+
+    proptest! {
+        /// Any number of markers: the first three are the library's, all are distinct, and the
+        /// first three are not on one line (their triangle's area is a fair part of rp²), so
+        /// a marker set of three or more fixes the platform's pose.
+        #[test]
+        fn markers_are_distinct_and_not_collinear(k in 0usize..40) {
+            let m = reference_mechanism([Elbow::Plus; 3]);
+            let pts = marker_layout(&m, k);
+            prop_assert_eq!(pts.len(), k);
+            let d = default_markers(&m);
+            for (a, b) in pts.iter().zip(&d) {
+                prop_assert_eq!(a, b);
+            }
+            for i in 0..k {
+                for j in i + 1..k {
+                    prop_assert!((pts[i] - pts[j]).norm() > 1e-3 * m.rp());
+                }
+            }
+            if k >= 3 {
+                let area = (pts[1] - pts[0]).cross(&(pts[2] - pts[0])).norm() / 2.0;
+                prop_assert!(area > 1e-2 * m.rp() * m.rp());
+            }
+        }
     }
 }
