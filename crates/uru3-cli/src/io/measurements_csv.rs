@@ -118,6 +118,25 @@ impl CsvText {
         Ok(Self { shown, data })
     }
 
+    /// Text given in memory (`shown` names it in messages), at most
+    /// [`MAX_CALIBRATION_FILE_BYTES`] as a file.
+    fn from_text(shown: &str, text: &str, what: &str) -> Result<Self, MeasurementFileError> {
+        if text.len() > MAX_CALIBRATION_FILE_BYTES {
+            return Err(MeasurementFileError {
+                path: shown.to_string(),
+                line: None,
+                column: None,
+                message: format!(
+                    "the {what} is larger than {MAX_CALIBRATION_FILE_BYTES} bytes (16 MiB), the limit of a {what}"
+                ),
+            });
+        }
+        Ok(Self {
+            shown: shown.to_string(),
+            data: text.as_bytes().to_vec(),
+        })
+    }
+
     fn error(&self, line: u64, (column, message): Problem) -> MeasurementFileError {
         MeasurementFileError {
             path: self.shown.clone(),
@@ -450,7 +469,16 @@ fn safe_norm(v: &[f64]) -> f64 {
 /// Read a measurement file (module docs). Each [`Measurement`]'s `line` is its 1-based file
 /// line; rows are in file order.
 pub fn read_measurements(path: &Path) -> Result<MeasurementSet, MeasurementFileError> {
-    let text = CsvText::read(path, "measurement file")?;
+    measurements(&CsvText::read(path, "measurement file")?)
+}
+
+/// [`read_measurements`] of a measurement file's text; `shown` names it in messages.
+pub fn parse_measurements(shown: &str, text: &str) -> Result<MeasurementSet, MeasurementFileError> {
+    measurements(&CsvText::from_text(shown, text, "measurement file")?)
+}
+
+/// The rows of a measurement file read whole.
+fn measurements(text: &CsvText) -> Result<MeasurementSet, MeasurementFileError> {
     let (mut reader, header) = text.open()?;
     let layout = Layout::new(&header).map_err(|p| text.error(1, p))?;
     let mut rows = Vec::new();
@@ -531,7 +559,19 @@ pub fn measurements_to_csv(set: &MeasurementSet) -> String {
 /// Read a marker-coordinates file (`marker,x,y,z`; module docs): marker `k`'s position in
 /// the platform frame P (the design's length unit) at index `k − 1`.
 pub fn read_marker_coordinates(path: &Path) -> Result<Vec<Vector3<f64>>, MeasurementFileError> {
-    let text = CsvText::read(path, "marker file")?;
+    marker_coordinates(&CsvText::read(path, "marker file")?)
+}
+
+/// [`read_marker_coordinates`] of a marker file's text; `shown` names it in messages.
+pub fn parse_marker_coordinates(
+    shown: &str,
+    text: &str,
+) -> Result<Vec<Vector3<f64>>, MeasurementFileError> {
+    marker_coordinates(&CsvText::from_text(shown, text, "marker file")?)
+}
+
+/// The markers of a marker file read whole.
+fn marker_coordinates(text: &CsvText) -> Result<Vec<Vector3<f64>>, MeasurementFileError> {
     let (mut reader, header) = text.open()?;
     let found = header_slots(
         &header,

@@ -45,6 +45,9 @@ __all__ = [
     "Design",
     "Record",
     "DesignResult",
+    "PrototypeResult",
+    "PlanResult",
+    "CalibrationResult",
     "UncertifiedWarning",
     "STATUS_NAMES",
     "OK",
@@ -59,6 +62,9 @@ __all__ = [
     "fk",
     "tolerance",
     "design",
+    "prototype",
+    "plan",
+    "calibrate",
 ]
 
 #: Names of the codes of :func:`evaluate`'s ``status`` column, in code order.
@@ -345,3 +351,210 @@ def design(
     )
     delivered = None if toml is None else Design.from_toml(toml, "design.toml")
     return DesignResult(Record(json.loads(summary_text)), delivered, toml)
+
+
+# Calibration (the `uru3 prototype`, `uru3 calibrate plan` and `uru3 calibrate` commands). The
+# native module takes each value as the text its CLI flag would have, so that its refusals
+# are the CLI's; here each is type-checked first (TypeError), then written exactly (`repr` of a
+# float reads back as the same float).
+
+
+def _whole_text(value: Any, what: str) -> Optional[str]:
+    """A whole number's text, None for None: ``TypeError`` for anything else (a bool included)."""
+    if value is None:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{what}: expected a whole number, got {type(value).__name__} {value!r}")
+    return str(int(value))
+
+
+def _amount_text(value: Any, what: str) -> Optional[str]:
+    """A real number's exact text, None for None: ``TypeError`` for anything else."""
+    return None if value is None else repr(_real(value, what))
+
+
+def _flag(value: Any, what: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{what}: expected True or False, got {type(value).__name__} {value!r}")
+    return bool(value)
+
+
+class PrototypeResult(NamedTuple):
+    """What :func:`prototype` returns: ``summary`` (the object of its ``summary.json``, as a
+    :class:`Record`) and the texts of the files ``uru3 prototype`` writes, byte for byte:
+    ``measurements`` (``measurements.csv``), ``markers`` (``markers.csv``, the marker
+    coordinates in the platform frame; None without markers) and ``truth`` (``truth.toml``: the
+    design with the true geometric errors as its ``[calibration]``)."""
+
+    summary: Record
+    measurements: str
+    markers: Optional[str]
+    truth: str
+
+
+def prototype(
+    target: Target,
+    poses: Optional[np.ndarray] = None,
+    *,
+    n: Optional[int] = None,
+    seed: Optional[int] = None,
+    sigma_orientation: Optional[float] = None,
+    sigma_marker: Optional[float] = None,
+    markers: Optional[int] = None,
+    orientation: bool = True,
+    outliers: Optional[int] = None,
+    outlier_size: Optional[float] = None,
+) -> PrototypeResult:
+    """A simulated built mechanism measured at commanded poses, as ``uru3 prototype`` makes it:
+    its 69 geometric errors drawn from the design's ``[tolerance]`` with ``seed``, an instrument
+    placed at random, and the measurements at ``poses`` (an ``(n, 3)`` array of
+    ``(xi_z, xi_x, phi)``, rad) or, without them, at ``n`` poses (default 40) planned over the
+    design's workspace (a design saved by :func:`design`). ``orientation`` measures the
+    platform's orientation (noise ``sigma_orientation`` rad), ``markers`` the positions of that
+    many markers (default 3; noise ``sigma_marker``, the design's length unit); ``outliers`` rows
+    get a gross error of ``outlier_size`` rad. The keywords are the CLI's flags, refused with its
+    messages; the same seed gives the same files, byte for byte. The run releases the GIL.
+    """
+    if poses is not None:
+        poses = np.ascontiguousarray(poses, dtype=np.float64)
+    summary, measurements, marker_text, truth = _uru3.prototype_files(
+        target,
+        poses,
+        _whole_text(n, "n"),
+        _whole_text(seed, "seed"),
+        _amount_text(sigma_orientation, "sigma_orientation"),
+        _amount_text(sigma_marker, "sigma_marker"),
+        _whole_text(markers, "markers"),
+        not _flag(orientation, "orientation"),
+        _whole_text(outliers, "outliers"),
+        _amount_text(outlier_size, "outlier_size"),
+    )
+    return PrototypeResult(Record(json.loads(summary)), measurements, marker_text, truth)
+
+
+class PlanResult(NamedTuple):
+    """What :func:`plan` returns: ``summary`` (the object of its ``summary.json``, as a
+    :class:`Record`: the observability indices O1–O4 and the worst standard error of the planned
+    and of the random poses), ``poses`` and ``random_poses`` (``(n, 3)`` arrays of
+    ``(xi_z, xi_x, phi)``, rad: the numbers of ``poses.csv`` and ``random-poses.csv``)."""
+
+    summary: Record
+    poses: np.ndarray
+    random_poses: np.ndarray
+
+
+def plan(
+    target: Target,
+    *,
+    n: Optional[int] = None,
+    seed: Optional[int] = None,
+    sigma_orientation: Optional[float] = None,
+    sigma_marker: Optional[float] = None,
+    markers: Optional[int] = None,
+    orientation: bool = True,
+    markers_known: bool = True,
+) -> PlanResult:
+    """The poses of a calibration, as ``uru3 calibrate plan`` chooses them: ``n`` poses (default
+    60) over the design's workspace and field, D-optimal for the measurements described (as in
+    :func:`prototype`; ``markers_known=False`` when the marker coordinates are unknowns too),
+    against ``n`` random poses of the same workspace drawn from ``seed``. The run releases the
+    GIL."""
+    summary, planned, random_poses = _uru3.plan_files(
+        target,
+        _whole_text(n, "n"),
+        _whole_text(seed, "seed"),
+        _amount_text(sigma_orientation, "sigma_orientation"),
+        _amount_text(sigma_marker, "sigma_marker"),
+        _whole_text(markers, "markers"),
+        not _flag(orientation, "orientation"),
+        not _flag(markers_known, "markers_known"),
+    )
+    def rows(p: list) -> np.ndarray:
+        return np.array(p, dtype=np.float64).reshape(-1, 3)
+
+    return PlanResult(Record(json.loads(summary)), rows(planned), rows(random_poses))
+
+
+class CalibrationResult(NamedTuple):
+    """What :func:`calibrate` returns: ``summary`` (the object of its ``summary.json``, as a
+    :class:`Record`), ``design`` (the calibrated design, with the identified errors as its
+    ``[calibration]``, which :func:`evaluate_pose` and :func:`fk` use) and ``toml`` (its text as
+    the CLI writes ``design.toml``)."""
+
+    summary: Record
+    design: Design
+    toml: str
+
+
+def _file_or_text(value: Any, what: str) -> tuple:
+    """``(path, None)`` for a file name, ``(None, (name, text))`` for a ``(name, text)`` pair."""
+    if isinstance(value, (str, os.PathLike)):
+        return os.fspath(value), None
+    if isinstance(value, tuple) and len(value) == 2 and all(isinstance(v, str) for v in value):
+        return None, value
+    raise TypeError(f"{what}: expected a file name, got {type(value).__name__} {value!r}")
+
+
+def calibrate(
+    target: Target,
+    measurements: Union[str, os.PathLike, PrototypeResult],
+    *,
+    markers: Any = None,
+    truth: Any = None,
+    held_out: Union[int, float, None] = None,
+    sigma_orientation: Optional[float] = None,
+    sigma_marker: Optional[float] = None,
+) -> CalibrationResult:
+    """Identify a built mechanism's geometric errors from its measurements, as
+    ``uru3 calibrate --design … --measurements …`` does: the identifiable combinations with
+    their standard errors, those the measurements cannot identify and which measurement would,
+    the outlier rows, and (with held-out rows) the verification.
+
+    ``measurements`` is a measurement file or a :class:`PrototypeResult` (its measurements,
+    and unless given otherwise its marker coordinates and its truth; ``markers=False`` or
+    ``truth=False`` leaves them out). ``markers`` is a marker-coordinates file (without it the
+    coordinates are unknowns), ``truth`` a prototype's ``truth.toml`` or a :class:`Design` with a
+    ``[calibration]``. ``held_out`` is a whole number of rows or a fraction in [0, 1) held out
+    of the identification to verify it (default 0.2 with a truth, else none); the noise
+    defaults are the CLI's. Refusals are the CLI's messages. With files, the summary and the
+    design file are the CLI's, byte for byte; a prototype's texts are named
+    ``<prototype>/measurements.csv`` and so on. The run releases the GIL.
+    """
+    given_markers, given_truth = markers, truth
+    if isinstance(measurements, PrototypeResult):
+        p = measurements
+        measurements = ("<prototype>/measurements.csv", p.measurements)
+        if given_markers is None and p.markers is not None:
+            given_markers = ("<prototype>/markers.csv", p.markers)
+        if given_truth is None:
+            given_truth = ("<prototype>/truth.toml", p.truth)
+    if given_markers is False:
+        given_markers = None
+    if given_truth is False:
+        given_truth = None
+    if isinstance(given_truth, Design):
+        given_truth = ("<truth design>", given_truth.to_toml())
+    m_path, m_text = _file_or_text(measurements, "measurements")
+    k_path, k_text = (None, None) if given_markers is None else _file_or_text(given_markers, "markers")
+    t_path, t_text = (None, None) if given_truth is None else _file_or_text(given_truth, "truth")
+    if held_out is None:
+        held = None
+    elif isinstance(held_out, (bool, np.bool_)) or not isinstance(held_out, numbers.Real):
+        raise TypeError(f"held_out: expected a whole number of rows or a fraction, got {type(held_out).__name__} {held_out!r}")
+    elif isinstance(held_out, numbers.Integral):
+        held = str(int(held_out))
+    else:
+        held = repr(float(held_out))
+    summary, toml = _uru3.calibrate_files(
+        target,
+        m_path,
+        m_text,
+        k_path,
+        k_text,
+        t_path,
+        t_text,
+        held,
+        _amount_text(sigma_orientation, "sigma_orientation"),
+        _amount_text(sigma_marker, "sigma_marker"),
+    )
+    return CalibrationResult(Record(json.loads(summary)), Design.from_toml(toml, "design.toml"), toml)

@@ -104,5 +104,39 @@ def design_json(
     budget: Optional[int],
     progress: Optional[Callable[[str, int, int, float], object]],
 ) -> tuple[str, Optional[str]]: ...
+def prototype_files(
+    target: Union[Design, Mechanism],
+    poses: Optional[npt.NDArray[np.float64]],
+    n: Optional[str],
+    seed: Optional[str],
+    sigma_orientation: Optional[str],
+    sigma_marker: Optional[str],
+    markers: Optional[str],
+    no_orientation: bool,
+    outliers: Optional[str],
+    outlier_size: Optional[str],
+) -> tuple[str, str, Optional[str], str]: ...
+def plan_files(
+    target: Union[Design, Mechanism],
+    n: Optional[str],
+    seed: Optional[str],
+    sigma_orientation: Optional[str],
+    sigma_marker: Optional[str],
+    markers: Optional[str],
+    no_orientation: bool,
+    markers_unknown: bool,
+) -> tuple[str, list[list[float]], list[list[float]]]: ...
+def calibrate_files(
+    target: Union[Design, Mechanism],
+    measurements_path: Optional[str],
+    measurements_text: Optional[tuple[str, str]],
+    markers_path: Optional[str],
+    markers_text: Optional[tuple[str, str]],
+    truth_path: Optional[str],
+    truth_text: Optional[tuple[str, str]],
+    held_out: Optional[str],
+    sigma_orientation: Optional[str],
+    sigma_marker: Optional[str],
+) -> tuple[str, str]: ...
 def _panic_for_test(message: str) -> None:
     """A test hook, not a feature: panics in the native code, which raises RuntimeError."""
