@@ -313,7 +313,9 @@ pub fn design_quality(
 /// (eigenvalues of `C` at most `q·ε·λmax(C)` dropped): for a Gram matrix `JᵀJ`, `Bᵀ` lies in
 /// the range of `C`, so this is the same complement when `C` is singular (a nuisance combination
 /// the poses cannot determine, which then costs the parameters nothing). The result is
-/// symmetrised.
+/// symmetrised. It is the Gram matrix of the identification's reduced Jacobian
+/// ([`crate::calibration::identifiability::project_out`]), in the form the planner can sum
+/// pose by pose; the tests check that the two agree.
 pub fn reduced_information(
     information: &DMatrix<f64>,
     nuisance: usize,
@@ -1018,6 +1020,7 @@ fn log_det_spd(a: &mut [f64], k: usize) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::calibration::identifiability::project_out;
     use crate::test_support::proptest_config;
     use proptest::prelude::*;
 
@@ -1068,16 +1071,13 @@ mod tests {
         [i.o1, i.o2, i.o3, i.o4]
     }
 
-    /// The information of the first p columns with the last q eliminated, by projection:
-    /// `J1⊥ = J1 − Q Qᵀ J1` with `Q` an orthonormal basis of the nuisance columns' span (their
-    /// independent ones, `basis`), then `J1⊥ᵀ J1⊥`. No Schur complement involved.
+    /// The information of the first p columns with the last q eliminated, by the projection
+    /// the identification uses ([`project_out`]: the columns minus their part in the span of
+    /// the nuisance columns' independent ones, `basis`), then `J1⊥ᵀ J1⊥`. No Schur complement
+    /// involved: the tests that compare the two check that the planner's information and the
+    /// identification's reduced Jacobian are one quantity.
     fn projected_information(j: &DMatrix<f64>, p: usize, basis: &DMatrix<f64>) -> DMatrix<f64> {
-        let j1 = j.columns(0, p).into_owned();
-        if basis.ncols() == 0 {
-            return j1.transpose() * &j1;
-        }
-        let q = basis.clone().qr().q();
-        let perp = &j1 - &q * (q.transpose() * &j1);
+        let perp = project_out(&j.columns(0, p).into_owned(), basis);
         perp.transpose() * perp
     }
 
