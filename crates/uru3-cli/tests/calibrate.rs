@@ -613,4 +613,17 @@ fn markers_only_measurements_are_calibrated() {
         .as_f64()
         .unwrap();
     assert!(largest < 4.0, "{largest}");
+    // No held-out row has an orientation: compensation is not checked, and the summary says so
+    // by name (no block of zeros).
+    assert!(
+        s["truth"]["held_out"].is_null(),
+        "{}",
+        s["truth"]["held_out"]
+    );
+    assert!(s["truth"]["compensation_not_checked"]
+        .as_str()
+        .is_some_and(|r| r.contains("orientation")));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("compensation not checked"));
+    let html = std::fs::read_to_string(c.join("report.html")).unwrap();
+    assert!(html.contains("Compensation not checked") && !html.contains("Compensated at 0"));
 }

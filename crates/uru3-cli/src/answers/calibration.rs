@@ -465,9 +465,12 @@ pub fn calibration_summary(run: &CalibrationRun) -> Value {
     if let Some(t) = truth {
         let h = &t.held_out;
         let finite_or_null = |x: f64| json!(finite(x));
-        s["truth"] = json!({
-            "largest_error_in_standard_errors": t.largest_z,
-            "held_out": {
+        // Compensation is checked at the held-out rows' measured orientations (the wanted
+        // poses): without any, it is not checked, and said so by name rather than as zeros.
+        let held_out = if h.poses.is_empty() {
+            Value::Null
+        } else {
+            json!({
                 "poses": h.poses.iter().map(|p| json!({
                     "pose": p.pose,
                     "orientation_error_before": finite_or_null(p.orientation_error_before),
@@ -482,7 +485,14 @@ pub fn calibration_summary(run: &CalibrationRun) -> Value {
                 "max_center_true": finite_or_null(h.max_center_true),
                 "rms_orientation_before": finite_or_null(h.rms_orientation_before),
                 "rms_orientation_after": finite_or_null(h.rms_orientation_after),
-            },
+            })
+        };
+        s["truth"] = json!({
+            "largest_error_in_standard_errors": t.largest_z,
+            "held_out": held_out,
+            "compensation_not_checked": h.poses.is_empty().then_some(
+                "no held-out row measures the orientation (the wanted poses)"
+            ),
         });
     }
     s

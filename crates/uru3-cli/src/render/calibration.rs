@@ -299,11 +299,16 @@ pub fn render_calibration(run: &CalibrationRun, summary_json: &str) -> Result<St
         @if let Some(t) = truth {
             p {
                 "Against the truth: the largest |estimate − truth| is " (num(t.largest_z, 2))
-                " standard errors. Compensated at " (t.held_out.poses.len()) " held-out orientations: RMS orientation error "
-                (format!("{:.3e}", t.held_out.rms_orientation_before)) " rad with the nominal commands, "
-                (format!("{:.3e}", t.held_out.rms_orientation_after)) " rad with the compensated ones; O moved "
-                (format!("{:.3e}", t.held_out.max_center_true)) " at most, predicted to "
-                (format!("{:.3e}", t.held_out.max_center_miss)) " up to a constant offset no instrument sees."
+                " standard errors. "
+                @if t.held_out.poses.is_empty() {
+                    "Compensation not checked: no held-out row measures the orientation (the wanted poses)."
+                } @else {
+                    "Compensated at " (t.held_out.poses.len()) " held-out orientations: RMS orientation error "
+                    (format!("{:.3e}", t.held_out.rms_orientation_before)) " rad with the nominal commands, "
+                    (format!("{:.3e}", t.held_out.rms_orientation_after)) " rad with the compensated ones; O moved "
+                    (format!("{:.3e}", t.held_out.max_center_true)) " at most, predicted to "
+                    (format!("{:.3e}", t.held_out.max_center_miss)) " up to a constant offset no instrument sees."
+                }
             }
             "\n"
         }
