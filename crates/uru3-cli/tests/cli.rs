@@ -592,3 +592,36 @@ fn eval_grid_of_a_surface_field_is_the_library_evaluation() {
         .collect();
     assert!(s0.iter().all(|s| (s - s0[0]).abs() < 1e-14), "{s0:?}");
 }
+
+/// `uru3 eval --grid` is `uru3 eval --poses` of its own poses, byte for byte: both go through
+/// the batch kernel (and its scalar fallback for the rows it does not write). Grids of the saved
+/// design over several sizes, its singular and unreachable rows included when the grid has them.
+#[test]
+fn eval_grid_is_eval_poses_of_the_same_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let design = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/optimum.toml");
+    for grid in ["2x3", "7x13", "60x181"] {
+        let g = uru3(&["eval", "--design", design, "--grid", grid]);
+        assert!(g.status.success(), "{}", stderr(&g));
+        let text = String::from_utf8(g.stdout.clone()).unwrap();
+        let mut poses = String::from("xi_z,xi_x,phi\n");
+        for line in text.lines().skip(1) {
+            let cells: Vec<&str> = line.split(',').take(3).collect();
+            poses.push_str(&cells.join(","));
+            poses.push('\n');
+        }
+        let path = write(dir.path(), "grid-poses.csv", &poses);
+        let p = uru3(&[
+            "eval",
+            "--design",
+            design,
+            "--poses",
+            path.to_str().unwrap(),
+        ]);
+        assert!(p.status.success(), "{}", stderr(&p));
+        assert!(
+            g.stdout == p.stdout,
+            "--grid {grid} and --poses of its poses differ"
+        );
+    }
+}

@@ -30,7 +30,8 @@ fn plan_of(d: &DesignFile, n: usize) -> uru3::calibration::plan::Plan {
 }
 
 /// Planned poses: at least 2× smaller worst standard error than random ones of the same
-/// candidates, and a larger O1.
+/// candidates (the median of the plan's random draws), smaller than the best draw's, and a
+/// larger O1.
 #[test]
 fn planned_poses_beat_random_ones() {
     let d = optimum();
@@ -46,6 +47,19 @@ fn planned_poses_beat_random_ones() {
     );
     assert!(p.planned.indices.o1 > p.random.indices.o1);
     assert_eq!(p.poses.len(), 60);
+    // The baseline is the median draw: within the draws' range, and the plan beats even the
+    // best of them.
+    let (best, worst) = (p.random_range.0.unwrap(), p.random_range.1.unwrap());
+    assert!(
+        best <= w(&p.random) && w(&p.random) <= worst,
+        "{best} {} {worst}",
+        w(&p.random)
+    );
+    assert!(
+        w(&p.planned) < best,
+        "{} vs the best draw {best}",
+        w(&p.planned)
+    );
 }
 
 /// Ten prototypes: the identified combinations within 3σ of the truth (coverage over all of

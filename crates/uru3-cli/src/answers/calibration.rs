@@ -116,7 +116,8 @@ pub fn is_plan_summary(bytes: &[u8]) -> bool {
 }
 
 /// The `summary.json` of `uru3 calibrate plan`: what was planned, and the quality of the
-/// planned and of the random poses (observability indices O1–O4 of the reduced, scaled
+/// planned and of the random poses (the median of the random draws, and the range of the
+/// draws' worst standard errors) (observability indices O1–O4 of the reduced, scaled
 /// identification Jacobian; the worst standard error in tolerances, with the parameter).
 pub fn plan_summary(
     design: &str,
@@ -149,6 +150,12 @@ pub fn plan_summary(
         "standard_error_unit": "tolerances",
         "planned": quality(&plan.planned),
         "random": quality(&plan.random),
+        "random_draws": {
+            "draws": uru3::calibration::plan::RANDOM_DRAWS,
+            "baseline": "the median draw by worst standard error",
+            "best_worst_standard_error": plan.random_range.0,
+            "worst_worst_standard_error": plan.random_range.1,
+        },
         "files": {"poses": "poses.csv", "random_poses": "random-poses.csv"},
     })
 }

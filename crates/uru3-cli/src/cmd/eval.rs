@@ -14,7 +14,7 @@ use uru3::model::hardware::Hardware;
 use uru3::model::pose::Pose;
 use uru3_cli::answers::calibrated::CompensatedPose;
 use uru3_cli::answers::pose::pose_answer;
-use uru3_cli::io::batch_csv::{block_rows, csv_row, header_line, write_record, CSV_HEADER};
+use uru3_cli::io::batch_csv::{block_rows, csv_row, header_line, write_record};
 use uru3_cli::io::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 eval`.
@@ -51,16 +51,31 @@ pub fn run(args: &EvalArgs) -> Result<()> {
 }
 
 /// Evaluate the saved field over the saved workspace: the poses `(xi_z, xi_x, phi(xi_x, xi_z))`
-/// of the grid, row-major in (xi_x, xi_z), as batch CSV rows.
+/// of the grid, row-major in (xi_x, xi_z), as batch CSV rows: through the same kernel and
+/// scalar fallback as `--poses` ([`batch_rows`]), so a grid pose written to a pose file gives
+/// the same row, digit for digit.
 fn grid(design: &DesignFile, path: &str, text: &str) -> Result<()> {
-    let poses = grid_poses(design, path, text)?;
-    let stdout = std::io::stdout().lock();
-    let mut w = csv::Writer::from_writer(std::io::BufWriter::with_capacity(1 << 16, stdout));
-    w.write_record(CSV_HEADER)?;
-    for pose in poses {
-        w.write_record(csv_row(&summary(design, &pose)))?;
+    /// Poses per kernel call.
+    const GRID_BLOCK: usize = 4096;
+    let mut poses = grid_poses(design, path, text)?.peekable();
+    let mut sink = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
+    sink.write_all(&header_line()?)
+        .context("writing the CSV output")?;
+    while poses.peek().is_some() {
+        let mut block = PoseBlock {
+            xi_z: Vec::with_capacity(GRID_BLOCK),
+            xi_x: Vec::with_capacity(GRID_BLOCK),
+            phi: Vec::with_capacity(GRID_BLOCK),
+        };
+        for p in poses.by_ref().take(GRID_BLOCK) {
+            block.xi_z.push(p.xi_z);
+            block.xi_x.push(p.xi_x);
+            block.phi.push(p.phi);
+        }
+        let rows = batch_rows(design, &block)?;
+        sink.write_all(&rows).context("writing the CSV output")?;
     }
-    w.flush()?;
+    sink.flush().context("writing the CSV output")?;
     Ok(())
 }
 
@@ -305,6 +320,7 @@ fn write_table(out: &mut impl Write, design: &DesignFile, e: &PoseEvaluation) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+    use uru3_cli::io::batch_csv::CSV_HEADER;
     use uru3::eval::batch::Code;
     use uru3::eval::kernel::Poses;
 

@@ -62,6 +62,13 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         "  random:  O1 = {:.4e}  O2 = {:.4e}  O3 = {:.4e}  O4 = {:.4e}  worst standard error = {} tolerances",
         planned.random.indices.o1, planned.random.indices.o2, planned.random.indices.o3, planned.random.indices.o4, worst(&planned.random)
     )?;
+    let or_none = |x: Option<f64>| x.map_or("not determined".to_string(), |v| format!("{v:.4}"));
+    outln!(
+        "  (random: the median of {} draws by worst standard error; the draws range from {} to {})",
+        uru3::calibration::plan::RANDOM_DRAWS,
+        or_none(planned.random_range.0),
+        or_none(planned.random_range.1)
+    )?;
     outln!(
         "wrote {}/poses.csv, random-poses.csv, summary.json",
         out.display()

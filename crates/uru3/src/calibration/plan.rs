@@ -1,7 +1,9 @@
 //! The poses of a calibration: N poses of the design's workspace, with its redundant-angle
 //! field, chosen to make the identification as well determined as possible (D-optimality, the
 //! criterion of Borm & Menq's O1; [`crate::calibration::observability`]), against N random
-//! poses of the same candidates.
+//! poses of the same candidates: the median of [`RANDOM_DRAWS`] draws by worst standard error
+//! (one draw alone is a lottery: on `examples/optimum.toml` at N = 60, single draws' worst
+//! standard errors range over a factor of about 2).
 //!
 //! Candidates: rings `xi_x = xi_x_max·k/rings` (k = 1..rings) × `directions` tilt directions,
 //! `phi` from the field, each pose kept when it is reachable and regular. Each candidate's
@@ -80,15 +82,23 @@ pub struct Plan {
     pub poses: Vec<Pose>,
     /// Their quality (standard errors in tolerances).
     pub planned: DesignQuality,
-    /// N random candidates (the baseline).
+    /// N random candidates (the baseline): the median of [`RANDOM_DRAWS`] draws, ordered by
+    /// worst standard error (a draw whose worst standard error is not determined is the worst).
     pub random_poses: Vec<Pose>,
     /// Their quality.
     pub random: DesignQuality,
+    /// The worst standard error (tolerances) of the best and of the worst random draw; `None`
+    /// where not determined.
+    pub random_range: (Option<f64>, Option<f64>),
     /// Candidates considered.
     pub candidates: usize,
     /// Parameters identified over all candidates (the columns of interest).
     pub identified: usize,
 }
+
+/// Random draws of N candidates the baseline is the median of (odd, so that the median is a
+/// draw).
+pub const RANDOM_DRAWS: usize = 21;
 
 /// Why no plan.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -203,15 +213,36 @@ pub fn plan(
         })
         .collect();
     let selection = select_poses(&candidates, nuisance, opts.n)?;
+    // The draws in order from one seeded stream; each draw's quality; the median by worst
+    // standard error (not determined = infinitely bad).
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-    let mut random: Vec<usize> = rand::seq::index::sample(&mut rng, poses.len(), opts.n).into_vec();
-    random.sort_unstable();
-    let random_quality = design_quality(&candidates, &random, nuisance)?;
+    let mut draws = Vec::with_capacity(RANDOM_DRAWS);
+    for _ in 0..RANDOM_DRAWS {
+        let mut random: Vec<usize> =
+            rand::seq::index::sample(&mut rng, poses.len(), opts.n).into_vec();
+        random.sort_unstable();
+        let quality = design_quality(&candidates, &random, nuisance)?;
+        draws.push((random, quality));
+    }
+    let worst = |q: &DesignQuality| {
+        q.worst_standard_error
+            .as_ref()
+            .map_or(f64::INFINITY, |s| s.value)
+    };
+    // A stable sort: equal draws keep their stream order, so the same seed gives the same median.
+    draws.sort_by(|a, b| worst(&a.1).total_cmp(&worst(&b.1)));
+    let finite = |x: f64| x.is_finite().then_some(x);
+    let random_range = (
+        finite(worst(&draws[0].1)),
+        finite(worst(&draws[RANDOM_DRAWS - 1].1)),
+    );
+    let (random, random_quality) = draws.swap_remove(RANDOM_DRAWS / 2);
     Ok(Plan {
         poses: selection.chosen.iter().map(|&k| poses[k]).collect(),
         planned: selection.quality,
         random_poses: random.iter().map(|&k| poses[k]).collect(),
         random: random_quality,
+        random_range,
         candidates: poses.len(),
         identified: base.len(),
     })
