@@ -24,7 +24,7 @@
 #
 # What runs (cwd = the run folder, which holds the revision's examples/ and the inputs written
 # below): `uru3 --help`, `--version` and every subcommand's --help; `eval` with --pose (table,
-# --json, the SPEC §6 poses, a singular and an unreachable pose), --poses, --grid (the committed
+# --json, the CONVENTIONS §6 poses, a singular and an unreachable pose), --poses, --grid (the committed
 # optimum and the two designs `design` writes) and bad input (a bad design file, a bad CSV field,
 # a short pose, a missing file, --grid without a saved field); `fk` with --theta (README),
 # --json, --path (a tracked path, and one that stops with status 1); `tolerance` with --pose

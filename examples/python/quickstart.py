@@ -5,7 +5,7 @@ uncompensatable-error index and det M, look at one pose in full, and run a small
     pip install ./crates/uru3-py matplotlib
     python3 examples/python/quickstart.py            # writes examples/python/quickstart.png
 
-Poses are Z-X-Z angles (xi_z, xi_x, phi) in rad (SPEC §1): the maps are polar, xi_z the angle and
+Poses are Z-X-Z angles (xi_z, xi_x, phi) in rad (CONVENTIONS §1): the maps are polar, xi_z the angle and
 xi_x the radius, at the saved field's redundant rotation phi(xi_x, xi_z).
 """
 import argparse

@@ -251,7 +251,7 @@ async function main() {
     assert.ok(pic2.drawn > 0.01, 'the 3-D view still draws');
     ok(`unreachable pose shown as '${s.statusText}'`);
 
-    // A singular pose: the vertical with zero torsion (det Q = 0, SPEC §2).
+    // A singular pose: the vertical with zero torsion (det Q = 0, CONVENTIONS §2).
     await setSliders(page, { 'xi-z': 0, 'xi-x': 0, phi: 0 });
     await settle(page);
     s = await shown(page);

@@ -208,7 +208,7 @@ pub struct FkArgs {
     /// Design file (TOML, section [mechanism]).
     #[arg(long, value_name = "FILE")]
     pub design: PathBuf,
-    /// Actuated angles THETA1,THETA2,THETA3 in radians (SPEC §3).
+    /// Actuated angles THETA1,THETA2,THETA3 in radians (CONVENTIONS §3).
     #[arg(long, value_name = "T1,T2,T3", allow_hyphen_values = true)]
     pub theta: Option<String>,
     /// CSV of actuated angles with the header theta1,theta2,theta3: follow one assembly mode

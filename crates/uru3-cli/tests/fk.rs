@@ -1,4 +1,4 @@
-//! `uru3 fk` end to end: the JSON list against IK and the SPEC §6 reference values, zero
+//! `uru3 fk` end to end: the JSON list against IK and the CONVENTIONS §6 reference values, zero
 //! solutions, path tracking against the pose path it came from, and the messages and exit
 //! statuses for bad input.
 
@@ -39,7 +39,7 @@ fn json_lists_every_solution_with_the_reference_pose_among_them() {
     let dir = tempfile::tempdir().unwrap();
     let design = write(dir.path(), "d.toml", REFERENCE);
     let m = mechanism(REFERENCE, dir.path());
-    // SPEC §6, first and third rows.
+    // CONVENTIONS §6, first and third rows.
     for (pose, det_q, det_m) in [
         (Pose::new(0.3, 0.5, 0.9), -0.876999862118, -0.576694030315),
         (Pose::new(4.5, 0.05, 1.2), 0.784600705257, -0.307131997878),

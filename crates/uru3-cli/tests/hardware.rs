@@ -120,7 +120,7 @@ fn refined_grid(h: &serde_json::Value) -> [usize; 2] {
 const RANGES: &str = "[hardware]\nu_joint_max_bend = 0.5\nelbow_min = 0.5\nelbow_max = 2.8\n";
 
 /// Every limb's bend and elbow over the poses of a `n_x × n_z` grid of the design's field, from
-/// the inverse kinematics' joint angles (SPEC §3: bends `|π/2 − |theta2||`, `|π/2 − |theta4||`,
+/// the inverse kinematics' joint angles (CONVENTIONS §3: bends `|π/2 − |theta2||`, `|π/2 − |theta4||`,
 /// elbow `π − |theta3|`), a route apart from the hardware check's joint axes: (largest bend,
 /// least elbow, largest elbow).
 fn joint_ranges_over(d: &DesignFile, n_x: usize, n_z: usize) -> (f64, f64, f64) {

@@ -1,7 +1,7 @@
 //! API tests of `uru3 serve`: a real server process on a loopback port (`--port 0`, the address
 //! read from its first line of stdout), spoken to over HTTP with ureq. Answers are checked
 //! against `uru3 eval` run as a separate process (the same numbers to the last digit), against
-//! the design file read by the library, and against SPEC §6.
+//! the design file read by the library, and against CONVENTIONS §6.
 
 mod common;
 mod serve_common;
@@ -32,12 +32,12 @@ fn eval_answers_what_uru3_eval_json_prints() {
         (0.3, 0.5, 0.9),
         (2.0, 1.1, -0.4),
         (4.5, 0.05, 1.2),
-        (0.0, 0.0, 0.0), // singular: det Q = 0 at the vertical with zero torsion (SPEC §2)
+        (0.0, 0.0, 0.0), // singular: det Q = 0 at the vertical with zero torsion (CONVENTIONS §2)
     ];
     for pose in poses {
         assert_eq!(server.eval(pose), cli_eval(&design, pose), "pose {pose:?}");
     }
-    // SPEC §6, first reference pose (this design has every elbow +1, as that row).
+    // CONVENTIONS §6, first reference pose (this design has every elbow +1, as that row).
     let first = server.eval(poses[0]);
     let index = first["error_index"].as_f64().unwrap();
     assert!((index - 10.1660735361).abs() < 1e-9, "{index}");

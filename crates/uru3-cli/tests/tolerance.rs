@@ -1,4 +1,4 @@
-//! `uru3 tolerance` end to end: the JSON keys and their values against the SPEC reference,
+//! `uru3 tolerance` end to end: the JSON keys and their values against the CONVENTIONS §6 reference,
 //! reproducibility (also across thread counts), `--grid` over a saved design, poses reported by
 //! name, and bad input (exit 2, one line naming the field).
 
@@ -81,7 +81,7 @@ fn pose_json_has_every_key_and_the_reference_index() {
         assert!(!v[k].is_null(), "{k} missing in {v}");
     }
     assert_eq!(v["status"], "ok");
-    // SPEC §6: the paper's index at this pose.
+    // CONVENTIONS §6: the paper's index at this pose.
     let paper = v["paper_index"].as_f64().unwrap();
     assert!((paper - 10.1660735361).abs() < 1e-9, "{paper}");
     let lin = v["linear_worst_case"].as_f64().unwrap();

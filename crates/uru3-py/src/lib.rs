@@ -3,7 +3,7 @@
 //! user gets is the one the command line prints. The Python half (`python/uru3/__init__.py`)
 //! turns the JSON answers into attribute objects and adapts progress callbacks.
 //!
-//! Frames and units are SPEC's: poses are Z-X-Z angles `(xi_z, xi_x, phi)` in rad (paper eq. 1),
+//! Frames and units are those of CONVENTIONS §1: poses are Z-X-Z angles `(xi_z, xi_x, phi)` in rad (paper eq. 1),
 //! lengths are in the design's unit, vectors are relative to O in base axes.
 //!
 //! Errors: bad input raises `ValueError` with the library's one-line message (file, line and
@@ -111,7 +111,7 @@ fn _panic_for_test(message: String) -> PyResult<()> {
     guard("_panic_for_test", || panic!("{message}"))
 }
 
-/// A 3-URU design (SPEC §1): lengths in the user's unit, angles in rad.
+/// A 3-URU design (CONVENTIONS §1): lengths in the user's unit, angles in rad.
 #[pyclass(name = "Mechanism", module = "uru3", frozen, eq)]
 #[derive(Clone, PartialEq)]
 struct PyMechanism {

@@ -52,7 +52,7 @@ def test_ik_agrees_with_fk_and_eval():
     sols = uru3.fk(d, ik.actuated)
     r = np.array(ik.rotation)
     assert min(np.abs(np.array(s.rotation) - r).max() for s in sols) < 1e-9
-    # U1 = −rhoB·w1 and U2 = rhoP·w5 (SPEC §1): the centres lie on their axes through O.
+    # U1 = −rhoB·w1 and U2 = rhoP·w5 (CONVENTIONS §1): the centres lie on their axes through O.
     for l in ik.limbs:
         assert abs(np.linalg.norm(np.cross(l.u1, l.w1))) < 1e-12
         assert abs(np.linalg.norm(np.cross(l.u2, l.w5))) < 1e-12

@@ -31,7 +31,7 @@ angle = 1e-4
 
 
 def reference():
-    # examples/reference.toml (SPEC §6).
+    # examples/reference.toml (CONVENTIONS §6).
     return uru3.Mechanism(rp=1.0, rb=0.8, psi=math.radians(55.0), zeta=0.1, l2=1.2, l3=1.3)
 
 
@@ -129,7 +129,7 @@ def test_bad_out_arrays_are_value_errors(spoil, message):
 
 
 def test_the_index_at_the_reference_pose():
-    # SPEC §6 reference value, also asserted by the Rust kernel's tests.
+    # CONVENTIONS §6 reference value, also asserted by the Rust kernel's tests.
     out = uru3.evaluate(reference(), np.array([[0.3, 0.5, 0.9]]))
     assert abs(out["error_index"][0] - 10.1660735361) < 1e-3
     assert out["status"][0] == uru3.OK

@@ -81,7 +81,7 @@ def test_the_model_has_three_degrees_of_freedom_and_closes_at_qpos0(model):
     # 15 hinges less 12 independent constraint rows: the Jacobian has full row rank.
     jac = c.d.efc_J[: c.d.nefc * m.nv].reshape(c.d.nefc, m.nv)
     assert np.linalg.matrix_rank(jac) == 12
-    # qpos0 is the SPEC's joint angles at the pose (hinge ref), the platform at its rotation.
+    # qpos0 is the CONVENTIONS §3 joint angles at the pose (hinge ref), the platform at its rotation.
     ik = uru3.ik(design, POSE0)
     for i, limb in enumerate(ik.limbs, 1):
         for k in range(5):

@@ -6,7 +6,7 @@ use uru3::kinematics::fk::{forward_kinematics, track_path, TrackOptions};
 use uru3::kinematics::ik::{actuator_angles, inverse_kinematics_at};
 use uru3::model::pose::Pose;
 
-/// The reference design (SPEC §6) from `examples/reference.toml`.
+/// The reference design (CONVENTIONS §6) from `examples/reference.toml`.
 fn reference() -> uru3::model::mechanism::Mechanism {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/reference.toml");
     uru3::io::design_file::DesignFile::load(std::path::Path::new(path))

@@ -1,4 +1,4 @@
-//! Exact over linear uncompensatable error at the worst-case tolerance vertex of the SPEC §6
+//! Exact over linear uncompensatable error at the worst-case tolerance vertex of the CONVENTIONS §6
 //! reference poses, for several tolerance levels.
 //!
 //! `cargo run --release -p uru3 --example exact_vs_linear`

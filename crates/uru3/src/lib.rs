@@ -2,7 +2,7 @@
 //!
 //! Kinematics, singularities and the uncompensatable error of the **3-URU pure rotational
 //! parallel mechanism** (Huda, Takeda & Hanagasaki, *Meccanica* 46 (2011) 89–100), following the
-//! conventions of the project's SPEC.
+//! conventions of the project's `docs/CONVENTIONS.md` (cited as "CONVENTIONS §n").
 //!
 //! The model is split the Pinocchio way: a [`model::mechanism::Mechanism`] is immutable and
 //! validated; per-pose results ([`kinematics::ik::Configuration`]) are plain values; analyses
@@ -14,9 +14,9 @@
 //!
 //! | layer | modules | what |
 //! | --- | --- | --- |
-//! | [`model`] | `mechanism`, `pose`, `screw`, `field` | the kinematic constants and fixed geometry (SPEC §1), Z-X-Z angles and tilt-and-torsion, twists and wrenches, redundant-angle fields (SPEC §5) |
-//! | [`kinematics`] | `ik`, `singularity`, `fk` | closed-form inverse kinematics (SPEC §3), `Q`, `M` and the singularity measures (SPEC §2), forward kinematics and path tracking |
-//! | [`accuracy`] | `error_model`, `exact`, `tolerance` | the uncompensatable error index (SPEC §4), the exact error by re-closure, the full geometric error model |
+//! | [`model`] | `mechanism`, `pose`, `screw`, `field` | the kinematic constants and fixed geometry (CONVENTIONS §1), Z-X-Z angles and tilt-and-torsion, twists and wrenches, redundant-angle fields (CONVENTIONS §5) |
+//! | [`kinematics`] | `ik`, `singularity`, `fk` | closed-form inverse kinematics (CONVENTIONS §3), `Q`, `M` and the singularity measures (CONVENTIONS §2), forward kinematics and path tracking |
+//! | [`accuracy`] | `error_model`, `exact`, `tolerance` | the uncompensatable error index (CONVENTIONS §4), the exact error by re-closure, the full geometric error model |
 //! | [`eval`] | `kernel`, `report`, `workspace` | the batch kernel, one pose's record, a field over the workspace |
 //! | [`design`] | `torus`, `surface`, `bounds`, `optimisation`, `field_fit`, `flow` | lower bounds, the surface bound, the design problem and its solver, the flow end to end |
 //! | [`calibration`] | `geometry`, `built`, `measurement`, `observation`, `identifiability`, `identification`, `observability`, `plan`, `prototype`, `verification` | a built mechanism: its geometric errors and exact pose, its measurements and their model, what they identify, the identification, the choice of poses, a simulated prototype, compensation and its check |

@@ -1,4 +1,4 @@
-//! Shared fixtures for the unit tests: the SPEC §6 reference design, proptest strategies for
+//! Shared fixtures for the unit tests: the CONVENTIONS §6 reference design, proptest strategies for
 //! random designs and poses, and the brute-force route of the bodies' distances.
 
 use crate::kinematics::hardware::{unjoined_pairs, Body};
@@ -22,7 +22,7 @@ pub fn proptest_config(cases: u32) -> ProptestConfig {
     }
 }
 
-/// SPEC §6: `rp = 1, rb = 0.8, psi = 55°, zeta = 0.1, l2 = 1.2, l3 = 1.3`.
+/// CONVENTIONS §6: `rp = 1, rb = 0.8, psi = 55°, zeta = 0.1, l2 = 1.2, l3 = 1.3`.
 pub fn reference_mechanism(elbows: [Elbow; 3]) -> Mechanism {
     Mechanism::spec_reference(elbows)
 }

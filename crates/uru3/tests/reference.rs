@@ -1,4 +1,4 @@
-//! SPEC §6 reference values: the index, det Q and det M at three poses of the reference design,
+//! CONVENTIONS §6 reference values: the index, det Q and det M at three poses of the reference design,
 //! through both the closed-form and the general path, and the k values of limb 1.
 
 use uru3::accuracy::error_model::{error_index, error_index_general, k_values};
@@ -57,7 +57,7 @@ fn reference_rows_to_1e9() {
             worst_rel = worst_rel.max(((got - want) / want).abs());
         }
     }
-    println!("worst relative error against SPEC §6: {worst_rel:.2e}");
+    println!("worst relative error against CONVENTIONS §6: {worst_rel:.2e}");
 }
 
 #[test]

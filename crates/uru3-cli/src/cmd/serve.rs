@@ -135,7 +135,7 @@ const DEFAULT_GRID: Resolution = Resolution { n_x: 25, n_z: 72 };
 
 /// Heat map of a design without a saved `[workspace]`/`[field]`: the paper's inclination range
 /// with a constant torsion of π/2, midway between the constraint singularities `sigma = 0, π`
-/// of the vertical (SPEC §2).
+/// of the vertical (CONVENTIONS §2).
 const DEFAULT_XI_X_MAX: f64 = 1.3;
 const DEFAULT_TORSION: f64 = FRAC_PI_2;
 
@@ -759,7 +759,7 @@ async fn grid(
         .into_response())
 }
 
-/// Lengths the page needs to size the scene (SPEC §1), design length unit.
+/// Lengths the page needs to size the scene (CONVENTIONS §1), design length unit.
 #[derive(serde::Serialize)]
 struct Derived {
     rho_b: f64,
@@ -792,7 +792,7 @@ struct FieldSummary {
 struct DesignAnswer {
     /// The design's file name, without its directory.
     file: Option<String>,
-    /// The mechanism constants `rp, rb, psi, zeta, l2, l3` (SPEC §1; lengths in the design's
+    /// The mechanism constants `rp, rb, psi, zeta, l2, l3` (CONVENTIONS §1; lengths in the design's
     /// unit, angles in rad) and `elbow` as `±1`, the convention of design files.
     mechanism: serde_json::Value,
     derived: Derived,

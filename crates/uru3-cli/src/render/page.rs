@@ -812,7 +812,7 @@ mod tests {
 
     const SUMMARY: &str = "{\n  \"spec_met\": true,\n  \"note\": \"<a & b>\"\n}";
 
-    /// A small real design: the SPEC's reference mechanism with a constant-torsion field.
+    /// A small real design: the reference mechanism of CONVENTIONS §6 with a constant-torsion field.
     fn designed(xi_x_max: f64, margins: &Margins) -> Designed {
         let m = Mechanism::spec_reference([Elbow::Plus; 3]);
         let field = Field::constant_torsion(1.0, 2, Field::uniform_knots(xi_x_max, 3)).unwrap();

@@ -33,7 +33,7 @@ pub fn assert_bad_input(o: &Output, want: &str) {
     assert!(e.contains(want), "expected '{want}' in: {e}");
 }
 
-/// A saved design on the reference mechanism (SPEC §6) with a `kind = "surface"` field over
+/// A saved design on the reference mechanism (CONVENTIONS §6) with a `kind = "surface"` field over
 /// `xi_x ≤ 0.6`, small margins: the surface fitted to the torsion
 /// `sigma = π/2 + 0.1·u − 0.05·v + 0.08·(u² + v²)`, `(u, v) = xi_x·(cos xi_z, sin xi_z)`.
 pub fn surface_design() -> uru3::io::design_file::DesignFile {

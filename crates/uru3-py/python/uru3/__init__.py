@@ -3,7 +3,7 @@
 The models are the ``uru3`` command-line tool's own (a Rust library, through PyO3): every
 number here is the one the CLI prints for the same input, bit for bit.
 
-Frames and units (SPEC §1): poses are Z-X-Z angles ``(xi_z, xi_x, phi)`` in rad (paper eq. 1;
+Frames and units (CONVENTIONS §1): poses are Z-X-Z angles ``(xi_z, xi_x, phi)`` in rad (paper eq. 1;
 ``xi_z`` the azimuth of the platform normal, ``xi_x`` its inclination, ``phi`` the redundant third
 rotation); lengths are in the design's unit; vectors are relative to the fixed point O in base
 axes. The error index is ``ΔEmax/(rp·Δθ̄)`` (dimensionless, paper eq. 9).

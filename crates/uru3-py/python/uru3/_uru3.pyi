@@ -15,7 +15,7 @@ DEFAULT_SAMPLES: int
 DEFAULT_SEED: int
 
 class Mechanism:
-    """A 3-URU design (SPEC §1): lengths in the user's unit, angles in rad. Immutable."""
+    """A 3-URU design (CONVENTIONS §1): lengths in the user's unit, angles in rad. Immutable."""
 
     def __init__(
         self,

@@ -1,4 +1,4 @@
-//! The uncompensatable error of O (SPEC §4; paper §3, eqs. 2–11).
+//! The uncompensatable error of O (CONVENTIONS §4; paper §3, eqs. 2–11).
 //!
 //! A manufacturing error is modelled as a virtual revolute joint inserted in a limb at the
 //! nominal pose and displaced by a small angle `Δθ_V`. With the actuators locked, the platform's
@@ -53,7 +53,7 @@ pub enum ErrorModelError {
     },
 }
 
-/// A virtual revolute joint (SPEC §4): unit axis `axis` through `point` (relative to O, axes of
+/// A virtual revolute joint (CONVENTIONS §4): unit axis `axis` through `point` (relative to O, axes of
 /// B), inserted in limb `limb` (0-based) between the base and joint 5.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct VirtualJoint {
@@ -72,7 +72,7 @@ impl VirtualJoint {
     }
 }
 
-/// The four error sources of the paper (SPEC §4 table), `m = 1..4`.
+/// The four error sources of the paper (CONVENTIONS §4 table), `m = 1..4`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
 pub enum PaperSource {
     /// m = 1: right angle of the base U joint (joints 1–2), axis `w1 × w2` through U1.
@@ -99,7 +99,7 @@ impl PaperSource {
         self as usize + 1
     }
 
-    /// The virtual joint of this source in one limb at its nominal pose (SPEC §4 table).
+    /// The virtual joint of this source in one limb at its nominal pose (CONVENTIONS §4 table).
     pub fn virtual_joint(self, limb: usize, l: &LimbConfiguration) -> VirtualJoint {
         let (axis, point) = match self {
             PaperSource::BaseUJoint => (l.w1.cross(&l.w2), l.u1),
@@ -120,7 +120,7 @@ pub fn paper_virtual_joints(cfg: &Configuration) -> Vec<VirtualJoint> {
         .collect()
 }
 
-/// One limb's two-system of wrenches reciprocal to joints 2–5 (SPEC §2).
+/// One limb's two-system of wrenches reciprocal to joints 2–5 (CONVENTIONS §2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LimbWrenches {
     /// Actuation couple `C_i = [0; w2 × w5]`; not reciprocal to joint 1.
@@ -151,7 +151,7 @@ pub fn limb_joint_twists(cfg: &Configuration, limb: usize) -> [Twist; 5] {
 }
 
 /// `k_mi = w2i·(p_Vmi × u_Vmi)` for every limb (rows, 0-based) and paper source (columns, m−1):
-/// the power of the constraint force `F_i` on the virtual joint's unit twist (SPEC §4).
+/// the power of the constraint force `F_i` on the virtual joint's unit twist (CONVENTIONS §4).
 /// `k_1i = rhoB` and `k_4i = rhoP` at every pose.
 pub fn k_values(cfg: &Configuration) -> [[f64; 4]; 3] {
     let mut k = [[0.0; 4]; 3];
@@ -254,7 +254,7 @@ pub fn twist_sensitivity(
 }
 
 /// The standard rows of `Jx`: actuation couples `C_1..C_3`, then constraint forces `F_1..F_3`
-/// (SPEC §2, eq. 13).
+/// (CONVENTIONS §2, eq. 13).
 pub fn standard_wrenches(cfg: &Configuration) -> [(usize, Wrench); 6] {
     let w = [0, 1, 2].map(|i| limb_wrenches(cfg, i));
     [
@@ -432,7 +432,7 @@ fn worst_over_signs(c: &[Vector3<f64>; 3], k: [f64; 3]) -> f64 {
     crate::accuracy::worst_case::worst_over_signs(&c.map(|v| [v.x, v.y, v.z]), k)
 }
 
-/// Closed-form index (SPEC §4): `ΔEmax/(rp Δθ̄) = max_s |Q^{-T} diag(K) s| / rp` with
+/// Closed-form index (CONVENTIONS §4): `ΔEmax/(rp Δθ̄) = max_s |Q^{-T} diag(K) s| / rp` with
 /// `K_i = Σ_m |k_mi|`; per source with `K_i = |k_mi|`. Agrees with [`error_index_general`].
 ///
 /// ```
@@ -441,7 +441,7 @@ fn worst_over_signs(c: &[Vector3<f64>; 3], k: [f64; 3]) -> f64 {
 /// let m = Mechanism::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, [Elbow::Plus; 3]).unwrap();
 /// let cfg = inverse_kinematics_at(&m, &Pose::new(0.3, 0.5, 0.9)).unwrap();
 /// let idx = error_index(&m, &cfg).unwrap();
-/// approx::assert_relative_eq!(idx.total, 10.1660735361, epsilon = 1e-9); // SPEC §6
+/// approx::assert_relative_eq!(idx.total, 10.1660735361, epsilon = 1e-9); // CONVENTIONS §6
 /// ```
 pub fn error_index(mech: &Mechanism, cfg: &Configuration) -> Result<ErrorIndex, ErrorModelError> {
     check_regular(cfg)?;
@@ -503,7 +503,7 @@ mod tests {
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
-    /// The same `k` values as [`k_values`] by their closed forms (SPEC §4), the independent
+    /// The same `k` values as [`k_values`] by their closed forms (CONVENTIONS §4), the independent
     /// route the tests check the definition against: `k_1 = rhoB`,
     /// `k_2 = w2·(U1 × (J3 − U1))/l2`, `k_3 = w2·(J3 × (U2 − J3))/l3`, `k_4 = rhoP`.
     fn k_values_closed_form(mech: &Mechanism, cfg: &Configuration) -> [[f64; 4]; 3] {

@@ -1,5 +1,5 @@
 //! Exact (nonlinear) check of the error model: perturb the geometry, re-close the three loops
-//! with the actuators locked, and measure where the platform goes (SPEC §4, last paragraph).
+//! with the actuators locked, and measure where the platform goes (CONVENTIONS §4, last paragraph).
 //!
 //! Each limb is a serial chain written as a product of exponentials about its nominal pose
 //! (Modern Robotics ch. 4): with `ξ_k` the unit twists of its elements at the nominal
@@ -330,7 +330,7 @@ pub fn closure_linearisation(
 }
 
 /// The paper's four sources as error elements: `angles[m][i]` (rad) for source m+1 of limb i,
-/// each in slot m+1 (SPEC §4 table).
+/// each in slot m+1 (CONVENTIONS §4 table).
 pub fn paper_error_elements(cfg: &Configuration, angles: &[[f64; 3]; 4]) -> Vec<ErrorElement> {
     crate::accuracy::error_model::PaperSource::ALL
         .iter()

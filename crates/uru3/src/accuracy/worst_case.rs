@@ -1,12 +1,12 @@
 //! The worst case of the paper's error model over the sign patterns of the virtual-joint errors
-//! (SPEC §4): `max_s |Σ_i s_i K_i c_i|`. The one home of the formula, in lanes, so that the
+//! (CONVENTIONS §4): `max_s |Σ_i s_i K_i c_i|`. The one home of the formula, in lanes, so that the
 //! one-pose path ([`crate::accuracy::error_model`]) and the batch kernel
 //! ([`crate::eval::kernel`]) compute the same bits.
 
 use crate::lanes::{scale, Scalar, Simd, V, V3};
 
 /// `max_s |Σ_i s_i K_i c_i|` over the four sign patterns with `s_0 = +1` (the norm is even):
-/// the worst case of SPEC §4 once `Q^T Δx = g` has been solved by cofactors (`c_i`, columns of
+/// the worst case of CONVENTIONS §4 once `Q^T Δx = g` has been solved by cofactors (`c_i`, columns of
 /// the cofactor matrix). The one home of this formula.
 #[inline(always)]
 pub(crate) fn worst_over_signs_lanes<S: Simd>(c: &[V3<S>; 3], k: [V<S>; 3]) -> V<S> {

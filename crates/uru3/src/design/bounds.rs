@@ -1,4 +1,4 @@
-//! The two lower bounds of SPEC §5 on what any redundant-angle field can reach.
+//! The two lower bounds of CONVENTIONS §5 on what any redundant-angle field can reach.
 //!
 //! On every ring `xi_x = const` the cost `c(xi_z, sigma)` is the normalised index where the
 //! margins and the working mode's signs hold and `+∞` elsewhere, sampled on a torus grid

@@ -1,4 +1,4 @@
-//! The paper's design flow end to end (SPEC §5, issue 3): search the constants and working mode
+//! The paper's design flow end to end (CONVENTIONS §5, issue 3): search the constants and working mode
 //! by their continuity bound, fit the field to the best design, evaluate it over the
 //! workspace, and, when the specification cannot be met, find how far it can be met.
 

@@ -1,5 +1,5 @@
 //! Design: the search for dimensions and a redundant-angle field that keep the error smallest
-//! (SPEC §5, the paper's sections 4–5). Sublevel loops on periodic grids ([`torus`]), the
+//! (CONVENTIONS §5, the paper's sections 4–5). Sublevel loops on periodic grids ([`torus`]), the
 //! surface bound ([`surface`]), lower bounds and working modes ([`bounds`]), the design
 //! problem and its solver ([`optimisation`]), fitting a field ([`field_fit`]), the flow end
 //! to end ([`flow`]), and its [`verdict`]. Uses every layer below; nothing below uses it.

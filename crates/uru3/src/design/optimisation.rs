@@ -1,4 +1,4 @@
-//! Optimum design (SPEC §5 design flow; issues 3 and 11): the kinematic constants and working
+//! Optimum design (CONVENTIONS §5 design flow; issues 3 and 11): the kinematic constants and working
 //! mode whose surface bound — the least Max(ΔEmax) any continuous singularity-free field with the
 //! rate limit can reach, decided exactly on the search grid ([`crate::design::surface`]) — is smallest,
 //! subject to the specification. The ring-wise continuity bound screens the modes.

@@ -1,4 +1,4 @@
-//! The surface bound (SPEC §5): the exact decision whether a whole continuous redundant-angle
+//! The surface bound (CONVENTIONS §5): the exact decision whether a whole continuous redundant-angle
 //! field exists on a grid — pure algorithms, no mechanism knowledge.
 //!
 //! # The grid
@@ -7,7 +7,7 @@
 //! `rings[0] = 0` the vertical) × tilt directions `j` (`xi_z = 2πj/n_z`) × torsions `s`
 //! (`sigma = 2πs/n_s`), periodic in `j` and `s`; `+∞` marks a forbidden cell (a margin or the
 //! working mode's signs fail, or the pose is out of reach). At the vertical every direction
-//! names the same orientation `Rz(sigma)` (SPEC §1), so ring 0 is **one node** and only its
+//! names the same orientation `Rz(sigma)` (CONVENTIONS §1), so ring 0 is **one node** and only its
 //! row `j = 0` is read.
 //!
 //! A discrete field gives every node — the vertical, and `(i, j)` for `i ≥ 1` — a torsion

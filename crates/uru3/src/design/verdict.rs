@@ -286,7 +286,7 @@ mod tests {
         })
     }
 
-    /// A design for `xi_x_max` at the SPEC's reference mechanism (zeta = 0.1), with the given
+    /// A design for `xi_x_max` at the reference mechanism of CONVENTIONS §6 (zeta = 0.1), with the given
     /// least determinants; the evaluation keeps its margins when both are ≥ 0.05.
     fn designed(xi_x_max: f64, min_q: f64, min_m: f64) -> Designed {
         let m = Mechanism::spec_reference([Elbow::Minus; 3]);

@@ -5,7 +5,7 @@
 //!
 //! Every number is meaningful only where the pose's code is [`Code::Ok`] (the determinants and
 //! least measures also where the limbs passed but a determinant was too small); elsewhere it is
-//! zero, never NaN. Units: the index is `ΔEmax/(rp Δθ̄)` (dimensionless, SPEC §4), the
+//! zero, never NaN. Units: the index is `ΔEmax/(rp Δθ̄)` (dimensionless, CONVENTIONS §4), the
 //! determinants and measures are dimensionless (unit vectors), the reach excess is a length.
 
 /// Outcome code of one pose.

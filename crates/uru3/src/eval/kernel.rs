@@ -2,8 +2,8 @@
 //! `det M` and the per-source shares of many poses of one design, with no heap allocation per
 //! pose, SIMD across poses, and rayon across cores.
 //!
-//! It computes what [`crate::eval::report::evaluate_pose`] reports for the summary columns (SPEC
-//! §3 inverse kinematics, SPEC §4 closed form), rewritten without the general-purpose types and
+//! It computes what [`crate::eval::report::evaluate_pose`] reports for the summary columns
+//! (CONVENTIONS §3 inverse kinematics, CONVENTIONS §4 closed form), rewritten without the general-purpose types and
 //! reduced to what the index needs: per pose, three `sin_cos`, `R`, and per limb `w = R w5`,
 //! `c = w1 × w` and `cos = w1·w`, from which `|d|² = ρP² + ρB² + 2 ρB ρP cos`, one division for
 //! `1/|c|` and `1/|d|²`, the middle joint's `t = a/|d|` and `s = b/|d|`, and `k_2`, `k_3` in
@@ -578,7 +578,7 @@ impl KernelDesign {
         let measure = dot(c, c).sqrt();
         l.min_limb = l.min_limb.min(measure);
         // With U1 = −ρB w1, U2 = ρP w and |w1| = |w| = 1, everything below depends on w only
-        // through cos = w1·w and |w1 × w| (the limb's closed form, SPEC §3, §4):
+        // through cos = w1·w and |w1 × w| (the limb's closed form, CONVENTIONS §3, §4):
         // d = U2 − U1, |d|² = ρP² + ρB² + 2 ρB ρP cos, d·U1 = −ρB ρP cos − ρB²,
         // d·U2 = ρP² + ρB ρP cos.
         let cos = dot(w1, w);
@@ -604,7 +604,7 @@ impl KernelDesign {
         let verdict = singular.select(V::splat(2.0), V::splat(1.0));
         l.code = (open & (singular | unreachable)).select(verdict, l.code);
         // J3 = U1 + t d + σ s (n × d), σ the elbow: t = a/|d| and s = b/|d| for the distance
-        // a of J3's foot from U1 along d and its height b (SPEC §3), without |d| itself.
+        // a of J3's foot from U1 along d and its height b (CONVENTIONS §3), without |d| itself.
         let t = (l2 * l2 - l3 * l3 + dd) * V::splat(0.5) * inv_dd;
         let s = (l2 * l2 * inv_dd - t * t).max(zero).sqrt();
         // n ⊥ w1, w, so n·U1 = n·U2 = n·d = 0, and n·(U1 × U2) = −ρB ρP |w1 × w| = A:
@@ -662,7 +662,7 @@ impl KernelDesign {
             l.k3[i][e] = k3;
             l.ksum[i][e] = V::splat(self.rho_b + self.rho_p) + k2.abs() + k3.abs();
             if POINTS {
-                // J3 = U1 + t d + σ s (n × d) (SPEC §3), with U1 = −ρB w1, U2 = ρP w.
+                // J3 = U1 + t d + σ s (n × d) (CONVENTIONS §3), with U1 = −ρB w1, U2 = ρP w.
                 let p = &mut l.points;
                 p.j3[i][e] = add3(p.u1[i], add3(scale(t, d), scale(ss, nd)));
             }

@@ -1,6 +1,6 @@
 //! Evaluation: the index and the determinants of many poses by the batch [`kernel`] (its results
 //! as columns: [`batch`]), one pose's full record ([`report`]), a design with its field over
-//! the workspace ([`workspace`], SPEC §5) and against the [`hardware`] there (the kernel's lanes check the bodies' clearance
+//! the workspace ([`workspace`], CONVENTIONS §5) and against the [`hardware`] there (the kernel's lanes check the bodies' clearance
 //! with `clearance`). Uses the model, kinematics and accuracy layers.
 
 pub mod batch;

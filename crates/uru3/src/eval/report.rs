@@ -32,7 +32,7 @@ pub struct LimbReport {
     pub limb_measure: f64,
     /// `|d2 × d3|`, distance from the elbow singularity (limb stretched or folded).
     pub elbow_measure: f64,
-    /// `k_1..k_4` of this limb (length unit): `w2·(p_V × u_V)`, SPEC §4.
+    /// `k_1..k_4` of this limb (length unit): `w2·(p_V × u_V)`, CONVENTIONS §4.
     pub k: [f64; 4],
 }
 

@@ -1,4 +1,4 @@
-//! The prescribed workspace and its evaluation (SPEC §5, design-flow steps 3–5).
+//! The prescribed workspace and its evaluation (CONVENTIONS §5, design-flow steps 3–5).
 //!
 //! The workspace is `0 ≤ xi_x ≤ xi_x_max`, `0 ≤ xi_z < 2π`, with the redundant angle given by a
 //! [`Field`]. A design works in one **working mode**: its elbows, and the signs that `det Q` and

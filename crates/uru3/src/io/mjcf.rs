@@ -1,9 +1,9 @@
 //! A MuJoCo model (MJCF XML) of the whole linkage at an assembled pose: the bodies, the
-//! 15 hinges at the SPEC's axes, the loops closed by two welds, position actuators on the three
+//! 15 hinges at the axes of CONVENTIONS §1, the loops closed by two welds, position actuators on the three
 //! joint-1 hinges.
 //!
-//! **Frames.** MuJoCo's world frame is the SPEC's base frame B: origin at the base centre, z up,
-//! x through the first base U joint; O is at `(0, 0, h)`, `h = rb·tan psi` (SPEC §1). Every body
+//! **Frames.** MuJoCo's world frame is the base frame B of CONVENTIONS §1: origin at the base centre, z up,
+//! x through the first base U joint; O is at `(0, 0, h)`, `h = rb·tan psi` (CONVENTIONS §1). Every body
 //! but the platform is world-aligned at `qpos0` with its origin at its joint's centre; the
 //! platform's frame is P (origin at the platform centre, axes `R` at the pose).
 //!
@@ -12,9 +12,9 @@
 //! (`limb{i}_theta3`, `w2` through J3), `limb{i}_u2_cross` (`limb{i}_theta4`, `w2` through U2),
 //! then joint 5 (`limb{i}_theta5`, `w5` through U2) to the platform for limb 1, to the body
 //! `limb{i}_platform_side` for limbs 2 and 3, each welded to the platform (12 constraint rows:
-//! 15 hinges less 12 leave the mechanism's 3 degrees of freedom). Each hinge's `ref` is its SPEC
-//! joint angle at the pose (`kinematics::ik::joint_angles`, zero references there), so MuJoCo's
-//! `qpos` is the SPEC's theta1..theta5 and the actuators' `ctrl` the actuated angles theta1.
+//! 15 hinges less 12 leave the mechanism's 3 degrees of freedom). Each hinge's `ref` is its
+//! CONVENTIONS §3 joint angle at the pose (`kinematics::ik::joint_angles`, zero references there), so MuJoCo's
+//! `qpos` is the CONVENTIONS §3 theta1..theta5 and the actuators' `ctrl` the actuated angles theta1.
 //!
 //! Written by hand: the format is a dozen elements whose names are ours, and no XML crate would
 //! check what matters here (the kinematics); numbers are written with `{:?}` (shortest digits
@@ -76,7 +76,7 @@ pub enum MjcfError {
     },
 }
 
-/// The default pose of the model's `qpos0` (rad): SPEC §6's reference pose, away from the
+/// The default pose of the model's `qpos0` (rad): the first reference pose of CONVENTIONS §6, away from the
 /// constraint singularity at the vertical.
 pub const DEFAULT_MJCF_POSE: [f64; 3] = [0.3, 0.5, 0.9];
 
@@ -385,7 +385,7 @@ pub fn mjcf_model(design: &DesignFile, pose: &Pose) -> Result<String, MjcfError>
         out.push('\n');
     };
     line(0, "<mujoco model=\"uru3 3-URU\">".into());
-    line(1, format!("<!-- uru3 export mjcf: rp = {:?}, rb = {:?}, psi = {:?}, zeta = {:?}, l2 = {:?}, l3 = {:?}; qpos0 at (xi_z, xi_x, phi) = ({:?}, {:?}, {:?}) rad. World = SPEC base frame B, O at (0, 0, h). qpos = SPEC joint angles theta1..theta5 (hinge ref). Masses normalised (uru3 knows none); rotor inertia {:?} on each joint 1; servos at {SERVO_OMEGA} rad/s, critically damped. -->",
+    line(1, format!("<!-- uru3 export mjcf: rp = {:?}, rb = {:?}, psi = {:?}, zeta = {:?}, l2 = {:?}, l3 = {:?}; qpos0 at (xi_z, xi_x, phi) = ({:?}, {:?}, {:?}) rad. World = base frame B of docs/CONVENTIONS.md §1, O at (0, 0, h). qpos = CONVENTIONS §3 joint angles theta1..theta5 (hinge ref). Masses normalised (uru3 knows none); rotor inertia {:?} on each joint 1; servos at {SERVO_OMEGA} rad/s, critically damped. -->",
         m.rp(), m.rb(), m.psi(), m.zeta(), m.l2(), m.l3(), pose.xi_z, pose.xi_x, pose.phi, dy.rotor));
     line(1, "<compiler angle=\"radian\" autolimits=\"true\"/>".into());
     line(

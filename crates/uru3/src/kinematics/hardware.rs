@@ -1,7 +1,7 @@
 //! A pose against the hardware (issue 15): every limb's joint bends and elbow angle against
 //! [`Hardware`]'s ranges, and the least distance between every two bodies not joined by a joint
 //! (definitions in [`crate::model::hardware`]). Distances by `parry3d-f64` (capsules, balls and
-//! cylinders, exact closest points); points relative to O in the base frame's axes (SPEC §1),
+//! cylinders, exact closest points); points relative to O in the base frame's axes (CONVENTIONS §1),
 //! lengths in the design's unit, angles in radians. This is the reference of the design loop's
 //! fast routes: the batch kernel's joint slack and its clearance shortfall in SIMD lanes
 //! (`crate::eval::clearance`), which the tests hold to these functions.
@@ -234,7 +234,7 @@ fn discs(mech: &Mechanism, b: &Bodies, r: &Matrix3<f64>) -> [(Cylinder, Pose); 2
 }
 
 /// The distance between the platform and the base at platform rotation `r` (rows as columns of
-/// the base frame's axes, SPEC §1; length, `0` where they touch or overlap), by parry's
+/// the base frame's axes, CONVENTIONS §1; length, `0` where they touch or overlap), by parry's
 /// closest points of the two cylinders: the analysis's route, which the batch kernel also takes
 /// where its own bound does not decide ([`crate::eval::kernel`]).
 pub fn platform_base_distance(mech: &Mechanism, b: &Bodies, r: &Matrix3<f64>) -> f64 {
@@ -523,7 +523,7 @@ mod tests {
         }
 
         /// The angles agree with the joint angles of the inverse kinematics (a separate route:
-        /// signed angles about w2, SPEC §3): bends |π/2 − |theta2||, |π/2 − |theta4||, elbow
+        /// signed angles about w2, CONVENTIONS §3): bends |π/2 − |theta2||, |π/2 − |theta4||, elbow
         /// π − |theta3|.
         #[test]
         fn angles_agree_with_the_joint_angles((m, pose) in arb_regular_case()) {

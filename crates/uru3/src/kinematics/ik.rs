@@ -1,4 +1,4 @@
-//! Closed-form inverse kinematics (SPEC §3): from the platform rotation `R` to every joint axis,
+//! Closed-form inverse kinematics (CONVENTIONS §3): from the platform rotation `R` to every joint axis,
 //! joint centre and joint angle of the three limbs.
 //!
 //! All vectors are in axes parallel to the base frame B with origin at O. Limb indices in this
@@ -7,7 +7,7 @@
 //! ## Joint-angle zero references
 //!
 //! Every angle is a right-handed rotation about the joint's own (canonical) axis, in `(−π, π]`:
-//! - `theta1`: about `w1`, from the reference direction `t = (−sin λ, cos λ, 0)` to `w2` (SPEC §3).
+//! - `theta1`: about `w1`, from the reference direction `t = (−sin λ, cos λ, 0)` to `w2` (CONVENTIONS §3).
 //! - `theta2`: about `w2`, from `w1` to the link direction `d2 = (J3 − U1)/l2`.
 //! - `theta3`: about `w2`, from `d2` to `d3 = (U2 − J3)/l3`.
 //! - `theta4`: about `w2`, from `d3` to `w5`.
@@ -20,7 +20,7 @@ use crate::model::mechanism::{limb_angle, Elbow, Mechanism};
 use crate::model::pose::{wrap_angle, Pose};
 use nalgebra::{Matrix3, Vector3};
 
-/// Below this `|w1 × w5|` a limb is reported as singular: `w2` is then undefined (SPEC §2).
+/// Below this `|w1 × w5|` a limb is reported as singular: `w2` is then undefined (CONVENTIONS §2).
 pub const LIMB_SINGULAR_TOLERANCE: f64 = 1e-9;
 
 /// Why a pose has no inverse-kinematic solution.
@@ -39,7 +39,7 @@ pub enum IkError {
         /// `l2 + l3`.
         max: f64,
     },
-    /// `w1 ∥ w5`: the limb plane, and with it `w2`, is undefined (limb singularity, SPEC §2).
+    /// `w1 ∥ w5`: the limb plane, and with it `w2`, is undefined (limb singularity, CONVENTIONS §2).
     #[error("limb {limb_number} is singular: |w1 x w5| = {measure:.3e} (w1 parallel to w5)")]
     LimbSingular {
         /// Limb number 1–3.
@@ -52,14 +52,14 @@ pub enum IkError {
     NotFinite,
 }
 
-/// One limb at one pose: axes and centres (SPEC §1, §3); joint angles come from
+/// One limb at one pose: axes and centres (CONVENTIONS §1, §3); joint angles come from
 /// [`limb_joint_angles`]. Axes at O's axes,
 /// points relative to O, angles in radians.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct LimbConfiguration {
     /// Unit axis of the actuated joint 1 (fixed in B).
     pub w1: Vector3<f64>,
-    /// Unit axis of joints 2, 3, 4: `(w1 × w5)/|w1 × w5|` (canonical sign, SPEC §1).
+    /// Unit axis of joints 2, 3, 4: `(w1 × w5)/|w1 × w5|` (canonical sign, CONVENTIONS §1).
     pub w2: Vector3<f64>,
     /// Unit axis of joint 5 (moves with the platform).
     pub w5: Vector3<f64>,
@@ -69,12 +69,12 @@ pub struct LimbConfiguration {
     pub j3: Vector3<f64>,
     /// Centre of the platform U joint: `rhoP·w5`.
     pub u2: Vector3<f64>,
-    /// `|w1 × w5|`, the limb's distance to its inverse-kinematic singularity (SPEC §2).
+    /// `|w1 × w5|`, the limb's distance to its inverse-kinematic singularity (CONVENTIONS §2).
     pub limb_measure: f64,
 }
 
 impl LimbConfiguration {
-    /// Actuation couple direction `m = w2 × w5` (unit, SPEC §2).
+    /// Actuation couple direction `m = w2 × w5` (unit, CONVENTIONS §2).
     pub fn m(&self) -> Vector3<f64> {
         self.w2.cross(&self.w5)
     }
@@ -115,7 +115,7 @@ fn angle_about(axis: &Vector3<f64>, from: &Vector3<f64>, to: &Vector3<f64>) -> f
 }
 
 /// The elbow-independent part of one limb's inverse kinematics: its three axis directions and
-/// the two U-joint centres (SPEC §1, §3). Relative to O, base axes.
+/// the two U-joint centres (CONVENTIONS §1, §3). Relative to O, base axes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LimbAxes {
     /// Joint-1 axis.
@@ -159,14 +159,14 @@ pub fn limb_axes(mech: &Mechanism, r: &Matrix3<f64>, limb: usize) -> Result<Limb
 }
 
 /// Joint-5 axis `w5 = R·w5_P` and platform U-joint centre `U2 = rhoP·w5` of limb `limb` at
-/// platform rotation `r` (SPEC §1), relative to O in base axes. Defined at every rotation.
+/// platform rotation `r` (CONVENTIONS §1), relative to O in base axes. Defined at every rotation.
 fn platform_joint(mech: &Mechanism, r: &Matrix3<f64>, limb: usize) -> (Vector3<f64>, Vector3<f64>) {
     let w5 = r * mech.w5_platform(limb);
     (w5, mech.rho_p() * w5)
 }
 
 /// The middle joint J3 of a limb with the given axes for both elbows, `[e = +1, e = −1]`
-/// (SPEC §3): `J3 = U1 + a·d/D + e·b·(w2 × d/D)`, `a = (l2² − l3² + D²)/(2D)`,
+/// (CONVENTIONS §3): `J3 = U1 + a·d/D + e·b·(w2 × d/D)`, `a = (l2² − l3² + D²)/(2D)`,
 /// `b = sqrt(l2² − a²)`. Out of reach when `D` is outside `[|l2 − l3|, l2 + l3]`, whatever the
 /// elbow.
 pub fn middle_joints(
@@ -224,7 +224,7 @@ impl LimbConfiguration {
     }
 }
 
-/// Closed-form inverse kinematics of one limb for platform rotation `r` (SPEC §3).
+/// Closed-form inverse kinematics of one limb for platform rotation `r` (CONVENTIONS §3).
 pub fn limb_inverse_kinematics(
     mech: &Mechanism,
     r: &Matrix3<f64>,
@@ -235,7 +235,7 @@ pub fn limb_inverse_kinematics(
     Ok(LimbConfiguration::from_axes(&axes, j3))
 }
 
-/// The zero reference of the actuated angle of limb `limb`: `t = (−sin λ, cos λ, 0)` (SPEC §3),
+/// The zero reference of the actuated angle of limb `limb`: `t = (−sin λ, cos λ, 0)` (CONVENTIONS §3),
 /// base axes. It is orthogonal to `w1`. The same direction fixed in the platform is the zero
 /// reference of theta5.
 pub fn actuator_reference(limb: usize) -> Vector3<f64> {
@@ -243,7 +243,7 @@ pub fn actuator_reference(limb: usize) -> Vector3<f64> {
     Vector3::new(-sl, cl, 0.0)
 }
 
-/// The actuated angle theta1 of limb `limb` (SPEC §3): the right-handed rotation about `w1` that
+/// The actuated angle theta1 of limb `limb` (CONVENTIONS §3): the right-handed rotation about `w1` that
 /// carries [`actuator_reference`] onto the joint-2 axis `w2` (canonical sign), rad in `(−π, π]`.
 /// The one home of the theta1 convention; [`joint2_axis_at`] is its inverse.
 pub fn actuated_angle(w1: &Vector3<f64>, w2: &Vector3<f64>, limb: usize) -> f64 {
@@ -287,7 +287,7 @@ pub fn joint_angles(cfg: &Configuration) -> [[f64; 5]; 3] {
     [0, 1, 2].map(|i| limb_joint_angles(&cfg.rotation, i, &cfg.limbs[i]))
 }
 
-/// Closed-form inverse kinematics of all three limbs for platform rotation `r` (SPEC §3).
+/// Closed-form inverse kinematics of all three limbs for platform rotation `r` (CONVENTIONS §3).
 /// The first limb (in order 1, 2, 3) that is singular or out of reach is the error.
 pub fn inverse_kinematics(mech: &Mechanism, r: &Matrix3<f64>) -> Result<Configuration, IkError> {
     if r.iter().any(|x| !x.is_finite()) {
@@ -327,10 +327,10 @@ pub struct LimbGeometry {
     /// Platform U-joint centre `U2 = rhoP·w5`.
     pub u2: Vector3<f64>,
     /// Joints 2–4 axis `(w1 × w5)/|w1 × w5|`, which is also the direction of the limb's
-    /// constraint force `F_i = [w2; 0]`, a line through O (SPEC §2; the columns of `Q`).
+    /// constraint force `F_i = [w2; 0]`, a line through O (CONVENTIONS §2; the columns of `Q`).
     /// `None` at a limb singularity (`w1 ∥ w5`).
     pub w2: Option<Vector3<f64>>,
-    /// Middle joint J3 for the design's elbow (SPEC §3); `None` when `w2` is undefined or the
+    /// Middle joint J3 for the design's elbow (CONVENTIONS §3); `None` when `w2` is undefined or the
     /// limb cannot reach.
     pub j3: Option<Vector3<f64>>,
     /// `|w1 × w5|`.

@@ -1,4 +1,4 @@
-//! Singularity measures at one configuration (SPEC §2).
+//! Singularity measures at one configuration (CONVENTIONS §2).
 //!
 //! - `Q = [w21 w22 w23]`: its columns are the constraint-force directions (paper eq. 14,
 //!   `f = Q τ`). `det Q = 0` is a **constraint singularity**.
@@ -119,7 +119,7 @@ mod tests {
 
     #[test]
     fn home_with_zero_torsion_is_constraint_singular() {
-        // SPEC §2: at xi_x = 0 the constraint singularity is at sigma = 0 and sigma = π.
+        // CONVENTIONS §2: at xi_x = 0 the constraint singularity is at sigma = 0 and sigma = π.
         let m = reference_mechanism([Elbow::Plus; 3]);
         for sigma in [0.0, std::f64::consts::PI] {
             let cfg = inverse_kinematics(&m, &Pose::new(0.0, 0.0, sigma).rotation()).unwrap();

@@ -1,4 +1,4 @@
-//! Redundant-angle fields over the workspace (SPEC §5): how the third angle is chosen at every
+//! Redundant-angle fields over the workspace (CONVENTIONS §5): how the third angle is chosen at every
 //! tilt `(xi_x, xi_z)`.
 //!
 //! Two forms are a Fourier series in `xi_z` whose coefficients are natural cubic splines in
@@ -13,7 +13,7 @@
 //! - [`FieldKind::Paper`]: the paper's eq. 12, `phi(xi_x, xi_z) = c0(xi_x) + Σ …` (`c0` is the
 //!   paper's `a0/2`). Its torsion `xi_z + phi` turns once on every ring, so at `xi_x = 0` it
 //!   takes every value: the field is discontinuous at the vertical and crosses the constraint
-//!   singularity `sigma = 0` there (SPEC §5 pitfall).
+//!   singularity `sigma = 0` there (CONVENTIONS §5 pitfall).
 //!
 //! The third form is a surface over the tilt plane:
 //!

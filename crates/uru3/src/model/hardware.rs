@@ -1,8 +1,8 @@
 //! The hardware of a design (issue 15): the joints' ranges and the bodies' sizes that the
-//! kinematic constants (SPEC §1) leave out. Every limit is optional: an absent one is not
+//! kinematic constants (CONVENTIONS §1) leave out. Every limit is optional: an absent one is not
 //! checked, so a design without `[hardware]` keeps its meaning.
 //!
-//! **Joint angles** (radians, SPEC §1 axes; `d2 = (J3 − U1)/l2`, `d3 = (U2 − J3)/l3`):
+//! **Joint angles** (radians, CONVENTIONS §1 axes; `d2 = (J3 − U1)/l2`, `d3 = (U2 − J3)/l3`):
 //! - each U joint is a cross (Cardan) joint: two perpendicular pins, at U1 joint 1's `w1` and
 //!   joint 2's `w2`, at U2 joint 4's `w2` and joint 5's `w5`. Its *bend* is the angle of the link
 //!   from the straight position, where the link's shaft is perpendicular to the cross (to both
@@ -10,13 +10,13 @@
 //!   `asin|w1·d2|` (zero when link 2 is perpendicular to the actuator's axis); at U2, link 3
 //!   from `w5 × w2`, i.e. `asin|w5·d3|`. Both lie in `[0, π/2]`; a cross U joint bends at most
 //!   `u_joint_max_bend` (< π/2) either way. This is joint 2's (joint 4's) angle measured from
-//!   the straight position of the link relative to the cross (SPEC §3's `theta2` and `theta4`
+//!   the straight position of the link relative to the cross (`theta2` and `theta4` of CONVENTIONS §3
 //!   measure it from `w1` and to `w5` instead: the bends are `|π/2 − |theta2||` and
 //!   `|π/2 − |theta4||`).
 //! - the *elbow* is the included angle at the middle joint between the two links,
 //!   `acos(−d2·d3)`: π when the limb is stretched straight, small when folded.
 //!
-//! **Bodies** (lengths in the design's unit, SPEC frames): each link is a capsule of radius
+//! **Bodies** (lengths in the design's unit, CONVENTIONS §1 frames): each link is a capsule of radius
 //! `link_radius` about its segment (`U1–J3`, `J3–U2`) with a ball of radius `joint_radius` at
 //! each end (the joint housings); the base is a solid cylinder of radius `rb + outline_margin`
 //! about the base frame's Z axis, `−base_thickness ≤ z_B ≤ 0` (its top face the base plane,

@@ -1,4 +1,4 @@
-//! The kinematic constants of a 3-URU design (SPEC §1), validated on construction and immutable,
+//! The kinematic constants of a 3-URU design (CONVENTIONS §1), validated on construction and immutable,
 //! with the ranges of its passive joints ([`JointLimits`], issue 15; none unless given).
 //!
 //! Frames: base frame B has its origin at the base centre, XY the base plane and X through the
@@ -9,7 +9,7 @@ use crate::lanes::{Scalar, Simd, V};
 use nalgebra::Vector3;
 use std::f64::consts::{FRAC_PI_2, PI};
 
-/// Which of the two mirror positions the middle joint J3 of a limb takes (SPEC §3).
+/// Which of the two mirror positions the middle joint J3 of a limb takes (CONVENTIONS §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Elbow {
     /// `e_i = +1`.
@@ -53,7 +53,7 @@ pub enum MechanismError {
     /// A constant is NaN or infinite.
     #[error("{name} = {} is not a finite number", shown(*value))]
     NotFinite {
-        /// Constant name as in SPEC §1.
+        /// Constant name as in CONVENTIONS §1.
         name: &'static str,
         /// The value given.
         value: f64,
@@ -61,7 +61,7 @@ pub enum MechanismError {
     /// A constant lies outside its admissible range.
     #[error("{name} = {} is out of range: it must satisfy {range}", shown(*value))]
     OutOfRange {
-        /// Constant name as in SPEC §1.
+        /// Constant name as in CONVENTIONS §1.
         name: &'static str,
         /// The value given.
         value: f64,
@@ -278,7 +278,7 @@ impl Bodies {
     }
 }
 
-/// The kinematic constants of one 3-URU design (SPEC §1) and its joint ranges. Lengths in the
+/// The kinematic constants of one 3-URU design (CONVENTIONS §1) and its joint ranges. Lengths in the
 /// user's unit, angles in radians. Built only through [`Mechanism::try_new`], so every instance
 /// is valid.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -327,7 +327,7 @@ pub fn limb_angle(limb: usize) -> f64 {
 pub const MIN_LENGTH: f64 = 1e-6;
 /// See [`MIN_LENGTH`].
 pub const MAX_LENGTH: f64 = 1e6;
-/// The index is scale-free (SPEC: results are divided by `rp`), so only the ratios `rb/rp`,
+/// The index is scale-free (CONVENTIONS §1: results are divided by `rp`), so only the ratios `rb/rp`,
 /// `l2/rp`, `l3/rp` shape it; each lies in `[MIN_RATIO, MAX_RATIO]`, so that no length is lost
 /// beside another in a sum (a ratio of `1e300` makes the batch kernel and the one-pose path
 /// disagree, issue 12).
@@ -428,11 +428,11 @@ impl Mechanism {
         })
     }
 
-    /// The design of SPEC §6's reference values: `rp = 1, rb = 0.8, psi = 55°, zeta = 0.1,
+    /// The design of the reference values (CONVENTIONS §6): `rp = 1, rb = 0.8, psi = 55°, zeta = 0.1,
     /// l2 = 1.2, l3 = 1.3`, with the given elbows (benchmarks, examples and tests use it).
     pub fn spec_reference(elbows: [Elbow; 3]) -> Self {
         Self::try_new(1.0, 0.8, 55f64.to_radians(), 0.1, 1.2, 1.3, elbows)
-            .expect("SPEC §6's design is valid")
+            .expect("the design of CONVENTIONS §6 is valid")
     }
 
     /// Platform radius `rp`.
@@ -504,23 +504,23 @@ impl Mechanism {
         self.limits_joints() || self.bodies.is_some()
     }
 
-    /// `rhoB = rb / cos psi`: distance from O to each base U joint (SPEC §1).
+    /// `rhoB = rb / cos psi`: distance from O to each base U joint (CONVENTIONS §1).
     pub fn rho_b(&self) -> f64 {
         self.rho_b
     }
 
-    /// `rhoP = rp / cos zeta`: distance from O to each platform U joint (SPEC §1).
+    /// `rhoP = rp / cos zeta`: distance from O to each platform U joint (CONVENTIONS §1).
     pub fn rho_p(&self) -> f64 {
         self.rho_p
     }
 
-    /// Height of O above the base plane, `h = rb·tan psi` (SPEC §1).
+    /// Height of O above the base plane, `h = rb·tan psi` (CONVENTIONS §1).
     pub fn center_height(&self) -> f64 {
         self.rb * self.psi.tan()
     }
 
     /// Height of the platform centre above the base plane at the home orientation,
-    /// `h + rp·tan zeta` (SPEC §5, design flow step 3).
+    /// `h + rp·tan zeta` (CONVENTIONS §5, design flow step 3).
     pub fn platform_center_height(&self) -> f64 {
         self.center_height() + self.rp * self.zeta.tan()
     }
@@ -530,24 +530,24 @@ impl Mechanism {
         Vector3::new(0.0, 0.0, self.center_height())
     }
 
-    /// Position of O in the platform frame P: `(0, 0, −rp·tan zeta)` (SPEC §1).
+    /// Position of O in the platform frame P: `(0, 0, −rp·tan zeta)` (CONVENTIONS §1).
     pub fn center_in_platform(&self) -> Vector3<f64> {
         Vector3::new(0.0, 0.0, -self.rp * self.zeta.tan())
     }
 
     /// Unit axis of joint 1 of limb `limb` (0-based), fixed in B:
-    /// `w1 = (−cos psi cos λ, −cos psi sin λ, sin psi)` (SPEC §1).
+    /// `w1 = (−cos psi cos λ, −cos psi sin λ, sin psi)` (CONVENTIONS §1).
     pub fn w1(&self, limb: usize) -> Vector3<f64> {
         self.w1_axes[limb]
     }
 
-    /// Centre of the base U joint of limb `limb`, relative to O: `U1 = −rhoB·w1` (SPEC §1).
+    /// Centre of the base U joint of limb `limb`, relative to O: `U1 = −rhoB·w1` (CONVENTIONS §1).
     pub fn u1(&self, limb: usize) -> Vector3<f64> {
         -self.rho_b() * self.w1(limb)
     }
 
     /// Unit axis of joint 5 of limb `limb` in the platform frame:
-    /// `(cos zeta cos λ, cos zeta sin λ, sin zeta)`; in B it is `R` times this (SPEC §1).
+    /// `(cos zeta cos λ, cos zeta sin λ, sin zeta)`; in B it is `R` times this (CONVENTIONS §1).
     pub fn w5_platform(&self, limb: usize) -> Vector3<f64> {
         self.w5_axes[limb]
     }

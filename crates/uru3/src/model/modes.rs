@@ -1,10 +1,10 @@
-//! Working modes and margins (SPEC §2, §5): the signs `det Q` and `det M` keep over a
+//! Working modes and margins (CONVENTIONS §2, §5): the signs `det Q` and `det M` keep over a
 //! workspace, the four elbow classes up to the mechanism's symmetry, and the smallest admissible
 //! distances to singularity. Facts of the model that every analysis above it uses.
 
 use crate::model::mechanism::Elbow;
 
-/// Smallest admissible distances to singularity (SPEC §5 design flow, step 4). Dimensionless.
+/// Smallest admissible distances to singularity (CONVENTIONS §5 design flow, step 4). Dimensionless.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Margins {
     /// Least `|det Q|`.

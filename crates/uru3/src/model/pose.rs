@@ -1,4 +1,4 @@
-//! Platform orientation: the paper's Z-X-Z angles and the tilt-and-torsion form (SPEC §1).
+//! Platform orientation: the paper's Z-X-Z angles and the tilt-and-torsion form (CONVENTIONS §1).
 //!
 //! `R = Rz(xi_z) · Rx(xi_x) · Rz(phi)` (paper eq. 1) maps platform-frame vectors to base-frame
 //! vectors. `xi_x` is the inclination (tilt), `xi_z` its direction, `phi` the redundant third
@@ -21,7 +21,7 @@ pub struct Pose {
     pub phi: f64,
 }
 
-/// Tilt-and-torsion form of an orientation, radians (SPEC §1).
+/// Tilt-and-torsion form of an orientation, radians (CONVENTIONS §1).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TiltTorsion {
     /// Azimuth of the tilt axis: the platform tilts about `Rz(azimuth)·x` (equals `xi_z`).
@@ -95,7 +95,7 @@ impl Pose {
         }
     }
 
-    /// Torsion `sigma = xi_z + phi` (SPEC §1).
+    /// Torsion `sigma = xi_z + phi` (CONVENTIONS §1).
     pub fn torsion(&self) -> f64 {
         self.xi_z + self.phi
     }

@@ -1,4 +1,4 @@
-//! Screw algebra: twists, wrenches, the reciprocal product (SPEC §2) and rigid transforms with
+//! Screw algebra: twists, wrenches, the reciprocal product (CONVENTIONS §2) and rigid transforms with
 //! the exponential and logarithm of twists (SE(3)).
 //!
 //! Every screw in uru3 is expressed in axes parallel to the base frame B with **origin at the
@@ -8,7 +8,7 @@
 
 use nalgebra::{Matrix3, Vector3, Vector6};
 
-/// A twist `[ω; v]` about O (SPEC §2). Angular part in rad per unit parameter, linear part in
+/// A twist `[ω; v]` about O (CONVENTIONS §2). Angular part in rad per unit parameter, linear part in
 /// length per unit parameter (velocity of the body point at O).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Twist {
@@ -18,7 +18,7 @@ pub struct Twist {
     pub linear: Vector3<f64>,
 }
 
-/// A wrench `[f; m]` about O (SPEC §2): force f and moment m about O.
+/// A wrench `[f; m]` about O (CONVENTIONS §2): force f and moment m about O.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Wrench {
     /// Force f.
@@ -34,7 +34,7 @@ impl Twist {
     }
 
     /// Unit twist of a revolute joint with unit axis `axis` through the point `point` (relative
-    /// to O): `[u; p × u]` (SPEC §2).
+    /// to O): `[u; p × u]` (CONVENTIONS §2).
     ///
     /// ```
     /// use nalgebra::Vector3;
@@ -102,7 +102,7 @@ impl Wrench {
         }
     }
 
-    /// The reciprocal product `W ∘ $ = f·v + m·ω` (SPEC §2).
+    /// The reciprocal product `W ∘ $ = f·v + m·ω` (CONVENTIONS §2).
     ///
     /// ```
     /// use nalgebra::Vector3;

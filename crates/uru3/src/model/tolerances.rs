@@ -1,4 +1,4 @@
-//! Manufacturing tolerances (SPEC §4): Δθ̄ of the paper's error model and the tolerance of each
+//! Manufacturing tolerances (CONVENTIONS §4): Δθ̄ of the paper's error model and the tolerance of each
 //! parameter class of the full geometric model, with the bounds within which a first-order model
 //! means something. What a design file's `[tolerance]` holds and the tolerance analysis reads.
 
@@ -96,7 +96,7 @@ impl ToleranceClass {
     }
 }
 
-/// Tolerances of the error model (SPEC §4, eq. 11) and, for the full geometric model of
+/// Tolerances of the error model (CONVENTIONS §4, eq. 11) and, for the full geometric model of
 /// [`crate::accuracy::tolerance`], one per parameter class. `None` is "not given": the class then takes its
 /// default, [`Tolerance::class`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

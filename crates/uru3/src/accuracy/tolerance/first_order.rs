@@ -172,7 +172,7 @@ mod tests {
             }
         }
 
-        /// Only the constraint rows reach O (SPEC §4): `Q^T Δx = g`, `g_i = Σ_j k_ij δ_j` with
+        /// Only the constraint rows reach O (CONVENTIONS §4): `Q^T Δx = g`, `g_i = Σ_j k_ij δ_j` with
         /// `k_ij = F_i ∘ ξ_j`. So the full worst case is the closed form over the 8 sign patterns
         /// of g with `K_i = Σ_j |k_ij| tol_j`: an independent route to `linear_worst_case`.
         #[test]

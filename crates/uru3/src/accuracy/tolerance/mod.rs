@@ -380,7 +380,7 @@ pub fn analyse_pose(
     out
 }
 
-/// The SPEC §6 reference poses with their elbows (the tests of every part of the model).
+/// The CONVENTIONS §6 reference poses with their elbows (the tests of every part of the model).
 #[cfg(test)]
 fn reference_cases() -> [(Mechanism, Pose); 3] {
     [

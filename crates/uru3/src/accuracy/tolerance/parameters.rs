@@ -148,7 +148,7 @@ impl ParameterKind {
         }
     }
 
-    /// The paper source this parameter is, if it is one of the four (SPEC §4 table).
+    /// The paper source this parameter is, if it is one of the four (CONVENTIONS §4 table).
     pub fn paper_source(self) -> Option<PaperSource> {
         match self {
             ParameterKind::Joint12Angle => Some(PaperSource::BaseUJoint),
@@ -255,7 +255,7 @@ mod tests {
     }
 
     /// Each placement and axis parameter moves the joint it names the way its name says,
-    /// against the SPEC §1 formulas for the changed constant.
+    /// against the CONVENTIONS §1 formulas for the changed constant.
     #[test]
     fn parameters_move_the_joints_they_name() {
         let m = reference_mechanism([Elbow::Plus; 3]);

@@ -2,9 +2,9 @@
 //! assembles, found by a method that is complete, and a tracking solver that follows one
 //! assembly mode along a path of actuated angles.
 //!
-//! Frames and units as in SPEC §1: base axes with origin at O, angles in radians, the actuated
+//! Frames and units as in CONVENTIONS §1: base axes with origin at O, angles in radians, the actuated
 //! angle `theta_i` of limb i measured about `w1i` from `t_i = (−sin λi, cos λi, 0)` to the
-//! canonical `w2i` (SPEC §3, [`crate::kinematics::ik::actuated_angle`]).
+//! canonical `w2i` (CONVENTIONS §3, [`crate::kinematics::ik::actuated_angle`]).
 //!
 //! ## The equations
 //!
@@ -12,24 +12,24 @@
 //! `n_i = Rot(w1i, theta_i)·t_i` ([`crate::kinematics::ik::joint2_axis_at`]). Joints 2–4 are parallel to
 //! `n_i`, so the limb lies in the plane with normal `n_i` through `U1i`, which passes through O
 //! (`U1i = −rhoB·w1i` and `w1i ⊥ n_i`). With the platform rotating about O (the motion the
-//! three constraint forces enforce away from `det Q = 0`, SPEC §2), `U2i = rhoP·R·v_i` with
+//! three constraint forces enforce away from `det Q = 0`, CONVENTIONS §2), `U2i = rhoP·R·v_i` with
 //! `v_i` the joint-5 axis in the platform frame, and the loop of limb i closes iff
 //!
 //! 1. `f_i(R) = n_i · R v_i = 0` (joint 5 lies in the limb plane), and
-//! 2. the limb reaches: `|l2 − l3| ≤ |U2i − U1i| ≤ l2 + l3` (SPEC §3),
+//! 2. the limb reaches: `|l2 − l3| ≤ |U2i − U1i| ≤ l2 + l3` (CONVENTIONS §3),
 //!
 //! away from a limb singularity (`w1i ∥ w5i`, where the plane, and with it the actuated angle,
 //! is undefined: such roots of (1) are not assemblies and are counted apart).
 //!
 //! Only (1) is an equation; (2) selects among its real roots. The canonical joint-2 axis
 //! `w2i = unit(w1i × w5i)` of a root is `s_i·n_i` with an **axis sign** `s_i = ±1`: the joint-2
-//! axis is a line, and both signs close the limb at the same actuated angle (SPEC §3). They
+//! axis is a line, and both signs close the limb at the same actuated angle (CONVENTIONS §3). They
 //! differ in the elbow label: the middle joint of the physical limb, built with elbow `e_i`
 //! relative to the actuator's axis `n_i`, sits at `U1 + a·d/D + e_i·b·(n_i × d/D)`, which in
-//! SPEC's canonical terms is the elbow `s_i·e_i`. So a root with `s_i = −1` is an assembly of
+//! the canonical terms of CONVENTIONS §3 is the elbow `s_i·e_i`. So a root with `s_i = −1` is an assembly of
 //! the design at these angles **closing limb i with the other elbow**; its configuration,
 //! `det Q`, `det M` and error index are those of the canonical elbow triple `(s_i·e_i)`
-//! ([`FkSolution::elbows`]), and its SPEC actuated angle (measured to the canonical `w2i`) reads
+//! ([`FkSolution::elbows`]), and its actuated angle (CONVENTIONS §3, measured to the canonical `w2i`) reads
 //! `theta_i + π` for that limb. Of the 8 complex roots of (1), the real ones are therefore
 //! assemblies (with either axis sign), out of reach, or limb-singular, and
 //! `real + complex = 8` when no root is multiple ([`FkCertificate`]).
@@ -88,7 +88,7 @@
 //! ## Tracking
 //!
 //! The Jacobian of (1) with respect to a small rotation `R ← exp([ω])R` is
-//! `∂f_i/∂ω = (w5i × n_i)ᵀ = −m_iᵀ`: minus the actuation matrix `M` of SPEC §2
+//! `∂f_i/∂ω = (w5i × n_i)ᵀ = −m_iᵀ`: minus the actuation matrix `M` of CONVENTIONS §2
 //! ([`crate::kinematics::singularity::actuation_matrix_of`]). With respect to `theta_i` it is
 //! `(w1i × n_i)·w5i = w1i·m_i`. So along a path of actuated angles `M ω = diag(w1i·m_i) dθ`
 //! (eq. 13's first rows, as in [`crate::kinematics::singularity::actuator_rates`]): the [`Tracker`] predicts
@@ -228,16 +228,16 @@ pub struct FkSolution {
     pub rotation: Matrix3<f64>,
     /// Its Z-X-Z angles (paper eq. 1, [`Pose::from_rotation`]).
     pub pose: Pose,
-    /// Canonical `det Q` (SPEC §2), the same for every elbow triple.
+    /// Canonical `det Q` (CONVENTIONS §2), the same for every elbow triple.
     pub det_q: f64,
-    /// Canonical `det M` (SPEC §2), the same for every elbow triple.
+    /// Canonical `det M` (CONVENTIONS §2), the same for every elbow triple.
     pub det_m: f64,
     /// Signs of the canonical `det Q` and `det M`: with [`Self::elbows`], the working mode
     /// (module docs).
     pub signs: Signs,
     /// Axis sign `s_i` per limb: `+1` where the canonical `w2i = unit(w1i × w5i)` is the
     /// actuator's joint-2 axis `n_i`, `−1` where it is `−n_i` (the limb closes with the other
-    /// elbow; its SPEC actuated angle reads `theta_i + π`).
+    /// elbow; its CONVENTIONS §3 actuated angle reads `theta_i + π`).
     pub axis_signs: [i8; 3],
     /// The canonical elbow triple of this assembly: the design's elbow times the axis sign,
     /// per limb. [`Self::configuration`] is built with it.
@@ -250,7 +250,7 @@ pub struct FkSolution {
     pub residual: f64,
     /// 1 for a simple root; 2 or more where roots coincide (an actuation singularity).
     pub multiplicity: usize,
-    /// The configuration (SPEC §3, canonical axes) with [`Self::elbows`].
+    /// The configuration (CONVENTIONS §3, canonical axes) with [`Self::elbows`].
     pub configuration: Configuration,
 }
 
@@ -263,7 +263,7 @@ pub struct FkSolutions {
     pub certificate: FkCertificate,
 }
 
-/// The design of `examples/reference.toml` (SPEC §6), its constants as written there (the
+/// The design of `examples/reference.toml` (CONVENTIONS §6), its constants as written there (the
 /// tests of the solver and of the tracker).
 #[cfg(test)]
 fn reference_design() -> Mechanism {

@@ -39,7 +39,7 @@ fn classify(mech: &Mechanism, theta: [f64; 3], r: &Matrix3<f64>) -> RootClass {
     }
 }
 
-/// Forward kinematics: every orientation that the actuated angles `theta` (rad, SPEC §3)
+/// Forward kinematics: every orientation that the actuated angles `theta` (rad, CONVENTIONS §3)
 /// assemble, each with the canonical elbows that the design's elbows close it in (module
 /// docs), and the account of the 8 roots that shows none is missing.
 ///
@@ -181,7 +181,7 @@ mod tests {
     use std::collections::BTreeMap;
     use std::f64::consts::{PI, TAU};
 
-    /// Every solution must give back the actuated angles through the closed-form IK (SPEC §3)
+    /// Every solution must give back the actuated angles through the closed-form IK (CONVENTIONS §3)
     /// with its canonical elbows, up to `π` exactly on the limbs whose axis sign is −1; and,
     /// independently of the canonical labels, each limb must close at `theta` with the
     /// design's own elbow measured from the actuator's joint-2 axis `n_i`:
@@ -390,7 +390,7 @@ mod tests {
                 found.len(),
                 fk.certificate
             );
-            // Assembled, decided here from the geometry alone (SPEC §3): every limb regular
+            // Assembled, decided here from the geometry alone (CONVENTIONS §3): every limb regular
             // (|w1 × w5| clear of 0) and in reach; the axis sign does not matter.
             let assembled: Vec<_> = found
                 .iter()

@@ -155,9 +155,9 @@ pub struct TrackPoint {
     pub rotation: Matrix3<f64>,
     /// Z-X-Z angles of the rotation.
     pub pose: Pose,
-    /// Canonical `det Q` (SPEC §2).
+    /// Canonical `det Q` (CONVENTIONS §2).
     pub det_q: f64,
-    /// Canonical `det M` (SPEC §2).
+    /// Canonical `det M` (CONVENTIONS §2).
     pub det_m: f64,
 }
 
@@ -515,7 +515,7 @@ mod tests {
     use std::f64::consts::TAU;
 
     /// The actuated angles of any rotation where the limbs are regular, reach or not: the
-    /// canonical axes of IK (SPEC §3) without the middle joints.
+    /// canonical axes of IK (CONVENTIONS §3) without the middle joints.
     fn theta_of(m: &Mechanism, r: &Matrix3<f64>) -> Option<[f64; 3]> {
         let mut t = [0.0; 3];
         for (i, ti) in t.iter_mut().enumerate() {
