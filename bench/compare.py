@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Side-by-side speed of the normalised index (SPEC §1, §3, §4) on this machine, in one run:
-NumPy (bench/index_numpy.py), the numba per-pose loop of ../shared/peers/numba_index.py
+"""Side-by-side speed of the normalised index (docs/CONVENTIONS.md §1, §3, §4) on this machine,
+in one run: NumPy (bench/index_numpy.py), the numba per-pose loop of bench/numba_index.py
 (--kernel fast and plain, 1 thread and NUMBA_NUM_THREADS=2 --parallel; skipped, with a line
 saying so, when numba is not importable) and `uru3 bench` (1 and 2 threads), on the same poses
 and design, in interleaved rounds.
@@ -171,7 +171,8 @@ def main(argv=None):
     ap.add_argument("--uru3", action="append", metavar="[LABEL=]PATH",
                     help="uru3 binary (repeatable, e.g. before=/tmp/uru3 after=target/release/uru3;"
                          " default: cargo build --release -p uru3-cli)")
-    ap.add_argument("--peer", type=Path, default=ROOT.parent / "shared/peers/numba_index.py")
+    ap.add_argument("--peer", type=Path, default=ROOT / "bench/numba_index.py",
+                    help="the numba peer (default: bench/numba_index.py)")
     ap.add_argument("--python", default=sys.executable, help="interpreter for NumPy and numba")
     ap.add_argument("--no-numpy", action="store_true")
     ap.add_argument("--no-peak", action="store_true", help="skip the peak-flops program")

@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
-"""Vectorised NumPy implementation of the normalised index with det Q and det M (SPEC §1, §3, §4
+"""Vectorised NumPy implementation of the normalised index with det Q and det M (CONVENTIONS §1, §3, §4
 closed form), the yardstick of issue 5's single-thread target, and an independent check of
 `uru3 bench`'s checksum (the sum of error_index over the rows whose status is ok).
 
     python3 bench/index_numpy.py DESIGN.toml POSES.csv [REPEAT]
 
 Prints one JSON object: poses, ok, seconds (best of REPEAT evaluations, CSV reading excluded),
-poses_per_second, checksum. Written from SPEC, not from the Rust kernel's code.
+poses_per_second, checksum. Written from docs/CONVENTIONS.md, not from the Rust kernel's code.
 """
 import json
 import sys

@@ -132,3 +132,20 @@ fn compare_fails_on_a_disagreeing_checksum_or_a_failed_run() {
     assert!(out.contains("failed runs: round 1: uru3 broken"), "{out}");
     assert!(common::stderr(&o).contains("status 3: nope"));
 }
+
+#[test]
+fn compare_uses_the_repository_s_own_numba_peer_by_default() {
+    if !python3_present() {
+        return;
+    }
+    let bench = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../bench");
+    assert!(bench.join("numba_index.py").is_file());
+    let o = Command::new("python3")
+        .arg(bench.join("compare.py"))
+        .arg("--help")
+        .output()
+        .expect("python3 runs");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    assert!(out.contains("default: bench/numba_index.py"), "{out}");
+}
