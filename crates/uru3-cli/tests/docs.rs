@@ -284,14 +284,9 @@ fn self_containedness(
 /// This file, relative to the repository's root.
 const THIS_FILE: &str = "crates/uru3-cli/tests/docs.rs";
 
-/// The first lines of three example design files still cite the old specification: examples/
-/// is another engineer's to edit (issue 27). Each entry must still hold an old citation, so that
-/// the list shrinks as they are fixed.
-const PENDING: [(&str, usize); 3] = [
-    ("examples/hardware-spec.toml", 1),
-    ("examples/hardware.toml", 1),
-    ("examples/reference.toml", 1),
-];
+/// Lines allowed to keep an old citation while they wait to be fixed (path, 1-based line): none
+/// now. Each entry must still hold an old citation, so that the list can only shrink.
+const PENDING: [(&str, usize); 0] = [];
 
 #[test]
 fn the_repository_is_self_contained_and_cites_only_existing_conventions() {
