@@ -26,7 +26,7 @@ pub enum Command {
     /// zeta = 0) and write design.toml, summary.json and report.html.
     Design(DesignArgs),
     /// Design charts: one optimum design per point of a sweep (presets fig8, fig9; reach;
-    /// merge of shards), resumable and shardable.
+    /// margin; merge of shards), resumable and shardable.
     Chart(ChartArgs),
     /// Time the batch evaluation kernel on a pose file; prints one JSON object.
     Bench(BenchArgs),

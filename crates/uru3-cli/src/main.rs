@@ -84,11 +84,21 @@ fn usage_error(e: clap::Error) -> ExitCode {
         let _ = e.print();
         return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
     }
-    let text = e.render().to_string();
-    // The message ends where clap's usage or hint paragraph begins.
-    let message = text.split("\n\n").next().unwrap_or_default();
-    let _ = writeln!(std::io::stderr(), "{}", one_line(message));
+    let _ = writeln!(std::io::stderr(), "{}", usage_line(&e.render().to_string()));
     ExitCode::from(2)
+}
+
+/// The one line of a clap error's text: its message (the first paragraph), then its "did you
+/// mean" tips (`tip: a similar subcommand exists: 'design'`), each after "; "; the usage and
+/// the `--help` hint are left out.
+fn usage_line(text: &str) -> String {
+    let mut paragraphs = text.split("\n\n");
+    let mut line = one_line(paragraphs.next().unwrap_or_default());
+    for tip in paragraphs.filter(|p| p.trim_start().starts_with("tip:")) {
+        line.push_str("; ");
+        line.push_str(&one_line(tip));
+    }
+    line
 }
 
 /// Collapse a message onto one line.
