@@ -726,3 +726,70 @@ fn numbers_in_refusals_are_short() {
         );
     }
 }
+
+/// Issue 27, item 5.3: a run that ends removes its `chart.lock`, whether it succeeds (a resumed
+/// run, a merge) or fails after taking the lock (a bad row of the reused table, an output that
+/// cannot be written, in every row and output of the class); a run refused because another
+/// process holds the lock leaves that process's file as it is. Nothing here is computed.
+#[test]
+fn a_run_that_ends_removes_its_own_lock_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let lock = |d: &Path| d.join("chart.lock");
+    // Successes: a resume reusing every row (over a stale lock of a killed run, too), a merge.
+    let good = csv_text(CHART_HEADER, &rows());
+    let a = folder(dir.path(), "a", good.as_bytes());
+    std::fs::write(lock(&a), "999999\n").unwrap();
+    let o = resume(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!lock(&a).exists(), "a finished run left its lock");
+    let m = dir.path().join("m");
+    let o = merge(&m, &[&a]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!lock(&m).exists(), "a finished merge left its lock");
+    // Failures after the lock was taken: each bad cell of the reused table, each output that
+    // cannot be written.
+    for row in 0..2 {
+        for (col, bad) in [(3, "abc"), (7, "inf"), (7, "-1.5"), (2, "fine")] {
+            let mut r = rows();
+            r[row][col] = bad.into();
+            let d = folder(
+                dir.path(),
+                &format!("bad{row}_{col}_{bad}"),
+                csv_text(CHART_HEADER, &r).as_bytes(),
+            );
+            let o = resume(&d);
+            assert_refused(&o, &format!("chart.csv:{}", row + 2));
+            assert!(!lock(&d).exists(), "a refused run left its lock: {bad}");
+            let mm = dir.path().join(format!("mm{row}_{col}_{bad}"));
+            let o = merge(&mm, &[&d]);
+            assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+            assert!(!lock(&mm).exists(), "a refused merge left its lock: {bad}");
+        }
+    }
+    for name in ["chart.csv", "chart.html", "psi.svg"] {
+        let d = dir.path().join(format!("out_{}", name.replace('.', "_")));
+        std::fs::create_dir_all(d.join(name)).unwrap();
+        assert_refused(&resume(&d), name);
+        assert!(!lock(&d).exists(), "a refused run left its lock: {name}");
+    }
+    // Another process's lock: refused, its file kept with its content.
+    let b = folder(dir.path(), "b", good.as_bytes());
+    let held = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .open(lock(&b))
+        .unwrap();
+    held.try_lock().unwrap();
+    std::fs::write(lock(&b), "424242\n").unwrap();
+    assert_refused(
+        &resume(&b),
+        "chart.lock: another uru3 chart (process 424242)",
+    );
+    assert_eq!(std::fs::read_to_string(lock(&b)).unwrap(), "424242\n");
+    drop(held);
+    let o = resume(&b);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!lock(&b).exists());
+}

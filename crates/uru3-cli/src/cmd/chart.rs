@@ -569,10 +569,44 @@ const LOCK_FILE: &str = "chart.lock";
 
 /// An exclusive advisory lock on an output folder (`DIR/chart.lock`, holding the owner's process
 /// id), held while the value lives. The kernel releases it when the process ends, however it
-/// ends, so a killed run leaves no lock behind that blocks the next one.
+/// ends, so a killed run leaves no lock behind that blocks the next one; a run that ends
+/// (success or error) removes the file too, while still holding it and only if the path is
+/// still its own file (issue 27).
 struct FolderLock {
-    _file: File,
+    file: File,
+    path: PathBuf,
 }
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        // Removed before the lock is released: a run that opened the file meanwhile and takes
+        // the lock next finds it unlinked ([`is_at`]) and starts over on a new file.
+        if is_at(&self.file, &self.path) {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
+/// Whether `path` names the open file `file` (the same device and inode): the file a lock was
+/// taken on is still the folder's lock file.
+#[cfg(unix)]
+fn is_at(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::symlink_metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// Elsewhere an open file cannot be unlinked by another run: the path is the file.
+#[cfg(not(unix))]
+fn is_at(_file: &File, path: &Path) -> bool {
+    path.exists()
+}
+
+/// How many times a run opens the lock file again when the one it locked was removed by the
+/// run that held it before: each retry follows another run's whole life, so a few suffice.
+const LOCK_ATTEMPTS: usize = 100;
 
 /// Create `out` if needed, check that it is writable and take its lock; another `uru3 chart`
 /// writing the folder is refused at once, naming the lock file and its process.
@@ -581,35 +615,33 @@ fn lock_folder(out: &Path) -> Result<FolderLock, InputError> {
     std::fs::create_dir_all(out)
         .map_err(|e| InputError(format!("{shown}: cannot create the output folder: {e}")))?;
     let path = out.join(LOCK_FILE);
-    let mut file = std::fs::OpenOptions::new()
-        .read(true)
-        .write(true)
-        .create(true)
-        .truncate(false)
-        .open(&path)
-        .map_err(|e| InputError(format!("{shown}: cannot write to the output folder: {e}")))?;
-    match file.try_lock() {
-        Ok(()) => {}
-        Err(std::fs::TryLockError::WouldBlock) => {
-            let pid = std::fs::read_to_string(&path).unwrap_or_default();
-            let pid = if pid.trim().is_empty() {
-                "?"
-            } else {
-                pid.trim()
-            };
-            return Err(InputError(format!(
-                "{}: another uru3 chart (process {pid}) is writing this folder; wait for it to end or use another --out",
+    let mut attempts = 0;
+    let file = loop {
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(|e| InputError(format!("{shown}: cannot write to the output folder: {e}")))?;
+        match file.try_lock() {
+            // Locked, but perhaps a file the run before removed as it ended: then again.
+            Ok(()) if !is_at(&file, &path) && attempts < LOCK_ATTEMPTS => attempts += 1,
+            Ok(()) if !is_at(&file, &path) => return Err(InputError(format!(
+                "{}: cannot lock: the file was replaced {LOCK_ATTEMPTS} times while being locked",
                 path.display()
-            )));
+            ))),
+            Ok(()) => break file,
+            Err(e) => return Err(refuse_lock(&path, e)),
         }
-        Err(std::fs::TryLockError::Error(e)) => {
-            return Err(InputError(format!("{}: cannot lock: {e}", path.display())))
-        }
-    }
-    let written = file
+    };
+    // Held from here: an error below removes the file as the end of a run does.
+    let mut lock = FolderLock { file, path };
+    let written = lock
+        .file
         .set_len(0)
-        .and_then(|()| writeln!(file, "{}", std::process::id()))
-        .and_then(|()| file.sync_data());
+        .and_then(|()| writeln!(lock.file, "{}", std::process::id()))
+        .and_then(|()| lock.file.sync_data());
     // The folder itself must take new files: every output is written to a temporary name in it
     // and renamed into place.
     let probe = out.join(format!(".{LOCK_FILE}.{}.probe", std::process::id()));
@@ -617,7 +649,29 @@ fn lock_folder(out: &Path) -> Result<FolderLock, InputError> {
     written
         .and(probed)
         .map_err(|e| InputError(format!("{shown}: cannot write to the output folder: {e}")))?;
-    Ok(FolderLock { _file: file })
+    Ok(lock)
+}
+
+/// The refusal of a lock that [`File::try_lock`] did not take: another run holds it (named by
+/// the process id it wrote) or the lock itself failed.
+fn refuse_lock(path: &Path, e: std::fs::TryLockError) -> InputError {
+    match e {
+        std::fs::TryLockError::WouldBlock => {
+            let pid = std::fs::read_to_string(path).unwrap_or_default();
+            let pid = if pid.trim().is_empty() {
+                "?"
+            } else {
+                pid.trim()
+            };
+            InputError(format!(
+                "{}: another uru3 chart (process {pid}) is writing this folder; wait for it to end or use another --out",
+                path.display()
+            ))
+        }
+        std::fs::TryLockError::Error(e) => {
+            InputError(format!("{}: cannot lock: {e}", path.display()))
+        }
+    }
 }
 
 /// The folder of a shard given to merge (a folder, or a table in one).
