@@ -10,6 +10,7 @@ mod common;
 
 use common::{stderr, uru3};
 use proptest::prelude::*;
+use std::f64::consts::{PI, TAU};
 use std::path::Path;
 use std::time::{Duration, Instant};
 use uru3::eval::batch::{Batch, Code, Columns};
@@ -239,7 +240,8 @@ fn arb_poses() -> impl Strategy<Value = Vec<[f64; 3]>> {
     proptest::collection::vec(
         prop_oneof![
             [0.0f64..6.3, 0.0f64..1.6, -3.2f64..3.2],
-            [-1e3f64..1e3, -1e3f64..1e3, -1e3f64..1e3],
+            // The whole admissible range of a pose (uru3::model::pose::POSE_LIMITS, rad).
+            [-TAU..=TAU, 0.0f64..=PI, -TAU..=TAU],
         ],
         1..24,
     )
@@ -329,7 +331,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
     /// Pose CSVs, valid and mutated, through the block reader at several block sizes: every
-    /// pose read is finite, and bad input is one line naming the file and a line.
+    /// pose read is finite and admissible, and bad input is one line naming the file and a line.
     #[test]
     fn pose_csvs(text in arb_pose_csv(), m in proptest::option::of(arb_mutation()), block in prop_oneof![Just(1usize), 2usize..300, Just(1 << 16)]) {
         let (bytes, _) = match &m {
@@ -343,12 +345,13 @@ proptest! {
         let mut poses = Vec::new();
         let r = PoseCsv::open(&path).map_err(anyhow::Error::from).and_then(|csv| {
             csv.for_each_block(block, Ok, |b| {
-                poses.extend(b.xi_z.iter().chain(&b.xi_x).chain(&b.phi).copied());
+                poses.extend((0..b.len()).map(|i| Pose::new(b.xi_z[i], b.xi_x[i], b.phi[i])));
                 Ok(())
             })
         });
         prop_assert!(t.elapsed() < BOUND);
-        prop_assert!(poses.iter().all(|v| v.is_finite()));
+        // Every pose read is finite and within the one range of a pose (issue 27).
+        prop_assert!(poses.iter().all(|p| p.admissible().is_ok()));
         if let Err(e) = r {
             let e = e.to_string();
             let shown = path.display().to_string();

@@ -627,10 +627,12 @@ fn lock_folder(out: &Path) -> Result<FolderLock, InputError> {
         match file.try_lock() {
             // Locked, but perhaps a file the run before removed as it ended: then again.
             Ok(()) if !is_at(&file, &path) && attempts < LOCK_ATTEMPTS => attempts += 1,
-            Ok(()) if !is_at(&file, &path) => return Err(InputError(format!(
+            Ok(()) if !is_at(&file, &path) => {
+                return Err(InputError(format!(
                 "{}: cannot lock: the file was replaced {LOCK_ATTEMPTS} times while being locked",
                 path.display()
-            ))),
+            )))
+            }
             Ok(()) => break file,
             Err(e) => return Err(refuse_lock(&path, e)),
         }

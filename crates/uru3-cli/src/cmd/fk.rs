@@ -4,13 +4,12 @@
 //! angles, streamed to CSV.
 
 use crate::args::FkArgs;
-use crate::input::{load_design, parse_triple, InputError, TripleReader, POSE_COLUMNS};
+use crate::input::{load_design, parse_pose_flag, parse_triple, InputError, TripleReader};
 use anyhow::{anyhow, Context, Result};
 use std::io::Write;
 use std::path::Path;
 use uru3::io::design_file::DesignFile;
 use uru3::kinematics::fk::{forward_kinematics, FkSolutions, TrackError, TrackOptions, Tracker};
-use uru3::model::pose::Pose;
 use uru3_cli::answers::calibrated::{BuiltAssembly, BuiltStatus};
 use uru3_cli::answers::fk::{built_assemblies, elbow_signs, solutions_json};
 
@@ -216,8 +215,7 @@ fn write_built(out: &mut impl Write, built: &[BuiltAssembly]) -> Result<()> {
 
 /// Follow the mode of `--start` along the path file; rows are written as they are tracked.
 fn track(design: &DesignFile, path: &Path, start: &str) -> Result<()> {
-    let [z, x, p] = parse_triple(start, "--start", POSE_COLUMNS)?;
-    let start = Pose::new(z, x, p).rotation();
+    let start = parse_pose_flag(start, "--start")?.rotation();
     let shown = path.display().to_string();
     let mut reader = TripleReader::open(path, "path file", THETA_COLUMNS)?;
     let first = reader

@@ -57,7 +57,7 @@ use axum::middleware::{from_fn_with_state, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::FRAC_PI_2;
 use std::io::Write;
 use std::net::{IpAddr, SocketAddr};
 use std::sync::Arc;
@@ -68,10 +68,9 @@ use uru3::eval::workspace::Resolution;
 use uru3::io::design_file::DesignFile;
 use uru3::kinematics::ik::pose_geometry;
 use uru3::model::field::Field;
-use uru3::model::mechanism::shown;
 use uru3::model::modes::Margins;
 use uru3::model::outcome::Status;
-use uru3::model::pose::{wrap_angle, Pose};
+use uru3::model::pose::Pose;
 use uru3_cli::answers::pose::{pose_answer, PoseAnswer};
 
 /// The page (as written), and the script esbuild bundled from `viewer/src/main.js` and three.js
@@ -91,41 +90,9 @@ pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(10);
 /// and a core, and the machine may have two.
 pub const GRID_JOBS: usize = 2;
 
-/// The pose angles the API accepts and hands out, each `(low, high)` in rad.
-#[derive(Debug, Clone, Copy, serde::Serialize)]
-pub struct PoseLimits {
-    pub xi_x: (f64, f64),
-    pub xi_z: (f64, f64),
-    pub phi: (f64, f64),
-}
-
-/// The one admissible range of pose angles (rad): the inclination `xi_x ∈ [0, π]`; `xi_z` and
-/// `phi` within one turn either way, which covers every orientation.
-pub const POSE_LIMITS: PoseLimits = PoseLimits {
-    xi_x: (0.0, PI),
-    xi_z: (-TAU, TAU),
-    phi: (-TAU, TAU),
-};
-
-impl PoseLimits {
-    /// The range of the angle `name` (`xi_x`, `xi_z` or `phi`).
-    fn of(&self, name: &str) -> (f64, f64) {
-        match name {
-            "xi_x" => self.xi_x,
-            "xi_z" => self.xi_z,
-            _ => self.phi,
-        }
-    }
-
-    /// `phi` itself when within range, else the same angle by whole turns in `(−π, π]` (rad).
-    fn bring_phi(&self, phi: f64) -> f64 {
-        if (self.phi.0..=self.phi.1).contains(&phi) {
-            phi
-        } else {
-            wrap_angle(phi)
-        }
-    }
-}
+/// The pose angles the API accepts and hands out (rad): the library's one range of every pose a
+/// user gives, [`uru3::model::pose::POSE_LIMITS`] (issue 27).
+pub use uru3::model::pose::{PoseLimits, POSE_LIMITS};
 
 /// Grid sizes the heat-map endpoint accepts, and its default.
 const NX_RANGE: (usize, usize) = (2, 181);
@@ -400,20 +367,11 @@ async fn method_not_allowed(method: Method, uri: Uri) -> ApiError {
     }
 }
 
-/// Check one angle: finite and within `range` (rad).
-fn check_angle(name: &str, v: f64, range: (f64, f64)) -> Result<f64, ApiError> {
-    if !v.is_finite() {
-        return Err(ApiError::bad(format!("{name}: {v} is not a finite number")));
-    }
-    if v < range.0 || v > range.1 {
-        return Err(ApiError::bad(format!(
-            "{name}: {} is out of range: it must lie in [{}, {}] rad",
-            shown(v),
-            shown(range.0),
-            shown(range.1)
-        )));
-    }
-    Ok(v)
+/// Check one angle: finite and within [`POSE_LIMITS`] (rad).
+fn check_angle(name: &'static str, v: f64) -> Result<f64, ApiError> {
+    POSE_LIMITS
+        .check(name, v)
+        .map_err(|e| ApiError::bad(e.to_string()))
 }
 
 /// The name of the JSON key whose value is being read at byte `offset` of `text`, if any: the
@@ -470,14 +428,14 @@ fn parse_pose_body(body: &[u8]) -> Result<Pose, ApiError> {
             "unknown field '{k}': expected {SHAPE}"
         )));
     }
-    let get = |name: &str| -> Result<f64, ApiError> {
+    let get = |name: &'static str| -> Result<f64, ApiError> {
         let v = obj
             .get(name)
             .ok_or_else(|| ApiError::bad(format!("{name}: missing; expected {SHAPE}")))?;
         let x = v
             .as_f64()
             .ok_or_else(|| ApiError::bad(format!("{name}: expected a number (rad), got {v}")))?;
-        check_angle(name, x, POSE_LIMITS.of(name))
+        check_angle(name, x)
     };
     Ok(Pose::new(get("xi_z")?, get("xi_x")?, get("phi")?))
 }
@@ -620,14 +578,14 @@ async fn field(
     q: Result<Query<Vec<(String, String)>>, QueryRejection>,
 ) -> ApiResult<FieldAnswer> {
     let pairs = query_map(q, &["xi_x", "xi_z"])?;
-    let angle = |name: &str| -> Result<f64, ApiError> {
+    let angle = |name: &'static str| -> Result<f64, ApiError> {
         let text = lookup(&pairs, name)
             .ok_or_else(|| ApiError::bad(format!("{name}: missing query parameter (rad)")))?;
         let v: f64 = text
             .trim()
             .parse()
             .map_err(|_| ApiError::bad(format!("{name}: '{text}' is not a number")))?;
-        check_angle(name, v, POSE_LIMITS.of(name))
+        check_angle(name, v)
     };
     let (xi_x, xi_z) = (angle("xi_x")?, angle("xi_z")?);
     let pose = app.field_pose(app.field.pose(xi_x, xi_z));
@@ -861,6 +819,7 @@ async fn design(State(app): State<Arc<App>>) -> Json<DesignAnswer> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::{PI, TAU};
 
     #[test]
     fn pose_body_validation_names_the_field() {

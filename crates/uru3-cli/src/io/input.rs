@@ -190,9 +190,26 @@ pub fn grid_poses<'a>(
 /// The columns of a pose: Z-X-Z angles (paper eq. 1).
 pub const POSE_COLUMNS: [&str; 3] = ["xi_z", "xi_x", "phi"];
 
-/// Parse `--pose XI_Z,XI_X,PHI` (radians).
+/// Parse `--pose XI_Z,XI_X,PHI` (radians), within the one admissible range of a pose
+/// ([`uru3::model::pose::POSE_LIMITS`]).
 pub fn parse_pose(text: &str) -> Result<Pose, InputError> {
-    parse_triple(text, "--pose", POSE_COLUMNS).map(|[z, x, p]| Pose::new(z, x, p))
+    parse_pose_flag(text, "--pose")
+}
+
+/// Parse the pose flag `flag` (`--pose`, `--start`): `XI_Z,XI_X,PHI` in radians, within
+/// [`uru3::model::pose::POSE_LIMITS`]; a refusal names the flag and the angle.
+pub fn parse_pose_flag(text: &str, flag: &str) -> Result<Pose, InputError> {
+    let [z, x, p] = parse_triple(text, flag, POSE_COLUMNS)?;
+    admissible_pose(Pose::new(z, x, p), &|| flag.to_string())
+}
+
+/// `pose` if it lies within [`uru3::model::pose::POSE_LIMITS`], else the refusal of its first
+/// angle outside, after `place` (a flag, or `FILE:LINE`): e.g. `--pose: xi_x: 30 is out of
+/// range: it must lie in [0, 3.141592653589793] rad`.
+pub fn admissible_pose(pose: Pose, place: &dyn Fn() -> String) -> Result<Pose, InputError> {
+    pose.admissible()
+        .map(|()| pose)
+        .map_err(|e| InputError(format!("{}: {e}", place())))
 }
 
 /// Streaming reader of a CSV with three named number columns (any column order; other

@@ -22,7 +22,9 @@
 //!   ends the run with its first bad record, so the first bad line of the file is the one
 //!   reported even though later blocks were parsed at the same time; the blocks before it have
 //!   been handed on, the ones after it are dropped. The message names the file, the line and
-//!   the field. Line and record numbers depend on all earlier blocks, so on that path the block
+//!   the field. A row is bad input when a pose field is not a finite number or the pose lies
+//!   outside the one admissible range of a pose, [`uru3::model::pose::POSE_LIMITS`] (as
+//!   `--pose`). Line and record numbers depend on all earlier blocks, so on that path the block
 //!   is parsed once more knowing where it starts.
 //! - **Line numbers** are those of the line on which the bad record starts. (The csv crate's
 //!   record position is where the reader stood before the record, ahead of the blank lines and
@@ -35,8 +37,8 @@
 //!   and rescanned the growing block for minutes).
 
 use crate::io::input::{
-    csv_problem, header_error, is_too_long, parse_number, record_too_long, InputError,
-    RecordTooLong, MAX_RECORD_BYTES,
+    admissible_pose, csv_problem, header_error, is_too_long, parse_number, record_too_long,
+    InputError, RecordTooLong, MAX_RECORD_BYTES,
 };
 use anyhow::{anyhow, Result};
 use std::collections::BTreeMap;
@@ -46,6 +48,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use uru3::eval::kernel::Poses;
+use uru3::model::pose::Pose;
 
 /// Block size of `uru3 eval --poses` and `uru3 bench`: about 2,400 rows of a typical pose file
 /// (28 bytes a row), 2 ms of parsing, evaluating and formatting on one core, 0.5 MB of output
@@ -420,6 +423,10 @@ impl Layout {
                         })?;
                         *value = parse_number(field, &what)?;
                     }
+                    // The one admissible range of a pose, as `--pose` (issue 27): a row of
+                    // degrees typed for radians is refused like a row of text.
+                    let place = || format!("{}:{}", self.shown, line());
+                    admissible_pose(Pose::new(v[0], v[1], v[2]), &place)?;
                     poses.xi_z.push(v[0]);
                     poses.xi_x.push(v[1]);
                     poses.phi.push(v[2]);
@@ -604,7 +611,11 @@ mod tests {
     fn awkward(n: usize, quotes: bool) -> Vec<u8> {
         let mut t = String::from("note , phi,xi_x ,xi_z\r\n");
         for i in 0..n {
-            let (z, x, p) = (i as f64 * 0.0123, (i % 13) as f64 * 0.1, -(i as f64) * 0.5);
+            let (z, x, p) = (
+                i as f64 * 0.0123,
+                (i % 13) as f64 * 0.1,
+                -((i % 12) as f64) * 0.5,
+            );
             let row = match (i % 6, quotes) {
                 (0, _) => format!("a,{p},{x},{z}\n"),
                 (1, true) => format!("\"b,\nc\", {p} ,{x},\"{z}\"\r\n"),

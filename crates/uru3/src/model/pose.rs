@@ -7,8 +7,9 @@
 //! Bonev's tilt-and-torsion with the azimuth offset by 90° (tilt about `Rz(xi_z)·x` rather than
 //! about `Rz(azimuth)·y`). All angles in radians.
 
+use crate::model::mechanism::shown;
 use nalgebra::{Matrix3, Vector3};
-use std::f64::consts::PI;
+use std::f64::consts::{PI, TAU};
 
 /// The paper's Z-X-Z orientation angles (eq. 1), radians.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -112,6 +113,113 @@ impl Pose {
     /// Whether every angle is finite.
     pub fn is_finite(&self) -> bool {
         self.xi_z.is_finite() && self.xi_x.is_finite() && self.phi.is_finite()
+    }
+
+    /// Whether the pose is one a user may give: each angle finite and within [`POSE_LIMITS`];
+    /// else the first angle that is not (in the order `xi_z`, `xi_x`, `phi`), by name.
+    ///
+    /// ```
+    /// use uru3::model::pose::Pose;
+    /// assert!(Pose::new(0.3, 0.5, 0.9).admissible().is_ok());
+    /// // Degrees typed for radians: refused, the field named.
+    /// let e = Pose::new(17.0, 30.0, 50.0).admissible().unwrap_err();
+    /// assert_eq!(e.name, "xi_z");
+    /// assert!(e.to_string().starts_with("xi_z: 17 is out of range: it must lie in [-6.283"));
+    /// ```
+    pub fn admissible(&self) -> Result<(), PoseRangeError> {
+        POSE_LIMITS.check("xi_z", self.xi_z)?;
+        POSE_LIMITS.check("xi_x", self.xi_x)?;
+        POSE_LIMITS.check("phi", self.phi)?;
+        Ok(())
+    }
+}
+
+/// The admissible range of the inclination `xi_x` of a pose (rad): the Z-X-Z angles give every
+/// orientation with `xi_x ∈ [0, π]`, and a tilt beyond it is the same orientation as one inside
+/// with other `xi_z` and `phi`.
+pub const XI_X_RANGE: (f64, f64) = (0.0, PI);
+
+/// The largest `|xi_z|` and `|phi|` of a pose (rad): one turn either way, which covers every
+/// orientation and every angle a tool hands out (`(−π, π]`, `[0, 2π)`), and refuses degrees
+/// typed for radians beyond 360°/2π ≈ 6.28.
+pub const TURN_BOUND: f64 = TAU;
+
+/// The pose angles a user may give (rad), each `(low, high)`, both ends included: the one range
+/// of every command that reads a pose (`eval --pose`/`--poses`, `tolerance --pose`, `export
+/// --pose`, `fk --start`, `prototype --poses`, `serve`'s API, the Python package).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PoseLimits {
+    /// The inclination, [`XI_X_RANGE`].
+    pub xi_x: (f64, f64),
+    /// The direction of tilt, `±`[`TURN_BOUND`].
+    pub xi_z: (f64, f64),
+    /// The redundant angle, `±`[`TURN_BOUND`].
+    pub phi: (f64, f64),
+}
+
+/// The one admissible range of pose angles (rad): `xi_x ∈ [0, π]`, `xi_z, phi ∈ [−2π, 2π]`.
+pub const POSE_LIMITS: PoseLimits = PoseLimits {
+    xi_x: XI_X_RANGE,
+    xi_z: (-TURN_BOUND, TURN_BOUND),
+    phi: (-TURN_BOUND, TURN_BOUND),
+};
+
+/// A pose angle that is not finite or lies outside [`POSE_LIMITS`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseRangeError {
+    /// `xi_z`, `xi_x` or `phi`.
+    pub name: &'static str,
+    /// The value given (rad).
+    pub value: f64,
+    /// Its admissible range (rad).
+    pub range: (f64, f64),
+}
+
+impl std::fmt::Display for PoseRangeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (name, value) = (self.name, shown(self.value));
+        if self.value.is_finite() {
+            write!(
+                f,
+                "{name}: {value} is out of range: it must lie in [{}, {}] rad",
+                shown(self.range.0),
+                shown(self.range.1)
+            )
+        } else {
+            write!(f, "{name}: {value} is not a finite number")
+        }
+    }
+}
+
+impl std::error::Error for PoseRangeError {}
+
+impl PoseLimits {
+    /// The range of the angle `name` (`xi_x`, `xi_z`; anything else is `phi`'s).
+    pub fn of(&self, name: &str) -> (f64, f64) {
+        match name {
+            "xi_x" => self.xi_x,
+            "xi_z" => self.xi_z,
+            _ => self.phi,
+        }
+    }
+
+    /// `value` of the angle `name` if it is finite and in its range, else why not.
+    pub fn check(&self, name: &'static str, value: f64) -> Result<f64, PoseRangeError> {
+        let range = self.of(name);
+        if value.is_finite() && range.0 <= value && value <= range.1 {
+            Ok(value)
+        } else {
+            Err(PoseRangeError { name, value, range })
+        }
+    }
+
+    /// `phi` itself when within range, else the same angle by whole turns in `(−π, π]` (rad).
+    pub fn bring_phi(&self, phi: f64) -> f64 {
+        if (self.phi.0..=self.phi.1).contains(&phi) {
+            phi
+        } else {
+            wrap_angle(phi)
+        }
     }
 }
 
