@@ -367,14 +367,17 @@ impl Target<'_> {
     }
 }
 
-/// A pose `(xi_z, xi_x, phi)` (rad), finite.
+/// A pose `(xi_z, xi_x, phi)` (rad), finite and within the one admissible range of a pose
+/// ([`POSE_LIMITS`](uru3_core::model::pose::POSE_LIMITS), the CLI's and the server's): e.g. `pose: xi_x: 30 is out of range: it must
+/// lie in [0, 3.141592653589793] rad`.
 fn pose_of(p: (f64, f64, f64)) -> PyResult<Pose> {
     let pose = Pose::new(p.0, p.1, p.2);
-    if pose.is_finite() {
-        Ok(pose)
-    } else {
-        Err(value_error(format!("pose: {p:?} is not finite")))
+    if !pose.is_finite() {
+        return Err(value_error(format!("pose: {p:?} is not finite")));
     }
+    pose.admissible()
+        .map(|()| pose)
+        .map_err(|e| value_error(format!("pose: {e}")))
 }
 
 /// The `(n, 3)` float64 poses, checked: every other layout, dtype and shape is refused by name.
@@ -409,6 +412,35 @@ fn pose_array<'py>(poses: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray2<'py, 
         .cast::<PyArray2<f64>>()?
         .try_readonly()
         .map_err(value_error)
+}
+
+/// The first row of `poses` that is not finite or lies outside [`POSE_LIMITS`](uru3_core::model::pose::POSE_LIMITS), refused by row
+/// and column ([`not_finite`], [`out_of_range`]); `Ok` when every row is admissible.
+fn admissible_rows(poses: Poses<'_>) -> PyResult<()> {
+    let (z, x, p) = (poses.xi_z, poses.xi_x, poses.phi);
+    match (0..z.len()).find(|&i| Pose::new(z[i], x[i], p[i]).admissible().is_err()) {
+        None => Ok(()),
+        Some(i) => Err(out_of_range(i, [z[i], x[i], p[i]])),
+    }
+}
+
+/// The refusal of the pose of row `row`, not finite or outside [`POSE_LIMITS`](uru3_core::model::pose::POSE_LIMITS), by row and
+/// column: e.g. `poses: row 3, column 1 (xi_x): 30 is out of range: it must lie in [0,
+/// 3.141592653589793] rad`.
+fn out_of_range(row: usize, pose: [f64; 3]) -> PyErr {
+    if pose.iter().any(|v| !v.is_finite()) {
+        return not_finite(row, pose);
+    }
+    match Pose::new(pose[0], pose[1], pose[2]).admissible() {
+        Err(e) => {
+            let k = POSE_NAMES.iter().position(|n| *n == e.name).unwrap_or(0);
+            // As a non-finite value is named: `poses: row 3, column 1 (xi_x): 30 is out of …`.
+            let message = e.to_string();
+            let after = message.strip_prefix(e.name).unwrap_or(&message);
+            value_error(format!("poses: row {row}, column {k} ({}){after}", e.name))
+        }
+        Ok(()) => value_error(format!("poses: row {row}: {pose:?} is admissible")),
+    }
 }
 
 /// The refusal of a non-finite pose value, by row and column.
@@ -804,11 +836,9 @@ impl Rows<'_> {
             .flat_map_iter(|mut run| run.evaluate(m, poses))
             .collect();
         let (z, x, p) = (poses.xi_z, poses.xi_x, poses.phi);
-        // `redo` is in row order: the first non-finite pose is the one named.
-        let finite = |i: usize| z[i].is_finite() && x[i].is_finite() && p[i].is_finite();
-        if let Some(i) = redo.iter().copied().find(|&i| !finite(i)) {
-            return Err(not_finite(i, [z[i], x[i], p[i]]));
-        }
+        // The first row that is not finite or lies outside the one admissible range of a pose
+        // (as `uru3 eval --poses` refuses its line) is the one named.
+        admissible_rows(poses)?;
         for i in redo {
             let r = evaluate_pose(m, angle, &Pose::new(z[i], x[i], p[i]), Detail::Summary);
             let ok = r.status == Status::Ok;
@@ -1144,7 +1174,7 @@ fn prototype_files(
 }
 
 /// The commanded poses of a prototype: an `(n, 3)` array ([`pose_array`]), 1 ≤ n ≤ the CLI's
-/// pose-file limit, every value finite.
+/// pose-file limit, every pose finite and within [`POSE_LIMITS`](uru3_core::model::pose::POSE_LIMITS).
 fn commanded_poses(a: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<Pose>> {
     let v = a.as_array();
     if v.nrows() == 0 || v.nrows() > MAX_PROTOTYPE_POSES {
@@ -1157,10 +1187,10 @@ fn commanded_poses(a: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<Pose>> {
         .enumerate()
         .map(|(i, r)| {
             let p = [r[0], r[1], r[2]];
-            if p.iter().all(|x| x.is_finite()) {
-                Ok(Pose::new(p[0], p[1], p[2]))
-            } else {
-                Err(not_finite(i, p))
+            let pose = Pose::new(p[0], p[1], p[2]);
+            match pose.admissible() {
+                Ok(()) => Ok(pose),
+                Err(_) => Err(out_of_range(i, p)),
             }
         })
         .collect()

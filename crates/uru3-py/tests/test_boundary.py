@@ -246,7 +246,7 @@ def test_from_toml_reads_one_mib():
 SHORT = dict(rp=1.0, rb=1.4, psi=0.9, zeta=0.5, l2=0.3, l3=0.3)
 
 
-@pytest.mark.parametrize("pose", [(0.3, 0.5, 0.9), (0.0, 0.0, 0.0), (4.0, 1e-300, -3.0), (1e10, 2.5, 7.0)])
+@pytest.mark.parametrize("pose", [(0.3, 0.5, 0.9), (0.0, 0.0, 0.0), (4.0, 1e-300, -3.0), (-6.283185307179586, 2.5, 5e-324)])
 def test_ik_refuses_in_words(pose):
     with pytest.raises(ValueError) as e:
         uru3.ik(uru3.Mechanism(**SHORT), pose)

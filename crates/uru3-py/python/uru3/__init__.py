@@ -190,7 +190,9 @@ def evaluate(target: Target, poses: np.ndarray, out: Optional[dict] = None) -> d
     ``target`` is a :class:`Mechanism` or a :class:`Design` (its mechanism and angle tolerance).
     ``poses`` is an ``(n, 3)`` float64 array of ``(xi_z, xi_x, phi)`` rows (rad), C- or
     Fortran-contiguous (a Fortran-ordered array's columns are read in place, a C-ordered one's
-    copied once), every value finite; anything else raises ``ValueError``.
+    copied once), every value finite and every row within the one range of a pose of every
+    command (``0 <= xi_x <= π``, ``|xi_z|, |phi| <= 2π``); anything else raises ``ValueError``
+    naming the first bad row and column.
 
     Returns a dict of length-``n`` arrays (keys :data:`COLUMNS`): ``status`` (uint8, names in
     :data:`STATUS_NAMES`), ``error_index`` ``ΔEmax/(rp·Δθ̄)``, ``det_q``, ``det_m``, ``e1..e4``
@@ -209,7 +211,9 @@ def evaluate(target: Target, poses: np.ndarray, out: Optional[dict] = None) -> d
 def evaluate_pose(target: Target, pose: Sequence[float]) -> Record:
     """One pose in full: the object ``uru3 eval --pose … --json`` prints, as a :class:`Record`.
 
-    ``pose`` is ``(xi_z, xi_x, phi)`` in rad. The record has the status and reason, the index and
+    ``pose`` is ``(xi_z, xi_x, phi)`` in rad, within the one range of a pose of every command
+    (``0 <= xi_x <= π``, ``|xi_z|, |phi| <= 2π``; else ``ValueError``, as for ``ik`` and
+    ``tolerance``). The record has the status and reason, the index and
     its per-source shares, ``error_max`` (length unit, at the design's Δθ̄), the determinants, the
     limbs (joint angles, axes, centres, k-values), the sensitivities, for a design with
     ``[hardware]`` the hardware check, and for a design with ``[calibration]`` the ``calibrated``
