@@ -3,7 +3,7 @@
 uncompensatable-error index and det M, look at one pose in full, and run a small design.
 
     pip install ./crates/uru3-py matplotlib
-    python3 examples/python/quickstart.py            # writes examples/python/quickstart.png
+    python3 examples/python/quickstart.py            # writes out/quickstart.png (git-ignored)
 
 Poses are Z-X-Z angles (xi_z, xi_x, phi) in rad (SPEC §1): the maps are polar, xi_z the angle and
 xi_x the radius, at the saved field's redundant rotation phi(xi_x, xi_z).
@@ -23,12 +23,15 @@ import uru3  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 EXAMPLES = os.path.dirname(HERE)
+# The map goes under the repository's out/ (git-ignored), never over a tracked file: the picture
+# in the README (examples/python/quickstart.png) is written only when asked for with --out.
+DEFAULT_OUT = os.path.join(os.path.dirname(EXAMPLES), "out", "quickstart.png")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--design", default=os.path.join(EXAMPLES, "optimum.toml"))
-    ap.add_argument("--out", default=os.path.join(HERE, "quickstart.png"))
+    ap.add_argument("--out", default=DEFAULT_OUT, help="the PNG written (default out/quickstart.png)")
     ap.add_argument("--budget", type=int, default=60, help="the small design's budget")
     a = ap.parse_args()
 
@@ -73,6 +76,7 @@ def main():
         y=0.99,
     )
     fig.tight_layout(rect=(0, 0, 1, 0.95))
+    os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     fig.savefig(a.out, dpi=110)
     print(f"wrote {a.out}")
 
