@@ -320,9 +320,9 @@ fn write_table(out: &mut impl Write, design: &DesignFile, e: &PoseEvaluation) ->
 #[cfg(test)]
 mod tests {
     use super::*;
-    use uru3_cli::io::batch_csv::CSV_HEADER;
     use uru3::eval::batch::Code;
     use uru3::eval::kernel::Poses;
+    use uru3_cli::io::batch_csv::CSV_HEADER;
 
     /// The rows the batch path wrote before it read in parallel blocks, one pose at a time:
     /// one csv reader over the whole file, the kernel on that pose alone, `{:?}` and the csv
