@@ -236,8 +236,14 @@ fn grid_is_eval_grid_of_the_saved_field_or_a_constant_torsion() {
         assert_eq!(xi_z, std::f64::consts::TAU * (k % 4) as f64 / 4.0);
         let phi = c["phi"].as_f64().unwrap();
         assert!((phi + xi_z - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        // The grid is the batch kernel's (as `eval --grid` and `--poses`), one pose the scalar
+        // path's (as `eval --pose`): the same number to rounding.
         let e = server.eval((xi_z, xi_x, phi));
-        assert_eq!(c["error_index"], e["error_index"]);
+        let (a, b) = (
+            c["error_index"].as_f64().unwrap(),
+            e["error_index"].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() <= 1e-12 * b.abs(), "cell {k}: {a} vs {b}");
     }
     // Defaults: 25 × 72.
     assert_eq!(

@@ -63,6 +63,8 @@ use std::net::{IpAddr, SocketAddr};
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::Semaphore;
+use uru3::eval::batch::{Batch, Code, Columns};
+use uru3::eval::kernel::evaluate_batch;
 use uru3::eval::report::{evaluate_pose, Detail};
 use uru3::eval::workspace::Resolution;
 use uru3::io::design_file::DesignFile;
@@ -72,6 +74,7 @@ use uru3::model::modes::Margins;
 use uru3::model::outcome::Status;
 use uru3::model::pose::Pose;
 use uru3_cli::answers::pose::{pose_answer, PoseAnswer};
+use uru3_cli::io::pose_csv::PoseBlock;
 
 /// The page (as written), and the script esbuild bundled from `viewer/src/main.js` and three.js
 /// (`npm run build` in `viewer/`; the bundle is committed so that `cargo build` needs neither npm
@@ -677,11 +680,39 @@ async fn grid(
         })?;
     let json = tokio::task::spawn_blocking(move || {
         let d = &app.design;
-        let cells = res
+        // As `uru3 eval --grid`: the batch kernel for every pose, the scalar path (which names
+        // the limb and the reason) for the rows it does not write, so the two give the same
+        // digits.
+        let poses: Vec<Pose> = res
             .field_poses(&app.field, app.xi_x_max)
-            .map(|pose| {
-                let pose = app.field_pose(pose);
-                let e = evaluate_pose(&d.mechanism, d.tolerance.angle, &pose, Detail::Summary);
+            .map(|pose| app.field_pose(pose))
+            .collect();
+        let block = PoseBlock {
+            xi_z: poses.iter().map(|p| p.xi_z).collect(),
+            xi_x: poses.iter().map(|p| p.xi_x).collect(),
+            phi: poses.iter().map(|p| p.phi).collect(),
+        };
+        let mut out = Batch::new(poses.len(), Columns::ALL);
+        evaluate_batch(&d.mechanism, block.poses(), &mut out);
+        let cells = poses
+            .iter()
+            .enumerate()
+            .map(|(i, pose)| {
+                let k = out.row(i);
+                if k.code == Code::Ok && k.is_finite() {
+                    return GridCell {
+                        xi_x: pose.xi_x,
+                        xi_z: pose.xi_z,
+                        phi: pose.phi,
+                        status: Status::Ok,
+                        error_index: Some(k.index),
+                        det_q: Some(k.det_q),
+                        det_m: Some(k.det_m),
+                        min_limb_measure: Some(k.min_limb),
+                        reason: None,
+                    };
+                }
+                let e = evaluate_pose(&d.mechanism, d.tolerance.angle, pose, Detail::Summary);
                 GridCell {
                     xi_x: pose.xi_x,
                     xi_z: pose.xi_z,
