@@ -234,14 +234,8 @@ impl PyDesign {
     #[pyo3(signature = (text, name = "<string>"))]
     fn from_toml(text: &str, name: &str) -> PyResult<Self> {
         guard("Design.from_toml", || {
-            if text.len() > MAX_TOML_BYTES {
-                return Err(value_error(format!(
-                    "{}: the design file is longer than {MAX_TOML_BYTES} bytes (1 MiB), the limit of a design file",
-                    uru3_core::io::toml_text::excerpt(name, 80)
-                )));
-            }
             Ok(PyDesign {
-                inner: DesignFile::parse(text, name).map_err(value_error)?,
+                inner: design_from_text(text, name)?,
                 path: name.to_string(),
             })
         })
@@ -1240,15 +1234,44 @@ fn plan_files(
     })
 }
 
-/// A calibration file given either by its path or as `(name, text)` in memory.
-fn file_text(
-    path: Option<PathBuf>,
-    text: Option<(String, String)>,
-) -> Option<Result<(PathBuf, String), (String, String)>> {
-    match (path, text) {
-        (Some(p), _) => Some(Ok((p.clone(), p.display().to_string()))),
-        (None, Some(t)) => Some(Err(t)),
-        (None, None) => None,
+/// Design-file text parsed and validated; `name` stands for the file in messages. Text over
+/// 1 MiB (the limit of a design file read from disk) is refused before it is parsed.
+fn design_from_text(text: &str, name: &str) -> PyResult<DesignFile> {
+    if text.len() > MAX_TOML_BYTES {
+        return Err(value_error(format!(
+            "{}: the design file is longer than {MAX_TOML_BYTES} bytes (1 MiB), the limit of a design file",
+            uru3_core::io::toml_text::excerpt(name, 80)
+        )));
+    }
+    DesignFile::parse(text, name).map_err(value_error)
+}
+
+/// A calibration file given either by its path or as `(name, text)` in memory (the path wins
+/// when both are given).
+enum Source {
+    Path(PathBuf),
+    Text { name: String, text: String },
+}
+
+impl Source {
+    fn of(path: Option<PathBuf>, text: Option<(String, String)>) -> Option<Self> {
+        match (path, text) {
+            (Some(p), _) => Some(Source::Path(p)),
+            (None, Some((name, text))) => Some(Source::Text { name, text }),
+            (None, None) => None,
+        }
+    }
+
+    /// Read it with `from_path` or `from_text`: the value and the name messages give it.
+    fn read<T>(
+        self,
+        from_path: impl FnOnce(&std::path::Path) -> PyResult<T>,
+        from_text: impl FnOnce(&str, &str) -> PyResult<T>,
+    ) -> PyResult<(T, String)> {
+        match self {
+            Source::Path(p) => Ok((from_path(&p)?, p.display().to_string())),
+            Source::Text { name, text } => Ok((from_text(&name, &text)?, name)),
+        }
     }
 }
 
@@ -1275,37 +1298,30 @@ fn calibrate_files(
     guard("calibrate", || {
         let design = target.design();
         let design_shown = target_name(&target);
-        let (set, measurements_shown) = match file_text(measurements_path, measurements_text) {
-            Some(Ok((p, s))) => (read_measurements(&p), s),
-            Some(Err((name, text))) => (parse_measurements(&name, &text), name),
-            None => {
-                return Err(value_error(
-                    "measurements: a file or a prototype's measurements are needed",
-                ))
-            }
-        };
-        let set = set.map_err(value_error)?;
-        let markers = match file_text(markers_path, markers_text) {
-            Some(Ok((p, s))) => Some((read_marker_coordinates(&p).map_err(value_error)?, s)),
-            Some(Err((name, text))) => Some((
-                parse_marker_coordinates(&name, &text).map_err(value_error)?,
-                name,
-            )),
-            None => None,
-        };
-        let truth = match file_text(truth_path, truth_text) {
-            Some(Ok((p, s))) => Some((load_design(&p).map_err(value_error)?, s)),
-            Some(Err((name, text))) => {
-                if text.len() > MAX_TOML_BYTES {
-                    return Err(value_error(format!(
-                        "{}: the design file is longer than {MAX_TOML_BYTES} bytes (1 MiB), the limit of a design file",
-                        uru3_core::io::toml_text::excerpt(&name, 80)
-                    )));
-                }
-                Some((DesignFile::parse(&text, &name).map_err(value_error)?, name))
-            }
-            None => None,
-        };
+        let (set, measurements_shown) = Source::of(measurements_path, measurements_text)
+            .ok_or_else(|| {
+                value_error("measurements: a file or a prototype's measurements are needed")
+            })?
+            .read(
+                |p| read_measurements(p).map_err(value_error),
+                |name, text| parse_measurements(name, text).map_err(value_error),
+            )?;
+        let markers = Source::of(markers_path, markers_text)
+            .map(|s| {
+                s.read(
+                    |p| read_marker_coordinates(p).map_err(value_error),
+                    |name, text| parse_marker_coordinates(name, text).map_err(value_error),
+                )
+            })
+            .transpose()?;
+        let truth = Source::of(truth_path, truth_text)
+            .map(|s| {
+                s.read(
+                    |p| load_design(p).map_err(value_error),
+                    |name, text| design_from_text(text, name),
+                )
+            })
+            .transpose()?;
         let inputs = CalibrateInputs {
             design: &design,
             design_shown: &design_shown,
