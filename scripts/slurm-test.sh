@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's job array on a real SLURM cluster (issue 17): a one-node cluster on this machine
+# The README's job array on a real SLURM cluster: a one-node cluster on this machine
 # (munged, slurmctld and slurmd on loopback, a generated slurm.conf in a temporary folder), the
 # chart sweep submitted as an array with `sbatch --wait`, `uru3 chart merge`, and the merged
 # table checked against an unsharded run of the same sweep (every column but `seconds`).

@@ -1,5 +1,5 @@
 //! `uru3 chart`: a run killed at any write step leaves a folder that the next run resumes to
-//! the uninterrupted run's table (issue 12, item 3). The states a kill can leave are made by
+//! the uninterrupted run's table. The states a kill can leave are made by
 //! hand from an uninterrupted run's files: the table's last row torn at every byte, the
 //! header's temporary file torn, stray temporaries of the pages, pages missing, torn or from
 //! an older table.

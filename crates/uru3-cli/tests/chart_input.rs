@@ -1,4 +1,4 @@
-//! `uru3 chart`: what a resumed run or a merge reuses is validated (issue 12), presets refuse
+//! `uru3 chart`: what a resumed run or a merge reuses is validated, presets refuse
 //! the flags they would ignore, and one folder is written by one run at a time. The tables here
 //! are written by the test (valid rows with plausible numbers), so nothing is computed: every
 //! run either refuses at once or reuses every row.

@@ -1,4 +1,4 @@
-//! `uru3 chart`: property tests of resume and merge over generated tables (issue 12). A valid
+//! `uru3 chart`: property tests of resume and merge over generated tables. A valid
 //! table of the sweep is generated (every status the chart writes, optional cells empty or
 //! not), then mutated: a cell replaced by text, `nan`, `inf`, `1e999`, a negative or huge
 //! number; random bytes inserted (invalid UTF-8, quotes, line ends); the last line torn; a point

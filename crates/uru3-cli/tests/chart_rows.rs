@@ -1,4 +1,4 @@
-//! `uru3 chart`: the typed rows (issue 13, item 3). A table as the chart writes it, with every
+//! `uru3 chart`: the typed rows. A table as the chart writes it, with every
 //! status, empty cells and a failure message holding a quote and HTML characters, is read into
 //! typed rows and written again byte for byte, in a resumed run and in a merge; the page's
 //! table shows exactly the table's cells; the findings are computed from the typed fields.

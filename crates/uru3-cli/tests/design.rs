@@ -114,7 +114,7 @@ fn bad_spec_file_is_exit_2_with_line_and_field() {
     assert_eq!(e.trim_end().lines().count(), 1);
     let o = design(&dir.path().join("out"), &["--xi-x-max", "2.0"]);
     assert_eq!(o.status.code(), Some(2));
-    // A subnormal inclination is refused on the command line as in a spec file (issue 12), by
+    // A subnormal inclination is refused on the command line as in a spec file, by
     // `design` and by `chart`, with the number in a readable form.
     for cmd in [&["design"][..], &["chart", "--zeta", "0"][..]] {
         let out = dir.path().join("sub");

@@ -1,4 +1,4 @@
-//! `uru3 eval` with a design's `[hardware]` (issue 15): the joint bends and elbows against the
+//! `uru3 eval` with a design's `[hardware]`: the joint bends and elbows against the
 //! ranges, the least clearance and what is broken, in text and JSON, against the library; a
 //! design without `[hardware]` prints as before; bad hardware is bad input naming the field.
 

@@ -350,7 +350,7 @@ proptest! {
             })
         });
         prop_assert!(t.elapsed() < BOUND);
-        // Every pose read is finite and within the one range of a pose (issue 27).
+        // Every pose read is finite and within the one range of a pose.
         prop_assert!(poses.iter().all(|p| p.admissible().is_ok()));
         if let Err(e) = r {
             let e = e.to_string();

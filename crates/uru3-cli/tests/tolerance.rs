@@ -251,8 +251,8 @@ fn bad_input_exits_2_naming_the_field() {
     );
     assert_bad_input(&run(&["--pose", "0.3,0.5,0.9", "--seed", "x"]), "--seed");
     assert_bad_input(&run(&["--grid", "1x3"]), "--grid");
-    // A grid and sample count whose product is a run of days is refused at once (issue 12:
-    // no input makes a command run without end); 181×720 poses × 10⁶ samples.
+    // A grid and sample count whose product is a run of days is refused at once (no
+    // input makes a command run without end); 181×720 poses × 10⁶ samples.
     let optimum = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/optimum.toml");
     let t0 = std::time::Instant::now();
     assert_bad_input(

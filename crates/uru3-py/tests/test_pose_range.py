@@ -1,4 +1,4 @@
-"""One range for every pose (issue 27, item 5.2): ``evaluate_pose``, ``ik``, ``tolerance``,
+"""One range for every pose: ``evaluate_pose``, ``ik``, ``tolerance``,
 ``evaluate`` and ``prototype`` refuse with ``ValueError`` exactly the generated poses that
 ``uru3 eval --pose`` refuses (``0 <= xi_x <= π``, ``|xi_z|, |phi| <= 2π``, rad), with the CLI's
 words after the place (``pose:`` or ``poses: row R, column K (NAME)``), and accept the others."""

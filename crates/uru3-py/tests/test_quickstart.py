@@ -1,5 +1,5 @@
 """examples/python/quickstart.py writes under the repository's git-ignored out/ by default, never
-over a tracked file (issue 27, item 5.5), and where --out says otherwise (as .ci/run's call)."""
+over a tracked file, and where --out says otherwise (as .ci/run's call)."""
 
 import os
 import shutil

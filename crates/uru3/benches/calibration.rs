@@ -2,7 +2,7 @@
 //! identifiable set, Levenberg–Marquardt, the residual test and its refits, the standard
 //! errors) of a simulated prototype of `examples/optimum.toml` with its tolerances: 200 planned
 //! poses measured in orientation (1e-5 rad) and three markers of known coordinates (1e-6·rp),
-//! as issue 26's target has it, without and with 4 gross errors (2 %, 1°). The prototype and its
+//! as the README's calibration target has it, without and with 4 gross errors (2 %, 1°). The prototype and its
 //! poses are made once, outside the timing. `cargo bench -p uru3 --bench calibration`.
 
 use criterion::{criterion_group, criterion_main, Criterion};

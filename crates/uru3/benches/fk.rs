@@ -1,4 +1,4 @@
-//! Criterion benchmarks of forward kinematics (issue 6). `cargo bench -p uru3 --bench fk`.
+//! Criterion benchmarks of forward kinematics. `cargo bench -p uru3 --bench fk`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;

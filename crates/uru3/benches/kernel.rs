@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the evaluation paths (issue 5). `cargo bench -p uru3 --bench kernel`.
+//! Criterion benchmarks of the evaluation paths. `cargo bench -p uru3 --bench kernel`.
 //! Figures and how to read them: PERFORMANCE.md.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};

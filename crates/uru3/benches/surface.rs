@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the surface bound (issue 11). `cargo bench -p uru3 --bench surface`.
+//! Criterion benchmarks of the surface bound. `cargo bench -p uru3 --bench surface`.
 //!
 //! The delivered design of the paper's case (`examples/optimum.toml`, 1.23 rad), its working
 //! mode (elbows −1, det Q +1, det M −1), margins 0.05 × 1.005, rate limit 2, on the design

@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the tolerance analysis (issue 6): one exact loop re-closure with all
+//! Criterion benchmarks of the tolerance analysis: one exact loop re-closure with all
 //! 69 parameters of the full model displaced, the model's set-up at one pose, and a Monte Carlo
 //! of 1000 samples. `cargo bench -p uru3 --bench tolerance`.
 

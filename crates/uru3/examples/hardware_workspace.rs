@@ -1,4 +1,4 @@
-//! A saved design's field over its workspace against a hardware set (issue 15): the largest
+//! A saved design's field over its workspace against a hardware set: the largest
 //! U-joint bend, the elbow angles' range and the least clearance, each where it occurs, and how
 //! many poses break each limit.
 //!

@@ -1,5 +1,5 @@
 //! The price of smoothness: ring-wise and surface bounds of one design against the rate limit
-//! and the grid (issue 11). `cargo run --release -p uru3 --example surface_rate -- FILE
+//! and the grid. `cargo run --release -p uru3 --example surface_rate -- FILE
 //! [XI_X_MAX]`: FILE a design file; its own elbows, and the signs of det Q and det M at the
 //! middle of its workspace, make the working mode.
 use std::path::Path;

@@ -1,4 +1,4 @@
-//! The architecture as a test (issue 13): the library's folders are layers, and a module may
+//! The architecture as a test: the library's folders are layers, and a module may
 //! use only modules of its own layer or of the layers below,
 //!
 //! `model` ← `kinematics` ← `accuracy` ← `eval` ← `design` ← `calibration`, with `io` above them all,

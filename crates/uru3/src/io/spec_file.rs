@@ -1,4 +1,4 @@
-//! The design specification file (TOML, section `[spec]`, issue 3), validated with errors that
+//! The design specification file (TOML, section `[spec]`), validated with errors that
 //! name the file, the line and the field.
 //!
 //! ```toml

@@ -38,7 +38,7 @@ pub(crate) fn line_of(text: &str, span: &Range<usize>) -> usize {
 
 /// The largest design or spec file read, in bytes (1 MiB): a saved design with the largest
 /// surface field (64 × 64 cells, 67² coefficients) takes about 100 kB. Reading stops there, so
-/// `/dev/zero` or a 2 GB file named as a design cannot grow memory (issue 12).
+/// `/dev/zero` or a 2 GB file named as a design cannot grow memory.
 pub const MAX_TOML_BYTES: usize = 1 << 20;
 
 /// Read a small TOML file (a design or spec file; `what` names it in messages, e.g. "design

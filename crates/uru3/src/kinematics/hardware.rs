@@ -1,4 +1,4 @@
-//! A pose against the hardware (issue 15): every limb's joint bends and elbow angle against
+//! A pose against the hardware: every limb's joint bends and elbow angle against
 //! [`Hardware`]'s ranges, and the least distance between every two bodies not joined by a joint
 //! (definitions in [`crate::model::hardware`]). Distances by `parry3d-f64` (capsules, balls and
 //! cylinders, exact closest points); points relative to O in the base frame's axes (CONVENTIONS §1),

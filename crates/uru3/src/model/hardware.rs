@@ -1,4 +1,4 @@
-//! The hardware of a design (issue 15): the joints' ranges and the bodies' sizes that the
+//! The hardware of a design: the joints' ranges and the bodies' sizes that the
 //! kinematic constants (CONVENTIONS §1) leave out. Every limit is optional: an absent one is not
 //! checked, so a design without `[hardware]` keeps its meaning.
 //!

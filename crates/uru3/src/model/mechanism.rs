@@ -1,5 +1,5 @@
 //! The kinematic constants of a 3-URU design (CONVENTIONS §1), validated on construction and immutable,
-//! with the ranges of its passive joints ([`JointLimits`], issue 15; none unless given).
+//! with the ranges of its passive joints ([`JointLimits`]; none unless given).
 //!
 //! Frames: base frame B has its origin at the base centre, XY the base plane and X through the
 //! first base U joint. The centre of rotation O lies on B's Z axis at height `h = rb·tan psi`.
@@ -70,7 +70,7 @@ pub enum MechanismError {
     },
 }
 
-/// The ranges of a design's passive joints (issue 15; the angles' definitions are
+/// The ranges of a design's passive joints (the angles' definitions are
 /// [`crate::model::hardware`]'s): the largest U-joint bend and the middle joint's included-angle
 /// range, radians; `None` is "not limited". Part of the model (as a robot model's joint limits
 /// are): every pose outside them is inadmissible for the design search, its bounds and its
@@ -211,7 +211,7 @@ impl SlackConstants {
     }
 }
 
-/// The bodies of a design as its clearance check sees them (issue 15; the bodies are defined in
+/// The bodies of a design as its clearance check sees them (the bodies are defined in
 /// [`crate::model::hardware`]): the sizes in the design's unit, an absent size zero, and the least
 /// distance `min_clearance` every two bodies not joined by a joint keep. Part of the model when
 /// `[hardware]` gives `min_clearance` (as [`JointLimits`] are): a pose where two bodies come
@@ -323,22 +323,22 @@ pub fn limb_angle(limb: usize) -> f64 {
 /// Every length (`rp`, `rb`, `l2`, `l3`, in the design's unit) lies in
 /// `[MIN_LENGTH, MAX_LENGTH]`: far enough inside the range of `f64` that the squares, products
 /// and quotients of the kinematics and of the error model (lengths up to the fourth power and
-/// divided by `rp`) neither overflow nor lose their digits to underflow (issue 12).
+/// divided by `rp`) neither overflow nor lose their digits to underflow.
 pub const MIN_LENGTH: f64 = 1e-6;
 /// See [`MIN_LENGTH`].
 pub const MAX_LENGTH: f64 = 1e6;
 /// The index is scale-free (CONVENTIONS §1: results are divided by `rp`), so only the ratios `rb/rp`,
 /// `l2/rp`, `l3/rp` shape it; each lies in `[MIN_RATIO, MAX_RATIO]`, so that no length is lost
 /// beside another in a sum (a ratio of `1e300` makes the batch kernel and the one-pose path
-/// disagree, issue 12).
+/// disagree).
 pub const MIN_RATIO: f64 = 1e-3;
 /// See [`MIN_RATIO`].
 pub const MAX_RATIO: f64 = 1e3;
 
 impl Mechanism {
     /// Validate and build: `rp > 0`, `rb > 0`, `0 < psi < π/2`, `|zeta| < π/2`, `l2, l3 > 0`,
-    /// all finite (issue 2); lengths in `[MIN_LENGTH, MAX_LENGTH]` and `rb/rp`, `l2/rp`,
-    /// `l3/rp` in `[MIN_RATIO, MAX_RATIO]` (issue 12). The angle checks are strict, so a
+    /// all finite; lengths in `[MIN_LENGTH, MAX_LENGTH]` and `rb/rp`, `l2/rp`,
+    /// `l3/rp` in `[MIN_RATIO, MAX_RATIO]`. The angle checks are strict, so a
     /// subnormal `psi` (e.g. `5e-324`) passes as `> 0`; `psi` must also keep `tan psi` and
     /// `1/cos psi` representable, which `[1e-9, π/2 − 1e-9]` does.
     ///

@@ -16,7 +16,7 @@ pub struct Margins {
 }
 
 impl Default for Margins {
-    /// 0.05 each (issue 3).
+    /// 0.05 each, the paper's margins.
     fn default() -> Self {
         Self {
             det_q: 0.05,

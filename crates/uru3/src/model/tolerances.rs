@@ -29,7 +29,7 @@ pub enum ToleranceClass {
 /// model is first order; its neglected terms grow with the square of the errors, and at
 /// 0.01 rad they are about 1 % of the first-order ones, beyond which its worst case, budget
 /// and normalised statistics no longer describe the mechanism (at `angle = 1e308` they were
-/// NaN, issue 12).
+/// NaN).
 pub const MAX_ANGULAR_TOLERANCE: f64 = 1e-2;
 /// The largest length tolerance of any class, relative to `rp` (0.01·rp), for the same reason.
 pub const MAX_RELATIVE_LENGTH_TOLERANCE: f64 = 1e-2;

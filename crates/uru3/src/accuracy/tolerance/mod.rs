@@ -1,6 +1,6 @@
 //! Tolerance analysis with the full geometric error model: every geometric parameter of every
 //! limb, the first-order (paper-style) worst case over the tolerance box, the exact error by loop
-//! re-closure, Monte Carlo, and the error budget (issue 6).
+//! re-closure, Monte Carlo, and the error budget.
 //!
 //! ## The parameters
 //!

@@ -104,7 +104,7 @@ use sections::{
 pub const DEFAULT_ANGLE_TOLERANCE: f64 = 1e-4;
 
 /// The smallest `xi_x_max` (rad) of a workspace, in a design or spec file: a smaller one
-/// leaves no rings to sample (`5e-324` passed as `> 0` and failed later, issue 12).
+/// leaves no rings to sample (`5e-324` passed as `> 0` and failed later).
 pub const MIN_XI_X_MAX: f64 = 1e-3;
 
 /// The admissible range of a workspace's `xi_x_max`, as messages state it.

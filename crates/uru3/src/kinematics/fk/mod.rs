@@ -1,4 +1,4 @@
-//! Forward kinematics (issue 6): every platform orientation that a triple of actuated angles
+//! Forward kinematics: every platform orientation that a triple of actuated angles
 //! assembles, found by a method that is complete, and a tracking solver that follows one
 //! assembly mode along a path of actuated angles.
 //!
