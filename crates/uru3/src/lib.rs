@@ -8,19 +8,20 @@
 //! validated; per-pose results ([`kinematics::ik::Configuration`]) are plain values; analyses
 //! are free functions.
 //!
-//! The folders are the layers, each using only those above it in this table (a test,
-//! `layers_import_only_downwards`, checks it); [`io`] may use any of them and none uses it.
+//! The folders are the layers, each using only those above it in this table (`tests/layers.rs`
+//! checks it; a test of `ARCHITECTURE.md` checks that the table lists every module); [`io`]
+//! may use any of them and none uses it.
 //! `ARCHITECTURE.md` tells how a pose and a design flow through them.
 //!
 //! | layer | modules | what |
 //! | --- | --- | --- |
-//! | [`model`] | `mechanism`, `pose`, `screw`, `field` | the kinematic constants and fixed geometry (CONVENTIONS §1), Z-X-Z angles and tilt-and-torsion, twists and wrenches, redundant-angle fields (CONVENTIONS §5) |
-//! | [`kinematics`] | `ik`, `singularity`, `fk` | closed-form inverse kinematics (CONVENTIONS §3), `Q`, `M` and the singularity measures (CONVENTIONS §2), forward kinematics and path tracking |
-//! | [`accuracy`] | `error_model`, `exact`, `tolerance` | the uncompensatable error index (CONVENTIONS §4), the exact error by re-closure, the full geometric error model |
-//! | [`eval`] | `kernel`, `report`, `workspace` | the batch kernel, one pose's record, a field over the workspace |
-//! | [`design`] | `torus`, `surface`, `bounds`, `optimisation`, `field_fit`, `flow` | lower bounds, the surface bound, the design problem and its solver, the flow end to end |
-//! | [`calibration`] | `geometry`, `built`, `measurement`, `observation`, `identifiability`, `identification`, `observability`, `plan`, `prototype`, `verification` | a built mechanism: its geometric errors and exact pose, its measurements and their model, what they identify, the identification, the choice of poses, a simulated prototype, compensation and its check |
-//! | [`io`] | `design_file`, `spec_file` | the TOML files with line-numbered errors |
+//! | [`model`] | `mechanism`, `pose`, `screw`, `field`, `modes`, `outcome`, `hardware`, `tolerances` | the kinematic constants and fixed geometry (CONVENTIONS §1), Z-X-Z angles and tilt-and-torsion, twists and wrenches, redundant-angle fields (CONVENTIONS §5), working modes and margins, a pose's status, the hardware's ranges and bodies, the tolerance classes |
+//! | [`kinematics`] | `ik`, `singularity`, `fk`, `hardware` | closed-form inverse kinematics (CONVENTIONS §3), `Q`, `M` and the singularity measures (CONVENTIONS §2), forward kinematics and path tracking, a pose against the hardware |
+//! | [`accuracy`] | `error_model`, `worst_case`, `exact`, `tolerance` | the uncompensatable error index (CONVENTIONS §4), its worst case over the error signs, the exact error by re-closure, the full geometric error model |
+//! | [`eval`] | `kernel`, `batch`, `report`, `workspace`, `clearance`, `hardware` | the batch kernel and its columns, one pose's record, a field over the workspace, the clearance in the kernel's lanes, a field against the hardware |
+//! | [`design`] | `torus`, `surface`, `bounds`, `optimisation`, `field_fit`, `flow`, `verdict` | lower bounds, the surface bound, the design problem and its solver, the flow end to end, its one verdict |
+//! | [`calibration`] | `geometry`, `built`, `measurement`, `observation`, `identifiability`, `visibility`, `identification`, `observability`, `plan`, `prototype`, `verification` | a built mechanism: its geometric errors and exact pose, its measurements and their model, what they identify and what would show the rest, the identification, the choice of poses, a simulated prototype, compensation and its check |
+//! | [`io`] | `toml_text`, `design_file`, `spec_file`, `mjcf` | the TOML files with line-numbered errors and bounded reads, the MuJoCo export |
 //!
 //! ```
 //! use uru3::prelude::*;
