@@ -1,6 +1,6 @@
 //! The floor of `uru3 eval --poses`: what reading the pose CSV and writing the batch CSV cost by
 //! themselves, with no evaluation, through the same machinery (the parallel block reader, the
-//! rows of [`uru3_cli::io::batch_csv`], a buffered stdout).
+//! rows of [`uru3_answers::io::batch_csv`], a buffered stdout).
 //!
 //! Each pose's kernel results are replaced by a few quotients of its angles, numbers of the same
 //! kind (full-precision `f64`, 14 columns a row, all rows ok) at no cost, so the output has the
@@ -16,8 +16,8 @@
 use anyhow::{Context, Result};
 use std::io::Write;
 use uru3::eval::batch::{Code, KernelOut};
-use uru3_cli::io::batch_csv::{block_rows, header_line};
-use uru3_cli::io::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
+use uru3_answers::io::batch_csv::{block_rows, header_line};
+use uru3_answers::io::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 
 /// Stand-ins for the kernel's results of one pose: quotients, so that they have the 16 or 17
 /// significant digits of real results.

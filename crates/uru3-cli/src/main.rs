@@ -11,10 +11,9 @@ mod settings;
 use clap::Parser;
 use std::io::Write;
 use std::process::ExitCode;
-// Bad input has one error type, the library's, so that errors of its CSV reader map to status 2
-// like the binary's own; `crate::input` names it for the command modules.
-use uru3_cli::io::input;
-use uru3_cli::io::input::InputError;
+// Bad input has one error type, uru3-answers', so that errors of its CSV reader map to status 2
+// like the binary's own.
+use uru3_answers::io::input::InputError;
 
 fn main() -> ExitCode {
     let cli = match args::Cli::try_parse() {

@@ -1,5 +1,5 @@
 //! Writing results: text on stdout that never panics on a closed pipe ([`outln!`], [`out!`]),
-//! single files replaced atomically ([`write_atomically`], over [`uru3_cli::io::atomic`]) and
+//! single files replaced atomically ([`write_atomically`], over [`uru3_answers::io::atomic`]) and
 //! whole folders of result files replaced as one set ([`OutputSet`]).
 //!
 //! # Printing on stdout
@@ -54,13 +54,13 @@
 //! for the crash-consistency test (`tests/output_sets.rs`), which kills a run at every step; it
 //! is a test hook, not a feature: never set it in production.
 
-use crate::input::InputError;
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
-use uru3_cli::io::atomic::{self, process_alive, sync_folder};
+use uru3_answers::io::atomic::{self, process_alive, sync_folder};
+use uru3_answers::io::input::InputError;
 
 /// `print!` that returns an [`std::io::Result`] instead of panicking (see the module docs).
 #[allow(unused_macros)]
@@ -88,7 +88,7 @@ pub fn write_stdout(args: std::fmt::Arguments) -> std::io::Result<()> {
     o.flush()
 }
 
-/// Replace one file atomically through the one writer, [`uru3_cli::io::atomic`]: a target that
+/// Replace one file atomically through the one writer, [`uru3_answers::io::atomic`]: a target that
 /// cannot take a file (a device, FIFO, socket or folder, a missing folder) is bad input.
 pub fn write_atomically(path: &Path, bytes: impl AsRef<[u8]>) -> Result<()> {
     match atomic::write_atomically(path, bytes) {
@@ -637,7 +637,7 @@ mod tests {
     static KIND: SetKind = SetKind {
         name: "design",
         summary: "summary.json",
-        is_summary: uru3_cli::answers::design::is_summary,
+        is_summary: uru3_answers::answers::design::is_summary,
     };
 
     /// A summary as uru3 writes one (its shape; the numbers do not matter here).

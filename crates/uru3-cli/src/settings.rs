@@ -3,14 +3,13 @@
 //! `uru3 design` and `uru3 chart` ([`settle_spec`]), states each command-line rule's refusal
 //! once (`--xi-x-max`, `--zeta`, `--margin`, `--field`, `--budget`), and decides whether
 //! progress is drawn. The overrides and their refusals are in the library part
-//! (`uru3_cli::io::spec_overrides`), shared with the Python package. The rules themselves are the library's (`uru3::io::spec_file`,
+//! (`uru3_answers::io::spec_overrides`), shared with the Python package. The rules themselves are the library's (`uru3::io::spec_file`,
 //! `uru3::io::design_file::xi_x_max_admissible`, `FieldKind::parse`), shared with the files.
 
 use crate::args::{ChartArgs, DesignArgs};
 use indicatif::ProgressDrawTarget;
 use std::io::IsTerminal;
-pub use uru3_cli::io::flags::seed_flag;
-pub use uru3_cli::io::spec_overrides::{
+pub use uru3_answers::io::spec_overrides::{
     margin_flag, settle_spec, xi_x_max_flag, zeta_flag, SpecOverrides,
 };
 

@@ -9,7 +9,7 @@ use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use uru3::calibration::built::built_pose;
 use uru3::io::design_file::DesignFile;
-use uru3_cli::io::measurements_csv::{read_marker_coordinates, read_measurements};
+use uru3_answers::io::measurements_csv::{read_marker_coordinates, read_measurements};
 
 /// A saved design (workspace and field) in `dir`.
 fn saved_design(dir: &Path) -> PathBuf {

@@ -428,7 +428,7 @@ fn batch_reports_the_first_bad_line_of_a_large_file() {
         }
     }
     assert!(
-        text.len() > 6 * uru3_cli::io::pose_csv::BLOCK_BYTES,
+        text.len() > 6 * uru3_answers::io::pose_csv::BLOCK_BYTES,
         "the file spans several blocks"
     );
     let o = eval_poses(dir.path(), "big.csv", &text);

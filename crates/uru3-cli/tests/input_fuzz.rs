@@ -7,7 +7,7 @@
 mod checks;
 
 mod pose_csv_reader {
-    pub use uru3_cli::io::pose_csv::PoseCsv;
+    pub use uru3_answers::io::pose_csv::PoseCsv;
 }
 
 use std::path::Path;

@@ -21,7 +21,7 @@ use uru3::io::spec_file::parse_spec;
 use uru3::model::mechanism::Mechanism;
 use uru3::model::outcome::Status;
 use uru3::model::pose::Pose;
-use uru3_cli::io::pose_csv::PoseCsv;
+use uru3_answers::io::pose_csv::PoseCsv;
 
 /// Per-case time bound of the library-level cases.
 const BOUND: Duration = Duration::from_secs(5);

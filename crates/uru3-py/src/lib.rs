@@ -1,5 +1,5 @@
 //! `uru3._uru3`, the native half of the Python package `uru3` (issue 16): thin PyO3 wrappers over
-//! the library and over the tool's answers (`uru3_cli::answers`), so that every number a Python
+//! the library and over the tool's answers (`uru3_answers::answers`), so that every number a Python
 //! user gets is the one the command line prints. The Python half (`python/uru3/__init__.py`)
 //! turns the JSON answers into attribute objects and adapts progress callbacks.
 //!
@@ -25,21 +25,21 @@ use rayon::prelude::*;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
-use uru3_cli::answers::calibration_runs::{
+use uru3_answers::answers::calibration_runs::{
     calibrated_design_toml, calibration_summary_text, planned_prototype_poses, prototype_options,
     run_calibration, run_plan, run_prototype, CalibrateInputs, MeasuringFlags, PlanFlags,
     PrototypeFlags, MAX_PROTOTYPE_POSES,
 };
-use uru3_cli::answers::design::{delivered_design_file, design_toml, summary};
-use uru3_cli::answers::fk::solutions_json;
-use uru3_cli::answers::pose::pose_answer;
-use uru3_cli::io::atomic::write_atomically;
-use uru3_cli::io::batch_csv::CSV_HEADER;
-use uru3_cli::io::input::{grid_poses, load_design};
-use uru3_cli::io::measurements_csv::{
+use uru3_answers::answers::design::{delivered_design_file, design_toml, summary};
+use uru3_answers::answers::fk::solutions_json;
+use uru3_answers::answers::pose::pose_answer;
+use uru3_answers::io::atomic::write_atomically;
+use uru3_answers::io::batch_csv::CSV_HEADER;
+use uru3_answers::io::input::{grid_poses, load_design};
+use uru3_answers::io::measurements_csv::{
     parse_marker_coordinates, parse_measurements, read_marker_coordinates, read_measurements,
 };
-use uru3_cli::io::spec_overrides::{budget_refusal, settle_spec, SpecOverrides};
+use uru3_answers::io::spec_overrides::{budget_refusal, settle_spec, SpecOverrides};
 use uru3_core::accuracy::tolerance::{
     analyse_pose, Distribution, MonteCarloOptions, DEFAULT_SAMPLES, DEFAULT_SEED, MAX_SAMPLES,
 };
@@ -246,7 +246,7 @@ impl PyDesign {
         guard("Design.to_toml", || Ok(self.inner.to_toml()))
     }
 
-    /// Write the file atomically, through the CLI's one writer (`uru3_cli::io::atomic`): a
+    /// Write the file atomically, through the CLI's one writer (`uru3_answers::io::atomic`): a
     /// temporary file beside it, fsynced, renamed over it, the folder fsynced. A target that is
     /// not a regular file (device, FIFO, socket, folder) or in a missing folder raises
     /// `ValueError`, a failed write (no space left) `OSError`; both name the file, and no
@@ -702,7 +702,7 @@ struct Run<'a> {
 
 impl Run<'_> {
     /// The kernel on this run, then, while its rows are in cache, the status codes and det Jx;
-    /// the rows to redo on the scalar path (not ok, or not finite: `uru3_cli::io::batch_csv::
+    /// the rows to redo on the scalar path (not ok, or not finite: `uru3_answers::io::batch_csv::
     /// block_rows`' rule, `row_is_finite`).
     fn evaluate(&mut self, m: &Mechanism, poses: Poses) -> Vec<usize> {
         let len = self.code.len();

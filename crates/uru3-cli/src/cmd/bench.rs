@@ -1,14 +1,14 @@
 //! `uru3 bench`: time the batch kernel on a pose file.
 
 use crate::args::BenchArgs;
-use crate::input::{load_design, InputError};
 use crate::output::outln;
 use anyhow::{Context, Result};
 use serde_json::json;
 use std::time::Instant;
 use uru3::eval::batch::{Batch, Code, Columns};
 use uru3::eval::kernel::{evaluate_batch, Poses, Simd, SIMD};
-use uru3_cli::io::pose_csv::{PoseCsv, BLOCK_BYTES};
+use uru3_answers::io::input::{load_design, InputError};
+use uru3_answers::io::pose_csv::{PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 bench`: read the poses (not timed), evaluate them once untimed (the output's first
 /// touch and the caches; the numba peer warms up alike), then `repeat` times with the batch

@@ -6,15 +6,15 @@
 //! (`uru3::calibration::verification`).
 
 use crate::args::CalibrateArgs;
-use crate::input::{load_design, InputError};
 use crate::output::{outln, OutputSet, SetKind};
 use anyhow::Result;
 use std::path::Path;
-use uru3_cli::answers::calibration::{is_calibration_summary, residual_rms, CalibrationRun};
-use uru3_cli::answers::calibration_runs::{
+use uru3_answers::answers::calibration::{is_calibration_summary, residual_rms, CalibrationRun};
+use uru3_answers::answers::calibration_runs::{
     calibrated_design_toml, calibration_summary_text, run_calibration, CalibrateInputs,
 };
-use uru3_cli::io::measurements_csv::{read_marker_coordinates, read_measurements};
+use uru3_answers::io::input::{load_design, InputError};
+use uru3_answers::io::measurements_csv::{read_marker_coordinates, read_measurements};
 
 /// The output set of `uru3 calibrate`.
 static CALIBRATION_SET: SetKind = SetKind {

@@ -3,18 +3,16 @@
 //! against `zeta` (`reach`) and against the singularity margin (`margin`). Rows are appended to
 //! the table as points finish, so an interrupted run resumes where it stopped; `--shard K/N` and
 //! `merge` spread a sweep over machines. What a resumed run or a merge reuses is validated row
-//! by row as it is read into typed rows ([`rows`], [`table`]); one run at a time writes a
+//! by row as it is read into typed rows ([`uru3_answers::chart_rows`], [`table`]); one run at a time writes a
 //! folder (`DIR/chart.lock`); a kill at any write leaves a folder that the next run resumes:
 //! the header is written whole or not at all, a torn last row is cut off and computed again,
 //! every other output is written to a temporary name and renamed, the table before the pages
 //! drawn from it.
 
 mod record;
-pub(crate) mod rows;
 mod table;
 
 use crate::args::ChartArgs;
-use crate::input::InputError;
 use crate::output::{outln, write_atomically};
 use crate::settings::{margin_flag, progress_target, settle_spec, xi_x_max_flag, zeta_flag};
 use anyhow::Result;
@@ -28,13 +26,14 @@ use uru3::design::flow::{run, FlowSettings, MARGIN_SAFETY};
 use uru3::design::optimisation::{search_reach, Silent, SolverSettings, Spec};
 use uru3::io::spec_file::{parse_chart_sweep, SweepText};
 use uru3::model::modes::Margins;
+use uru3_answers::io::input::InputError;
 
 use record::Record;
-use rows::{
-    cell_text, value, ChartRow, Elbows, Key, Kind, MarginRow, MarginSettings, Num, ReachRow, Row,
-    RunSettings, Status, REACH_LIMIT,
-};
 use table::{Table, TornTail};
+use uru3_answers::chart_rows::{
+    self, cell_text, value, ChartRow, Elbows, Key, Kind, MarginRow, MarginSettings, Num, ReachRow,
+    Row, RunSettings, Status, REACH_LIMIT,
+};
 
 /// The margin chart's default sweep.
 const MARGIN_SWEEP: &str = "0.01:0.1:0.01";
@@ -391,8 +390,8 @@ fn margin_row(spec: &Spec, margin: f64) -> MarginRow {
 
 /// Write the table atomically, its rows in the order of their points.
 fn write_table<R: Row>(path: &Path, rows: &BTreeMap<R::Key, R>) -> Result<()> {
-    let mut text = rows::header_line(R::KIND)?;
-    text.extend(rows::row_lines(rows.values())?);
+    let mut text = chart_rows::header_line(R::KIND)?;
+    text.extend(chart_rows::row_lines(rows.values())?);
     write_atomically(path, &String::from_utf8(text)?)
 }
 
@@ -812,7 +811,7 @@ fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Re
         // No table, or not one complete line of it: start one (atomically, so that a kill
         // leaves either no table or its whole header).
         None | Some(table::Split { complete: 0, .. }) => {
-            write_atomically(&path, &String::from_utf8(rows::header_line(kind)?)?)?;
+            write_atomically(&path, &String::from_utf8(chart_rows::header_line(kind)?)?)?;
         }
         // A row torn by an interrupted run: cut it off (one truncation; the point is computed
         // again).
@@ -847,7 +846,7 @@ fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Re
         bar.set_message(R::label(p));
         let row = R::compute(spec, p);
         // Append the finished row at once, so an interruption loses at most the current point.
-        appender.write_all(&rows::row_lines([&row])?)?;
+        appender.write_all(&chart_rows::row_lines([&row])?)?;
         appender.sync_data()?;
         bar.inc(1);
         if let Some(message) = row.progress(&mut best) {

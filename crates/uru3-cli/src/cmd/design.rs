@@ -13,7 +13,7 @@ use uru3::design::optimisation::{Observer, Spec};
 use uru3::design::verdict::verdict;
 use uru3::eval::hardware::AtPose;
 use uru3::model::hardware::Hardware;
-use uru3_cli::answers::design::{
+use uru3_answers::answers::design::{
     delivered_design_file, design_toml, field_note, is_summary, summary, verdict_text,
 };
 

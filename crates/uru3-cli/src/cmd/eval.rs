@@ -1,7 +1,6 @@
 //! `uru3 eval`: one pose as a table or JSON, or a CSV of poses streamed to CSV.
 
 use crate::args::EvalArgs;
-use crate::input::{grid_poses, load_design, parse_pose, InputError};
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::Path;
@@ -12,10 +11,11 @@ use uru3::io::design_file::DesignFile;
 use uru3::kinematics::hardware::{HardwareCheck, Violation};
 use uru3::model::hardware::Hardware;
 use uru3::model::pose::Pose;
-use uru3_cli::answers::calibrated::CompensatedPose;
-use uru3_cli::answers::pose::pose_answer;
-use uru3_cli::io::batch_csv::{block_rows, csv_row, header_line, write_record};
-use uru3_cli::io::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
+use uru3_answers::answers::calibrated::CompensatedPose;
+use uru3_answers::answers::pose::pose_answer;
+use uru3_answers::io::batch_csv::{block_rows, csv_row, header_line, write_record};
+use uru3_answers::io::input::{grid_poses, load_design, parse_pose, InputError};
+use uru3_answers::io::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 eval`.
 pub fn run(args: &EvalArgs) -> Result<()> {
@@ -88,7 +88,7 @@ fn batch(design: &DesignFile, path: &Path) -> Result<()> {
 }
 
 /// [`batch`] into `sink`, reading the file in blocks of about `block_bytes` (see
-/// [`uru3_cli::io::pose_csv`]). The header is checked before anything is written.
+/// [`uru3_answers::io::pose_csv`]). The header is checked before anything is written.
 fn batch_to(
     design: &DesignFile,
     path: &Path,
@@ -322,7 +322,7 @@ mod tests {
     use super::*;
     use uru3::eval::batch::Code;
     use uru3::eval::kernel::Poses;
-    use uru3_cli::io::batch_csv::CSV_HEADER;
+    use uru3_answers::io::batch_csv::CSV_HEADER;
 
     /// The rows the batch path wrote before it read in parallel blocks, one pose at a time:
     /// one csv reader over the whole file, the kernel on that pose alone, `{:?}` and the csv

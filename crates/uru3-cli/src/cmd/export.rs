@@ -1,11 +1,11 @@
 //! `uru3 export mjcf`: the design as a MuJoCo model (`uru3::io::mjcf`), written atomically.
 
 use crate::args::{ExportArgs, ExportFormat};
-use crate::input::{load_design, parse_pose, InputError};
 use crate::output::write_atomically;
 use anyhow::Result;
 use uru3::io::mjcf::{mjcf_model, DEFAULT_MJCF_POSE};
 use uru3::model::pose::Pose;
+use uru3_answers::io::input::{load_design, parse_pose, InputError};
 
 /// Run `uru3 export`.
 pub fn run(args: &ExportArgs) -> Result<()> {

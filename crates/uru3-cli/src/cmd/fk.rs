@@ -4,14 +4,16 @@
 //! angles, streamed to CSV.
 
 use crate::args::FkArgs;
-use crate::input::{load_design, parse_pose_flag, parse_triple, InputError, TripleReader};
 use anyhow::{anyhow, Context, Result};
 use std::io::Write;
 use std::path::Path;
 use uru3::io::design_file::DesignFile;
 use uru3::kinematics::fk::{forward_kinematics, FkSolutions, TrackError, TrackOptions, Tracker};
-use uru3_cli::answers::calibrated::{BuiltAssembly, BuiltStatus};
-use uru3_cli::answers::fk::{built_assemblies, elbow_signs, solutions_json};
+use uru3_answers::answers::calibrated::{BuiltAssembly, BuiltStatus};
+use uru3_answers::answers::fk::{built_assemblies, elbow_signs, solutions_json};
+use uru3_answers::io::input::{
+    load_design, parse_pose_flag, parse_triple, InputError, TripleReader,
+};
 
 /// The columns of an actuated-angle path, and the names of `--theta`'s values.
 pub const THETA_COLUMNS: [&str; 3] = ["theta1", "theta2", "theta3"];

@@ -3,12 +3,12 @@
 //! the observability indices of both.
 
 use crate::args::PlanArgs;
-use crate::input::load_design;
 use crate::output::{outln, OutputSet, SetKind};
 use anyhow::Result;
 use std::path::Path;
-use uru3_cli::answers::calibration::is_plan_summary;
-use uru3_cli::answers::calibration_runs::{run_plan, MeasuringFlags, PlanFlags};
+use uru3_answers::answers::calibration::is_plan_summary;
+use uru3_answers::answers::calibration_runs::{run_plan, MeasuringFlags, PlanFlags};
+use uru3_answers::io::input::load_design;
 
 /// The output set of `uru3 calibrate plan`.
 static PLAN_SET: SetKind = SetKind {

@@ -3,20 +3,20 @@
 //! marker coordinates a calibration reads, the truth it is checked against, and a summary.
 
 use crate::args::PrototypeArgs;
-use crate::input::{load_design, InputError};
 use crate::output::{outln, OutputSet, SetKind};
 use anyhow::Result;
 use std::path::Path;
 use uru3::calibration::prototype::{Prototype, PrototypeOptions};
 use uru3::model::pose::Pose;
-use uru3_cli::answers::calibration::{
+use uru3_answers::answers::calibration::{
     is_prototype_summary, MARKERS_FILE, MEASUREMENTS_FILE, TRUTH_FILE,
 };
-use uru3_cli::answers::calibration_runs::{
+use uru3_answers::answers::calibration_runs::{
     planned_prototype_poses, prototype_options, run_prototype, MeasuringFlags, PrototypeFlags,
     MAX_PROTOTYPE_POSES,
 };
-use uru3_cli::io::pose_csv::PoseCsv;
+use uru3_answers::io::input::{load_design, InputError};
+use uru3_answers::io::pose_csv::PoseCsv;
 
 /// The output set of `uru3 prototype`.
 static PROTOTYPE_SET: SetKind = SetKind {

@@ -7,7 +7,7 @@
 //! | --- | --- |
 //! | `GET /` | the viewer page |
 //! | `GET /viewer.js` | the page's bundled script |
-//! | `POST /api/eval` `{"xi_z", "xi_x", "phi"}` | the object `uru3 eval --json` prints for that pose ([`uru3_cli::answers::pose::PoseAnswer`], with `hardware` for a design with `[hardware]` and `calibrated` for one with `[calibration]`) |
+//! | `POST /api/eval` `{"xi_z", "xi_x", "phi"}` | the object `uru3 eval --json` prints for that pose ([`uru3_answers::answers::pose::PoseAnswer`], with `hardware` for a design with `[hardware]` and `calibrated` for one with `[calibration]`) |
 //! | `POST /api/geometry` (same body) | [`uru3::kinematics::ik::PoseGeometry`]: joints, axes, constraint-force lines, per limb, also at unreachable or singular poses |
 //! | `GET /api/field?xi_x=&xi_z=` | the redundant angle the heat map's field gives at that tilt |
 //! | `GET /api/grid?nx=&nz=` | the index over an `nx × nz` workspace grid under that field |
@@ -47,7 +47,6 @@ mod conn;
 mod gate;
 
 use crate::args::ServeArgs;
-use crate::input::{load_design, InputError};
 use anyhow::{Context, Result};
 use axum::body::{Body, Bytes};
 use axum::extract::rejection::{BytesRejection, QueryRejection};
@@ -73,8 +72,9 @@ use uru3::model::field::Field;
 use uru3::model::modes::Margins;
 use uru3::model::outcome::Status;
 use uru3::model::pose::Pose;
-use uru3_cli::answers::pose::{pose_answer, PoseAnswer};
-use uru3_cli::io::pose_csv::PoseBlock;
+use uru3_answers::answers::pose::{pose_answer, PoseAnswer};
+use uru3_answers::io::input::{load_design, InputError};
+use uru3_answers::io::pose_csv::PoseBlock;
 
 /// The page (as written), and the script esbuild bundled from `viewer/src/main.js` and three.js
 /// (`npm run build` in `viewer/`; the bundle is committed so that `cargo build` needs neither npm

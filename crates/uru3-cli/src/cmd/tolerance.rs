@@ -3,8 +3,6 @@
 //! parameter, the exact error by Monte Carlo, and the error budget (`uru3::accuracy::tolerance`).
 
 use crate::args::ToleranceArgs;
-use crate::input::{grid_poses, load_design, parse_pose, InputError};
-use crate::settings::seed_flag;
 use anyhow::Result;
 use std::io::Write;
 use uru3::accuracy::tolerance::{
@@ -14,6 +12,8 @@ use uru3::accuracy::tolerance::{
 use uru3::io::design_file::DesignFile;
 use uru3::model::pose::Pose;
 use uru3::model::tolerances::ToleranceClass;
+use uru3_answers::io::flags::seed_flag;
+use uru3_answers::io::input::{grid_poses, load_design, parse_pose, InputError};
 
 /// Most Monte Carlo samples of one run, poses × samples per pose: about an hour on two cores
 /// (≈ 2·10⁵ re-closures/s measured on a 2-core Intel Xeon), so that no grid and sample count

@@ -10,7 +10,7 @@ use anyhow::Result;
 use maud::{html, Markup, PreEscaped};
 use plotters::prelude::*;
 use uru3::calibration::verification::HeldOutPose;
-use uru3_cli::answers::calibration::{residual_rms, CalibrationRun};
+use uru3_answers::answers::calibration::{residual_rms, CalibrationRun};
 
 /// One series of points: a label, a colour and `(x, y)` points.
 struct Points {

@@ -3,10 +3,6 @@
 //! chart's table; the findings against the paper that `chart.html` lists.
 
 use super::charts::{line_chart, Series};
-use crate::cmd::chart::rows::{
-    self, num_text, value, ChartRow, Key, MarginRow, ReachRow, Status, CHART_HEADER, MARGIN_HEADER,
-    REACH_HEADER, REACH_LIMIT,
-};
 use crate::output::write_atomically;
 use anyhow::Result;
 use maud::{html, Markup, PreEscaped};
@@ -14,6 +10,10 @@ use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 use uru3::design::flow::FlowSettings;
+use uru3_answers::chart_rows::{
+    self, num_text, value, ChartRow, Key, MarginRow, ReachRow, Status, CHART_HEADER, MARGIN_HEADER,
+    REACH_HEADER, REACH_LIMIT,
+};
 
 /// The chart pages' style sheets: the body, the inline figures, the table.
 const BODY_STYLE: &str = "body{font-family:sans-serif;margin:2em}";
@@ -344,7 +344,7 @@ fn page(title: &str, style: Option<&str>, h1: &str, body: Markup) -> String {
 /// An HTML table of rows (their cells as the table file writes them, escaped) under a header,
 /// `sep` after each table row.
 fn html_table<R: Serialize>(header: &[&str], rows: &[&R], sep: &str) -> Result<Markup> {
-    let records = rows::records(rows)?;
+    let records = chart_rows::records(rows)?;
     Ok(html! {
         table {
             tr { @for h in header { th { (h) } } }

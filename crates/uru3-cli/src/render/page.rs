@@ -22,7 +22,7 @@ use uru3::design::verdict::{verdict, AlternativeStatus, Finding, FreeZeta, Verdi
 use uru3::eval::hardware::{clearance_grid, AtPose, HardwareSummary};
 use uru3::eval::workspace::PointValue;
 use uru3::model::mechanism::Elbow;
-use uru3_cli::answers::limits::{broken_hardware, joint_ranges_text, missed_limits};
+use uru3_answers::answers::limits::{broken_hardware, joint_ranges_text, missed_limits};
 
 /// Render the complete report page of `uru3 design`.
 ///

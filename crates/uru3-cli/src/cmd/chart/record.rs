@@ -12,8 +12,6 @@
 //! warning: its rows are checked against the ranges of this run's spec (resume) or of the other
 //! shards' record (merge), and a resume writes the record from then on.
 
-use super::rows::Kind;
-use crate::input::InputError;
 use crate::output::write_atomically;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
@@ -21,6 +19,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use uru3::design::optimisation::Spec;
 use uru3::model::modes::Margins;
+use uru3_answers::chart_rows::Kind;
+use uru3_answers::io::input::InputError;
 
 /// Largest record file read (bytes): a record is under 2 kB; this only bounds the read.
 const MAX_RECORD_BYTES: u64 = 1 << 20;

@@ -1,7 +1,7 @@
 //! The table files of `uru3 chart` (`chart.csv`, `reach.csv`, `margin.csv`): their bytes, and
 //! the reader that validates every row before a resumed run or a merge reuses it. A row is kept
 //! only when every cell has the type and range its column holds (checked as the record is read
-//! into its typed row, [`super::rows`]: finite numbers; the statuses the chart writes; empty
+//! into its typed row, [`uru3_answers::chart_rows`]: finite numbers; the statuses the chart writes; empty
 //! cells exactly where the status leaves them empty), its point belongs to the sweep being run,
 //! and it was computed with the settings of the run (seed, budget; for the margin chart also
 //! `zeta` and the torsion rate limit). The key columns are canonicalised to the six decimals
@@ -9,11 +9,11 @@
 //! when both rows agree (all columns but `seconds`, as written) and refused when they differ.
 //! Anything else is an [`InputError`] naming file, line and column.
 
-use super::rows::{records, show_fields, Cells, Row};
-use crate::input::InputError;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 use uru3::design::optimisation::Spec;
+use uru3_answers::chart_rows::{records, show_fields, Cells, Row};
+use uru3_answers::io::input::InputError;
 
 /// What to do with a last line that has no line end (a row torn by an interrupted run).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -13,7 +13,7 @@
 //! at two cells (the status decides which cells are empty), so it cannot name the first wrong
 //! cell with the messages of issue 12 (`rb_over_rp: 'abc' where the status … leaves it empty`).
 
-use crate::input::InputError;
+use crate::io::input::InputError;
 use serde::{Serialize, Serializer};
 use std::cmp::Ordering;
 use std::f64::consts::{FRAC_PI_2, TAU};
@@ -121,7 +121,7 @@ impl Kind {
         }
     }
 
-    /// The record of the spec its rows were computed with ([`super::record`]), beside it.
+    /// The record of the spec its rows were computed with (`uru3 chart`'s record), beside it.
     pub fn record_file(self) -> &'static str {
         match self {
             Kind::Chart => "chart.spec.json",
