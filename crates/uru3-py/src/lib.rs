@@ -35,13 +35,14 @@ use uru3_answers::answers::fk::solutions_json;
 use uru3_answers::answers::pose::pose_answer;
 use uru3_answers::io::atomic::write_atomically;
 use uru3_answers::io::batch_csv::CSV_HEADER;
+use uru3_answers::io::flags::{self, distribution_value, samples_refusal, samples_value};
 use uru3_answers::io::input::{grid_poses, load_design};
 use uru3_answers::io::measurements_csv::{
     parse_marker_coordinates, parse_measurements, read_marker_coordinates, read_measurements,
 };
 use uru3_answers::io::spec_overrides::{budget_refusal, settle_spec, SpecOverrides};
 use uru3_core::accuracy::tolerance::{
-    analyse_pose, Distribution, MonteCarloOptions, DEFAULT_SAMPLES, DEFAULT_SEED, MAX_SAMPLES,
+    analyse_pose, MonteCarloOptions, DEFAULT_SAMPLES, DEFAULT_SEED,
 };
 use uru3_core::design::flow::{run, FlowSettings};
 use uru3_core::design::optimisation::Observer;
@@ -964,26 +965,12 @@ fn tolerance_of(
 ) -> PyResult<String> {
     let d = target.design();
     let pose = pose_of(pose)?;
-    let refuse_samples = |got: String| {
-        value_error(format!(
-            "samples: expected a whole number of samples from 1 to {MAX_SAMPLES}, got {got}"
-        ))
-    };
-    let samples = whole(samples, "samples", refuse_samples)?;
-    let samples = usize::try_from(samples)
-        .ok()
-        .filter(|s| (1..=MAX_SAMPLES).contains(s))
-        .ok_or_else(|| refuse_samples(samples.to_string()))?;
+    let samples = whole(samples, "samples", |got| {
+        value_error(samples_refusal("samples", &got))
+    })?;
+    let samples = samples_value("samples", samples).map_err(value_error)?;
     let seed = whole(seed, "seed", seed_refusal)?;
-    let distribution = match distribution {
-        "uniform" => Distribution::Uniform,
-        "normal" => Distribution::Normal,
-        other => {
-            return Err(value_error(format!(
-                "distribution: expected uniform or normal, got '{other}'"
-            )))
-        }
-    };
+    let distribution = distribution_value("distribution", distribution).map_err(value_error)?;
     let opts = MonteCarloOptions {
         samples,
         distribution,
@@ -1071,10 +1058,7 @@ fn design_json(
 
 /// The refusal of a seed that is not in `0..=u64::MAX` (`got` as Python prints it).
 fn seed_refusal(got: String) -> PyErr {
-    value_error(format!(
-        "seed: expected a whole number from 0 to {}, got {got}",
-        u64::MAX
-    ))
+    value_error(flags::seed_refusal("seed", &got))
 }
 
 /// The run of [`design_json`] for a settled spec.

@@ -5,14 +5,12 @@
 use crate::args::ToleranceArgs;
 use anyhow::Result;
 use std::io::Write;
-use uru3::accuracy::tolerance::{
-    analyse_pose, Distribution, MonteCarloOptions, ToleranceReport, DEFAULT_SAMPLES, DEFAULT_SEED,
-    MAX_SAMPLES,
-};
+use std::process::ExitCode;
+use uru3::accuracy::tolerance::{analyse_pose, MonteCarloOptions, ToleranceReport, DEFAULT_SEED};
 use uru3::io::design_file::DesignFile;
 use uru3::model::pose::Pose;
 use uru3::model::tolerances::ToleranceClass;
-use uru3_answers::io::flags::seed_flag;
+use uru3_answers::io::flags::{distribution_flag, samples_flag, seed_flag};
 use uru3_answers::io::input::{grid_poses, load_design, parse_pose, InputError};
 
 /// Most Monte Carlo samples of one run, poses × samples per pose: about an hour on two cores
@@ -21,11 +19,11 @@ use uru3_answers::io::input::{grid_poses, load_design, parse_pose, InputError};
 pub const MAX_TOTAL_SAMPLES: usize = 1_000_000_000;
 
 /// Run `uru3 tolerance`.
-pub fn run(args: &ToleranceArgs) -> Result<()> {
+pub fn run(args: &ToleranceArgs) -> Result<ExitCode> {
     let design = load_design(&args.design)?;
     let opts = MonteCarloOptions {
-        samples: parse_samples(args.samples.as_deref())?,
-        distribution: parse_distribution(args.distribution.as_deref())?,
+        samples: samples_flag(args.samples.as_deref())?,
+        distribution: distribution_flag(args.distribution.as_deref())?,
         seed: seed_flag(args.seed.as_deref(), DEFAULT_SEED)?,
     };
     let path = args.design.display().to_string();
@@ -72,31 +70,7 @@ pub fn run(args: &ToleranceArgs) -> Result<()> {
         }
     }
     out.flush()?;
-    Ok(())
-}
-
-/// `--samples N`: a whole number from 1 to [`MAX_SAMPLES`]; default [`DEFAULT_SAMPLES`].
-fn parse_samples(text: Option<&str>) -> Result<usize, InputError> {
-    let Some(t) = text else {
-        return Ok(DEFAULT_SAMPLES);
-    };
-    match t.trim().parse::<usize>() {
-        Ok(n) if (1..=MAX_SAMPLES).contains(&n) => Ok(n),
-        _ => Err(InputError(format!(
-            "--samples: expected a whole number of samples from 1 to {MAX_SAMPLES}, got '{t}'"
-        ))),
-    }
-}
-
-/// `--distribution uniform|normal`; default uniform.
-fn parse_distribution(text: Option<&str>) -> Result<Distribution, InputError> {
-    match text.map(str::trim) {
-        None | Some("uniform") => Ok(Distribution::Uniform),
-        Some("normal") => Ok(Distribution::Normal),
-        Some(other) => Err(InputError(format!(
-            "--distribution: expected uniform or normal, got '{other}'"
-        ))),
-    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn tolerance_line(design: &DesignFile) -> String {
