@@ -13,6 +13,7 @@ use std::io::Write;
 use std::process::ExitCode;
 // Bad input has one error type, uru3-answers', so that errors of its CSV reader map to status 2
 // like the binary's own.
+use uru3_answers::io::atomic::WriteError;
 use uru3_answers::io::input::InputError;
 
 fn main() -> ExitCode {
@@ -20,37 +21,42 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => return usage_error(e),
     };
+    // Every subcommand is entered one way: `cmd::NAME::run(&args) -> Result<ExitCode>`.
     let result = match cli.command {
-        args::Command::Eval(a) => cmd::eval::run(&a).map(|()| 0),
-        args::Command::Design(a) => cmd::design::run_design(&a),
-        args::Command::Chart(a) => cmd::chart::run_chart(&a),
-        args::Command::Bench(a) => cmd::bench::run_bench(&a),
-        args::Command::Fk(a) => cmd::fk::run_fk(&a),
-        args::Command::Tolerance(a) => cmd::tolerance::run(&a).map(|()| 0),
-        args::Command::Serve(a) => cmd::serve::run_serve(&a),
-        args::Command::Export(a) => cmd::export::run(&a).map(|()| 0),
-        args::Command::Prototype(a) => cmd::prototype::run(&a).map(|()| 0),
+        args::Command::Eval(a) => cmd::eval::run(&a),
+        args::Command::Design(a) => cmd::design::run(&a),
+        args::Command::Chart(a) => cmd::chart::run(&a),
+        args::Command::Bench(a) => cmd::bench::run(&a),
+        args::Command::Fk(a) => cmd::fk::run(&a),
+        args::Command::Tolerance(a) => cmd::tolerance::run(&a),
+        args::Command::Serve(a) => cmd::serve::run(&a),
+        args::Command::Export(a) => cmd::export::run(&a),
+        args::Command::Prototype(a) => cmd::prototype::run(&a),
         args::Command::Calibrate(args::CalibrateArgs {
             command: Some(args::CalibrateCommand::Plan(a)),
             ..
-        }) => cmd::plan::run(&a).map(|()| 0),
-        args::Command::Calibrate(a) => cmd::calibrate::run(&a).map(|()| 0),
+        }) => cmd::plan::run(&a),
+        args::Command::Calibrate(a) => cmd::calibrate::run(&a),
     };
     match result {
-        Ok(code) => ExitCode::from(code as u8),
+        Ok(code) => code,
         // The reader closed stdout (`uru3 … | head -1`): it has what it wanted.
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
-            let code = if e.downcast_ref::<InputError>().is_some() {
-                2
-            } else {
-                1
-            };
+            let code = if is_bad_input(&e) { 2 } else { 1 };
             // Not eprintln!, which panics when stderr is closed.
             let _ = writeln!(std::io::stderr(), "error: {}", one_line(&format!("{e:#}")));
             ExitCode::from(code)
         }
     }
+}
+
+/// Whether an error is bad input (exit status 2): an [`InputError`], or a file the atomic writer
+/// refuses to replace because its target cannot take a file.
+fn is_bad_input(e: &anyhow::Error) -> bool {
+    e.downcast_ref::<InputError>().is_some()
+        || e.downcast_ref::<WriteError>()
+            .is_some_and(WriteError::is_bad_input)
 }
 
 /// Whether an error, or any error it wraps, is a write to a closed pipe.

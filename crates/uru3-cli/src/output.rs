@@ -1,6 +1,7 @@
-//! Writing results: text on stdout that never panics on a closed pipe ([`outln!`], [`out!`]),
-//! single files replaced atomically ([`write_atomically`], over [`uru3_answers::io::atomic`]) and
-//! whole folders of result files replaced as one set ([`OutputSet`]).
+//! Writing results: text on stdout that never panics on a closed pipe ([`outln!`], [`out!`]) and
+//! whole folders of result files replaced as one set ([`OutputSet`]). Single files are replaced
+//! by the one atomic writer, [`uru3_answers::io::atomic`], whose refusals of a target that
+//! cannot take a file `main` maps to exit status 2 like every bad input.
 //!
 //! # Printing on stdout
 //!
@@ -59,7 +60,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
-use uru3_answers::io::atomic::{self, process_alive, sync_folder};
+use uru3_answers::io::atomic::{process_alive, sync_folder};
 use uru3_answers::io::input::InputError;
 
 /// `print!` that returns an [`std::io::Result`] instead of panicking (see the module docs).
@@ -86,15 +87,6 @@ pub fn write_stdout(args: std::fmt::Arguments) -> std::io::Result<()> {
     let mut o = std::io::stdout().lock();
     o.write_fmt(args)?;
     o.flush()
-}
-
-/// Replace one file atomically through the one writer, [`uru3_answers::io::atomic`]: a target that
-/// cannot take a file (a device, FIFO, socket or folder, a missing folder) is bad input.
-pub fn write_atomically(path: &Path, bytes: impl AsRef<[u8]>) -> Result<()> {
-    match atomic::write_atomically(path, bytes) {
-        Err(e) if e.is_bad_input() => Err(InputError(e.to_string()).into()),
-        r => Ok(r?),
-    }
 }
 
 /// The environment variable of the crash-consistency test hook (module docs).

@@ -4,6 +4,7 @@ use crate::args::BenchArgs;
 use crate::output::outln;
 use anyhow::{Context, Result};
 use serde_json::json;
+use std::process::ExitCode;
 use std::time::Instant;
 use uru3::eval::batch::{Batch, Code, Columns};
 use uru3::eval::kernel::{evaluate_batch, Poses, Simd, SIMD};
@@ -16,7 +17,7 @@ use uru3_answers::io::pose_csv::{PoseCsv, BLOCK_BYTES};
 /// total (`seconds`, and `poses_per_second` = poses × repeat / total, the mean-based rate it
 /// always was), the best, median, mean and slowest evaluation of the whole file (s), the rates of
 /// the best and the median (poses/s), and the vector path in use (`simd`).
-pub fn run_bench(args: &BenchArgs) -> Result<i32> {
+pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
@@ -74,7 +75,7 @@ pub fn run_bench(args: &BenchArgs) -> Result<i32> {
         "ok": (0..out.len()).filter(ok).count(),
     });
     outln!("{}", serde_json::to_string_pretty(&v)?)?;
-    Ok(0)
+    Ok(ExitCode::SUCCESS)
 }
 
 /// The per-evaluation times of a run (s): `total` their sum, `best` ≤ `median` ≤ `max`, and

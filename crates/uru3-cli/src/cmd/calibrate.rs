@@ -9,6 +9,7 @@ use crate::args::CalibrateArgs;
 use crate::output::{outln, OutputSet, SetKind};
 use anyhow::Result;
 use std::path::Path;
+use std::process::ExitCode;
 use uru3_answers::answers::calibration::{is_calibration_summary, residual_rms, CalibrationRun};
 use uru3_answers::answers::calibration_runs::{
     calibrated_design_toml, calibration_summary_text, run_calibration, CalibrateInputs,
@@ -24,7 +25,7 @@ static CALIBRATION_SET: SetKind = SetKind {
 };
 
 /// Run `uru3 calibrate`.
-pub fn run(args: &CalibrateArgs) -> Result<()> {
+pub fn run(args: &CalibrateArgs) -> Result<ExitCode> {
     let (Some(design_path), Some(measurements_path), Some(out)) = (
         args.design.as_deref(),
         args.measurements.as_deref(),
@@ -73,7 +74,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     output.commit()?;
     print_summary(&run)?;
     outln!("wrote {}", shown.display())?;
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
 fn print_summary(run: &CalibrationRun) -> Result<()> {

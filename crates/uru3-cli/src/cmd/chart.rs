@@ -13,7 +13,7 @@ mod record;
 mod table;
 
 use crate::args::ChartArgs;
-use crate::output::{outln, write_atomically};
+use crate::output::outln;
 use crate::settings::{margin_flag, progress_target, settle_spec, xi_x_max_flag, zeta_flag};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -22,13 +22,15 @@ use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use uru3::design::flow::{run, FlowSettings, MARGIN_SAFETY};
+use uru3::design::flow::{self, FlowSettings, MARGIN_SAFETY};
 use uru3::design::optimisation::{search_reach, Silent, SolverSettings, Spec};
 use uru3::io::spec_file::{parse_chart_sweep, SweepText};
 use uru3::model::modes::Margins;
+use uru3_answers::io::atomic::write_atomically;
 use uru3_answers::io::input::InputError;
 
 use record::Record;
+use std::process::ExitCode;
 use table::{Table, TornTail};
 use uru3_answers::chart_rows::{
     self, cell_text, value, ChartRow, Elbows, Key, Kind, MarginRow, MarginSettings, Num, ReachRow,
@@ -234,7 +236,7 @@ fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> ChartRow {
         ..FlowSettings::default()
     };
     let t = Instant::now();
-    let outcome = run(&s, &settings, &Silent);
+    let outcome = flow::run(&s, &settings, &Silent);
     let seconds = t.elapsed().as_secs_f64();
     let empty = ChartRow {
         xi_x_max: Key::new(xi),
@@ -312,7 +314,7 @@ fn reach_row(spec: &Spec, zeta: f64) -> ReachRow {
         search_zeta: false,
         ..FlowSettings::default()
     };
-    let o = run(&s, &settings, &Silent);
+    let o = flow::run(&s, &settings, &Silent);
     let seconds = t.elapsed().as_secs_f64();
     let (largest, d) = match &o {
         Ok(o) => (o.largest_feasible_xi_x_max, o.design.as_ref()),
@@ -392,7 +394,7 @@ fn margin_row(spec: &Spec, margin: f64) -> MarginRow {
 fn write_table<R: Row>(path: &Path, rows: &BTreeMap<R::Key, R>) -> Result<()> {
     let mut text = chart_rows::header_line(R::KIND)?;
     text.extend(chart_rows::row_lines(rows.values())?);
-    write_atomically(path, &String::from_utf8(text)?)
+    Ok(write_atomically(path, &String::from_utf8(text)?)?)
 }
 
 fn progress(quiet: bool, n: usize) -> ProgressBar {
@@ -730,7 +732,7 @@ fn refuse_flags(args: &ChartArgs, what: &str, flags: &[(&str, bool)]) -> Result<
 }
 
 /// Run `uru3 chart`.
-pub fn run_chart(args: &ChartArgs) -> Result<i32> {
+pub fn run(args: &ChartArgs) -> Result<ExitCode> {
     if args.what.as_deref() == Some("merge") {
         return merge(args);
     }
@@ -759,7 +761,7 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
 
 /// Run the sweep of `points` (or this run's shard of it) into `args.out`, reusing the rows its
 /// table already holds.
-fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Result<i32> {
+fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Result<ExitCode> {
     let kind = R::KIND;
     let mut sweep_name = "this sweep".to_string();
     let sweep_points = points.len();
@@ -868,7 +870,7 @@ fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Re
         t0.elapsed().as_secs_f64(),
         args.out.display()
     )?;
-    Ok(0)
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Why a resumed run may not reuse a table whose record is `old` (`new`: this run's).
@@ -939,7 +941,7 @@ fn shard_table(p: &Path) -> Result<(Kind, PathBuf)> {
 /// row is validated; the settings columns must agree across all shards; one point in two
 /// shards must have the same values (but for `seconds`). A shard whose run is still writing
 /// it (its folder locked) or was interrupted mid-row is refused.
-fn merge(args: &ChartArgs) -> Result<i32> {
+fn merge(args: &ChartArgs) -> Result<ExitCode> {
     refuse_flags(
         args,
         "chart merge",
@@ -995,7 +997,7 @@ fn merge_shard(p: &Path, out: &Path) -> Result<(Kind, PathBuf)> {
 
 /// Merge the shards of `args` (the first one checked already: its table is `first`) into one
 /// `R` table in `args.out` (canonical `out`), and draw its page.
-fn merge_into<R: Sweep>(args: &ChartArgs, out: &Path, first: PathBuf) -> Result<i32> {
+fn merge_into<R: Sweep>(args: &ChartArgs, out: &Path, first: PathBuf) -> Result<ExitCode> {
     let kind = R::KIND;
     let mut files = vec![first.clone()];
     for p in &args.inputs[1..] {
@@ -1091,7 +1093,7 @@ fn merge_into<R: Sweep>(args: &ChartArgs, out: &Path, first: PathBuf) -> Result<
     write_table(&path, &table.rows)?;
     R::write_page(&args.out, &table.rows)?;
     outln!("merged {} points into {}", table.rows.len(), path.display())?;
-    Ok(0)
+    Ok(ExitCode::SUCCESS)
 }
 
 /// The shards given to a merge (`files`, their `records`, the rows `read` from each) make the

@@ -6,9 +6,10 @@ use crate::settings::{progress_target, settle_spec};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::Instant;
-use uru3::design::flow::{run, DesignOutcome, Designed, FlowSettings, PAPER_MAX_ERROR_INDEX};
+use uru3::design::flow::{self, DesignOutcome, Designed, FlowSettings, PAPER_MAX_ERROR_INDEX};
 use uru3::design::optimisation::{Observer, Spec};
 use uru3::design::verdict::verdict;
 use uru3::eval::hardware::AtPose;
@@ -193,7 +194,7 @@ fn print_summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> std::io:
 /// Run `uru3 design`: check `--out` (before any work), find the design, write its output set
 /// (replacing the folder as a whole, `crate::output::OutputSet`), then print the summary. The
 /// files are written before anything is printed, so a closed stdout (`| head -1`) loses none.
-pub fn run_design(args: &DesignArgs) -> Result<i32> {
+pub fn run(args: &DesignArgs) -> Result<ExitCode> {
     let spec = settle_spec(&args.into())?;
     let mut set = match &args.out {
         Some(out) => OutputSet::prepare(out, false, &DESIGN_SET)?,
@@ -202,7 +203,7 @@ pub fn run_design(args: &DesignArgs) -> Result<i32> {
     let settings = FlowSettings::default();
     let progress = Progress::new(args.quiet);
     let t0 = Instant::now();
-    let outcome = run(&spec, &settings, &progress)?;
+    let outcome = flow::run(&spec, &settings, &progress)?;
     let seconds = t0.elapsed().as_secs_f64();
     progress.bar.finish_and_clear();
     write_outputs(&mut set, Path::new(""), &outcome, &spec, seconds)?;
@@ -217,9 +218,9 @@ pub fn run_design(args: &DesignArgs) -> Result<i32> {
         r => r?,
     }
     Ok(if args.strict && !verdict(&outcome, &spec).is_met() {
-        1
+        ExitCode::FAILURE
     } else {
-        0
+        ExitCode::SUCCESS
     })
 }
 

@@ -4,6 +4,7 @@ use crate::args::EvalArgs;
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::Path;
+use std::process::ExitCode;
 use uru3::eval::batch::{Batch, Columns};
 use uru3::eval::kernel::evaluate_batch;
 use uru3::eval::report::{evaluate_pose, Detail, PoseEvaluation};
@@ -18,7 +19,7 @@ use uru3_answers::io::input::{grid_poses, load_design, parse_pose, InputError};
 use uru3_answers::io::pose_csv::{PoseBlock, PoseCsv, BLOCK_BYTES};
 
 /// Run `uru3 eval`.
-pub fn run(args: &EvalArgs) -> Result<()> {
+pub fn run(args: &EvalArgs) -> Result<ExitCode> {
     let design = load_design(&args.design)?;
     match (&args.pose, &args.poses) {
         (Some(p), None) => {
@@ -47,7 +48,8 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             None => Err(InputError("eval: give one of --pose, --poses or --grid".into()).into()),
         },
         _ => Err(InputError("eval: give exactly one of --pose, --poses or --grid".into()).into()),
-    }
+    }?;
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Evaluate the saved field over the saved workspace: the poses `(xi_z, xi_x, phi(xi_x, xi_z))`

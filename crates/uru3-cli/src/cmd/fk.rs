@@ -7,6 +7,7 @@ use crate::args::FkArgs;
 use anyhow::{anyhow, Context, Result};
 use std::io::Write;
 use std::path::Path;
+use std::process::ExitCode;
 use uru3::io::design_file::DesignFile;
 use uru3::kinematics::fk::{forward_kinematics, FkSolutions, TrackError, TrackOptions, Tracker};
 use uru3_answers::answers::calibrated::{BuiltAssembly, BuiltStatus};
@@ -24,7 +25,7 @@ pub const TRACK_HEADER: [&str; 9] = [
 ];
 
 /// Run `uru3 fk`.
-pub fn run_fk(args: &FkArgs) -> Result<i32> {
+pub fn run(args: &FkArgs) -> Result<ExitCode> {
     let design = load_design(&args.design)?;
     match (&args.theta, &args.path, &args.start) {
         (Some(t), None, None) => {
@@ -42,11 +43,11 @@ pub fn run_fk(args: &FkArgs) -> Result<i32> {
             } else {
                 write_table(&mut out, &design, theta, &fk)?;
             }
-            Ok(0)
+            Ok(ExitCode::SUCCESS)
         }
         (None, Some(path), Some(start)) => {
             track(&design, path, start)?;
-            Ok(0)
+            Ok(ExitCode::SUCCESS)
         }
         _ => Err(InputError(
             "fk: give --theta T1,T2,T3, or --path FILE.csv with --start XI_Z,XI_X,PHI".into(),

@@ -6,6 +6,7 @@ use crate::args::PlanArgs;
 use crate::output::{outln, OutputSet, SetKind};
 use anyhow::Result;
 use std::path::Path;
+use std::process::ExitCode;
 use uru3_answers::answers::calibration::is_plan_summary;
 use uru3_answers::answers::calibration_runs::{run_plan, MeasuringFlags, PlanFlags};
 use uru3_answers::io::input::load_design;
@@ -18,7 +19,7 @@ static PLAN_SET: SetKind = SetKind {
 };
 
 /// Run `uru3 calibrate plan`.
-pub fn run(args: &PlanArgs) -> Result<()> {
+pub fn run(args: &PlanArgs) -> Result<ExitCode> {
     let design = load_design(&args.design)?;
     let shown = args.design.display().to_string();
     let flags = PlanFlags {
@@ -73,5 +74,5 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         "wrote {}/poses.csv, random-poses.csv, summary.json",
         out.display()
     )?;
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }

@@ -6,6 +6,7 @@ use crate::args::PrototypeArgs;
 use crate::output::{outln, OutputSet, SetKind};
 use anyhow::Result;
 use std::path::Path;
+use std::process::ExitCode;
 use uru3::calibration::prototype::{Prototype, PrototypeOptions};
 use uru3::model::pose::Pose;
 use uru3_answers::answers::calibration::{
@@ -29,7 +30,7 @@ static PROTOTYPE_SET: SetKind = SetKind {
 const BLOCK_BYTES: usize = 1 << 16;
 
 /// Run `uru3 prototype`.
-pub fn run(args: &PrototypeArgs) -> Result<()> {
+pub fn run(args: &PrototypeArgs) -> Result<ExitCode> {
     let design = load_design(&args.design)?;
     let shown = args.design.display().to_string();
     let flags = PrototypeFlags {
@@ -59,7 +60,8 @@ pub fn run(args: &PrototypeArgs) -> Result<()> {
     set.write(Path::new("summary.json"), run.summary.as_bytes())?;
     let out = set.shown().to_path_buf();
     set.commit()?;
-    print_summary(&run.prototype, &opts, &out)
+    print_summary(&run.prototype, &opts, &out)?;
+    Ok(ExitCode::SUCCESS)
 }
 
 fn print_summary(p: &Prototype, opts: &PrototypeOptions, out: &Path) -> Result<()> {

@@ -59,6 +59,7 @@ use axum::{Json, Router};
 use std::f64::consts::FRAC_PI_2;
 use std::io::Write;
 use std::net::{IpAddr, SocketAddr};
+use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::Semaphore;
@@ -126,7 +127,7 @@ struct App {
 }
 
 /// Run `uru3 serve` until interrupted (Ctrl-C): exit status 0.
-pub fn run_serve(args: &ServeArgs) -> Result<i32> {
+pub fn run(args: &ServeArgs) -> Result<ExitCode> {
     let design = load_design(&args.design)?;
     let ip: IpAddr = args.bind.parse().map_err(|_| {
         InputError(format!(
@@ -178,7 +179,7 @@ pub fn run_serve(args: &ServeArgs) -> Result<i32> {
         .await;
         anyhow::Ok(())
     })?;
-    Ok(0)
+    Ok(ExitCode::SUCCESS)
 }
 
 impl App {

@@ -3,7 +3,6 @@
 //! chart's table; the findings against the paper that `chart.html` lists.
 
 use super::charts::{line_chart, Series};
-use crate::output::write_atomically;
 use anyhow::Result;
 use maud::{html, Markup, PreEscaped};
 use serde::Serialize;
@@ -14,6 +13,7 @@ use uru3_answers::chart_rows::{
     self, num_text, value, ChartRow, Key, MarginRow, ReachRow, Status, CHART_HEADER, MARGIN_HEADER,
     REACH_HEADER, REACH_LIMIT,
 };
+use uru3_answers::io::atomic::write_atomically;
 
 /// The chart pages' style sheets: the body, the inline figures, the table.
 const BODY_STYLE: &str = "body{font-family:sans-serif;margin:2em}";
@@ -114,7 +114,7 @@ pub(crate) fn write_chart_page(out: &Path, rows: &BTreeMap<(Key, Key), ChartRow>
     };
     let style = format!("{BODY_STYLE}{FIGURE_STYLE}{TABLE_STYLE}");
     let html = page("uru3 design chart", Some(&style), "uru3 design chart", body);
-    write_atomically(&out.join("chart.html"), &html)
+    Ok(write_atomically(&out.join("chart.html"), &html)?)
 }
 
 /// What the sweep says about the paper's statements (Huda et al. 2011, §5.2), computed from
@@ -269,7 +269,7 @@ pub(crate) fn write_reach_page(out: &Path, rows: &BTreeMap<Key, ReachRow>) -> Re
         "Reach of a continuous field against zeta",
         body,
     );
-    write_atomically(&out.join("reach.html"), &html)
+    Ok(write_atomically(&out.join("reach.html"), &html)?)
 }
 
 /// The margin chart's page: both reach curves against the margin, and the table.
@@ -321,7 +321,7 @@ pub(crate) fn write_margin_page(out: &Path, rows: &BTreeMap<Key, MarginRow>) -> 
         "Reach of a continuous field against the singularity margin",
         body,
     );
-    write_atomically(&out.join("margin.html"), &html)
+    Ok(write_atomically(&out.join("margin.html"), &html)?)
 }
 
 /// A chart page: `title`, an optional style sheet, the heading `h1`, then `body`.

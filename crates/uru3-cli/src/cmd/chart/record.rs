@@ -12,7 +12,6 @@
 //! warning: its rows are checked against the ranges of this run's spec (resume) or of the other
 //! shards' record (merge), and a resume writes the record from then on.
 
-use crate::output::write_atomically;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 use std::collections::BTreeMap;
@@ -20,6 +19,7 @@ use std::path::Path;
 use uru3::design::optimisation::Spec;
 use uru3::model::modes::Margins;
 use uru3_answers::chart_rows::Kind;
+use uru3_answers::io::atomic::write_atomically;
 use uru3_answers::io::input::InputError;
 
 /// Largest record file read (bytes): a record is under 2 kB; this only bounds the read.
@@ -110,7 +110,7 @@ impl Record {
     pub fn write(&self, path: &Path) -> anyhow::Result<()> {
         let mut text = serde_json::to_string_pretty(self)?;
         text.push('\n');
-        write_atomically(path, &text)
+        Ok(write_atomically(path, &text)?)
     }
 
     /// The record at `path`, if there is one. Only a regular file of at most 1 MiB is read.
