@@ -1,6 +1,8 @@
-//! The subcommands, one file each: it turns validated settings into work on the library and
-//! writes the command's outputs. Flags are parsed in [`crate::args`] and validated in
-//! [`crate::settings`]; pages are drawn in [`crate::render`].
+//! The subcommands, one module each: it turns validated settings into work on the library and
+//! writes the command's outputs. Each is entered one way, `NAME::run(&args) ->
+//! anyhow::Result<ExitCode>` (the exit status of a run that succeeds; `main` maps the errors).
+//! Flags are parsed in [`crate::args`] and validated in [`crate::settings`]; pages are drawn in
+//! [`crate::render`].
 
 pub mod bench;
 pub mod calibrate;
