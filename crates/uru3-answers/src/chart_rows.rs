@@ -11,7 +11,8 @@
 //! The rows are read from [`csv::StringRecord`]s rather than by `csv::Reader::deserialize`:
 //! serde reports a cell that does not parse in its own words and before any check that looks
 //! at two cells (the status decides which cells are empty), so it cannot name the first wrong
-//! cell with the messages of issue 12 (`rb_over_rp: 'abc' where the status … leaves it empty`).
+//! cell with messages that say what is wrong with it (`rb_over_rp: 'abc' where the status …
+//! leaves it empty`).
 
 use crate::io::input::InputError;
 use serde::{Serialize, Serializer};

@@ -1,4 +1,4 @@
-//! The hardware part of the design verdict in words (issue 15), one home for the terminal
+//! The hardware part of the design verdict in words, one home for the terminal
 //! summary, `summary.json`'s `verdict`, `design.toml`'s header and the report: what a delivered
 //! field misses (margins, joint ranges, clearance, with where), and which joint limit binds the
 //! reach. Angles in radians, lengths in units of rp.

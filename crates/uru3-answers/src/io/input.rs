@@ -27,8 +27,8 @@ impl std::error::Error for InputError {}
 
 /// The longest record (line, or lines of one quoted record) read from a CSV input (pose file,
 /// path file), in bytes: 1 MiB, some 35,000 times a pose row. A longer one is bad input, found
-/// after at most this many bytes, so `/dev/zero` or a 50 MB line costs neither memory nor time
-/// (issue 12).
+/// after at most this many bytes, so `/dev/zero` or a 50 MB line costs neither memory nor
+/// time.
 pub const MAX_RECORD_BYTES: usize = 1 << 20;
 
 /// The message of a record over [`MAX_RECORD_BYTES`] that starts on `line` of `shown`.
@@ -336,7 +336,7 @@ mod tests {
         assert_eq!(e, "p.csv:2: xi_z: 'abc' is not a number");
     }
 
-    /// Issue 12: a path-file record over the limit is refused at the line after the last record
+    /// A path-file record over the limit is refused at the line after the last record
     /// (here the one it starts on), with the rows before it read; a quoted record of many short
     /// lines too.
     #[test]

@@ -33,8 +33,8 @@
 //! - **Memory.** At most [`blocks_in_flight`] blocks (input, poses and output) are alive at
 //!   once, and a block outgrows `block_bytes` only by one record of at most
 //!   [`MAX_RECORD_BYTES`]; a longer record (or header) is bad input, named by its line once
-//!   that many bytes have been read (issue 12: `/dev/zero` or one 50 MB line grew memory
-//!   and rescanned the growing block for minutes).
+//!   that many bytes have been read (else `/dev/zero` or one 50 MB line would grow memory
+//!   and rescan the growing block for minutes).
 
 use crate::io::input::{
     admissible_pose, csv_problem, header_error, is_too_long, parse_number, record_too_long,
@@ -423,7 +423,7 @@ impl Layout {
                         })?;
                         *value = parse_number(field, &what)?;
                     }
-                    // The one admissible range of a pose, as `--pose` (issue 27): a row of
+                    // The one admissible range of a pose, as `--pose`: a row of
                     // degrees typed for radians is refused like a row of text.
                     let place = || format!("{}:{}", self.shown, line());
                     admissible_pose(Pose::new(v[0], v[1], v[2]), &place)?;

@@ -82,7 +82,7 @@ pub fn parse_list(flag: &str, text: &str) -> Result<Vec<f64>, InputError> {
 
 /// Most points of one sweep, and of one list or range of values: far more than a chart is
 /// drawn from (each point is a design search of seconds), few enough that the sweep, its
-/// table and its pages stay small (issue 12: no input makes a command run without end).
+/// table and its pages stay small (no input makes a command run without end).
 pub const MAX_SWEEP_POINTS: usize = 100_000;
 
 fn round9(x: f64) -> f64 {
@@ -407,7 +407,8 @@ const LOCK_FILE: &str = "chart.lock";
 /// id), held while the value lives. The kernel releases it when the process ends, however it
 /// ends, so a killed run leaves no lock behind that blocks the next one; a run that ends
 /// (success or error) removes the file too, while still holding it and only if the path is
-/// still its own file (issue 27).
+/// still its own file (so that no stale lock is left for a reader to wonder about, and
+/// another run's lock is never removed).
 struct FolderLock {
     file: File,
     path: PathBuf,

@@ -95,7 +95,8 @@ pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(10);
 pub const GRID_JOBS: usize = 2;
 
 /// The pose angles the API accepts and hands out (rad): the library's one range of every pose a
-/// user gives, [`uru3::model::pose::POSE_LIMITS`] (issue 27).
+/// user gives, [`uru3::model::pose::POSE_LIMITS`], so that every pose it hands out can be sent
+/// back.
 pub use uru3::model::pose::{PoseLimits, POSE_LIMITS};
 mod body;
 use body::{check_angle, pose_of};

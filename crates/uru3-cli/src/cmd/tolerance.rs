@@ -15,7 +15,7 @@ use uru3_answers::io::input::{grid_poses, load_design, parse_pose, InputError};
 
 /// Most Monte Carlo samples of one run, poses × samples per pose: about an hour on two cores
 /// (≈ 2·10⁵ re-closures/s measured on a 2-core Intel Xeon), so that no grid and sample count
-/// asks for a run of days (issue 12).
+/// asks for a run of days (no input makes a command run without end).
 pub const MAX_TOTAL_SAMPLES: usize = 1_000_000_000;
 
 /// Run `uru3 tolerance`.

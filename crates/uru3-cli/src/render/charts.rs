@@ -804,8 +804,8 @@ mod tests {
         );
     }
 
-    /// Issue 12, item 1: an infinite or huge value among a chart's points made the axis
-    /// computation loop for ever; such points are left out of the drawing, in bounded time.
+    /// An infinite or huge value among a chart's points once made the axis computation loop
+    /// for ever; such points are left out of the drawing, in bounded time.
     #[test]
     fn charts_of_infinite_and_huge_values_end() {
         let (tx, rx) = std::sync::mpsc::channel();

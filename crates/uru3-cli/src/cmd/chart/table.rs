@@ -250,7 +250,7 @@ fn show(fields: &[(String, String)]) -> String {
 
 /// Largest table file read (bytes): a sweep's table of
 /// [`crate::cmd::chart::MAX_SWEEP_POINTS`] rows is under 30 MB, so 64 MiB holds any table uru3
-/// writes; a larger file is refused before it is read (issue 12: bounded input).
+/// writes; a larger file is refused before it is read (no input costs unbounded memory).
 pub const MAX_TABLE_BYTES: u64 = 64 << 20;
 
 /// The bytes of a table file. Only a regular file is read (a pipe or device could block for
