@@ -846,7 +846,16 @@ mod tests {
             std::fs::create_dir_all(p.parent().unwrap()).unwrap();
             p
         };
-        let free = |p: &Path| !p.exists() && !p.is_symlink();
+        // Free: nothing at the name, and every folder on the way to it absent or a real folder
+        // (not a link, nor a file that a name below it would need to be a folder).
+        let free = |p: &Path| {
+            !p.exists()
+                && !p.is_symlink()
+                && p.ancestors()
+                    .skip(1)
+                    .take_while(|a| *a != dir)
+                    .all(|a| !a.is_symlink() && (a.is_dir() || !a.exists()))
+        };
         match f {
             Foreign::File(n, b) if free(&dir.join(n)) => std::fs::write(at(n), b).unwrap(),
             Foreign::Folder(n) if free(&dir.join(n)) => {
