@@ -1,6 +1,7 @@
-//! Writing results: text on stdout that never panics on a closed pipe ([`outln!`], [`out!`]),
-//! single files replaced atomically ([`write_atomically`], over [`uru3_cli::io::atomic`]) and
-//! whole folders of result files replaced as one set ([`OutputSet`]).
+//! Writing results: text on stdout that never panics on a closed pipe ([`outln!`], [`out!`]) and
+//! whole folders of result files replaced as one set ([`OutputSet`]). Single files are replaced
+//! by the one atomic writer, [`uru3_answers::io::atomic`], whose refusals of a target that
+//! cannot take a file `main` maps to exit status 2 like every bad input.
 //!
 //! # Printing on stdout
 //!
@@ -54,13 +55,13 @@
 //! for the crash-consistency test (`tests/output_sets.rs`), which kills a run at every step; it
 //! is a test hook, not a feature: never set it in production.
 
-use crate::input::InputError;
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
-use uru3_cli::io::atomic::{self, process_alive, sync_folder};
+use uru3_answers::io::atomic::{process_alive, sync_folder};
+use uru3_answers::io::input::InputError;
 
 /// `print!` that returns an [`std::io::Result`] instead of panicking (see the module docs).
 #[allow(unused_macros)]
@@ -86,15 +87,6 @@ pub fn write_stdout(args: std::fmt::Arguments) -> std::io::Result<()> {
     let mut o = std::io::stdout().lock();
     o.write_fmt(args)?;
     o.flush()
-}
-
-/// Replace one file atomically through the one writer, [`uru3_cli::io::atomic`]: a target that
-/// cannot take a file (a device, FIFO, socket or folder, a missing folder) is bad input.
-pub fn write_atomically(path: &Path, bytes: impl AsRef<[u8]>) -> Result<()> {
-    match atomic::write_atomically(path, bytes) {
-        Err(e) if e.is_bad_input() => Err(InputError(e.to_string()).into()),
-        r => Ok(r?),
-    }
 }
 
 /// The environment variable of the crash-consistency test hook (module docs).
@@ -637,7 +629,7 @@ mod tests {
     static KIND: SetKind = SetKind {
         name: "design",
         summary: "summary.json",
-        is_summary: uru3_cli::answers::design::is_summary,
+        is_summary: uru3_answers::answers::design::is_summary,
     };
 
     /// A summary as uru3 writes one (its shape; the numbers do not matter here).
@@ -854,7 +846,16 @@ mod tests {
             std::fs::create_dir_all(p.parent().unwrap()).unwrap();
             p
         };
-        let free = |p: &Path| !p.exists() && !p.is_symlink();
+        // Free: nothing at the name, and every folder on the way to it absent or a real folder
+        // (not a link, nor a file that a name below it would need to be a folder).
+        let free = |p: &Path| {
+            !p.exists()
+                && !p.is_symlink()
+                && p.ancestors()
+                    .skip(1)
+                    .take_while(|a| *a != dir)
+                    .all(|a| !a.is_symlink() && (a.is_dir() || !a.exists()))
+        };
         match f {
             Foreign::File(n, b) if free(&dir.join(n)) => std::fs::write(at(n), b).unwrap(),
             Foreign::Folder(n) if free(&dir.join(n)) => {

@@ -6,15 +6,16 @@
 //! (`uru3::calibration::verification`).
 
 use crate::args::CalibrateArgs;
-use crate::input::{load_design, InputError};
 use crate::output::{outln, OutputSet, SetKind};
 use anyhow::Result;
 use std::path::Path;
-use uru3_cli::answers::calibration::{is_calibration_summary, residual_rms, CalibrationRun};
-use uru3_cli::answers::calibration_runs::{
+use std::process::ExitCode;
+use uru3_answers::answers::calibration::{is_calibration_summary, residual_rms, CalibrationRun};
+use uru3_answers::answers::calibration_runs::{
     calibrated_design_toml, calibration_summary_text, run_calibration, CalibrateInputs,
 };
-use uru3_cli::io::measurements_csv::{read_marker_coordinates, read_measurements};
+use uru3_answers::io::input::{load_design, InputError};
+use uru3_answers::io::measurements_csv::{read_marker_coordinates, read_measurements};
 
 /// The output set of `uru3 calibrate`.
 static CALIBRATION_SET: SetKind = SetKind {
@@ -24,7 +25,7 @@ static CALIBRATION_SET: SetKind = SetKind {
 };
 
 /// Run `uru3 calibrate`.
-pub fn run(args: &CalibrateArgs) -> Result<()> {
+pub fn run(args: &CalibrateArgs) -> Result<ExitCode> {
     let (Some(design_path), Some(measurements_path), Some(out)) = (
         args.design.as_deref(),
         args.measurements.as_deref(),
@@ -73,7 +74,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     output.commit()?;
     print_summary(&run)?;
     outln!("wrote {}", shown.display())?;
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
 fn print_summary(run: &CalibrationRun) -> Result<()> {

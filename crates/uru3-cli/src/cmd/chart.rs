@@ -3,19 +3,17 @@
 //! against `zeta` (`reach`) and against the singularity margin (`margin`). Rows are appended to
 //! the table as points finish, so an interrupted run resumes where it stopped; `--shard K/N` and
 //! `merge` spread a sweep over machines. What a resumed run or a merge reuses is validated row
-//! by row as it is read into typed rows ([`rows`], [`table`]); one run at a time writes a
+//! by row as it is read into typed rows ([`uru3_answers::chart_rows`], [`table`]); one run at a time writes a
 //! folder (`DIR/chart.lock`); a kill at any write leaves a folder that the next run resumes:
 //! the header is written whole or not at all, a torn last row is cut off and computed again,
 //! every other output is written to a temporary name and renamed, the table before the pages
 //! drawn from it.
 
 mod record;
-pub(crate) mod rows;
 mod table;
 
 use crate::args::ChartArgs;
-use crate::input::InputError;
-use crate::output::{outln, write_atomically};
+use crate::output::outln;
 use crate::settings::{margin_flag, progress_target, settle_spec, xi_x_max_flag, zeta_flag};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -24,17 +22,24 @@ use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use uru3::design::flow::{run, FlowSettings, MARGIN_SAFETY};
+use uru3::design::flow::{self, FlowSettings, MARGIN_SAFETY};
 use uru3::design::optimisation::{search_reach, Silent, SolverSettings, Spec};
 use uru3::io::spec_file::{parse_chart_sweep, SweepText};
 use uru3::model::modes::Margins;
+use uru3_answers::io::atomic::write_atomically;
+use uru3_answers::io::input::InputError;
 
 use record::Record;
-use rows::{
-    cell_text, value, ChartRow, Elbows, Key, Kind, MarginRow, MarginSettings, Num, ReachRow, Row,
-    RunSettings, Status, REACH_LIMIT,
-};
+use std::process::ExitCode;
 use table::{Table, TornTail};
+use uru3_answers::chart_rows::{
+    self, cell_text, value, ChartRow, Elbows, Key, Kind, MarginRow, MarginSettings, Num, ReachRow,
+    Row, RunSettings, Status, REACH_LIMIT,
+};
+mod merge;
+use merge::merge;
+mod points;
+use points::{chart_row, margin_row, reach_row};
 
 /// The margin chart's default sweep.
 const MARGIN_SWEEP: &str = "0.01:0.1:0.01";
@@ -77,7 +82,7 @@ pub fn parse_list(flag: &str, text: &str) -> Result<Vec<f64>, InputError> {
 
 /// Most points of one sweep, and of one list or range of values: far more than a chart is
 /// drawn from (each point is a design search of seconds), few enough that the sweep, its
-/// table and its pages stay small (issue 12: no input makes a command run without end).
+/// table and its pages stay small (no input makes a command run without end).
 pub const MAX_SWEEP_POINTS: usize = 100_000;
 
 fn round9(x: f64) -> f64 {
@@ -220,180 +225,11 @@ fn parse_shard(text: &str) -> Result<(usize, usize), InputError> {
     Ok((k, n))
 }
 
-/// One chart point: the optimum design of `uru3 design` for it alone (same flow and seed,
-/// without the `zeta` search), or the largest feasible inclination when it cannot be met.
-fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> ChartRow {
-    let s = Spec {
-        xi_x_max: xi,
-        zeta,
-        zeta_range: None,
-        ..spec.clone()
-    };
-    let settings = FlowSettings {
-        search_zeta: false,
-        deliver_when_unmet: false,
-        ..FlowSettings::default()
-    };
-    let t = Instant::now();
-    let outcome = run(&s, &settings, &Silent);
-    let seconds = t.elapsed().as_secs_f64();
-    let empty = ChartRow {
-        xi_x_max: Key::new(xi),
-        zeta: Key::new(zeta),
-        status: Status::NoField,
-        rb_over_rp: None,
-        psi: None,
-        l2_over_rp: None,
-        l3_over_rp: None,
-        max_error_index: None,
-        lower_bound: None,
-        continuity_bound: None,
-        surface_bound: None,
-        field_max_torsion_rate: None,
-        min_abs_det_q: None,
-        min_abs_det_m: None,
-        min_limb_measure: None,
-        largest_feasible_xi_x_max: Num::new(0.0),
-        elbow: None,
-        seed: spec.seed,
-        budget: spec.budget as u64,
-        seconds: Num::seconds(seconds),
-    };
-    match outcome {
-        Ok(o) => match o.design.as_ref() {
-            Some(d) => {
-                let m = &d.mechanism;
-                let e = &d.evaluation;
-                ChartRow {
-                    status: if o.spec_met {
-                        Status::Ok
-                    } else {
-                        Status::Misses
-                    },
-                    rb_over_rp: Some(Num::new(m.rb() / m.rp())),
-                    psi: Some(Num::new(m.psi())),
-                    l2_over_rp: Some(Num::new(m.l2() / m.rp())),
-                    l3_over_rp: Some(Num::new(m.l3() / m.rp())),
-                    max_error_index: e.max_error_index.map(|x| Num::new(x.value)),
-                    lower_bound: d.bounds.pointwise.map(Num::new),
-                    continuity_bound: d.bounds.continuity.map(Num::new),
-                    surface_bound: d.bounds.surface.map(Num::new),
-                    field_max_torsion_rate: Some(Num::new(d.field_rate)),
-                    min_abs_det_q: e.min_abs_det_q.map(|x| Num::new(x.value)),
-                    min_abs_det_m: e.min_abs_det_m.map(|x| Num::new(x.value)),
-                    min_limb_measure: e.min_limb_measure.map(Num::new),
-                    largest_feasible_xi_x_max: Num::new(xi),
-                    elbow: Some(Elbows(m.elbows().map(|x| x.sign() > 0.0))),
-                    ..empty
-                }
-            }
-            None => ChartRow {
-                largest_feasible_xi_x_max: Num::new(o.largest_feasible_xi_x_max),
-                ..empty
-            },
-        },
-        Err(e) => ChartRow {
-            status: Status::no_design(e),
-            ..empty
-        },
-    }
-}
-
-/// The reach chart's point: how far a continuous field reaches at this `zeta`, and the optimum
-/// design there.
-fn reach_row(spec: &Spec, zeta: f64) -> ReachRow {
-    let t = Instant::now();
-    let s = Spec {
-        xi_x_max: REACH_LIMIT,
-        zeta,
-        zeta_range: None,
-        ..spec.clone()
-    };
-    let settings = FlowSettings {
-        search_zeta: false,
-        ..FlowSettings::default()
-    };
-    let o = run(&s, &settings, &Silent);
-    let seconds = t.elapsed().as_secs_f64();
-    let (largest, d) = match &o {
-        Ok(o) => (o.largest_feasible_xi_x_max, o.design.as_ref()),
-        Err(_) => (0.0, None),
-    };
-    ReachRow {
-        zeta: Key::new(zeta),
-        largest_feasible_xi_x_max: Num::new(largest),
-        // Only a field that keeps every margin gives a number.
-        max_error_index: d
-            .filter(|d| d.evaluation.margins_met)
-            .and_then(|d| d.evaluation.max_error_index.map(|x| Num::new(x.value))),
-        lower_bound: d.and_then(|d| d.bounds.pointwise).map(Num::new),
-        continuity_bound: d.and_then(|d| d.bounds.continuity).map(Num::new),
-        surface_bound: d.and_then(|d| d.bounds.surface).map(Num::new),
-        seed: spec.seed,
-        budget: spec.budget as u64,
-        seconds: Num::seconds(seconds),
-    }
-}
-
-/// The margin chart's point: with every margin (`|det Q|`, `|det M|`, limb measures) set to
-/// `margin`, the largest inclination up to [`REACH_LIMIT`] that some design admits a continuous
-/// singularity-free field for, at the spec's `zeta` and with `zeta` free in the design flow's
-/// range, each found by a reach search (the flow's search grid, solver, seed and budget, margins
-/// × [`MARGIN_SAFETY`] as the flow searches them) and confirmed on the flow's fine grid.
-fn margin_row(spec: &Spec, margin: f64) -> MarginRow {
-    let t = Instant::now();
-    let flow = FlowSettings::default();
-    let safe = margin * MARGIN_SAFETY;
-    let fixed = Spec {
-        xi_x_max: REACH_LIMIT,
-        zeta_range: None,
-        margins: Margins {
-            det_q: safe,
-            det_m: safe,
-            limb: safe,
-        },
-        ..spec.clone()
-    };
-    let free = Spec {
-        zeta_range: Some(flow.zeta_range),
-        ..fixed.clone()
-    };
-    let solver = SolverSettings::for_spec(flow.population, flow.local_budget, spec);
-    let a = search_reach(&fixed, flow.search, &flow.fine, &solver, &Silent);
-    let b = search_reach(&free, flow.search, &flow.fine, &solver, &Silent);
-    // The fixed-zeta design belongs to the free family when its zeta lies in the range, so the
-    // free column is the better of the two designs (a heuristic search need not find it again).
-    let (lo, hi) = flow.zeta_range;
-    let witness = a.reach.filter(|_| (lo..=hi).contains(&spec.zeta));
-    let (free_reach, best_zeta) = match (witness, b.reach) {
-        (Some(ra), rb) if rb.is_none_or(|rb| ra > rb) => (Some(ra), Some(spec.zeta)),
-        (_, rb) => (rb, b.mechanism.map(|m| m.zeta())),
-    };
-    let seconds = t.elapsed().as_secs_f64();
-    let MarginSettings {
-        zeta,
-        max_torsion_rate,
-        seed,
-        budget,
-    } = MarginRow::expected(spec);
-    MarginRow {
-        margin: Key::new(margin),
-        largest_xi_x_max_fixed_zeta: a.reach.map(Num::new),
-        largest_xi_x_max_free_zeta: free_reach.map(Num::new),
-        best_zeta: best_zeta.map(Num::new),
-        zeta,
-        max_torsion_rate,
-        seed,
-        budget,
-        seconds: Num::seconds(seconds),
-    }
-}
-
 /// Write the table atomically, its rows in the order of their points.
 fn write_table<R: Row>(path: &Path, rows: &BTreeMap<R::Key, R>) -> Result<()> {
-    let mut text = rows::header_line(R::KIND)?;
-    text.extend(rows::row_lines(rows.values())?);
-    write_atomically(path, &String::from_utf8(text)?)
+    let mut text = chart_rows::header_line(R::KIND)?;
+    text.extend(chart_rows::row_lines(rows.values())?);
+    Ok(write_atomically(path, &String::from_utf8(text)?)?)
 }
 
 fn progress(quiet: bool, n: usize) -> ProgressBar {
@@ -571,7 +407,8 @@ const LOCK_FILE: &str = "chart.lock";
 /// id), held while the value lives. The kernel releases it when the process ends, however it
 /// ends, so a killed run leaves no lock behind that blocks the next one; a run that ends
 /// (success or error) removes the file too, while still holding it and only if the path is
-/// still its own file (issue 27).
+/// still its own file (so that no stale lock is left for a reader to wonder about, and
+/// another run's lock is never removed).
 struct FolderLock {
     file: File,
     path: PathBuf,
@@ -731,7 +568,7 @@ fn refuse_flags(args: &ChartArgs, what: &str, flags: &[(&str, bool)]) -> Result<
 }
 
 /// Run `uru3 chart`.
-pub fn run_chart(args: &ChartArgs) -> Result<i32> {
+pub fn run(args: &ChartArgs) -> Result<ExitCode> {
     if args.what.as_deref() == Some("merge") {
         return merge(args);
     }
@@ -760,7 +597,7 @@ pub fn run_chart(args: &ChartArgs) -> Result<i32> {
 
 /// Run the sweep of `points` (or this run's shard of it) into `args.out`, reusing the rows its
 /// table already holds.
-fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Result<i32> {
+fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Result<ExitCode> {
     let kind = R::KIND;
     let mut sweep_name = "this sweep".to_string();
     let sweep_points = points.len();
@@ -812,7 +649,7 @@ fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Re
         // No table, or not one complete line of it: start one (atomically, so that a kill
         // leaves either no table or its whole header).
         None | Some(table::Split { complete: 0, .. }) => {
-            write_atomically(&path, &String::from_utf8(rows::header_line(kind)?)?)?;
+            write_atomically(&path, &String::from_utf8(chart_rows::header_line(kind)?)?)?;
         }
         // A row torn by an interrupted run: cut it off (one truncation; the point is computed
         // again).
@@ -847,7 +684,7 @@ fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Re
         bar.set_message(R::label(p));
         let row = R::compute(spec, p);
         // Append the finished row at once, so an interruption loses at most the current point.
-        appender.write_all(&rows::row_lines([&row])?)?;
+        appender.write_all(&chart_rows::row_lines([&row])?)?;
         appender.sync_data()?;
         bar.inc(1);
         if let Some(message) = row.progress(&mut best) {
@@ -869,7 +706,7 @@ fn resume<R: Sweep>(args: &ChartArgs, spec: &Spec, mut points: Vec<R::At>) -> Re
         t0.elapsed().as_secs_f64(),
         args.out.display()
     )?;
-    Ok(0)
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Why a resumed run may not reuse a table whose record is `old` (`new`: this run's).
@@ -894,246 +731,6 @@ fn record_mismatch(at: &Path, old: &Record, new: &Record) -> InputError {
         "{shown}: sweep_points: the table's sweep has {} points, this run's {} (the table holds another sweep; use another --out)",
         old.sweep_points, new.sweep_points
     ))
-}
-
-/// Which table a shard given to `merge` is, and its file: a folder holding one of chart.csv,
-/// reach.csv, margin.csv, or such a file (recognised by its header, else by its name).
-fn shard_table(p: &Path) -> Result<(Kind, PathBuf)> {
-    if p.is_dir() {
-        let found: Vec<Kind> = Kind::ALL
-            .into_iter()
-            .filter(|k| p.join(k.file()).exists())
-            .collect();
-        return match found[..] {
-            [k] => Ok((k, p.join(k.file()))),
-            [] => Err(InputError(format!(
-                "{}: no chart file in this folder (chart.csv, reach.csv or margin.csv)",
-                p.display()
-            ))
-            .into()),
-            _ => Err(InputError(format!(
-                "{}: this folder holds more than one chart table; give the file",
-                p.display()
-            ))
-            .into()),
-        };
-    }
-    if !p.exists() {
-        return Err(InputError(format!("{}: no such chart file", p.display())).into());
-    }
-    let bytes = table::read_table_file(p)?;
-    let first = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
-    let first = String::from_utf8_lossy(first);
-    let by_header = Kind::ALL
-        .into_iter()
-        .find(|k| k.header().join(",") == first.trim_end());
-    let by_name = Kind::ALL
-        .into_iter()
-        .find(|k| p.file_name().and_then(|n| n.to_str()) == Some(k.file()));
-    // An unknown header is reported by `Table::read` against the chart table's.
-    let kind = by_header.or(by_name).unwrap_or(Kind::Chart);
-    Ok((kind, p.to_path_buf()))
-}
-
-/// `uru3 chart merge --out DIR SHARD...`: join shards' tables (files or folders holding
-/// chart.csv, reach.csv or margin.csv, all of one kind) into one table and its charts. Every
-/// row is validated; the settings columns must agree across all shards; one point in two
-/// shards must have the same values (but for `seconds`). A shard whose run is still writing
-/// it (its folder locked) or was interrupted mid-row is refused.
-fn merge(args: &ChartArgs) -> Result<i32> {
-    refuse_flags(
-        args,
-        "chart merge",
-        &[
-            ("--xi-x-max", args.xi_x_max.is_some()),
-            ("--zeta", args.zeta.is_some()),
-            ("--margin", args.margin.is_some()),
-            ("--spec", args.spec.is_some()),
-            ("--shard", args.shard.is_some()),
-            ("--budget", args.budget.is_some()),
-            ("--seed", args.seed.is_some()),
-        ],
-    )?;
-    if args.inputs.is_empty() {
-        return Err(InputError(
-            "chart merge: give the shards' chart.csv, reach.csv or margin.csv files or folders"
-                .into(),
-        )
-        .into());
-    }
-    let _lock = lock_folder(&args.out)?;
-    let out = std::fs::canonicalize(&args.out)?;
-    let (kind, first) = merge_shard(&args.inputs[0], &out)?;
-    match kind {
-        Kind::Chart => merge_into::<ChartRow>(args, &out, first),
-        Kind::Reach => merge_into::<ReachRow>(args, &out, first),
-        Kind::Margin => merge_into::<MarginRow>(args, &out, first),
-    }
-}
-
-/// A shard given to merge, checked (not in the `--out` folder `out`, not being written): its
-/// table's kind and file.
-fn merge_shard(p: &Path, out: &Path) -> Result<(Kind, PathBuf)> {
-    let folder = shard_folder(p);
-    if std::fs::canonicalize(&folder).ok().as_deref() == Some(out) {
-        return Err(InputError(format!(
-            "chart merge: {} is in the --out folder; merge into another folder",
-            p.display()
-        ))
-        .into());
-    }
-    let lock = folder.join(LOCK_FILE);
-    if locked(&lock) {
-        return Err(InputError(format!(
-            "{}: a uru3 chart run is still writing this shard ({} is locked); merge after it ends",
-            p.display(),
-            lock.display()
-        ))
-        .into());
-    }
-    shard_table(p)
-}
-
-/// Merge the shards of `args` (the first one checked already: its table is `first`) into one
-/// `R` table in `args.out` (canonical `out`), and draw its page.
-fn merge_into<R: Sweep>(args: &ChartArgs, out: &Path, first: PathBuf) -> Result<i32> {
-    let kind = R::KIND;
-    let mut files = vec![first.clone()];
-    for p in &args.inputs[1..] {
-        let (k, file) = merge_shard(p, out)?;
-        if k != kind {
-            return Err(InputError(format!(
-                "chart merge: {} is a {} table but {} is a {} table",
-                file.display(),
-                k.file(),
-                first.display(),
-                kind.file()
-            ))
-            .into());
-        }
-        files.push(file);
-    }
-    // Every shard's record first: the first one sets the spec the rows are checked against,
-    // and every other must agree with it.
-    let mut reference: Option<(Record, PathBuf)> = None;
-    let mut records = Vec::with_capacity(files.len());
-    let mut warnings = Vec::new();
-    for file in &files {
-        let at = file.with_file_name(kind.record_file());
-        let rec = Record::read(&at)?;
-        match (&rec, &reference) {
-            (Some(r), None) => reference = Some((r.clone(), at.clone())),
-            (Some(r), Some((first, first_at))) => {
-                if let Some((key, a, b)) = first.spec_difference(r) {
-                    return Err(InputError(format!(
-                        "{}: spec.{key}: this shard was computed with {key} = {b}, {} with {a} (mixing them would chart two specs as one)",
-                        at.display(),
-                        first_at.display()
-                    ))
-                    .into());
-                }
-                if r.sweep_points != first.sweep_points
-                    || r.shard.map(|s| s[1]) != first.shard.map(|s| s[1])
-                {
-                    return Err(InputError(format!(
-                        "{}: shard: this shard is of a sweep of {} points in {} shards, {} of one of {} points in {} (shards of two sweeps)",
-                        at.display(),
-                        r.sweep_points,
-                        r.shard.map_or(1, |s| s[1]),
-                        first_at.display(),
-                        first.sweep_points,
-                        first.shard.map_or(1, |s| s[1])
-                    ))
-                    .into());
-                }
-            }
-            (None, _) => warnings.push(format!(
-                "warning: {}: no record of the spec its rows were computed with ({} is missing: a table of an older uru3); merged without a check of its spec or its shard",
-                file.display(),
-                at.display()
-            )),
-        }
-        records.push(rec);
-    }
-    let mut table = Table::<R>::new(None, None, None);
-    if let Some((r, at)) = &reference {
-        table.spec = Some(r.rules(at)?);
-    }
-    let mut read = Vec::with_capacity(files.len());
-    for file in &files {
-        read.push(table.read(file, TornTail::Refuse)?.rows);
-    }
-    if let Some((r, _)) = &reference {
-        check_shard_set(&files, &records, &read, r)?;
-    }
-    // Said once every shard is known to be valid, so that a refusal stays one line.
-    for w in warnings {
-        eprintln!("{w}");
-    }
-    prepare_outputs(&args.out, kind)?;
-    let path = args.out.join(kind.file());
-    let record_path = args.out.join(kind.record_file());
-    match &reference {
-        Some((r, _)) => Record {
-            shard: None,
-            ..r.clone()
-        }
-        .write(&record_path)?,
-        // No shard says what decided its rows: neither may the merged table.
-        None => match std::fs::remove_file(&record_path) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                return Err(
-                    InputError(format!("{}: cannot remove: {e}", record_path.display())).into(),
-                )
-            }
-            _ => {}
-        },
-    }
-    write_table(&path, &table.rows)?;
-    R::write_page(&args.out, &table.rows)?;
-    outln!("merged {} points into {}", table.rows.len(), path.display())?;
-    Ok(0)
-}
-
-/// The shards given to a merge (`files`, their `records`, the rows `read` from each) make the
-/// whole sweep of `reference`: every shard `K/N` is there, and each holds all of its points.
-fn check_shard_set(
-    files: &[PathBuf],
-    records: &[Option<Record>],
-    read: &[usize],
-    reference: &Record,
-) -> Result<(), InputError> {
-    let n = reference.shard.map_or(1, |s| s[1]);
-    let total = reference.sweep_points;
-    let given: BTreeSet<usize> = records
-        .iter()
-        .flatten()
-        .map(|r| r.shard.map_or(0, |s| s[0]))
-        .collect();
-    let missing: Vec<String> = (0..n)
-        .filter(|k| !given.contains(k))
-        .map(|k| format!("{k}/{n}"))
-        .collect();
-    if !missing.is_empty() && records.iter().all(Option::is_some) {
-        return Err(InputError(format!(
-            "chart merge: the sweep has {n} shards and shard{} {} {} missing; give every shard's folder",
-            if missing.len() == 1 { "" } else { "s" },
-            missing.join(", "),
-            if missing.len() == 1 { "is" } else { "are" }
-        )));
-    }
-    for ((file, rec), &rows) in files.iter().zip(records).zip(read) {
-        let Some(rec) = rec else { continue };
-        let k = rec.shard.map_or(0, |s| s[0]);
-        let want = record::shard_points(k, n, total);
-        if rows < want {
-            return Err(InputError(format!(
-                "{}: shard {k}/{n} holds {rows} of its {want} points (its run did not finish; resume it, then merge)",
-                file.display()
-            )));
-        }
-    }
-    Ok(())
 }
 
 #[cfg(test)]

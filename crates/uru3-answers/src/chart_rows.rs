@@ -11,9 +11,10 @@
 //! The rows are read from [`csv::StringRecord`]s rather than by `csv::Reader::deserialize`:
 //! serde reports a cell that does not parse in its own words and before any check that looks
 //! at two cells (the status decides which cells are empty), so it cannot name the first wrong
-//! cell with the messages of issue 12 (`rb_over_rp: 'abc' where the status … leaves it empty`).
+//! cell with messages that say what is wrong with it (`rb_over_rp: 'abc' where the status …
+//! leaves it empty`).
 
-use crate::input::InputError;
+use crate::io::input::InputError;
 use serde::{Serialize, Serializer};
 use std::cmp::Ordering;
 use std::f64::consts::{FRAC_PI_2, TAU};
@@ -22,6 +23,10 @@ use uru3::design::optimisation::{DesignProblem, Goal, Spec};
 use uru3::io::spec_file::BUDGET_RANGE;
 use uru3::io::toml_text::excerpt;
 use uru3::model::mechanism::shown;
+mod cells;
+pub use cells::Cells;
+mod design;
+use design::check_design;
 
 /// A cell's text as a message shows it: escaped and cut short (a cell may be 1 MiB long).
 fn echo(t: &str) -> String {
@@ -121,7 +126,7 @@ impl Kind {
         }
     }
 
-    /// The record of the spec its rows were computed with ([`super::record`]), beside it.
+    /// The record of the spec its rows were computed with (`uru3 chart`'s record), beside it.
     pub fn record_file(self) -> &'static str {
         match self {
             Kind::Chart => "chart.spec.json",
@@ -667,222 +672,6 @@ impl Row for MarginRow {
             budget,
             seconds,
         })
-    }
-}
-
-/// The design columns of a `chart.csv` row (`design`: columns 3–14 in order) against the spec
-/// it was computed with, by the design problem's own rules ([`DesignProblem`], one home): each
-/// dimension inside the search box, `l3 = l2` unless the spec optimises them apart, a
-/// mechanism that exists with the platform centre at least at the spec's height, and, when the
-/// status says the field keeps every margin, the least measures at least those margins.
-fn check_design(
-    c: &Cells,
-    spec: &Spec,
-    xi: f64,
-    zeta: f64,
-    status: &Status,
-    design: &[Option<Num>; 12],
-) -> Result<(), InputError> {
-    let at = Spec {
-        xi_x_max: xi,
-        zeta,
-        zeta_range: None,
-        ..spec.clone()
-    };
-    let problem = DesignProblem::new(at, FlowSettings::default().search, Goal::Bound);
-    let v = |col: usize| value(&design[col - 3]).unwrap_or(f64::NAN);
-    let mut u = vec![v(3), v(4), v(5)];
-    let mut cols = vec![3, 4, 5];
-    if spec.separate_l3 {
-        u.push(v(6));
-        cols.push(6);
-    } else if v(6) != v(5) {
-        return Err(c.err(
-            6,
-            &format!(
-                "{} differs from l2_over_rp = {}, but the spec does not optimise l3 apart (separate_l3 = false)",
-                shown(v(6)),
-                shown(v(5))
-            ),
-        ));
-    }
-    for (&col, (&x, &[lo, hi])) in cols.iter().zip(u.iter().zip(problem.search_box())) {
-        if !(lo..=hi).contains(&x) {
-            return Err(c.err(
-                col,
-                &format!(
-                    "{} is outside [{}, {}], the design search's range for this spec",
-                    shown(x),
-                    shown(lo),
-                    shown(hi)
-                ),
-            ));
-        }
-    }
-    let (mech, shortfall) = problem.decode(&u);
-    // The table holds zeta to six decimals, so the height `rb tan psi + tan zeta` it gives may
-    // differ from the one the design was searched at by half a unit of the sixth decimal times
-    // d(tan zeta)/d(zeta) = 1/cos² zeta.
-    let zeta_rounding = 0.5e-6 / zeta.cos().powi(2);
-    if mech.is_none() || shortfall > zeta_rounding {
-        return Err(c.err(
-            4,
-            &format!(
-                "rb/rp = {}, psi = {} at zeta = {} is not a design of this spec (the platform centre must be at least {} rp above the base)",
-                shown(u[0]),
-                shown(u[1]),
-                shown(zeta),
-                shown(spec.min_height_ratio)
-            ),
-        ));
-    }
-    if *status == Status::Ok {
-        let m = &spec.margins;
-        for (col, margin, name) in [
-            (12, m.det_q, "margin_det_q"),
-            (13, m.det_m, "margin_det_m"),
-            (14, m.limb, "margin_limb"),
-        ] {
-            if let Some(x) = value(&design[col - 3]).filter(|&x| x < margin) {
-                return Err(c.err(
-                    col,
-                    &format!(
-                        "{} is below the spec's {name} = {} where the status 'ok' says every margin is kept",
-                        shown(x),
-                        shown(margin)
-                    ),
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-/// The cells of one record of a table, with its location (`file:line`) for messages.
-pub struct Cells<'a> {
-    record: &'a csv::StringRecord,
-    header: &'static [&'static str],
-    at: &'a str,
-}
-
-impl<'a> Cells<'a> {
-    pub fn new(record: &'a csv::StringRecord, kind: Kind, at: &'a str) -> Self {
-        Cells {
-            record,
-            header: kind.header(),
-            at,
-        }
-    }
-
-    fn text(&self, c: usize) -> &str {
-        self.record.get(c).unwrap_or_default()
-    }
-
-    fn err(&self, c: usize, why: &str) -> InputError {
-        InputError(format!("{}: {}: {why}", self.at, self.header[c]))
-    }
-
-    /// A finite number in `[lo, hi]`.
-    fn num(&self, c: usize, lo: f64, hi: f64) -> Result<f64, InputError> {
-        let t = self.text(c);
-        let v: f64 = t
-            .parse()
-            .map_err(|_| self.err(c, &format!("'{}' is not a number", echo(t))))?;
-        if !v.is_finite() {
-            return Err(self.err(c, &format!("'{}' is not a finite number", echo(t))));
-        }
-        if !(lo..=hi).contains(&v) {
-            return Err(self.err(
-                c,
-                &format!(
-                    "{} is out of range [{}, {}]",
-                    shown(v),
-                    shown(lo),
-                    shown(hi)
-                ),
-            ));
-        }
-        Ok(v)
-    }
-
-    /// A finite number in `[lo, hi]`, with its text.
-    fn number(&self, c: usize, lo: f64, hi: f64) -> Result<Num, InputError> {
-        let value = self.num(c, lo, hi)?;
-        Ok(Num {
-            value,
-            text: self.text(c).to_string(),
-        })
-    }
-
-    /// An empty cell (nothing computed) or a finite number in `[lo, hi]`.
-    fn opt(&self, c: usize, lo: f64, hi: f64) -> Result<Option<Num>, InputError> {
-        if self.text(c).is_empty() {
-            Ok(None)
-        } else {
-            self.number(c, lo, hi).map(Some)
-        }
-    }
-
-    /// Two cells that must be ordered, `lo ≤ hi` (either may be empty: nothing to compare).
-    fn ordered(
-        &self,
-        c_lo: usize,
-        lo: &Option<Num>,
-        c_hi: usize,
-        hi: &Option<Num>,
-    ) -> Result<(), InputError> {
-        match (lo, hi) {
-            (Some(a), Some(b)) if a.value > b.value => Err(self.err(
-                c_lo,
-                &format!(
-                    "{} is above {} = {}, which it cannot exceed",
-                    shown(a.value),
-                    self.header[c_hi],
-                    shown(b.value)
-                ),
-            )),
-            _ => Ok(()),
-        }
-    }
-
-    /// A key coordinate strictly inside `(lo, hi)` (or `[lo, hi)` with `closed_lo`), as read.
-    fn key(&self, c: usize, lo: f64, hi: f64, closed_lo: bool) -> Result<f64, InputError> {
-        let v = self.num(c, lo, hi)?;
-        if v == hi || (v == lo && !closed_lo) {
-            return Err(self.err(c, &format!("{} is out of range", shown(v))));
-        }
-        Ok(v)
-    }
-
-    fn empty(&self, c: usize, why: &str) -> Result<(), InputError> {
-        match self.text(c) {
-            "" => Ok(()),
-            t => Err(self.err(c, &format!("'{}' where {why}", echo(t)))),
-        }
-    }
-
-    /// A whole number in `[lo, hi]`.
-    fn integer(&self, c: usize, lo: u64, hi: u64) -> Result<u64, InputError> {
-        let t = self.text(c);
-        let v: u64 = t
-            .parse()
-            .map_err(|_| self.err(c, &format!("'{}' is not a whole number", echo(t))))?;
-        if !(lo..=hi).contains(&v) {
-            return Err(self.err(c, &format!("{v} is out of range [{lo}, {hi}]")));
-        }
-        Ok(v)
-    }
-
-    /// The seed, budget and seconds columns that end every table, from `c`.
-    fn tail(&self, c: usize) -> Result<(u64, u64, Num), InputError> {
-        let seed = self.integer(c, 0, u64::MAX)?;
-        let budget = self.integer(
-            c + 1,
-            *BUDGET_RANGE.start() as u64,
-            *BUDGET_RANGE.end() as u64,
-        )?;
-        let seconds = self.number(c + 2, 0.0, MAX_MAGNITUDE)?;
-        Ok((seed, budget, seconds))
     }
 }
 
