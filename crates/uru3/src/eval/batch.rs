@@ -3,6 +3,12 @@
 //! stored by the kernel one vector register at a time), with the choice of optional columns
 //! ([`Columns`]).
 //!
+//! These are the kernel's shapes, not the public record of a pose: they hold what the lanes
+//! compute (also the measures the design search needs and no front end prints), in the layout
+//! the lanes store, with zeros where a number is not reported. The public columns, how each
+//! reads from a kernel row and the finiteness rule are declared once in
+//! [`crate::eval::schema`].
+//!
 //! Every number is meaningful only where the pose's code is [`Code::Ok`] (the determinants and
 //! least measures also where the limbs passed but a determinant was too small); elsewhere it is
 //! zero, never NaN. Units: the index is `ΔEmax/(rp Δθ̄)` (dimensionless, CONVENTIONS §4), the
@@ -33,25 +39,9 @@ impl Code {
     }
 }
 
-/// Whether a row's numbers are all finite: the index, `det Q`, `det M`, their product `det Jx`,
-/// the least limb measure and the per-source shares (the number columns of `uru3 eval --poses`).
-/// An ok row that is not finite takes the scalar path, whose
-/// [`crate::eval::report::evaluate_pose`] names it. The one home of that rule, for
-/// [`KernelOut::is_finite`] and for front ends that read a [`Batch`]'s columns directly.
-pub fn row_is_finite(
-    index: f64,
-    det_q: f64,
-    det_m: f64,
-    per_source: [f64; 4],
-    min_limb: f64,
-) -> bool {
-    [index, det_q, det_m, det_q * det_m, min_limb]
-        .iter()
-        .chain(&per_source)
-        .all(|x| x.is_finite())
-}
-
-/// One pose's results. Numbers are meaningful only when `code` is [`Code::Ok`].
+/// One pose's results as the kernel's lanes give them (a lane of [`Batch`]'s columns). Numbers
+/// are meaningful only when `code` is [`Code::Ok`]; the public columns read from it are
+/// declared in [`crate::eval::schema::NUMBERS`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct KernelOut {
     /// Outcome.
@@ -78,19 +68,6 @@ pub struct KernelOut {
     /// `min_clearance` (length, in `[0, min_clearance]`; `0`: every pair keeps it, or the design
     /// keeps no clearance; [`crate::model::mechanism::Bodies`]).
     pub clearance_shortfall: f64,
-}
-
-impl KernelOut {
-    /// [`row_is_finite`] of this row.
-    pub fn is_finite(&self) -> bool {
-        row_is_finite(
-            self.index,
-            self.det_q,
-            self.det_m,
-            self.per_source,
-            self.min_limb,
-        )
-    }
 }
 
 /// One pose's results for every elbow class of [`crate::model::modes::ELBOW_CLASSES`] (the
@@ -246,6 +223,64 @@ pub struct BatchMut<'a> {
     pub(crate) clearance_shortfall: &'a mut [f64],
 }
 
+/// One of the `f64` columns the kernel stores (a field of [`Batch`] and of [`BatchMut`]): the
+/// typed name by which a front end lends its own array for it ([`BatchMut::try_new_with`]) and
+/// the schema says which public column it is ([`crate::eval::schema::Column::stored`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stored {
+    /// [`KernelOut::index`].
+    Index,
+    /// [`KernelOut::det_q`].
+    DetQ,
+    /// [`KernelOut::det_m`].
+    DetM,
+    /// [`KernelOut::per_source`] of source `0..4`.
+    PerSource(usize),
+    /// [`KernelOut::min_limb`].
+    MinLimb,
+    /// [`KernelOut::min_elbow`].
+    MinElbow,
+    /// [`KernelOut::reach_excess`].
+    ReachExcess,
+    /// [`KernelOut::joint_slack`].
+    JointSlack,
+    /// [`KernelOut::clearance_shortfall`].
+    ClearanceShortfall,
+}
+
+impl Stored {
+    /// Every stored column, in the order of [`Self::number`].
+    pub const ALL: [Stored; 12] = [
+        Stored::Index,
+        Stored::DetQ,
+        Stored::DetM,
+        Stored::PerSource(0),
+        Stored::PerSource(1),
+        Stored::PerSource(2),
+        Stored::PerSource(3),
+        Stored::MinLimb,
+        Stored::MinElbow,
+        Stored::ReachExcess,
+        Stored::JointSlack,
+        Stored::ClearanceShortfall,
+    ];
+
+    /// Its place in [`Self::ALL`].
+    pub fn number(self) -> usize {
+        match self {
+            Stored::Index => 0,
+            Stored::DetQ => 1,
+            Stored::DetM => 2,
+            Stored::PerSource(s) => 3 + s.min(3),
+            Stored::MinLimb => 7,
+            Stored::MinElbow => 8,
+            Stored::ReachExcess => 9,
+            Stored::JointSlack => 10,
+            Stored::ClearanceShortfall => 11,
+        }
+    }
+}
+
 /// `s` split at `mid`, an empty column staying empty on both sides.
 fn split<T>(s: &mut [T], mid: usize) -> (&mut [T], &mut [T]) {
     if s.is_empty() {
@@ -300,6 +335,82 @@ impl<'a> BatchMut<'a> {
             joint_slack,
             clearance_shortfall,
         })
+    }
+
+    /// [`Self::try_new`] with each `f64` column lent by `column` (called once per
+    /// [`Stored::ALL`], in order).
+    pub fn try_new_with(
+        code: &'a mut [Code],
+        mut column: impl FnMut(Stored) -> &'a mut [f64],
+    ) -> Option<Self> {
+        let [index, det_q, det_m, s0, s1, s2, s3, min_limb, min_elbow, reach, slack, short] =
+            Stored::ALL.map(&mut column);
+        Self::try_new(
+            code,
+            index,
+            det_q,
+            det_m,
+            [s0, s1, s2, s3],
+            min_limb,
+            min_elbow,
+            reach,
+            slack,
+            short,
+        )
+    }
+
+    /// The same rows, borrowed again (to evaluate into and read afterwards).
+    pub fn reborrow(&mut self) -> BatchMut<'_> {
+        let [s0, s1, s2, s3] = &mut self.per_source;
+        BatchMut {
+            code: self.code,
+            index: self.index,
+            det_q: self.det_q,
+            det_m: self.det_m,
+            per_source: [s0, s1, s2, s3],
+            min_limb: self.min_limb,
+            min_elbow: self.min_elbow,
+            reach_excess: self.reach_excess,
+            joint_slack: self.joint_slack,
+            clearance_shortfall: self.clearance_shortfall,
+        }
+    }
+
+    /// The codes.
+    pub fn code(&self) -> &[Code] {
+        self.code
+    }
+
+    /// A stored column (empty when not held).
+    pub fn column(&self, s: Stored) -> &[f64] {
+        match s {
+            Stored::Index => self.index,
+            Stored::DetQ => self.det_q,
+            Stored::DetM => self.det_m,
+            Stored::PerSource(k) => self.per_source[k.min(3)],
+            Stored::MinLimb => self.min_limb,
+            Stored::MinElbow => self.min_elbow,
+            Stored::ReachExcess => self.reach_excess,
+            Stored::JointSlack => self.joint_slack,
+            Stored::ClearanceShortfall => self.clearance_shortfall,
+        }
+    }
+
+    /// Row `i` (zeros in the columns not held), as [`Batch::row`]. Panics if `i >= len()`.
+    pub fn row(&self, i: usize) -> KernelOut {
+        let get = |s: Stored| self.column(s).get(i).copied().unwrap_or(0.0);
+        KernelOut {
+            code: self.code[i],
+            index: self.index[i],
+            det_q: self.det_q[i],
+            det_m: self.det_m[i],
+            per_source: [0, 1, 2, 3].map(|k| get(Stored::PerSource(k))),
+            min_limb: get(Stored::MinLimb),
+            min_elbow: get(Stored::MinElbow),
+            reach_excess: get(Stored::ReachExcess),
+            joint_slack: get(Stored::JointSlack),
+            clearance_shortfall: get(Stored::ClearanceShortfall),
+        }
     }
 
     /// Number of rows.

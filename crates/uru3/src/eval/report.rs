@@ -45,7 +45,9 @@ pub struct SensitivityReport {
     pub s: [[f64; 3]; 6],
 }
 
-/// The full evaluation of one pose.
+/// The full evaluation of one pose: the public record (its summary numbers are the columns of
+/// [`crate::eval::schema::NUMBERS`], read with their `of_evaluation`), with the limbs and
+/// sensitivities that only `eval --pose` shows.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PoseEvaluation {
     /// The pose evaluated (rad).
@@ -235,8 +237,7 @@ impl PoseEvaluation {
     /// The last guard of every evaluation path ([`evaluate_pose`] applies it, so `eval --pose`,
     /// `--poses`, `--grid`, `serve` and every caller get it): an `ok` evaluation with a number
     /// that is not finite becomes `singular` with [`NOT_FINITE_REASON`], and its numbers that
-    /// are not finite are dropped, so that NaN or infinity is never reported under `ok` (issue
-    /// 12). Valid designs (lengths and ratios within the bounds of
+    /// are not finite are dropped, so that NaN or infinity is never reported under `ok`. Valid designs (lengths and ratios within the bounds of
     /// [`crate::model::mechanism::MIN_LENGTH`] and [`crate::model::mechanism::MIN_RATIO`]) do not reach it;
     /// it is there so that no path can lie if one does.
     pub fn finite_or_named(&mut self) {
@@ -283,7 +284,7 @@ mod tests {
         assert!(json.is_ok());
     }
 
-    /// Issue 12: an `ok` evaluation with a number that is not finite is never reported under
+    /// An `ok` evaluation with a number that is not finite is never reported under
     /// `ok`: the guard names it and drops the numbers; a finite one is left alone.
     #[test]
     fn non_finite_numbers_are_never_ok() {
