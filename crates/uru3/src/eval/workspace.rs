@@ -13,12 +13,15 @@ use crate::kinematics::ik::{inverse_kinematics, Configuration, IkError};
 use crate::kinematics::singularity::singularity_measures;
 use crate::model::field::Field;
 use crate::model::mechanism::Mechanism;
-use crate::model::modes::{Margins, Signs};
+use crate::model::modes::{keeps_hardware, Margins, Signs};
 use crate::model::pose::Pose;
 use nalgebra::Matrix3;
 use std::f64::consts::TAU;
 
-/// What one pose gives.
+/// What one pose gives on the scalar path of the workspace evaluation and the design search.
+/// Its own shape, not [`crate::eval::report::PoseEvaluation`]: the search evaluates millions of
+/// poses and needs the measures that decide admissibility (elbow measure, joint slack,
+/// clearance), not the public record's names, reasons and allocated limb reports.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PointValue {
     /// Everything computed.
@@ -58,39 +61,14 @@ impl PointData {
     /// bodies keep their clearance. The limb margin applies to both the limb measure and the
     /// elbow measure.
     pub fn admissible(&self, margins: &Margins, signs: Signs) -> bool {
-        admissible(
+        margins.hold(
             self.det_q,
             self.det_m,
             self.min_limb,
             self.min_elbow,
-            margins,
-            signs,
+            Some(signs),
         ) && keeps_hardware(self.joint_slack, self.clearance_shortfall)
     }
-}
-
-/// The one home of the margins' test: signed determinants at least their margins, limb
-/// and elbow measures at least the limb margin. (A pose is admissible when, besides, it keeps
-/// the hardware: [`keeps_hardware`].)
-fn admissible(
-    det_q: f64,
-    det_m: f64,
-    min_limb: f64,
-    min_elbow: f64,
-    margins: &Margins,
-    signs: Signs,
-) -> bool {
-    det_q * signs.det_q as f64 >= margins.det_q
-        && det_m * signs.det_m as f64 >= margins.det_m
-        && min_limb >= margins.limb
-        && min_elbow >= margins.limb
-}
-
-/// The one home of the hardware's test at a pose: every joint in its range (joint slack `≥ 0`,
-/// `+∞` when none is limited) and every two bodies at least `min_clearance` apart (clearance
-/// shortfall `0`, also when none is kept).
-fn keeps_hardware(joint_slack: f64, clearance_shortfall: f64) -> bool {
-    joint_slack >= 0.0 && clearance_shortfall == 0.0
 }
 
 fn min_elbow(cfg: &Configuration) -> f64 {
@@ -128,7 +106,8 @@ pub fn evaluate_rotation(mech: &Mechanism, r: &Matrix3<f64>) -> PointValue {
     }
 }
 
-/// The numbers at one rotation for every elbow class of [`crate::model::modes::ELBOW_CLASSES`] at once: the
+/// The numbers at one rotation for every elbow class (its own shape: the search of a working
+/// mode compares the four classes at once, which no one-pose record holds) of [`crate::model::modes::ELBOW_CLASSES`] at once: the
 /// elbow-independent axes, determinants and limb measures are computed once, the middle joints
 /// and the index once per class. The mechanism's own elbows are ignored.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -154,13 +133,12 @@ impl ClassValues {
     /// Whether the margins hold with the given signs (limb margin on both limb and elbow
     /// measures, as [`PointData::admissible`]), whatever the elbow class.
     pub fn admissible(&self, margins: &Margins, signs: Signs) -> bool {
-        admissible(
+        margins.hold(
             self.det_q,
             self.det_m,
             self.min_limb,
             self.min_elbow,
-            margins,
-            signs,
+            Some(signs),
         )
     }
 
@@ -191,10 +169,8 @@ impl ClassValues {
     pub fn from_kernel(c: &ClassOut, margins: Option<&Margins>) -> Option<ClassValues> {
         let o = &c.out;
         if let Some(m) = margins {
-            if o.det_q.abs() < m.det_q
-                || o.det_m.abs() < m.det_m
-                || o.min_limb < m.limb
-                || o.min_elbow < m.limb
+            let any_signs = m.hold(o.det_q, o.det_m, o.min_limb, o.min_elbow, None);
+            if !any_signs
                 || (0..4).all(|k| !keeps_hardware(c.joint_slack[k], c.clearance_shortfall[k]))
             {
                 return None;
@@ -429,11 +405,11 @@ fn refine_top(
 }
 
 /// Evaluate a design and field over the workspace: Max(ΔEmax) and where, the least
-/// determinants and limb measure, reachability and sign changes (issue 3).
+/// determinants and limb measure, reachability and sign changes.
 ///
 /// The maximum is not a grid artefact: the worst grid cells are refined by local search, then
 /// the grid is doubled and refined again until the refined maximum changes by less than
-/// `stable_to` (relative; 0.005 is the issue's 0.5 %) or `max_levels` doublings are done. The
+/// `stable_to` (relative; 0.005 is 0.5 %, well below the differences between designs) or `max_levels` doublings are done. The
 /// samples returned are those of the first grid.
 pub fn evaluate_workspace(
     mech: &Mechanism,

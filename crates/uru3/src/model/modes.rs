@@ -15,8 +15,38 @@ pub struct Margins {
     pub limb: f64,
 }
 
+impl Margins {
+    /// Whether a pose's singularity measures keep the margins: `det Q` and `det M` at least
+    /// their margins with the working mode's `signs` (`None`: with whichever sign each has,
+    /// `|det Q|` and `|det M|`), the least limb and elbow measures at least the limb margin. The
+    /// one admissibility rule of the measures (the whole rule adds [`keeps_hardware`]); NaN
+    /// keeps no margin.
+    pub fn hold(
+        &self,
+        det_q: f64,
+        det_m: f64,
+        min_limb: f64,
+        min_elbow: f64,
+        signs: Option<Signs>,
+    ) -> bool {
+        let (q, m) = match signs {
+            Some(s) => (det_q * s.det_q as f64, det_m * s.det_m as f64),
+            None => (det_q.abs(), det_m.abs()),
+        };
+        q >= self.det_q && m >= self.det_m && min_limb >= self.limb && min_elbow >= self.limb
+    }
+}
+
+/// Whether a pose keeps a design's hardware: every joint in its range (joint slack `≥ 0`, `+∞`
+/// when none is limited) and every two bodies at least `min_clearance` apart (clearance
+/// shortfall `0`, also when none is kept). With [`Margins::hold`], the one admissibility rule of
+/// a pose.
+pub fn keeps_hardware(joint_slack: f64, clearance_shortfall: f64) -> bool {
+    joint_slack >= 0.0 && clearance_shortfall == 0.0
+}
+
 impl Default for Margins {
-    /// 0.05 each (issue 3).
+    /// 0.05 each: a twentieth of the largest value of each measure (unit vectors).
     fn default() -> Self {
         Self {
             det_q: 0.05,
