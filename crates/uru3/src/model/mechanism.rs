@@ -1,5 +1,5 @@
 //! The kinematic constants of a 3-URU design (CONVENTIONS §1), validated on construction and immutable,
-//! with the ranges of its passive joints ([`JointLimits`], issue 15; none unless given).
+//! with the ranges of its passive joints ([`JointLimits`]; none unless given).
 //!
 //! Frames: base frame B has its origin at the base centre, XY the base plane and X through the
 //! first base U joint. The centre of rotation O lies on B's Z axis at height `h = rb·tan psi`.
@@ -70,7 +70,7 @@ pub enum MechanismError {
     },
 }
 
-/// The ranges of a design's passive joints (issue 15; the angles' definitions are
+/// The ranges of a design's passive joints (the angles' definitions are
 /// [`crate::model::hardware`]'s): the largest U-joint bend and the middle joint's included-angle
 /// range, radians; `None` is "not limited". Part of the model (as a robot model's joint limits
 /// are): every pose outside them is inadmissible for the design search, its bounds and its
@@ -135,12 +135,13 @@ impl JointLimits {
     /// The joint slack of one limb (dimensionless): the least of [`Self::bend_slack`] of its
     /// two U joints (`bends`, each `[sin, cos]`) and [`Self::elbow_slack`]; `≥ 0` exactly when
     /// every joint of the limb is in its range, `+∞` when nothing is limited. The one home of
-    /// the rule: the batch kernel computes the same in lanes (`SlackConstants`), and the
-    /// hardware check decides each joint by it.
+    /// the rule: it is `SlackConstants::limb_in_lanes` on one lane, which the batch kernel
+    /// runs on its vector lanes (the same code, so the same bits), and the hardware check
+    /// decides each joint by it.
     pub fn limb_slack(&self, bends: [[f64; 2]; 2], elbow: [f64; 2]) -> f64 {
-        self.bend_slack(bends[0])
-            .min(self.bend_slack(bends[1]))
-            .min(self.elbow_slack(elbow))
+        let c = self.slack_constants();
+        let elbow = c.elbow_in_lanes(elbow.map(V::<Scalar>::splat));
+        one_lane(c.limb_in_lanes(bends.map(|b| b.map(V::splat)), elbow))
     }
 }
 
@@ -196,6 +197,16 @@ impl SlackConstants {
         }
     }
 
+    /// [`JointLimits::limb_slack`] in lanes, from the `[sin, cos]` of the limb's two U joints
+    /// and its middle joint's slack ([`Self::elbow_in_lanes`], which depends on the elbow's
+    /// included angle only, so that a caller with both elbows computes it once).
+    #[inline(always)]
+    pub(crate) fn limb_in_lanes<S: Simd>(&self, bends: [[V<S>; 2]; 2], elbow_slack: V<S>) -> V<S> {
+        self.bend_in_lanes(bends[0])
+            .min(self.bend_in_lanes(bends[1]))
+            .min(elbow_slack)
+    }
+
     /// [`JointLimits::elbow_slack`] in lanes.
     #[inline(always)]
     pub(crate) fn elbow_in_lanes<S: Simd>(&self, elbow: [V<S>; 2]) -> V<S> {
@@ -211,7 +222,7 @@ impl SlackConstants {
     }
 }
 
-/// The bodies of a design as its clearance check sees them (issue 15; the bodies are defined in
+/// The bodies of a design as its clearance check sees them (the bodies are defined in
 /// [`crate::model::hardware`]): the sizes in the design's unit, an absent size zero, and the least
 /// distance `min_clearance` every two bodies not joined by a joint keep. Part of the model when
 /// `[hardware]` gives `min_clearance` (as [`JointLimits`] are): a pose where two bodies come
@@ -323,22 +334,22 @@ pub fn limb_angle(limb: usize) -> f64 {
 /// Every length (`rp`, `rb`, `l2`, `l3`, in the design's unit) lies in
 /// `[MIN_LENGTH, MAX_LENGTH]`: far enough inside the range of `f64` that the squares, products
 /// and quotients of the kinematics and of the error model (lengths up to the fourth power and
-/// divided by `rp`) neither overflow nor lose their digits to underflow (issue 12).
+/// divided by `rp`) neither overflow nor lose their digits to underflow.
 pub const MIN_LENGTH: f64 = 1e-6;
 /// See [`MIN_LENGTH`].
 pub const MAX_LENGTH: f64 = 1e6;
 /// The index is scale-free (CONVENTIONS §1: results are divided by `rp`), so only the ratios `rb/rp`,
 /// `l2/rp`, `l3/rp` shape it; each lies in `[MIN_RATIO, MAX_RATIO]`, so that no length is lost
 /// beside another in a sum (a ratio of `1e300` makes the batch kernel and the one-pose path
-/// disagree, issue 12).
+/// disagree).
 pub const MIN_RATIO: f64 = 1e-3;
 /// See [`MIN_RATIO`].
 pub const MAX_RATIO: f64 = 1e3;
 
 impl Mechanism {
     /// Validate and build: `rp > 0`, `rb > 0`, `0 < psi < π/2`, `|zeta| < π/2`, `l2, l3 > 0`,
-    /// all finite (issue 2); lengths in `[MIN_LENGTH, MAX_LENGTH]` and `rb/rp`, `l2/rp`,
-    /// `l3/rp` in `[MIN_RATIO, MAX_RATIO]` (issue 12). The angle checks are strict, so a
+    /// all finite; lengths in `[MIN_LENGTH, MAX_LENGTH]` and `rb/rp`, `l2/rp`,
+    /// `l3/rp` in `[MIN_RATIO, MAX_RATIO]` (so that every path computes the same finite numbers). The angle checks are strict, so a
     /// subnormal `psi` (e.g. `5e-324`) passes as `> 0`; `psi` must also keep `tan psi` and
     /// `1/cos psi` representable, which `[1e-9, π/2 − 1e-9]` does.
     ///
@@ -597,7 +608,7 @@ mod tests {
         assert!(Mechanism::try_new(1.0, 0.8, 0.9, 0.1, 1.0, -1.0, [Elbow::Plus; 3]).is_err());
     }
 
-    /// Issue 12: scales whose arithmetic overflows or underflows, and ratios that lose a
+    /// Scales whose arithmetic overflows or underflows, and ratios that lose a
     /// length beside another, are refused by name; the extremes of the valid range are built.
     #[test]
     fn lengths_and_ratios_are_bounded() {
