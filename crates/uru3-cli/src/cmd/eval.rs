@@ -322,6 +322,7 @@ mod tests {
     use super::*;
     use uru3::eval::batch::Code;
     use uru3::eval::kernel::Poses;
+    use uru3::eval::schema::NUMBERS;
     use uru3_cli::io::batch_csv::CSV_HEADER;
 
     /// The rows the batch path wrote before it read in parallel blocks, one pose at a time:
@@ -349,23 +350,13 @@ mod tests {
             let k = k.row(0);
             if k.code == Code::Ok {
                 let f = |v: f64| format!("{v:?}");
-                w.write_record([
-                    f(z),
-                    f(x),
-                    f(p),
-                    "ok".to_string(),
-                    f(k.index),
-                    f(k.det_q),
-                    f(k.det_m),
-                    f(k.per_source[0]),
-                    f(k.per_source[1]),
-                    f(k.per_source[2]),
-                    f(k.per_source[3]),
-                    f(k.det_q * k.det_m),
-                    f(k.min_limb),
-                    String::new(),
-                ])
-                .unwrap();
+                let pose = [z, x, p].map(f).into_iter();
+                let numbers = NUMBERS.iter().map(|c| f((c.of_row)(&k)));
+                let row = pose
+                    .chain(["ok".to_string()])
+                    .chain(numbers)
+                    .chain([String::new()]);
+                w.write_record(row).unwrap();
             } else {
                 let e = evaluate_pose(
                     &design.mechanism,

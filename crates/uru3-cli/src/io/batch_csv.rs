@@ -11,53 +11,27 @@ use crate::io::pose_csv::PoseBlock;
 use anyhow::{anyhow, Result};
 use uru3::eval::batch::{Code, KernelOut};
 use uru3::eval::report::PoseEvaluation;
+use uru3::eval::schema::{CSV_LEN, NUMBERS, POSE};
 use uru3::model::outcome::Status;
 
-/// The CSV columns of batch mode, in order.
-pub const CSV_HEADER: [&str; 14] = [
-    "xi_z",
-    "xi_x",
-    "phi",
-    "status",
-    "error_index",
-    "det_q",
-    "det_m",
-    "e1",
-    "e2",
-    "e3",
-    "e4",
-    "det_jx",
-    "min_limb_measure",
-    "reason",
-];
+/// The CSV columns of batch mode, in order ([`uru3::eval::schema::CSV_HEADER`]).
+pub use uru3::eval::schema::CSV_HEADER;
 
-fn num(v: Option<f64>, ok: bool) -> String {
-    match v {
-        Some(x) if ok => format!("{x:?}"),
-        _ => String::new(),
-    }
-}
-
-/// The batch row of one evaluation; number columns are empty unless the status is ok.
-pub fn csv_row(e: &PoseEvaluation) -> [String; 14] {
+/// The batch row of one evaluation, in [`CSV_HEADER`]'s order; number columns are empty unless
+/// the status is ok.
+pub fn csv_row(e: &PoseEvaluation) -> [String; CSV_LEN] {
     let ok = e.status == Status::Ok;
-    let src = |m: usize| num(e.per_source.map(|p| p[m]), ok);
-    [
-        format!("{:?}", e.pose.xi_z),
-        format!("{:?}", e.pose.xi_x),
-        format!("{:?}", e.pose.phi),
-        e.status.as_str().to_string(),
-        num(e.error_index, ok),
-        num(e.det_q, ok),
-        num(e.det_m, ok),
-        src(0),
-        src(1),
-        src(2),
-        src(3),
-        num(e.det_jx, ok),
-        num(e.min_limb_measure, ok),
-        e.reason.clone().unwrap_or_default(),
-    ]
+    let pose = [e.pose.xi_z, e.pose.xi_x, e.pose.phi];
+    let reason = CSV_LEN - 1;
+    std::array::from_fn(|i| match i {
+        _ if i < POSE.len() => format!("{:?}", pose[i]),
+        _ if i == POSE.len() => e.status.as_str().to_string(),
+        _ if i == reason => e.reason.clone().unwrap_or_default(),
+        _ => match (NUMBERS[i - POSE.len() - 1].of_evaluation)(e) {
+            Some(x) if ok => format!("{x:?}"),
+            _ => String::new(),
+        },
+    })
 }
 
 /// Append one record, quoted where needed, with the csv crate's writer.
@@ -90,19 +64,8 @@ pub fn write_ok_row(out: &mut Vec<u8>, pose: [f64; 3], k: &KernelOut) {
         out.push(b',');
     }
     out.extend_from_slice(b"ok,");
-    let [e1, e2, e3, e4] = k.per_source;
-    for v in [
-        k.index,
-        k.det_q,
-        k.det_m,
-        e1,
-        e2,
-        e3,
-        e4,
-        k.det_q * k.det_m,
-        k.min_limb,
-    ] {
-        write_f64(out, v);
+    for c in NUMBERS {
+        write_f64(out, (c.of_row)(k));
         out.push(b',');
     }
     // The reason column is empty.
@@ -223,7 +186,7 @@ fn exact_decimal(v: f64) -> Option<u64> {
 mod tests {
     use super::*;
 
-    /// Issue 12: an `ok` evaluation or kernel row with a number that is not finite is never
+    /// An `ok` evaluation or kernel row with a number that is not finite is never
     /// written under `ok`: the library's guard names it, and the kernel row goes to the scalar
     /// path.
     #[test]
