@@ -34,7 +34,6 @@ use uru3_cli::answers::design::{delivered_design_file, design_toml, summary};
 use uru3_cli::answers::fk::solutions_json;
 use uru3_cli::answers::pose::pose_answer;
 use uru3_cli::io::atomic::write_atomically;
-use uru3_cli::io::batch_csv::CSV_HEADER;
 use uru3_cli::io::input::{grid_poses, load_design};
 use uru3_cli::io::measurements_csv::{
     parse_marker_coordinates, parse_measurements, read_marker_coordinates, read_measurements,
@@ -45,9 +44,10 @@ use uru3_core::accuracy::tolerance::{
 };
 use uru3_core::design::flow::{run, FlowSettings};
 use uru3_core::design::optimisation::Observer;
-use uru3_core::eval::batch::{row_is_finite, BatchMut, Code};
+use uru3_core::eval::batch::{BatchMut, Code, Stored};
 use uru3_core::eval::kernel::{evaluate_rows, Poses};
 use uru3_core::eval::report::{evaluate_pose, limb_reports, Detail};
+use uru3_core::eval::schema::{row_is_finite, Column, CSV_HEADER, CSV_LEN, NUMBERS, POSE};
 use uru3_core::io::design_file::{DesignFile, DEFAULT_ANGLE_TOLERANCE};
 use uru3_core::io::toml_text::MAX_TOML_BYTES;
 use uru3_core::kinematics::fk::forward_kinematics;
@@ -514,35 +514,54 @@ fn bound_scratch() {
         }
     });
     SCRATCH.with_borrow_mut(|s| {
-        if big(s.code.capacity()) || s.measures.iter().any(|c| big(c.capacity())) {
+        if big(s.code.capacity()) || s.kernel.iter().any(|c| big(c.capacity())) {
             *s = Scratch::default();
         }
     });
 }
 
-/// The columns of `evaluate`: those of `uru3 eval --poses`' CSV from `status` to
-/// `min_limb_measure` (the pose columns before them and `reason` after them left out).
+/// The columns of `evaluate`: the status and the numbers of a pose's result
+/// ([`uru3_core::eval::schema`]), as `uru3 eval --poses`' CSV has them.
 fn evaluate_columns() -> &'static [&'static str] {
-    let from = CSV_HEADER.iter().position(|c| *c == "status").unwrap_or(0);
-    let to = CSV_HEADER
+    &CSV_HEADER[POSE.len()..CSV_LEN - 1]
+}
+
+/// `unit; doc` of each number column of `evaluate` (the `.pyi`'s comments, checked by the tests).
+fn column_docs() -> Vec<(&'static str, String)> {
+    NUMBERS
         .iter()
-        .position(|c| *c == "reason")
-        .unwrap_or(CSV_HEADER.len());
-    &CSV_HEADER[from..to]
+        .map(|c| (c.name, format!("{}; {}", c.unit.as_str(), c.doc)))
+        .collect()
 }
 
 /// Rows per rayon task (the kernel's own run length): small enough that a run's ten columns stay
 /// in cache from the kernel to the status pass.
 const RUN: usize = 4096;
 
-/// The kernel's own columns that `evaluate` does not return (the codes, and the measures the CSV
-/// has no column for), kept per thread between calls so that a call allocates and clears none of
-/// them: about 40 bytes per pose (with `POSE_COLUMNS`, 64 for poses given in C order), of the
-/// largest call so far up to [`KEPT_ROWS`] rows; a larger call's are freed as it returns.
+/// The kernel's own columns that `evaluate` does not return (the codes, and the stored columns
+/// no public column is, [`kernel_only`]), kept per thread between calls so that a call allocates
+/// and clears none of them: about 40 bytes per pose (with `POSE_COLUMNS`, 64 for poses given in
+/// C order), of the largest call so far up to [`KEPT_ROWS`] rows; a larger call's are freed as
+/// it returns. `kernel` is indexed by [`Stored::number`] (the public ones stay empty).
 #[derive(Default)]
 struct Scratch {
     code: Vec<Code>,
-    measures: [Vec<f64>; 4],
+    kernel: [Vec<f64>; 12],
+}
+
+/// Whether the kernel stores `s` with no public column to write it into: then the scratch
+/// holds it. The measures are stored all or none, so those besides the public ones are kept.
+fn kernel_only(s: Stored) -> bool {
+    let public = NUMBERS.iter().any(|c| c.stored == Some(s));
+    let measure = matches!(
+        s,
+        Stored::MinLimb
+            | Stored::MinElbow
+            | Stored::ReachExcess
+            | Stored::JointSlack
+            | Stored::ClearanceShortfall
+    );
+    !public && measure
 }
 
 thread_local! {
@@ -631,15 +650,9 @@ fn evaluate_into<'py>(
             .map(|c| c.as_slice_mut().map_err(value_error))
             .collect::<PyResult<Vec<&mut [f64]>>>()?
             .into_iter();
-        let mut next = || cols.next().unwrap_or_default();
         let mut rows = Rows {
             status: st,
-            index: next(),
-            det_q: next(),
-            det_m: next(),
-            e: [next(), next(), next(), next()],
-            det_jx: next(),
-            min_limb: next(),
+            numbers: cols.by_ref().collect(),
         };
         let m = design.mechanism;
         let angle = design.tolerance.angle;
@@ -648,8 +661,8 @@ fn evaluate_into<'py>(
                 let [z, x, p] = layout.columns(cols);
                 SCRATCH.with_borrow_mut(|scratch| {
                     scratch.code.resize(n, Code::Ok);
-                    for c in &mut scratch.measures {
-                        c.resize(n, 0.0);
+                    for s in Stored::ALL.into_iter().filter(|s| kernel_only(*s)) {
+                        scratch.kernel[s.number()].resize(n, 0.0);
                     }
                     let poses = Poses {
                         xi_z: z,
@@ -670,15 +683,11 @@ fn evaluate_into<'py>(
 }
 
 /// The columns `evaluate` returns, borrowed from their arrays: the CSV's columns of
-/// `uru3 eval --poses`, NaN where its cell is empty (a row that is not ok).
+/// `uru3 eval --poses`, NaN where its cell is empty (a row that is not ok). `numbers` in the
+/// order of [`NUMBERS`].
 struct Rows<'a> {
     status: &'a mut [u8],
-    index: &'a mut [f64],
-    det_q: &'a mut [f64],
-    det_m: &'a mut [f64],
-    e: [&'a mut [f64]; 4],
-    det_jx: &'a mut [f64],
-    min_limb: &'a mut [f64],
+    numbers: Vec<&'a mut [f64]>,
 }
 
 /// The next run of a column split in runs (all columns have as many).
@@ -686,66 +695,48 @@ fn next<'a, T>(runs: &mut std::slice::ChunksMut<'a, T>) -> &'a mut [T] {
     runs.next().unwrap_or_default()
 }
 
-/// One run of rows of every column: the returned ones and the kernel's own.
+/// One run of rows of every column: the kernel's (the public arrays of the stored columns and
+/// the scratch), the status and the derived public columns.
 struct Run<'a> {
     from: usize,
-    code: &'a mut [Code],
     status: &'a mut [u8],
-    index: &'a mut [f64],
-    det_q: &'a mut [f64],
-    det_m: &'a mut [f64],
-    e: [&'a mut [f64]; 4],
-    det_jx: &'a mut [f64],
-    min_limb: &'a mut [f64],
-    measures: [&'a mut [f64]; 4],
+    kernel: BatchMut<'a>,
+    /// The public columns that are not stored: their column and this run of their array.
+    derived: Vec<(&'static Column, &'a mut [f64])>,
 }
 
 impl Run<'_> {
-    /// The kernel on this run, then, while its rows are in cache, the status codes and det Jx;
-    /// the rows to redo on the scalar path (not ok, or not finite: `uru3_cli::io::batch_csv::
-    /// block_rows`' rule, `row_is_finite`).
+    /// The kernel on this run, then, while its rows are in cache, the status codes and the
+    /// derived columns; the rows to redo on the scalar path (not ok, or not finite: the rule of
+    /// [`row_is_finite`], as `uru3 eval --poses`).
     fn evaluate(&mut self, m: &Mechanism, poses: Poses) -> Vec<usize> {
-        let len = self.code.len();
-        let [w, r, j, c] = &mut self.measures;
-        let [e1, e2, e3, e4] = &mut self.e;
-        let rows = BatchMut::try_new(
-            self.code,
-            self.index,
-            self.det_q,
-            self.det_m,
-            [e1, e2, e3, e4],
-            self.min_limb,
-            w,
-            r,
-            j,
-            c,
-        );
-        if let Some(rows) = rows {
-            let run = self.from..self.from + len;
-            let poses = Poses {
-                xi_z: &poses.xi_z[run.clone()],
-                xi_x: &poses.xi_x[run.clone()],
-                phi: &poses.phi[run],
-            };
-            evaluate_rows(m, poses, rows);
-        }
+        let len = self.status.len();
+        let run = self.from..self.from + len;
+        let poses = Poses {
+            xi_z: &poses.xi_z[run.clone()],
+            xi_x: &poses.xi_x[run.clone()],
+            phi: &poses.phi[run],
+        };
+        evaluate_rows(m, poses, self.kernel.reborrow());
+        let k = &self.kernel;
         // The status code of each kernel code (its discriminant, 0..=3).
         let table = [Code::Ok, Code::Unreachable, Code::Singular, Code::NotFinite]
             .map(|c| code_status(c).map_or(u8::MAX, status_code));
-        for (s, c) in self.status.iter_mut().zip(self.code.iter()) {
+        for (s, c) in self.status.iter_mut().zip(k.code()) {
             *s = table[*c as usize & 3];
         }
-        for (d, (q, m)) in self
-            .det_jx
-            .iter_mut()
-            .zip(self.det_q.iter().zip(self.det_m.iter()))
-        {
-            *d = q * m;
+        for (c, col) in &mut self.derived {
+            for (i, v) in col.iter_mut().enumerate() {
+                *v = (c.of_row)(&k.row(i));
+            }
         }
-        let (index, det_q, det_m) = (&self.index[..len], &self.det_q[..len], &self.det_m[..len]);
-        let (det_jx, min_limb) = (&self.det_jx[..len], &self.min_limb[..len]);
-        let e = [0, 1, 2, 3].map(|s| &self.e[s][..len]);
-        let code = &self.code[..len];
+        // Every public column of a row, stored or derived: their arrays.
+        let public: Vec<&[f64]> = NUMBERS
+            .iter()
+            .filter_map(|c| c.stored.map(|s| k.column(s)))
+            .chain(self.derived.iter().map(|(_, col)| &col[..]))
+            .collect();
+        let code = &k.code()[..len];
         let mut redo = Vec::new();
         // A sum with a non-finite term is not finite: a cheap sieve over blocks of rows (in
         // vector lanes), then the rule itself for the rows of a block it flags (a finite row whose
@@ -753,26 +744,19 @@ impl Run<'_> {
         const BLOCK: usize = 16;
         for from in (0..len).step_by(BLOCK) {
             let to = (from + BLOCK).min(len);
-            let mut flagged = false;
-            for i in from..to {
-                let sum = index[i]
-                    + det_q[i]
-                    + det_m[i]
-                    + det_jx[i]
-                    + min_limb[i]
-                    + e[0][i]
-                    + e[1][i]
-                    + e[2][i]
-                    + e[3][i];
-                flagged |= (code[i] != Code::Ok) | !sum.is_finite();
+            let mut sum = [0.0; BLOCK];
+            for col in &public {
+                for (s, v) in sum.iter_mut().zip(&col[from..to]) {
+                    *s += v;
+                }
             }
+            let flagged =
+                code[from..to].iter().any(|c| *c != Code::Ok) || sum.iter().any(|s| !s.is_finite());
             if !flagged {
                 continue;
             }
-            for i in from..to {
-                let per_source = [e[0][i], e[1][i], e[2][i], e[3][i]];
-                let finite = row_is_finite(index[i], det_q[i], det_m[i], per_source, min_limb[i]);
-                if !(code[i] == Code::Ok && finite) {
+            for (i, c) in code.iter().enumerate().take(to).skip(from) {
+                if !(*c == Code::Ok && row_is_finite(&k.row(i))) {
                     redo.push(self.from + i);
                 }
             }
@@ -782,10 +766,10 @@ impl Run<'_> {
 }
 
 impl Rows<'_> {
-    /// Every row: the kernel and the status codes and det Jx, run by run in parallel (one pass
-    /// over the memory), then each row that is not ok and finite redone on the scalar path, whose
-    /// status and numbers replace the kernel's (what `uru3 eval --poses` writes for it). A row
-    /// with a non-finite pose is refused, the first by row and column.
+    /// Every row: the kernel and the status codes and the derived columns, run by run in
+    /// parallel (one pass over the memory), then each row that is not ok and finite redone on
+    /// the scalar path, whose status and numbers replace the kernel's (what `uru3 eval --poses`
+    /// writes for it). A row with a non-finite pose is refused, the first by row and column.
     fn evaluate(
         &mut self,
         m: &Mechanism,
@@ -794,34 +778,37 @@ impl Rows<'_> {
         scratch: &mut Scratch,
         n: usize,
     ) -> PyResult<()> {
-        let [w, r, j, c] = &mut scratch.measures;
         let code = scratch.code[..n].chunks_mut(RUN);
         let mut status = self.status.chunks_mut(RUN);
-        let mut index = self.index.chunks_mut(RUN);
-        let mut det_q = self.det_q.chunks_mut(RUN);
-        let mut det_m = self.det_m.chunks_mut(RUN);
-        let [e1, e2, e3, e4] = &mut self.e;
-        let mut e = [e1, e2, e3, e4].map(|c| c.chunks_mut(RUN));
-        let mut det_jx = self.det_jx.chunks_mut(RUN);
-        let mut min_limb = self.min_limb.chunks_mut(RUN);
-        let mut measures =
-            [&mut w[..n], &mut r[..n], &mut j[..n], &mut c[..n]].map(|c| c.chunks_mut(RUN));
+        // Each column's runs: the stored ones by their kernel column (public arrays, else the
+        // scratch's), the derived ones by their place in `NUMBERS`.
+        let mut stored: Vec<Option<std::slice::ChunksMut<'_, f64>>> =
+            Stored::ALL.iter().map(|_| None).collect();
+        let mut derived = Vec::new();
+        for (c, col) in NUMBERS.iter().zip(self.numbers.iter_mut()) {
+            match c.stored {
+                Some(s) => stored[s.number()] = Some(col.chunks_mut(RUN)),
+                None => derived.push((c, col.chunks_mut(RUN))),
+            }
+        }
+        for (s, col) in Stored::ALL.iter().zip(scratch.kernel.iter_mut()) {
+            if kernel_only(*s) {
+                stored[s.number()] = Some(col[..n].chunks_mut(RUN));
+            }
+        }
         let mut runs = Vec::with_capacity(n.div_ceil(RUN));
         let mut from = 0;
         for code in code {
-            let [e1, e2, e3, e4] = &mut e;
-            let [w, r, j, c] = &mut measures;
+            let kernel = BatchMut::try_new_with(code, |s| match &mut stored[s.number()] {
+                Some(runs) => next(runs),
+                None => &mut [],
+            })
+            .ok_or_else(|| value_error("evaluate: the columns do not fit the kernel's"))?;
             runs.push(Run {
                 from,
                 status: next(&mut status),
-                index: next(&mut index),
-                det_q: next(&mut det_q),
-                det_m: next(&mut det_m),
-                e: [next(e1), next(e2), next(e3), next(e4)],
-                det_jx: next(&mut det_jx),
-                min_limb: next(&mut min_limb),
-                measures: [next(w), next(r), next(j), next(c)],
-                code,
+                kernel,
+                derived: derived.iter_mut().map(|(c, r)| (*c, next(r))).collect(),
             });
             from += RUN;
         }
@@ -837,15 +824,9 @@ impl Rows<'_> {
             let r = evaluate_pose(m, angle, &Pose::new(z[i], x[i], p[i]), Detail::Summary);
             let ok = r.status == Status::Ok;
             self.status[i] = status_code(r.status);
-            let v = |o: Option<f64>| o.filter(|_| ok).unwrap_or(f64::NAN);
-            self.index[i] = v(r.error_index);
-            self.det_q[i] = v(r.det_q);
-            self.det_m[i] = v(r.det_m);
-            for (s, col) in self.e.iter_mut().enumerate() {
-                col[i] = v(r.per_source.map(|ps| ps[s]));
+            for (c, col) in NUMBERS.iter().zip(self.numbers.iter_mut()) {
+                col[i] = (c.of_evaluation)(&r).filter(|_| ok).unwrap_or(f64::NAN);
             }
-            self.det_jx[i] = v(r.det_jx);
-            self.min_limb[i] = v(r.min_limb_measure);
         }
         Ok(())
     }
@@ -1359,6 +1340,7 @@ fn _uru3(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(calibrate_files, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add("COLUMNS", evaluate_columns().to_vec())?;
+    m.add("COLUMN_DOCS", column_docs())?;
     m.add("DEFAULT_SAMPLES", DEFAULT_SAMPLES)?;
     m.add("DEFAULT_SEED", DEFAULT_SEED)?;
     Ok(())

@@ -54,6 +54,7 @@ __all__ = [
     "UNREACHABLE",
     "SINGULAR",
     "COLUMNS",
+    "COLUMN_DOCS",
     "DEFAULT_SAMPLES",
     "DEFAULT_SEED",
     "evaluate",
@@ -73,6 +74,9 @@ STATUS_NAMES: tuple = tuple(_uru3.status_names())
 OK, UNREACHABLE, SINGULAR = (STATUS_NAMES.index(n) for n in ("ok", "unreachable", "singular"))
 #: The arrays :func:`evaluate` returns, in the column order of ``uru3 eval --poses``.
 COLUMNS: tuple = tuple(_uru3.COLUMNS)
+#: ``{name: "unit; meaning"}`` of each number column of :func:`evaluate` (unit ``1``:
+#: dimensionless), from the library's one declaration of a pose's result.
+COLUMN_DOCS: dict = dict(_uru3.COLUMN_DOCS)
 #: Monte Carlo samples and seed of :func:`tolerance` by default (``uru3 tolerance``'s).
 DEFAULT_SAMPLES: int = _uru3.DEFAULT_SAMPLES
 DEFAULT_SEED: int = _uru3.DEFAULT_SEED
@@ -194,11 +198,11 @@ def evaluate(target: Target, poses: np.ndarray, out: Optional[dict] = None) -> d
     command (``0 <= xi_x <= π``, ``|xi_z|, |phi| <= 2π``); anything else raises ``ValueError``
     naming the first bad row and column.
 
-    Returns a dict of length-``n`` arrays (keys :data:`COLUMNS`): ``status`` (uint8, names in
-    :data:`STATUS_NAMES`), ``error_index`` ``ΔEmax/(rp·Δθ̄)``, ``det_q``, ``det_m``, ``e1..e4``
-    (the index's share of each error source m = 1..4), ``det_jx`` (``det Q·det M``) and
-    ``min_limb_measure`` (least ``|w1 × w5|``); the numbers are NaN where the status is not ok
-    (the CLI's empty cells). Computed by the vector kernel on all cores (rayon's pool:
+    Returns a dict of length-``n`` arrays (keys :data:`COLUMNS`, the columns of
+    ``uru3 eval --poses`` from ``status`` to before ``reason``): ``status`` (uint8, names in
+    :data:`STATUS_NAMES`), then the numbers, each with its unit and meaning in
+    :data:`COLUMN_DOCS` (``error_index`` ``ΔEmax/(rp·Δθ̄)``, ``det_q``, ``det_m``, the shares
+    ``e1..e4``, …); the numbers are NaN where the status is not ok (the CLI's empty cells). Computed by the vector kernel on all cores (rayon's pool:
     ``RAYON_NUM_THREADS`` sets its size) with the GIL released, written straight into the arrays.
 
     ``out``, a dict such as an earlier call returned (same keys, dtypes and ``n``), receives the

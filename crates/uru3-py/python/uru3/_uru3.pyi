@@ -2,7 +2,7 @@
 re-exports Mechanism and Design and wraps the *_json functions into records."""
 
 from os import PathLike
-from typing import Callable, Optional, Union
+from typing import Callable, Optional, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -11,6 +11,7 @@ _Path = Union[str, PathLike]
 _Triple = tuple[float, float, float]
 
 COLUMNS: list[str]
+COLUMN_DOCS: list[tuple[str, str]]
 DEFAULT_SAMPLES: int
 DEFAULT_SEED: int
 
@@ -83,11 +84,27 @@ class Design:
     def grid(self, n_x: int, n_z: int) -> npt.NDArray[np.float64]:
         """The (n_x·n_z, 3) poses of `uru3 eval --grid NXxNZ`, row-major in (xi_x, xi_z)."""
 
+class Columns(TypedDict):
+    """The arrays of `evaluate`: the columns of a pose's result (crates/uru3/src/eval/schema.rs),
+    in COLUMNS' order; each number's comment is its `unit; doc` (COLUMN_DOCS). A test checks
+    this class against the module."""
+
+    status: npt.NDArray[np.uint8]  # the codes of status_names()
+    error_index: npt.NDArray[np.float64]  # 1; the normalised uncompensatable error index ΔEmax/(rp Δθ̄)
+    det_q: npt.NDArray[np.float64]  # 1; det Q
+    det_m: npt.NDArray[np.float64]  # 1; det M
+    e1: npt.NDArray[np.float64]  # 1; the index's share of error source 1
+    e2: npt.NDArray[np.float64]  # 1; the index's share of error source 2
+    e3: npt.NDArray[np.float64]  # 1; the index's share of error source 3
+    e4: npt.NDArray[np.float64]  # 1; the index's share of error source 4
+    det_jx: npt.NDArray[np.float64]  # 1; det Jx = det Q det M
+    min_limb_measure: npt.NDArray[np.float64]  # 1; the least limb measure |w1 × w5|
+
 def evaluate(
     target: Union[Design, Mechanism],
     poses: npt.NDArray[np.float64],
-    out: Optional[dict[str, np.ndarray]] = None,
-) -> dict[str, np.ndarray]: ...
+    out: Optional[Columns] = None,
+) -> Columns: ...
 def status_names() -> list[str]: ...
 def evaluate_pose_json(target: Union[Design, Mechanism], pose: _Triple) -> str: ...
 def ik_json(target: Union[Design, Mechanism], pose: _Triple) -> str: ...
