@@ -1,4 +1,4 @@
-//! `uru3._uru3`, the native half of the Python package `uru3` (issue 16): thin PyO3 wrappers over
+//! `uru3._uru3`, the native half of the Python package `uru3`: thin PyO3 wrappers over
 //! the library and over the tool's answers (`uru3_cli::answers`), so that every number a Python
 //! user gets is the one the command line prints. The Python half (`python/uru3/__init__.py`)
 //! turns the JSON answers into attribute objects and adapts progress callbacks.
