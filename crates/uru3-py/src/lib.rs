@@ -35,7 +35,8 @@ use classes::{PyDesign, PyMechanism, Target};
 use design::{design_json, seed_refusal};
 use errors::{_panic_for_test, guard, integer, value_error, whole};
 use eval::{
-    evaluate, evaluate_columns, evaluate_pose_json, out_of_range, pose_array, pose_of, status_names,
+    column_docs, evaluate, evaluate_columns, evaluate_pose_json, out_of_range, pose_array, pose_of,
+    status_names,
 };
 use fk::{fk_json, ik_json};
 use numpy::ndarray::Axis;
@@ -60,7 +61,6 @@ use uru3_answers::answers::design::{delivered_design_file, design_toml, summary}
 use uru3_answers::answers::fk::solutions_json;
 use uru3_answers::answers::pose::pose_answer;
 use uru3_answers::io::atomic::write_atomically;
-use uru3_answers::io::batch_csv::CSV_HEADER;
 use uru3_answers::io::flags::{self, distribution_value, samples_refusal, samples_value};
 use uru3_answers::io::input::{grid_poses, load_design};
 use uru3_answers::io::measurements_csv::{
@@ -72,9 +72,10 @@ use uru3_core::accuracy::tolerance::{
 };
 use uru3_core::design::flow::{run, FlowSettings};
 use uru3_core::design::optimisation::Observer;
-use uru3_core::eval::batch::{row_is_finite, BatchMut, Code};
+use uru3_core::eval::batch::{BatchMut, Code, Stored};
 use uru3_core::eval::kernel::{evaluate_rows, Poses};
 use uru3_core::eval::report::{evaluate_pose, limb_reports, Detail};
+use uru3_core::eval::schema::{row_is_finite, Column, CSV_HEADER, CSV_LEN, NUMBERS, POSE};
 use uru3_core::io::design_file::{DesignFile, DEFAULT_ANGLE_TOLERANCE};
 use uru3_core::io::toml_text::MAX_TOML_BYTES;
 use uru3_core::kinematics::fk::forward_kinematics;
@@ -101,6 +102,7 @@ fn _uru3(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(calibrate_files, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add("COLUMNS", evaluate_columns().to_vec())?;
+    m.add("COLUMN_DOCS", column_docs())?;
     m.add("DEFAULT_SAMPLES", DEFAULT_SAMPLES)?;
     m.add("DEFAULT_SEED", DEFAULT_SEED)?;
     Ok(())

@@ -135,12 +135,13 @@ impl JointLimits {
     /// The joint slack of one limb (dimensionless): the least of [`Self::bend_slack`] of its
     /// two U joints (`bends`, each `[sin, cos]`) and [`Self::elbow_slack`]; `≥ 0` exactly when
     /// every joint of the limb is in its range, `+∞` when nothing is limited. The one home of
-    /// the rule: the batch kernel computes the same in lanes (`SlackConstants`), and the
-    /// hardware check decides each joint by it.
+    /// the rule: it is `SlackConstants::limb_in_lanes` on one lane, which the batch kernel
+    /// runs on its vector lanes (the same code, so the same bits), and the hardware check
+    /// decides each joint by it.
     pub fn limb_slack(&self, bends: [[f64; 2]; 2], elbow: [f64; 2]) -> f64 {
-        self.bend_slack(bends[0])
-            .min(self.bend_slack(bends[1]))
-            .min(self.elbow_slack(elbow))
+        let c = self.slack_constants();
+        let elbow = c.elbow_in_lanes(elbow.map(V::<Scalar>::splat));
+        one_lane(c.limb_in_lanes(bends.map(|b| b.map(V::splat)), elbow))
     }
 }
 
@@ -194,6 +195,16 @@ impl SlackConstants {
             Some([s, c]) => angle_slack_in_lanes(bend, [V::splat(s), V::splat(c)]),
             None => V::splat(f64::INFINITY),
         }
+    }
+
+    /// [`JointLimits::limb_slack`] in lanes, from the `[sin, cos]` of the limb's two U joints
+    /// and its middle joint's slack ([`Self::elbow_in_lanes`], which depends on the elbow's
+    /// included angle only, so that a caller with both elbows computes it once).
+    #[inline(always)]
+    pub(crate) fn limb_in_lanes<S: Simd>(&self, bends: [[V<S>; 2]; 2], elbow_slack: V<S>) -> V<S> {
+        self.bend_in_lanes(bends[0])
+            .min(self.bend_in_lanes(bends[1]))
+            .min(elbow_slack)
     }
 
     /// [`JointLimits::elbow_slack`] in lanes.
@@ -338,7 +349,8 @@ pub const MAX_RATIO: f64 = 1e3;
 impl Mechanism {
     /// Validate and build: `rp > 0`, `rb > 0`, `0 < psi < π/2`, `|zeta| < π/2`, `l2, l3 > 0`,
     /// all finite; lengths in `[MIN_LENGTH, MAX_LENGTH]` and `rb/rp`, `l2/rp`,
-    /// `l3/rp` in `[MIN_RATIO, MAX_RATIO]`. The angle checks are strict, so a
+    /// `l3/rp` in `[MIN_RATIO, MAX_RATIO]` (so that every path computes the same finite
+    /// numbers). The angle checks are strict, so a
     /// subnormal `psi` (e.g. `5e-324`) passes as `> 0`; `psi` must also keep `tan psi` and
     /// `1/cos psi` representable, which `[1e-9, π/2 − 1e-9]` does.
     ///
@@ -597,7 +609,7 @@ mod tests {
         assert!(Mechanism::try_new(1.0, 0.8, 0.9, 0.1, 1.0, -1.0, [Elbow::Plus; 3]).is_err());
     }
 
-    /// Issue 12: scales whose arithmetic overflows or underflows, and ratios that lose a
+    /// Scales whose arithmetic overflows or underflows, and ratios that lose a
     /// length beside another, are refused by name; the extremes of the valid range are built.
     #[test]
     fn lengths_and_ratios_are_bounded() {
