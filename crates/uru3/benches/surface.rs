@@ -6,7 +6,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
-use uru3::design::bounds::{mode_surface, BoundResolution, Mode};
+use uru3::design::bounds::{BoundResolution, Mode};
+use uru3::design::problem::mode_surface;
 use uru3::design::surface::surface_bound;
 use uru3::model::modes::{Margins, Signs};
 

@@ -3,7 +3,8 @@
 //! [XI_X_MAX]`: FILE a design file; its own elbows, and the signs of det Q and det M at the
 //! middle of its workspace, make the working mode.
 use std::path::Path;
-use uru3::design::bounds::{mode_surface, BoundResolution, Mode};
+use uru3::design::bounds::{BoundResolution, Mode};
+use uru3::design::problem::WorkspaceProblem;
 use uru3::io::design_file::DesignFile;
 use uru3::model::modes::{Margins, ELBOW_CLASSES};
 
@@ -65,9 +66,11 @@ fn main() {
     for rate in [0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, f64::INFINITY] {
         for res in &grids {
             let t = std::time::Instant::now();
-            let (g, s) = mode_surface(&d.mechanism, x, res, &margins, rate, mode);
+            let mut problem = WorkspaceProblem::new(&d.mechanism, x, *res, margins, rate);
+            let (g, s) = problem.mode_surface(mode);
             let dt = t.elapsed().as_secs_f64();
-            let rw = uru3::design::bounds::ranked_modes(&d.mechanism, x, res, &margins, rate)
+            let rw = problem
+                .ranked_modes()
                 .iter()
                 .find(|m| m.mode == mode)
                 .map(|m| m.ring_wise);

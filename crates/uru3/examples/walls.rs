@@ -6,7 +6,8 @@
 //! (rb/rp = 0.5895, psi = 1.0381, l2/rp = l3/rp = 1.0671) at the paper's xi_x_max = 1.3, zeta = 0.
 use std::io::Write;
 use std::process::ExitCode;
-use uru3::design::bounds::{best_mode_or_reach, BoundResolution, ModeSearch};
+use uru3::design::bounds::{BoundResolution, ModeSearch};
+use uru3::design::problem::best_mode_or_reach;
 use uru3::model::mechanism::{Elbow, Mechanism};
 use uru3::model::modes::Margins;
 

@@ -252,15 +252,12 @@ fn write_outputs(
             zeta_range: None,
             ..spec.clone()
         };
-        let alt = DesignOutcome {
-            spec_met: a.spec_met,
-            largest_feasible_xi_x_max: a.design.xi_x_max,
-            design: Some(a.design.clone()),
-            best_zeta: None,
-            alternative: None,
-            joint_ranges: None,
-            stages: Vec::new(),
-        };
+        let alt = DesignOutcome::new(
+            a.spec_met,
+            Some(a.design.clone()),
+            a.design.xi_x_max,
+            Vec::new(),
+        );
         write_outputs(set, &sub.join("alternative"), &alt, &alt_spec, seconds)?;
     }
     Ok(())

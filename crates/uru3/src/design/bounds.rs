@@ -19,14 +19,10 @@
 //! The **wall map** ([`wall_map`]) shows where they come from: per ring and tilt direction, the
 //! fraction of torsions that are admissible, and the rings that hold no zero-net-turn loop.
 
-use crate::design::surface::{least_labelling, reach_rings, surface_bound, Surface, SurfaceGrid};
-use crate::design::torus::{
-    has_cycle_of, min_level_with_cycle, min_level_with_cycle_of, TorusGrid,
-};
-use crate::eval::kernel::{KernelDesign, Poses};
-use crate::eval::workspace::{evaluate_rotation, ClassValues, PointValue};
-use crate::model::mechanism::Elbow;
-use crate::model::mechanism::Mechanism;
+use crate::design::surface::{surface_bound, SurfaceGrid};
+use crate::design::torus::{min_level_with_cycle, TorusGrid};
+use crate::eval::workspace::{evaluate_rotation, PointValue};
+use crate::model::mechanism::{Elbow, Mechanism};
 use crate::model::modes::{Margins, Signs, ELBOW_CLASSES};
 use crate::model::pose::TiltTorsion;
 use std::f64::consts::TAU;
@@ -291,6 +287,33 @@ pub fn workspace_bounds(
     rate: f64,
     cutoff: f64,
 ) -> Bounds {
+    let (mut bounds, tori) = ring_wise_bounds(mech, xi_x_max, res, margins, signs, cutoff);
+    bounds.surface = (!bounds.stopped_early)
+        .then(|| {
+            let g = SurfaceGrid {
+                rings: bounds.rings.iter().map(|r| r.xi_x).collect(),
+                n_z: res.n_z,
+                n_s: res.n_s,
+                costs: tori.into_iter().flat_map(|t| t.values).collect(),
+            };
+            let steps = g.steps(rate);
+            surface_bound(&g, &steps, bounds.continuity?, f64::INFINITY).map(|s| s.level)
+        })
+        .flatten();
+    bounds
+}
+
+/// [`workspace_bounds`] without the surface bound (`surface` is `None`), for a caller that
+/// decides the surface on another grid: the pointwise and ring-wise bounds of every ring, and
+/// the rings' cost tori (innermost first) the surface would be decided on.
+pub fn ring_wise_bounds(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+    signs: Signs,
+    cutoff: f64,
+) -> (Bounds, Vec<TorusGrid>) {
     let n = res.n_rings.max(2);
     let mut rings = Vec::with_capacity(n);
     let mut tori = Vec::with_capacity(n);
@@ -308,33 +331,19 @@ pub fn workspace_bounds(
     }
     rings.reverse();
     tori.reverse();
-    let surface = (!stopped_early)
-        .then(|| {
-            let g = SurfaceGrid {
-                rings: rings.iter().map(|r| r.xi_x).collect(),
-                n_z: res.n_z,
-                n_s: res.n_s,
-                costs: tori.into_iter().flat_map(|t| t.values).collect(),
-            };
-            let lower = rings
-                .iter()
-                .try_fold(f64::NEG_INFINITY, |a, r| r.continuity.map(|c| a.max(c)))?;
-            let steps = g.steps(rate);
-            surface_bound(&g, &steps, lower, f64::INFINITY).map(|s| s.level)
-        })
-        .flatten();
     let fold = |f: &dyn Fn(&RingBound) -> Option<f64>| {
         rings
             .iter()
             .try_fold(f64::NEG_INFINITY, |acc, r| f(r).map(|v| acc.max(v)))
     };
-    Bounds {
+    let bounds = Bounds {
         pointwise: fold(&|r| r.pointwise),
         continuity: fold(&|r| r.continuity),
-        surface,
+        surface: None,
         rings,
         stopped_early,
-    }
+    };
+    (bounds, tori)
 }
 
 /// A working mode: an elbow class of [`ELBOW_CLASSES`] and the signs of the determinants.
@@ -364,54 +373,6 @@ impl Mode {
     }
 }
 
-/// Node values of one ring for every elbow class; `None` where no mode is admissible.
-type RingValues = Vec<Option<ClassValues>>;
-
-fn ring_values(
-    mech: &Mechanism,
-    xi_x: f64,
-    res: &BoundResolution,
-    margins: &Margins,
-) -> RingValues {
-    let k = KernelDesign::new(mech);
-    let n = res.n_z * res.n_s;
-    // Node (j, s): azimuth 2πj/n_z, torsion 2πs/n_s, so phi = torsion − azimuth (paper eq. 1
-    // angles); in blocks, so the intermediate arrays stay small.
-    const BLOCK: usize = 256;
-    let mut values = Vec::with_capacity(n);
-    let (mut z, x, mut p) = (
-        Vec::with_capacity(BLOCK),
-        vec![xi_x; BLOCK],
-        Vec::with_capacity(BLOCK),
-    );
-    let mut out = vec![None; BLOCK];
-    for from in (0..n).step_by(BLOCK) {
-        z.clear();
-        p.clear();
-        for node in from..(from + BLOCK).min(n) {
-            let (j, s) = (node / res.n_s, node % res.n_s);
-            let azimuth = TAU * j as f64 / res.n_z as f64;
-            z.push(azimuth);
-            p.push(TAU * s as f64 / res.n_s as f64 - azimuth);
-        }
-        let m = z.len();
-        let out = &mut out[..m];
-        k.evaluate_classes_poses(
-            Poses {
-                xi_z: &z,
-                xi_x: &x[..m],
-                phi: &p,
-            },
-            out,
-        );
-        values.extend(out.iter().map(|o| {
-            o.as_ref()
-                .and_then(|c| ClassValues::from_kernel(c, Some(margins)))
-        }));
-    }
-    values
-}
-
 /// A working mode's bounds over the workspace: the ring-wise continuity bound (necessary) and
 /// the surface bound (the exact decision on the grid, [`crate::design::surface`]).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -435,260 +396,6 @@ pub struct ModeSearch {
     pub reach: f64,
 }
 
-/// One ring's node values, its torus shape, and per sign pair of [`Signs::ALL`] the cells
-/// admissible with it.
-#[derive(Debug, Clone)]
-struct Ring {
-    values: RingValues,
-    shape: TorusGrid,
-    by_signs: [Vec<u32>; 4],
-    /// Whether the mechanism limits its joints or keeps a clearance: then a cell's admissibility
-    /// also depends on the elbow class ([`ClassValues::keeps_limits`]), and so does
-    /// [`Ring::has_loop`].
-    limited: bool,
-    /// [`Ring::has_loop`] per sign pair and, when `limited`, elbow class (`p·4 + class`).
-    loops: [std::cell::OnceCell<bool>; 16],
-}
-
-impl Ring {
-    /// The admissible cells of `mode` with their index.
-    fn cells(&self, mode: Mode) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let p = Signs::ALL
-            .iter()
-            .position(|&s| s == mode.signs)
-            .unwrap_or(4);
-        let c = mode.elbow_class;
-        self.by_signs
-            .get(p)
-            .into_iter()
-            .flatten()
-            .filter_map(move |&cell| {
-                let v = self.values[cell as usize].as_ref()?;
-                // Joints out of range or bodies too close with this elbow class: inadmissible,
-                // like a singular cell (an unlimited design's slack is `+∞`, its shortfall 0).
-                v.keeps_limits(c).then_some((cell as usize, v.index[c]))
-            })
-    }
-
-    /// Least (1, 0) level of `mode` if below `cap`. Only the cells admissible with the mode's
-    /// signs are sorted (a cell admits at most one sign pair), and only those below the cap.
-    fn level_below(&self, mode: Mode, cap: f64) -> Option<f64> {
-        min_level_with_cycle_of(&self.shape, self.cells(mode), (1, 0), cap)
-    }
-
-    /// Whether `mode` has a (1, 0) loop at all (no sorting needed). That depends only on which
-    /// cells are admissible, so only on the mode's signs (and its elbow class when the joints
-    /// are limited or a clearance kept): computed once per sign pair (and class).
-    fn has_loop(&self, mode: Mode) -> bool {
-        let p = Signs::ALL
-            .iter()
-            .position(|&s| s == mode.signs)
-            .unwrap_or(0);
-        let key = 4 * p + if self.limited { mode.elbow_class } else { 0 };
-        *self.loops[key].get_or_init(|| has_cycle_of(&self.shape, self.cells(mode), (1, 0)))
-    }
-
-    /// The mode's cost of every cell, row-major `(j, s)`, `+∞` where not admissible.
-    fn costs_into(&self, mode: Mode, out: &mut Vec<f64>) {
-        let from = out.len();
-        out.resize(from + self.values.len(), f64::INFINITY);
-        for (cell, v) in self.cells(mode) {
-            out[from + cell] = v;
-        }
-    }
-
-    fn new(values: RingValues, res: &BoundResolution, margins: &Margins, limited: bool) -> Self {
-        let mut by_signs: [Vec<u32>; 4] = Default::default();
-        for (cell, v) in values.iter().enumerate() {
-            if let Some(v) = v {
-                for (p, &signs) in Signs::ALL.iter().enumerate() {
-                    if v.admissible(margins, signs) {
-                        by_signs[p].push(cell as u32);
-                    }
-                }
-            }
-        }
-        Self {
-            values,
-            shape: TorusGrid::from_fn(res.n_z, res.n_s, |_, _| 0.0),
-            by_signs,
-            limited,
-            loops: Default::default(),
-        }
-    }
-}
-
-/// The ring values of one design, computed lazily and kept: rings `i·xi_x_max/(n_rings − 1)`.
-struct Rings<'a> {
-    mech: &'a Mechanism,
-    res: &'a BoundResolution,
-    margins: &'a Margins,
-    xi_x_max: f64,
-    /// Rate limit of the surface (rad of torsion per rad of tool-axis motion).
-    rate: f64,
-    n: usize,
-    grid: Vec<Option<Ring>>,
-}
-
-impl<'a> Rings<'a> {
-    fn new(
-        mech: &'a Mechanism,
-        xi_x_max: f64,
-        res: &'a BoundResolution,
-        margins: &'a Margins,
-        rate: f64,
-    ) -> Self {
-        let n = res.n_rings.max(2);
-        Self {
-            mech,
-            res,
-            margins,
-            xi_x_max,
-            rate,
-            n,
-            grid: vec![None; n],
-        }
-    }
-
-    fn ring_x(&self, i: usize) -> f64 {
-        self.xi_x_max * i as f64 / (self.n - 1) as f64
-    }
-
-    /// Least (1, 0) level of mode `mode` on ring `i`.
-    fn level(&mut self, i: usize, mode: Mode) -> Option<f64> {
-        self.level_below(i, mode, f64::INFINITY)
-    }
-
-    fn ring(&mut self, i: usize) -> &Ring {
-        let x = self.ring_x(i);
-        let (mech, res, margins) = (self.mech, self.res, self.margins);
-        self.grid[i].get_or_insert_with(|| {
-            Ring::new(
-                ring_values(mech, x, res, margins),
-                res,
-                margins,
-                mech.limits_hardware(),
-            )
-        })
-    }
-
-    fn fresh_ring(&self, x: f64) -> Ring {
-        Ring::new(
-            ring_values(self.mech, x, self.res, self.margins),
-            self.res,
-            self.margins,
-            self.mech.limits_hardware(),
-        )
-    }
-
-    /// [`Self::level`] if it is below `cap`, else `None`.
-    fn level_below(&mut self, i: usize, mode: Mode, cap: f64) -> Option<f64> {
-        self.ring(i).level_below(mode, cap)
-    }
-
-    /// The surface grid of `mode` on rings `0..=last`.
-    fn surface_grid(&mut self, mode: Mode, last: usize) -> SurfaceGrid {
-        let rings: Vec<f64> = (0..=last).map(|i| self.ring_x(i)).collect();
-        let mut costs = Vec::new();
-        for i in 0..=last {
-            self.ring(i).costs_into(mode, &mut costs);
-        }
-        SurfaceGrid {
-            rings,
-            n_z: self.res.n_z,
-            n_s: self.res.n_s,
-            costs,
-        }
-    }
-
-    /// The mode's surface bound over all rings, between `lower` and `cap`.
-    fn surface(&mut self, mode: Mode, lower: f64, cap: f64) -> Option<(SurfaceGrid, Surface)> {
-        let g = self.surface_grid(mode, self.n - 1);
-        let steps = g.steps(self.rate);
-        surface_bound(&g, &steps, lower, cap).map(|s| (g, s))
-    }
-
-    /// The mode's ring-wise bound over all rings if below `cap`.
-    fn ring_wise_below(&mut self, mode: Mode, cap: f64) -> Option<f64> {
-        let mut run = f64::NEG_INFINITY;
-        for i in (0..self.n).rev() {
-            run = run.max(self.level_below(i, mode, cap)?);
-        }
-        Some(run)
-    }
-}
-
-/// Search all sixteen working modes of the design (whatever its own elbows) for the least
-/// surface bound over `0 ≤ xi_x ≤ xi_x_max` with rate limit `rate`. The cheap ring-wise bound
-/// screens: modes are tried in order of their outermost ring's level, and a mode's surface is
-/// decided only when its ring-wise bound is below the best surface so far (ring-wise ≤
-/// surface). Deterministic.
-pub fn best_mode(
-    mech: &Mechanism,
-    xi_x_max: f64,
-    res: &BoundResolution,
-    margins: &Margins,
-    rate: f64,
-) -> ModeSearch {
-    best_mode_in(&mut Rings::new(mech, xi_x_max, res, margins, rate))
-}
-
-fn best_mode_in(rings: &mut Rings) -> ModeSearch {
-    let n = rings.n;
-    let mut order: Vec<(Mode, f64)> = Mode::all()
-        .into_iter()
-        .filter_map(|m| rings.level(n - 1, m).map(|c| (m, c)))
-        .collect();
-    order.sort_by(|a, b| tie_key(a.1).total_cmp(&tie_key(b.1)));
-    let mut best: Option<ModeBound> = None;
-    for (mode, outer) in order {
-        let cap = best.map_or(f64::INFINITY, |b| b.surface);
-        if outer >= cap {
-            break;
-        }
-        let Some(ring_wise) = rings.ring_wise_below(mode, cap) else {
-            continue;
-        };
-        if let Some((_, s)) = rings.surface(mode, ring_wise, cap) {
-            best = Some(ModeBound {
-                mode,
-                ring_wise,
-                surface: s.level,
-            });
-        }
-    }
-    ModeSearch {
-        best,
-        reach: if best.is_some() { rings.xi_x_max } else { 0.0 },
-    }
-}
-
-/// Every working mode that admits a continuous field (with the rate limit) up to `xi_x_max`,
-/// with its bounds, best surface first (ties, to 2⁻³² relative, in the order of [`Mode::all`]).
-pub fn ranked_modes(
-    mech: &Mechanism,
-    xi_x_max: f64,
-    res: &BoundResolution,
-    margins: &Margins,
-    rate: f64,
-) -> Vec<ModeBound> {
-    let mut rings = Rings::new(mech, xi_x_max, res, margins, rate);
-    let mut out: Vec<ModeBound> = Mode::all()
-        .into_iter()
-        .filter_map(|mode| {
-            let ring_wise = rings.ring_wise_below(mode, f64::INFINITY)?;
-            let (_, s) = rings.surface(mode, ring_wise, f64::INFINITY)?;
-            Some(ModeBound {
-                mode,
-                ring_wise,
-                surface: s.level,
-            })
-        })
-        .collect();
-    out.sort_by(|a, b| tie_key(a.surface).total_cmp(&tie_key(b.surface)));
-    out
-}
-
 /// `level` with its last 20 mantissa bits cleared: bounds that agree to 2⁻³² relative rank as
 /// ties, which keep the order of [`Mode::all`]. Modes related by the mechanism's symmetry have
 /// equal bounds in exact arithmetic; their computed values differ in the last bits, and which
@@ -696,154 +403,6 @@ pub fn ranked_modes(
 /// order would otherwise deliver the mirror mode).
 pub(crate) fn tie_key(level: f64) -> f64 {
     f64::from_bits(level.to_bits() & !((1u64 << 20) - 1))
-}
-
-/// The surface grid of one mode over rings `i·xi_x_max/(n_rings − 1)` (kernel values, the
-/// search's margins: the grid to re-decide other rate limits on), and the least labelling at
-/// its surface bound with rate limit `rate`: the discrete field a smooth field is fitted
-/// through.
-pub fn mode_surface(
-    mech: &Mechanism,
-    xi_x_max: f64,
-    res: &BoundResolution,
-    margins: &Margins,
-    rate: f64,
-    mode: Mode,
-) -> (SurfaceGrid, Option<Surface>) {
-    let mut rings = Rings::new(mech, xi_x_max, res, margins, rate);
-    let g = rings.surface_grid(mode, rings.n - 1);
-    let steps = g.steps(rate);
-    let s = surface_bound(&g, &steps, f64::NEG_INFINITY, f64::INFINITY);
-    (g, s)
-}
-
-/// The price of smoothness: the surface bound of one mode for each rate limit of `rates`
-/// (rad of torsion per rad of tool-axis motion), `None` where no continuous field with that rate
-/// exists. The cost grid is built once; the bound is non-increasing in the rate.
-pub fn surface_against_rate(
-    mech: &Mechanism,
-    xi_x_max: f64,
-    res: &BoundResolution,
-    margins: &Margins,
-    mode: Mode,
-    rates: &[f64],
-) -> Vec<(f64, Option<f64>)> {
-    let mut rings = Rings::new(mech, xi_x_max, res, margins, f64::INFINITY);
-    let g = rings.surface_grid(mode, rings.n - 1);
-    rates
-        .iter()
-        .map(|&rate| {
-            let s = surface_bound(&g, &g.steps(rate), f64::NEG_INFINITY, f64::INFINITY);
-            (rate, s.map(|s| s.level))
-        })
-        .collect()
-}
-
-/// [`best_mode`], and when no mode works, the reach refined to `tolerance` by
-/// [`fine_reach`]'s bisection, sharing the ring evaluations between the two.
-pub fn best_mode_or_reach(
-    mech: &Mechanism,
-    xi_x_max: f64,
-    res: &BoundResolution,
-    margins: &Margins,
-    rate: f64,
-    tolerance: f64,
-) -> ModeSearch {
-    let mut rings = Rings::new(mech, xi_x_max, res, margins, rate);
-    let search = best_mode_in(&mut rings);
-    if search.best.is_some() {
-        return search;
-    }
-    ModeSearch {
-        best: None,
-        reach: fine_reach_in(&mut rings, tolerance),
-    }
-}
-
-/// The largest inclination `≤ limit`, to `tolerance`, up to which some single working mode
-/// admits a whole continuous field (the surface criterion, rate limit `rate`) from the
-/// vertical out: how far a continuous singularity-free field can reach for this design. On the
-/// resolution's rings `limit·i/(n_rings − 1)` the longest feasible prefix is found per mode
-/// (bounded by its ring-wise reach, which is necessary), then the next interval is bisected
-/// with one extra ring for the modes that got furthest. 0 if the vertical itself fails.
-pub fn fine_reach(
-    mech: &Mechanism,
-    limit: f64,
-    res: &BoundResolution,
-    margins: &Margins,
-    rate: f64,
-    tolerance: f64,
-) -> f64 {
-    fine_reach_in(&mut Rings::new(mech, limit, res, margins, rate), tolerance)
-}
-
-fn fine_reach_in(rings: &mut Rings, tolerance: f64) -> f64 {
-    let n = rings.n;
-    // Per mode, its ring-wise reach (rings 0..r hold a (1, 0) loop), which bounds its surface
-    // reach; modes are decided in decreasing ring-wise reach and skipped once they cannot beat
-    // the best surface reach found.
-    let mut by_ring_wise: Vec<(Mode, usize)> = Mode::all()
-        .into_iter()
-        .map(|mode| {
-            let mut r = 0;
-            while r < n && rings.ring(r).has_loop(mode) {
-                r += 1;
-            }
-            (mode, r)
-        })
-        .filter(|(_, r)| *r > 0)
-        .collect();
-    by_ring_wise.sort_by_key(|b| std::cmp::Reverse(b.1));
-    let mut best_k = 0;
-    let mut reach: Vec<(Mode, usize, SurfaceGrid)> = Vec::new();
-    for (mode, r) in by_ring_wise {
-        if r < best_k {
-            break;
-        }
-        let g = rings.surface_grid(mode, r - 1);
-        let k = reach_rings(&g, &g.steps(rings.rate));
-        if k > 0 && k >= best_k {
-            best_k = k;
-            reach.push((mode, k, g));
-        }
-    }
-    if best_k == 0 {
-        return 0.0;
-    }
-    if best_k == n {
-        return rings.xi_x_max;
-    }
-    // The modes that got furthest, each with its grid on rings 0..best_k (one slot more for
-    // the bisection's extra ring).
-    let k = best_k;
-    let mut alive: Vec<(Mode, SurfaceGrid)> = reach
-        .into_iter()
-        .filter(|(_, kk, _)| *kk == k)
-        .map(|(m, _, g)| (m, g.prefix(k - 1)))
-        .collect();
-    let (mut lo, mut hi) = (rings.ring_x(k - 1), rings.ring_x(k));
-    let rate = rings.rate;
-    while hi - lo > tolerance {
-        let mid = 0.5 * (lo + hi);
-        let extra = rings.fresh_ring(mid);
-        let next: Vec<(Mode, SurfaceGrid)> = alive
-            .iter()
-            .filter_map(|(mode, g)| {
-                let mut h = g.clone();
-                h.rings.push(mid);
-                extra.costs_into(*mode, &mut h.costs);
-                let steps = h.steps(rate);
-                least_labelling(&h, &steps, f64::INFINITY).map(|_| (*mode, g.clone()))
-            })
-            .collect();
-        if next.is_empty() {
-            hi = mid;
-        } else {
-            lo = mid;
-            alive = next;
-        }
-    }
-    lo
 }
 
 #[cfg(test)]
@@ -858,70 +417,6 @@ mod tests {
         det_m: 0.02,
         limb: 0.02,
     };
-
-    /// The ring's batched node values equal the one-rotation path at every node (to rounding:
-    /// the batch builds the rotation from angles in the kernel), and each mode's level from
-    /// the per-sign cell lists equals the level of the mode's masked torus.
-    #[test]
-    fn ring_values_and_levels_match_direct_routes() {
-        let m = reference_mechanism([Elbow::Plus; 3]);
-        let res = BoundResolution {
-            n_rings: 3,
-            n_z: 24,
-            n_s: 48,
-        };
-        let margins = MARGINS;
-        for xi_x in [0.0, 0.4, 0.9] {
-            let values = ring_values(&m, xi_x, &res, &margins);
-            let mut some = 0;
-            for j in 0..res.n_z {
-                for s in 0..res.n_s {
-                    let r = TiltTorsion {
-                        azimuth: TAU * j as f64 / res.n_z as f64,
-                        tilt: xi_x,
-                        torsion: TAU * s as f64 / res.n_s as f64,
-                    }
-                    .rotation();
-                    let direct =
-                        crate::eval::workspace::evaluate_rotation_classes(&m, &r, Some(&margins));
-                    let got = &values[j * res.n_s + s];
-                    assert_eq!(got.is_some(), direct.is_some(), "node ({j}, {s}) at {xi_x}");
-                    if let (Some(a), Some(b)) = (got, direct) {
-                        some += 1;
-                        assert!((a.det_q - b.det_q).abs() < 1e-12);
-                        assert!((a.det_m - b.det_m).abs() < 1e-12);
-                        for c in 0..4 {
-                            assert!((a.index[c] - b.index[c]).abs() <= 1e-11 * b.index[c]);
-                        }
-                    }
-                }
-            }
-            assert!(some > res.n_z * res.n_s / 4, "only {some} admissible nodes");
-            let ring = Ring::new(values.clone(), &res, &margins, m.limits_hardware());
-            let mut with_loop = 0;
-            for mode in Mode::all() {
-                let grid =
-                    TorusGrid::from_fn(res.n_z, res.n_s, |j, s| match &values[j * res.n_s + s] {
-                        Some(c)
-                            if c.admissible(&margins, mode.signs)
-                                && c.keeps_limits(mode.elbow_class) =>
-                        {
-                            c.index[mode.elbow_class]
-                        }
-                        _ => f64::INFINITY,
-                    });
-                let want = min_level_with_cycle(&grid, (1, 0));
-                assert_eq!(
-                    ring.level_below(mode, f64::INFINITY),
-                    want,
-                    "{mode:?} at {xi_x}"
-                );
-                assert_eq!(ring.has_loop(mode), want.is_some());
-                with_loop += usize::from(want.is_some());
-            }
-            assert!(with_loop > 0, "no mode has a loop at {xi_x}");
-        }
-    }
 
     #[test]
     fn pointwise_le_continuity_le_field() {

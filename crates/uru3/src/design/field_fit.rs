@@ -130,7 +130,7 @@ pub fn field_objective(
                 .max(margins.det_m - out.det_m[j] * signs.det_m as f64)
                 .max(margins.limb - out.min_limb[j])
                 .max(margins.limb - out.min_elbow[j])
-                // Joint ranges (issue 15): a negative slack is the deficit; `+∞` when unlimited.
+                // Joint ranges: a negative slack is the deficit; `+∞` when unlimited.
                 .max(-out.joint_slack[j])
                 // Clearance: the shortfall relative to rp (0 when kept or not checked).
                 .max(out.clearance_shortfall[j] * inv_rp);
@@ -356,7 +356,7 @@ impl Default for SurfaceFitSettings {
 /// fitted by least squares, then polished like the torsion field against the field's own worst
 /// index with the margins as penalties and the rate limit `rate` (times
 /// [`SurfaceFitSettings::rate_tolerance`]) as a constraint. `grid` is the mode's surface grid on
-/// rings `0..=xi_x_max` (from [`crate::design::bounds::mode_surface`]) and `bound` its surface bound.
+/// rings `0..=xi_x_max` (from [`crate::design::problem::WorkspaceProblem::mode_surface`]) and `bound` its surface bound.
 #[allow(clippy::too_many_arguments)]
 pub fn fit_surface_field(
     mech: &Mechanism,

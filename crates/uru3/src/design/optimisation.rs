@@ -1,4 +1,4 @@
-//! Optimum design (CONVENTIONS §5 design flow; issues 3 and 11): the kinematic constants and working
+//! Optimum design (CONVENTIONS §5 design flow): the kinematic constants and working
 //! mode whose surface bound — the least Max(ΔEmax) any continuous singularity-free field with the
 //! rate limit can reach, decided exactly on the search grid ([`crate::design::surface`]) — is smallest,
 //! subject to the specification. The ring-wise continuity bound screens the modes.
@@ -11,9 +11,10 @@
 //!
 //! Design variables (rp = 1): `rb/rp`, `psi`, `l2/rp` (and `l3/rp` when asked, else `l3 = l2`),
 //! and `zeta` when it is free. The working mode is searched exhaustively inside the objective
-//! ([`crate::design::bounds::best_mode`]).
+//! ([`crate::design::problem::WorkspaceProblem::best_mode`]).
 
-use crate::design::bounds::{best_mode_or_reach, fine_reach, BoundResolution, Mode};
+use crate::design::bounds::{BoundResolution, Mode};
+use crate::design::problem::WorkspaceProblem;
 use crate::model::field::FieldKind;
 use crate::model::hardware::Hardware;
 use crate::model::mechanism::{Elbow, Mechanism};
@@ -21,7 +22,8 @@ use crate::model::modes::Margins;
 use metaheuristics_nature as mh;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// The application's specification (issue 3, `[spec]` of a spec file). Angles in radians.
+/// The application's specification (`[spec]` of a spec file): what the design must achieve.
+/// Angles in radians.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Spec {
     /// Largest inclination of the workspace.
@@ -54,6 +56,21 @@ pub struct Spec {
     pub hardware: Hardware,
 }
 
+impl Spec {
+    /// The bound problem of `mech` for this spec on grid `res`: its workspace (`xi_x_max`), its
+    /// margins as they are (a search passes a spec whose margins are already inflated) and its
+    /// torsion-rate limit.
+    pub fn problem(&self, mech: &Mechanism, res: BoundResolution) -> WorkspaceProblem {
+        WorkspaceProblem::new(
+            mech,
+            self.xi_x_max,
+            res,
+            self.margins,
+            self.max_torsion_rate,
+        )
+    }
+}
+
 impl Default for Spec {
     /// The paper's case: `xi_x_max = 1.3`, `zeta = 0`, `rb/rp ≥ 0.5`, height ≥ rp.
     fn default() -> Self {
@@ -83,7 +100,8 @@ const LINK_RANGE: [f64; 2] = [0.3, 4.0];
 /// price of smoothness, measured).
 pub const DEFAULT_MAX_TORSION_RATE: f64 = 2.0;
 
-/// Resolution of the reach (rad), the issue's 0.01 rad.
+/// Resolution of the reach (rad): 0.01 rad, the precision to which every reach is bisected
+/// and floored ([`floor_to_tolerance`]).
 pub const REACH_TOLERANCE: f64 = 0.01;
 
 /// Objective values above this are infeasible designs (penalties).
@@ -208,14 +226,10 @@ impl DesignProblem {
             return infeasible_geometry;
         }
         if self.goal == Goal::Reach {
-            let reach = fine_reach(
-                &mech,
-                self.spec.xi_x_max,
-                &self.resolution,
-                &self.spec.margins,
-                self.spec.max_torsion_rate,
-                REACH_TOLERANCE,
-            );
+            let reach = self
+                .spec
+                .problem(&mech, self.resolution)
+                .reach(REACH_TOLERANCE);
             return Candidate {
                 mechanism: Some(mech),
                 mode: None,
@@ -225,14 +239,10 @@ impl DesignProblem {
                 objective: self.spec.xi_x_max - reach,
             };
         }
-        let search = best_mode_or_reach(
-            &mech,
-            self.spec.xi_x_max,
-            &self.resolution,
-            &self.spec.margins,
-            self.spec.max_torsion_rate,
-            REACH_TOLERANCE,
-        );
+        let search = self
+            .spec
+            .problem(&mech, self.resolution)
+            .best_mode_or_reach(REACH_TOLERANCE);
         match search.best {
             Some(b) => Candidate {
                 mechanism: Some(mech.with_elbows(b.mode.elbows())),
@@ -435,7 +445,7 @@ pub struct ReachSearch {
     pub mechanism: Option<Mechanism>,
     /// Its reach on the search grid (rad).
     pub search_reach: f64,
-    /// Its reach confirmed by [`fine_reach`] on the confirmation grid, floored to
+    /// Its reach confirmed by [`WorkspaceProblem::reach`] on the confirmation grid, floored to
     /// [`REACH_TOLERANCE`] (rad); `None` without a mechanism.
     pub reach: Option<f64>,
     /// Objective evaluations of the search.
@@ -465,16 +475,8 @@ pub fn search_reach(
     let best = p.evaluate(&m.x);
     // A geometry that breaks the spec (height, or no mechanism) scores a penalty: no design.
     let mechanism = best.mechanism.filter(|_| best.objective < INFEASIBLE);
-    let reach = mechanism.map(|mech| {
-        floor_to_tolerance(fine_reach(
-            &mech,
-            spec.xi_x_max,
-            confirm,
-            &spec.margins,
-            spec.max_torsion_rate,
-            REACH_TOLERANCE,
-        ))
-    });
+    let reach = mechanism
+        .map(|mech| floor_to_tolerance(spec.problem(&mech, *confirm).reach(REACH_TOLERANCE)));
     ReachSearch {
         mechanism,
         search_reach: best.reach,

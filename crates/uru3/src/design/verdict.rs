@@ -336,15 +336,7 @@ mod tests {
     }
 
     fn outcome(spec_met: bool, design: Option<Designed>, largest: f64) -> DesignOutcome {
-        DesignOutcome {
-            spec_met,
-            design,
-            largest_feasible_xi_x_max: largest,
-            best_zeta: None,
-            alternative: None,
-            joint_ranges: None,
-            stages: Vec::new(),
-        }
+        DesignOutcome::new(spec_met, design, largest, Vec::new())
     }
 
     fn spec(xi_x_max: f64) -> Spec {

@@ -1,0 +1,690 @@
+//! The bound problem of one design (CONVENTIONS §5): a mechanism, the workspace's largest
+//! inclination `xi_x_max` (rad), the grid of rings × tilt directions × torsions
+//! ([`BoundResolution`]), the margins a cell must keep, and the limit on the torsion's rate (rad
+//! of torsion per rad of tool-axis motion). Its questions (the working modes ranked by their
+//! surface bound, the best mode, a mode's surface and its discrete field, the price of
+//! smoothness, how far a continuous field reaches) all read the same rings' node values, so
+//! [`WorkspaceProblem`] evaluates each ring once, on first use, and keeps it: asking several
+//! questions of one problem costs one set of kernel evaluations. The cache is a pure memo: every
+//! answer is bit for bit the one a fresh problem gives.
+//!
+//! The free functions ([`best_mode`], [`ranked_modes`], [`mode_surface`],
+//! [`surface_against_rate`], [`best_mode_or_reach`], [`fine_reach`]) ask one question of a fresh
+//! problem.
+
+use crate::design::bounds::{tie_key, BoundResolution, Mode, ModeBound, ModeSearch};
+use crate::design::surface::{least_labelling, reach_rings, surface_bound, Surface, SurfaceGrid};
+use crate::design::torus::{has_cycle_of, min_level_with_cycle_of, TorusGrid};
+use crate::eval::kernel::{KernelDesign, Poses};
+use crate::eval::workspace::ClassValues;
+use crate::model::mechanism::Mechanism;
+use crate::model::modes::{Margins, Signs};
+use std::f64::consts::TAU;
+
+/// Node values of one ring for every elbow class; `None` where no mode is admissible.
+type RingValues = Vec<Option<ClassValues>>;
+
+fn ring_values(
+    mech: &Mechanism,
+    xi_x: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+) -> RingValues {
+    let k = KernelDesign::new(mech);
+    let n = res.n_z * res.n_s;
+    // Node (j, s): azimuth 2πj/n_z, torsion 2πs/n_s, so phi = torsion − azimuth (paper eq. 1
+    // angles); in blocks, so the intermediate arrays stay small.
+    const BLOCK: usize = 256;
+    let mut values = Vec::with_capacity(n);
+    let (mut z, x, mut p) = (
+        Vec::with_capacity(BLOCK),
+        vec![xi_x; BLOCK],
+        Vec::with_capacity(BLOCK),
+    );
+    let mut out = vec![None; BLOCK];
+    for from in (0..n).step_by(BLOCK) {
+        z.clear();
+        p.clear();
+        for node in from..(from + BLOCK).min(n) {
+            let (j, s) = (node / res.n_s, node % res.n_s);
+            let azimuth = TAU * j as f64 / res.n_z as f64;
+            z.push(azimuth);
+            p.push(TAU * s as f64 / res.n_s as f64 - azimuth);
+        }
+        let m = z.len();
+        let out = &mut out[..m];
+        k.evaluate_classes_poses(
+            Poses {
+                xi_z: &z,
+                xi_x: &x[..m],
+                phi: &p,
+            },
+            out,
+        );
+        values.extend(out.iter().map(|o| {
+            o.as_ref()
+                .and_then(|c| ClassValues::from_kernel(c, Some(margins)))
+        }));
+    }
+    values
+}
+
+/// One ring's node values, its torus shape, and per sign pair of [`Signs::ALL`] the cells
+/// admissible with it.
+#[derive(Debug, Clone)]
+struct Ring {
+    values: RingValues,
+    shape: TorusGrid,
+    by_signs: [Vec<u32>; 4],
+    /// Whether the mechanism limits its joints or keeps a clearance: then a cell's admissibility
+    /// also depends on the elbow class ([`ClassValues::keeps_limits`]), and so does
+    /// [`Ring::has_loop`].
+    limited: bool,
+    /// [`Ring::has_loop`] per sign pair and, when `limited`, elbow class (`p·4 + class`).
+    loops: [std::cell::OnceCell<bool>; 16],
+}
+
+impl Ring {
+    /// The admissible cells of `mode` with their index.
+    fn cells(&self, mode: Mode) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let p = Signs::ALL
+            .iter()
+            .position(|&s| s == mode.signs)
+            .unwrap_or(4);
+        let c = mode.elbow_class;
+        self.by_signs
+            .get(p)
+            .into_iter()
+            .flatten()
+            .filter_map(move |&cell| {
+                let v = self.values[cell as usize].as_ref()?;
+                // Joints out of range or bodies too close with this elbow class: inadmissible,
+                // like a singular cell (an unlimited design's slack is `+∞`, its shortfall 0).
+                v.keeps_limits(c).then_some((cell as usize, v.index[c]))
+            })
+    }
+
+    /// Least (1, 0) level of `mode` if below `cap`. Only the cells admissible with the mode's
+    /// signs are sorted (a cell admits at most one sign pair), and only those below the cap.
+    fn level_below(&self, mode: Mode, cap: f64) -> Option<f64> {
+        min_level_with_cycle_of(&self.shape, self.cells(mode), (1, 0), cap)
+    }
+
+    /// Whether `mode` has a (1, 0) loop at all (no sorting needed). That depends only on which
+    /// cells are admissible, so only on the mode's signs (and its elbow class when the joints
+    /// are limited or a clearance kept): computed once per sign pair (and class).
+    fn has_loop(&self, mode: Mode) -> bool {
+        let p = Signs::ALL
+            .iter()
+            .position(|&s| s == mode.signs)
+            .unwrap_or(0);
+        let key = 4 * p + if self.limited { mode.elbow_class } else { 0 };
+        *self.loops[key].get_or_init(|| has_cycle_of(&self.shape, self.cells(mode), (1, 0)))
+    }
+
+    /// The mode's cost of every cell, row-major `(j, s)`, `+∞` where not admissible.
+    fn costs_into(&self, mode: Mode, out: &mut Vec<f64>) {
+        let from = out.len();
+        out.resize(from + self.values.len(), f64::INFINITY);
+        for (cell, v) in self.cells(mode) {
+            out[from + cell] = v;
+        }
+    }
+
+    fn new(values: RingValues, res: &BoundResolution, margins: &Margins, limited: bool) -> Self {
+        let mut by_signs: [Vec<u32>; 4] = Default::default();
+        for (cell, v) in values.iter().enumerate() {
+            if let Some(v) = v {
+                for (p, &signs) in Signs::ALL.iter().enumerate() {
+                    if v.admissible(margins, signs) {
+                        by_signs[p].push(cell as u32);
+                    }
+                }
+            }
+        }
+        Self {
+            values,
+            shape: TorusGrid::from_fn(res.n_z, res.n_s, |_, _| 0.0),
+            by_signs,
+            limited,
+            loops: Default::default(),
+        }
+    }
+}
+
+/// One design's bound problem over the rings `xi_x = i·xi_x_max/(n_rings − 1)` (rad), `i =
+/// 0..n_rings`, both ends included: see the module docs. Every ring's node values are computed
+/// on first use and kept ([`Self::ranked_modes`], [`Self::mode_surface`], [`Self::reach`], … share
+/// them). The node values do not depend on the mechanism's own elbows (every elbow class is
+/// evaluated), so one problem serves every working mode of the design.
+///
+/// Methods take `&mut self` (they fill the cache); the problem is `Send`, and a thread that
+/// wants the same answers builds its own.
+#[derive(Debug, Clone)]
+pub struct WorkspaceProblem {
+    mech: Mechanism,
+    xi_x_max: f64,
+    res: BoundResolution,
+    margins: Margins,
+    /// Rate limit of the surface (rad of torsion per rad of tool-axis motion).
+    rate: f64,
+    /// Rings: `res.n_rings`, at least 2.
+    n: usize,
+    /// Ring `i`'s values once computed.
+    rings: Vec<Option<Ring>>,
+}
+
+impl WorkspaceProblem {
+    /// The problem of `mech` over `0 ≤ xi_x ≤ xi_x_max` (rad) on grid `res` (`n_rings` below 2
+    /// counts as 2), with cells admissible when they keep `margins` (pass the margins the
+    /// question is asked with: a search's are inflated, a report's are the spec's), and fields
+    /// whose torsion turns at most `rate` rad per rad of tool-axis motion.
+    pub fn new(
+        mech: &Mechanism,
+        xi_x_max: f64,
+        res: BoundResolution,
+        margins: Margins,
+        rate: f64,
+    ) -> Self {
+        let n = res.n_rings.max(2);
+        Self {
+            mech: *mech,
+            xi_x_max,
+            res,
+            margins,
+            rate,
+            n,
+            rings: vec![None; n],
+        }
+    }
+
+    /// The workspace's largest inclination (rad).
+    pub fn xi_x_max(&self) -> f64 {
+        self.xi_x_max
+    }
+
+    /// The rate limit (rad/rad).
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+
+    /// The grid.
+    pub fn resolution(&self) -> BoundResolution {
+        self.res
+    }
+
+    /// The margins a cell keeps.
+    pub fn margins(&self) -> Margins {
+        self.margins
+    }
+
+    /// Every working mode that admits a continuous field (with the rate limit) up to
+    /// `xi_x_max`, with its bounds, best surface first (ties, to 2⁻³² relative, in the order of
+    /// [`Mode::all`]).
+    pub fn ranked_modes(&mut self) -> Vec<ModeBound> {
+        let mut out: Vec<ModeBound> = Mode::all()
+            .into_iter()
+            .filter_map(|mode| {
+                let ring_wise = self.ring_wise_below(mode, f64::INFINITY)?;
+                let (_, s) = self.surface(mode, ring_wise, f64::INFINITY)?;
+                Some(ModeBound {
+                    mode,
+                    ring_wise,
+                    surface: s.level,
+                })
+            })
+            .collect();
+        out.sort_by(|a, b| tie_key(a.surface).total_cmp(&tie_key(b.surface)));
+        out
+    }
+
+    /// The working mode (all sixteen, whatever the design's own elbows) with the least surface
+    /// bound. The cheap ring-wise bound screens: modes are tried in order of their outermost
+    /// ring's level, and a mode's surface is decided only when its ring-wise bound is below the
+    /// best surface so far (ring-wise ≤ surface). Deterministic.
+    pub fn best_mode(&mut self) -> ModeSearch {
+        let n = self.n;
+        let mut order: Vec<(Mode, f64)> = Mode::all()
+            .into_iter()
+            .filter_map(|m| self.level_below(n - 1, m, f64::INFINITY).map(|c| (m, c)))
+            .collect();
+        order.sort_by(|a, b| tie_key(a.1).total_cmp(&tie_key(b.1)));
+        let mut best: Option<ModeBound> = None;
+        for (mode, outer) in order {
+            let cap = best.map_or(f64::INFINITY, |b| b.surface);
+            if outer >= cap {
+                break;
+            }
+            let Some(ring_wise) = self.ring_wise_below(mode, cap) else {
+                continue;
+            };
+            if let Some((_, s)) = self.surface(mode, ring_wise, cap) {
+                best = Some(ModeBound {
+                    mode,
+                    ring_wise,
+                    surface: s.level,
+                });
+            }
+        }
+        ModeSearch {
+            best,
+            reach: if best.is_some() { self.xi_x_max } else { 0.0 },
+        }
+    }
+
+    /// [`Self::best_mode`], and when no mode works, the reach refined to `tolerance` (rad) by
+    /// [`Self::reach`].
+    pub fn best_mode_or_reach(&mut self, tolerance: f64) -> ModeSearch {
+        let search = self.best_mode();
+        if search.best.is_some() {
+            return search;
+        }
+        ModeSearch {
+            best: None,
+            reach: self.reach(tolerance),
+        }
+    }
+
+    /// The surface grid of `mode` over all rings (kernel values, the problem's margins: the
+    /// grid to re-decide other rate limits on), and the least labelling at its surface bound
+    /// with the problem's rate limit: the discrete field a smooth field is fitted through.
+    pub fn mode_surface(&mut self, mode: Mode) -> (SurfaceGrid, Option<Surface>) {
+        let g = self.surface_grid(mode, self.n - 1);
+        let steps = g.steps(self.rate);
+        let s = surface_bound(&g, &steps, f64::NEG_INFINITY, f64::INFINITY);
+        (g, s)
+    }
+
+    /// The price of smoothness: the surface bound of `mode` for each rate limit of `rates`
+    /// (rad/rad; the problem's own rate limit is not used), `None` where no continuous field
+    /// with that rate exists. The bound is non-increasing in the rate.
+    pub fn rate_curve(&mut self, mode: Mode, rates: &[f64]) -> Vec<(f64, Option<f64>)> {
+        let g = self.surface_grid(mode, self.n - 1);
+        rates
+            .iter()
+            .map(|&rate| {
+                let s = surface_bound(&g, &g.steps(rate), f64::NEG_INFINITY, f64::INFINITY);
+                (rate, s.map(|s| s.level))
+            })
+            .collect()
+    }
+
+    /// Ring `i`'s inclination (rad).
+    fn ring_x(&self, i: usize) -> f64 {
+        self.xi_x_max * i as f64 / (self.n - 1) as f64
+    }
+
+    /// Ring `i`, evaluated on first use.
+    fn ring(&mut self, i: usize) -> &Ring {
+        let x = self.ring_x(i);
+        let (mech, res, margins) = (&self.mech, &self.res, &self.margins);
+        self.rings[i].get_or_insert_with(|| {
+            Ring::new(
+                ring_values(mech, x, res, margins),
+                res,
+                margins,
+                mech.limits_hardware(),
+            )
+        })
+    }
+
+    /// A ring at inclination `x` (rad) off the grid, not kept.
+    fn fresh_ring(&self, x: f64) -> Ring {
+        Ring::new(
+            ring_values(&self.mech, x, &self.res, &self.margins),
+            &self.res,
+            &self.margins,
+            self.mech.limits_hardware(),
+        )
+    }
+
+    /// Least (1, 0) level of `mode` on ring `i` if it is below `cap`, else `None`.
+    fn level_below(&mut self, i: usize, mode: Mode, cap: f64) -> Option<f64> {
+        self.ring(i).level_below(mode, cap)
+    }
+
+    /// The surface grid of `mode` on rings `0..=last`.
+    fn surface_grid(&mut self, mode: Mode, last: usize) -> SurfaceGrid {
+        let rings: Vec<f64> = (0..=last).map(|i| self.ring_x(i)).collect();
+        let mut costs = Vec::new();
+        for i in 0..=last {
+            self.ring(i).costs_into(mode, &mut costs);
+        }
+        SurfaceGrid {
+            rings,
+            n_z: self.res.n_z,
+            n_s: self.res.n_s,
+            costs,
+        }
+    }
+
+    /// The mode's surface bound over all rings, between `lower` and `cap`.
+    fn surface(&mut self, mode: Mode, lower: f64, cap: f64) -> Option<(SurfaceGrid, Surface)> {
+        let g = self.surface_grid(mode, self.n - 1);
+        let steps = g.steps(self.rate);
+        surface_bound(&g, &steps, lower, cap).map(|s| (g, s))
+    }
+
+    /// The mode's ring-wise bound over all rings if below `cap`.
+    fn ring_wise_below(&mut self, mode: Mode, cap: f64) -> Option<f64> {
+        let mut run = f64::NEG_INFINITY;
+        for i in (0..self.n).rev() {
+            run = run.max(self.level_below(i, mode, cap)?);
+        }
+        Some(run)
+    }
+
+    /// The largest inclination `≤ xi_x_max` (rad), to `tolerance` (rad), up to which some single
+    /// working mode admits a whole continuous field (the surface criterion, the problem's rate
+    /// limit) from the vertical out: how far a continuous singularity-free field can reach for
+    /// this design. On the problem's rings the longest feasible prefix is found per mode (bounded
+    /// by its ring-wise reach, which is necessary), then the next interval is bisected with one
+    /// extra ring (not kept) for the modes that got furthest. 0 if the vertical itself fails.
+    pub fn reach(&mut self, tolerance: f64) -> f64 {
+        let n = self.n;
+        // Per mode, its ring-wise reach (rings 0..r hold a (1, 0) loop), which bounds its surface
+        // reach; modes are decided in decreasing ring-wise reach and skipped once they cannot beat
+        // the best surface reach found.
+        let mut by_ring_wise: Vec<(Mode, usize)> = Mode::all()
+            .into_iter()
+            .map(|mode| {
+                let mut r = 0;
+                while r < n && self.ring(r).has_loop(mode) {
+                    r += 1;
+                }
+                (mode, r)
+            })
+            .filter(|(_, r)| *r > 0)
+            .collect();
+        by_ring_wise.sort_by_key(|b| std::cmp::Reverse(b.1));
+        let mut best_k = 0;
+        let mut reach: Vec<(Mode, usize, SurfaceGrid)> = Vec::new();
+        for (mode, r) in by_ring_wise {
+            if r < best_k {
+                break;
+            }
+            let g = self.surface_grid(mode, r - 1);
+            let k = reach_rings(&g, &g.steps(self.rate));
+            if k > 0 && k >= best_k {
+                best_k = k;
+                reach.push((mode, k, g));
+            }
+        }
+        if best_k == 0 {
+            return 0.0;
+        }
+        if best_k == n {
+            return self.xi_x_max;
+        }
+        // The modes that got furthest, each with its grid on rings 0..best_k (one slot more for
+        // the bisection's extra ring).
+        let k = best_k;
+        let mut alive: Vec<(Mode, SurfaceGrid)> = reach
+            .into_iter()
+            .filter(|(_, kk, _)| *kk == k)
+            .map(|(m, _, g)| (m, g.prefix(k - 1)))
+            .collect();
+        let (mut lo, mut hi) = (self.ring_x(k - 1), self.ring_x(k));
+        let rate = self.rate;
+        while hi - lo > tolerance {
+            let mid = 0.5 * (lo + hi);
+            let extra = self.fresh_ring(mid);
+            let next: Vec<(Mode, SurfaceGrid)> = alive
+                .iter()
+                .filter_map(|(mode, g)| {
+                    let mut h = g.clone();
+                    h.rings.push(mid);
+                    extra.costs_into(*mode, &mut h.costs);
+                    let steps = h.steps(rate);
+                    least_labelling(&h, &steps, f64::INFINITY).map(|_| (*mode, g.clone()))
+                })
+                .collect();
+            if next.is_empty() {
+                hi = mid;
+            } else {
+                lo = mid;
+                alive = next;
+            }
+        }
+        lo
+    }
+}
+
+/// [`WorkspaceProblem::best_mode`] of a fresh problem.
+pub fn best_mode(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+    rate: f64,
+) -> ModeSearch {
+    WorkspaceProblem::new(mech, xi_x_max, *res, *margins, rate).best_mode()
+}
+
+/// [`WorkspaceProblem::ranked_modes`] of a fresh problem.
+pub fn ranked_modes(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+    rate: f64,
+) -> Vec<ModeBound> {
+    WorkspaceProblem::new(mech, xi_x_max, *res, *margins, rate).ranked_modes()
+}
+
+/// [`WorkspaceProblem::mode_surface`] of a fresh problem.
+pub fn mode_surface(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+    rate: f64,
+    mode: Mode,
+) -> (SurfaceGrid, Option<Surface>) {
+    WorkspaceProblem::new(mech, xi_x_max, *res, *margins, rate).mode_surface(mode)
+}
+
+/// [`WorkspaceProblem::rate_curve`] of a fresh problem.
+pub fn surface_against_rate(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+    mode: Mode,
+    rates: &[f64],
+) -> Vec<(f64, Option<f64>)> {
+    WorkspaceProblem::new(mech, xi_x_max, *res, *margins, f64::INFINITY).rate_curve(mode, rates)
+}
+
+/// [`WorkspaceProblem::best_mode_or_reach`] of a fresh problem.
+pub fn best_mode_or_reach(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+    rate: f64,
+    tolerance: f64,
+) -> ModeSearch {
+    WorkspaceProblem::new(mech, xi_x_max, *res, *margins, rate).best_mode_or_reach(tolerance)
+}
+
+/// [`WorkspaceProblem::reach`] of a fresh problem over `0 ≤ xi_x ≤ limit` (rad).
+pub fn fine_reach(
+    mech: &Mechanism,
+    limit: f64,
+    res: &BoundResolution,
+    margins: &Margins,
+    rate: f64,
+    tolerance: f64,
+) -> f64 {
+    WorkspaceProblem::new(mech, limit, *res, *margins, rate).reach(tolerance)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::torus::min_level_with_cycle;
+    use crate::model::mechanism::Elbow;
+    use crate::model::pose::TiltTorsion;
+    use crate::test_support::reference_mechanism;
+
+    const MARGINS: Margins = Margins {
+        det_q: 0.02,
+        det_m: 0.02,
+        limb: 0.02,
+    };
+
+    /// The ring's batched node values equal the one-rotation path at every node (to rounding:
+    /// the batch builds the rotation from angles in the kernel), and each mode's level from
+    /// the per-sign cell lists equals the level of the mode's masked torus.
+    #[test]
+    fn ring_values_and_levels_match_direct_routes() {
+        let m = reference_mechanism([Elbow::Plus; 3]);
+        let res = BoundResolution {
+            n_rings: 3,
+            n_z: 24,
+            n_s: 48,
+        };
+        let margins = MARGINS;
+        for xi_x in [0.0, 0.4, 0.9] {
+            let values = ring_values(&m, xi_x, &res, &margins);
+            let mut some = 0;
+            for j in 0..res.n_z {
+                for s in 0..res.n_s {
+                    let r = TiltTorsion {
+                        azimuth: TAU * j as f64 / res.n_z as f64,
+                        tilt: xi_x,
+                        torsion: TAU * s as f64 / res.n_s as f64,
+                    }
+                    .rotation();
+                    let direct =
+                        crate::eval::workspace::evaluate_rotation_classes(&m, &r, Some(&margins));
+                    let got = &values[j * res.n_s + s];
+                    assert_eq!(got.is_some(), direct.is_some(), "node ({j}, {s}) at {xi_x}");
+                    if let (Some(a), Some(b)) = (got, direct) {
+                        some += 1;
+                        assert!((a.det_q - b.det_q).abs() < 1e-12);
+                        assert!((a.det_m - b.det_m).abs() < 1e-12);
+                        for c in 0..4 {
+                            assert!((a.index[c] - b.index[c]).abs() <= 1e-11 * b.index[c]);
+                        }
+                    }
+                }
+            }
+            assert!(some > res.n_z * res.n_s / 4, "only {some} admissible nodes");
+            let ring = Ring::new(values.clone(), &res, &margins, m.limits_hardware());
+            let mut with_loop = 0;
+            for mode in Mode::all() {
+                let grid =
+                    TorusGrid::from_fn(res.n_z, res.n_s, |j, s| match &values[j * res.n_s + s] {
+                        Some(c)
+                            if c.admissible(&margins, mode.signs)
+                                && c.keeps_limits(mode.elbow_class) =>
+                        {
+                            c.index[mode.elbow_class]
+                        }
+                        _ => f64::INFINITY,
+                    });
+                let want = min_level_with_cycle(&grid, (1, 0));
+                assert_eq!(
+                    ring.level_below(mode, f64::INFINITY),
+                    want,
+                    "{mode:?} at {xi_x}"
+                );
+                assert_eq!(ring.has_loop(mode), want.is_some());
+                with_loop += usize::from(want.is_some());
+            }
+            assert!(with_loop > 0, "no mode has a loop at {xi_x}");
+        }
+    }
+
+    /// Every answer of one problem, asked in one order on one shared ring cache, as text
+    /// (`{:?}` of an `f64` names its bits, up to NaN payloads).
+    fn answers_shared(mech: &Mechanism, xi_x_max: f64, res: BoundResolution) -> Vec<String> {
+        let mut p = WorkspaceProblem::new(mech, xi_x_max, res, MARGINS, 2.0);
+        let ranked = p.ranked_modes();
+        let mut out = vec![format!("{ranked:?}")];
+        for mode in Mode::all() {
+            out.push(format!("{:?}", p.mode_surface(mode)));
+            out.push(format!("{:?}", p.rate_curve(mode, &[0.5, 2.0, 8.0])));
+        }
+        out.push(format!("{:?}", p.reach(1e-2)));
+        out.push(format!("{:?}", p.best_mode()));
+        out.push(format!("{:?}", p.best_mode_or_reach(1e-2)));
+        out
+    }
+
+    /// The same answers, each from a fresh problem (no cache shared).
+    fn answers_fresh(mech: &Mechanism, xi_x_max: f64, res: BoundResolution) -> Vec<String> {
+        let m = &MARGINS;
+        let mut out = vec![format!("{:?}", ranked_modes(mech, xi_x_max, &res, m, 2.0))];
+        for mode in Mode::all() {
+            out.push(format!(
+                "{:?}",
+                mode_surface(mech, xi_x_max, &res, m, 2.0, mode)
+            ));
+            out.push(format!(
+                "{:?}",
+                surface_against_rate(mech, xi_x_max, &res, m, mode, &[0.5, 2.0, 8.0])
+            ));
+        }
+        out.push(format!(
+            "{:?}",
+            fine_reach(mech, xi_x_max, &res, m, 2.0, 1e-2)
+        ));
+        out.push(format!("{:?}", best_mode(mech, xi_x_max, &res, m, 2.0)));
+        out.push(format!(
+            "{:?}",
+            best_mode_or_reach(mech, xi_x_max, &res, m, 2.0, 1e-2)
+        ));
+        out
+    }
+
+    const SMALL: BoundResolution = BoundResolution {
+        n_rings: 4,
+        n_z: 12,
+        n_s: 24,
+    };
+
+    /// The ring cache is a pure memo: on the reference design (feasible modes) and at a
+    /// workspace too large for any mode (the reach's bisection), every answer of a shared
+    /// problem equals bit for bit the answer of a fresh one; and the node values do not depend
+    /// on the design's own elbows, so a problem serves every mode.
+    #[test]
+    fn shared_cache_answers_equal_fresh_answers() {
+        for xi_x_max in [0.8, 1.6] {
+            let m = reference_mechanism([Elbow::Plus; 3]);
+            let shared = answers_shared(&m, xi_x_max, SMALL);
+            assert_eq!(shared, answers_fresh(&m, xi_x_max, SMALL), "at {xi_x_max}");
+            let other = m.with_elbows([Elbow::Minus, Elbow::Plus, Elbow::Minus]);
+            assert_eq!(shared, answers_shared(&other, xi_x_max, SMALL));
+        }
+        let mut p = WorkspaceProblem::new(
+            &reference_mechanism([Elbow::Plus; 3]),
+            0.8,
+            SMALL,
+            MARGINS,
+            2.0,
+        );
+        assert!(
+            !p.ranked_modes().is_empty(),
+            "the test covers no feasible mode"
+        );
+        assert_eq!(p.reach(1e-2), 0.8);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(crate::test_support::proptest_config(6))]
+        /// The same on random designs and workspaces.
+        #[test]
+        fn shared_cache_is_a_pure_memo_on_random_designs(
+            (m, pose) in crate::test_support::arb_case()
+        ) {
+            let xi_x_max = 0.2 + pose.xi_x;
+            proptest::prop_assert_eq!(
+                answers_shared(&m, xi_x_max, SMALL),
+                answers_fresh(&m, xi_x_max, SMALL)
+            );
+        }
+    }
+}
