@@ -37,8 +37,8 @@ pub fn assert_bad_input(o: &Output, want: &str) {
 /// `xi_x ≤ 0.6`, small margins: the surface fitted to the torsion
 /// `sigma = π/2 + 0.1·u − 0.05·v + 0.08·(u² + v²)`, `(u, v) = xi_x·(cos xi_z, sin xi_z)`.
 pub fn surface_design() -> uru3::io::design_file::DesignFile {
+    use uru3::design::field_fit::{fit_surface, SurfaceSample};
     use uru3::io::design_file::{DesignFile, WorkspaceSection};
-    use uru3::model::field::{Field, SurfaceSample};
     let mut d = DesignFile::parse(REFERENCE, "reference.toml").unwrap();
     let mut samples = Vec::new();
     for i in 0..=12 {
@@ -62,7 +62,7 @@ pub fn surface_design() -> uru3::io::design_file::DesignFile {
             limb: 0.01,
         },
     });
-    d.field = Some(Field::fit_surface(0.6, 4, &samples, 1e-6).unwrap());
+    d.field = Some(fit_surface(0.6, 4, &samples, 1e-6).unwrap());
     d
 }
 

@@ -1,4 +1,5 @@
-//! Fitting a redundant-angle field to a design (issue 3: "fit the field to the best design").
+//! Fitting a redundant-angle field to a design: the design flow's last step, which turns the
+//! best design's bound into a field that can be driven.
 //!
 //! 1. On every knot ring, the minimax torsion loop that is a graph over `xi_z`
 //!    ([`crate::design::torus::bottleneck_graph_loop`]) on the design's cost torus: the best a
@@ -9,6 +10,12 @@
 //!    vertical the torsion is the best constant.
 //! 3. A polish of all coefficients together by the optimiser of [`crate::design::optimisation`] on the
 //!    field's own worst index over a workspace grid, with margins as penalties.
+//!
+//! The surface kind ([`fit_surface_field`]) starts instead from the surface bound's discrete
+//! field: its labels, smoothed, are the samples of a least-squares B-spline surface
+//! ([`fit_surface`], the thin-plate penalised fit of [`SurfaceSample`]s), then polished the same
+//! way. The model layer ([`crate::model::field`]) defines what a field is; this module how one
+//! is found.
 
 use crate::design::bounds::ring_torus;
 use crate::design::optimisation::{minimise, Observer, SolverSettings};
@@ -17,7 +24,7 @@ use crate::eval::batch::{Batch, Code, Columns};
 use crate::eval::kernel::{KernelDesign, Poses};
 use crate::eval::workspace::{evaluate_pose, PointValue, Resolution};
 use crate::model::field::harmonics;
-use crate::model::field::{Field, FieldError, FieldKind};
+use crate::model::field::{bspline_basis, Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
 use crate::model::mechanism::Mechanism;
 use crate::model::modes::{Margins, Signs};
 use crate::model::pose::Pose;
@@ -370,7 +377,6 @@ pub fn fit_surface_field(
     fs: &SurfaceFitSettings,
 ) -> Result<Field, FitError> {
     use crate::design::surface::{least_labelling, smooth_labelling};
-    use crate::model::field::SurfaceSample;
     let steps = grid.steps(rate);
     let level = bound * (1.0 + fs.slack);
     let start = least_labelling(grid, &steps, level).ok_or(FitError::NoLoop { xi_x: xi_x_max })?;
@@ -393,7 +399,7 @@ pub fn fit_surface_field(
             }
         })
         .collect();
-    let start = Field::fit_surface(xi_x_max, fs.cells, &samples, fs.smoothing)?;
+    let start = fit_surface(xi_x_max, fs.cells, &samples, fs.smoothing)?;
     if s.polish_budget == 0 {
         return Ok(start);
     }
@@ -496,6 +502,143 @@ pub fn fit_torsion_field(
     }
 }
 
+/// One sample of a torsion to fit a [`FieldKind::Surface`] field to ([`fit_surface`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SurfaceSample {
+    /// Inclination, rad (≥ 0).
+    pub xi_x: f64,
+    /// Direction of tilt, rad.
+    pub xi_z: f64,
+    /// The torsion `sigma = xi_z + phi` wanted there, rad (on the real line, not wrapped).
+    pub sigma: f64,
+    /// Weight of its squared residual (≥ 0).
+    pub weight: f64,
+}
+
+/// Fit a [`FieldKind::Surface`] field (extent and cells as [`Field::try_surface`]) to torsion
+/// samples: the control grid `c` minimising
+/// `Σ_s weight_s·(S(u_s, v_s) − sigma_s)² + smoothing·P(c)`, where `P` is the sum of squared
+/// second differences of the grid, `Σ (Δ_uu c)² + Σ (Δ_vv c)² + 2·Σ (Δ_uv c)²` (the discrete
+/// thin-plate energy, so the penalty does not prefer a direction). The penalty vanishes
+/// only on grids affine in `(i, j)`, so with `smoothing > 0` every control coefficient is
+/// determined as soon as three non-collinear tilts carry weight; control coefficients
+/// without data are filled in smoothly.
+///
+/// The normal equations are solved densely (Cholesky, nalgebra): `(cells + 3)²` unknowns,
+/// at most 4489. Measured (release, one core): 32 cells 0.2 s; 64 cells about 9 s and a
+/// 160 MB matrix.
+pub fn fit_surface(
+    extent: f64,
+    cells: usize,
+    samples: &[SurfaceSample],
+    smoothing: f64,
+) -> Result<Field, FieldError> {
+    if !(extent.is_finite() && extent > 0.0) {
+        return Err(FieldError::BadExtent(extent));
+    }
+    if !(1..=MAX_SURFACE_CELLS).contains(&cells) {
+        return Err(FieldError::BadCells(cells));
+    }
+    if !(smoothing.is_finite() && smoothing >= 0.0) {
+        return Err(FieldError::BadSmoothing(smoothing));
+    }
+    for (index, s) in samples.iter().enumerate() {
+        let bad = |what, value, need| FieldError::BadSample {
+            index,
+            what,
+            value,
+            need,
+        };
+        if !(s.xi_x.is_finite() && s.xi_x >= 0.0) {
+            return Err(bad("xi_x", s.xi_x, "a finite number >= 0 (rad)"));
+        }
+        if !s.xi_z.is_finite() {
+            return Err(bad("xi_z", s.xi_z, "a finite number (rad)"));
+        }
+        if !s.sigma.is_finite() {
+            return Err(bad("sigma", s.sigma, "a finite number (rad)"));
+        }
+        if !(s.weight.is_finite() && s.weight >= 0.0) {
+            return Err(bad("weight", s.weight, "a finite number >= 0"));
+        }
+    }
+    let n = cells + 3;
+    let h = 2.0 * extent / cells as f64;
+    let unknowns = n * n;
+    let mut a = nalgebra::DMatrix::<f64>::zeros(unknowns, unknowns);
+    let mut rhs = nalgebra::DVector::<f64>::zeros(unknowns);
+    let mut used = 0;
+    for s in samples.iter().filter(|s| s.weight > 0.0) {
+        used += 1;
+        let (sz, cz) = s.xi_z.sin_cos();
+        let (iu, bu, _) = bspline_basis(s.xi_x * cz, extent, cells, h);
+        let (iv, bv, _) = bspline_basis(s.xi_x * sz, extent, cells, h);
+        let mut idx = [0usize; 16];
+        let mut val = [0.0; 16];
+        for p in 0..4 {
+            for q in 0..4 {
+                idx[4 * p + q] = (iu + p) * n + iv + q;
+                val[4 * p + q] = bu[p] * bv[q];
+            }
+        }
+        for r in 0..16 {
+            rhs[idx[r]] += s.weight * val[r] * s.sigma;
+            for c in 0..16 {
+                a[(idx[r], idx[c])] += s.weight * val[r] * val[c];
+            }
+        }
+    }
+    if smoothing > 0.0 {
+        // Each second difference is a stencil `Σ w_k c_k`; add `smoothing·g·wwᵀ`.
+        let mut add = |cells: &[(usize, usize, f64)], g: f64| {
+            for &(i1, j1, w1) in cells {
+                for &(i2, j2, w2) in cells {
+                    a[(i1 * n + j1, i2 * n + j2)] += smoothing * g * w1 * w2;
+                }
+            }
+        };
+        for i in 0..n {
+            for j in 0..n {
+                if i + 2 < n {
+                    add(&[(i, j, 1.0), (i + 1, j, -2.0), (i + 2, j, 1.0)], 1.0);
+                }
+                if j + 2 < n {
+                    add(&[(i, j, 1.0), (i, j + 1, -2.0), (i, j + 2, 1.0)], 1.0);
+                }
+                if i + 1 < n && j + 1 < n {
+                    add(
+                        &[
+                            (i, j, 1.0),
+                            (i + 1, j, -1.0),
+                            (i, j + 1, -1.0),
+                            (i + 1, j + 1, 1.0),
+                        ],
+                        2.0,
+                    );
+                }
+            }
+        }
+    }
+    let underdetermined = FieldError::Underdetermined {
+        samples: used,
+        smoothing,
+        unknowns,
+    };
+    let chol = nalgebra::linalg::Cholesky::new(a).ok_or(underdetermined.clone())?;
+    // Cholesky succeeds on numerically semi-definite systems too: require a usable pivot.
+    let l = chol.l_dirty();
+    let diag: Vec<f64> = (0..unknowns).map(|k| l[(k, k)]).collect();
+    let largest = diag.iter().cloned().fold(0.0, f64::max);
+    if !diag.iter().all(|d| d.is_finite() && *d > largest * 1e-7) {
+        return Err(underdetermined);
+    }
+    let x = chol.solve(&rhs);
+    let coefficients = (0..n)
+        .map(|i| (0..n).map(|j| x[i * n + j]).collect())
+        .collect();
+    Field::try_surface(extent, cells, coefficients).map_err(|_| underdetermined)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -566,5 +709,107 @@ mod tests {
         let got = field_objective(&mech, &tilted, 0.5, grid, &margins, signs);
         assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
         assert!((got - a).abs() > 1e-6);
+    }
+
+    /// Dense samples of `f` on a polar grid over the disc of radius `r`, weight 1.
+    fn polar_samples(r: f64, f: impl Fn(f64, f64) -> f64) -> Vec<SurfaceSample> {
+        let mut out = Vec::new();
+        for i in 0..=20 {
+            let x = r * i as f64 / 20.0;
+            for j in 0..48 {
+                let z = TAU * j as f64 / 48.0;
+                out.push(SurfaceSample {
+                    xi_x: x,
+                    xi_z: z,
+                    sigma: f(x * z.cos(), x * z.sin()),
+                    weight: 1.0,
+                });
+            }
+        }
+        out
+    }
+
+    fn poly(u: f64, v: f64) -> f64 {
+        1.0 + 0.3 * u - 0.2 * v + 0.1 * u * v + 0.05 * u * u
+    }
+
+    #[test]
+    fn surface_fit_reproduces_a_quadratic() {
+        let samples = polar_samples(0.6, poly);
+        for cells in [2, 4, 6] {
+            let f = fit_surface(0.6, cells, &samples, 1e-12).unwrap();
+            assert_eq!(f.kind(), FieldKind::Surface);
+            assert_eq!((f.extent(), f.cells()), (Some(0.6), Some(cells)));
+            // Off the sample points too.
+            for i in 0..=13 {
+                let x = 0.6 * i as f64 / 13.0;
+                for j in 0..37 {
+                    let z = 0.1 + TAU * j as f64 / 37.0;
+                    let want = poly(x * z.cos(), x * z.sin());
+                    let got = f.torsion(x, z);
+                    assert!((got - want).abs() < 1e-8, "cells {cells}: {got} vs {want}");
+                    assert_eq!(f.phi(x, z), got - z);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sparse_samples_still_fit_with_smoothing() {
+        let samples: Vec<SurfaceSample> = [(0.0, 0.0, 1.0), (0.5, 0.3, 1.2), (0.4, 2.5, 0.9)]
+            .iter()
+            .map(|&(xi_x, xi_z, sigma)| SurfaceSample {
+                xi_x,
+                xi_z,
+                sigma,
+                weight: 1.0,
+            })
+            .collect();
+        let f = fit_surface(0.6, 8, &samples, 1e-3).unwrap();
+        let p = f.surface_parameters().unwrap();
+        assert_eq!(p.len(), 121);
+        assert!(p.iter().all(|v| v.is_finite()));
+        // Near the data (smoothing pulls a little).
+        for s in &samples {
+            assert!((f.torsion(s.xi_x, s.xi_z) - s.sigma).abs() < 0.05);
+        }
+        // Without smoothing the control grid is not determined: a typed error, no NaN.
+        let e = fit_surface(0.6, 8, &samples, 0.0).unwrap_err();
+        assert!(matches!(
+            e,
+            FieldError::Underdetermined {
+                samples: 3,
+                unknowns: 121,
+                ..
+            }
+        ));
+        // Two tilts (collinear with nothing else) do not fix the affine part either.
+        let two = &samples[..2];
+        assert!(matches!(
+            fit_surface(0.6, 3, two, 1.0),
+            Err(FieldError::Underdetermined { .. })
+        ));
+        // Bad input is named.
+        let mut bad = samples.clone();
+        bad[1].weight = -1.0;
+        assert_eq!(
+            fit_surface(0.6, 3, &bad, 1.0).unwrap_err(),
+            FieldError::BadSample {
+                index: 1,
+                what: "weight",
+                value: -1.0,
+                need: "a finite number >= 0"
+            }
+        );
+        assert_eq!(
+            fit_surface(0.6, 3, &samples, f64::NAN)
+                .unwrap_err()
+                .to_string(),
+            "smoothing = NaN must be a finite number >= 0"
+        );
+        assert_eq!(
+            fit_surface(0.6, 65, &samples, 1.0).unwrap_err(),
+            FieldError::BadCells(65)
+        );
     }
 }

@@ -888,7 +888,7 @@ mod tests {
         let samples: Vec<_> = (0..60)
             .map(|k| {
                 let (xi_x, xi_z) = (0.6 * (k % 6) as f64 / 5.0, 0.37 * k as f64);
-                crate::model::field::SurfaceSample {
+                crate::design::field_fit::SurfaceSample {
                     xi_x,
                     xi_z,
                     sigma: 1.1 + 0.2 * xi_x * xi_z.cos() - 0.1 * xi_x * xi_x,
@@ -901,7 +901,7 @@ mod tests {
             xi_x_max: 0.6,
             margins: Margins::default(),
         });
-        d.field = Some(Field::fit_surface(0.6, 3, &samples, 1e-3).unwrap());
+        d.field = Some(crate::design::field_fit::fit_surface(0.6, 3, &samples, 1e-3).unwrap());
         d
     }
 

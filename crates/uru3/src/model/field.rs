@@ -167,7 +167,8 @@ pub enum FieldError {
     /// [`Field::with_surface_parameters`] on a field that is not of the surface kind.
     #[error("the field is of kind '{0}', not 'surface': it has no surface parameters")]
     NotSurface(&'static str),
-    /// A sample of [`Field::fit_surface`] is not usable.
+    /// A sample of the design layer's surface fit (`design::field_fit::fit_surface`) is not
+    /// usable.
     #[error("surface sample {index}: {what} = {} must be {need}", shown(*value))]
     BadSample {
         /// Sample position.
@@ -179,10 +180,10 @@ pub enum FieldError {
         /// What it must be.
         need: &'static str,
     },
-    /// Smoothing weight not a finite number ≥ 0.
+    /// The surface fit's smoothing weight not a finite number ≥ 0.
     #[error("smoothing = {} must be a finite number >= 0", shown(*.0))]
     BadSmoothing(f64),
-    /// The samples and the smoothing do not determine every control coefficient.
+    /// The surface fit's samples and smoothing do not determine every control coefficient.
     #[error("the {samples} samples (weights > 0) and smoothing {} do not determine the {unknowns} control coefficients: give samples at three or more non-collinear tilts, or smoothing > 0", shown(*smoothing))]
     Underdetermined {
         /// Samples with positive weight.
@@ -281,7 +282,12 @@ impl NaturalSpline {
 /// the interval): the first of the four non-zero basis functions, their values and their
 /// derivatives in `t` (zero outside the interval, where the clamped spline is constant).
 #[inline]
-fn bspline_basis(t: f64, extent: f64, cells: usize, h: f64) -> (usize, [f64; 4], [f64; 4]) {
+pub(crate) fn bspline_basis(
+    t: f64,
+    extent: f64,
+    cells: usize,
+    h: f64,
+) -> (usize, [f64; 4], [f64; 4]) {
     let inside = (-extent..=extent).contains(&t);
     let s = (t.clamp(-extent, extent) + extent) / h;
     // `as usize` saturates (NaN gives 0): never an index out of range.
@@ -368,19 +374,6 @@ impl Surface {
 enum Form {
     Fourier(Vec<NaturalSpline>),
     Surface(Surface),
-}
-
-/// One sample of a torsion to fit a [`FieldKind::Surface`] field to ([`Field::fit_surface`]).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SurfaceSample {
-    /// Inclination, rad (≥ 0).
-    pub xi_x: f64,
-    /// Direction of tilt, rad.
-    pub xi_z: f64,
-    /// The torsion `sigma = xi_z + phi` wanted there, rad (on the real line, not wrapped).
-    pub sigma: f64,
-    /// Weight of its squared residual (≥ 0).
-    pub weight: f64,
 }
 
 /// A redundant-angle field: Fourier-in-`xi_z` and spline-in-`xi_x`, or a surface over the tilt
@@ -534,130 +527,6 @@ impl Field {
             coeffs: coefficients,
             form: Form::Surface(surface),
         })
-    }
-
-    /// Fit a [`FieldKind::Surface`] field (extent and cells as [`Self::try_surface`]) to torsion
-    /// samples: the control grid `c` minimising
-    /// `Σ_s weight_s·(S(u_s, v_s) − sigma_s)² + smoothing·P(c)`, where `P` is the sum of squared
-    /// second differences of the grid, `Σ (Δ_uu c)² + Σ (Δ_vv c)² + 2·Σ (Δ_uv c)²` (the discrete
-    /// thin-plate energy, so the penalty does not prefer a direction). The penalty vanishes
-    /// only on grids affine in `(i, j)`, so with `smoothing > 0` every control coefficient is
-    /// determined as soon as three non-collinear tilts carry weight; control coefficients
-    /// without data are filled in smoothly.
-    ///
-    /// The normal equations are solved densely (Cholesky, nalgebra): `(cells + 3)²` unknowns,
-    /// at most 4489. Measured (release, one core): 32 cells 0.2 s; 64 cells about 9 s and a
-    /// 160 MB matrix.
-    pub fn fit_surface(
-        extent: f64,
-        cells: usize,
-        samples: &[SurfaceSample],
-        smoothing: f64,
-    ) -> Result<Self, FieldError> {
-        if !(extent.is_finite() && extent > 0.0) {
-            return Err(FieldError::BadExtent(extent));
-        }
-        if !(1..=MAX_SURFACE_CELLS).contains(&cells) {
-            return Err(FieldError::BadCells(cells));
-        }
-        if !(smoothing.is_finite() && smoothing >= 0.0) {
-            return Err(FieldError::BadSmoothing(smoothing));
-        }
-        for (index, s) in samples.iter().enumerate() {
-            let bad = |what, value, need| FieldError::BadSample {
-                index,
-                what,
-                value,
-                need,
-            };
-            if !(s.xi_x.is_finite() && s.xi_x >= 0.0) {
-                return Err(bad("xi_x", s.xi_x, "a finite number >= 0 (rad)"));
-            }
-            if !s.xi_z.is_finite() {
-                return Err(bad("xi_z", s.xi_z, "a finite number (rad)"));
-            }
-            if !s.sigma.is_finite() {
-                return Err(bad("sigma", s.sigma, "a finite number (rad)"));
-            }
-            if !(s.weight.is_finite() && s.weight >= 0.0) {
-                return Err(bad("weight", s.weight, "a finite number >= 0"));
-            }
-        }
-        let n = cells + 3;
-        let h = 2.0 * extent / cells as f64;
-        let unknowns = n * n;
-        let mut a = nalgebra::DMatrix::<f64>::zeros(unknowns, unknowns);
-        let mut rhs = nalgebra::DVector::<f64>::zeros(unknowns);
-        let mut used = 0;
-        for s in samples.iter().filter(|s| s.weight > 0.0) {
-            used += 1;
-            let (sz, cz) = s.xi_z.sin_cos();
-            let (iu, bu, _) = bspline_basis(s.xi_x * cz, extent, cells, h);
-            let (iv, bv, _) = bspline_basis(s.xi_x * sz, extent, cells, h);
-            let mut idx = [0usize; 16];
-            let mut val = [0.0; 16];
-            for p in 0..4 {
-                for q in 0..4 {
-                    idx[4 * p + q] = (iu + p) * n + iv + q;
-                    val[4 * p + q] = bu[p] * bv[q];
-                }
-            }
-            for r in 0..16 {
-                rhs[idx[r]] += s.weight * val[r] * s.sigma;
-                for c in 0..16 {
-                    a[(idx[r], idx[c])] += s.weight * val[r] * val[c];
-                }
-            }
-        }
-        if smoothing > 0.0 {
-            // Each second difference is a stencil `Σ w_k c_k`; add `smoothing·g·wwᵀ`.
-            let mut add = |cells: &[(usize, usize, f64)], g: f64| {
-                for &(i1, j1, w1) in cells {
-                    for &(i2, j2, w2) in cells {
-                        a[(i1 * n + j1, i2 * n + j2)] += smoothing * g * w1 * w2;
-                    }
-                }
-            };
-            for i in 0..n {
-                for j in 0..n {
-                    if i + 2 < n {
-                        add(&[(i, j, 1.0), (i + 1, j, -2.0), (i + 2, j, 1.0)], 1.0);
-                    }
-                    if j + 2 < n {
-                        add(&[(i, j, 1.0), (i, j + 1, -2.0), (i, j + 2, 1.0)], 1.0);
-                    }
-                    if i + 1 < n && j + 1 < n {
-                        add(
-                            &[
-                                (i, j, 1.0),
-                                (i + 1, j, -1.0),
-                                (i, j + 1, -1.0),
-                                (i + 1, j + 1, 1.0),
-                            ],
-                            2.0,
-                        );
-                    }
-                }
-            }
-        }
-        let underdetermined = FieldError::Underdetermined {
-            samples: used,
-            smoothing,
-            unknowns,
-        };
-        let chol = nalgebra::linalg::Cholesky::new(a).ok_or(underdetermined.clone())?;
-        // Cholesky succeeds on numerically semi-definite systems too: require a usable pivot.
-        let l = chol.l_dirty();
-        let diag: Vec<f64> = (0..unknowns).map(|k| l[(k, k)]).collect();
-        let largest = diag.iter().cloned().fold(0.0, f64::max);
-        if !diag.iter().all(|d| d.is_finite() && *d > largest * 1e-7) {
-            return Err(underdetermined);
-        }
-        let x = chol.solve(&rhs);
-        let coefficients = (0..n)
-            .map(|i| (0..n).map(|j| x[i * n + j]).collect())
-            .collect();
-        Self::try_surface(extent, cells, coefficients).map_err(|_| underdetermined)
     }
 
     /// The control coefficients of a [`FieldKind::Surface`] field flattened row-major
@@ -1058,106 +927,15 @@ mod tests {
         .is_err());
     }
 
-    /// Dense samples of `f` on a polar grid over the disc of radius `r`, weight 1.
-    fn polar_samples(r: f64, f: impl Fn(f64, f64) -> f64) -> Vec<SurfaceSample> {
-        let mut out = Vec::new();
-        for i in 0..=20 {
-            let x = r * i as f64 / 20.0;
-            for j in 0..48 {
-                let z = TAU * j as f64 / 48.0;
-                out.push(SurfaceSample {
-                    xi_x: x,
-                    xi_z: z,
-                    sigma: f(x * z.cos(), x * z.sin()),
-                    weight: 1.0,
-                });
-            }
-        }
-        out
-    }
-
-    fn poly(u: f64, v: f64) -> f64 {
-        1.0 + 0.3 * u - 0.2 * v + 0.1 * u * v + 0.05 * u * u
-    }
-
-    #[test]
-    fn surface_fit_reproduces_a_quadratic() {
-        let samples = polar_samples(0.6, poly);
-        for cells in [2, 4, 6] {
-            let f = Field::fit_surface(0.6, cells, &samples, 1e-12).unwrap();
-            assert_eq!(f.kind(), FieldKind::Surface);
-            assert_eq!((f.extent(), f.cells()), (Some(0.6), Some(cells)));
-            // Off the sample points too.
-            for i in 0..=13 {
-                let x = 0.6 * i as f64 / 13.0;
-                for j in 0..37 {
-                    let z = 0.1 + TAU * j as f64 / 37.0;
-                    let want = poly(x * z.cos(), x * z.sin());
-                    let got = f.torsion(x, z);
-                    assert!((got - want).abs() < 1e-8, "cells {cells}: {got} vs {want}");
-                    assert_eq!(f.phi(x, z), got - z);
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn sparse_samples_still_fit_with_smoothing() {
-        let samples: Vec<SurfaceSample> = [(0.0, 0.0, 1.0), (0.5, 0.3, 1.2), (0.4, 2.5, 0.9)]
-            .iter()
-            .map(|&(xi_x, xi_z, sigma)| SurfaceSample {
-                xi_x,
-                xi_z,
-                sigma,
-                weight: 1.0,
-            })
+    /// The surface whose control coefficients are `f` at the Greville abscissae
+    /// `−extent + (i − 1)·h`: a smooth surface close to `f` (exact where `f` is affine).
+    fn sampled_surface(extent: f64, cells: usize, f: impl Fn(f64, f64) -> f64) -> Field {
+        let h = 2.0 * extent / cells as f64;
+        let g = |i: usize| -extent + (i as f64 - 1.0) * h;
+        let coeffs = (0..cells + 3)
+            .map(|i| (0..cells + 3).map(|j| f(g(i), g(j))).collect())
             .collect();
-        let f = Field::fit_surface(0.6, 8, &samples, 1e-3).unwrap();
-        let p = f.surface_parameters().unwrap();
-        assert_eq!(p.len(), 121);
-        assert!(p.iter().all(|v| v.is_finite()));
-        // Near the data (smoothing pulls a little).
-        for s in &samples {
-            assert!((f.torsion(s.xi_x, s.xi_z) - s.sigma).abs() < 0.05);
-        }
-        // Without smoothing the control grid is not determined: a typed error, no NaN.
-        let e = Field::fit_surface(0.6, 8, &samples, 0.0).unwrap_err();
-        assert!(matches!(
-            e,
-            FieldError::Underdetermined {
-                samples: 3,
-                unknowns: 121,
-                ..
-            }
-        ));
-        // Two tilts (collinear with nothing else) do not fix the affine part either.
-        let two = &samples[..2];
-        assert!(matches!(
-            Field::fit_surface(0.6, 3, two, 1.0),
-            Err(FieldError::Underdetermined { .. })
-        ));
-        // Bad input is named.
-        let mut bad = samples.clone();
-        bad[1].weight = -1.0;
-        assert_eq!(
-            Field::fit_surface(0.6, 3, &bad, 1.0).unwrap_err(),
-            FieldError::BadSample {
-                index: 1,
-                what: "weight",
-                value: -1.0,
-                need: "a finite number >= 0"
-            }
-        );
-        assert_eq!(
-            Field::fit_surface(0.6, 3, &samples, f64::NAN)
-                .unwrap_err()
-                .to_string(),
-            "smoothing = NaN must be a finite number >= 0"
-        );
-        assert_eq!(
-            Field::fit_surface(0.6, 65, &samples, 1.0).unwrap_err(),
-            FieldError::BadCells(65)
-        );
+        Field::try_surface(extent, cells, coeffs).unwrap()
     }
 
     /// The control grid `c[i][j] = a·u_i + b·v_j` at the Greville abscissae
@@ -1173,13 +951,7 @@ mod tests {
 
     #[test]
     fn surface_is_single_valued_and_smooth_at_the_vertical() {
-        let f = Field::fit_surface(
-            0.7,
-            5,
-            &polar_samples(0.7, |u, v| 0.9 + 0.4 * u - 0.3 * v * v + 0.2 * u * u * u),
-            1e-6,
-        )
-        .unwrap();
+        let f = sampled_surface(0.7, 5, |u, v| 0.9 + 0.4 * u - 0.3 * v * v + 0.2 * u * u * u);
         let s0 = f.torsion(0.0, 0.0);
         for j in 0..1000 {
             let z = -10.0 + 0.0237 * j as f64;
@@ -1211,13 +983,7 @@ mod tests {
 
     #[test]
     fn surface_row_equals_field_and_parameters_round_trip() {
-        let f = Field::fit_surface(
-            0.6,
-            4,
-            &polar_samples(0.6, |u, v| 1.1 + (3.0 * u).sin() * v),
-            1e-4,
-        )
-        .unwrap();
+        let f = sampled_surface(0.6, 4, |u, v| 1.1 + (3.0 * u).sin() * v);
         for x in [0.0, 0.1, 0.45, 0.6, 0.8] {
             let row = f.row(x);
             for j in 0..30 {
@@ -1339,13 +1105,9 @@ mod tests {
 
     #[test]
     fn torsion_rate_matches_finite_differences() {
-        let f = Field::fit_surface(
-            0.6,
-            6,
-            &polar_samples(0.6, |u, v| 0.8 + (2.0 * u).sin() - 0.5 * v * u + v * v * v),
-            1e-6,
-        )
-        .unwrap();
+        let f = sampled_surface(0.6, 6, |u, v| {
+            0.8 + (2.0 * u).sin() - 0.5 * v * u + v * v * v
+        });
         let h = 1e-6;
         let mut worst: f64 = 0.0;
         for i in 1..=6 {
