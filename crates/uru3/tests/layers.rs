@@ -150,5 +150,5 @@ fn layers_import_only_downwards_and_no_module_cycle() {
     assert!(cycles.is_empty(), "import cycles:\n{}", cycles.join("\n"));
     // The check sees the modules (a reader that found nothing would pass vacuously).
     assert!(graph.len() >= 20, "{graph:?}");
-    assert!(graph["design::bounds"].contains("eval::kernel"));
+    assert!(graph["design::problem"].contains("eval::kernel"));
 }
