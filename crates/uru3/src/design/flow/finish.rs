@@ -41,10 +41,12 @@ fn margin_ratio(e: &WorkspaceEvaluation, m: &Margins) -> f64 {
 }
 
 /// How many times [`finish`] ranks the modes on the fine grid before it gives up: after each
-/// ranking that finds no mode, the inclination steps down to the fine grid's reach. The search
-/// grid's rings (8) and the fine grid's (14) disagree on a feasible design by a few hundredths
-/// of a radian, which one step covers; the bound keeps a design the fine grid keeps rejecting
-/// from costing a ranking per tolerance step.
+/// ranking that finds no mode, the inclination steps down to the fine grid's reach (at least
+/// [`REACH_TOLERANCE`] lower). The search grid's 8 rings and the fine grid's 14 fall at other
+/// inclinations, so they can disagree on where a design stops being feasible (by a few
+/// hundredths of a radian, [`Designed::field`]); each check costs a ranking of all sixteen
+/// modes, and the bound keeps a design the fine grid keeps rejecting from costing one per
+/// tolerance step.
 pub const FINE_CHECKS: usize = 4;
 
 /// At most this many working modes, best surface bound first, are fitted by [`finish`]: the
@@ -60,8 +62,9 @@ pub const MODE_BOUND_FACTOR: f64 = 1.05;
 
 /// The margin factors (dimensionless, [`FitSettings::margin_factor`]) of one mode's successive
 /// fits: when the refined evaluation finds a margin missed between grid samples, the field is
-/// fitted again against margins inflated by 1 %, then 3 % (a few tenths of a percent is what
-/// the refinement typically finds short; more would cost index for nothing).
+/// fitted again against margins inflated by 1 %, then 3 %. The fit keeps the margins on its
+/// grid, so what the refinement finds short between samples is small: a small inflation
+/// covers it, and every percent of inflation costs index.
 pub const MARGIN_FACTORS: [f64; 3] = [1.0, 1.01, 1.03];
 
 /// The surface fit's slack (relative, above the surface bound) grows by this much with each of
@@ -74,9 +77,10 @@ pub const SURFACE_SLACK_STEP: f64 = 0.02;
 /// ([`FitSettings::polish_grid`]), so the rate is that of the samples the field was fitted on.
 pub const FIELD_RATE_GRID: (usize, usize) = (27, 144);
 
-/// Grid doublings of the delivered field's evaluation ([`evaluate_workspace`]'s `max_levels`):
-/// three take the 14 × 72 grid to 112 × 576, past which the refined maximum moves by less than
-/// [`REFINEMENT_STABLE_TO`] on the designs measured.
+/// Grid doublings of the delivered field's evaluation at most ([`evaluate_workspace`]'s
+/// `max_levels`): the evaluation stops earlier once the refined maximum moves by less than
+/// [`REFINEMENT_STABLE_TO`] (the default design's does after one), and the cap bounds the
+/// evaluation's time where it does not settle.
 pub const EVALUATION_LEVELS: usize = 3;
 
 /// One fitted field of one working mode, and its evaluation over the workspace.
