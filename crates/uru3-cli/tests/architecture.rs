@@ -276,6 +276,8 @@ fn layer_table_problems(root: &Path, text: &str, modules_cell: usize) -> Vec<Str
         .map(|e| e.unwrap().path())
         .filter(|p| p.is_dir())
         .map(|p| p.file_name().unwrap().to_string_lossy().to_string())
+        // The vector lanes are a utility below the layers, a module with a folder of its own.
+        .filter(|name| name != "lanes")
         .collect();
     let mut seen = BTreeSet::new();
     for line in text.lines() {
@@ -305,6 +307,11 @@ fn layer_table_problems(root: &Path, text: &str, modules_cell: usize) -> Vec<Str
             problems.push(format!("layer {first}: module `{m}` is not listed"));
         }
         for m in listed.difference(&actual) {
+            // A file of a folder module, named by its path (`kernel/classes.rs`).
+            let path = root.join("crates/uru3/src").join(first).join(m);
+            if m.contains('/') && path.is_file() {
+                continue;
+            }
             if !nested.contains(m) {
                 problems.push(format!("layer {first}: `{m}` is listed but not there"));
             }
