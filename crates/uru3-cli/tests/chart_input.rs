@@ -52,7 +52,7 @@ fn a_valid_table_is_reused_whole() {
     assert!(html.contains("<svg") && html.contains("6.1384"));
 }
 
-/// Issue 12, item 1: an infinite number in a reused table hung the axis computation of the
+/// An infinite number in a reused table hung the axis computation of the
 /// charts; now it is refused at once, naming file, line and column.
 #[test]
 fn an_infinite_number_in_a_reused_table_is_refused_at_once() {
@@ -72,7 +72,7 @@ fn an_infinite_number_in_a_reused_table_is_refused_at_once() {
     }
 }
 
-/// Issue 12, item 2: every reused row is checked, in a resumed run and in a merge; what cannot
+/// Every reused row is checked, in a resumed run and in a merge; what cannot
 /// be trusted is refused with one line naming file, line and column, and the file is left as it
 /// was.
 #[test]
@@ -140,7 +140,7 @@ fn untrustworthy_rows_are_refused_with_their_place() {
     }
 }
 
-/// Issue 12, item 2: invalid UTF-8 made the reader drop every finished row and append new rows
+/// Invalid UTF-8 made the reader drop every finished row and append new rows
 /// after the garbage; now the file is refused, naming the line, and left untouched.
 #[test]
 fn invalid_utf8_is_refused_not_dropped() {
@@ -167,7 +167,7 @@ fn invalid_utf8_is_refused_not_dropped() {
     }
 }
 
-/// Issue 12, item 2: `0.6` and `0.600000` are one point. A resumed run reuses a row whose key
+/// `0.6` and `0.600000` are one point. A resumed run reuses a row whose key
 /// is written differently (and writes it canonically); one point in two shards is kept once
 /// when they agree and refused, naming both places, when they differ.
 #[test]
@@ -266,7 +266,7 @@ fn reach_and_margin_tables_are_validated_too() {
     }
 }
 
-/// Issue 12, item 4: a preset refuses the sweep flags it would ignore (fig8 --xi-x-max 0.2 ran
+/// A preset refuses the sweep flags it would ignore (fig8 --xi-x-max 0.2 ran
 /// the whole of fig8), merge refuses the settings flags it would ignore, and a stray argument is
 /// refused.
 #[test]
@@ -328,7 +328,7 @@ fn flags_a_chart_would_ignore_are_refused() {
     assert!(!out.join("chart.csv").exists());
 }
 
-/// Issue 12, item 3: an output that cannot be written is found before computing (a folder where
+/// An output that cannot be written is found before computing (a folder where
 /// the table or a page goes), not after.
 #[test]
 fn an_unwritable_output_is_refused_before_computing() {
@@ -346,7 +346,7 @@ fn an_unwritable_output_is_refused_before_computing() {
     );
 }
 
-/// Issue 12, item 4: one folder, one run. A second run is refused at once, naming the lock and
+/// One folder, one run. A second run is refused at once, naming the lock and
 /// the process holding it; a lock left by a killed run does not block the next one (the kernel
 /// releases it); a shard still being written is not merged.
 #[test]
@@ -424,7 +424,7 @@ fn merge_refuses_a_torn_shard_and_its_own_folder() {
     );
 }
 
-/// Issue 12, item 4: a table file larger than any sweep writes is refused before it is read
+/// A table file larger than any sweep writes is refused before it is read
 /// (a 3 GB file grew the process to 2.9 GB), and a sweep of more points than one run holds is
 /// refused before anything is computed or written.
 #[test]
@@ -727,7 +727,7 @@ fn numbers_in_refusals_are_short() {
     }
 }
 
-/// Issue 27, item 5.3: a run that ends removes its `chart.lock`, whether it succeeds (a resumed
+/// A run that ends removes its `chart.lock`, whether it succeeds (a resumed
 /// run, a merge) or fails after taking the lock (a bad row of the reused table, an output that
 /// cannot be written, in every row and output of the class); a run refused because another
 /// process holds the lock leaves that process's file as it is. Nothing here is computed.

@@ -1,4 +1,4 @@
-//! Issue 27, item 5: the habits of the command line a new user trips over. A mistyped
+//! The habits of the command line a new user trips over. A mistyped
 //! subcommand or flag is answered with clap's "did you mean" tip on the one line of the refusal
 //! (status 2); `uru3 --help` names every chart the `chart` subcommand draws.
 

@@ -109,8 +109,8 @@ fn json_lists_every_solution_with_the_reference_pose_among_them() {
     }
 }
 
-/// Issue 12's example (an independent Gröbner-basis computation): 4 genuine real assemblies,
-/// quaternions as below, plus 4 limb-singular roots; the JSON lists all 4 and the table says
+/// A design whose assemblies were computed independently (a Gröbner basis): 4 genuine real
+/// assemblies, quaternions as below, plus 4 limb-singular roots; the JSON lists all 4 and the table says
 /// how the 8 roots divide.
 #[test]
 fn every_real_assembly_is_listed() {

@@ -1,4 +1,4 @@
-//! Issue 12, item 8: the inputs kept from fuzzing (`fuzz/run.sh`) and the issue's own cases,
+//! The inputs kept from fuzzing (`fuzz/run.sh`) and the reported cases,
 //! replayed with the fuzz targets' checks (`tests/fuzz_regressions/checks.rs`), each within a
 //! time bound: `tests/fuzz_regressions/TARGET/*`, one file per input (for `pose_csv` the first
 //! byte picks the block size, as in the target).

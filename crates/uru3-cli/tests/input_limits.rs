@@ -1,5 +1,5 @@
-//! Issue 12, input files and numbers: unbounded input (items 4), non-finite results (5) and the
-//! small validation gaps (6), each through the binary: exit status 2 with one line naming the
+//! Input files and numbers: unbounded input, non-finite results and the small validation
+//! gaps, each through the binary: exit status 2 with one line naming the
 //! file, the line and the field or limit, within a time bound; no NaN or infinity under `ok`.
 
 mod common;

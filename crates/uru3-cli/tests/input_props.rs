@@ -1,4 +1,4 @@
-//! Issue 12, item 7: the classes of bad input made impossible by property tests. Design files,
+//! The classes of bad input made impossible by property tests. Design files,
 //! spec files and pose CSVs are generated valid and then mutated (truncation at any byte, byte
 //! garbage, invalid UTF-8, huge and non-finite numbers, `1e999`, duplicate and missing keys,
 //! wrong types); the parsers run at library level (fast) and a sample through the binary. For

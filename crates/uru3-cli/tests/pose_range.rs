@@ -1,4 +1,4 @@
-//! Issue 27, item 5.2: one range for every pose a user gives, the library's
+//! One range for every pose a user gives, the library's
 //! [`uru3::model::pose::POSE_LIMITS`] (`0 <= xi_x <= π`, `|xi_z|, |phi| <= 2π`, rad). Generated
 //! poses, inside (ends included) and with one angle outside (degrees typed for radians, just past
 //! an end, far out): every command that reads a pose (`eval --pose`, `eval --poses`, `tolerance

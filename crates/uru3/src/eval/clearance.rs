@@ -1,4 +1,4 @@
-//! The clearance of the bodies in the batch kernel's lanes (issue 15): by how much a pose's
+//! The clearance of the bodies in the batch kernel's lanes: by how much a pose's
 //! least distance between two bodies not joined by a joint falls short of `min_clearance`, for
 //! the design's own elbows or for every elbow class, so that the design search, its bounds and
 //! its field treat a collision as they treat a singular pose. The bodies are

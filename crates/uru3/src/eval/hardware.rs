@@ -1,4 +1,4 @@
-//! A design with its field over the workspace against the hardware (issue 15): the largest
+//! A design with its field over the workspace against the hardware: the largest
 //! U-joint bends, the elbow angles' range and the least clearance over the grid of
 //! [`crate::eval::workspace::Resolution`], each with the pose where it occurs, and how many
 //! poses break each limit. Poses that do not assemble are counted, not checked. Angles in

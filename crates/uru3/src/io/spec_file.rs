@@ -403,7 +403,7 @@ mod tests {
         assert!(e.to_string().starts_with("s.toml:2"), "{e}");
     }
 
-    /// Issue 12: a subnormal inclination or base ratio is refused at load time by name.
+    /// A subnormal inclination or base ratio is refused at load time by name.
     #[test]
     fn tiny_values_are_refused_at_their_line() {
         for (text, field) in [
@@ -421,7 +421,7 @@ mod tests {
         );
     }
 
-    /// Issue 12: `zeta` with `zeta_min`/`zeta_max` conflicts.
+    /// `zeta` with `zeta_min`/`zeta_max` conflicts.
     #[test]
     fn fixed_and_free_zeta_conflict() {
         let e = parse_spec(
@@ -438,7 +438,7 @@ mod tests {
         assert_eq!((e.line, e.field.as_deref()), (Some(3), Some("spec.zeta")));
     }
 
-    /// Issue 12: every TOML type error names file, line and field.
+    /// Every TOML type error names file, line and field.
     #[test]
     fn type_errors_name_the_field() {
         for (text, line, field) in [

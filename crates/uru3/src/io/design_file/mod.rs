@@ -741,7 +741,7 @@ mod tests {
         let bad = text.replace("kind = \"torsion\"", "kind = \"spiral\"");
         let e = DesignFile::parse(&bad, "x.toml").unwrap_err();
         assert_eq!(e.field.as_deref(), Some("field.kind"));
-        // Issue 12: a line break in the string does not break the one-line message.
+        // A line break in the string does not break the one-line message.
         let bad = text.replace("kind = \"torsion\"", "kind = \"a\\nb\"");
         let e = DesignFile::parse(&bad, "x.toml").unwrap_err();
         assert!(e.to_string().contains("kind = 'a\\nb' must be"), "{e}");
@@ -934,7 +934,7 @@ mod tests {
         assert_eq!(DesignFile::parse(&d.to_toml(), "x").unwrap(), d);
         let e = DesignFile::parse(&text.replace("order = 1\n", ""), "old.toml").unwrap_err();
         assert_eq!(e.field.as_deref(), Some("field.order"));
-        // Issue 12: knots a subnormal apart.
+        // Knots a subnormal apart.
         let e = DesignFile::parse(&text.replace("[0.0, 1.0]", "[0.0, 5e-324]"), "old.toml")
             .unwrap_err();
         assert_eq!(e.field.as_deref(), Some("field.knots"), "{e}");
@@ -1058,7 +1058,7 @@ mod tests {
         );
     }
 
-    /// Issue 12: tolerances are bounded to where the first-order model holds.
+    /// Tolerances are bounded to where the first-order model holds.
     #[test]
     fn tolerances_are_bounded() {
         for (from, to, line, field) in [
@@ -1090,7 +1090,7 @@ mod tests {
         DesignFile::parse(&text, "d.toml").unwrap();
     }
 
-    /// Issue 12: every TOML type error and missing key names file, line and field.
+    /// Every TOML type error and missing key names file, line and field.
     #[test]
     fn type_errors_and_missing_keys_name_the_field() {
         for (from, to, line, field) in [
@@ -1143,7 +1143,7 @@ mod tests {
         );
     }
 
-    /// Issue 12: at most `MAX_TOML_BYTES` are read, and bad UTF-8 is located.
+    /// At most `MAX_TOML_BYTES` are read, and bad UTF-8 is located.
     #[test]
     fn reading_is_capped_and_utf8_is_located() {
         let e = read_text_file(Path::new("/dev/zero"), "design file").unwrap_err();

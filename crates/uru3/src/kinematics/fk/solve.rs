@@ -240,7 +240,7 @@ mod tests {
         }
     }
 
-    /// Issue 6: for 1 000 random reachable poses (500 of the reference design file, 500 of
+    /// For 1 000 random reachable poses (500 of the reference design file, 500 of
     /// random designs), IK then FK returns the original rotation among its solutions to 1e-9
     /// (Frobenius), every solution gives back the actuated angles through IK, and the count is
     /// certified. Prints the distribution of solution counts (`--nocapture`).
@@ -417,7 +417,7 @@ mod tests {
         }
     }
 
-    /// Issue 12's example, computed independently by a Gröbner basis: design psi = zeta =
+    /// A design whose assemblies were computed independently by a Gröbner basis: psi = zeta =
     /// atan(1/√2), rb = 0.8, rp = 1, l2 = l3 = 3, at the actuated angles of the orientation
     /// with quaternion ∝ (1, 1/5, −1/3, 1/7). The 8 roots are 4 genuine real assemblies (three
     /// of them with some limb's axis sign −1, closing it with the other elbow) and 4
