@@ -6,6 +6,10 @@
 //! The same checks run on made-up texts, so that a citation of something that is not there is
 //! seen to fail.
 
+#[path = "../../uru3/tests/support/module_graph.rs"]
+mod module_graph;
+
+use module_graph::sources;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -39,20 +43,9 @@ fn module_files(dir: &Path, name: &str) -> Option<Vec<PathBuf>> {
         files.push(file);
     }
     if folder.is_dir() {
-        collect(&folder, &mut files);
+        sources(&folder, &mut files);
     }
     (!files.is_empty()).then_some(files)
-}
-
-fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            collect(&p, out);
-        } else if p.extension().is_some_and(|x| x == "rs") {
-            out.push(p);
-        }
-    }
 }
 
 /// The identifiers of a source text, in order (comments included: they do no harm here, and
@@ -136,7 +129,7 @@ fn modules_named(root: &Path, name: &str) -> Vec<PathBuf> {
     let mut found = Vec::new();
     for (_, src) in crate_roots(root) {
         let mut files = Vec::new();
-        collect(&src, &mut files);
+        sources(&src, &mut files);
         for f in files {
             let stem = f.file_stem().unwrap().to_string_lossy().to_string();
             let parent = f.parent().unwrap();
@@ -198,7 +191,7 @@ fn check_path(root: &Path, segments: &[&str]) -> Option<String> {
     if segments[0].starts_with(|c: char| c.is_ascii_uppercase()) {
         for src in &crates {
             let mut files = Vec::new();
-            collect(src, &mut files);
+            sources(src, &mut files);
             let owners: Vec<PathBuf> = files
                 .into_iter()
                 .filter(|f| defines(std::slice::from_ref(f), segments[0]))

@@ -8,8 +8,12 @@
 //! edge. `lanes` (the SIMD lane type) is a utility below every layer; `test_support` (test-only
 //! builders) may use any layer and is used only by tests.
 
+#[path = "support/module_graph.rs"]
+mod module_graph;
+
+use module_graph::{import_cycles, sources};
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const LAYERS: [&str; 7] = [
     "model",
@@ -27,17 +31,6 @@ fn rank(top: &str) -> Option<usize> {
         "lanes" => Some(0),
         "test_support" => None,
         t => LAYERS.iter().position(|l| *l == t),
-    }
-}
-
-fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            sources(&p, out);
-        } else if p.extension().is_some_and(|x| x == "rs") {
-            out.push(p);
-        }
     }
 }
 
@@ -117,36 +110,7 @@ fn layers_import_only_downwards_and_no_module_cycle() {
         graph.entry(me).or_default();
     }
     assert!(wrong.is_empty(), "layer violations:\n{}", wrong.join("\n"));
-    // Cycles: depth-first search with colours.
-    fn visit(
-        n: &str,
-        g: &BTreeMap<String, BTreeSet<String>>,
-        state: &mut BTreeMap<String, u8>,
-        stack: &mut Vec<String>,
-        cycles: &mut Vec<String>,
-    ) {
-        state.insert(n.to_string(), 1);
-        stack.push(n.to_string());
-        for m in g.get(n).into_iter().flatten() {
-            match state.get(m.as_str()).copied().unwrap_or(0) {
-                0 => visit(m, g, state, stack, cycles),
-                1 => {
-                    let at = stack.iter().position(|s| s == m).unwrap();
-                    cycles.push(format!("{} -> {m}", stack[at..].join(" -> ")));
-                }
-                _ => {}
-            }
-        }
-        stack.pop();
-        state.insert(n.to_string(), 2);
-    }
-    let mut state = BTreeMap::new();
-    let mut cycles = Vec::new();
-    for n in graph.keys() {
-        if state.get(n.as_str()).copied().unwrap_or(0) == 0 {
-            visit(n, &graph, &mut state, &mut Vec::new(), &mut cycles);
-        }
-    }
+    let cycles = import_cycles(&graph);
     assert!(cycles.is_empty(), "import cycles:\n{}", cycles.join("\n"));
     // The check sees the modules (a reader that found nothing would pass vacuously).
     assert!(graph.len() >= 20, "{graph:?}");
