@@ -196,15 +196,7 @@ struct Scratch {
 /// holds it. The measures are stored all or none, so those besides the public ones are kept.
 fn kernel_only(s: Stored) -> bool {
     let public = NUMBERS.iter().any(|c| c.stored == Some(s));
-    let measure = matches!(
-        s,
-        Stored::MinLimb
-            | Stored::MinElbow
-            | Stored::ReachExcess
-            | Stored::JointSlack
-            | Stored::ClearanceShortfall
-    );
-    !public && measure
+    !public && s.is_measure()
 }
 
 thread_local! {

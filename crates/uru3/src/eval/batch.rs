@@ -279,6 +279,19 @@ impl Stored {
             Stored::ClearanceShortfall => 11,
         }
     }
+
+    /// Whether it is one of the five measure columns (least limb and elbow measures, reach
+    /// excess, joint slack, clearance shortfall), which [`BatchMut::try_new`] takes all or none.
+    pub fn is_measure(self) -> bool {
+        matches!(
+            self,
+            Stored::MinLimb
+                | Stored::MinElbow
+                | Stored::ReachExcess
+                | Stored::JointSlack
+                | Stored::ClearanceShortfall
+        )
+    }
 }
 
 /// `s` split at `mid`, an empty column staying empty on both sides.
