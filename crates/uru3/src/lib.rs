@@ -19,6 +19,7 @@
 //! | [`kinematics`] | `ik`, `singularity`, `fk`, `hardware` | closed-form inverse kinematics (CONVENTIONS §3), `Q`, `M` and the singularity measures (CONVENTIONS §2), forward kinematics and path tracking, a pose against the hardware |
 //! | [`accuracy`] | `error_model`, `worst_case`, `exact`, `tolerance` | the uncompensatable error index (CONVENTIONS §4), its worst case over the error signs, the exact error by re-closure, the full geometric error model |
 //! | [`eval`] | `schema`, `kernel`, `batch`, `report`, `workspace`, `clearance`, `hardware` | the columns of a pose's result declared once, the batch kernel and its columns, one pose's record, a field over the workspace, the clearance in the kernel's lanes, a field against the hardware |
+//! | [`certify`] | `pose`, `workspace` | one pose's measures over any number type (a value, an enclosure, an enclosure with derivatives), branch and bound over the continuous workspace: margins and working mode proved, the index bounded from above, counter-examples |
 //! | [`design`] | `torus`, `surface`, `bounds`, `problem`, `optimisation`, `field_fit`, `flow`, `verdict` | lower bounds, the surface bound, one design's bound problem with its ring cache, the design problem and its solver, the flow end to end, its one verdict |
 //! | [`calibration`] | `geometry`, `built`, `measurement`, `observation`, `identifiability`, `visibility`, `identification`, `observability`, `plan`, `prototype`, `verification` | a built mechanism: its geometric errors and exact pose, its measurements and their model, what they identify and what would show the rest, the identification, the choice of poses, a simulated prototype, compensation and its check |
 //! | [`io`] | `toml_text`, `design_file`, `spec_file`, `mjcf` | the TOML files with line-numbered errors and bounded reads, the MuJoCo export |
@@ -35,8 +36,10 @@
 
 pub mod accuracy;
 pub mod calibration;
+pub mod certify;
 pub mod design;
 pub mod eval;
+pub mod interval;
 pub mod io;
 pub mod kinematics;
 mod lanes;

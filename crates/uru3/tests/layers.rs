@@ -1,11 +1,12 @@
 //! The architecture as a test: the library's folders are layers, and a module may
 //! use only modules of its own layer or of the layers below,
 //!
-//! `model` ← `kinematics` ← `accuracy` ← `eval` ← `design` ← `calibration`, with `io` above them all,
+//! `model` ← `kinematics` ← `accuracy` ← `eval` ← `certify` ← `design` ← `calibration`, with `io` above them all,
 //!
 //! and no two modules use each other, directly or through others (no import cycle). The check
 //! reads the sources: every `crate::LAYER::MODULE` path outside comments, tests included, is an
-//! edge. `lanes` (the SIMD lane type) is a utility below every layer; `test_support` (test-only
+//! edge. `lanes` (the SIMD lane type) and `interval` (outward-rounded enclosures) are utilities below
+//! every layer; `test_support` (test-only
 //! builders) may use any layer and is used only by tests.
 
 #[path = "support/module_graph.rs"]
@@ -15,11 +16,12 @@ use module_graph::{import_cycles, sources};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-const LAYERS: [&str; 7] = [
+const LAYERS: [&str; 8] = [
     "model",
     "kinematics",
     "accuracy",
     "eval",
+    "certify",
     "design",
     "calibration",
     "io",
@@ -28,7 +30,7 @@ const LAYERS: [&str; 7] = [
 /// Rank of a top-level module: its layer's index; the utilities below them all.
 fn rank(top: &str) -> Option<usize> {
     match top {
-        "lanes" => Some(0),
+        "lanes" | "interval" => Some(0),
         "test_support" => None,
         t => LAYERS.iter().position(|l| *l == t),
     }
@@ -64,7 +66,7 @@ fn uses(text: &str) -> BTreeSet<String> {
                     .collect()
             };
             let top = ident(rest);
-            if top == "lanes" || top == "test_support" {
+            if top == "lanes" || top == "interval" || top == "test_support" {
                 out.insert(top);
             } else if LAYERS.contains(&top.as_str()) {
                 let after = &rest[top.len()..];

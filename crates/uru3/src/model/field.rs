@@ -43,6 +43,7 @@
 //! Angles in radians. [`Field::max_torsion_rate`] measures how fast any field's torsion turns
 //! per radian of tool-axis motion.
 
+use crate::interval::{Interval, Jet2, Real};
 use crate::model::mechanism::shown;
 use crate::model::pose::Pose;
 
@@ -246,35 +247,76 @@ impl NaturalSpline {
     }
 
     fn eval(&self, t: f64) -> f64 {
+        self.eval_real(t)
+    }
+
+    /// The spline at `t` over any [`Real`]: at a point the one piece that holds it (the same
+    /// operations as for an `f64`), over an interval the hull of every piece that may hold a
+    /// part of it (each piece's polynomial enclosed over the whole interval, which holds its
+    /// values on its own part). Pieces whose knot interval ends within `1e-12` of the range are
+    /// counted in, so no piece is missed by rounding.
+    fn eval_real<T: Real>(&self, t: T) -> T {
         let n = self.x.len();
         if n == 1 {
-            return self.y[0];
+            return T::cst(self.y[0]);
         }
         let (x, y, m) = (&self.x, &self.y, &self.m);
-        let slope = |i: usize| {
-            // Derivative at the ends (natural: m = 0 there).
-            let h = x[i + 1] - x[i];
-            (y[i + 1] - y[i]) / h - h * (2.0 * m[i] + m[i + 1]) / 6.0
+        let c = T::cst;
+        let h = |i: usize| c(x[i + 1]) - c(x[i]);
+        // Each piece: 0 the line left of x_0, i + 1 the cubic on [x_i, x_{i+1}], n the line
+        // right of x_{n−1}.
+        let piece = |p: usize| -> T {
+            if p == 0 {
+                // Derivative at the ends (natural: m = 0 there).
+                let slope =
+                    (c(y[1]) - c(y[0])) / h(0) - h(0) * (c(2.0) * c(m[0]) + c(m[1])) / c(6.0);
+                return c(y[0]) + slope * (t - c(x[0]));
+            }
+            if p == n {
+                let i = n - 2;
+                let end_slope = (c(y[i + 1]) - c(y[i])) / h(i)
+                    + h(i) * (c(m[i]) + c(2.0) * c(m[i + 1])) / c(6.0);
+                return c(y[n - 1]) + end_slope * (t - c(x[n - 1]));
+            }
+            let i = p - 1;
+            let hi = h(i);
+            let a = (c(x[i + 1]) - t) / hi;
+            let b = (t - c(x[i])) / hi;
+            a * c(y[i])
+                + b * c(y[i + 1])
+                + ((a * a * a - a) * c(m[i]) + (b * b * b - b) * c(m[i + 1])) * hi * hi / c(6.0)
         };
-        if t <= x[0] {
-            return y[0] + slope(0) * (t - x[0]);
-        }
-        if t >= x[n - 1] {
-            let i = n - 2;
-            let h = x[i + 1] - x[i];
-            let end_slope = (y[i + 1] - y[i]) / h + h * (m[i] + 2.0 * m[i + 1]) / 6.0;
-            return y[n - 1] + end_slope * (t - x[n - 1]);
-        }
-        let i = match x.binary_search_by(|v| v.total_cmp(&t)) {
-            Ok(i) => i.min(n - 2),
-            Err(i) => i - 1,
+        // The piece of a point, as the f64 path chooses it.
+        let of_point = |v: f64| -> usize {
+            if v <= x[0] {
+                0
+            } else if v >= x[n - 1] {
+                n
+            } else {
+                1 + match x.binary_search_by(|k| k.total_cmp(&v)) {
+                    Ok(i) => i.min(n - 2),
+                    Err(i) => i - 1,
+                }
+            }
         };
-        let h = x[i + 1] - x[i];
-        let a = (x[i + 1] - t) / h;
-        let b = (t - x[i]) / h;
-        a * y[i]
-            + b * y[i + 1]
-            + ((a * a * a - a) * m[i] + (b * b * b - b) * m[i + 1]) * h * h / 6.0
+        let r = t.range();
+        let first = of_point(r.lo);
+        let mut out = piece(first);
+        if !T::POINT && (r.lo < r.hi || !r.lo.is_finite()) {
+            let slack = 1e-12 * (1.0 + x[n - 1].abs());
+            let (lo, hi) = (r.lo - slack, r.hi + slack);
+            for p in 0..=n {
+                let (from, to) = match p {
+                    0 => (f64::NEG_INFINITY, x[0]),
+                    p if p == n => (x[n - 1], f64::INFINITY),
+                    p => (x[p - 1], x[p]),
+                };
+                if p != first && from <= hi && to >= lo {
+                    out = out.hull(piece(p));
+                }
+            }
+        }
+        out
     }
 }
 
@@ -294,14 +336,8 @@ pub(crate) fn bspline_basis(
     let c = (s.floor().max(0.0) as usize).min(cells - 1);
     let w = s - c as f64;
     let w2 = w * w;
-    let w3 = w2 * w;
     let m = 1.0 - w;
-    let b = [
-        m * m * m / 6.0,
-        (3.0 * w3 - 6.0 * w2 + 4.0) / 6.0,
-        (-3.0 * w3 + 3.0 * w2 + 3.0 * w + 1.0) / 6.0,
-        w3 / 6.0,
-    ];
+    let b = cubic_basis(w);
     let d = if inside {
         [
             -m * m / (2.0 * h),
@@ -313,6 +349,22 @@ pub(crate) fn bspline_basis(
         [0.0; 4]
     };
     (c, b, d)
+}
+
+/// The four uniform cubic B-spline basis functions at the cell coordinate `w ∈ [0, 1]`:
+/// `(1 − w)³/6`, `(3w³ − 6w² + 4)/6`, `(−3w³ + 3w² + 3w + 1)/6`, `w³/6`. The one home of them.
+#[inline]
+fn cubic_basis<T: Real>(w: T) -> [T; 4] {
+    let c = T::cst;
+    let w2 = w * w;
+    let w3 = w2 * w;
+    let m = c(1.0) - w;
+    [
+        m * m * m / c(6.0),
+        (c(3.0) * w3 - c(6.0) * w2 + c(4.0)) / c(6.0),
+        (-(c(3.0) * w3) + c(3.0) * w2 + c(3.0) * w + c(1.0)) / c(6.0),
+        w3 / c(6.0),
+    ]
 }
 
 /// The bicubic B-spline `S(u, v)` of a [`FieldKind::Surface`] field (see the module docs).
@@ -334,15 +386,210 @@ impl Surface {
     /// `S(u, v)`.
     #[inline]
     fn eval(&self, u: f64, v: f64) -> f64 {
-        let (iu, bu, _) = bspline_basis(u, self.extent, self.cells, self.h);
-        let (iv, bv, _) = bspline_basis(v, self.extent, self.cells, self.h);
-        let n = self.side();
-        let mut acc = 0.0;
-        for (a, wu) in bu.iter().enumerate() {
-            let row = &self.c[(iu + a) * n + iv..(iu + a) * n + iv + 4];
-            acc += wu * (row[0] * bv[0] + row[1] * bv[1] + row[2] * bv[2] + row[3] * bv[3]);
+        self.eval_real(u, v)
+    }
+
+    /// The cell along one side that holds `t`, after clamping to the square.
+    #[inline]
+    fn cell_of(&self, t: f64) -> usize {
+        let s = (t.clamp(-self.extent, self.extent) + self.extent) / self.h;
+        // `as usize` saturates (NaN gives 0): never an index out of range.
+        (s.floor().max(0.0) as usize).min(self.cells - 1)
+    }
+
+    /// The pieces of one coordinate `t` (along `u` or `v`): each cell with the argument its
+    /// polynomial takes. At a point the one cell that holds it, as [`bspline_basis`] chooses it,
+    /// with `t` clamped to the square; over an interval every cell that may hold a part of it
+    /// (with a margin of `1e-12`, so rounding misses none) with `t` itself, and the clamped
+    /// edge value (a constant) for a part outside the square.
+    fn pieces<T: Real>(&self, t: T) -> Vec<(usize, T)> {
+        let (e, r) = (self.extent, t.range());
+        if T::POINT || r.lo == r.hi {
+            let arg = if (-e..=e).contains(&r.lo) {
+                t
+            } else {
+                T::cst(r.lo.clamp(-e, e))
+            };
+            return vec![(self.cell_of(r.lo), arg)];
         }
-        acc
+        let slack = 1e-12 * (1.0 + e);
+        let mut out = Vec::new();
+        if r.lo - slack < -e {
+            out.push((0, T::cst(-e)));
+        }
+        if r.hi + slack > -e && r.lo - slack < e {
+            let (a, b) = (self.cell_of(r.lo - slack), self.cell_of(r.hi + slack));
+            out.extend((a..=b).map(|c| (c, t)));
+        }
+        if r.hi + slack > e {
+            out.push((self.cells - 1, T::cst(e)));
+        }
+        if out.len() > 1 && (r.lo - slack < -e || r.hi + slack > e) {
+            // The clamp's edge lies in the range: S is not twice differentiable there.
+            for p in &mut out {
+                p.1 = p.1.kink();
+            }
+        }
+        out
+    }
+
+    /// `S(u, v)` over any [`Real`]: at a point the same operations as for an `f64`, over a
+    /// box the hull of the cells' polynomials that may hold a part of it ([`Self::pieces`]).
+    fn eval_real<T: Real>(&self, u: T, v: T) -> T {
+        if !T::POINT {
+            return T::compose(u, v, self.jet(u.range(), v.range()));
+        }
+        let n = self.side();
+        let c = T::cst;
+        let local = |cell: usize, t: T| (t + c(self.extent)) / c(self.h) - c(cell as f64);
+        let mut out: Option<T> = None;
+        for (iu, au) in self.pieces(u) {
+            let bu = cubic_basis(local(iu, au));
+            for (iv, av) in self.pieces(v) {
+                let bv = cubic_basis(local(iv, av));
+                let mut acc = c(0.0);
+                for (a, wu) in bu.iter().enumerate() {
+                    let row = &self.c[(iu + a) * n + iv..(iu + a) * n + iv + 4];
+                    acc = acc
+                        + *wu
+                            * (c(row[0]) * bv[0]
+                                + c(row[1]) * bv[1]
+                                + c(row[2]) * bv[2]
+                                + c(row[3]) * bv[3]);
+                }
+                out = Some(match out {
+                    Some(o) => o.hull(acc),
+                    None => acc,
+                });
+            }
+        }
+        out.unwrap_or(c(f64::NAN))
+    }
+
+    /// Enclosures of `S`, its gradient and its Hessian over the box `u × v` (rad): per cell
+    /// that may hold a part of it, the cell's bicubic polynomial expanded exactly about the
+    /// box's centre (its derivatives there computed at that point, so the basis functions'
+    /// cancellation happens before any interval is wide), the hull over the cells. A side
+    /// clamped to the square's edge has zero slope along it; where the edge lies inside the box
+    /// the Hessian is not enclosed (a kink).
+    fn jet(&self, u: Interval, v: Interval) -> Jet2 {
+        let p = Interval::point;
+        let (e, h) = (self.extent, self.h);
+        let slack = 1e-12 * (1.0 + e);
+        // Per side: (cell, its coordinate range w, clamped) pieces, and whether a kink is in.
+        let side = |t: Interval| -> (Vec<(usize, Interval, bool)>, bool) {
+            let mut out = Vec::new();
+            let (lo, hi) = (t.lo - slack, t.hi + slack);
+            if lo < -e {
+                out.push((0, p(0.0), true));
+            }
+            if hi > -e && lo < e {
+                let (a, b) = (self.cell_of(lo), self.cell_of(hi));
+                for c in a..=b {
+                    let w = (t + p(e)) / p(h) - p(c as f64);
+                    out.push((c, w, false));
+                }
+            }
+            if hi > e {
+                out.push((self.cells - 1, p(1.0), true));
+            }
+            let kink = (lo < -e || hi > e) && out.len() > 1;
+            (out, kink)
+        };
+        // The basis functions' derivatives of order 0..=3 at the point w (CONVENTIONS: the
+        // uniform cubic B-spline, `cubic_basis`).
+        let derivatives = |w: f64| -> [[Interval; 4]; 4] {
+            let w = p(w);
+            let m = p(1.0) - w;
+            let half = p(0.5);
+            let [b0, b1, b2, b3] = cubic_basis(w);
+            [
+                [b0, -(half * m.sqr()), m, p(-1.0)],
+                [
+                    b1,
+                    p(1.5) * w.sqr() - p(2.0) * w,
+                    p(3.0) * w - p(2.0),
+                    p(3.0),
+                ],
+                [
+                    b2,
+                    -(p(1.5) * w.sqr()) + w + half,
+                    p(1.0) - p(3.0) * w,
+                    p(-3.0),
+                ],
+                [b3, half * w.sqr(), w, p(1.0)],
+            ]
+        };
+        let (su, ku) = side(u);
+        let (sv, kv) = side(v);
+        let n = self.side();
+        let factorial = [1.0, 1.0, 2.0, 6.0];
+        let mut out: Option<Jet2> = None;
+        for &(cu, wu, clamp_u) in &su {
+            let (cwu, du) = (wu.mid(), wu - p(wu.mid()));
+            let bu = derivatives(cwu);
+            for &(cv, wv, clamp_v) in &sv {
+                let (cwv, dv) = (wv.mid(), wv - p(wv.mid()));
+                let bv = derivatives(cwv);
+                // P[k][l]: ∂^(k+l) P / ∂wu^k ∂wv^l at the centre.
+                let mut pk = [[p(0.0); 4]; 4];
+                for (k, row) in pk.iter_mut().enumerate() {
+                    for (l, cell) in row.iter_mut().enumerate() {
+                        let mut acc = p(0.0);
+                        for (a, bua) in bu.iter().enumerate() {
+                            let mut inner = p(0.0);
+                            for (b, bvb) in bv.iter().enumerate() {
+                                inner = inner + p(self.c[(cu + a) * n + cv + b]) * bvb[l];
+                            }
+                            acc = acc + bua[k] * inner;
+                        }
+                        *cell = acc;
+                    }
+                }
+                let pow = |d: Interval| [p(1.0), d, d.sqr(), d.sqr() * d];
+                let (pu, pv) = (pow(du), pow(dv));
+                // ∂^(ku+kv) P over the box, by the exact expansion about the centre.
+                let poly = |ku: usize, kv: usize| {
+                    let mut acc = p(0.0);
+                    for k in ku..4 {
+                        for l in kv..4 {
+                            let f = p(1.0) / p(factorial[k - ku] * factorial[l - kv]);
+                            acc = acc + pk[k][l] * f * pu[k - ku] * pv[l - kv];
+                        }
+                    }
+                    acc
+                };
+                let (ih, ih2) = (p(1.0) / p(h), (p(1.0) / p(h)).sqr());
+                let zero = p(0.0);
+                let gu = if clamp_u { zero } else { poly(1, 0) * ih };
+                let gv = if clamp_v { zero } else { poly(0, 1) * ih };
+                let guu = if clamp_u { zero } else { poly(2, 0) * ih2 };
+                let gvv = if clamp_v { zero } else { poly(0, 2) * ih2 };
+                let guv = if clamp_u || clamp_v {
+                    zero
+                } else {
+                    poly(1, 1) * ih2
+                };
+                let jet = Jet2 {
+                    value: poly(0, 0),
+                    d: [gu, gv],
+                    h: [guu, guv, gvv],
+                };
+                out = Some(match out {
+                    Some(o) => o.hull(jet),
+                    None => jet,
+                });
+            }
+        }
+        let mut jet = out.unwrap_or(Jet2 {
+            value: Interval::ENTIRE,
+            d: [Interval::ENTIRE; 2],
+            h: [Interval::ENTIRE; 3],
+        });
+        if ku || kv {
+            jet.h = [Interval::ENTIRE; 3];
+        }
+        jet
     }
 
     /// `(∂S/∂u, ∂S/∂v)`, rad per rad (zero along a clamped direction outside the square).
@@ -600,6 +847,42 @@ impl Field {
         }
     }
 
+    /// The torsion `sigma` at the tilt `(xi_x, xi_z)` over any [`Real`]: for an `f64` the
+    /// same number as [`Self::torsion`]; for an [`Interval`] or a [`crate::interval::Grad`] an
+    /// enclosure of the torsion (and its gradient) over the box, the field being the function
+    /// its stored numbers define in exact arithmetic (the certifier's field).
+    pub fn torsion_real<T: Real>(&self, xi_x: T, xi_z: T) -> T {
+        let series = self.series_real(xi_x, xi_z);
+        match self.kind {
+            FieldKind::Torsion | FieldKind::Surface => series,
+            FieldKind::Paper => xi_z + series,
+        }
+    }
+
+    /// [`Self::series`] over any [`Real`].
+    fn series_real<T: Real>(&self, xi_x: T, xi_z: T) -> T {
+        match &self.form {
+            Form::Fourier(splines) => {
+                series_sum(self.order, |i| splines[i].eval_real(xi_x), xi_z, None)
+            }
+            Form::Surface(s) => {
+                let (sz, cz) = xi_z.sin_cos();
+                s.eval_real(xi_x * cz, xi_x * sz)
+            }
+        }
+    }
+
+    /// The redundant angle `phi` at the tilt `(xi_x, xi_z)` over any [`Real`] (as
+    /// [`Self::torsion_real`]; for the paper's kind the series itself, so that no `xi_z − xi_z`
+    /// widens an enclosure).
+    pub fn phi_real<T: Real>(&self, xi_x: T, xi_z: T) -> T {
+        let series = self.series_real(xi_x, xi_z);
+        match self.kind {
+            FieldKind::Paper => series,
+            FieldKind::Torsion | FieldKind::Surface => series - xi_z,
+        }
+    }
+
     /// Torsion `sigma = xi_z + phi` at `(xi_x, xi_z)`.
     pub fn torsion(&self, xi_x: f64, xi_z: f64) -> f64 {
         match self.kind {
@@ -706,21 +989,22 @@ impl Field {
 }
 
 /// `c0 + Σ_k (a_k cos k·xi_z + b_k sin k·xi_z)`, `coef(0) = c0`, `coef(2k−1) = a_k`,
-/// `coef(2k) = b_k`; `trig[k−1] = (sin, cos)(k·xi_z)` when given. The one home of the series.
+/// `coef(2k) = b_k`; `trig[k−1] = (sin, cos)(k·xi_z)` when given. The one home of the series,
+/// over any [`Real`].
 #[inline]
-fn series_sum(
+fn series_sum<T: Real>(
     order: usize,
-    coef: impl Fn(usize) -> f64,
-    xi_z: f64,
-    trig: Option<&[(f64, f64)]>,
-) -> f64 {
+    coef: impl Fn(usize) -> T,
+    xi_z: T,
+    trig: Option<&[(T, T)]>,
+) -> T {
     let mut v = coef(0);
     for k in 1..=order {
         let (s, c) = match trig {
             Some(t) => t[k - 1],
-            None => (k as f64 * xi_z).sin_cos(),
+            None => (T::cst(k as f64) * xi_z).sin_cos(),
         };
-        v += coef(2 * k - 1) * c + coef(2 * k) * s;
+        v = v + (coef(2 * k - 1) * c + coef(2 * k) * s);
     }
     v
 }
@@ -1139,5 +1423,105 @@ mod tests {
         // The paper's form turns once on every ring: ~1/sin(1e-6) at the vertical.
         let p = Field::try_new(FieldKind::Paper, 0, vec![0.0], vec![vec![0.9]]).unwrap();
         assert!(p.max_torsion_rate(1.0, 3, 4) > 1e5);
+    }
+
+    /// The enclosures of a field over a box: random surface, torsion and paper fields and random
+    /// boxes (some across the square's edge, some at the vertical); the enclosure with its
+    /// gradient and Hessian holds the torsion at dense samples, its gradient the analytic
+    /// partials, and the float path of the generic formulas gives the float path's bits.
+    mod enclosures {
+        use super::*;
+        use crate::interval::{Grad, Hess, Interval};
+        use proptest::prelude::*;
+
+        fn arb_field() -> impl Strategy<Value = Field> {
+            prop_oneof![
+                (
+                    1usize..7,
+                    0.6f64..1.4,
+                    proptest::collection::vec(-2.0f64..2.0, 100)
+                )
+                    .prop_map(|(cells, extent, c)| {
+                        let n = cells + 3;
+                        let rows = (0..n)
+                            .map(|i| (0..n).map(|j| c[(i * n + j) % 100]).collect())
+                            .collect();
+                        Field::try_surface(extent, cells, rows).unwrap()
+                    }),
+                (
+                    1usize..4,
+                    2usize..6,
+                    proptest::collection::vec(-1.0f64..1.0, 60),
+                    any::<bool>()
+                )
+                    .prop_map(|(order, knots, c, paper)| {
+                        let width = 1 + 2 * order;
+                        let knots = Field::uniform_knots(1.3, knots);
+                        let coeffs = (0..knots.len())
+                            .map(|k| {
+                                (0..width)
+                                    .map(|i| {
+                                        if k == 0 && i > 0 && !paper {
+                                            0.0
+                                        } else {
+                                            c[(k * width + i) % 60]
+                                        }
+                                    })
+                                    .collect()
+                            })
+                            .collect();
+                        let kind = if paper {
+                            FieldKind::Paper
+                        } else {
+                            FieldKind::Torsion
+                        };
+                        Field::try_new(kind, order, knots, coeffs).unwrap()
+                    }),
+            ]
+        }
+
+        proptest! {
+            #[test]
+            fn field_enclosures_hold_samples(
+                f in arb_field(),
+                x0 in 0.0f64..1.5,
+                z0 in 0.0f64..6.3,
+                wx in 1e-4f64..0.2,
+                wz in 1e-4f64..0.4,
+                vertical in any::<bool>(),
+            ) {
+                let x0 = if vertical { 0.0 } else { x0 };
+                let (bx, bz) = (Interval::new(x0, x0 + wx), Interval::new(z0, z0 + wz));
+                let h = f.torsion_real(Hess::variable(0, bx), Hess::variable(1, bz));
+                let (cx, cz) = (bx.mid(), bz.mid());
+                let at = f.torsion_real(Grad::variable(0, Interval::point(cx)), Grad::variable(1, Interval::point(cz)));
+                let taylor = h.taylor(at, [cx, cz], [bx, bz]);
+                for a in 0..=12 {
+                    for b in 0..=12 {
+                        let x = (x0 + wx * a as f64 / 12.0).min(bx.hi);
+                        let z = (z0 + wz * b as f64 / 12.0).min(bz.hi);
+                        let t = f.torsion(x, z);
+                        prop_assert_eq!(f.torsion_real(x, z).to_bits(), t.to_bits());
+                        let grow = |i: Interval, by: f64| Interval::new(i.lo - by, i.hi + by);
+                        prop_assert!(grow(h.value, 1e-12).contains(t), "{t} {:?}", h.value);
+                        prop_assert!(grow(taylor, 1e-12).contains(t) || taylor.lo.is_nan(), "{t} {taylor:?}");
+                        let d = 1e-6;
+                        if x > 2.0 * d {
+                            let gx = (f.torsion(x + d, z) - f.torsion(x - d, z)) / (2.0 * d);
+                            let gz = (f.torsion(x, z + d) - f.torsion(x, z - d)) / (2.0 * d);
+                            // Away from the square's clamped edge (a kink).
+                            let edge = f.extent().is_some_and(|e| {
+                                let (u, v) = (x * z.cos(), x * z.sin());
+                                (u.abs() - e).abs() < 1e-4 || (v.abs() - e).abs() < 1e-4
+                            });
+                            if !edge {
+                                prop_assert!(grow(h.d[0], 1e-5).contains(gx), "{gx} {:?}", h.d[0]);
+                                prop_assert!(grow(h.d[1], 1e-5).contains(gz), "{gz} {:?}", h.d[1]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
     }
 }
