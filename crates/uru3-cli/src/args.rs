@@ -33,6 +33,10 @@ pub enum Command {
     /// Forward kinematics: every orientation that actuated angles assemble (--theta), or one
     /// assembly mode tracked along a CSV path of actuated angles (--path, --start).
     Fk(FkArgs),
+    /// Prove a saved design's field over its continuous workspace by interval arithmetic: every
+    /// margin and the working mode held, an upper bound of the error index, or a pose that
+    /// breaks a margin (exit status 1 unless certified).
+    Certify(CertifyArgs),
     /// Tolerance analysis with the full geometric error model at one pose (--pose) or over the
     /// saved workspace (--grid): first-order worst case, exact Monte Carlo, error budget.
     Tolerance(ToleranceArgs),
@@ -184,6 +188,19 @@ pub struct PlanArgs {
 pub enum ExportFormat {
     /// MuJoCo MJCF XML.
     Mjcf,
+}
+
+#[derive(Debug, Args)]
+pub struct CertifyArgs {
+    /// Design file (TOML with [workspace] and [field], as uru3 design saves it).
+    #[arg(long, value_name = "FILE")]
+    pub design: PathBuf,
+    /// Print the certificate as JSON instead of the verdict.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the final boxes (tilt ranges, status, bounds) to this CSV (atomically).
+    #[arg(long, value_name = "FILE.csv")]
+    pub boxes: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

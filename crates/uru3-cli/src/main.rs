@@ -28,6 +28,7 @@ fn main() -> ExitCode {
         args::Command::Chart(a) => cmd::chart::run(&a),
         args::Command::Bench(a) => cmd::bench::run(&a),
         args::Command::Fk(a) => cmd::fk::run(&a),
+        args::Command::Certify(a) => cmd::certify::run(&a),
         args::Command::Tolerance(a) => cmd::tolerance::run(&a),
         args::Command::Serve(a) => cmd::serve::run(&a),
         args::Command::Export(a) => cmd::export::run(&a),

@@ -411,6 +411,11 @@ pub trait Real:
     fn kink(self) -> Self {
         self
     }
+    /// The same quantity on the part of the box where its value lies in `range` (`None` where
+    /// it never does): its values intersected with `range`, its derivatives kept (those over
+    /// the whole box hold those over any part). For a piecewise function, each piece on its
+    /// own part. `f64`: itself.
+    fn restrict(self, range: Interval) -> Option<Self>;
     /// Whether this type is a plain value (`f64`): a formula may then take the exact path a
     /// float evaluation takes instead of an enclosure's.
     const POINT: bool = false;
@@ -450,6 +455,9 @@ impl Jet2 {
 
 impl Real for f64 {
     const POINT: bool = true;
+    fn restrict(self, _: Interval) -> Option<f64> {
+        Some(self)
+    }
     fn compose(_: f64, _: f64, jet: Jet2) -> f64 {
         jet.value.mid()
     }
@@ -493,6 +501,9 @@ impl Real for f64 {
 }
 
 impl Real for Interval {
+    fn restrict(self, range: Interval) -> Option<Interval> {
+        self.intersect(range)
+    }
     fn compose(_: Interval, _: Interval, jet: Jet2) -> Interval {
         jet.value
     }
@@ -531,6 +542,11 @@ impl Real for Interval {
 }
 
 impl Real for Grad {
+    fn restrict(self, range: Interval) -> Option<Grad> {
+        self.value
+            .intersect(range)
+            .map(|value| Grad { value, ..self })
+    }
     fn compose(u: Grad, v: Grad, jet: Jet2) -> Grad {
         Grad {
             value: jet.value,
@@ -734,6 +750,11 @@ impl Div for Hess {
 }
 
 impl Real for Hess {
+    fn restrict(self, range: Interval) -> Option<Hess> {
+        self.value
+            .intersect(range)
+            .map(|value| Hess { value, ..self })
+    }
     fn compose(u: Hess, v: Hess, jet: Jet2) -> Hess {
         let [gu, gv] = jet.d;
         let [guu, guv, gvv] = jet.h;

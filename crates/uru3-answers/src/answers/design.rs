@@ -2,12 +2,14 @@
 //! words ([`verdict_text`]) and the delivered design file ([`delivered_design_file`]). One home
 //! for the command, its report and the Python package's `design`.
 
+use super::certify::certificate_json;
 use super::limits::{broken_hardware, joint_ranges_text, missed_limits};
 use serde_json::{json, Value};
 use uru3::design::flow::{DesignOutcome, Designed, PAPER_MAX_ERROR_INDEX, REFINEMENT_STABLE_TO};
 use uru3::design::optimisation::Spec;
 use uru3::design::verdict::{
-    verdict, AlternativeStatus, AlternativeVerdict, Finding, FreeZeta, Verdict, ZetaRequest,
+    verdict, AlternativeStatus, AlternativeVerdict, Certification, Finding, FreeZeta, Verdict,
+    ZetaRequest,
 };
 use uru3::eval::hardware::HardwareSummary;
 use uru3::io::design_file::{DesignFile, WorkspaceSection, DEFAULT_ANGLE_TOLERANCE};
@@ -151,6 +153,7 @@ pub fn summary(outcome: &DesignOutcome, spec: &Spec, seconds: f64) -> Value {
             "separate_l3": spec.separate_l3, "field": spec.field.as_str(), "max_torsion_rate": spec.max_torsion_rate,
             "budget": spec.budget, "seed": spec.seed,
         },
+        "certified": d.and_then(|d| d.certificate.as_ref().map(|c| certificate_json(c, &d.mechanism))),
         "seconds": seconds,
         "stage_seconds": outcome.stages.iter().map(|(n, t)| json!({"stage": n, "seconds": t})).collect::<Vec<_>>(),
     });
@@ -182,8 +185,23 @@ pub fn verdict_text(v: &Verdict) -> String {
     let rate = req.max_torsion_rate;
     let n = match &v.finding {
         Finding::Met(m) => {
+            let (met, proof) = match m.certification {
+                Certification::NotRun => ("spec met".to_string(), String::new()),
+                Certification::Proved { index_upper, boxes } => (
+                    "spec met (certified)".to_string(),
+                    format!(
+                        " Certified over the continuous workspace ({boxes} boxes, interval arithmetic): every margin and the working mode hold, Max(ΔEmax)/(rp·Δθ̄) ≤ {index_upper:.3}."
+                    ),
+                ),
+                Certification::Undecided { undecided, boxes } => (
+                    "spec met on the grid, not certified".to_string(),
+                    format!(
+                        " Not certified over the continuous workspace: {undecided} of {boxes} boxes neither proved nor broken."
+                    ),
+                ),
+            };
             return format!(
-                "spec met: the delivered {} field keeps every margin (refined evaluation) up to xi_x_max = {} rad at zeta = {} rad, Max(ΔEmax)/(rp·Δθ̄) = {} (surface bound {} for torsion rates ≤ {:.2}, the field's; limit {rate}).",
+                "{met}: the delivered {} field keeps every margin (refined evaluation) up to xi_x_max = {} rad at zeta = {} rad, Max(ΔEmax)/(rp·Δθ̄) = {} (surface bound {} for torsion rates ≤ {:.2}, the field's; limit {rate}).{proof}",
                 m.field.as_str(),
                 m.xi_x_max,
                 m.zeta,

@@ -17,7 +17,12 @@ pub fn missed_limits(m: &MarginMiss, req: &Request) -> String {
     let joints = m.joints_in_range == Some(false);
     let clearance = hardware.is_some_and(|h| h.broken[2] > 0);
     let below = |v: Option<f64>, margin: f64| v.is_none_or(|v| v < margin);
-    if below(m.min_abs_det_q, req.margins.det_q)
+    if let Some(e) = &m.counter_example {
+        missed.push(format!(
+            "a margin between the grid's samples ({})",
+            super::certify::counter_example_text(e)
+        ));
+    } else if below(m.min_abs_det_q, req.margins.det_q)
         || below(m.min_abs_det_m, req.margins.det_m)
         || (!joints && !clearance)
     {

@@ -6,6 +6,7 @@
 
 pub mod bench;
 pub mod calibrate;
+pub mod certify;
 pub mod chart;
 pub mod design;
 pub mod eval;

@@ -380,6 +380,7 @@ mod tests {
             evaluation,
             hardware: None,
             evaluations: 0,
+            certificate: None,
         }
     }
 

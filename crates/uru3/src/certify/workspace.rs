@@ -170,6 +170,8 @@ pub struct Certificate {
     pub evaluated: usize,
     /// Whether the refinement stopped at [`CertifySettings::max_boxes`].
     pub budget_spent: bool,
+    /// Wall-clock seconds it took.
+    pub seconds: f64,
 }
 
 impl Certificate {
@@ -190,7 +192,8 @@ fn evaluate_box(
 ) -> CertBox {
     let (cx, cz) = (x.mid(), z.mid());
     let (hx, hz) = (Hess::variable(0, x), Hess::variable(1, z));
-    let g: PoseMeasures<Hess> = pose_measures(k, hx, hz, field.torsion_real(hx, hz));
+    let sigma = field.torsion_real(hx, hz);
+    let g: PoseMeasures<Hess> = pose_measures(k, hx, hz, sigma);
     let (px, pz) = (
         Grad::variable(0, Interval::point(cx)),
         Grad::variable(1, Interval::point(cz)),
@@ -206,13 +209,26 @@ fn evaluate_box(
     let signed = |s: i8, g: Hess| if s > 0 { g } else { -g };
     let (q, m) = (signed(signs.det_q, g.det_q), signed(signs.det_m, g.det_m));
     let (qc, mc) = (sign(signs.det_q, c.det_q), sign(signs.det_m, c.det_m));
+    // The side along which `g` changes most over the box (its slope times the width); where
+    // its slopes are not bounded, that of the torsion (the field's spline, always bounded),
+    // and where that ties, the longer side on the sphere of tool axes (a `xi_z` range is an
+    // arc of `sin xi_x` times it, at least a thousandth so that boxes at the vertical split
+    // along `xi_z` too).
+    let change = |g: &Hess| [g.d[0].abs().hi * x.width(), g.d[1].abs().hi * z.width()];
+    let by_field = {
+        let s = change(&sigma);
+        if s[0].is_finite() && s[1].is_finite() && s[0] != s[1] {
+            u8::from(s[1] > s[0])
+        } else {
+            u8::from(z.width() * x.hi.sin().max(1e-3) > x.width())
+        }
+    };
     let smear = |g: &Hess| {
-        let s = [g.d[0].abs().hi * x.width(), g.d[1].abs().hi * z.width()];
+        let s = change(g);
         if s[0].is_finite() && s[1].is_finite() {
             u8::from(s[1] > s[0])
         } else {
-            // No slope known: the longer side.
-            u8::from(z.width() > x.width())
+            by_field
         }
     };
     // Least over the limbs of a squared measure, as a measure.
@@ -276,17 +292,18 @@ fn halves(b: &CertBox, side: u8) -> [(Interval, Interval); 2] {
     }
 }
 
-/// Certify `field` on `mech` over `0 ≤ xi_x ≤ xi_x_max`, all `xi_z`, with `margins` (module
-/// doc). The working mode is that of the first box's centre (the signs of `det Q` and `det M`
-/// there; a design's working mode is the one its field keeps everywhere, so any pose names
-/// it).
+/// Certify `field` on `mech` over `0 ≤ xi_x ≤ xi_x_max`, all `xi_z`, with `margins` in the
+/// working mode `signs` (module doc; `None`: the signs of `det Q` and `det M` at the first
+/// box's centre, since a field that keeps its margins keeps one working mode everywhere).
 pub fn certify_workspace(
     mech: &Mechanism,
     field: &Field,
     xi_x_max: f64,
     margins: &Margins,
+    signs: Option<Signs>,
     settings: &CertifySettings,
 ) -> Certificate {
+    let started = std::time::Instant::now();
     let k = PoseConstants::new(mech);
     let margins = Margins {
         det_q: margins.det_q.max(DETERMINANT_SINGULAR_TOLERANCE),
@@ -303,7 +320,7 @@ pub fn certify_workspace(
             end * i as f64 / n as f64
         }
     };
-    let signs = {
+    let signs = signs.unwrap_or_else(|| {
         let (x0, z0) = (at(nx, 1, xi_x_max) * 0.5, at(nz, 1, z_end) * 0.5);
         let p = pose_measures(&k, x0, z0, field.torsion(x0, z0));
         let s = |v: f64| if v < 0.0 { -1 } else { 1 };
@@ -311,7 +328,7 @@ pub fn certify_workspace(
             det_q: s(p.det_q),
             det_m: s(p.det_m),
         }
-    };
+    });
     let cells: Vec<(Interval, Interval)> = (0..nx)
         .flat_map(|i| {
             (0..nz).map(move |j| {
@@ -397,7 +414,7 @@ pub fn certify_workspace(
         next.extend(fresh);
         boxes = next;
     }
-    finish(
+    let mut c = finish(
         &k,
         field,
         signs,
@@ -406,7 +423,9 @@ pub fn certify_workspace(
         boxes,
         evaluated,
         budget_spent,
-    )
+    );
+    c.seconds = started.elapsed().as_secs_f64();
+    c
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -518,5 +537,6 @@ fn finish(
         counter_examples,
         evaluated,
         budget_spent,
+        seconds: 0.0,
     }
 }

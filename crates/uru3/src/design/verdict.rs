@@ -7,6 +7,7 @@
 //! are radians of torsion per radian of tool-axis motion. A number that could not be computed
 //! is `None`, never NaN or infinite.
 
+use crate::certify::workspace::CounterExample;
 use crate::design::flow::{DesignOutcome, Designed, JointRangeReach};
 use crate::design::optimisation::Spec;
 use crate::eval::hardware::HardwareSummary;
@@ -83,6 +84,50 @@ pub struct MetDesign {
     pub surface_bound: Option<f64>,
     /// The rate limit of `surface_bound` (rad/rad): the larger of the spec's and the field's.
     pub surface_rate: f64,
+    /// What the proof over the continuous workspace found.
+    pub certification: Certification,
+}
+
+/// Whether the margins a field keeps on the grid are proved over the continuous workspace
+/// ([`crate::certify::workspace`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Certification {
+    /// Not attempted (the flow was asked to decide on the grid).
+    NotRun,
+    /// Every box proved: the margins and working mode hold on the whole workspace, and the
+    /// index is at most `index_upper` there.
+    Proved {
+        /// The certified upper bound of Max(ΔEmax)/(rp·Δθ̄).
+        index_upper: f64,
+        /// Boxes proved.
+        boxes: usize,
+    },
+    /// Met on the grid, not certified: `undecided` of `boxes` boxes neither proved nor
+    /// broken.
+    Undecided {
+        /// Boxes left undecided.
+        undecided: usize,
+        /// Boxes in all.
+        boxes: usize,
+    },
+}
+
+impl Certification {
+    /// What `d`'s certificate says (a certificate with a counter-example never reaches a
+    /// met verdict: [`Designed::keeps_limits`]).
+    pub fn of(d: &Designed) -> Self {
+        match &d.certificate {
+            None => Certification::NotRun,
+            Some(c) if c.certified() => Certification::Proved {
+                index_upper: c.index.certified.unwrap_or(f64::MAX),
+                boxes: c.boxes.len(),
+            },
+            Some(c) => Certification::Undecided {
+                undecided: c.counts[2] + c.counts[1],
+                boxes: c.boxes.len(),
+            },
+        }
+    }
 }
 
 /// A design at the requested inclination whose field misses a margin.
@@ -101,6 +146,8 @@ pub struct MarginMiss {
     /// The spec's hardware over the workspace (`None`: the spec gives none): which limits the
     /// field breaks, the least clearance and where.
     pub hardware: Option<HardwareSummary>,
+    /// A pose between the grid's samples proved to break a margin, where the grid found none.
+    pub counter_example: Option<CounterExample>,
 }
 
 /// How far the request is out of reach, and what was delivered instead.
@@ -219,6 +266,7 @@ pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> Verdict {
             max_error_index: max_error_index(d),
             surface_bound: d.bounds.surface,
             surface_rate: d.surface_rate,
+            certification: Certification::of(d),
         }),
         Some(d) if d.xi_x_max >= spec.xi_x_max => Finding::MarginMissed(MarginMiss {
             zeta: d.mechanism.zeta(),
@@ -227,6 +275,7 @@ pub fn verdict(outcome: &DesignOutcome, spec: &Spec) -> Verdict {
             min_abs_det_m: d.evaluation.min_abs_det_m.map(|e| e.value),
             joints_in_range: d.evaluation.min_joint_slack.map(|e| e.value >= 0.0),
             hardware: d.hardware,
+            counter_example: d.counter_example(),
         }),
         _ => Finding::NotReached(Shortfall {
             largest_feasible_xi_x_max: outcome.largest_feasible_xi_x_max,
@@ -332,6 +381,7 @@ mod tests {
             },
             hardware: None,
             evaluations: 10,
+            certificate: None,
         }
     }
 
@@ -373,6 +423,7 @@ mod tests {
                 max_error_index: Some(33.0),
                 surface_bound: Some(31.5),
                 surface_rate: 2.5,
+                certification: Certification::NotRun,
             })
         );
     }
@@ -407,6 +458,7 @@ mod tests {
                 min_abs_det_m: Some(0.06),
                 joints_in_range: None,
                 hardware: None,
+                counter_example: None,
             })
         );
     }

@@ -265,7 +265,7 @@ impl NaturalSpline {
         let h = |i: usize| c(x[i + 1]) - c(x[i]);
         // Each piece: 0 the line left of x_0, i + 1 the cubic on [x_i, x_{i+1}], n the line
         // right of x_{n−1}.
-        let piece = |p: usize| -> T {
+        let piece = |p: usize, t: T| -> T {
             if p == 0 {
                 // Derivative at the ends (natural: m = 0 there).
                 let slope =
@@ -300,23 +300,29 @@ impl NaturalSpline {
             }
         };
         let r = t.range();
-        let first = of_point(r.lo);
-        let mut out = piece(first);
-        if !T::POINT && (r.lo < r.hi || !r.lo.is_finite()) {
-            let slack = 1e-12 * (1.0 + x[n - 1].abs());
-            let (lo, hi) = (r.lo - slack, r.hi + slack);
-            for p in 0..=n {
-                let (from, to) = match p {
-                    0 => (f64::NEG_INFINITY, x[0]),
-                    p if p == n => (x[n - 1], f64::INFINITY),
-                    p => (x[p - 1], x[p]),
-                };
-                if p != first && from <= hi && to >= lo {
-                    out = out.hull(piece(p));
-                }
+        let wide = r.lo < r.hi;
+        if T::POINT || !wide {
+            return piece(of_point(r.lo), t);
+        }
+        // Each piece on the part of the range its knot interval holds (widened by 1e-12, so
+        // that rounding misses no part), the hull of them.
+        let slack = 1e-12 * (1.0 + x[n - 1].abs());
+        let mut out: Option<T> = None;
+        for p in 0..=n {
+            let (from, to) = match p {
+                0 => (f64::NEG_INFINITY, x[0]),
+                p if p == n => (x[n - 1], f64::INFINITY),
+                p => (x[p - 1], x[p]),
+            };
+            if let Some(part) = t.restrict(Interval::new(from - slack, to + slack)) {
+                let v = piece(p, part);
+                out = Some(match out {
+                    Some(o) => o.hull(v),
+                    None => v,
+                });
             }
         }
-        out
+        out.unwrap_or_else(|| piece(of_point(r.lo), t))
     }
 }
 

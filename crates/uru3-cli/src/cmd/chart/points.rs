@@ -15,6 +15,9 @@ pub(super) fn chart_row(spec: &Spec, xi: f64, zeta: f64) -> ChartRow {
     let settings = FlowSettings {
         search_zeta: false,
         deliver_when_unmet: false,
+        // A chart point is decided on the grid, as the paper's charts are; `uru3 design`
+        // certifies a point's design.
+        certify: None,
         ..FlowSettings::default()
     };
     let t = Instant::now();

@@ -7,6 +7,7 @@ use super::{
     search_spec, DesignError, Designed, FlowSettings, RATE_CURVE, REFINEMENT_STABLE_TO,
     TIED_MODES_SLACK,
 };
+use crate::certify::workspace::certify_workspace;
 use crate::design::bounds::{ring_wise_bounds, tie_key, Mode, ModeBound};
 use crate::design::field_fit::{
     fit_paper_field, fit_surface_field, fit_torsion_field, FitSettings, SurfaceFitSettings,
@@ -365,6 +366,21 @@ fn designed(
             evaluation.finest_resolution(),
         )
     });
+    // The proof over the continuous workspace, for a field the refined grid finds keeping
+    // its margins (one that misses them on the grid needs no proof that it misses them).
+    let certificate = settings
+        .certify
+        .filter(|_| evaluation.margins_met)
+        .map(|c| {
+            certify_workspace(
+                &m,
+                &field,
+                spec.xi_x_max,
+                &spec.margins,
+                Some(mode.signs),
+                &c,
+            )
+        });
     Designed {
         xi_x_max: spec.xi_x_max,
         mechanism: m,
@@ -377,5 +393,6 @@ fn designed(
         evaluation,
         hardware,
         evaluations,
+        certificate,
     }
 }

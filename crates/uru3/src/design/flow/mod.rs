@@ -11,6 +11,7 @@ pub use finish::{
 };
 pub use joint_ranges::{BindingLimit, DesignRangeReach, JointRangeReach, JOINT_RANGE_BUDGET_SHARE};
 
+use crate::certify::workspace::{Certificate, CertifySettings, CounterExample};
 use crate::design::bounds::{BoundResolution, Bounds, Mode};
 use crate::design::field_fit::{FitError, FitSettings};
 use crate::design::optimisation::{
@@ -62,6 +63,9 @@ pub struct FlowSettings {
     pub deliver_when_unmet: bool,
     /// Range of that `zeta` search (rad).
     pub zeta_range: (f64, f64),
+    /// Certify the delivered field over the continuous workspace
+    /// ([`crate::certify::workspace`]); `None`: the grid alone decides (design charts).
+    pub certify: Option<CertifySettings>,
 }
 
 impl Default for FlowSettings {
@@ -99,6 +103,7 @@ impl Default for FlowSettings {
             search_zeta: true,
             deliver_when_unmet: true,
             zeta_range: (-0.87, 0.87),
+            certify: Some(CertifySettings::default()),
         }
     }
 }
@@ -134,14 +139,27 @@ pub struct Designed {
     pub hardware: Option<HardwareSummary>,
     /// Objective evaluations of the search that found it.
     pub evaluations: usize,
+    /// The delivered field certified over the continuous workspace, in its working mode
+    /// (`None`: not asked for, or its refined evaluation already misses a margin).
+    pub certificate: Option<Certificate>,
 }
 
 impl Designed {
     /// Whether the delivered field keeps every margin and every hardware limit (joint ranges
     /// on the refined evaluation, [`WorkspaceEvaluation::margins_met`]; clearance on its finest
-    /// grid).
+    /// grid), and the certificate, where one was made, found no pose breaking a margin.
     pub fn keeps_limits(&self) -> bool {
-        self.evaluation.margins_met && self.hardware.as_ref().is_none_or(|h| h.holds())
+        self.evaluation.margins_met
+            && self.hardware.as_ref().is_none_or(|h| h.holds())
+            && self.counter_example().is_none()
+    }
+
+    /// A pose between the grid's samples proved to break a margin (the worst), if the
+    /// certificate found one: then the field does not keep its margins, whatever the grid says.
+    pub fn counter_example(&self) -> Option<CounterExample> {
+        self.certificate
+            .as_ref()
+            .and_then(|c| c.counter_examples.first().copied())
     }
 }
 
