@@ -102,7 +102,7 @@ mod solve;
 mod track;
 
 pub use equations::{canonical_elbows, limb_normals, limb_quadric, limb_residuals, signs_of};
-pub use solve::forward_kinematics;
+pub use solve::{forward_kinematics, quadric_roots};
 pub use track::{track_path, TrackError, TrackOptions, TrackPoint, Tracker};
 
 use crate::kinematics::ik::Configuration;

@@ -39,6 +39,31 @@ fn classify(mech: &Mechanism, theta: [f64; 3], r: &Matrix3<f64>) -> RootClass {
     }
 }
 
+/// The joint-2 axes at `theta` and the 8 refined roots of the quadrics (module docs of
+/// [`super`]).
+fn roots_at(
+    mech: &Mechanism,
+    theta: [f64; 3],
+) -> Result<([nalgebra::Vector3<f64>; 3], super::polynomial::QuadricRoots), FkError> {
+    if theta.iter().any(|t| !t.is_finite()) {
+        return Err(FkError::NotFinite { theta });
+    }
+    let n = limb_normals(mech, theta);
+    let quadrics = [0, 1, 2].map(|i| limb_quadric(&n[i], &mech.w5_platform(i)));
+    Ok((n, solve_quadrics(&quadrics)?))
+}
+
+/// The 8 complex roots in P³ of the limb quadrics `qᵀ A_i q = 0` at the actuated angles
+/// `theta` (rad, CONVENTIONS §3), as [`forward_kinematics`] computes them before it clusters
+/// and sorts them (module docs): quaternions `q = (w, x, y, z)` in ℂ⁴ scaled to unit length,
+/// with an arbitrary complex phase, refined by Newton's method in ℂ, in the eigenvalue
+/// solver's order. A root that did not converge is returned as it stands (its residual tells):
+/// these are approximations, for a certifier to prove or refute.
+pub fn quadric_roots(mech: &Mechanism, theta: [f64; 3]) -> Result<Vec<Vector4<C64>>, FkError> {
+    let (_, roots) = roots_at(mech, theta)?;
+    Ok(roots.roots.into_iter().map(|r| r.0).collect())
+}
+
 /// Forward kinematics: every orientation that the actuated angles `theta` (rad, CONVENTIONS §3)
 /// assemble, each with the canonical elbows that the design's elbows close it in (module
 /// docs), and the account of the 8 roots that shows none is missing.
@@ -55,12 +80,7 @@ fn classify(mech: &Mechanism, theta: [f64; 3], r: &Matrix3<f64>) -> RootClass {
 /// assert!(fk.solutions.iter().any(|s| (s.rotation - r).norm() < 1e-9));
 /// ```
 pub fn forward_kinematics(mech: &Mechanism, theta: [f64; 3]) -> Result<FkSolutions, FkError> {
-    if theta.iter().any(|t| !t.is_finite()) {
-        return Err(FkError::NotFinite { theta });
-    }
-    let n = limb_normals(mech, theta);
-    let quadrics = [0, 1, 2].map(|i| limb_quadric(&n[i], &mech.w5_platform(i)));
-    let roots = solve_quadrics(&quadrics)?;
+    let (n, roots) = roots_at(mech, theta)?;
     let mut min_separation = f64::INFINITY;
     for (k, a) in roots.roots.iter().enumerate() {
         for b in &roots.roots[k + 1..] {
