@@ -25,7 +25,7 @@
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// The closed interval `[lo, hi]` (`lo ≤ hi`; either may be infinite).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Interval {
     /// Lower bound.
     pub lo: f64,

@@ -6,7 +6,12 @@
 //!   enclosure at a point and an enclosure with its gradient over a box of tilts;
 //! - [`workspace`]: branch and bound over boxes of the tilt rectangle `(xi_x, xi_z)`: the
 //!   margins and working mode held (certified least values), the error index bounded from
-//!   above, each box proved, broken (with a counter-example pose) or undecided.
+//!   above, each box proved, broken (with a counter-example pose) or undecided;
+//! - [`fk`]: one actuation's forward kinematics certified: each of the 8 complex roots of the
+//!   limb quadrics proved a unique root in a small box (Krawczyk, complex intervals), the count
+//!   complete by Bezout, each root real or not, each real one assembled, unreachable or
+//!   limb-singular, or what is left unproved said.
 
+pub mod fk;
 pub mod pose;
 pub mod workspace;
