@@ -1,7 +1,8 @@
-//! Criterion benchmarks of forward kinematics. `cargo bench -p uru3 --bench fk`.
+//! Criterion benchmarks of forward kinematics and its certification. `cargo bench -p uru3 --bench fk`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
+use uru3::certify::fk::certify_fk;
 use uru3::kinematics::fk::{forward_kinematics, track_path, TrackOptions};
 use uru3::kinematics::ik::{actuator_angles, inverse_kinematics_at};
 use uru3::model::pose::Pose;
@@ -19,6 +20,10 @@ fn fk(c: &mut Criterion) {
     let theta = actuator_angles(&inverse_kinematics_at(&m, &Pose::new(0.3, 0.5, 0.9)).unwrap());
     c.bench_function("fk_one_solve", |b| {
         b.iter(|| forward_kinematics(black_box(&m), black_box(theta)))
+    });
+    // The same actuation certified (8 roots proved, count complete, real ones classified).
+    c.bench_function("certify_fk", |b| {
+        b.iter(|| certify_fk(black_box(&m), black_box(theta)))
     });
     // 101 samples of a smooth pose path, tracked from its first pose.
     let poses: Vec<Pose> = (0..=100)
