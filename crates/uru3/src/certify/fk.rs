@@ -582,12 +582,13 @@ fn certify_roots(
                 Err(_) if near_real => krawczyk(&quadrics, k, centre, false),
                 Err(e) => Err(e),
             }
-            .and_then(|p| {
-                // A general box that touches the real subspace is tried symmetric.
-                if !p.symmetric && p.enclosure.iter().all(|c| c.im.contains(0.0)) {
-                    Ok(krawczyk(&quadrics, k, centre, true).unwrap_or(p))
+            .map(|p| {
+                // A general box that touches the real subspace is tried symmetric (a
+                // near-real approximation was tried so first).
+                if !near_real && p.enclosure.iter().all(|c| c.im.contains(0.0)) {
+                    krawczyk(&quadrics, k, centre, true).unwrap_or(p)
                 } else {
-                    Ok(p)
+                    p
                 }
             })
         };
@@ -1012,8 +1013,8 @@ mod tests {
         let theta = [0.4, -2.1, 1.3];
         let q = Quadrics::new(&m, &normals(&m, theta));
         let n = limb_normals(&m, theta);
-        for i in 0..3 {
-            let a = limb_quadric(&n[i], &m.w5_platform(i));
+        for (i, ni) in n.iter().enumerate() {
+            let a = limb_quadric(ni, &m.w5_platform(i));
             for j in 0..4 {
                 for k in 0..4 {
                     let e = q.a[i][j][k];
