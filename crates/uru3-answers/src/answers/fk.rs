@@ -3,6 +3,7 @@
 
 use crate::answers::calibrated::{built_assembly, BuiltAssembly};
 use serde_json::{json, Value};
+use uru3::certify::fk::{CertifiedFk, CertifyFkError, Unproved};
 use uru3::io::design_file::DesignFile;
 use uru3::kinematics::fk::FkSolution;
 use uru3::model::mechanism::Elbow;
@@ -68,4 +69,41 @@ pub fn solutions_json(
         }
     }
     list
+}
+
+/// What interval arithmetic proved about one actuation's roots, in one line
+/// ([`uru3::certify::fk`]): all 8 roots proved unique in their boxes and the count complete,
+/// with the real, assembled, unreachable and limb-singular ones; or what was not proved.
+pub fn certified_fk_text(c: &Result<CertifiedFk, CertifyFkError>) -> String {
+    match c {
+        Err(e) => format!("not proved: {e}"),
+        Ok(c) if c.complete && c.unproved.is_empty() => format!(
+            "proved (interval Krawczyk test): 8 distinct roots, none missing (Bezout); {} real ({} assembled, {} out of reach, {} limb-singular), {} complex",
+            c.real, c.assembled, c.unreachable, c.limb_singular, c.non_real
+        ),
+        Ok(c) => {
+            let what: Vec<String> = c
+                .unproved
+                .iter()
+                .map(|u| match u {
+                    Unproved::Root { root, reason } => format!("root {root}: {reason}"),
+                    Unproved::Overlap { roots } => {
+                        format!("roots {} and {} may be one (a multiple root)", roots[0], roots[1])
+                    }
+                    Unproved::Reality { root } => format!("root {root}: real or not undecided"),
+                    Unproved::Status { root } => {
+                        format!("root {root}: assembled or not undecided")
+                    }
+                })
+                .collect();
+            format!(
+                "NOT proved{}: {}; proved so far: {} real ({} assembled), {} complex",
+                if c.complete { "" } else { " complete" },
+                what.join("; "),
+                c.real,
+                c.assembled,
+                c.non_real
+            )
+        }
+    }
 }

@@ -8,10 +8,11 @@ use anyhow::{anyhow, Context, Result};
 use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
+use uru3::certify::fk::certify_fk;
 use uru3::io::design_file::DesignFile;
 use uru3::kinematics::fk::{forward_kinematics, FkSolutions, TrackError, TrackOptions, Tracker};
 use uru3_answers::answers::calibrated::{BuiltAssembly, BuiltStatus};
-use uru3_answers::answers::fk::{built_assemblies, elbow_signs, solutions_json};
+use uru3_answers::answers::fk::{built_assemblies, certified_fk_text, elbow_signs, solutions_json};
 use uru3_answers::io::input::{
     load_design, parse_pose_flag, parse_triple, InputError, TripleReader,
 };
@@ -34,6 +35,15 @@ pub fn run(args: &FkArgs) -> Result<ExitCode> {
                 .map_err(|e| anyhow!("fk at theta = {theta:?}: {e}"))?;
             if let Some(reason) = fk.certificate.incomplete_reason() {
                 eprintln!("warning: the solution count is not certified: {reason}");
+            }
+            if args.json {
+                let proof = certify_fk(&design.mechanism, theta);
+                if !proof
+                    .as_ref()
+                    .is_ok_and(|c| c.complete && c.unproved.is_empty())
+                {
+                    eprintln!("warning: {}", certified_fk_text(&proof));
+                }
             }
             let mut out = std::io::stdout().lock();
             if args.json {
@@ -118,6 +128,11 @@ fn write_table(
         c.unreachable,
         c.limb_singular,
         c.complex_roots
+    )?;
+    writeln!(
+        out,
+        "proof    {}",
+        certified_fk_text(&certify_fk(&design.mechanism, theta))
     )?;
     if fk.solutions.is_empty() {
         writeln!(
