@@ -53,3 +53,29 @@ pub(super) fn fk_json(
         ))
     })
 }
+
+/// What interval arithmetic proved about the roots of forward kinematics at `theta`: `None`
+/// when every root is proved and the count complete, else the sentence saying what was not.
+#[pyfunction]
+pub(super) fn fk_proof(target: Target<'_>, theta: (f64, f64, f64)) -> PyResult<Option<String>> {
+    guard("fk", || {
+        let d = target.design();
+        let proof = certify_fk(&d.mechanism, [theta.0, theta.1, theta.2]);
+        let proved = proof
+            .as_ref()
+            .is_ok_and(|c| c.complete && c.unproved.is_empty());
+        Ok((!proved).then(|| certified_fk_text(&proof)))
+    })
+}
+
+/// The certificate of a design's field over its saved workspace, as the JSON text of
+/// `uru3 certify --json`; `ValueError` for a design without `[workspace]` and `[field]`.
+#[pyfunction]
+pub(super) fn certify_json(target: Target<'_>) -> PyResult<String> {
+    guard("certify", || {
+        let d = target.design();
+        let c = certify_design(&d, "design", &CertifySettings::default())
+            .map_err(|e| value_error(e.0))?;
+        Ok(timed_certificate_json(&c, &d.mechanism).to_string())
+    })
+}

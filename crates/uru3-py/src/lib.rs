@@ -38,7 +38,7 @@ use eval::{
     column_docs, evaluate, evaluate_columns, evaluate_pose_json, out_of_range, pose_array, pose_of,
     status_names,
 };
-use fk::{fk_json, ik_json};
+use fk::{certify_json, fk_json, fk_proof, ik_json};
 use numpy::ndarray::Axis;
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayMethods, PyReadonlyArray2,
@@ -57,8 +57,9 @@ use uru3_answers::answers::calibration_runs::{
     run_calibration, run_plan, run_prototype, CalibrateInputs, MeasuringFlags, PlanFlags,
     PrototypeFlags, MAX_PROTOTYPE_POSES,
 };
+use uru3_answers::answers::certify::{certify_design, timed_certificate_json};
 use uru3_answers::answers::design::{delivered_design_file, design_toml, summary};
-use uru3_answers::answers::fk::solutions_json;
+use uru3_answers::answers::fk::{certified_fk_text, solutions_json};
 use uru3_answers::answers::pose::pose_answer;
 use uru3_answers::io::atomic::write_atomically;
 use uru3_answers::io::flags::{self, distribution_value, samples_refusal, samples_value};
@@ -70,6 +71,8 @@ use uru3_answers::io::spec_overrides::{budget_refusal, settle_spec, SpecOverride
 use uru3_core::accuracy::tolerance::{
     analyse_pose, MonteCarloOptions, DEFAULT_SAMPLES, DEFAULT_SEED,
 };
+use uru3_core::certify::fk::certify_fk;
+use uru3_core::certify::workspace::CertifySettings;
 use uru3_core::design::flow::{run, FlowSettings};
 use uru3_core::design::optimisation::Observer;
 use uru3_core::eval::batch::{BatchMut, Code, Stored};
@@ -95,6 +98,8 @@ fn _uru3(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(evaluate_pose_json, m)?)?;
     m.add_function(wrap_pyfunction!(ik_json, m)?)?;
     m.add_function(wrap_pyfunction!(fk_json, m)?)?;
+    m.add_function(wrap_pyfunction!(fk_proof, m)?)?;
+    m.add_function(wrap_pyfunction!(certify_json, m)?)?;
     m.add_function(wrap_pyfunction!(tolerance_json, m)?)?;
     m.add_function(wrap_pyfunction!(design_json, m)?)?;
     m.add_function(wrap_pyfunction!(prototype_files, m)?)?;

@@ -37,7 +37,8 @@ fn measure_name(m: Measure) -> &'static str {
 /// The certificate as JSON: the verdict (`certified`), the working mode and margins, the
 /// certified least measures (`s·det Q`, `s·det M`, limb, elbow: from below) and the index
 /// (from above), each with the best value met at a box centre and where, the boxes by status,
-/// the counter-examples and the time.
+/// the counter-examples and what the proof does not cover (no time: the same design gives the
+/// same object; [`timed_certificate_json`] adds it).
 pub fn certificate_json(c: &Certificate, mech: &Mechanism) -> Value {
     let bound = |b: &uru3::certify::workspace::Bound| json!({"certified": b.certified, "met": b.met, "at": {"xi_x": b.at[0], "xi_z": b.at[1]}});
     let least: serde_json::Map<String, Value> = Measure::MARGINS
@@ -61,8 +62,14 @@ pub fn certificate_json(c: &Certificate, mech: &Mechanism) -> Value {
             "value_upper": e.value_upper, "margin": e.margin,
         })).collect::<Vec<_>>(),
         "not_covered": not_covered(mech),
-        "seconds": c.seconds,
     })
+}
+
+/// [`certificate_json`] with the seconds it took (`uru3 certify --json`, Python's `certify`).
+pub fn timed_certificate_json(c: &Certificate, mech: &Mechanism) -> Value {
+    let mut v = certificate_json(c, mech);
+    v["seconds"] = json!(c.seconds);
+    v
 }
 
 /// A counter-example in words: which measure, its certified upper bound against the margin,

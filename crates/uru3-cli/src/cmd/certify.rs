@@ -8,7 +8,7 @@ use std::io::Write;
 use std::process::ExitCode;
 use uru3::certify::workspace::CertifySettings;
 use uru3_answers::answers::certify::{
-    boxes_csv, certificate_json, certificate_text, certify_design, not_covered,
+    boxes_csv, certificate_text, certify_design, not_covered, timed_certificate_json,
 };
 use uru3_answers::io::atomic::write_atomically;
 use uru3_answers::io::input::load_design;
@@ -21,7 +21,7 @@ pub fn run(args: &CertifyArgs) -> Result<ExitCode> {
     let c = certify_design(&design, &path, &CertifySettings::default())?;
     let mut out = std::io::stdout().lock();
     if args.json {
-        serde_json::to_writer_pretty(&mut out, &certificate_json(&c, &design.mechanism))?;
+        serde_json::to_writer_pretty(&mut out, &timed_certificate_json(&c, &design.mechanism))?;
         writeln!(out)?;
     } else {
         writeln!(out, "{path}: {}", certificate_text(&c))?;

@@ -15,6 +15,7 @@ use super::{angle, num, opt_num};
 use anyhow::Result;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
 use plotters::style::colors::{BLACK, RED};
+use uru3::certify::workspace::{BoxStatus, Certificate};
 use uru3::design::bounds::{wall_map, WallResolution};
 use uru3::design::flow::{DesignOutcome, Designed, PAPER_MAX_ERROR_INDEX};
 use uru3::design::optimisation::Spec;
@@ -22,11 +23,12 @@ use uru3::design::verdict::{verdict, AlternativeStatus, Finding, FreeZeta, Verdi
 use uru3::eval::hardware::{clearance_grid, AtPose, HardwareSummary};
 use uru3::eval::workspace::PointValue;
 use uru3::model::mechanism::Elbow;
+use uru3_answers::answers::certify::{certificate_text, not_covered};
 use uru3_answers::answers::limits::{broken_hardware, joint_ranges_text, missed_limits};
 mod figures;
 use figures::{
-    figure_bounds, figure_error_index, figure_hardware, figure_mechanism, figure_rate,
-    figure_redundant_angle, figure_singularity, figure_sources, figure_walls,
+    figure_bounds, figure_certificate, figure_error_index, figure_hardware, figure_mechanism,
+    figure_rate, figure_redundant_angle, figure_singularity, figure_sources, figure_walls,
 };
 
 /// Render the complete report page of `uru3 design`.
@@ -46,10 +48,11 @@ pub fn render_report(
             figure_singularity(d, spec)?,
             figure_redundant_angle(d)?,
             figure_error_index(d)?,
-            figure_sources(d)?,
-            figure_bounds(d)?,
-            figure_rate(d, spec)?,
         ]);
+        if let Some(c) = &d.certificate {
+            figures.push(figure_certificate(d, c)?);
+        }
+        figures.extend([figure_sources(d)?, figure_bounds(d)?, figure_rate(d, spec)?]);
         if !verdict.is_met() {
             figures.push(figure_walls(outcome, d, spec)?);
         }

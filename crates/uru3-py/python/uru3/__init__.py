@@ -61,6 +61,7 @@ __all__ = [
     "evaluate_pose",
     "ik",
     "fk",
+    "certify",
     "tolerance",
     "design",
     "prototype",
@@ -247,12 +248,30 @@ def fk(target: Target, theta: Sequence[float]) -> list:
     branch and O's displacement there, or a named status and reason).
 
     Warns with :class:`UncertifiedWarning` when the count of solutions could not be certified
-    complete (the CLI's warning).
+    complete (the CLI's warning), or when interval arithmetic did not prove every root unique
+    in its box and the count complete (``uru3 fk``'s ``proof`` line).
     """
-    text, incomplete = _uru3.fk_json(target, _triple(theta, "theta", ("theta1", "theta2", "theta3")))
+    t = _triple(theta, "theta", ("theta1", "theta2", "theta3"))
+    text, incomplete = _uru3.fk_json(target, t)
     if incomplete is not None:
         warnings.warn(f"the solution count is not certified: {incomplete}", UncertifiedWarning, stacklevel=2)
+    unproved = _uru3.fk_proof(target, t)
+    if unproved is not None:
+        warnings.warn(unproved, UncertifiedWarning, stacklevel=2)
     return _wrap(json.loads(text))
+
+
+def certify(target: Design) -> Record:
+    """Prove the design's field over its whole continuous workspace by interval arithmetic, as
+    ``uru3 certify --json`` does: a :class:`Record` with ``certified`` (every box proved: the
+    margins and working mode hold everywhere), ``verdict`` (one sentence), ``least`` (certified
+    lower bounds of ``det_q``, ``det_m`` (times the working mode's signs), ``limb`` and
+    ``elbow``, each with the best value met and where), ``max_error_index`` (its certified upper
+    bound), ``boxes`` (counts by status), ``counter_examples`` (poses proved to break a margin),
+    ``not_covered`` (limits the proof does not cover) and ``seconds``. Raises ``ValueError``
+    for a design without ``[workspace]`` and ``[field]``.
+    """
+    return Record(json.loads(_uru3.certify_json(target)))
 
 
 def tolerance(

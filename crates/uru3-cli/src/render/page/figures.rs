@@ -491,3 +491,71 @@ pub(super) fn figure_walls(outcome: &DesignOutcome, d: &Designed, spec: &Spec) -
         None,
     ))
 }
+
+// ---------------------------------------------------------------------------------------------
+// The certificate over the continuous workspace
+
+/// The certificate's boxes over the tilt rectangle: at each point of a 31 × 144 grid the
+/// width (`xi_x`, rad, log scale) of the box that holds it, so that the map shows where the
+/// proof needed small boxes; points of boxes not proved are blank, counter-examples marked.
+pub(super) fn figure_certificate(d: &Designed, c: &Certificate) -> Result<Markup> {
+    let (n_x, n_z) = (31, 144);
+    let x_max = d.xi_x_max;
+    let mut values: Vec<Option<f64>> = vec![None; n_x * n_z];
+    for (b, s) in c.boxes.iter().zip(&c.status) {
+        if *s != BoxStatus::Proved {
+            continue;
+        }
+        let i0 = (b.xi_x[0] / x_max * (n_x - 1) as f64).ceil().max(0.0) as usize;
+        let i1 = ((b.xi_x[1] / x_max * (n_x - 1) as f64).floor() as usize).min(n_x - 1);
+        let tau = std::f64::consts::TAU;
+        let j0 = (b.xi_z[0] / tau * n_z as f64).ceil().max(0.0) as usize;
+        let j1 = ((b.xi_z[1] / tau * n_z as f64).floor() as usize).min(n_z - 1);
+        let width = (b.xi_x[1] - b.xi_x[0]).log10();
+        for i in i0..=i1 {
+            for j in j0..=j1 {
+                values[i * n_z + j] = Some(width);
+            }
+        }
+    }
+    let grid = Grid {
+        n_x,
+        n_z,
+        x_max,
+        values,
+    };
+    let marks = c
+        .counter_examples
+        .iter()
+        .map(|e| Mark {
+            xi_z: e.xi_z,
+            xi_x: e.xi_x,
+            label: "counter-example".to_string(),
+        })
+        .collect();
+    let svg = heat_map(&HeatMap {
+        marks,
+        ..HeatMap::new(
+            "boxes of the proof: log10 of their ξx width",
+            &grid,
+            Scale::sequential(grid.finite()),
+            "log10 width",
+            (900, 420),
+        )
+    })?;
+    let caption = html! {
+        (certificate_text(c)) ". Boxes: " (c.counts[0]) " proved, " (c.counts[1]) " broken, "
+        (c.counts[2]) " undecided, " (c.evaluated) " evaluated in " (num(c.seconds, 2)) " s. \
+        Each box of the tilt rectangle is proved by interval arithmetic (outward rounding; \
+        mean-value and second-order Taylor forms): the darker, the smaller the boxes the proof \
+        needed there; blank where a box is not proved."
+        @for n in not_covered(&d.mechanism) { " Not covered: " (n) "." }
+    };
+    Ok(figure(
+        "certificate",
+        "Certificate — the margins and the index over the continuous workspace",
+        &svg,
+        caption,
+        None,
+    ))
+}
