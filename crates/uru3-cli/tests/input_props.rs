@@ -239,7 +239,8 @@ fn paths_agree(m: &Mechanism, angle: f64, poses: &[[f64; 3]]) -> Result<(), Test
 fn arb_poses() -> impl Strategy<Value = Vec<[f64; 3]>> {
     proptest::collection::vec(
         prop_oneof![
-            [0.0f64..6.3, 0.0f64..1.6, -3.2f64..3.2],
+            // The workspace-like range, inside the admissible one (|xi_z| ≤ 2π).
+            [0.0f64..TAU, 0.0f64..1.6, -3.2f64..3.2],
             // The whole admissible range of a pose (uru3::model::pose::POSE_LIMITS, rad).
             [-TAU..=TAU, 0.0f64..=PI, -TAU..=TAU],
         ],
