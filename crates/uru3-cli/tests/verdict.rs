@@ -48,7 +48,8 @@ fn check_agree(r: &Rendered, met: bool) {
     assert_eq!(r.summary["verdict"], r.terminal.as_str());
     assert_eq!(r.header, format!("# uru3 design, seed 1: {}", r.terminal));
     assert_eq!(r.summary["spec_met"], met);
-    assert_eq!(r.terminal.starts_with("spec met:"), met, "{}", r.terminal);
+    // "spec met (certified):", "spec met on the grid, not certified:" or "spec NOT met".
+    assert_eq!(r.terminal.starts_with("spec met"), met, "{}", r.terminal);
     let p = paragraph(&r.report);
     let class = if met { "verdict met" } else { "verdict unmet" };
     assert!(p.starts_with(&format!("<p class=\"{class}\">")), "{p}");

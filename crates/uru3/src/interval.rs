@@ -641,6 +641,15 @@ impl Hess {
         }
     }
 
+    /// A constant.
+    pub fn constant(x: Interval) -> Hess {
+        Hess {
+            value: x,
+            d: [ZERO; 2],
+            h: [ZERO; 3],
+        }
+    }
+
     /// The first-order part.
     pub fn grad(self) -> Grad {
         Grad {

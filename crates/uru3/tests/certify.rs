@@ -165,3 +165,70 @@ fn a_singular_ring_between_the_grid_rings_is_found() {
     let s = uru3::kinematics::singularity::singularity_measures(&cfg);
     assert!(s.det_q.abs() < margins.det_q, "{}", s.det_q);
 }
+
+/// Joint ranges: limits the grid finds kept everywhere are proved; a limit the grid finds
+/// broken gives a joint counter-example, which the kernel's joint slack confirms.
+#[test]
+fn joint_ranges_are_proved_or_broken_as_the_grid_says() {
+    use uru3::certify::workspace::Measure;
+    use uru3::eval::kernel::KernelDesign;
+    use uru3::model::mechanism::JointLimits;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/optimum.toml");
+    let d = DesignFile::load(&root).unwrap();
+    let ws = d.workspace.unwrap();
+    let field = d.field.as_ref().unwrap();
+    let grid = |m: &uru3::model::mechanism::Mechanism| {
+        evaluate_workspace(
+            m,
+            field,
+            ws.xi_x_max,
+            Resolution { n_x: 60, n_z: 240 },
+            &ws.margins,
+            0.005,
+            1,
+        )
+    };
+    // (This design bends its U joints to nearly π/2, so only its elbows keep a range.)
+    let wide = d.mechanism.with_joint_limits(JointLimits {
+        max_bend: None,
+        elbow_min: Some(0.2),
+        elbow_max: Some(3.0),
+    });
+    let g = grid(&wide);
+    assert!(g.min_joint_slack.unwrap().value > 0.0);
+    let c = certify_workspace(
+        &wide,
+        field,
+        ws.xi_x_max,
+        &ws.margins,
+        None,
+        &CertifySettings::default(),
+    );
+    assert!(c.certified(), "{:?} {:?}", c.counts, c.least[4]);
+    assert!(c.least[4].certified.unwrap() >= 0.0);
+    // A bend limit and an elbow range the field leaves somewhere.
+    for (max_bend, elbow_min) in [(Some(1.2), None), (None, Some(0.5))] {
+        let tight = d.mechanism.with_joint_limits(JointLimits {
+            max_bend,
+            elbow_min,
+            elbow_max: None,
+        });
+        assert!(grid(&tight).min_joint_slack.unwrap().value < 0.0);
+        let c = certify_workspace(
+            &tight,
+            field,
+            ws.xi_x_max,
+            &ws.margins,
+            None,
+            &CertifySettings::default(),
+        );
+        assert!(!c.certified());
+        let e = c
+            .counter_examples
+            .iter()
+            .find(|e| e.measure == Measure::Joint)
+            .expect("a joint counter-example");
+        let k = KernelDesign::new(&tight).evaluate(e.xi_z, e.xi_x, e.phi, false);
+        assert!(k.joint_slack < 0.0, "{k:?}");
+    }
+}

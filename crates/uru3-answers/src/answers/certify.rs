@@ -11,13 +11,11 @@ use uru3::certify::workspace::{
 use uru3::io::design_file::DesignFile;
 use uru3::model::mechanism::Mechanism;
 
-/// What the certificate of a field on `mech` does not cover, in words: the design's
-/// `[hardware]` limits are not proved by it (the grid checks them).
+/// What the certificate of a field on `mech` does not cover, in words: the clearance of the
+/// design's `[hardware]` bodies is not proved by it (the grid checks it); its joint ranges
+/// are.
 pub fn not_covered(mech: &Mechanism) -> Vec<&'static str> {
     let mut out = Vec::new();
-    if mech.limits_joints() {
-        out.push("joint ranges of [hardware] (checked on the grid only)");
-    }
     if mech.bodies().is_some() {
         out.push("clearance of [hardware] (checked on the grid only)");
     }
@@ -30,6 +28,7 @@ fn measure_name(m: Measure) -> &'static str {
         Measure::DetM => "det_m",
         Measure::Limb => "limb",
         Measure::Elbow => "elbow",
+        Measure::Joint => "joint",
         Measure::Index => "index",
     }
 }
@@ -41,9 +40,11 @@ fn measure_name(m: Measure) -> &'static str {
 /// same object; [`timed_certificate_json`] adds it).
 pub fn certificate_json(c: &Certificate, mech: &Mechanism) -> Value {
     let bound = |b: &uru3::certify::workspace::Bound| json!({"certified": b.certified, "met": b.met, "at": {"xi_x": b.at[0], "xi_z": b.at[1]}});
+    // The joint ranges only for a design that limits a joint.
     let least: serde_json::Map<String, Value> = Measure::MARGINS
         .iter()
         .zip(&c.least)
+        .filter(|(m, _)| **m != Measure::Joint || mech.limits_joints())
         .map(|(m, b)| (measure_name(*m).to_string(), bound(b)))
         .collect();
     json!({
@@ -99,8 +100,16 @@ pub fn certificate_text(c: &Certificate) -> String {
         );
     }
     if c.certified() {
+        let joints = if c.least[4].met.is_finite() {
+            format!(
+                ", every joint in its range (least margin {})",
+                f(&c.least[4])
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "certified over the continuous workspace ({} boxes): s·det Q ≥ {}, s·det M ≥ {}, limb ≥ {}, elbow ≥ {} (margins {}/{}/{}, signs {:+}/{:+}); Max(ΔEmax)/(rp·Δθ̄) ≤ {} (best pose met {:.4})",
+            "certified over the continuous workspace ({} boxes): s·det Q ≥ {}, s·det M ≥ {}, limb ≥ {}, elbow ≥ {} (margins {}/{}/{}, signs {:+}/{:+}){joints}; Max(ΔEmax)/(rp·Δθ̄) ≤ {} (best pose met {:.4})",
             c.boxes.len(), f(&c.least[0]), f(&c.least[1]), f(&c.least[2]), f(&c.least[3]),
             c.margins.det_q, c.margins.det_m, c.margins.limb, c.signs.det_q, c.signs.det_m,
             c.index.certified.map_or("none".to_string(), |u| format!("{u:.4}")), c.index.met
@@ -140,6 +149,8 @@ pub struct BoxRow {
     pub limb_lower: Option<f64>,
     /// Lower bound of the least elbow measure.
     pub elbow_lower: Option<f64>,
+    /// Lower bound of the least joint-range margin (empty where no joint is limited).
+    pub joint_lower: Option<f64>,
     /// Upper bound of the index (empty where not bounded).
     pub index_upper: Option<f64>,
 }
@@ -165,6 +176,7 @@ pub fn box_rows(c: &Certificate) -> Vec<BoxRow> {
             det_m_lower: finite(b.lower[1]),
             limb_lower: finite(b.lower[2]),
             elbow_lower: finite(b.lower[3]),
+            joint_lower: finite(b.lower[4]),
             index_upper: b.index_upper.is_finite().then_some(b.index_upper),
         })
         .collect()

@@ -19,7 +19,7 @@
 //! that an enclosure near zero stays tight (`√` has an unbounded slope there).
 
 use crate::interval::Real;
-use crate::model::mechanism::Mechanism;
+use crate::model::mechanism::{JointLimits, Mechanism};
 
 /// A design's constants as the enclosures use them (base frame, lengths in the design's
 /// unit).
@@ -33,9 +33,16 @@ pub struct PoseConstants {
     l3: f64,
     rp: f64,
     elbow: [f64; 3],
+    /// The design's joint ranges (rad; `None` where a joint is not limited).
+    limits: JointLimits,
 }
 
 impl PoseConstants {
+    /// The design's joint ranges (rad).
+    pub fn limits(&self) -> JointLimits {
+        self.limits
+    }
+
     /// From a mechanism (its elbows are used).
     pub fn new(m: &Mechanism) -> Self {
         let v = |x: nalgebra::Vector3<f64>| [x.x, x.y, x.z];
@@ -48,6 +55,7 @@ impl PoseConstants {
             l3: m.l3(),
             rp: m.rp(),
             elbow: m.elbows().map(|e| e.sign()),
+            limits: m.joint_limits(),
         }
     }
 }
@@ -65,6 +73,13 @@ pub struct PoseMeasures<T> {
     pub elbow_sq: [T; 3],
     /// `ΔEmax/(rp Δθ̄)` (meaningful where the limbs reach and `det Q ≠ 0`).
     pub index: T,
+    /// Per limb, `sin²` of the bends of its two U joints (`|w1·d2|²`, `|w5·d3|²`; a bend is in
+    /// `[0, π/2]`, so it keeps below `max_bend` exactly when its `sin²` keeps below
+    /// `sin² max_bend`).
+    pub bend_sq: [[T; 2]; 3],
+    /// Per limb, the cosine of the middle joint's included angle `−d2·d3 =
+    /// (l2² + l3² − |d|²)/(2 l2 l3)` (the angle is in `[0, π]`, where the cosine decreases).
+    pub elbow_cos: [T; 3],
 }
 
 fn cross<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
@@ -111,6 +126,8 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
     let mut limb_sq = [zero; 3];
     let mut elbow_sq = [zero; 3];
     let mut ksum = [zero; 3];
+    let mut bend_sq = [[zero; 2]; 3];
+    let mut elbow_cos = [zero; 3];
     for i in 0..3 {
         let p = k.w5p[i].map(c);
         let w = [dot(r[0], p), dot(r[1], p), dot(r[2], p)];
@@ -134,6 +151,16 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
         let k2 = (t * area + ss * d_u1) / c(k.l2);
         let k3 = ((c(1.0) - t) * area - ss * d_u2) / c(k.l3);
         ksum[i] = c(rb + rp) + k2.abs() + k3.abs();
+        // The bends, as the kernel's joint slack computes them (`eval::kernel`): with
+        // d2 = (t d + σ s n × d)/l2 and d3 = ((1 − t) d − σ s n × d)/l3,
+        // w1·d2 = (t (ρP cos + ρB) − σ s ρP |w1 × w|)/l2, w·d3 = ((1 − t)(ρP + ρB cos) −
+        // σ s ρB |w1 × w|)/l3.
+        let along1 = c(rp) * cos + c(rb);
+        let along2 = c(rp) + c(rb) * cos;
+        let bend1 = (t * along1 - ss * (c(rp) * measure)) / c(k.l2);
+        let bend2 = ((c(1.0) - t) * along2 - ss * (c(rb) * measure)) / c(k.l3);
+        bend_sq[i] = [bend1.sqr(), bend2.sqr()];
+        elbow_cos[i] = (c(l2s + l3s) - dd) / c(2.0 * k.l2 * k.l3);
         w2[i] = n;
         m[i] = cross(n, w);
     }
@@ -162,6 +189,8 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
         limb_sq,
         elbow_sq,
         index: worst / (c(k.rp) * det_q.abs()),
+        bend_sq,
+        elbow_cos,
     }
 }
 
@@ -193,6 +222,23 @@ mod tests {
             let least = |v: [f64; 3]| v.iter().fold(f64::INFINITY, |a, b| a.min(b.sqrt()));
             prop_assert!(close(least(e.limb_sq), out.min_limb));
             prop_assert!(close(least(e.elbow_sq), out.min_elbow), "{} {}", least(e.elbow_sq), out.min_elbow);
+            // The joints in range exactly when the kernel's joint slack is ≥ 0 (away from 0).
+            let limited = m.with_joint_limits(JointLimits {
+                max_bend: Some(0.9),
+                elbow_min: Some(0.6),
+                elbow_max: Some(2.4),
+            });
+            let slack = KernelDesign::new(&limited).evaluate(z, x, p, false).joint_slack;
+            let l = PoseConstants::new(&limited).limits();
+            let sb = l.max_bend.unwrap().sin().powi(2);
+            let (cmin, cmax) = (l.elbow_min.unwrap().cos(), l.elbow_max.unwrap().cos());
+            let inside = (0..3).all(|i| {
+                e.bend_sq[i][0] <= sb && e.bend_sq[i][1] <= sb
+                    && e.elbow_cos[i] <= cmin && e.elbow_cos[i] >= cmax
+            });
+            if slack.abs() > 1e-9 {
+                prop_assert_eq!(inside, slack >= 0.0, "slack {}", slack);
+            }
             let pt = Interval::point;
             let iv = pose_measures(&k, pt(x), pt(z), pt(z) + pt(p));
             prop_assert!(iv.det_q.contains(e.det_q) && iv.det_m.contains(e.det_m));
@@ -233,6 +279,11 @@ mod tests {
                     for i in 0..3 {
                         prop_assert!(e.limb_sq[i].value.contains(f.limb_sq[i]));
                         prop_assert!(e.elbow_sq[i].value.contains(f.elbow_sq[i]));
+                        prop_assert!(e.elbow_cos[i].value.contains(f.elbow_cos[i]));
+                        if f.elbow_sq[i] > 0.0 {
+                            prop_assert!(e.bend_sq[i][0].value.contains(f.bend_sq[i][0]));
+                            prop_assert!(e.bend_sq[i][1].value.contains(f.bend_sq[i][1]));
+                        }
                     }
                     // The index where every limb reaches (elsewhere its formula is not the
                     // index).

@@ -36,7 +36,7 @@ use crate::certify::pose::{pose_measures, PoseConstants, PoseMeasures};
 use crate::interval::{Grad, Hess, Interval};
 use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
 use crate::model::field::Field;
-use crate::model::mechanism::Mechanism;
+use crate::model::mechanism::{JointLimits, Mechanism};
 use crate::model::modes::{Margins, Signs};
 use rayon::prelude::*;
 
@@ -77,13 +77,24 @@ pub enum Measure {
     Limb,
     /// The least elbow measure `|sin θ3|`.
     Elbow,
+    /// The least joint-range margin (`≥ 0`: every joint in its range; `+∞` when the design
+    /// limits no joint): of each U joint `sin² max_bend − sin² bend`, of each middle joint
+    /// `cos elbow_min − cos θ` and `cos θ − cos elbow_max` (dimensionless; each `≥ 0` exactly
+    /// when the joint keeps that limit, as the kernel's joint slack decides it).
+    Joint,
     /// The normalised error index `ΔEmax/(rp Δθ̄)`.
     Index,
 }
 
 impl Measure {
     /// The four margin measures, in order.
-    pub const MARGINS: [Measure; 4] = [Measure::DetQ, Measure::DetM, Measure::Limb, Measure::Elbow];
+    pub const MARGINS: [Measure; 5] = [
+        Measure::DetQ,
+        Measure::DetM,
+        Measure::Limb,
+        Measure::Elbow,
+        Measure::Joint,
+    ];
 }
 
 /// One box of the rectangle and what is known on it.
@@ -94,15 +105,15 @@ pub struct CertBox {
     /// `xi_z` range, rad.
     pub xi_z: [f64; 2],
     /// Lower bounds of the margin measures over the box (order of [`Measure::MARGINS`]).
-    pub lower: [f64; 4],
+    pub lower: [f64; 5],
     /// Upper bound of the index over the box (`+∞` when not bounded).
     pub index_upper: f64,
     /// Upper bounds of the margin measures at the centre (a pose's value is below).
-    pub centre_upper: [f64; 4],
+    pub centre_upper: [f64; 5],
     /// Lower bound of the index at the centre.
     pub centre_index_lower: f64,
     /// Which side to split: 0 along `xi_x`, 1 along `xi_z`, per measure (margins, then index).
-    split: [u8; 5],
+    split: [u8; 6],
 }
 
 /// How a box ended.
@@ -155,7 +166,7 @@ pub struct Certificate {
     pub margins: Margins,
     /// Least `s_Q det Q`, `s_M det M`, limb and elbow measures (order of
     /// [`Measure::MARGINS`]).
-    pub least: [Bound; 4],
+    pub least: [Bound; 5],
     /// The largest index.
     pub index: Bound,
     /// The final boxes.
@@ -252,17 +263,60 @@ fn evaluate_box(
     };
     let (limb_lo, limb_c, limb_split) = least(g.limb_sq, c.limb_sq);
     let (elbow_lo, elbow_c, elbow_split) = least(g.elbow_sq, c.elbow_sq);
+    // The joint ranges: the least of the smooth margins of `pose::PoseMeasures` (module doc
+    // of `Measure::Joint`), each's lower bound over the box and its value at the centre.
+    let (joint_lo, joint_c, joint_split) = {
+        let l = &k.limits();
+        let (mut lo, mut hi, mut split) = (f64::INFINITY, f64::INFINITY, 0);
+        let mut take = |g: Hess, at: Grad| {
+            let e = mv(g, at);
+            if e.lo < lo {
+                lo = e.lo;
+                split = smear(&g);
+            }
+            hi = hi.min(at.value.hi);
+        };
+        let p = Interval::point;
+        let sin_sq = |a: f64| p(a).sin_cos().0.sqr();
+        let cos = |a: f64| p(a).sin_cos().1;
+        for i in 0..3 {
+            if let Some(b) = l.max_bend {
+                let s2 = sin_sq(b);
+                for j in 0..2 {
+                    take(
+                        Hess::constant(s2) - g.bend_sq[i][j],
+                        Grad::constant(s2) - c.bend_sq[i][j],
+                    );
+                }
+            }
+            if let Some(e) = l.elbow_min {
+                let ce = cos(e);
+                take(
+                    Hess::constant(ce) - g.elbow_cos[i],
+                    Grad::constant(ce) - c.elbow_cos[i],
+                );
+            }
+            if let Some(e) = l.elbow_max {
+                let ce = cos(e);
+                take(
+                    g.elbow_cos[i] - Hess::constant(ce),
+                    c.elbow_cos[i] - Grad::constant(ce),
+                );
+            }
+        }
+        (lo, hi, split)
+    };
     let index = mv(g.index, c.index);
     CertBox {
         xi_x: [x.lo, x.hi],
         xi_z: [z.lo, z.hi],
-        lower: [mv(q, qc).lo, mv(m, mc).lo, limb_lo, elbow_lo],
+        lower: [mv(q, qc).lo, mv(m, mc).lo, limb_lo, elbow_lo, joint_lo],
         index_upper: if index.hi.is_nan() {
             f64::INFINITY
         } else {
             index.hi
         },
-        centre_upper: [qc.value.hi, mc.value.hi, limb_c, elbow_c],
+        centre_upper: [qc.value.hi, mc.value.hi, limb_c, elbow_c, joint_c],
         centre_index_lower: if c.index.value.lo.is_finite() {
             c.index.value.lo
         } else {
@@ -273,6 +327,7 @@ fn evaluate_box(
             smear(&m),
             limb_split,
             elbow_split,
+            joint_split,
             smear(&g.index),
         ],
     }
@@ -310,7 +365,13 @@ pub fn certify_workspace(
         det_m: margins.det_m.max(DETERMINANT_SINGULAR_TOLERANCE),
         limb: margins.limb.max(LIMB_SINGULAR_TOLERANCE),
     };
-    let thresholds = [margins.det_q, margins.det_m, margins.limb, margins.limb];
+    let thresholds = [
+        margins.det_q,
+        margins.det_m,
+        margins.limb,
+        margins.limb,
+        0.0,
+    ];
     let (nx, nz) = (settings.initial.0.max(1), settings.initial.1.max(1));
     let z_end = std::f64::consts::TAU.next_up();
     let at = |n: usize, i: usize, end: f64| {
@@ -344,11 +405,11 @@ pub fn certify_workspace(
         .map(|&(x, z)| evaluate_box(&k, field, signs, x, z))
         .collect();
     let mut evaluated = boxes.len();
-    let proved = |b: &CertBox| (0..4).all(|q| b.lower[q] >= thresholds[q]);
+    let proved = |b: &CertBox| (0..5).all(|q| b.lower[q] >= thresholds[q]);
     let mut budget_spent = false;
     loop {
         // The best values met (rigorous bounds from the other side) and the targets.
-        let mut met = [f64::INFINITY; 4];
+        let mut met = [f64::INFINITY; 5];
         let mut met_index: f64 = 0.0;
         for b in &boxes {
             for (m, c) in met.iter_mut().zip(b.centre_upper) {
@@ -359,7 +420,11 @@ pub fn certify_workspace(
             }
         }
         let tol = settings.tolerance;
-        let target: [f64; 4] = std::array::from_fn(|q| {
+        let target: [f64; 5] = std::array::from_fn(|q| {
+            if !met[q].is_finite() {
+                // A measure the design does not have (no joint limited).
+                return f64::NEG_INFINITY;
+            }
             let close = met[q] - tol * met[q].abs();
             if met[q] < thresholds[q] {
                 close
@@ -376,14 +441,14 @@ pub fn certify_workspace(
             if !wide(b) {
                 return None;
             }
-            let broken = (0..4).any(|q| b.centre_upper[q] < thresholds[q]);
-            for q in 0..4 {
+            let broken = (0..5).any(|q| b.centre_upper[q] < thresholds[q]);
+            for q in 0..5 {
                 // A broken margin refines only towards its least value.
                 if b.lower[q] < target[q] && !(broken && b.centre_upper[q] >= thresholds[q]) {
                     return Some(b.split[q]);
                 }
             }
-            (proved(b) && b.index_upper > index_target).then_some(b.split[4])
+            (proved(b) && b.index_upper > index_target).then_some(b.split[5])
         };
         let splits: Vec<Option<u8>> = boxes.iter().map(side).collect();
         let n_split = splits.iter().filter(|s| s.is_some()).count();
@@ -434,7 +499,7 @@ fn finish(
     field: &Field,
     signs: Signs,
     margins: Margins,
-    thresholds: [f64; 4],
+    thresholds: [f64; 5],
     boxes: Vec<CertBox>,
     evaluated: usize,
     budget_spent: bool,
@@ -448,9 +513,9 @@ fn finish(
     let status: Vec<BoxStatus> = boxes
         .iter()
         .map(|b| {
-            if (0..4).all(|q| b.lower[q] >= thresholds[q]) {
+            if (0..5).all(|q| b.lower[q] >= thresholds[q]) {
                 BoxStatus::Proved
-            } else if (0..4).any(|q| b.centre_upper[q] < thresholds[q]) {
+            } else if (0..5).any(|q| b.centre_upper[q] < thresholds[q]) {
                 BoxStatus::Broken
             } else {
                 BoxStatus::Undecided
@@ -460,7 +525,7 @@ fn finish(
     let counts = [BoxStatus::Proved, BoxStatus::Broken, BoxStatus::Undecided]
         .map(|s| status.iter().filter(|t| **t == s).count());
     let all_proved = counts[0] == boxes.len();
-    let least: [Bound; 4] = std::array::from_fn(|q| {
+    let least: [Bound; 5] = std::array::from_fn(|q| {
         let certified = boxes
             .iter()
             .map(|b| b.lower[q])
@@ -512,6 +577,7 @@ fn finish(
                 Measure::DetM => sign(signs.det_m, v.det_m).hi,
                 Measure::Limb => least(v.limb_sq),
                 Measure::Elbow => least(v.elbow_sq),
+                Measure::Joint => joint_margin_upper(&k.limits(), &v),
                 Measure::Index => unreachable!("not a margin"),
             };
             if upper < thresholds[q] {
@@ -539,4 +605,26 @@ fn finish(
         budget_spent,
         seconds: 0.0,
     }
+}
+
+/// An upper bound of the least joint-range margin ([`Measure::Joint`]) at one pose enclosed by
+/// `v` (`+∞` when no joint is limited).
+fn joint_margin_upper(l: &JointLimits, v: &PoseMeasures<Interval>) -> f64 {
+    let p = Interval::point;
+    let mut hi = f64::INFINITY;
+    for i in 0..3 {
+        if let Some(b) = l.max_bend {
+            let s2 = p(b).sin_cos().0.sqr();
+            for j in 0..2 {
+                hi = hi.min((s2 - v.bend_sq[i][j]).hi);
+            }
+        }
+        if let Some(e) = l.elbow_min {
+            hi = hi.min((p(e).sin_cos().1 - v.elbow_cos[i]).hi);
+        }
+        if let Some(e) = l.elbow_max {
+            hi = hi.min((v.elbow_cos[i] - p(e).sin_cos().1).hi);
+        }
+    }
+    hi
 }
