@@ -545,7 +545,7 @@ pub(super) fn figure_certificate(d: &Designed, c: &Certificate) -> Result<Markup
     })?;
     let caption = html! {
         (certificate_text(c)) ". Boxes: " (c.counts[0]) " proved, " (c.counts[1]) " broken, "
-        (c.counts[2]) " undecided, " (c.evaluated) " evaluated in " (num(c.seconds, 2)) " s. \
+        (c.counts[2]) " undecided; " (c.evaluated) " evaluated. \
         Each box of the tilt rectangle is proved by interval arithmetic (outward rounding; \
         mean-value and second-order Taylor forms): the darker, the smaller the boxes the proof \
         needed there; blank where a box is not proved."
