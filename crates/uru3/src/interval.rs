@@ -406,11 +406,6 @@ pub trait Real:
     fn hull(self, o: Self) -> Self;
     /// The bounds of the values (`[x, x]` for an `f64`).
     fn range(self) -> Interval;
-    /// The same values, marked as possibly not twice differentiable on the box (a kink of a
-    /// clamped or piecewise function inside it): [`Hess`] forgets its second derivatives.
-    fn kink(self) -> Self {
-        self
-    }
     /// The same quantity on the part of the box where its value lies in `range` (`None` where
     /// it never does): its values intersected with `range`, its derivatives kept (those over
     /// the whole box hold those over any part). For a piecewise function, each piece on its
@@ -851,13 +846,6 @@ impl Real for Hess {
     #[inline]
     fn range(self) -> Interval {
         self.value
-    }
-    #[inline]
-    fn kink(self) -> Hess {
-        Hess {
-            h: [Interval::ENTIRE; 3],
-            ..self
-        }
     }
 }
 

@@ -403,44 +403,21 @@ impl Surface {
         (s.floor().max(0.0) as usize).min(self.cells - 1)
     }
 
-    /// The pieces of one coordinate `t` (along `u` or `v`): each cell with the argument its
-    /// polynomial takes. At a point the one cell that holds it, as [`bspline_basis`] chooses it,
-    /// with `t` clamped to the square; over an interval every cell that may hold a part of it
-    /// (with a margin of `1e-12`, so rounding misses none) with `t` itself, and the clamped
-    /// edge value (a constant) for a part outside the square.
-    fn pieces<T: Real>(&self, t: T) -> Vec<(usize, T)> {
-        let (e, r) = (self.extent, t.range());
-        if T::POINT || r.lo == r.hi {
-            let arg = if (-e..=e).contains(&r.lo) {
-                t
-            } else {
-                T::cst(r.lo.clamp(-e, e))
-            };
-            return vec![(self.cell_of(r.lo), arg)];
-        }
-        let slack = 1e-12 * (1.0 + e);
-        let mut out = Vec::new();
-        if r.lo - slack < -e {
-            out.push((0, T::cst(-e)));
-        }
-        if r.hi + slack > -e && r.lo - slack < e {
-            let (a, b) = (self.cell_of(r.lo - slack), self.cell_of(r.hi + slack));
-            out.extend((a..=b).map(|c| (c, t)));
-        }
-        if r.hi + slack > e {
-            out.push((self.cells - 1, T::cst(e)));
-        }
-        if out.len() > 1 && (r.lo - slack < -e || r.hi + slack > e) {
-            // The clamp's edge lies in the range: S is not twice differentiable there.
-            for p in &mut out {
-                p.1 = p.1.kink();
-            }
-        }
-        out
+    /// The cell that holds the coordinate `t` (along `u` or `v`), as [`bspline_basis`] chooses
+    /// it, and the argument its polynomial takes: `t` inside the square, the edge it is clamped
+    /// to outside.
+    fn piece<T: Real>(&self, t: T) -> (usize, T) {
+        let (e, x) = (self.extent, t.range().lo);
+        let arg = if (-e..=e).contains(&x) {
+            t
+        } else {
+            T::cst(x.clamp(-e, e))
+        };
+        (self.cell_of(x), arg)
     }
 
-    /// `S(u, v)` over any [`Real`]: at a point the same operations as for an `f64`, over a
-    /// box the hull of the cells' polynomials that may hold a part of it ([`Self::pieces`]).
+    /// `S(u, v)` over any [`Real`]: for a plain value the same operations as
+    /// [`bspline_basis`]'s (one cell), for an enclosure the composition with [`Self::jet`].
     fn eval_real<T: Real>(&self, u: T, v: T) -> T {
         if !T::POINT {
             return T::compose(u, v, self.jet(u.range(), v.range()));
@@ -448,28 +425,19 @@ impl Surface {
         let n = self.side();
         let c = T::cst;
         let local = |cell: usize, t: T| (t + c(self.extent)) / c(self.h) - c(cell as f64);
-        let mut out: Option<T> = None;
-        for (iu, au) in self.pieces(u) {
-            let bu = cubic_basis(local(iu, au));
-            for (iv, av) in self.pieces(v) {
-                let bv = cubic_basis(local(iv, av));
-                let mut acc = c(0.0);
-                for (a, wu) in bu.iter().enumerate() {
-                    let row = &self.c[(iu + a) * n + iv..(iu + a) * n + iv + 4];
-                    acc = acc
-                        + *wu
-                            * (c(row[0]) * bv[0]
-                                + c(row[1]) * bv[1]
-                                + c(row[2]) * bv[2]
-                                + c(row[3]) * bv[3]);
-                }
-                out = Some(match out {
-                    Some(o) => o.hull(acc),
-                    None => acc,
-                });
-            }
+        let ((iu, au), (iv, av)) = (self.piece(u), self.piece(v));
+        let (bu, bv) = (cubic_basis(local(iu, au)), cubic_basis(local(iv, av)));
+        let mut acc = c(0.0);
+        for (a, wu) in bu.iter().enumerate() {
+            let row = &self.c[(iu + a) * n + iv..(iu + a) * n + iv + 4];
+            acc = acc
+                + *wu
+                    * (c(row[0]) * bv[0]
+                        + c(row[1]) * bv[1]
+                        + c(row[2]) * bv[2]
+                        + c(row[3]) * bv[3]);
         }
-        out.unwrap_or(c(f64::NAN))
+        acc
     }
 
     /// Enclosures of `S`, its gradient and its Hessian over the box `u × v` (rad): per cell
