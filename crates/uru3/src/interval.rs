@@ -148,12 +148,6 @@ impl Interval {
         Interval::new(self.lo.max(o.lo), self.hi.max(o.hi))
     }
 
-    /// `min(x, y)` over both.
-    #[inline]
-    pub fn min(self, o: Interval) -> Interval {
-        Interval::new(self.lo.min(o.lo), self.hi.min(o.hi))
-    }
-
     /// `(sin x, cos x)` over the interval (module doc: libm's bounds widened, the extrema
     /// counted in with a margin).
     pub fn sin_cos(self) -> (Interval, Interval) {
@@ -190,12 +184,6 @@ impl Interval {
             bounds(f64::sin, FRAC_PI_2, -FRAC_PI_2),
             bounds(f64::cos, 0.0, PI),
         )
-    }
-
-    /// Whether every point is `≥ x`.
-    #[inline]
-    pub fn ge(self, x: f64) -> bool {
-        self.lo >= x
     }
 }
 

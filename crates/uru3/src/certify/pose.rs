@@ -18,7 +18,7 @@
 //! Measures are returned squared where a root is not needed to compare them with a margin, so
 //! that an enclosure near zero stays tight (`√` has an unbounded slope there).
 
-use crate::interval::Real;
+use crate::interval::{Interval, Real};
 use crate::model::mechanism::{JointLimits, Mechanism};
 
 /// A design's constants as the enclosures use them (base frame, lengths in the design's
@@ -35,6 +35,8 @@ pub struct PoseConstants {
     elbow: [f64; 3],
     /// The design's joint ranges (rad; `None` where a joint is not limited).
     limits: JointLimits,
+    /// Enclosures of `sin² max_bend`, `cos elbow_min`, `cos elbow_max` (computed once).
+    limit_values: [Option<Interval>; 3],
 }
 
 impl PoseConstants {
@@ -56,6 +58,15 @@ impl PoseConstants {
             rp: m.rp(),
             elbow: m.elbows().map(|e| e.sign()),
             limits: m.joint_limits(),
+            limit_values: {
+                let l = m.joint_limits();
+                let p = Interval::point;
+                [
+                    l.max_bend.map(|b| p(b).sin_cos().0.sqr()),
+                    l.elbow_min.map(|e| p(e).sin_cos().1),
+                    l.elbow_max.map(|e| p(e).sin_cos().1),
+                ]
+            },
         }
     }
 }
@@ -194,12 +205,44 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
     }
 }
 
+/// The joint-range margins of one pose (`crate::certify::workspace::Measure::Joint`), each
+/// `≥ 0` exactly when its joint keeps that limit: per limb `sin² max_bend − sin² bend` of
+/// both U joints, `cos elbow_min − cos θ` and `cos θ − cos elbow_max`; only the limits the
+/// design has (the first `n` of the array). `constant` makes a formula constant of an
+/// enclosure.
+pub fn joint_margins<T: Real>(
+    k: &PoseConstants,
+    m: &PoseMeasures<T>,
+    constant: impl Fn(Interval) -> T,
+) -> ([T; 12], usize) {
+    let mut out = [T::cst(0.0); 12];
+    let mut n = 0;
+    let [bend, low, high] = k.limit_values;
+    let mut push = |v: T| {
+        out[n] = v;
+        n += 1;
+    };
+    for i in 0..3 {
+        if let Some(s2) = bend {
+            push(constant(s2) - m.bend_sq[i][0]);
+            push(constant(s2) - m.bend_sq[i][1]);
+        }
+        if let Some(c) = low {
+            push(constant(c) - m.elbow_cos[i]);
+        }
+        if let Some(c) = high {
+            push(m.elbow_cos[i] - constant(c));
+        }
+    }
+    (out, n)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::eval::batch::Code;
     use crate::eval::kernel::KernelDesign;
-    use crate::interval::{Grad, Interval};
+    use crate::interval::Grad;
     use crate::test_support::{arb_case, proptest_config};
     use proptest::prelude::*;
 

@@ -32,11 +32,11 @@
 //! side), or the box budget is spent.
 
 use crate::accuracy::error_model::DETERMINANT_SINGULAR_TOLERANCE;
-use crate::certify::pose::{pose_measures, PoseConstants, PoseMeasures};
+use crate::certify::pose::{joint_margins, pose_measures, PoseConstants, PoseMeasures};
 use crate::interval::{Grad, Hess, Interval};
 use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
 use crate::model::field::Field;
-use crate::model::mechanism::{JointLimits, Mechanism};
+use crate::model::mechanism::Mechanism;
 use crate::model::modes::{Margins, Signs};
 use rayon::prelude::*;
 
@@ -266,43 +266,16 @@ fn evaluate_box(
     // The joint ranges: the least of the smooth margins of `pose::PoseMeasures` (module doc
     // of `Measure::Joint`), each's lower bound over the box and its value at the centre.
     let (joint_lo, joint_c, joint_split) = {
-        let l = &k.limits();
+        let (over, n) = joint_margins(k, &g, Hess::constant);
+        let (at, _) = joint_margins(k, &c, Grad::constant);
         let (mut lo, mut hi, mut split) = (f64::INFINITY, f64::INFINITY, 0);
-        let mut take = |g: Hess, at: Grad| {
-            let e = mv(g, at);
+        for (g, at) in over[..n].iter().zip(&at[..n]) {
+            let e = mv(*g, *at);
             if e.lo < lo {
                 lo = e.lo;
-                split = smear(&g);
+                split = smear(g);
             }
             hi = hi.min(at.value.hi);
-        };
-        let p = Interval::point;
-        let sin_sq = |a: f64| p(a).sin_cos().0.sqr();
-        let cos = |a: f64| p(a).sin_cos().1;
-        for i in 0..3 {
-            if let Some(b) = l.max_bend {
-                let s2 = sin_sq(b);
-                for j in 0..2 {
-                    take(
-                        Hess::constant(s2) - g.bend_sq[i][j],
-                        Grad::constant(s2) - c.bend_sq[i][j],
-                    );
-                }
-            }
-            if let Some(e) = l.elbow_min {
-                let ce = cos(e);
-                take(
-                    Hess::constant(ce) - g.elbow_cos[i],
-                    Grad::constant(ce) - c.elbow_cos[i],
-                );
-            }
-            if let Some(e) = l.elbow_max {
-                let ce = cos(e);
-                take(
-                    g.elbow_cos[i] - Hess::constant(ce),
-                    c.elbow_cos[i] - Grad::constant(ce),
-                );
-            }
         }
         (lo, hi, split)
     };
@@ -577,7 +550,10 @@ fn finish(
                 Measure::DetM => sign(signs.det_m, v.det_m).hi,
                 Measure::Limb => least(v.limb_sq),
                 Measure::Elbow => least(v.elbow_sq),
-                Measure::Joint => joint_margin_upper(&k.limits(), &v),
+                Measure::Joint => {
+                    let (m, n) = joint_margins(k, &v, |x| x);
+                    m[..n].iter().map(|v| v.hi).fold(f64::INFINITY, f64::min)
+                }
                 Measure::Index => unreachable!("not a margin"),
             };
             if upper < thresholds[q] {
@@ -605,26 +581,4 @@ fn finish(
         budget_spent,
         seconds: 0.0,
     }
-}
-
-/// An upper bound of the least joint-range margin ([`Measure::Joint`]) at one pose enclosed by
-/// `v` (`+∞` when no joint is limited).
-fn joint_margin_upper(l: &JointLimits, v: &PoseMeasures<Interval>) -> f64 {
-    let p = Interval::point;
-    let mut hi = f64::INFINITY;
-    for i in 0..3 {
-        if let Some(b) = l.max_bend {
-            let s2 = p(b).sin_cos().0.sqr();
-            for j in 0..2 {
-                hi = hi.min((s2 - v.bend_sq[i][j]).hi);
-            }
-        }
-        if let Some(e) = l.elbow_min {
-            hi = hi.min((p(e).sin_cos().1 - v.elbow_cos[i]).hi);
-        }
-        if let Some(e) = l.elbow_max {
-            hi = hi.min((v.elbow_cos[i] - p(e).sin_cos().1).hi);
-        }
-    }
-    hi
 }

@@ -846,17 +846,6 @@ impl Field {
         }
     }
 
-    /// The redundant angle `phi` at the tilt `(xi_x, xi_z)` over any [`Real`] (as
-    /// [`Self::torsion_real`]; for the paper's kind the series itself, so that no `xi_z − xi_z`
-    /// widens an enclosure).
-    pub fn phi_real<T: Real>(&self, xi_x: T, xi_z: T) -> T {
-        let series = self.series_real(xi_x, xi_z);
-        match self.kind {
-            FieldKind::Paper => series,
-            FieldKind::Torsion | FieldKind::Surface => series - xi_z,
-        }
-    }
-
     /// Torsion `sigma = xi_z + phi` at `(xi_x, xi_z)`.
     pub fn torsion(&self, xi_x: f64, xi_z: f64) -> f64 {
         match self.kind {
