@@ -20,6 +20,7 @@ use crate::model::hardware::Hardware;
 use crate::model::mechanism::{Elbow, Mechanism};
 use crate::model::modes::Margins;
 use metaheuristics_nature as mh;
+use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The application's specification (`[spec]` of a spec file): what the design must achieve.
@@ -405,36 +406,47 @@ where
     let mut step: Vec<f64> = bounds.iter().map(|[lo, hi]| (hi - lo) * 0.02).collect();
     let mut used = 0;
     while used < settings.local_budget && step.iter().any(|s| *s > 1e-6) {
-        let mut improved = false;
-        'dirs: for d in 0..x.len() {
-            for sign in [1.0, -1.0] {
-                if used >= settings.local_budget {
-                    break 'dirs;
-                }
+        // This round's probes in the compass's order (each direction up, then down; a probe
+        // the box clamps back onto `x` is skipped), as many as the budget has left. The
+        // sequential compass takes the first that improves; probes are evaluated a few at a
+        // time in parallel (one per thread) and scanned in that order, so the path is the
+        // sequential one: the probes after the first improving one are look-ahead it does not
+        // take, and are not counted.
+        let probes: Vec<Vec<f64>> = (0..x.len())
+            .flat_map(|d| [(d, 1.0), (d, -1.0)])
+            .filter_map(|(d, sign)| {
                 let mut y = x.clone();
                 y[d] = (y[d] + sign * step[d]).clamp(bounds[d][0], bounds[d][1]);
-                if y[d] == x[d] {
-                    continue;
-                }
-                used += 1;
-                let v = mh::ObjFunc::fitness(&counted, &y);
-                if v < best {
-                    x = y;
-                    best = v;
+                (y[d] != x[d]).then_some(y)
+            })
+            .take(settings.local_budget - used)
+            .collect();
+        let mut improved = false;
+        for chunk in probes.chunks(rayon::current_num_threads().max(1)) {
+            let values: Vec<f64> = chunk
+                .par_iter()
+                .map(|y| mh::ObjFunc::fitness(problem, y))
+                .collect();
+            match values.iter().position(|&v| v < best) {
+                Some(i) => {
+                    used += i + 1;
+                    x = chunk[i].clone();
+                    best = values[i];
                     improved = true;
-                    break 'dirs;
+                    break;
                 }
+                None => used += chunk.len(),
             }
         }
         if !improved {
             step.iter_mut().for_each(|s| *s *= 0.5);
         }
-        observer.observe(count.load(Ordering::Relaxed), total, best);
+        observer.observe(count.load(Ordering::Relaxed) + used, total, best);
     }
     Minimum {
         x,
         value: best,
-        evaluations: count.load(Ordering::Relaxed),
+        evaluations: count.load(Ordering::Relaxed) + used,
     }
 }
 
@@ -533,7 +545,20 @@ mod tests {
             "{m:?}"
         );
         assert!(m.evaluations <= 800 + 300);
-        // Same seed, same answer to the last digit.
+        // Same seed, same answer to the last digit, and the same on any number of threads:
+        // with one the compass probes one at a time, with more it looks ahead in parallel and
+        // takes the same path.
         assert_eq!(minimise(&p, &settings, &Silent, None), m);
+        for threads in [1, 2, 3, 5] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            assert_eq!(
+                pool.install(|| minimise(&p, &settings, &Silent, None)),
+                m,
+                "{threads} threads"
+            );
+        }
     }
 }

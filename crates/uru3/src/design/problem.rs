@@ -13,7 +13,7 @@
 //! problem.
 
 use crate::design::bounds::{tie_key, BoundResolution, Mode, ModeBound, ModeSearch};
-use crate::design::surface::{least_labelling, reach_rings, surface_bound, Surface, SurfaceGrid};
+use crate::design::surface::{reach_rings, surface_bound, ExtraRing, Surface, SurfaceGrid};
 use crate::design::torus::{has_cycle_of, min_level_with_cycle_of, TorusGrid};
 use crate::eval::kernel::{KernelDesign, Poses};
 use crate::eval::workspace::ClassValues;
@@ -398,16 +398,16 @@ impl WorkspaceProblem {
             .collect();
         by_ring_wise.sort_by_key(|b| std::cmp::Reverse(b.1));
         let mut best_k = 0;
-        let mut reach: Vec<(Mode, usize, SurfaceGrid)> = Vec::new();
+        let mut reach: Vec<(Mode, usize, SurfaceGrid, Vec<i64>)> = Vec::new();
         for (mode, r) in by_ring_wise {
             if r < best_k {
                 break;
             }
             let g = self.surface_grid(mode, r - 1);
-            let k = reach_rings(&g, &g.steps(self.rate));
+            let (k, labels) = reach_rings(&g, &g.steps(self.rate));
             if k > 0 && k >= best_k {
                 best_k = k;
-                reach.push((mode, k, g));
+                reach.push((mode, k, g, labels));
             }
         }
         if best_k == 0 {
@@ -416,34 +416,31 @@ impl WorkspaceProblem {
         if best_k == n {
             return self.xi_x_max;
         }
-        // The modes that got furthest, each with its grid on rings 0..best_k (one slot more for
-        // the bisection's extra ring).
+        // The modes that got furthest, each with its grid on rings 0..best_k, their least
+        // labelling, and one ring more for the bisection.
         let k = best_k;
-        let mut alive: Vec<(Mode, SurfaceGrid)> = reach
+        let mut alive: Vec<(Mode, ExtraRing)> = reach
             .into_iter()
-            .filter(|(_, kk, _)| *kk == k)
-            .map(|(m, _, g)| (m, g.prefix(k - 1)))
+            .filter(|(_, kk, _, _)| *kk == k)
+            .map(|(m, _, g, labels)| (m, ExtraRing::new(&g.prefix(k - 1), labels, self.rate)))
             .collect();
         let (mut lo, mut hi) = (self.ring_x(k - 1), self.ring_x(k));
-        let rate = self.rate;
         while hi - lo > tolerance {
             let mid = 0.5 * (lo + hi);
             let extra = self.fresh_ring(mid);
-            let next: Vec<(Mode, SurfaceGrid)> = alive
-                .iter()
-                .filter_map(|(mode, g)| {
-                    let mut h = g.clone();
-                    h.rings.push(mid);
-                    extra.costs_into(*mode, &mut h.costs);
-                    let steps = h.steps(rate);
-                    least_labelling(&h, &steps, f64::INFINITY).map(|_| (*mode, g.clone()))
+            let next: Vec<Mode> = alive
+                .iter_mut()
+                .filter_map(|(mode, probe)| {
+                    probe
+                        .admits(mid, |costs| extra.costs_into(*mode, costs))
+                        .then_some(*mode)
                 })
                 .collect();
             if next.is_empty() {
                 hi = mid;
             } else {
                 lo = mid;
-                alive = next;
+                alive.retain(|(mode, _)| next.contains(mode));
             }
         }
         lo

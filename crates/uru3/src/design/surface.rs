@@ -245,36 +245,121 @@ fn for_each_edge(g: &SurfaceGrid, mut f: impl FnMut(usize, usize, usize, bool)) 
     }
 }
 
-/// Adjacency: per node, `(neighbour, K)`.
-fn adjacency(g: &SurfaceGrid, steps: &Steps) -> Vec<Vec<(u32, i64)>> {
-    let mut adj = vec![Vec::new(); g.nodes()];
-    for_each_edge(g, |a, b, ring, radial| {
-        let k = if radial {
-            steps.radial[ring]
-        } else {
-            steps.along[ring]
-        };
-        if a != b {
-            adj[a].push((b as u32, k));
-            adj[b].push((a as u32, k));
-        }
-    });
-    adj
+/// Who neighbours whom, with the largest step between them: read from the grid's regular
+/// shape (module docs), not stored per node. The vertical neighbours every node of ring 1; a
+/// node `(i, j)` of an outer ring neighbours `(i − 1, j)` (the vertical for `i = 1`), `(i + 1,
+/// j)` when that ring is present, and, when `n_z > 1`, `(i, j ± 1 mod n_z)`.
+#[derive(Debug, Clone)]
+struct Shape {
+    n_z: usize,
+    n_s: usize,
+    steps: Steps,
+    /// `reach[i] = D_i = Σ_{k ≤ i} K_radial(k)`: ring `i`'s labels lie within it of the
+    /// vertical's (module docs).
+    reach: Vec<i64>,
 }
 
-/// The lifted label range of every node: the vertical `0..n_s`, ring `i` within `D_i` of it.
-fn ranges(g: &SurfaceGrid, steps: &Steps) -> Vec<(i64, i64)> {
-    let n_s = g.n_s as i64;
-    let mut d = 0i64;
-    let mut out = Vec::with_capacity(g.nodes());
-    out.push((0, n_s - 1));
-    for i in 1..g.rings.len() {
-        d += steps.radial[i];
-        for _ in 0..g.n_z {
-            out.push((-d, n_s - 1 + d));
+impl Shape {
+    fn new(g: &SurfaceGrid, steps: &Steps) -> Self {
+        let mut shape = Self {
+            n_z: g.n_z,
+            n_s: g.n_s,
+            steps: steps.clone(),
+            reach: Vec::new(),
+        };
+        shape.set_steps(steps);
+        shape
+    }
+
+    /// New steps (the same number of rings).
+    fn set_steps(&mut self, steps: &Steps) {
+        self.steps.clone_from(steps);
+        let mut d = 0;
+        self.reach = (0..steps.radial.len())
+            .map(|i| {
+                if i > 0 {
+                    d += steps.radial[i];
+                }
+                d
+            })
+            .collect();
+    }
+
+    /// The ring of `node`.
+    fn ring(&self, node: usize) -> usize {
+        if node == 0 {
+            0
+        } else {
+            1 + (node - 1) / self.n_z
         }
     }
-    out
+
+    /// The nodes of rings `0..rings`.
+    fn nodes(&self, rings: usize) -> usize {
+        1 + (rings.max(1) - 1) * self.n_z
+    }
+
+    /// The lifted label range of `node`: the vertical `0..n_s`, ring `i` within `D_i` of it.
+    fn range(&self, node: usize) -> (i64, i64) {
+        let d = self.reach[self.ring(node)];
+        (-d, self.n_s as i64 - 1 + d)
+    }
+
+    /// The neighbours of `node` among rings `0..rings`, each with its largest label step.
+    fn neighbours(&self, node: usize, rings: usize) -> Neighbours {
+        let mut out = Neighbours {
+            span: 0..0,
+            span_step: 0,
+            list: [(0, 0); 4],
+            len: 0,
+            next: 0,
+        };
+        let n_z = self.n_z;
+        if node == 0 {
+            if rings > 1 {
+                out.span = 1..1 + n_z;
+                out.span_step = self.steps.radial[1];
+            }
+            return out;
+        }
+        let (i, j) = (1 + (node - 1) / n_z, (node - 1) % n_z);
+        let mut push = |b: usize, k: i64| {
+            out.list[out.len] = (b, k);
+            out.len += 1;
+        };
+        push(if i == 1 { 0 } else { node - n_z }, self.steps.radial[i]);
+        if i + 1 < rings {
+            push(node + n_z, self.steps.radial[i + 1]);
+        }
+        if n_z > 1 {
+            let first = node - j;
+            push(first + (j + 1) % n_z, self.steps.along[i]);
+            push(first + (j + n_z - 1) % n_z, self.steps.along[i]);
+        }
+        out
+    }
+}
+
+/// The neighbours of one node ([`Shape::neighbours`]): the vertical's are a span of nodes.
+struct Neighbours {
+    span: std::ops::Range<usize>,
+    span_step: i64,
+    list: [(usize, i64); 4],
+    len: usize,
+    next: usize,
+}
+
+impl Iterator for Neighbours {
+    type Item = (usize, i64);
+    fn next(&mut self) -> Option<(usize, i64)> {
+        if let Some(b) = self.span.next() {
+            return Some((b, self.span_step));
+        }
+        (self.next < self.len).then(|| {
+            self.next += 1;
+            self.list[self.next - 1]
+        })
+    }
 }
 
 /// The admissible labels of every node at one level: one bit per torsion residue, so that the
@@ -291,17 +376,30 @@ impl Columns {
     fn new(g: &SurfaceGrid, level: f64) -> Self {
         let n_s = g.n_s;
         let words = n_s.div_ceil(64);
-        let mut bits = vec![0u64; g.nodes() * words];
-        for node in 0..g.nodes() {
-            let w = &mut bits[node * words..(node + 1) * words];
-            for s in 0..n_s {
-                let c = g.cost(node, s);
+        let mut cols = Self {
+            n_s,
+            words,
+            bits: vec![0u64; g.nodes() * words],
+        };
+        cols.set_nodes(g, level, 0..g.nodes());
+        cols
+    }
+
+    /// Re-read the admissible labels of `nodes` from the grid's costs (NaN reads as `+∞`).
+    fn set_nodes(&mut self, g: &SurfaceGrid, level: f64, nodes: std::ops::Range<usize>) {
+        let (n_s, words, n_z) = (self.n_s, self.words, g.n_z);
+        for node in nodes {
+            // Node (i, j) reads row i·n_z + j of the costs; the vertical, row 0.
+            let row = if node == 0 { 0 } else { node + n_z - 1 };
+            let costs = &g.costs[row * n_s..(row + 1) * n_s];
+            let w = &mut self.bits[node * words..(node + 1) * words];
+            w.fill(0);
+            for (s, &c) in costs.iter().enumerate() {
                 if c < f64::INFINITY && c <= level {
                     w[s / 64] |= 1 << (s % 64);
                 }
             }
         }
-        Self { n_s, words, bits }
     }
 
     fn column(&self, node: usize) -> &[u64] {
@@ -454,61 +552,156 @@ impl Columns {
 
 /// The least feasible labelling at `level` (module docs), or `None` if there is none.
 pub fn least_labelling(g: &SurfaceGrid, steps: &Steps, level: f64) -> Option<Vec<i64>> {
-    if g.rings.is_empty() || g.n_z == 0 || g.n_s == 0 {
-        return None;
+    Propagation::new(g, steps, level)?.least(g.rings.len(), &[])
+}
+
+/// What the propagation reads of a grid at one level: the admissible labels and the grid's
+/// shape. Built once, it answers for every prefix of the rings, and its last ring can be
+/// replaced ([`Self::set_last_ring`]).
+struct Propagation {
+    level: f64,
+    cols: Columns,
+    shape: Shape,
+}
+
+impl Propagation {
+    /// `None` for an empty grid (no rings, directions or torsions).
+    fn new(g: &SurfaceGrid, steps: &Steps, level: f64) -> Option<Self> {
+        if g.rings.is_empty() || g.n_z == 0 || g.n_s == 0 {
+            return None;
+        }
+        Some(Self {
+            level,
+            cols: Columns::new(g, level),
+            shape: Shape::new(g, steps),
+        })
     }
-    let nodes = g.nodes();
-    let cols = Columns::new(g, level);
-    let adj = adjacency(g, steps);
-    let range = ranges(g, steps);
-    let mut lab = Vec::with_capacity(nodes);
-    for (a, &(lo, hi)) in range.iter().enumerate() {
-        lab.push(cols.at_or_above(a, lo).filter(|&l| l <= hi)?);
+
+    /// `g` differs from the grid this was built on only in its last ring (costs and
+    /// inclination, hence `steps`): read that ring again.
+    fn set_last_ring(&mut self, g: &SurfaceGrid, steps: &Steps) {
+        let n = g.nodes();
+        let first = if g.rings.len() <= 1 { 0 } else { n - g.n_z };
+        self.cols.set_nodes(g, self.level, first..n);
+        self.shape.set_steps(steps);
     }
-    let mut queue: VecDeque<u32> = (0..nodes as u32).collect();
-    let mut queued = vec![true; nodes];
-    // Raise each node to its least label that every neighbour can support from its current
-    // lower bound up (min-closedness makes the fixpoint a solution: module docs).
-    while let Some(a) = queue.pop_front() {
-        let a = a as usize;
-        queued[a] = false;
-        let hi = range[a].1;
-        let mut l = lab[a];
-        loop {
-            let mut moved = false;
-            let mut run_a = cols.run(a, l);
-            for &(b, k) in &adj[a] {
-                let b = b as usize;
-                // Fast path: the neighbour's own label supports l.
-                let lb = lab[b];
-                if (l - lb).abs() <= k {
-                    let (r, t) = cols.run(b, lb);
-                    if run_a.0 <= t && r <= run_a.1 {
-                        continue;
+
+    /// The least feasible labelling of rings `0..rings` (at least 1), raised from `warm`: empty,
+    /// or the least labelling at the same level of the first rings (`warm.len()` nodes, a whole
+    /// number of rings), as an earlier call on that prefix returned it. The answer does not
+    /// depend on `warm` (the least feasible labelling is unique, and every feasible labelling
+    /// restricted to the prefix is feasible there, so `warm` is a lower bound of it); only the
+    /// nodes that may move are visited: the prefix's last ring (its new neighbours) and the
+    /// rings after it.
+    fn least(&self, rings: usize, warm: &[i64]) -> Option<Vec<i64>> {
+        let (cols, shape) = (&self.cols, &self.shape);
+        let nodes = shape.nodes(rings);
+        let mut lab = Vec::with_capacity(nodes);
+        for a in 0..nodes {
+            let (lo, hi) = shape.range(a);
+            let from = warm.get(a).map_or(lo, |&w| w.max(lo));
+            lab.push(cols.at_or_above(a, from).filter(|&l| l <= hi)?);
+        }
+        // The warm prefix is a fixpoint among its own nodes: only its last ring gains
+        // neighbours (or the vertical, when the prefix is the vertical alone).
+        let first = warm.len().min(nodes).saturating_sub(shape.n_z);
+        let mut queue: VecDeque<u32> = (first as u32..nodes as u32).collect();
+        let mut queued = vec![false; nodes];
+        queued[first..].iter_mut().for_each(|q| *q = true);
+        // Raise each node to its least label that every neighbour can support from its current
+        // lower bound up (min-closedness makes the fixpoint a solution: module docs).
+        while let Some(a) = queue.pop_front() {
+            let a = a as usize;
+            queued[a] = false;
+            let hi = shape.range(a).1;
+            let mut l = lab[a];
+            loop {
+                let mut moved = false;
+                let mut run_a = cols.run(a, l);
+                for (b, k) in shape.neighbours(a, rings) {
+                    // Fast path: the neighbour's own label supports l.
+                    let lb = lab[b];
+                    if (l - lb).abs() <= k {
+                        let (r, t) = cols.run(b, lb);
+                        if run_a.0 <= t && r <= run_a.1 {
+                            continue;
+                        }
+                    }
+                    let nl = cols.least_supported(a, l, b, lb, k, hi)?;
+                    if nl != l {
+                        l = nl;
+                        run_a = cols.run(a, l);
+                        moved = true;
                     }
                 }
-                let nl = cols.least_supported(a, l, b, lb, k, hi)?;
-                if nl != l {
-                    l = nl;
-                    run_a = cols.run(a, l);
-                    moved = true;
+                if !moved {
+                    break;
                 }
             }
-            if !moved {
-                break;
+            if l != lab[a] {
+                lab[a] = l;
+                for (b, _) in shape.neighbours(a, rings) {
+                    if !queued[b] {
+                        queued[b] = true;
+                        queue.push_back(b as u32);
+                    }
+                }
             }
         }
-        if l != lab[a] {
-            lab[a] = l;
-            for &(b, _) in &adj[a] {
-                if !queued[b as usize] {
-                    queued[b as usize] = true;
-                    queue.push_back(b);
-                }
-            }
+        Some(lab)
+    }
+}
+
+/// Rings `0..k` of a grid with their least labelling at level `+∞`, and one ring more whose
+/// inclination and costs are tried in turn (the reach's bisection,
+/// [`crate::design::problem::WorkspaceProblem::reach`]): each try reads only the new ring and
+/// raises the prefix's labelling, so it answers what
+/// [`least_labelling`] of the extended grid answers.
+pub struct ExtraRing {
+    grid: SurfaceGrid,
+    prefix_cells: usize,
+    rate: f64,
+    warm: Vec<i64>,
+    propagation: Option<Propagation>,
+}
+
+impl ExtraRing {
+    /// `prefix`: rings `0..k` (`k ≥ 1`); `warm`: their least labelling at level `+∞`
+    /// ([`reach_rings`] returns it); `rate`: the rate limit (rad/rad) the steps are taken for.
+    pub fn new(prefix: &SurfaceGrid, warm: Vec<i64>, rate: f64) -> Self {
+        let mut grid = prefix.clone();
+        let prefix_cells = grid.costs.len();
+        grid.rings.push(f64::NAN);
+        grid.costs
+            .resize(prefix_cells + grid.n_z * grid.n_s, f64::INFINITY);
+        let propagation = Propagation::new(&grid, &grid.steps(rate), f64::INFINITY);
+        Self {
+            grid,
+            prefix_cells,
+            rate,
+            warm,
+            propagation,
         }
     }
-    Some(lab)
+
+    /// Whether the grid with the extra ring at inclination `xi_x` (rad, beyond the prefix's
+    /// last), its costs appended by `fill` (`n_z·n_s` of them, row-major `(j, s)`), admits a
+    /// feasible labelling.
+    pub fn admits(&mut self, xi_x: f64, fill: impl FnOnce(&mut Vec<f64>)) -> bool {
+        self.grid.costs.truncate(self.prefix_cells);
+        fill(&mut self.grid.costs);
+        *self.grid.rings.last_mut().expect("the extra ring") = xi_x;
+        let Some(p) = self.propagation.as_mut() else {
+            return false;
+        };
+        assert_eq!(
+            self.grid.costs.len(),
+            self.prefix_cells + self.grid.n_z * self.grid.n_s,
+            "the extra ring's costs"
+        );
+        p.set_last_ring(&self.grid, &self.grid.steps(self.rate));
+        p.least(self.grid.rings.len(), &self.warm).is_some()
+    }
 }
 
 /// Whether `labels` is a feasible labelling at `level` — every node admissible at cost `≤
@@ -590,24 +783,21 @@ pub fn surface_bound(g: &SurfaceGrid, steps: &Steps, lower: f64, cap: f64) -> Op
 
 /// The number of rings, counted from the vertical, that admit a feasible labelling at level
 /// `+∞` (every node merely admissible): `k` means rings `0..k` do and rings `0..=k` do not (0 if
-/// the vertical has no admissible torsion). Feasibility of a prefix implies that of every
-/// shorter prefix, so this is a bisection.
-pub fn reach_rings(g: &SurfaceGrid, steps: &Steps) -> usize {
-    let ok = |n: usize| n == 0 || least_labelling(&g.prefix(n - 1), steps, f64::INFINITY).is_some();
-    let (mut lo, mut hi) = (0usize, g.rings.len());
-    if ok(hi) {
-        return hi;
-    }
-    // ok(lo), !ok(hi)
-    while hi - lo > 1 {
-        let mid = (lo + hi) / 2;
-        if ok(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
+/// the vertical has no admissible torsion), with the least labelling of rings `0..k` (empty for
+/// 0). Feasibility of a prefix implies that of every shorter prefix, so the rings are added one
+/// at a time, each prefix's labelling raised from the last.
+pub fn reach_rings(g: &SurfaceGrid, steps: &Steps) -> (usize, Vec<i64>) {
+    let Some(p) = Propagation::new(g, steps, f64::INFINITY) else {
+        return (0, Vec::new());
+    };
+    let mut lab = Vec::new();
+    for n in 1..=g.rings.len() {
+        match p.least(n, &lab) {
+            Some(l) => lab = l,
+            None => return (n - 1, lab),
         }
     }
-    lo
+    (g.rings.len(), lab)
 }
 
 /// A smoother labelling at `level` from a feasible one: Gauss–Seidel sweeps that move each node
@@ -621,30 +811,34 @@ pub fn smooth_labelling(
     labels: &[i64],
     sweeps: usize,
 ) -> Vec<i64> {
-    let adj = adjacency(g, steps);
-    let range = ranges(g, steps);
+    if g.rings.is_empty() || g.n_z == 0 || g.n_s == 0 {
+        return labels.to_vec();
+    }
+    let shape = Shape::new(g, steps);
+    let rings = g.rings.len();
     let cols = Columns::new(g, level);
     let mut lab = labels.to_vec();
     for _ in 0..sweeps {
         let mut moved = false;
         for a in 0..lab.len() {
-            if adj[a].is_empty() {
+            let count = shape.neighbours(a, rings).count();
+            if count == 0 {
                 continue;
             }
-            let (mut lo, mut hi) = range[a];
+            let (mut lo, mut hi) = shape.range(a);
             let mut sum = 0i64;
-            for &(b, k) in &adj[a] {
-                let lb = lab[b as usize];
+            for (b, k) in shape.neighbours(a, rings) {
+                let lb = lab[b];
                 lo = lo.max(lb - k);
                 hi = hi.min(lb + k);
                 sum += lb;
             }
-            let target = (sum as f64 / adj[a].len() as f64).round() as i64;
+            let target = (sum as f64 / count as f64).round() as i64;
             let fits = |x: i64| {
                 cols.at_or_above(a, x) == Some(x)
-                    && adj[a]
-                        .iter()
-                        .all(|&(b, k)| cols.compatible(a, x, b as usize, lab[b as usize], k))
+                    && shape
+                        .neighbours(a, rings)
+                        .all(|(b, k)| cols.compatible(a, x, b, lab[b], k))
             };
             // The nearest label to the target that fits, if nearer than the current one (which
             // always fits).
@@ -794,7 +988,7 @@ mod tests {
         }
         let steps = g.steps(2.0);
         assert!(surface_bound(&g, &steps, f64::NEG_INFINITY, f64::INFINITY).is_none());
-        assert_eq!(reach_rings(&g, &steps), 3);
+        assert_eq!(reach_rings(&g, &steps).0, 3);
         // Even without a rate limit no field may jump the wall between the bands.
         let free = g.steps(f64::INFINITY);
         assert!(surface_bound(&g, &free, f64::NEG_INFINITY, f64::INFINITY).is_none());
@@ -886,6 +1080,93 @@ mod tests {
             }
         }
         assert!(compared > 20, "only {compared} rings compared");
+    }
+
+    /// A random grid whose rings are spaced unevenly, with walls (forbidden cells) in bands, so
+    /// that prefixes stop being feasible at different rings.
+    fn banded_grid(
+        rng: &mut rand_chacha::ChaCha8Rng,
+        n_r: usize,
+        n_z: usize,
+        n_s: usize,
+    ) -> SurfaceGrid {
+        let mut x = 0.0;
+        let rings = (0..n_r)
+            .map(|i| {
+                if i > 0 {
+                    x += rng.gen_range(0.05..0.4);
+                }
+                x
+            })
+            .collect();
+        let p_wall = rng.gen_range(0.1..0.6);
+        SurfaceGrid::from_fn(rings, n_z, n_s, |_, _, _| {
+            if rng.gen_bool(p_wall) {
+                f64::INFINITY
+            } else {
+                rng.gen_range(0.0..10.0)
+            }
+        })
+    }
+
+    /// The rings added one at a time, each labelling raised from the last, give what a fresh
+    /// propagation of each prefix gives: the same reach and, at the reach, the same least
+    /// labelling; and a replaced last ring answers as a fresh propagation of the extended grid.
+    #[test]
+    fn warm_propagation_equals_fresh_propagation() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let (mut partial, mut full, mut extra_yes, mut extra_no) = (0, 0, 0, 0);
+        for case in 0..300 {
+            let (n_r, n_z, n_s) =
+                [(5, 6, 12), (6, 8, 16), (4, 2, 10), (3, 1, 8), (6, 5, 70)][case % 5];
+            let g = banded_grid(&mut rng, n_r, n_z, n_s);
+            let rate = rng.gen_range(0.3..6.0);
+            let steps = g.steps(rate);
+            let fresh = |n: usize| least_labelling(&g.prefix(n - 1), &steps, f64::INFINITY);
+            let want = (1..=n_r).take_while(|&n| fresh(n).is_some()).count();
+            let (k, labels) = reach_rings(&g, &steps);
+            assert_eq!(k, want, "case {case}");
+            if k == 0 {
+                assert!(labels.is_empty());
+                continue;
+            }
+            assert_eq!(Some(labels.clone()), fresh(k), "case {case}");
+            if k == n_r {
+                full += 1;
+                continue;
+            }
+            partial += 1;
+            // The extra ring at several inclinations between rings k − 1 and k, with new costs.
+            let prefix = g.prefix(k - 1);
+            let mut probe = ExtraRing::new(&prefix, labels, rate);
+            for _ in 0..3 {
+                let x = rng.gen_range(g.rings[k - 1]..g.rings[k]);
+                let ring: Vec<f64> = (0..n_z * n_s)
+                    .map(|_| {
+                        if rng.gen_bool(0.4) {
+                            f64::INFINITY
+                        } else {
+                            1.0
+                        }
+                    })
+                    .collect();
+                let mut h = prefix.clone();
+                h.rings.push(x);
+                h.costs.extend_from_slice(&ring);
+                let want = least_labelling(&h, &h.steps(rate), f64::INFINITY).is_some();
+                let got = probe.admits(x, |c| c.extend_from_slice(&ring));
+                assert_eq!(got, want, "case {case} at {x}");
+                if want {
+                    extra_yes += 1;
+                } else {
+                    extra_no += 1;
+                }
+            }
+        }
+        assert!(
+            partial > 30 && full > 10 && extra_yes > 10 && extra_no > 10,
+            "cases: {partial} partial, {full} full, extra ring {extra_yes} yes / {extra_no} no"
+        );
     }
 
     #[test]
