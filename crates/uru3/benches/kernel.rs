@@ -4,7 +4,6 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use std::hint::black_box;
 use uru3::accuracy::error_model::error_index;
-use uru3::design::bounds::BoundResolution;
 use uru3::design::optimisation::{DesignProblem, Goal, Spec};
 use uru3::eval::batch::{Batch, Columns};
 use uru3::eval::kernel::{evaluate_batch, KernelDesign, Poses, Simd, SIMD};
@@ -101,20 +100,25 @@ fn workspace(c: &mut Criterion) {
             )
         })
     });
+    // The design flow's search grid (8 rings × 36 × 72).
+    let search = uru3::design::flow::FlowSettings::default().search;
     let problem = DesignProblem::new(
         Spec {
             xi_x_max: 0.9,
             ..Spec::default()
         },
-        BoundResolution {
-            n_rings: 8,
-            n_z: 36,
-            n_s: 72,
-        },
+        search,
         Goal::Bound,
     );
     g.bench_function("design_objective_one_evaluation", |b| {
         b.iter(|| problem.evaluate(black_box(&[0.55, 1.1, 1.05])))
+    });
+    // The paper's spec (xi_x_max = 1.3) is beyond every design's reach: each candidate's
+    // objective is its reach (rings, surface decisions and the bisection's extra rings), what
+    // the default `uru3 design` evaluates.
+    let unreachable = DesignProblem::new(Spec::default(), search, Goal::Bound);
+    g.bench_function("design_objective_one_evaluation_beyond_reach", |b| {
+        b.iter(|| unreachable.evaluate(black_box(&[0.59, 1.04, 1.07])))
     });
     g.bench_function("design_step_one_generation_of_24", |b| {
         b.iter_batched(

@@ -172,6 +172,17 @@ pub struct WorkspaceProblem {
     n: usize,
     /// Ring `i`'s values once computed.
     rings: Vec<Option<Ring>>,
+    /// Per mode (its index in [`Mode::all`]), once computed: [`SurfaceReach`].
+    reaches: Vec<Option<SurfaceReach>>,
+}
+
+/// How far one mode's continuous fields reach at level `+∞` (every admissible cell allowed) on
+/// the problem's rings: rings `0..rings` admit a feasible labelling, whose least labelling is
+/// `labels`.
+#[derive(Debug, Clone)]
+struct SurfaceReach {
+    rings: usize,
+    labels: Vec<i64>,
 }
 
 impl WorkspaceProblem {
@@ -195,6 +206,7 @@ impl WorkspaceProblem {
             rate,
             n,
             rings: vec![None; n],
+            reaches: vec![None; 16],
         }
     }
 
@@ -338,6 +350,35 @@ impl WorkspaceProblem {
         )
     }
 
+    /// The rings `0..r` that each hold a (1, 0) loop of `mode`, counted from the vertical.
+    fn ring_wise_reach(&mut self, mode: Mode) -> usize {
+        let mut r = 0;
+        while r < self.n && self.ring(r).has_loop(mode) {
+            r += 1;
+        }
+        r
+    }
+
+    /// `mode`'s [`SurfaceReach`], computed on first use: its ring-wise reach, then the rings
+    /// within it added one at a time ([`reach_rings`]).
+    fn surface_reach(&mut self, mode: Mode) -> &SurfaceReach {
+        let key = Mode::all()
+            .iter()
+            .position(|&m| m == mode)
+            .expect("one of the sixteen modes");
+        if self.reaches[key].is_none() {
+            let ring_wise = self.ring_wise_reach(mode);
+            let (rings, labels) = if ring_wise == 0 {
+                (0, Vec::new())
+            } else {
+                let g = self.surface_grid(mode, ring_wise - 1);
+                reach_rings(&g, &g.steps(self.rate))
+            };
+            self.reaches[key] = Some(SurfaceReach { rings, labels });
+        }
+        self.reaches[key].as_ref().expect("just computed")
+    }
+
     /// Least (1, 0) level of `mode` on ring `i` if it is below `cap`, else `None`.
     fn level_below(&mut self, i: usize, mode: Mode, cap: f64) -> Option<f64> {
         self.ring(i).level_below(mode, cap)
@@ -387,27 +428,20 @@ impl WorkspaceProblem {
         // the best surface reach found.
         let mut by_ring_wise: Vec<(Mode, usize)> = Mode::all()
             .into_iter()
-            .map(|mode| {
-                let mut r = 0;
-                while r < n && self.ring(r).has_loop(mode) {
-                    r += 1;
-                }
-                (mode, r)
-            })
+            .map(|mode| (mode, self.ring_wise_reach(mode)))
             .filter(|(_, r)| *r > 0)
             .collect();
         by_ring_wise.sort_by_key(|b| std::cmp::Reverse(b.1));
         let mut best_k = 0;
-        let mut reach: Vec<(Mode, usize, SurfaceGrid, Vec<i64>)> = Vec::new();
+        let mut reach: Vec<(Mode, usize)> = Vec::new();
         for (mode, r) in by_ring_wise {
             if r < best_k {
                 break;
             }
-            let g = self.surface_grid(mode, r - 1);
-            let (k, labels) = reach_rings(&g, &g.steps(self.rate));
+            let k = self.surface_reach(mode).rings;
             if k > 0 && k >= best_k {
                 best_k = k;
-                reach.push((mode, k, g, labels));
+                reach.push((mode, k));
             }
         }
         if best_k == 0 {
@@ -419,11 +453,14 @@ impl WorkspaceProblem {
         // The modes that got furthest, each with its grid on rings 0..best_k, their least
         // labelling, and one ring more for the bisection.
         let k = best_k;
-        let mut alive: Vec<(Mode, ExtraRing)> = reach
-            .into_iter()
-            .filter(|(_, kk, _, _)| *kk == k)
-            .map(|(m, _, g, labels)| (m, ExtraRing::new(&g.prefix(k - 1), labels, self.rate)))
-            .collect();
+        let mut alive: Vec<(Mode, ExtraRing)> = Vec::new();
+        for (mode, kk) in reach {
+            if kk == k {
+                let g = self.surface_grid(mode, k - 1);
+                let labels = self.surface_reach(mode).labels.clone();
+                alive.push((mode, ExtraRing::new(&g, labels, self.rate)));
+            }
+        }
         let (mut lo, mut hi) = (self.ring_x(k - 1), self.ring_x(k));
         while hi - lo > tolerance {
             let mid = 0.5 * (lo + hi);

@@ -552,7 +552,22 @@ impl Columns {
 
 /// The least feasible labelling at `level` (module docs), or `None` if there is none.
 pub fn least_labelling(g: &SurfaceGrid, steps: &Steps, level: f64) -> Option<Vec<i64>> {
-    Propagation::new(g, steps, level)?.least(g.rings.len(), &[])
+    Propagation::new(g, steps, level)?.least(g.rings.len(), Warm::Below(&[]))
+}
+
+/// Where a propagation starts ([`Propagation::least`]); a node beyond the slice starts at its
+/// least admissible label.
+#[derive(Debug, Clone, Copy)]
+enum Warm<'a> {
+    /// The least labelling at the same level of the grid's first rings (a whole number of
+    /// rings), as an earlier call on that prefix returned it: every feasible labelling of the
+    /// grid, restricted to the prefix, is feasible there, so it is a lower bound, and a
+    /// fixpoint among the prefix's nodes, so only the prefix's last ring and the rings after
+    /// it are visited first.
+    Prefix(&'a [i64]),
+    /// Any lower bound of every feasible labelling (the least labelling at a higher level, or
+    /// nothing): every node is visited.
+    Below(&'a [i64]),
 }
 
 /// What the propagation reads of a grid at one level: the admissible labels and the grid's
@@ -586,25 +601,24 @@ impl Propagation {
         self.shape.set_steps(steps);
     }
 
-    /// The least feasible labelling of rings `0..rings` (at least 1), raised from `warm`: empty,
-    /// or the least labelling at the same level of the first rings (`warm.len()` nodes, a whole
-    /// number of rings), as an earlier call on that prefix returned it. The answer does not
-    /// depend on `warm` (the least feasible labelling is unique, and every feasible labelling
-    /// restricted to the prefix is feasible there, so `warm` is a lower bound of it); only the
-    /// nodes that may move are visited: the prefix's last ring (its new neighbours) and the
-    /// rings after it.
-    fn least(&self, rings: usize, warm: &[i64]) -> Option<Vec<i64>> {
+    /// The least feasible labelling of rings `0..rings` (at least 1), raised from `warm` (the
+    /// answer does not depend on it: the least feasible labelling is unique, and propagation
+    /// from any lower bound of it reaches it, module docs).
+    fn least(&self, rings: usize, warm: Warm) -> Option<Vec<i64>> {
         let (cols, shape) = (&self.cols, &self.shape);
         let nodes = shape.nodes(rings);
+        let (below, first) = match warm {
+            // The prefix is a fixpoint among its own nodes: only its last ring gains neighbours
+            // (or the vertical, when the prefix is the vertical alone).
+            Warm::Prefix(p) => (p, p.len().min(nodes).saturating_sub(shape.n_z)),
+            Warm::Below(b) => (b, 0),
+        };
         let mut lab = Vec::with_capacity(nodes);
         for a in 0..nodes {
             let (lo, hi) = shape.range(a);
-            let from = warm.get(a).map_or(lo, |&w| w.max(lo));
+            let from = below.get(a).map_or(lo, |&w| w.max(lo));
             lab.push(cols.at_or_above(a, from).filter(|&l| l <= hi)?);
         }
-        // The warm prefix is a fixpoint among its own nodes: only its last ring gains
-        // neighbours (or the vertical, when the prefix is the vertical alone).
-        let first = warm.len().min(nodes).saturating_sub(shape.n_z);
         let mut queue: VecDeque<u32> = (first as u32..nodes as u32).collect();
         let mut queued = vec![false; nodes];
         queued[first..].iter_mut().for_each(|q| *q = true);
@@ -700,7 +714,8 @@ impl ExtraRing {
             "the extra ring's costs"
         );
         p.set_last_ring(&self.grid, &self.grid.steps(self.rate));
-        p.least(self.grid.rings.len(), &self.warm).is_some()
+        p.least(self.grid.rings.len(), Warm::Prefix(&self.warm))
+            .is_some()
     }
 }
 
@@ -741,43 +756,59 @@ pub fn is_feasible(g: &SurfaceGrid, steps: &Steps, level: f64, labels: &[i64]) -
 /// `f64::INFINITY` for the full answer; `None` then means no continuous admissible field at
 /// all). `lower` is a known lower bound (the ring-wise bound, say), or `-∞`.
 pub fn surface_bound(g: &SurfaceGrid, steps: &Steps, lower: f64, cap: f64) -> Option<Surface> {
-    let mut levels: Vec<f64> = g
+    let candidate = |v: &f64| v.is_finite() && *v >= lower && *v < cap;
+    // First the top level (the largest candidate): infeasible there, infeasible everywhere
+    // below the cap, decided by one propagation and no sort. Feasible, its least labelling is
+    // below the least labelling of every lower level (whose feasible labellings are feasible at
+    // the top), so every later propagation starts from the least labelling of the lowest level
+    // found feasible so far.
+    let top = g
         .costs
         .iter()
         .copied()
-        .filter(|v| v.is_finite() && *v >= lower && *v < cap)
-        .collect();
+        .filter(candidate)
+        .max_by(f64::total_cmp)?;
+    let rings = g.rings.len();
+    let at_top = Propagation::new(g, steps, top)?.least(rings, Warm::Below(&[]))?;
+    let mut levels: Vec<f64> = g.costs.iter().copied().filter(candidate).collect();
     levels.sort_unstable_by(f64::total_cmp);
     levels.dedup();
+    let n = levels.len();
+    let mut known = at_top;
+    let feasible = |level: f64, known: &[i64]| {
+        if level == top {
+            // Only the doubling reaches the top, and only before it found any level feasible.
+            return Some(known.to_vec());
+        }
+        Propagation::new(g, steps, level)?.least(rings, Warm::Below(known))
+    };
     // The bound is usually at or just above `lower` (the ring-wise bound): search upward from
     // the bottom with doubling strides, then bisect the last stride. Invariant of the
-    // bisection: infeasible at levels[lo − 1] (or lo = 0), feasible at levels[hi].
-    let n = levels.len();
+    // bisection: infeasible at levels[lo − 1] (or lo = 0), feasible at levels[hi], whose least
+    // labelling is `known`.
     let (mut lo, mut stride) = (0usize, 1usize);
-    let (mut hi, mut best) = loop {
+    let mut hi = loop {
         let at = (lo + stride - 1).min(n - 1);
-        if let Some(l) = least_labelling(g, steps, levels[at]) {
-            break (at, l);
-        }
-        if at == n - 1 {
-            return None;
+        if let Some(l) = feasible(levels[at], &known) {
+            known = l;
+            break at;
         }
         lo = at + 1;
         stride *= 2;
     };
     while lo < hi {
         let mid = lo + (hi - lo) / 2;
-        match least_labelling(g, steps, levels[mid]) {
+        match feasible(levels[mid], &known) {
             Some(l) => {
                 hi = mid;
-                best = l;
+                known = l;
             }
             None => lo = mid + 1,
         }
     }
     Some(Surface {
         level: levels[hi],
-        labels: best,
+        labels: known,
     })
 }
 
@@ -792,7 +823,7 @@ pub fn reach_rings(g: &SurfaceGrid, steps: &Steps) -> (usize, Vec<i64>) {
     };
     let mut lab = Vec::new();
     for n in 1..=g.rings.len() {
-        match p.least(n, &lab) {
+        match p.least(n, Warm::Prefix(&lab)) {
             Some(l) => lab = l,
             None => return (n - 1, lab),
         }
@@ -1042,6 +1073,28 @@ mod tests {
         assert!(g.rate_of(&b.labels) <= 4.0 * 1.5);
     }
 
+    /// `n_r × n_z × n_s` costs uniform in `[0, 10)` on rings `spacing` apart, each cell
+    /// forbidden with probability `forbidden`.
+    fn spotted_grid(
+        rng: &mut rand_chacha::ChaCha8Rng,
+        [n_r, n_z, n_s]: [usize; 3],
+        spacing: f64,
+        forbidden: f64,
+    ) -> SurfaceGrid {
+        SurfaceGrid::from_fn(
+            (0..n_r).map(|i| spacing * i as f64).collect(),
+            n_z,
+            n_s,
+            |_, _, _| {
+                if rng.gen_bool(forbidden) {
+                    f64::INFINITY
+                } else {
+                    rng.gen_range(0.0..10.0)
+                }
+            },
+        )
+    }
+
     /// On random grids the surface bound is at least every ring's least (1, 0)-loop
     /// level (4-connected cycles on the ring's own costs), and its labelling is feasible on
     /// the original costs.
@@ -1051,18 +1104,7 @@ mod tests {
         let mut compared = 0;
         for case in 0..200 {
             let (n_r, n_z, n_s) = [(3, 6, 12), (4, 8, 16), (2, 5, 10)][case % 3];
-            let g = SurfaceGrid::from_fn(
-                (0..n_r).map(|i| 0.4 * i as f64).collect(),
-                n_z,
-                n_s,
-                |_, _, _| {
-                    if rng.gen_bool(0.25) {
-                        f64::INFINITY
-                    } else {
-                        rng.gen_range(0.0..10.0)
-                    }
-                },
-            );
+            let g = spotted_grid(&mut rng, [n_r, n_z, n_s], 0.4, 0.25);
             let steps = g.steps(rng.gen_range(0.5..6.0));
             let Some(s) = surface_bound(&g, &steps, f64::NEG_INFINITY, f64::INFINITY) else {
                 continue;
@@ -1167,6 +1209,46 @@ mod tests {
             partial > 30 && full > 10 && extra_yes > 10 && extra_no > 10,
             "cases: {partial} partial, {full} full, extra ring {extra_yes} yes / {extra_no} no"
         );
+    }
+
+    /// The surface bound, with its top-level test first and each propagation raised from the
+    /// last feasible level's labelling, equals the least level a scan of every level with a
+    /// fresh propagation finds, and its labelling that level's least labelling; with and
+    /// without a lower bound and a cap.
+    #[test]
+    fn surface_bound_equals_a_scan_of_fresh_propagations() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        let (mut some, mut none) = (0, 0);
+        for case in 0..200 {
+            let (n_r, n_z, n_s) = [(4, 6, 12), (3, 8, 16), (5, 3, 10)][case % 3];
+            let g = spotted_grid(&mut rng, [n_r, n_z, n_s], 0.3, 0.15);
+            let steps = g.steps(rng.gen_range(0.5..8.0));
+            let (lower, cap) = match case % 4 {
+                0 => (f64::NEG_INFINITY, f64::INFINITY),
+                1 => (rng.gen_range(0.0..5.0), f64::INFINITY),
+                2 => (f64::NEG_INFINITY, rng.gen_range(3.0..10.0)),
+                _ => (rng.gen_range(0.0..3.0), rng.gen_range(5.0..10.0)),
+            };
+            let mut levels: Vec<f64> = g
+                .costs
+                .iter()
+                .copied()
+                .filter(|v| v.is_finite() && *v >= lower && *v < cap)
+                .collect();
+            levels.sort_by(f64::total_cmp);
+            levels.dedup();
+            let want = levels.iter().find_map(|&c| {
+                least_labelling(&g, &steps, c).map(|labels| Surface { level: c, labels })
+            });
+            let got = surface_bound(&g, &steps, lower, cap);
+            assert_eq!(got, want, "case {case}");
+            if got.is_some() {
+                some += 1;
+            } else {
+                none += 1;
+            }
+        }
+        assert!(some > 30 && none > 30, "{some} bounds, {none} without");
     }
 
     #[test]

@@ -406,13 +406,15 @@ pub fn min_level_with_cycle_of(
         }
     };
     let n = shape.stored_cells();
-    let mut order: Vec<(u64, usize)> = cells
+    // A heap, not a sort: the class usually appears long before the last cell, and building
+    // the heap is linear, each cell taken from it logarithmic.
+    let mut order: std::collections::BinaryHeap<std::cmp::Reverse<(u64, usize)>> = cells
         .into_iter()
         .filter(|&(i, c)| i < n && admissible(c) && c < cap)
-        .map(|(i, c)| (key(c), i))
+        .map(|(i, c)| std::cmp::Reverse((key(c), i)))
         .collect();
-    order.sort_unstable();
-    min_level_with_cycle_in_order(shape, order.into_iter().map(|(k, i)| (i, unkey(k))), class)
+    let in_order = std::iter::from_fn(move || order.pop().map(|std::cmp::Reverse(e)| e));
+    min_level_with_cycle_in_order(shape, in_order.map(|(k, i)| (i, unkey(k))), class)
 }
 
 /// Whether the admissible cells `cells` = `(cell, cost)` of a torus of `shape`'s size, taken
