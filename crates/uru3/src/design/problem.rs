@@ -251,11 +251,25 @@ impl WorkspaceProblem {
     }
 
     /// The working mode (all sixteen, whatever the design's own elbows) with the least surface
-    /// bound. The cheap ring-wise bound screens: modes are tried in order of their outermost
-    /// ring's level, and a mode's surface is decided only when its ring-wise bound is below the
-    /// best surface so far (ring-wise ≤ surface). Deterministic.
+    /// bound. First, whether any mode's rings admit a feasible labelling at all (none: no
+    /// mode has a bound). Then the cheap ring-wise bound screens: modes are tried in order of
+    /// their outermost ring's level, and a mode's surface is decided only when its ring-wise
+    /// bound is below the best surface so far (ring-wise ≤ surface). Deterministic.
     pub fn best_mode(&mut self) -> ModeSearch {
         let n = self.n;
+        // A mode whose rings admit no feasible labelling even at level +∞ has no surface bound
+        // below any cap. When no mode's do (a candidate beyond reach, most of what a search
+        // beyond the designs' reach evaluates), the ordering's sorts and the ring-wise bounds
+        // are not needed: the propagations that decide it are kept for `reach`.
+        let any_surface = Mode::all()
+            .into_iter()
+            .any(|m| self.ring_wise_reach(m) == n && self.surface_reach(m).rings == n);
+        if !any_surface {
+            return ModeSearch {
+                best: None,
+                reach: 0.0,
+            };
+        }
         let mut order: Vec<(Mode, f64)> = Mode::all()
             .into_iter()
             .filter_map(|m| self.level_below(n - 1, m, f64::INFINITY).map(|c| (m, c)))
