@@ -206,7 +206,7 @@ impl WorkspaceProblem {
             rate,
             n,
             rings: vec![None; n],
-            reaches: vec![None; 16],
+            reaches: vec![None; Mode::all().len()],
         }
     }
 

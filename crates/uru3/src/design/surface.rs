@@ -61,8 +61,17 @@
 //! `2π`-periodic) is feasible, so the vertical may be taken in `0..n_s`; ring `i` is then within
 //! `D_i = Σ_{k ≤ i} K_radial(k)` of it along the radial path.
 //!
+//! **Warm starts.** The propagation reaches the least feasible labelling from *any* lower bound
+//! of it, so a bound already known saves the work below it, and the answer stays the same bits:
+//! the least labelling at a higher level is a lower bound at every lower level (a labelling
+//! feasible at `c` is feasible at every `c' ≥ c`), and the least labelling of the first rings is
+//! one for the grid with more rings (restricted to them, a feasible labelling of the larger grid
+//! is feasible for the smaller), and a fixpoint among their nodes, so that only the last of them
+//! and the new rings need visiting ([`reach_rings`], [`ExtraRing`]).
+//!
 //! The decision is monotone in `c`, so the least level is found among the grid's distinct cost
-//! values by a doubling search up from the ring-wise bound and a bisection ([`surface_bound`]). Relations (tests): on every ring the labels of a
+//! values by a doubling search up from the ring-wise bound and a bisection ([`surface_bound`]),
+//! after the top level alone decides whether there is any. Relations (tests): on every ring the labels of a
 //! feasible field form a graph loop of class (1, 0), so `pointwise ≤ ring-wise continuity bound ≤
 //! surface bound`; and any continuous field whose rate stays within the limit, sampled on the
 //! grid, is such a labelling up to the torsion grid's rounding.
