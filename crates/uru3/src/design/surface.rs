@@ -1082,26 +1082,26 @@ mod tests {
         assert!(g.rate_of(&b.labels) <= 4.0 * 1.5);
     }
 
-    /// `n_r × n_z × n_s` costs uniform in `[0, 10)` on rings `spacing` apart, each cell
-    /// forbidden with probability `forbidden`.
+    /// Costs uniform in `[0, 10)` on `rings` (rad) × `n_z` × `n_s`, each cell forbidden with
+    /// probability `forbidden`.
     fn spotted_grid(
         rng: &mut rand_chacha::ChaCha8Rng,
-        [n_r, n_z, n_s]: [usize; 3],
-        spacing: f64,
+        rings: Vec<f64>,
+        [n_z, n_s]: [usize; 2],
         forbidden: f64,
     ) -> SurfaceGrid {
-        SurfaceGrid::from_fn(
-            (0..n_r).map(|i| spacing * i as f64).collect(),
-            n_z,
-            n_s,
-            |_, _, _| {
-                if rng.gen_bool(forbidden) {
-                    f64::INFINITY
-                } else {
-                    rng.gen_range(0.0..10.0)
-                }
-            },
-        )
+        SurfaceGrid::from_fn(rings, n_z, n_s, |_, _, _| {
+            if rng.gen_bool(forbidden) {
+                f64::INFINITY
+            } else {
+                rng.gen_range(0.0..10.0)
+            }
+        })
+    }
+
+    /// `n_r` rings `spacing` apart (rad) from the vertical.
+    fn even_rings(n_r: usize, spacing: f64) -> Vec<f64> {
+        (0..n_r).map(|i| spacing * i as f64).collect()
     }
 
     /// On random grids the surface bound is at least every ring's least (1, 0)-loop
@@ -1113,7 +1113,7 @@ mod tests {
         let mut compared = 0;
         for case in 0..200 {
             let (n_r, n_z, n_s) = [(3, 6, 12), (4, 8, 16), (2, 5, 10)][case % 3];
-            let g = spotted_grid(&mut rng, [n_r, n_z, n_s], 0.4, 0.25);
+            let g = spotted_grid(&mut rng, even_rings(n_r, 0.4), [n_z, n_s], 0.25);
             let steps = g.steps(rng.gen_range(0.5..6.0));
             let Some(s) = surface_bound(&g, &steps, f64::NEG_INFINITY, f64::INFINITY) else {
                 continue;
@@ -1133,9 +1133,9 @@ mod tests {
         assert!(compared > 20, "only {compared} rings compared");
     }
 
-    /// A random grid whose rings are spaced unevenly, with walls (forbidden cells) in bands, so
-    /// that prefixes stop being feasible at different rings.
-    fn banded_grid(
+    /// A random grid whose rings are spaced unevenly and whose share of forbidden cells is
+    /// itself random (10–60 %), so that prefixes stop being feasible at different rings.
+    fn uneven_grid(
         rng: &mut rand_chacha::ChaCha8Rng,
         n_r: usize,
         n_z: usize,
@@ -1150,14 +1150,8 @@ mod tests {
                 x
             })
             .collect();
-        let p_wall = rng.gen_range(0.1..0.6);
-        SurfaceGrid::from_fn(rings, n_z, n_s, |_, _, _| {
-            if rng.gen_bool(p_wall) {
-                f64::INFINITY
-            } else {
-                rng.gen_range(0.0..10.0)
-            }
-        })
+        let forbidden = rng.gen_range(0.1..0.6);
+        spotted_grid(rng, rings, [n_z, n_s], forbidden)
     }
 
     /// The rings added one at a time, each labelling raised from the last, give what a fresh
@@ -1170,7 +1164,7 @@ mod tests {
         for case in 0..300 {
             let (n_r, n_z, n_s) =
                 [(5, 6, 12), (6, 8, 16), (4, 2, 10), (3, 1, 8), (6, 5, 70)][case % 5];
-            let g = banded_grid(&mut rng, n_r, n_z, n_s);
+            let g = uneven_grid(&mut rng, n_r, n_z, n_s);
             let rate = rng.gen_range(0.3..6.0);
             let steps = g.steps(rate);
             let fresh = |n: usize| least_labelling(&g.prefix(n - 1), &steps, f64::INFINITY);
@@ -1230,7 +1224,7 @@ mod tests {
         let (mut some, mut none) = (0, 0);
         for case in 0..200 {
             let (n_r, n_z, n_s) = [(4, 6, 12), (3, 8, 16), (5, 3, 10)][case % 3];
-            let g = spotted_grid(&mut rng, [n_r, n_z, n_s], 0.3, 0.15);
+            let g = spotted_grid(&mut rng, even_rings(n_r, 0.3), [n_z, n_s], 0.15);
             let steps = g.steps(rng.gen_range(0.5..8.0));
             let (lower, cap) = match case % 4 {
                 0 => (f64::NEG_INFINITY, f64::INFINITY),
