@@ -19,6 +19,11 @@
 //! portable binary and wheel. The certifier needs about a dozen operations, each a few lines
 //! on top of correctly rounded IEEE arithmetic.
 //!
+//! **Constants.** A formula's constant enters through [`Real::scale`], [`Real::shift`] and
+//! [`Real::div_cst`] rather than as `cst(k)` in a product: over a box the constant's zero
+//! derivatives are then not multiplied out (a [`Hess`] product is 17 interval products, its
+//! scaling 6), and the enclosure is never wider than the product's (tested).
+//!
 //! An interval whose bounds are not both numbers (a NaN from an invalid operation) is
 //! [`Interval::ENTIRE`]: it proves nothing, which is always sound.
 
@@ -146,6 +151,37 @@ impl Interval {
     #[inline]
     pub fn max(self, o: Interval) -> Interval {
         Interval::new(self.lo.max(o.lo), self.hi.max(o.hi))
+    }
+
+    /// `k·x` for an exact constant `k`: each bound's product rounded outward (the same
+    /// enclosure as `[k, k]·x`, at two products instead of four).
+    #[inline]
+    pub fn scale(self, k: f64) -> Interval {
+        let (a, b) = (self.lo * k, self.hi * k);
+        if k >= 0.0 {
+            Interval::new(down(a), up(b))
+        } else {
+            Interval::new(down(b), up(a))
+        }
+    }
+
+    /// `x + k` for an exact constant `k`.
+    #[inline]
+    pub fn shift(self, k: f64) -> Interval {
+        Interval::new(down(self.lo + k), up(self.hi + k))
+    }
+
+    /// `x / k` for an exact constant `k` ([`Self::ENTIRE`] for `k = 0`, as `x / [0, 0]`).
+    #[inline]
+    pub fn div_cst(self, k: f64) -> Interval {
+        let (a, b) = (self.lo / k, self.hi / k);
+        if k > 0.0 {
+            Interval::new(down(a), up(b))
+        } else if k < 0.0 {
+            Interval::new(down(b), up(a))
+        } else {
+            Self::ENTIRE
+        }
     }
 
     /// `(sin x, cos x)` over the interval (module doc: libm's bounds widened, the extrema
@@ -379,6 +415,13 @@ pub trait Real:
 {
     /// A constant of the formula (an `f64`, exact).
     fn cst(x: f64) -> Self;
+    /// `k·x` for an exact constant `k` (the value of `cst(k) * x`; over a box, each of its
+    /// enclosures scaled instead of multiplied out with a constant's zero derivatives).
+    fn scale(self, k: f64) -> Self;
+    /// `x + k` for an exact constant `k` (the derivatives unchanged).
+    fn shift(self, k: f64) -> Self;
+    /// `x / k` for an exact constant `k ≠ 0`.
+    fn div_cst(self, k: f64) -> Self;
     /// `x²`.
     fn sqr(self) -> Self;
     /// `√x` (over the non-negative part, see [`Interval::sqrt`]).
@@ -449,6 +492,18 @@ impl Real for f64 {
         x
     }
     #[inline]
+    fn scale(self, k: f64) -> f64 {
+        k * self
+    }
+    #[inline]
+    fn shift(self, k: f64) -> f64 {
+        self + k
+    }
+    #[inline]
+    fn div_cst(self, k: f64) -> f64 {
+        self / k
+    }
+    #[inline]
     fn sqr(self) -> f64 {
         self * self
     }
@@ -493,6 +548,18 @@ impl Real for Interval {
     #[inline]
     fn cst(x: f64) -> Interval {
         Interval::point(x)
+    }
+    #[inline]
+    fn scale(self, k: f64) -> Interval {
+        Interval::scale(self, k)
+    }
+    #[inline]
+    fn shift(self, k: f64) -> Interval {
+        Interval::shift(self, k)
+    }
+    #[inline]
+    fn div_cst(self, k: f64) -> Interval {
+        Interval::div_cst(self, k)
     }
     #[inline]
     fn sqr(self) -> Interval {
@@ -541,8 +608,29 @@ impl Real for Grad {
         Grad::constant(Interval::point(x))
     }
     #[inline]
+    fn scale(self, k: f64) -> Grad {
+        Grad {
+            value: self.value.scale(k),
+            d: self.d.map(|d| d.scale(k)),
+        }
+    }
+    #[inline]
+    fn shift(self, k: f64) -> Grad {
+        Grad {
+            value: self.value.shift(k),
+            d: self.d,
+        }
+    }
+    #[inline]
+    fn div_cst(self, k: f64) -> Grad {
+        Grad {
+            value: self.value.div_cst(k),
+            d: self.d.map(|d| d.div_cst(k)),
+        }
+    }
+    #[inline]
     fn sqr(self) -> Grad {
-        let two_x = Interval::point(2.0) * self.value;
+        let two_x = self.value.scale(2.0);
         self.chain(self.value.sqr(), two_x)
     }
     #[inline]
@@ -648,11 +736,10 @@ impl Hess {
             x[0] - Interval::point(centre[0]),
             x[1] - Interval::point(centre[1]),
         ];
-        let half = Interval::point(0.5);
         at_centre.value
             + at_centre.d[0] * d[0]
             + at_centre.d[1] * d[1]
-            + half * (self.h[0] * d[0].sqr() + self.h[2] * d[1].sqr())
+            + (self.h[0] * d[0].sqr() + self.h[2] * d[1].sqr()).scale(0.5)
             + self.h[1] * (d[0] * d[1])
     }
 
@@ -721,9 +808,9 @@ impl Mul for Hess {
                 a.d[1] * b.value + a.value * b.d[1],
             ],
             h: [
-                a.h[0] * b.value + Interval::point(2.0) * (a.d[0] * b.d[0]) + a.value * b.h[0],
+                a.h[0] * b.value + (a.d[0] * b.d[0]).scale(2.0) + a.value * b.h[0],
                 a.h[1] * b.value + a.d[0] * b.d[1] + a.d[1] * b.d[0] + a.value * b.h[1],
-                a.h[2] * b.value + Interval::point(2.0) * (a.d[1] * b.d[1]) + a.value * b.h[2],
+                a.h[2] * b.value + (a.d[1] * b.d[1]).scale(2.0) + a.value * b.h[2],
             ],
         }
     }
@@ -736,7 +823,7 @@ impl Div for Hess {
         // a · (1/b): 1/x has slopes −1/x² and 2/x³.
         let r = Interval::point(1.0) / o.value;
         let r2 = r.sqr();
-        let inv = o.chain(r, -r2, Interval::point(2.0) * r2 * r);
+        let inv = o.chain(r, -r2, r2.scale(2.0) * r);
         self * inv
     }
 }
@@ -773,9 +860,35 @@ impl Real for Hess {
         }
     }
     #[inline]
+    fn scale(self, k: f64) -> Hess {
+        Hess {
+            value: self.value.scale(k),
+            d: self.d.map(|d| d.scale(k)),
+            h: self.h.map(|h| h.scale(k)),
+        }
+    }
+    #[inline]
+    fn shift(self, k: f64) -> Hess {
+        Hess {
+            value: self.value.shift(k),
+            ..self
+        }
+    }
+    #[inline]
+    fn div_cst(self, k: f64) -> Hess {
+        Hess {
+            value: self.value.div_cst(k),
+            d: self.d.map(|d| d.div_cst(k)),
+            h: self.h.map(|h| h.div_cst(k)),
+        }
+    }
+    #[inline]
     fn sqr(self) -> Hess {
-        let two = Interval::point(2.0);
-        self.chain(self.value.sqr(), two * self.value, two)
+        self.chain(
+            self.value.sqr(),
+            self.value.scale(2.0),
+            Interval::point(2.0),
+        )
     }
     #[inline]
     fn sqrt(self) -> Hess {
@@ -922,6 +1035,22 @@ mod tests {
                 prop_assert!(sgn * q.lo.mul_add(b, -a) <= 0.0);
                 prop_assert!(sgn * q.hi.mul_add(b, -a) >= 0.0);
             }
+            // A constant's product, sum and quotient: the same checks.
+            let sc = x.scale(b);
+            prop_assert!(sc.lo - p <= e && e <= sc.hi - p);
+            let sh = x.shift(b);
+            let s = a + b;
+            let bb = s - a;
+            let e = (a - (s - bb)) + (b - bb);
+            prop_assert!(sh.lo - s <= e && e <= sh.hi - s);
+            if b.abs() > 1e-300 {
+                let q = x.div_cst(b);
+                let sgn = b.signum();
+                prop_assert!(sgn * q.lo.mul_add(b, -a) <= 0.0);
+                prop_assert!(sgn * q.hi.mul_add(b, -a) >= 0.0);
+            } else {
+                prop_assert_eq!(x.div_cst(0.0), Interval::ENTIRE);
+            }
             let r = Interval::point(a.abs()).sqrt();
             prop_assert!(r.lo.mul_add(r.lo, -a.abs()) <= 0.0);
             prop_assert!(r.hi.mul_add(r.hi, -a.abs()) >= 0.0);
@@ -957,6 +1086,7 @@ mod tests {
                 let (_, cy) = y.sin_cos();
                 s / (c(1.0) + x.sqr()) + (c(2.0) + cy).sqrt() * x - (x - y).abs() * c(0.1)
                     + (x * c(0.3)).max(y)
+                    + (x.sqr().scale(-0.7).shift(0.4) * y).div_cst(1.3)
             }
             let (bx, by) = (Interval::new(x0, x0 + wx), Interval::new(y0, y0 + wy));
             let hb = f(Hess::variable(0, bx), Hess::variable(1, by));
@@ -983,6 +1113,45 @@ mod tests {
                         prop_assert!(grow(hb.d[0]).contains(gx) && grow(hb.d[1]).contains(gy));
                     }
                 }
+            }
+        }
+
+        /// A constant's product, sum and quotient (`scale`, `shift`, `div_cst`) lie inside the
+        /// generic operations with the constant as a point (`cst(k) * x`, `x + cst(k)`,
+        /// `x / cst(k)`), value, gradient and Hessian alike: they are the same enclosures without
+        /// the constant's zero derivatives multiplied out.
+        #[test]
+        fn constant_operations_lie_inside_the_generic_ones(
+            x0 in -2.0f64..2.0, y0 in -2.0f64..2.0, wx in 1e-4f64..0.3, wy in 1e-4f64..0.3,
+            k in prop_oneof![-3.0f64..3.0, Just(0.0), Just(1.0), Just(-1.0), Just(2.0)],
+        ) {
+            let (bx, by) = (Interval::new(x0, x0 + wx), Interval::new(y0, y0 + wy));
+            let (hx, hy) = (Hess::variable(0, bx), Hess::variable(1, by));
+            // A function with every part non-trivial.
+            let (s, _) = (hx * hy).sin_cos();
+            let f = s + hx.sqr() * hy;
+            let inside = |a: Hess, b: Hess| {
+                let sub = |i: Interval, j: Interval| j.lo <= i.lo && i.hi <= j.hi;
+                sub(a.value, b.value)
+                    && (0..2).all(|j| sub(a.d[j], b.d[j]))
+                    && (0..3).all(|j| sub(a.h[j], b.h[j]))
+            };
+            let c = Hess::cst(k);
+            prop_assert!(inside(f.scale(k), c * f), "{:?}\n{:?}", f.scale(k), c * f);
+            prop_assert!(inside(f.shift(k), f + c));
+            if k != 0.0 {
+                prop_assert!(inside(f.div_cst(k), f / c));
+            }
+            let g = f.grad();
+            let cg = Grad::cst(k);
+            let inside_g = |a: Grad, b: Grad| {
+                let sub = |i: Interval, j: Interval| j.lo <= i.lo && i.hi <= j.hi;
+                sub(a.value, b.value) && (0..2).all(|j| sub(a.d[j], b.d[j]))
+            };
+            prop_assert!(inside_g(g.scale(k), cg * g));
+            prop_assert!(inside_g(g.shift(k), g + cg));
+            if k != 0.0 {
+                prop_assert!(inside_g(g.div_cst(k), g / cg));
             }
         }
     }

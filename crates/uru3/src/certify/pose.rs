@@ -105,6 +105,29 @@ fn dot<T: Real>(a: [T; 3], b: [T; 3]) -> T {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// `k × b` for a constant vector `k` (a design's axis).
+fn cross_cst<T: Real>(k: [f64; 3], b: [T; 3]) -> [T; 3] {
+    [
+        b[2].scale(k[1]) - b[1].scale(k[2]),
+        b[0].scale(k[2]) - b[2].scale(k[0]),
+        b[1].scale(k[0]) - b[0].scale(k[1]),
+    ]
+}
+
+/// `a · k` for a constant vector `k`.
+fn dot_cst<T: Real>(a: [T; 3], k: [f64; 3]) -> T {
+    a[0].scale(k[0]) + a[1].scale(k[1]) + a[2].scale(k[2])
+}
+
+/// `±x` for a sign `s = ±1` (exact).
+fn signed<T: Real>(s: f64, x: T) -> T {
+    if s > 0.0 {
+        x
+    } else {
+        -x
+    }
+}
+
 /// `R = Rz(xi_z) Rx(xi_x) Rz(phi)` (paper eq. 1) written as the tilt times the torsion,
 /// `R = T(xi_x, xi_z)·Rz(sigma)` with `sigma = xi_z + phi` and `T = Rz(xi_z) Rx(xi_x) Rz(−xi_z)`
 /// the rotation by `xi_x` about the horizontal axis `a = (cos xi_z, sin xi_z, 0)`:
@@ -112,9 +135,8 @@ fn dot<T: Real>(a: [T; 3], b: [T; 3]) -> T {
 /// `1 − cos xi_x = 2 sin²(xi_x/2)`. In this form `xi_z` enters only through terms of order
 /// `xi_x`, so an enclosure over a box near the vertical stays as narrow as the tilt is.
 fn rotation<T: Real>(xi_x: T, xi_z: T, sigma: T) -> [[T; 3]; 3] {
-    let c = T::cst;
     let ((sz, cz), (sx, cx), (ss, cs)) = (xi_z.sin_cos(), xi_x.sin_cos(), sigma.sin_cos());
-    let vers = c(2.0) * (xi_x * c(0.5)).sin_cos().0.sqr();
+    let vers = xi_x.scale(0.5).sin_cos().0.sqr().scale(2.0);
     let t = [
         [cx + vers * cz.sqr(), vers * cz * sz, sx * sz],
         [vers * cz * sz, cx + vers * sz.sqr(), -(sx * cz)],
@@ -140,38 +162,39 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
     let mut bend_sq = [[zero; 2]; 3];
     let mut elbow_cos = [zero; 3];
     for i in 0..3 {
-        let p = k.w5p[i].map(c);
-        let w = [dot(r[0], p), dot(r[1], p), dot(r[2], p)];
-        let w1 = k.w1[i].map(c);
-        let cr = cross(w1, w);
-        let cos = dot(w1, w);
+        let p = k.w5p[i];
+        let w = [dot_cst(r[0], p), dot_cst(r[1], p), dot_cst(r[2], p)];
+        let w1 = k.w1[i];
+        let cr = cross_cst(w1, w);
+        let cos = dot_cst(w, w1);
         let lsq = dot(cr, cr);
         let measure = lsq.sqrt();
         limb_sq[i] = lsq;
-        let dd = c(rp * rp + rb * rb) + c(2.0 * rb * rp) * cos;
-        let half = (c(l2s - l3s) + dd) * c(0.5);
-        elbow_sq[i] = (c(l2s) * dd - half.sqr()) / c(l2s * l3s);
+        let dd = cos.scale(2.0 * rb * rp).shift(rp * rp + rb * rb);
+        let half = dd.shift(l2s - l3s).scale(0.5);
+        elbow_sq[i] = (dd.scale(l2s) - half.sqr()).div_cst(l2s * l3s);
         let n = [cr[0] / measure, cr[1] / measure, cr[2] / measure];
         // J3's foot along d and its height, over |d|: t = a/|d|, s = b/|d| (CONVENTIONS §3).
         let t = half / dd;
         let s = (c(l2s) / dd - t.sqr()).sqrt();
-        let area = -(c(rb * rp) * measure);
-        let d_u1 = -(c(rb * rp) * cos) - c(rb * rb);
-        let d_u2 = c(rp * rp) + c(rb * rp) * cos;
-        let ss = c(k.elbow[i]) * s;
-        let k2 = (t * area + ss * d_u1) / c(k.l2);
-        let k3 = ((c(1.0) - t) * area - ss * d_u2) / c(k.l3);
-        ksum[i] = c(rb + rp) + k2.abs() + k3.abs();
+        let area = measure.scale(-(rb * rp));
+        let d_u1 = cos.scale(-(rb * rp)).shift(-(rb * rb));
+        let d_u2 = cos.scale(rb * rp).shift(rp * rp);
+        let ss = signed(k.elbow[i], s);
+        let one_minus_t = (-t).shift(1.0);
+        let k2 = (t * area + ss * d_u1).div_cst(k.l2);
+        let k3 = (one_minus_t * area - ss * d_u2).div_cst(k.l3);
+        ksum[i] = (k2.abs() + k3.abs()).shift(rb + rp);
         // The bends, as the kernel's joint slack computes them (`eval::kernel`): with
         // d2 = (t d + σ s n × d)/l2 and d3 = ((1 − t) d − σ s n × d)/l3,
         // w1·d2 = (t (ρP cos + ρB) − σ s ρP |w1 × w|)/l2, w·d3 = ((1 − t)(ρP + ρB cos) −
         // σ s ρB |w1 × w|)/l3.
-        let along1 = c(rp) * cos + c(rb);
-        let along2 = c(rp) + c(rb) * cos;
-        let bend1 = (t * along1 - ss * (c(rp) * measure)) / c(k.l2);
-        let bend2 = ((c(1.0) - t) * along2 - ss * (c(rb) * measure)) / c(k.l3);
+        let along1 = cos.scale(rp).shift(rb);
+        let along2 = cos.scale(rb).shift(rp);
+        let bend1 = (t * along1 - ss * measure.scale(rp)).div_cst(k.l2);
+        let bend2 = (one_minus_t * along2 - ss * measure.scale(rb)).div_cst(k.l3);
         bend_sq[i] = [bend1.sqr(), bend2.sqr()];
-        elbow_cos[i] = (c(l2s + l3s) - dd) / c(2.0 * k.l2 * k.l3);
+        elbow_cos[i] = (-dd).shift(l2s + l3s).div_cst(2.0 * k.l2 * k.l3);
         w2[i] = n;
         m[i] = cross(n, w);
     }
@@ -186,7 +209,7 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
     let b = cof[1].map(|x| ksum[1] * x);
     let d = cof[2].map(|x| ksum[2] * x);
     let pattern = |sb: f64, sd: f64| {
-        let e = [0, 1, 2].map(|j| a[j] + c(sb) * b[j] + c(sd) * d[j]);
+        let e = [0, 1, 2].map(|j| a[j] + signed(sb, b[j]) + signed(sd, d[j]));
         e[0].sqr() + e[1].sqr() + e[2].sqr()
     };
     let worst = pattern(1.0, 1.0)
@@ -199,7 +222,7 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
         det_m,
         limb_sq,
         elbow_sq,
-        index: worst / (c(k.rp) * det_q.abs()),
+        index: worst / det_q.abs().scale(k.rp),
         bend_sq,
         elbow_cos,
     }

@@ -505,21 +505,27 @@ impl Surface {
             for &(cv, wv, clamp_v) in &sv {
                 let (cwv, dv) = (wv.mid(), wv - p(wv.mid()));
                 let bv = derivatives(cwv);
-                // P[k][l]: ∂^(k+l) P / ∂wu^k ∂wv^l at the centre.
-                let mut pk = [[p(0.0); 4]; 4];
-                for (k, row) in pk.iter_mut().enumerate() {
-                    for (l, cell) in row.iter_mut().enumerate() {
-                        let mut acc = p(0.0);
-                        for (a, bua) in bu.iter().enumerate() {
-                            let mut inner = p(0.0);
-                            for (b, bvb) in bv.iter().enumerate() {
-                                inner = inner + p(self.c[(cu + a) * n + cv + b]) * bvb[l];
-                            }
-                            acc = acc + bua[k] * inner;
+                // Q[a][l] = Σ_b c[a][b] ∂^l B_b(wv): the rows' sums along v, once for every k.
+                let q: [[Interval; 4]; 4] = std::array::from_fn(|a| {
+                    std::array::from_fn(|l| {
+                        let row = &self.c[(cu + a) * n + cv..(cu + a) * n + cv + 4];
+                        let mut inner = p(0.0);
+                        for (cab, bvb) in row.iter().zip(&bv) {
+                            inner = inner + bvb[l].scale(*cab);
                         }
-                        *cell = acc;
-                    }
-                }
+                        inner
+                    })
+                });
+                // P[k][l]: ∂^(k+l) P / ∂wu^k ∂wv^l at the centre.
+                let pk: [[Interval; 4]; 4] = std::array::from_fn(|k| {
+                    std::array::from_fn(|l| {
+                        let mut acc = p(0.0);
+                        for (bua, qa) in bu.iter().zip(&q) {
+                            acc = acc + bua[k] * qa[l];
+                        }
+                        acc
+                    })
+                });
                 let pow = |d: Interval| [p(1.0), d, d.sqr(), d.sqr() * d];
                 let (pu, pv) = (pow(du), pow(dv));
                 // ∂^(ku+kv) P over the box, by the exact expansion about the centre.
