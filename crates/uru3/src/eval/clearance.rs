@@ -17,7 +17,9 @@
 //!   segment clipped to the slab within reach of the cylinder's faces, and its least distance
 //!   from the axis, then the exact distance by golden-section search over the closed-form
 //!   point–cylinder distance (convex along the segment; 60 steps shrink the bracket by
-//!   `0.618^60 ≈ 3e-13`) and the balls' point–cylinder distances;
+//!   `0.618^60 ≈ 3e-13`), stopped early once a convexity bound of its samples puts every lane
+//!   beyond `min_clearance` (where the shortfall is zero whatever the distance), and the balls'
+//!   point–cylinder distances;
 //! - the platform against the base: the platform's lowest point, exact when it lies over the
 //!   base's disc (the half-space bound and that point's distance agree); elsewhere parry's
 //!   closest points, lane by lane ([`crate::kinematics::hardware::platform_base_distance`]).
@@ -137,9 +139,19 @@ fn point_disc_sq<S: Unit>(p: V3<S>, n: V3<S>, d: &Disc) -> V<S> {
 }
 
 /// The least squared distance from the segment `a + u (b − a)`, `u ∈ [0, 1]`, to a disc:
-/// golden-section search (module doc), the ends and the bracket's last points included.
+/// golden-section search (module doc), the ends and the bracket's last points included. `None`
+/// when every lane of `lanes` is proved farther than `beyond_sq` on the way
+/// ([`beyond_by_convexity`]), so that the search can stop: the caller needs the distance only
+/// where it is nearer.
 #[inline(always)]
-fn segment_disc_sq<S: Unit>(a: V3<S>, b: V3<S>, n: V3<S>, d: &Disc) -> V<S> {
+fn segment_disc_sq<S: Unit>(
+    a: V3<S>,
+    b: V3<S>,
+    n: V3<S>,
+    d: &Disc,
+    lanes: Mask<S>,
+    beyond_sq: f64,
+) -> Option<V<S>> {
     let ab = sub3(b, a);
     // (Helper functions, not closures: a closure would not inline into the vector context.)
     #[inline(always)]
@@ -148,13 +160,25 @@ fn segment_disc_sq<S: Unit>(a: V3<S>, b: V3<S>, n: V3<S>, d: &Disc) -> V<S> {
     }
     let g = V::splat((5f64.sqrt() - 1.0) / 2.0);
     let (mut lo, mut hi) = (V::splat(0.0), V::splat(1.0));
+    let (f_a, f_b) = (point_disc_sq(a, n, d), point_disc_sq(b, n, d));
+    let (mut f_lo, mut f_hi) = (f_a, f_b);
     let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
     let (mut f1, mut f2) = (f(a, ab, x1, n, d), f(a, ab, x2, n, d));
-    for _ in 0..60 {
+    let beyond = V::splat(beyond_sq * (1.0 + CONVEXITY_SLACK));
+    for step in 0..60 {
+        if step % 4 == 0
+            && step <= CONVEXITY_CHECKS_UNTIL
+            && (!lanes | beyond_by_convexity([lo, x1, x2, hi], [f_lo, f1, f2, f_hi]).gt(beyond))
+                .all()
+        {
+            return None;
+        }
         // f1 ≤ f2: the least lies in [lo, x2], x1 stays as the new x2; else in [x1, hi].
         let left = f1.le(f2);
         lo = left.select(lo, x1);
         hi = left.select(x2, hi);
+        f_lo = left.select(f_lo, f1);
+        f_hi = left.select(f2, f_hi);
         let (keep, f_keep) = (left.select(x1, x2), left.select(f1, f2));
         let x = left.select(hi - g * (hi - lo), lo + g * (hi - lo));
         let fx = f(a, ab, x, n, d);
@@ -163,10 +187,40 @@ fn segment_disc_sq<S: Unit>(a: V3<S>, b: V3<S>, n: V3<S>, d: &Disc) -> V<S> {
         f1 = left.select(fx, f_keep);
         f2 = left.select(f_keep, fx);
     }
-    let ends = point_disc_sq(a, n, d).min(point_disc_sq(b, n, d));
-    ends.min(f(a, ab, V::splat(0.5) * (lo + hi), n, d))
-        .min(f1)
-        .min(f2)
+    let ends = f_a.min(f_b);
+    Some(
+        ends.min(f(a, ab, V::splat(0.5) * (lo + hi), n, d))
+            .min(f1)
+            .min(f2),
+    )
+}
+
+/// Relative slack of [`beyond_by_convexity`]'s decision: far above the rounding of the samples
+/// and of the bound's slopes while the points are at least `0.618^20 ≈ 7e-5` apart
+/// ([`CONVEXITY_CHECKS_UNTIL`]), far below any clearance that matters.
+const CONVEXITY_SLACK: f64 = 1e-6;
+
+/// The last golden-section step at which [`segment_disc_sq`] tries to stop early.
+const CONVEXITY_CHECKS_UNTIL: usize = 20;
+
+/// A lower bound over `[0, 1]` of a convex function sampled at `u0 < u1 < u2 < u3` in
+/// `[0, 1]` (values `f`): on each piece between and beyond the samples, the function lies above
+/// the chord through the two nearest samples on the other side of it, extended (convexity),
+/// and a line's least on a piece is at one of its ends.
+#[inline(always)]
+fn beyond_by_convexity<S: Unit>(u: [V<S>; 4], f: [V<S>; 4]) -> V<S> {
+    let (zero, one) = (V::splat(0.0), V::splat(1.0));
+    let slope = |i: usize, j: usize| (f[j] - f[i]) / (u[j] - u[i]);
+    let (s01, s12, s23) = (slope(0, 1), slope(1, 2), slope(2, 3));
+    // [0, u0]: the chord u0–u1; [u0, u1]: u1–u2; [u1, u2]: u0–u1 and u2–u3; [u2, u3]: u1–u2;
+    // [u3, 1]: u2–u3.
+    let before = f[0].min(f[0] - u[0] * s01);
+    let first = f[1].min(f[1] - (u[1] - u[0]) * s12);
+    let gap = u[2] - u[1];
+    let middle = (f[1] + (s01 * gap).min(zero)).max(f[2] - (s23 * gap).max(zero));
+    let last = f[2].min(f[2] + (u[3] - u[2]) * s12);
+    let after = f[3].min(f[3] + (one - u[3]) * s23);
+    before.min(first).min(middle).min(last).min(after)
 }
 
 /// A parameter interval `[lo, hi]` of the segment, within `[0, 1]` (empty where `lo > hi`).
@@ -349,8 +403,14 @@ impl ClearanceConstants {
             capsule = reach.select(zero, far);
             let ambiguous = reach & !overlap;
             if !(!ambiguous).all() {
-                let exact = segment_disc_sq(a, b, n, disc).sqrt() - V::splat(r);
-                capsule = ambiguous.select(exact, capsule);
+                // Only a distance below `min_clearance` counts (the shortfall is 0 beyond it,
+                // whatever the distance), so the search may stop once every ambiguous lane is
+                // proved beyond it: `+∞` stands for such a separation.
+                let beyond = (self.min + r) * (self.min + r);
+                capsule = match segment_disc_sq(a, b, n, disc, ambiguous, beyond) {
+                    Some(sq) => ambiguous.select(sq.sqrt() - V::splat(r), capsule),
+                    None => ambiguous.select(far, capsule),
+                };
             }
         }
         let mut d = capsule;
@@ -448,5 +508,129 @@ impl ClearanceConstants {
             };
         }
         V::load(&out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lanes::Scalar;
+    use crate::test_support::proptest_config;
+    use proptest::prelude::*;
+
+    type S = Scalar;
+
+    fn v3(p: [f64; 3]) -> V3<S> {
+        p.map(V::splat)
+    }
+
+    fn unit(n: [f64; 3]) -> [f64; 3] {
+        let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-9);
+        n.map(|x| x / l)
+    }
+
+    fn at(a: [f64; 3], b: [f64; 3], u: f64) -> [f64; 3] {
+        [0, 1, 2].map(|k| a[k] + u * (b[k] - a[k]))
+    }
+
+    /// The squared distance of one point from the disc, as a float.
+    fn point_sq(p: [f64; 3], n: [f64; 3], d: &Disc) -> f64 {
+        point_disc_sq::<S>(v3(p), v3(n), d).to_array()[0]
+    }
+
+    /// The least over 4001 evenly spaced points of the segment (brute force).
+    fn dense_least(a: [f64; 3], b: [f64; 3], n: [f64; 3], d: &Disc) -> f64 {
+        (0..=4000)
+            .map(|i| point_sq(at(a, b, i as f64 / 4000.0), n, d))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn arb_segment_and_disc() -> impl Strategy<Value = ([f64; 3], [f64; 3], [f64; 3], Disc)> {
+        let p = || [-2.0f64..2.0, -2.0f64..2.0, -2.0f64..2.0];
+        (p(), p(), p(), -1.0f64..0.5, 0.01f64..0.5, 0.1f64..1.5).prop_map(
+            |(a, b, n, z0, t, radius)| {
+                (
+                    a,
+                    b,
+                    unit(n),
+                    Disc {
+                        z0,
+                        z1: z0 + t,
+                        radius,
+                    },
+                )
+            },
+        )
+    }
+
+    proptest! {
+        #![proptest_config(proptest_config(300))]
+
+        /// The chord bound of four samples of a segment's squared distance from a disc (convex
+        /// along the segment) lies below its least over the segment, found by brute force.
+        #[test]
+        fn convexity_bound_lies_below_the_least(
+            (a, b, n, d) in arb_segment_and_disc(),
+            mut u in prop::array::uniform4(0.0f64..1.0),
+        ) {
+            u.sort_by(f64::total_cmp);
+            prop_assume!(u[1] - u[0] > 1e-4 && u[2] - u[1] > 1e-4 && u[3] - u[2] > 1e-4);
+            let f = u.map(|x| point_sq(at(a, b, x), n, &d));
+            let bound = beyond_by_convexity::<S>(u.map(V::splat), f.map(V::splat)).to_array()[0];
+            let least = dense_least(a, b, n, &d);
+            prop_assert!(bound <= least * (1.0 + 1e-12) + 1e-15, "{bound} > {least}");
+        }
+
+        /// Stopping early never hides a distance the caller needs: where the search stops, the
+        /// full search's least (and the brute-force least) lie beyond the threshold; where it
+        /// does not, it gives the full search's bits.
+        #[test]
+        fn stopping_early_keeps_every_distance_below_the_threshold(
+            (a, b, n, d) in arb_segment_and_disc(),
+            factor in 0.3f64..1.5,
+        ) {
+            let all = V::<S>::splat(0.0).le(V::splat(0.0));
+            let (va, vb, vn) = (v3(a), v3(b), v3(n));
+            let full = segment_disc_sq(va, vb, vn, &d, all, f64::INFINITY)
+                .expect("never stops for an infinite threshold")
+                .to_array()[0];
+            let beyond = full * factor;
+            match segment_disc_sq(va, vb, vn, &d, all, beyond) {
+                None => {
+                    prop_assert!(full > beyond, "{full} {beyond}");
+                    prop_assert!(dense_least(a, b, n, &d) > beyond);
+                }
+                Some(sq) => prop_assert_eq!(sq.to_array()[0].to_bits(), full.to_bits()),
+            }
+            // A lane outside the mask never holds the search.
+            let none = !all;
+            prop_assert!(segment_disc_sq(va, vb, vn, &d, none, 0.0).is_none());
+        }
+    }
+
+    /// On generated segments whose distance is well beyond the threshold the search does stop
+    /// early (the property above would hold without it).
+    #[test]
+    fn far_segments_stop_early() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let all = V::<S>::splat(0.0).le(V::splat(0.0));
+        let d = Disc {
+            z0: -0.1,
+            z1: 0.1,
+            radius: 1.0,
+        };
+        let (mut far, mut stopped) = (0, 0);
+        for _ in 0..500 {
+            let p = |rng: &mut rand_chacha::ChaCha8Rng| [0; 3].map(|_| rng.gen_range(-2.0..2.0));
+            let (a, b) = (p(&mut rng), p(&mut rng));
+            let full = dense_least(a, b, [0.0, 0.0, 1.0], &d);
+            if full > 0.01 {
+                far += 1;
+                let got = segment_disc_sq(v3(a), v3(b), v3([0.0, 0.0, 1.0]), &d, all, full * 0.5);
+                stopped += usize::from(got.is_none());
+            }
+        }
+        assert!(far > 100 && stopped * 2 > far, "{stopped} of {far}");
     }
 }
