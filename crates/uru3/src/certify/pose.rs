@@ -86,10 +86,12 @@ pub struct PoseMeasures<T> {
     pub index: T,
     /// Per limb, `sin²` of the bends of its two U joints (`|w1·d2|²`, `|w5·d3|²`; a bend is in
     /// `[0, π/2]`, so it keeps below `max_bend` exactly when its `sin²` keeps below
-    /// `sin² max_bend`).
+    /// `sin² max_bend`). Computed only when the design limits the bends (`0` otherwise, as
+    /// [`joint_margins`] then does not read it).
     pub bend_sq: [[T; 2]; 3],
     /// Per limb, the cosine of the middle joint's included angle `−d2·d3 =
     /// (l2² + l3² − |d|²)/(2 l2 l3)` (the angle is in `[0, π]`, where the cosine decreases).
+    /// Computed only when the design limits the middle joints (`0` otherwise).
     pub elbow_cos: [T; 3],
 }
 
@@ -189,12 +191,16 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
         // d2 = (t d + σ s n × d)/l2 and d3 = ((1 − t) d − σ s n × d)/l3,
         // w1·d2 = (t (ρP cos + ρB) − σ s ρP |w1 × w|)/l2, w·d3 = ((1 − t)(ρP + ρB cos) −
         // σ s ρB |w1 × w|)/l3.
-        let along1 = cos.scale(rp).shift(rb);
-        let along2 = cos.scale(rb).shift(rp);
-        let bend1 = (t * along1 - ss * measure.scale(rp)).div_cst(k.l2);
-        let bend2 = (one_minus_t * along2 - ss * measure.scale(rb)).div_cst(k.l3);
-        bend_sq[i] = [bend1.sqr(), bend2.sqr()];
-        elbow_cos[i] = (-dd).shift(l2s + l3s).div_cst(2.0 * k.l2 * k.l3);
+        if k.limits.max_bend.is_some() {
+            let along1 = cos.scale(rp).shift(rb);
+            let along2 = cos.scale(rb).shift(rp);
+            let bend1 = (t * along1 - ss * measure.scale(rp)).div_cst(k.l2);
+            let bend2 = (one_minus_t * along2 - ss * measure.scale(rb)).div_cst(k.l3);
+            bend_sq[i] = [bend1.sqr(), bend2.sqr()];
+        }
+        if k.limits.elbow_min.is_some() || k.limits.elbow_max.is_some() {
+            elbow_cos[i] = (-dd).shift(l2s + l3s).div_cst(2.0 * k.l2 * k.l3);
+        }
         w2[i] = n;
         m[i] = cross(n, w);
     }
@@ -281,6 +287,8 @@ mod tests {
             let out = kd.evaluate(z, x, p, false);
             prop_assume!(out.code == Code::Ok);
             let e = pose_measures(&k, x, z, z + p);
+            // Without joint limits the joint measures are not computed.
+            prop_assert!(e.bend_sq.iter().flatten().chain(&e.elbow_cos).all(|v| *v == 0.0));
             let close = |a: f64, b: f64| (a - b).abs() <= 1e-11 * (1.0 + b.abs());
             prop_assert!(close(e.det_q, out.det_q), "{} {}", e.det_q, out.det_q);
             prop_assert!(close(e.det_m, out.det_m));
@@ -296,6 +304,7 @@ mod tests {
             });
             let slack = KernelDesign::new(&limited).evaluate(z, x, p, false).joint_slack;
             let l = PoseConstants::new(&limited).limits();
+            let e = pose_measures(&PoseConstants::new(&limited), x, z, z + p);
             let sb = l.max_bend.unwrap().sin().powi(2);
             let (cmin, cmax) = (l.elbow_min.unwrap().cos(), l.elbow_max.unwrap().cos());
             let inside = (0..3).all(|i| {
@@ -321,7 +330,13 @@ mod tests {
             wz in 1e-4f64..0.1,
             (px, pz) in (-1.0f64..1.0, -1.0f64..1.0),
         ) {
-            let k = PoseConstants::new(&m);
+            // With every joint limited, so that the joint measures are computed too (the
+            // limits change no other measure).
+            let k = PoseConstants::new(&m.with_joint_limits(JointLimits {
+                max_bend: Some(0.9),
+                elbow_min: Some(0.6),
+                elbow_max: Some(2.4),
+            }));
             let (x0, z0, p0) = (pose.xi_x, pose.xi_z, pose.phi);
             let (bx, bz) = (Interval::new(x0, x0 + wx), Interval::new(z0, z0 + wz));
             let phi = |x: Grad, z: Grad| {
