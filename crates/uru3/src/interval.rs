@@ -451,6 +451,16 @@ pub trait Real:
     fn compose(u: Self, v: Self, jet: Jet2) -> Self;
 }
 
+/// `x` where `positive`, else `−x`: a sign `±1` applied exactly (no product, no rounding).
+#[inline]
+pub fn signed<T: Real>(positive: bool, x: T) -> T {
+    if positive {
+        x
+    } else {
+        -x
+    }
+}
+
 /// Enclosures of a function `g(u, v)`, its gradient `[g_u, g_v]` and its Hessian
 /// `[g_uu, g_uv, g_vv]` over a box of `(u, v)` (the Hessian [`Interval::ENTIRE`] where `g` may
 /// not be twice differentiable on it), for [`Real::compose`].

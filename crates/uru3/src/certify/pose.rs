@@ -18,7 +18,7 @@
 //! Measures are returned squared where a root is not needed to compare them with a margin, so
 //! that an enclosure near zero stays tight (`√` has an unbounded slope there).
 
-use crate::interval::{Interval, Real};
+use crate::interval::{signed, Interval, Real};
 use crate::model::mechanism::{JointLimits, Mechanism};
 
 /// A design's constants as the enclosures use them (base frame, lengths in the design's
@@ -121,15 +121,6 @@ fn dot_cst<T: Real>(a: [T; 3], k: [f64; 3]) -> T {
     a[0].scale(k[0]) + a[1].scale(k[1]) + a[2].scale(k[2])
 }
 
-/// `±x` for a sign `s = ±1` (exact).
-fn signed<T: Real>(s: f64, x: T) -> T {
-    if s > 0.0 {
-        x
-    } else {
-        -x
-    }
-}
-
 /// `R = Rz(xi_z) Rx(xi_x) Rz(phi)` (paper eq. 1) written as the tilt times the torsion,
 /// `R = T(xi_x, xi_z)·Rz(sigma)` with `sigma = xi_z + phi` and `T = Rz(xi_z) Rx(xi_x) Rz(−xi_z)`
 /// the rotation by `xi_x` about the horizontal axis `a = (cos xi_z, sin xi_z, 0)`:
@@ -182,7 +173,7 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
         let area = measure.scale(-(rb * rp));
         let d_u1 = cos.scale(-(rb * rp)).shift(-(rb * rb));
         let d_u2 = cos.scale(rb * rp).shift(rp * rp);
-        let ss = signed(k.elbow[i], s);
+        let ss = signed(k.elbow[i] > 0.0, s);
         let one_minus_t = (-t).shift(1.0);
         let k2 = (t * area + ss * d_u1).div_cst(k.l2);
         let k3 = (one_minus_t * area - ss * d_u2).div_cst(k.l3);
@@ -191,14 +182,15 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
         // d2 = (t d + σ s n × d)/l2 and d3 = ((1 − t) d − σ s n × d)/l3,
         // w1·d2 = (t (ρP cos + ρB) − σ s ρP |w1 × w|)/l2, w·d3 = ((1 − t)(ρP + ρB cos) −
         // σ s ρB |w1 × w|)/l3.
-        if k.limits.max_bend.is_some() {
+        let [bend_limit, low_limit, high_limit] = k.limit_values;
+        if bend_limit.is_some() {
             let along1 = cos.scale(rp).shift(rb);
             let along2 = cos.scale(rb).shift(rp);
             let bend1 = (t * along1 - ss * measure.scale(rp)).div_cst(k.l2);
             let bend2 = (one_minus_t * along2 - ss * measure.scale(rb)).div_cst(k.l3);
             bend_sq[i] = [bend1.sqr(), bend2.sqr()];
         }
-        if k.limits.elbow_min.is_some() || k.limits.elbow_max.is_some() {
+        if low_limit.is_some() || high_limit.is_some() {
             elbow_cos[i] = (-dd).shift(l2s + l3s).div_cst(2.0 * k.l2 * k.l3);
         }
         w2[i] = n;
@@ -215,7 +207,7 @@ pub fn pose_measures<T: Real>(k: &PoseConstants, xi_x: T, xi_z: T, sigma: T) -> 
     let b = cof[1].map(|x| ksum[1] * x);
     let d = cof[2].map(|x| ksum[2] * x);
     let pattern = |sb: f64, sd: f64| {
-        let e = [0, 1, 2].map(|j| a[j] + signed(sb, b[j]) + signed(sd, d[j]));
+        let e = [0, 1, 2].map(|j| a[j] + signed(sb > 0.0, b[j]) + signed(sd > 0.0, d[j]));
         e[0].sqr() + e[1].sqr() + e[2].sqr()
     };
     let worst = pattern(1.0, 1.0)

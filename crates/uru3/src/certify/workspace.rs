@@ -33,7 +33,7 @@
 
 use crate::accuracy::error_model::DETERMINANT_SINGULAR_TOLERANCE;
 use crate::certify::pose::{joint_margins, pose_measures, PoseConstants, PoseMeasures};
-use crate::interval::{Grad, Hess, Interval};
+use crate::interval::{signed, Grad, Hess, Interval};
 use crate::kinematics::ik::LIMB_SINGULAR_TOLERANCE;
 use crate::model::field::Field;
 use crate::model::mechanism::Mechanism;
@@ -216,10 +216,9 @@ fn evaluate_box(
         let second = g.taylor(at, [cx, cz], [x, z]);
         first.intersect(second).unwrap_or(first)
     };
-    let sign = |s: i8, v: Grad| if s > 0 { v } else { -v };
-    let signed = |s: i8, g: Hess| if s > 0 { g } else { -g };
-    let (q, m) = (signed(signs.det_q, g.det_q), signed(signs.det_m, g.det_m));
-    let (qc, mc) = (sign(signs.det_q, c.det_q), sign(signs.det_m, c.det_m));
+    let (sq, sm) = (signs.det_q > 0, signs.det_m > 0);
+    let (q, m) = (signed(sq, g.det_q), signed(sm, g.det_m));
+    let (qc, mc) = (signed(sq, c.det_q), signed(sm, c.det_m));
     // The side along which `g` changes most over the box (its slope times the width); where
     // its slopes are not bounded, that of the torsion (the field's spline, always bounded),
     // and where that ties, the longer side on the sphere of tool axes (a `xi_z` range is an
@@ -540,14 +539,13 @@ fn finish(
             let phi = field.phi(x, z);
             let p = Interval::point;
             let v = pose_measures(k, p(x), p(z), p(z) + p(phi));
-            let sign = |s: i8, v: Interval| if s > 0 { v } else { -v };
             let least = |sq: [Interval; 3]| {
                 let hi = sq.iter().map(|v| v.hi).fold(f64::INFINITY, f64::min);
                 Interval::new(hi.max(0.0), hi.max(0.0)).sqrt().hi
             };
             let upper = match measure {
-                Measure::DetQ => sign(signs.det_q, v.det_q).hi,
-                Measure::DetM => sign(signs.det_m, v.det_m).hi,
+                Measure::DetQ => signed(signs.det_q > 0, v.det_q).hi,
+                Measure::DetM => signed(signs.det_m > 0, v.det_m).hi,
                 Measure::Limb => least(v.limb_sq),
                 Measure::Elbow => least(v.elbow_sq),
                 Measure::Joint => {

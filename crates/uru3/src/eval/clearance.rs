@@ -141,7 +141,7 @@ fn point_disc_sq<S: Unit>(p: V3<S>, n: V3<S>, d: &Disc) -> V<S> {
 /// The least squared distance from the segment `a + u (b − a)`, `u ∈ [0, 1]`, to a disc:
 /// golden-section search (module doc), the ends and the bracket's last points included. `None`
 /// when every lane of `lanes` is proved farther than `beyond_sq` on the way
-/// ([`beyond_by_convexity`]), so that the search can stop: the caller needs the distance only
+/// ([`convex_lower_bound`]), so that the search can stop: the caller needs the distance only
 /// where it is nearer.
 #[inline(always)]
 fn segment_disc_sq<S: Unit>(
@@ -168,7 +168,7 @@ fn segment_disc_sq<S: Unit>(
     for step in 0..60 {
         if step % 4 == 0
             && step <= CONVEXITY_CHECKS_UNTIL
-            && (!lanes | beyond_by_convexity([lo, x1, x2, hi], [f_lo, f1, f2, f_hi]).gt(beyond))
+            && (!lanes | convex_lower_bound([lo, x1, x2, hi], [f_lo, f1, f2, f_hi]).gt(beyond))
                 .all()
         {
             return None;
@@ -195,7 +195,7 @@ fn segment_disc_sq<S: Unit>(
     )
 }
 
-/// Relative slack of [`beyond_by_convexity`]'s decision: far above the rounding of the samples
+/// Relative slack of [`convex_lower_bound`]'s decision: far above the rounding of the samples
 /// and of the bound's slopes while the points are at least `0.618^20 ≈ 7e-5` apart
 /// ([`CONVEXITY_CHECKS_UNTIL`]), far below any clearance that matters.
 const CONVEXITY_SLACK: f64 = 1e-6;
@@ -208,7 +208,7 @@ const CONVEXITY_CHECKS_UNTIL: usize = 20;
 /// the chord through the two nearest samples on the other side of it, extended (convexity),
 /// and a line's least on a piece is at one of its ends.
 #[inline(always)]
-fn beyond_by_convexity<S: Unit>(u: [V<S>; 4], f: [V<S>; 4]) -> V<S> {
+fn convex_lower_bound<S: Unit>(u: [V<S>; 4], f: [V<S>; 4]) -> V<S> {
     let (zero, one) = (V::splat(0.0), V::splat(1.0));
     let slope = |i: usize, j: usize| (f[j] - f[i]) / (u[j] - u[i]);
     let (s01, s12, s23) = (slope(0, 1), slope(1, 2), slope(2, 3));
@@ -576,7 +576,7 @@ mod tests {
             u.sort_by(f64::total_cmp);
             prop_assume!(u[1] - u[0] > 1e-4 && u[2] - u[1] > 1e-4 && u[3] - u[2] > 1e-4);
             let f = u.map(|x| point_sq(at(a, b, x), n, &d));
-            let bound = beyond_by_convexity::<S>(u.map(V::splat), f.map(V::splat)).to_array()[0];
+            let bound = convex_lower_bound::<S>(u.map(V::splat), f.map(V::splat)).to_array()[0];
             let least = dense_least(a, b, n, &d);
             prop_assert!(bound <= least * (1.0 + 1e-12) + 1e-15, "{bound} > {least}");
         }
