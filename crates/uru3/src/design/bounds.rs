@@ -367,6 +367,15 @@ impl Mode {
             .collect()
     }
 
+    /// This mode's position in [`Mode::all`] (`0..16`).
+    pub fn index(&self) -> usize {
+        let p = Signs::ALL
+            .iter()
+            .position(|&s| s == self.signs)
+            .expect("one of the four sign pairs");
+        self.elbow_class * Signs::ALL.len() + p
+    }
+
     /// The elbows of this mode.
     pub fn elbows(&self) -> [Elbow; 3] {
         ELBOW_CLASSES[self.elbow_class]
@@ -417,6 +426,16 @@ mod tests {
         det_m: 0.02,
         limb: 0.02,
     };
+
+    /// A mode's index is its position in `Mode::all`, and the sixteen modes are distinct.
+    #[test]
+    fn mode_index_is_the_position_in_all() {
+        let all = Mode::all();
+        assert_eq!(all.len(), 16);
+        for (i, m) in all.iter().enumerate() {
+            assert_eq!(m.index(), i, "{m:?}");
+        }
+    }
 
     #[test]
     fn pointwise_le_continuity_le_field() {

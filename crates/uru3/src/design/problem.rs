@@ -13,7 +13,9 @@
 //! problem.
 
 use crate::design::bounds::{tie_key, BoundResolution, Mode, ModeBound, ModeSearch};
-use crate::design::surface::{reach_rings, surface_bound, ExtraRing, Surface, SurfaceGrid};
+use crate::design::surface::{
+    admissible_at, reach_rings, surface_bound, ExtraRing, Surface, SurfaceGrid,
+};
 use crate::design::torus::{has_cycle_of, min_level_with_cycle_of, TorusGrid};
 use crate::eval::kernel::{KernelDesign, Poses};
 use crate::eval::workspace::ClassValues;
@@ -82,6 +84,8 @@ struct Ring {
     limited: bool,
     /// [`Ring::has_loop`] per sign pair and, when `limited`, elbow class (`p·4 + class`).
     loops: [std::cell::OnceCell<bool>; 16],
+    /// [`Ring::admissible_at_infinity`] per mode ([`Mode::index`]).
+    masks: [std::cell::OnceCell<Vec<u64>>; 16],
 }
 
 impl Ring {
@@ -122,6 +126,21 @@ impl Ring {
         *self.loops[key].get_or_init(|| has_cycle_of(&self.shape, self.cells(mode), (1, 0)))
     }
 
+    /// The cells (row-major `(j, s)`, one bit each) where `mode` is admissible at level `+∞`
+    /// ([`admissible_at`]): all that a propagation at `+∞` reads of the mode's costs on this ring,
+    /// so modes with equal masks on a grid's rings share its reach.
+    fn admissible_at_infinity(&self, mode: Mode) -> &[u64] {
+        self.masks[mode.index()].get_or_init(|| {
+            let mut mask = vec![0u64; self.values.len().div_ceil(64)];
+            for (cell, v) in self.cells(mode) {
+                if admissible_at(v, f64::INFINITY) {
+                    mask[cell / 64] |= 1 << (cell % 64);
+                }
+            }
+            mask
+        })
+    }
+
     /// The mode's cost of every cell, row-major `(j, s)`, `+∞` where not admissible.
     fn costs_into(&self, mode: Mode, out: &mut Vec<f64>) {
         let from = out.len();
@@ -148,6 +167,7 @@ impl Ring {
             by_signs,
             limited,
             loops: Default::default(),
+            masks: Default::default(),
         }
     }
 }
@@ -178,9 +198,10 @@ pub struct WorkspaceProblem {
 
 /// How far one mode's continuous fields reach at level `+∞` (every admissible cell allowed) on
 /// the problem's rings: rings `0..rings` admit a feasible labelling, whose least labelling is
-/// `labels`.
+/// `labels`; the mode's ring-wise reach, which bounds it, is `ring_wise`.
 #[derive(Debug, Clone)]
 struct SurfaceReach {
+    ring_wise: usize,
     rings: usize,
     labels: Vec<i64>,
 }
@@ -373,22 +394,53 @@ impl WorkspaceProblem {
         r
     }
 
+    /// Whether modes `a` and `b` are admissible in the same cells of rings `0..rings` at level
+    /// `+∞` ([`Ring::admissible_at_infinity`]): then every propagation at `+∞` on those rings
+    /// answers the same for both (modes of one sign pair but different elbow classes, for a
+    /// design without joint limits or clearance, say).
+    fn same_admissible(&mut self, a: Mode, b: Mode, rings: usize) -> bool {
+        (0..rings).all(|i| {
+            let r = self.ring(i);
+            r.admissible_at_infinity(a) == r.admissible_at_infinity(b)
+        })
+    }
+
     /// `mode`'s [`SurfaceReach`], computed on first use: its ring-wise reach, then the rings
-    /// within it added one at a time ([`reach_rings`]).
+    /// within it added one at a time ([`reach_rings`]); taken from a mode already decided when
+    /// both have the same ring-wise reach and are admissible in the same cells of its rings
+    /// ([`Self::same_admissible`]: the propagations would be the same).
     fn surface_reach(&mut self, mode: Mode) -> &SurfaceReach {
-        let key = Mode::all()
-            .iter()
-            .position(|&m| m == mode)
-            .expect("one of the sixteen modes");
+        let key = mode.index();
         if self.reaches[key].is_none() {
             let ring_wise = self.ring_wise_reach(mode);
-            let (rings, labels) = if ring_wise == 0 {
-                (0, Vec::new())
-            } else {
-                let g = self.surface_grid(mode, ring_wise - 1);
-                reach_rings(&g, &g.steps(self.rate))
+            let decided: Vec<Mode> = Mode::all()
+                .into_iter()
+                .filter(|m| {
+                    self.reaches[m.index()]
+                        .as_ref()
+                        .is_some_and(|r| r.ring_wise == ring_wise)
+                })
+                .collect();
+            let twin = decided
+                .into_iter()
+                .find(|&m| self.same_admissible(m, mode, ring_wise));
+            let reach = match twin {
+                Some(m) => self.reaches[m.index()].clone().expect("decided"),
+                None => {
+                    let (rings, labels) = if ring_wise == 0 {
+                        (0, Vec::new())
+                    } else {
+                        let g = self.surface_grid(mode, ring_wise - 1);
+                        reach_rings(&g, &g.steps(self.rate))
+                    };
+                    SurfaceReach {
+                        ring_wise,
+                        rings,
+                        labels,
+                    }
+                }
             };
-            self.reaches[key] = Some(SurfaceReach { rings, labels });
+            self.reaches[key] = Some(reach);
         }
         self.reaches[key].as_ref().expect("just computed")
     }
@@ -464,34 +516,64 @@ impl WorkspaceProblem {
         if best_k == n {
             return self.xi_x_max;
         }
-        // The modes that got furthest, each with its grid on rings 0..best_k, their least
-        // labelling, and one ring more for the bisection.
+        // The modes that got furthest, in groups admissible in the same cells of rings
+        // 0..best_k (so with the same least labelling there): each group with its first mode's
+        // grid on those rings, their least labelling, and one ring more for the bisection.
         let k = best_k;
-        let mut alive: Vec<(Mode, ExtraRing)> = Vec::new();
+        let mut alive: Vec<(ExtraRing, Vec<Mode>)> = Vec::new();
         for (mode, kk) in reach {
-            if kk == k {
-                let g = self.surface_grid(mode, k - 1);
-                let labels = self.surface_reach(mode).labels.clone();
-                alive.push((mode, ExtraRing::new(&g, labels, self.rate)));
+            if kk != k {
+                continue;
+            }
+            let mut group = None;
+            for (i, (_, modes)) in alive.iter().enumerate() {
+                if self.same_admissible(modes[0], mode, k) {
+                    group = Some(i);
+                    break;
+                }
+            }
+            match group {
+                Some(i) => alive[i].1.push(mode),
+                None => {
+                    let g = self.surface_grid(mode, k - 1);
+                    let labels = self.surface_reach(mode).labels.clone();
+                    alive.push((ExtraRing::new(&g, labels, self.rate), vec![mode]));
+                }
             }
         }
         let (mut lo, mut hi) = (self.ring_x(k - 1), self.ring_x(k));
         while hi - lo > tolerance {
             let mid = 0.5 * (lo + hi);
             let extra = self.fresh_ring(mid);
-            let next: Vec<Mode> = alive
+            // Per group, which modes admit the extra ring: one propagation per distinct mask of
+            // the extra ring among the group's modes (the same mask, the same answer).
+            let admitted: Vec<Vec<bool>> = alive
                 .iter_mut()
-                .filter_map(|(mode, probe)| {
-                    probe
-                        .admits(mid, |costs| extra.costs_into(*mode, costs))
-                        .then_some(*mode)
+                .map(|(probe, modes)| {
+                    let mut decided: Vec<(&[u64], bool)> = Vec::new();
+                    modes
+                        .iter()
+                        .map(|&mode| {
+                            let mask = extra.admissible_at_infinity(mode);
+                            if let Some(&(_, a)) = decided.iter().find(|(m, _)| *m == mask) {
+                                return a;
+                            }
+                            let a = probe.admits(mid, |costs| extra.costs_into(mode, costs));
+                            decided.push((mask, a));
+                            a
+                        })
+                        .collect()
                 })
                 .collect();
-            if next.is_empty() {
-                hi = mid;
-            } else {
+            if admitted.iter().flatten().any(|&a| a) {
                 lo = mid;
-                alive.retain(|(mode, _)| next.contains(mode));
+                for ((_, modes), admitted) in alive.iter_mut().zip(&admitted) {
+                    let mut a = admitted.iter();
+                    modes.retain(|_| *a.next().expect("one answer per mode"));
+                }
+                alive.retain(|(_, modes)| !modes.is_empty());
+            } else {
+                hi = mid;
             }
         }
         lo
@@ -719,6 +801,131 @@ mod tests {
             "the test covers no feasible mode"
         );
         assert_eq!(p.reach(1e-2), 0.8);
+    }
+
+    /// The reach by a route that shares nothing: per mode, the longest prefix of rings that
+    /// admits a feasible labelling at level `+∞` (a fresh propagation of each prefix), then
+    /// that mode's own bisection with the extra ring appended to a fresh grid; the problem's
+    /// reach is the furthest mode's (a mode that stops rings earlier stops below every mode
+    /// that passes them, and bisecting modes in step keeps the furthest path).
+    fn reach_mode_by_mode(p: &mut WorkspaceProblem, tolerance: f64) -> f64 {
+        let n = p.n;
+        let mut best = 0.0f64;
+        for mode in Mode::all() {
+            let full = p.surface_grid(mode, n - 1);
+            let prefix = |k: usize| SurfaceGrid {
+                rings: full.rings[..k].to_vec(),
+                costs: full.costs[..k * full.n_z * full.n_s].to_vec(),
+                ..full.clone()
+            };
+            let admits = |g: &SurfaceGrid| {
+                crate::design::surface::least_labelling(g, &g.steps(p.rate), f64::INFINITY)
+                    .is_some()
+            };
+            let k = (1..=n).take_while(|&k| admits(&prefix(k))).count();
+            let reach = match k {
+                0 => 0.0,
+                k if k == n => p.xi_x_max,
+                k => {
+                    let (mut lo, mut hi) = (p.ring_x(k - 1), p.ring_x(k));
+                    while hi - lo > tolerance {
+                        let mid = 0.5 * (lo + hi);
+                        let mut g = prefix(k);
+                        g.rings.push(mid);
+                        p.fresh_ring(mid).costs_into(mode, &mut g.costs);
+                        if admits(&g) {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    lo
+                }
+            };
+            best = best.max(reach);
+        }
+        best
+    }
+
+    /// The reach, which decides modes admissible in the same cells once (the elbow classes
+    /// of one sign pair, without joint limits) and bisects only where they differ, equals the
+    /// furthest mode's reach found mode by mode with fresh propagations, bit for bit: on 80
+    /// random designs and workspaces, half of them with a joint range (which makes the elbow
+    /// classes differ). The cases cover the bisection with modes decided together and apart.
+    /// The best mode, which decides first whether any mode's rings admit a field, is the first
+    /// of the ranking of every mode's surface bound.
+    #[test]
+    fn reach_equals_the_furthest_mode_by_mode() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(30);
+        let (mut bisected, mut shared_groups, mut split_groups, mut feasible) = (0, 0, 0, 0);
+        for case in 0..80 {
+            let elbow = |b: bool| if b { Elbow::Plus } else { Elbow::Minus };
+            let m = Mechanism::try_new(
+                1.0,
+                rng.gen_range(0.5..1.5),
+                rng.gen_range(0.3..1.3),
+                rng.gen_range(-0.8..0.8),
+                rng.gen_range(0.8..2.5),
+                rng.gen_range(0.8..2.5),
+                [elbow(rng.gen()), elbow(rng.gen()), elbow(rng.gen())],
+            )
+            .expect("a valid design");
+            let m = if case % 2 == 1 {
+                m.with_joint_limits(crate::model::mechanism::JointLimits {
+                    max_bend: Some(rng.gen_range(0.6..1.4)),
+                    ..crate::model::mechanism::JointLimits::NONE
+                })
+            } else {
+                m
+            };
+            let xi_x_max = rng.gen_range(0.3..1.8);
+            let mut shared = WorkspaceProblem::new(&m, xi_x_max, SMALL, MARGINS, 2.0);
+            let mut fresh = WorkspaceProblem::new(&m, xi_x_max, SMALL, MARGINS, 2.0);
+            let got = shared.reach(1e-3);
+            let want = reach_mode_by_mode(&mut fresh, 1e-3);
+            assert_eq!(
+                got.to_bits(),
+                want.to_bits(),
+                "case {case}: {got} against {want}"
+            );
+            // The best mode, which screens modes by their shared reach first, is the ranking's
+            // first (which decides every mode's surface bound), up to ties.
+            let best = shared.best_mode().best.map(|b| tie_key(b.surface));
+            let ranked = fresh.ranked_modes().first().map(|b| tie_key(b.surface));
+            assert_eq!(best, ranked, "case {case}");
+            feasible += usize::from(best.is_some());
+            if got > 0.0 && got < xi_x_max {
+                bisected += 1;
+                // Whether the modes of one sign pair were decided together here.
+                let k = (0..SMALL.n_rings)
+                    .take_while(|&i| shared.ring_x(i) <= got)
+                    .count();
+                let together = Mode::all().into_iter().any(|a| {
+                    Mode::all().into_iter().any(|b| {
+                        a.signs == b.signs
+                            && a.elbow_class < b.elbow_class
+                            && shared.ring_wise_reach(a) >= k
+                            && shared.same_admissible(a, b, k)
+                    })
+                });
+                if together {
+                    shared_groups += 1;
+                } else {
+                    split_groups += 1;
+                }
+            }
+        }
+        assert!(bisected >= 20, "only {bisected} cases bisect");
+        assert!(feasible >= 10, "only {feasible} cases have a best mode");
+        assert!(
+            shared_groups >= 5,
+            "only {shared_groups} cases share a group"
+        );
+        assert!(
+            split_groups >= 3,
+            "only {split_groups} cases decide every class apart"
+        );
     }
 
     proptest::proptest! {

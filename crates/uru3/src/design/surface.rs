@@ -371,6 +371,14 @@ impl Iterator for Neighbours {
     }
 }
 
+/// Whether a cell of cost `c` is admissible at `level`: its cost is finite (`+∞` marks a cell no
+/// mode admits, NaN reads as `+∞`) and at most the level. At level `+∞` only whether the cost is
+/// finite matters, so grids whose finite costs lie in the same cells have the same feasible
+/// labellings there (the reach's propagations, [`reach_rings`] and [`ExtraRing`]).
+pub fn admissible_at(c: f64, level: f64) -> bool {
+    c < f64::INFINITY && c <= level
+}
+
 /// The admissible labels of every node at one level: one bit per torsion residue, so that the
 /// set-up is one comparison per cell and every query (next admissible label up or down, the run
 /// of consecutive admissible labels) skips 64 residues at a time.
@@ -404,7 +412,7 @@ impl Columns {
             let w = &mut self.bits[node * words..(node + 1) * words];
             w.fill(0);
             for (s, &c) in costs.iter().enumerate() {
-                if c < f64::INFINITY && c <= level {
+                if admissible_at(c, level) {
                     w[s / 64] |= 1 << (s % 64);
                 }
             }
@@ -735,10 +743,7 @@ pub fn is_feasible(g: &SurfaceGrid, steps: &Steps, level: f64, labels: &[i64]) -
     if labels.len() != g.nodes() {
         return false;
     }
-    let ok = |a: usize, l: i64| {
-        let c = g.cost_at(a, l);
-        c < f64::INFINITY && c <= level
-    };
+    let ok = |a: usize, l: i64| admissible_at(g.cost_at(a, l), level);
     let nodes_ok = (0..g.nodes()).all(|a| ok(a, labels[a]));
     let mut edges_ok = true;
     for_each_edge(g, |a, b, ring, radial| {
