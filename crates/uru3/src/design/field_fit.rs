@@ -23,8 +23,8 @@ use crate::design::torus::{bottleneck_graph_loop, TorusGrid};
 use crate::eval::batch::{Batch, Code, Columns};
 use crate::eval::kernel::{KernelDesign, Poses};
 use crate::eval::workspace::{evaluate_pose, PointValue, Resolution};
-use crate::model::field::harmonics;
 use crate::model::field::{bspline_basis, Field, FieldError, FieldKind, MAX_SURFACE_CELLS};
+use crate::model::field::{harmonics, polar_tilts};
 use crate::model::mechanism::Mechanism;
 use crate::model::modes::{Margins, Signs};
 use crate::model::pose::Pose;
@@ -93,10 +93,29 @@ pub fn field_objective(
     margins: &Margins,
     signs: Signs,
 ) -> f64 {
+    let xi_z: Vec<f64> = (0..grid.n_z).map(|j| grid.xi_z(j)).collect();
+    let trig: Vec<Vec<(f64, f64)>> = xi_z.iter().map(|&z| harmonics(field.order(), z)).collect();
+    objective_of_phi(mech, xi_x_max, grid, margins, signs, |x, phi| {
+        let row = field.row(x);
+        for (j, p) in phi.iter_mut().enumerate() {
+            *p = row.phi_with(xi_z[j], &trig[j]);
+        }
+    })
+}
+
+/// [`field_objective`] with the field's `phi` on each ring of `grid` given by `ring_phi(xi_x,
+/// phi)`, which fills `phi[j]` for `xi_z = grid.xi_z(j)` (rad).
+fn objective_of_phi(
+    mech: &Mechanism,
+    xi_x_max: f64,
+    grid: Resolution,
+    margins: &Margins,
+    signs: Signs,
+    mut ring_phi: impl FnMut(f64, &mut [f64]),
+) -> f64 {
     let k = KernelDesign::new(mech);
     let inv_rp = 1.0 / mech.rp();
     let xi_z: Vec<f64> = (0..grid.n_z).map(|j| grid.xi_z(j)).collect();
-    let trig: Vec<Vec<(f64, f64)>> = xi_z.iter().map(|&z| harmonics(field.order(), z)).collect();
     let mut xi_x = vec![0.0; grid.n_z];
     let mut phi = vec![0.0; grid.n_z];
     let mut out = Batch::new(
@@ -110,11 +129,8 @@ pub fn field_objective(
     let mut deficit: f64 = 0.0;
     for i in 0..grid.n_x {
         let x = grid.xi_x(xi_x_max, i);
-        let row = field.row(x);
-        for j in 0..grid.n_z {
-            xi_x[j] = x;
-            phi[j] = row.phi_with(xi_z[j], &trig[j]);
-        }
+        xi_x.fill(x);
+        ring_phi(x, &mut phi);
         k.evaluate_many(
             Poses {
                 xi_z: &xi_z,
@@ -405,19 +421,35 @@ pub fn fit_surface_field(
     }
     let safe = inflated(margins, s);
     let limit = rate * fs.rate_tolerance;
-    let objective = |f: &Field| {
-        let r = f.max_torsion_rate(xi_x_max, 14, 72);
+    // Every polished field has the start's extent and cells: where each sample falls on the
+    // control grid is found once ([`Field::try_surface_stencils`]), the same numbers as
+    // `max_torsion_rate(xi_x_max, 14, 72)` and `field_objective`'s.
+    let stencils =
+        start.try_surface_stencils(s.polish_grid.tilts(xi_x_max), polar_tilts(xi_x_max, 14, 72))?;
+    let objective = |f: &Field| -> Result<f64, FieldError> {
+        let r = f.try_max_torsion_rate_at(&stencils)?;
         if r.is_nan() || r > limit {
-            return 1e3 + 1e3 * (r - limit).min(1e3);
+            return Ok(1e3 + 1e3 * (r - limit).min(1e3));
         }
-        field_objective(mech, f, xi_x_max, s.polish_grid, &safe, signs)
+        let mut phi = Vec::with_capacity(stencils.phi_tilts());
+        f.try_phi_at(&stencils, &mut phi)?;
+        let mut rings = phi.chunks(s.polish_grid.n_z);
+        Ok(objective_of_phi(
+            mech,
+            xi_x_max,
+            s.polish_grid,
+            &safe,
+            signs,
+            |_, out| out.copy_from_slice(rings.next().expect("one chunk per ring")),
+        ))
     };
     let x0 = start.surface_parameters().unwrap_or_default();
-    let f0 = objective(&start);
+    let f0 = objective(&start)?;
     let f = |x: &cmaes::DVector<f64>| {
         start
             .with_surface_parameters(x.as_slice())
-            .map_or(1e5, |f| objective(&f))
+            .and_then(|f| objective(&f))
+            .unwrap_or(1e5)
     };
     match cmaes_minimise(x0, 0.02, s, f) {
         Some((x, value)) if value < f0 => Ok(start.with_surface_parameters(&x).unwrap_or(start)),

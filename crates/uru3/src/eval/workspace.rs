@@ -229,10 +229,15 @@ impl Resolution {
         field: &'a Field,
         xi_x_max: f64,
     ) -> impl Iterator<Item = Pose> + 'a {
+        self.tilts(xi_x_max).map(move |(x, z)| field.pose(x, z))
+    }
+
+    /// The tilts `(xi_x, xi_z)` (rad) of the grid, in [`Self::field_poses`]' order.
+    pub fn tilts(&self, xi_x_max: f64) -> impl Iterator<Item = (f64, f64)> {
         let res = *self;
         (0..res.n_x).flat_map(move |i| {
             let x = res.xi_x(xi_x_max, i);
-            (0..res.n_z).map(move |j| field.pose(x, res.xi_z(j)))
+            (0..res.n_z).map(move |j| (x, res.xi_z(j)))
         })
     }
 }

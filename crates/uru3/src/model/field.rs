@@ -168,6 +168,22 @@ pub enum FieldError {
     /// [`Field::with_surface_parameters`] on a field that is not of the surface kind.
     #[error("the field is of kind '{0}', not 'surface': it has no surface parameters")]
     NotSurface(&'static str),
+    /// [`SurfaceStencils`] used with a surface of another extent or number of cells.
+    #[error(
+        "stencils for a surface of extent {} rad and {stencil_cells} cells used on one of extent {} rad and {cells} cells",
+        shown(*stencil_extent),
+        shown(*extent)
+    )]
+    OtherStencils {
+        /// Extent the stencils were made for (rad).
+        stencil_extent: f64,
+        /// Cells they were made for.
+        stencil_cells: usize,
+        /// The field's extent (rad).
+        extent: f64,
+        /// The field's cells.
+        cells: usize,
+    },
     /// A sample of the design layer's surface fit (`design::field_fit::fit_surface`) is not
     /// usable.
     #[error("surface sample {index}: {what} = {} must be {need}", shown(*value))]
@@ -422,20 +438,36 @@ impl Surface {
         if !T::POINT {
             return T::compose(u, v, self.jet(u.range(), v.range()));
         }
-        let n = self.side();
+        self.value_at(&self.value_stencil(u, v))
+    }
+
+    /// Where the point `(u, v)` falls on the control grid ([`ValueStencil`]; a plain value's
+    /// cell, as [`bspline_basis`] chooses it).
+    fn value_stencil<T: Real>(&self, u: T, v: T) -> ValueStencil<T> {
         let c = T::cst;
         let local = |cell: usize, t: T| (t + c(self.extent)) / c(self.h) - c(cell as f64);
         let ((iu, au), (iv, av)) = (self.piece(u), self.piece(v));
-        let (bu, bv) = (cubic_basis(local(iu, au)), cubic_basis(local(iv, av)));
+        ValueStencil {
+            iu,
+            bu: cubic_basis(local(iu, au)),
+            iv,
+            bv: cubic_basis(local(iv, av)),
+        }
+    }
+
+    /// `S` at a stencil's point: the sixteen control coefficients it weighs.
+    fn value_at<T: Real>(&self, s: &ValueStencil<T>) -> T {
+        let n = self.side();
+        let c = T::cst;
         let mut acc = c(0.0);
-        for (a, wu) in bu.iter().enumerate() {
-            let row = &self.c[(iu + a) * n + iv..(iu + a) * n + iv + 4];
+        for (a, wu) in s.bu.iter().enumerate() {
+            let row = &self.c[(s.iu + a) * n + s.iv..(s.iu + a) * n + s.iv + 4];
             acc = acc
                 + *wu
-                    * (c(row[0]) * bv[0]
-                        + c(row[1]) * bv[1]
-                        + c(row[2]) * bv[2]
-                        + c(row[3]) * bv[3]);
+                    * (c(row[0]) * s.bv[0]
+                        + c(row[1]) * s.bv[1]
+                        + c(row[2]) * s.bv[2]
+                        + c(row[3]) * s.bv[3]);
         }
         acc
     }
@@ -572,27 +604,142 @@ impl Surface {
         jet
     }
 
-    /// `(∂S/∂u, ∂S/∂v)`, rad per rad (zero along a clamped direction outside the square).
-    fn gradient(&self, u: f64, v: f64) -> (f64, f64) {
+    /// Where `(u, v)` falls on the control grid for the gradient ([`GradientStencil`]).
+    fn gradient_stencil(&self, u: f64, v: f64) -> GradientStencil {
         let (iu, bu, du) = bspline_basis(u, self.extent, self.cells, self.h);
         let (iv, bv, dv) = bspline_basis(v, self.extent, self.cells, self.h);
+        GradientStencil {
+            iu,
+            bu,
+            du,
+            iv,
+            bv,
+            dv,
+        }
+    }
+
+    /// `(∂S/∂u, ∂S/∂v)` at a stencil's point, rad per rad (zero along a clamped direction
+    /// outside the square).
+    fn gradient_at(&self, s: &GradientStencil) -> (f64, f64) {
         let n = self.side();
         let (mut gu, mut gv) = (0.0, 0.0);
         for a in 0..4 {
             for b in 0..4 {
-                let c = self.c[(iu + a) * n + iv + b];
-                gu += c * du[a] * bv[b];
-                gv += c * bu[a] * dv[b];
+                let c = self.c[(s.iu + a) * n + s.iv + b];
+                gu += c * s.du[a] * s.bv[b];
+                gv += c * s.bu[a] * s.dv[b];
             }
         }
         (gu, gv)
     }
 
+    /// The tilt `(xi_x, xi_z)` (rad) as a point of the surface's plane:
+    /// `(xi_x·cos xi_z, xi_x·sin xi_z)`, with `(sin, cos) xi_z`.
+    #[inline]
+    fn plane_point(xi_x: f64, xi_z: f64) -> ((f64, f64), (f64, f64)) {
+        let (s, c) = xi_z.sin_cos();
+        ((xi_x * c, xi_x * s), (s, c))
+    }
+
     /// The torsion at the tilt `(xi_x, xi_z)`: `S(xi_x·cos xi_z, xi_x·sin xi_z)`.
     #[inline]
     fn torsion(&self, xi_x: f64, xi_z: f64) -> f64 {
-        let (s, c) = xi_z.sin_cos();
-        self.eval(xi_x * c, xi_x * s)
+        let ((u, v), _) = Self::plane_point(xi_x, xi_z);
+        self.eval(u, v)
+    }
+
+    /// Where the tilt `(xi_x, xi_z)` (rad) falls for the rate of torsion ([`RateStencil`]).
+    fn rate_stencil(&self, xi_x: f64, xi_z: f64) -> RateStencil {
+        if xi_x <= 0.0 {
+            return RateStencil {
+                gradient: self.gradient_stencil(0.0, 0.0),
+                tilt: None,
+            };
+        }
+        let ((u, v), (sz, cz)) = Self::plane_point(xi_x, xi_z);
+        RateStencil {
+            gradient: self.gradient_stencil(u, v),
+            tilt: Some((xi_x, sz, cz, xi_x.sin())),
+        }
+    }
+
+    /// The rate of torsion (rad/rad) at a stencil's tilt, as [`Field::torsion_rate`] defines it:
+    /// `|∇S(0, 0)|` at the vertical, else the partials along `xi_x` and (per radian of tool
+    /// axis) along `xi_z`.
+    fn rate_at(&self, s: &RateStencil) -> f64 {
+        let (gu, gv) = self.gradient_at(&s.gradient);
+        match s.tilt {
+            None => gu.hypot(gv),
+            Some((x, sz, cz, sin_x)) => {
+                let (dx, dz) = (gu * cz + gv * sz, x * (gv * cz - gu * sz));
+                dx.hypot(dz / sin_x)
+            }
+        }
+    }
+
+    /// Whether `st` was made for a surface of this extent and these cells.
+    fn check_stencils(&self, st: &SurfaceStencils) -> Result<(), FieldError> {
+        if st.extent == self.extent && st.cells == self.cells {
+            Ok(())
+        } else {
+            Err(FieldError::OtherStencils {
+                stencil_extent: st.extent,
+                stencil_cells: st.cells,
+                extent: self.extent,
+                cells: self.cells,
+            })
+        }
+    }
+}
+
+/// Where a point of the tilt plane falls on a surface's control grid for its value: per side
+/// the first of the four control rows (`iu`) and columns (`iv`) it weighs and their cubic
+/// B-spline weights. Everything of `S(u, v)` but the control coefficients.
+#[derive(Debug, Clone, Copy)]
+struct ValueStencil<T> {
+    iu: usize,
+    bu: [T; 4],
+    iv: usize,
+    bv: [T; 4],
+}
+
+/// As [`ValueStencil`] for the gradient: the weights of [`bspline_basis`] and of their
+/// derivatives (per rad; zero along a side clamped to the square).
+#[derive(Debug, Clone, Copy)]
+struct GradientStencil {
+    iu: usize,
+    bu: [f64; 4],
+    du: [f64; 4],
+    iv: usize,
+    bv: [f64; 4],
+    dv: [f64; 4],
+}
+
+/// As [`GradientStencil`] for the rate of torsion at a tilt: the gradient's stencil, and off the
+/// vertical `(xi_x, sin xi_z, cos xi_z, sin xi_x)`.
+#[derive(Debug, Clone, Copy)]
+struct RateStencil {
+    gradient: GradientStencil,
+    tilt: Option<(f64, f64, f64, f64)>,
+}
+
+/// Tilts fixed in advance for evaluating many surface fields of one extent and one number of
+/// cells there (a polish evaluates thousands): per tilt where it falls on the control grid, so
+/// a field costs the sixteen control products per tilt and no trigonometry or basis. The same
+/// numbers, bit for bit, as [`Field::phi`] and [`Field::torsion_rate`] (tests).
+#[derive(Debug, Clone)]
+pub struct SurfaceStencils {
+    extent: f64,
+    cells: usize,
+    /// Per tilt of `phi`: `xi_z` and the value's stencil.
+    phi: Vec<(f64, ValueStencil<f64>)>,
+    rate: Vec<RateStencil>,
+}
+
+impl SurfaceStencils {
+    /// How many tilts of `phi` ([`Field::try_phi_at`] appends as many values).
+    pub fn phi_tilts(&self) -> usize {
+        self.phi.len()
     }
 }
 
@@ -886,32 +1033,23 @@ impl Field {
         }
     }
 
-    /// `(∂σ/∂xi_x, ∂σ/∂xi_z)` at a tilt with `xi_x > 0`: analytic for the surface kind, central
-    /// differences in `xi_x` and the analytic `xi_z` derivative of the series for the Fourier
-    /// kinds.
-    fn torsion_partials(&self, xi_x: f64, xi_z: f64) -> (f64, f64) {
-        match &self.form {
-            Form::Surface(s) => {
-                let (sz, cz) = xi_z.sin_cos();
-                let (gu, gv) = s.gradient(xi_x * cz, xi_x * sz);
-                (gu * cz + gv * sz, xi_x * (gv * cz - gu * sz))
-            }
-            Form::Fourier(splines) => {
-                let h = 1e-6;
-                let dx = (self.series(xi_x + h, xi_z) - self.series(xi_x - h, xi_z)) / (2.0 * h);
-                let mut dz = if self.kind == FieldKind::Paper {
-                    1.0
-                } else {
-                    0.0
-                };
-                for k in 1..=self.order {
-                    let (s, c) = (k as f64 * xi_z).sin_cos();
-                    let (a, b) = (splines[2 * k - 1].eval(xi_x), splines[2 * k].eval(xi_x));
-                    dz += k as f64 * (b * c - a * s);
-                }
-                (dx, dz)
-            }
+    /// `(∂σ/∂xi_x, ∂σ/∂xi_z)` of a Fourier kind at a tilt with `xi_x > 0`: central differences
+    /// in `xi_x` and the analytic `xi_z` derivative of the series (the surface kind's are
+    /// analytic, [`Surface::rate_at`]).
+    fn fourier_partials(&self, splines: &[NaturalSpline], xi_x: f64, xi_z: f64) -> (f64, f64) {
+        let h = 1e-6;
+        let dx = (self.series(xi_x + h, xi_z) - self.series(xi_x - h, xi_z)) / (2.0 * h);
+        let mut dz = if self.kind == FieldKind::Paper {
+            1.0
+        } else {
+            0.0
+        };
+        for k in 1..=self.order {
+            let (s, c) = (k as f64 * xi_z).sin_cos();
+            let (a, b) = (splines[2 * k - 1].eval(xi_x), splines[2 * k].eval(xi_x));
+            dz += k as f64 * (b * c - a * s);
         }
+        (dx, dz)
     }
 
     /// The rate of torsion per radian of tool-axis motion at one tilt, rad/rad:
@@ -921,19 +1059,14 @@ impl Field {
     /// (huge for the paper's form, whose torsion turns once on every small ring).
     pub fn torsion_rate(&self, xi_x: f64, xi_z: f64) -> f64 {
         const VERTICAL: f64 = 1e-6;
-        if let (Form::Surface(s), true) = (&self.form, xi_x <= 0.0) {
-            let (gu, gv) = s.gradient(0.0, 0.0);
-            return gu.hypot(gv);
+        match &self.form {
+            Form::Surface(s) => s.rate_at(&s.rate_stencil(xi_x, xi_z)),
+            Form::Fourier(splines) => {
+                let x = xi_x.max(VERTICAL);
+                let (dx, dz) = self.fourier_partials(splines, x, xi_z);
+                dx.hypot(dz / x.sin())
+            }
         }
-        let x = if matches!(self.form, Form::Fourier(_)) {
-            xi_x.max(VERTICAL)
-        } else {
-            xi_x
-        };
-        let (dx, dz) = self.torsion_partials(x, xi_z);
-        // xi_x / sin xi_x → 1 at the vertical: for the surface the xi_z partial already carries
-        // the factor xi_x.
-        dx.hypot(dz / x.sin())
     }
 
     /// The largest [`Self::torsion_rate`] over the polar grid of rings
@@ -941,20 +1074,86 @@ impl Field {
     /// directions `xi_z = 2πj/n_z`, `j = 0..n_z` (at least one), rad of torsion per rad of
     /// tool-axis motion. NaN if some rate is NaN (a non-finite `xi_x_max`).
     pub fn max_torsion_rate(&self, xi_x_max: f64, n_x: usize, n_z: usize) -> f64 {
-        let n_z = n_z.max(1);
-        let mut worst: f64 = 0.0;
-        for i in 0..n_x.max(1) {
-            let x = xi_x_max * i as f64 / (n_x.max(2) - 1) as f64;
-            for j in 0..n_z {
-                let r = self.torsion_rate(x, std::f64::consts::TAU * j as f64 / n_z as f64);
-                if r.is_nan() {
-                    return f64::NAN;
-                }
-                worst = worst.max(r);
-            }
-        }
-        worst
+        largest_rate(polar_tilts(xi_x_max, n_x, n_z).map(|(x, z)| self.torsion_rate(x, z)))
     }
+
+    /// Stencils of this surface field's extent and cells ([`SurfaceStencils`]) at `phi_tilts`
+    /// (for [`Self::try_phi_at`]) and `rate_tilts` (for [`Self::try_max_torsion_rate_at`]),
+    /// tilts `(xi_x, xi_z)` in rad. [`FieldError::NotSurface`] for a Fourier kind.
+    pub fn try_surface_stencils(
+        &self,
+        phi_tilts: impl IntoIterator<Item = (f64, f64)>,
+        rate_tilts: impl IntoIterator<Item = (f64, f64)>,
+    ) -> Result<SurfaceStencils, FieldError> {
+        let Form::Surface(s) = &self.form else {
+            return Err(FieldError::NotSurface(self.kind.as_str()));
+        };
+        Ok(SurfaceStencils {
+            extent: s.extent,
+            cells: s.cells,
+            phi: phi_tilts
+                .into_iter()
+                .map(|(x, z)| {
+                    let ((u, v), _) = Surface::plane_point(x, z);
+                    (z, s.value_stencil(u, v))
+                })
+                .collect(),
+            rate: rate_tilts
+                .into_iter()
+                .map(|(x, z)| s.rate_stencil(x, z))
+                .collect(),
+        })
+    }
+
+    /// [`Self::phi`] at each of the stencils' `phi` tilts, in their order, appended to `out`
+    /// (rad): the same numbers. [`FieldError::OtherStencils`] when the stencils were made for
+    /// another extent or number of cells, [`FieldError::NotSurface`] for a Fourier kind.
+    pub fn try_phi_at(&self, st: &SurfaceStencils, out: &mut Vec<f64>) -> Result<(), FieldError> {
+        let Form::Surface(s) = &self.form else {
+            return Err(FieldError::NotSurface(self.kind.as_str()));
+        };
+        s.check_stencils(st)?;
+        out.extend(
+            st.phi
+                .iter()
+                .map(|(z, v)| phi_of(self.kind, s.value_at(v), *z)),
+        );
+        Ok(())
+    }
+
+    /// The largest [`Self::torsion_rate`] over the stencils' `rate` tilts (rad/rad; NaN if some
+    /// rate is NaN), as [`Self::max_torsion_rate`] takes it over its grid: the same number for
+    /// the same tilts. Errors as [`Self::try_phi_at`].
+    pub fn try_max_torsion_rate_at(&self, st: &SurfaceStencils) -> Result<f64, FieldError> {
+        let Form::Surface(s) = &self.form else {
+            return Err(FieldError::NotSurface(self.kind.as_str()));
+        };
+        s.check_stencils(st)?;
+        Ok(largest_rate(st.rate.iter().map(|r| s.rate_at(r))))
+    }
+}
+
+/// The tilts `(xi_x, xi_z)` (rad) of [`Field::max_torsion_rate`]'s polar grid, ring by ring:
+/// rings `xi_x = xi_x_max·i/(n_x − 1)`, `i = 0..n_x` (one ring at the vertical if `n_x ≤ 1`),
+/// directions `xi_z = 2πj/n_z`, `j = 0..n_z` (at least one).
+pub fn polar_tilts(xi_x_max: f64, n_x: usize, n_z: usize) -> impl Iterator<Item = (f64, f64)> {
+    let n_z = n_z.max(1);
+    (0..n_x.max(1)).flat_map(move |i| {
+        let x = xi_x_max * i as f64 / (n_x.max(2) - 1) as f64;
+        (0..n_z).map(move |j| (x, std::f64::consts::TAU * j as f64 / n_z as f64))
+    })
+}
+
+/// The largest of some rates (0 for none), NaN at the first NaN.
+fn largest_rate(rates: impl Iterator<Item = f64>) -> f64 {
+    let mut worst: f64 = 0.0;
+    for r in rates {
+        if r.is_nan() {
+            return f64::NAN;
+        }
+        worst = worst.max(r);
+    }
+    worst
 }
 
 /// `c0 + Σ_k (a_k cos k·xi_z + b_k sin k·xi_z)`, `coef(0) = c0`, `coef(2k−1) = a_k`,
@@ -1392,6 +1591,71 @@ mod tests {
         // The paper's form turns once on every ring: ~1/sin(1e-6) at the vertical.
         let p = Field::try_new(FieldKind::Paper, 0, vec![0.0], vec![vec![0.9]]).unwrap();
         assert!(p.max_torsion_rate(1.0, 3, 4) > 1e5);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(crate::test_support::proptest_config(64))]
+        /// Stencils made once give every surface field of the same extent and cells the same
+        /// bits as the direct evaluation: `phi` at random tilts (some beyond the square, where
+        /// the surface is clamped, some at the vertical), the largest rate over a polar grid,
+        /// in order; another grid's stencils and a Fourier field are refused.
+        #[test]
+        fn stencils_give_the_direct_numbers(
+            cells in 1usize..8,
+            extent in 0.5f64..1.5,
+            c in proptest::collection::vec(-2.0f64..2.0, 121),
+            d in proptest::collection::vec(-2.0f64..2.0, 121),
+            tilts in proptest::collection::vec((0.0f64..2.2, -7.0f64..7.0), 1..40),
+            (x_max, n_x, n_z) in (0.1f64..2.0, 0usize..9, 0usize..13),
+        ) {
+            let n = cells + 3;
+            let grid = |v: &[f64], n: usize| -> Vec<Vec<f64>> {
+                (0..n).map(|i| (0..n).map(|j| v[(i * n + j) % v.len()]).collect()).collect()
+            };
+            let first = Field::try_surface(extent, cells, grid(&c, n)).unwrap();
+            let tilts: Vec<(f64, f64)> = tilts
+                .iter()
+                .enumerate()
+                .map(|(k, &(x, z))| (if k % 7 == 0 { 0.0 } else { x }, z))
+                .collect();
+            let st = first
+                .try_surface_stencils(tilts.iter().copied(), polar_tilts(x_max, n_x, n_z))
+                .unwrap();
+            proptest::prop_assert_eq!(st.phi_tilts(), tilts.len());
+            // The stencils serve another field of the same extent and cells.
+            let other = first.with_surface_parameters(&d[..n * n]).unwrap();
+            for f in [&first, &other] {
+                let mut phi = vec![];
+                f.try_phi_at(&st, &mut phi).unwrap();
+                let direct: Vec<u64> = tilts.iter().map(|&(x, z)| f.phi(x, z).to_bits()).collect();
+                proptest::prop_assert_eq!(phi.iter().map(|p| p.to_bits()).collect::<Vec<_>>(), direct);
+                proptest::prop_assert_eq!(
+                    f.try_max_torsion_rate_at(&st).unwrap().to_bits(),
+                    f.max_torsion_rate(x_max, n_x, n_z).to_bits()
+                );
+            }
+            let wider = Field::try_surface(extent * 1.5, cells, grid(&c, n)).unwrap();
+            let finer = Field::try_surface(extent, cells + 1, grid(&c, n + 1)).unwrap();
+            for f in [&wider, &finer] {
+                let refused = matches!(
+                    f.try_phi_at(&st, &mut vec![]),
+                    Err(FieldError::OtherStencils { .. })
+                ) && matches!(
+                    f.try_max_torsion_rate_at(&st),
+                    Err(FieldError::OtherStencils { .. })
+                );
+                proptest::prop_assert!(refused, "another grid's stencils were used");
+            }
+            let fourier = Field::constant_torsion(0.7, 2, vec![0.0, 1.0]).unwrap();
+            proptest::prop_assert!(matches!(
+                fourier.try_surface_stencils([(0.1, 0.2)], []),
+                Err(FieldError::NotSurface(_))
+            ));
+            proptest::prop_assert!(matches!(
+                fourier.try_phi_at(&st, &mut vec![]),
+                Err(FieldError::NotSurface(_))
+            ));
+        }
     }
 
     /// The enclosures of a field over a box: random surface, torsion and paper fields and random
