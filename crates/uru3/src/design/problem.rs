@@ -23,21 +23,21 @@ use crate::model::mechanism::Mechanism;
 use crate::model::modes::{Margins, Signs};
 use std::f64::consts::TAU;
 
-/// Node values of one ring for every elbow class; `None` where no mode is admissible.
-type RingValues = Vec<Option<ClassValues>>;
-
+/// The node values of one ring `xi_x` (rad) for every elbow class, node by node in row-major
+/// `(j, s)` order, passed to `each` (`None` where no mode is admissible: the kernel's
+/// [`ClassValues::from_kernel`] with `margins`).
 fn ring_values(
     mech: &Mechanism,
     xi_x: f64,
     res: &BoundResolution,
     margins: &Margins,
-) -> RingValues {
+    mut each: impl FnMut(Option<ClassValues>),
+) {
     let k = KernelDesign::new(mech);
     let n = res.n_z * res.n_s;
     // Node (j, s): azimuth 2πj/n_z, torsion 2πs/n_s, so phi = torsion − azimuth (paper eq. 1
     // angles); in blocks, so the intermediate arrays stay small.
     const BLOCK: usize = 256;
-    let mut values = Vec::with_capacity(n);
     let (mut z, x, mut p) = (
         Vec::with_capacity(BLOCK),
         vec![xi_x; BLOCK],
@@ -63,19 +63,25 @@ fn ring_values(
             },
             out,
         );
-        values.extend(out.iter().map(|o| {
-            o.as_ref()
-                .and_then(|c| ClassValues::from_kernel(c, Some(margins)))
-        }));
+        for o in out.iter() {
+            each(
+                o.as_ref()
+                    .and_then(|c| ClassValues::from_kernel(c, Some(margins))),
+            );
+        }
     }
-    values
 }
 
-/// One ring's node values, its torus shape, and per sign pair of [`Signs::ALL`] the cells
-/// admissible with it.
+/// What the bound problem reads of one ring's node values ([`ring_values`]), its torus shape,
+/// and per sign pair of [`Signs::ALL`] the cells admissible with it.
 #[derive(Debug, Clone)]
 struct Ring {
-    values: RingValues,
+    /// Per cell (row-major `(j, s)`), the index of each elbow class ([`ClassValues::index`]);
+    /// read only at the cells of `by_signs`.
+    index: Vec<[f64; 4]>,
+    /// Per cell, bit `c` set where elbow class `c` keeps its limits
+    /// ([`ClassValues::keeps_limits`]).
+    keeps: Vec<u8>,
     shape: TorusGrid,
     by_signs: [Vec<u32>; 4],
     /// Whether the mechanism limits its joints or keeps a clearance: then a cell's admissibility
@@ -101,10 +107,10 @@ impl Ring {
             .into_iter()
             .flatten()
             .filter_map(move |&cell| {
-                let v = self.values[cell as usize].as_ref()?;
+                let cell = cell as usize;
                 // Joints out of range or bodies too close with this elbow class: inadmissible,
                 // like a singular cell (an unlimited design's slack is `+∞`, its shortfall 0).
-                v.keeps_limits(c).then_some((cell as usize, v.index[c]))
+                (self.keeps[cell] & (1 << c) != 0).then_some((cell, self.index[cell][c]))
             })
     }
 
@@ -131,7 +137,7 @@ impl Ring {
     /// so modes with equal masks on a grid's rings share its reach.
     fn admissible_at_infinity(&self, mode: Mode) -> &[u64] {
         self.masks[mode.index()].get_or_init(|| {
-            let mut mask = vec![0u64; self.values.len().div_ceil(64)];
+            let mut mask = vec![0u64; self.index.len().div_ceil(64)];
             for (cell, v) in self.cells(mode) {
                 if admissible_at(v, f64::INFINITY) {
                     mask[cell / 64] |= 1 << (cell % 64);
@@ -144,25 +150,45 @@ impl Ring {
     /// The mode's cost of every cell, row-major `(j, s)`, `+∞` where not admissible.
     fn costs_into(&self, mode: Mode, out: &mut Vec<f64>) {
         let from = out.len();
-        out.resize(from + self.values.len(), f64::INFINITY);
+        out.resize(from + self.index.len(), f64::INFINITY);
         for (cell, v) in self.cells(mode) {
             out[from + cell] = v;
         }
     }
 
-    fn new(values: RingValues, res: &BoundResolution, margins: &Margins, limited: bool) -> Self {
+    /// The ring `xi_x` (rad) of `mech` on `res`'s grid, with `margins` (the kernel's values,
+    /// [`ring_values`]).
+    fn new(
+        mech: &Mechanism,
+        xi_x: f64,
+        res: &BoundResolution,
+        margins: &Margins,
+        limited: bool,
+    ) -> Self {
+        let n = res.n_z * res.n_s;
         let mut by_signs: [Vec<u32>; 4] = Default::default();
-        for (cell, v) in values.iter().enumerate() {
-            if let Some(v) = v {
-                for (p, &signs) in Signs::ALL.iter().enumerate() {
-                    if v.admissible(margins, signs) {
-                        by_signs[p].push(cell as u32);
+        let (mut index, mut keeps) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        ring_values(mech, xi_x, res, margins, |v| {
+            let cell = index.len() as u32;
+            match v {
+                Some(v) => {
+                    for (p, &signs) in Signs::ALL.iter().enumerate() {
+                        if v.admissible(margins, signs) {
+                            by_signs[p].push(cell);
+                        }
                     }
+                    index.push(v.index);
+                    keeps.push((0..4).fold(0u8, |k, c| k | u8::from(v.keeps_limits(c)) << c));
+                }
+                None => {
+                    index.push([f64::INFINITY; 4]);
+                    keeps.push(0);
                 }
             }
-        }
+        });
         Self {
-            values,
+            index,
+            keeps,
             shape: TorusGrid::from_fn(res.n_z, res.n_s, |_, _| 0.0),
             by_signs,
             limited,
@@ -365,20 +391,15 @@ impl WorkspaceProblem {
     fn ring(&mut self, i: usize) -> &Ring {
         let x = self.ring_x(i);
         let (mech, res, margins) = (&self.mech, &self.res, &self.margins);
-        self.rings[i].get_or_insert_with(|| {
-            Ring::new(
-                ring_values(mech, x, res, margins),
-                res,
-                margins,
-                mech.limits_hardware(),
-            )
-        })
+        self.rings[i]
+            .get_or_insert_with(|| Ring::new(mech, x, res, margins, mech.limits_hardware()))
     }
 
     /// A ring at inclination `x` (rad) off the grid, not kept.
     fn fresh_ring(&self, x: f64) -> Ring {
         Ring::new(
-            ring_values(&self.mech, x, &self.res, &self.margins),
+            &self.mech,
+            x,
             &self.res,
             &self.margins,
             self.mech.limits_hardware(),
@@ -669,15 +690,24 @@ mod tests {
     /// the per-sign cell lists equals the level of the mode's masked torus.
     #[test]
     fn ring_values_and_levels_match_direct_routes() {
-        let m = reference_mechanism([Elbow::Plus; 3]);
+        let free = reference_mechanism([Elbow::Plus; 3]);
+        // With a joint range the elbow classes keep their limits in different cells.
+        let limited = free.with_joint_limits(crate::model::mechanism::JointLimits {
+            max_bend: Some(0.9),
+            ..crate::model::mechanism::JointLimits::NONE
+        });
         let res = BoundResolution {
             n_rings: 3,
             n_z: 24,
             n_s: 48,
         };
         let margins = MARGINS;
-        for xi_x in [0.0, 0.4, 0.9] {
-            let values = ring_values(&m, xi_x, &res, &margins);
+        for (m, xi_x) in [free, limited]
+            .into_iter()
+            .flat_map(|m| [0.0, 0.4, 0.9].map(|x| (m, x)))
+        {
+            let mut values = Vec::new();
+            ring_values(&m, xi_x, &res, &margins, |v| values.push(v));
             let mut some = 0;
             for j in 0..res.n_z {
                 for s in 0..res.n_s {
@@ -702,7 +732,7 @@ mod tests {
                 }
             }
             assert!(some > res.n_z * res.n_s / 4, "only {some} admissible nodes");
-            let ring = Ring::new(values.clone(), &res, &margins, m.limits_hardware());
+            let ring = Ring::new(&m, xi_x, &res, &margins, m.limits_hardware());
             let mut with_loop = 0;
             for mode in Mode::all() {
                 let grid =
