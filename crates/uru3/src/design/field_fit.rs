@@ -330,6 +330,8 @@ impl mh::Bounded for Polish<'_> {
     }
 }
 
+impl crate::design::optimisation::Screened for Polish<'_> {}
+
 impl mh::ObjFunc for Polish<'_> {
     type Ys = f64;
     fn fitness(&self, x: &[f64]) -> f64 {

@@ -3,11 +3,15 @@
 //! rate limit can reach, decided exactly on the search grid ([`crate::design::surface`]) — is smallest,
 //! subject to the specification. The ring-wise continuity bound screens the modes.
 //!
-//! The problem ([`DesignProblem`]), the solver (differential evolution from the
-//! `metaheuristics-nature` crate, population evaluated in parallel through rayon, then a
-//! deterministic compass refinement) and the observer ([`Observer`], for progress) are kept
-//! apart. Every run is reproducible: a fixed seed, per-individual random streams, and objective
-//! values that do not depend on thread timing.
+//! The problem ([`DesignProblem`]), the solver (differential evolution on the
+//! `metaheuristics-nature` crate's random streams — its `De` step for step, population evaluated
+//! in parallel through rayon — then a deterministic compass refinement) and the observer
+//! ([`Observer`], for progress) are kept apart. Every run is reproducible: a fixed seed,
+//! per-individual random streams, and objective values that do not depend on thread timing.
+//! The solver tells the objective what each evaluation must beat ([`Screened`]): a trial that
+//! cannot beat the individual it would replace is dropped as soon as that is known (its reach
+//! bisection stopped, its modes' surface bounds decided below the value), and the path is the
+//! same as with every evaluation finished (tests).
 //!
 //! Design variables (rp = 1): `rb/rp`, `psi`, `l2/rp` (and `l3/rp` when asked, else `l3 = l2`),
 //! and `zeta` when it is free. The working mode is searched exhaustively inside the objective
@@ -211,6 +215,15 @@ impl DesignProblem {
 
     /// Evaluate one variable vector.
     pub fn evaluate(&self, u: &[f64]) -> Candidate {
+        self.candidate(u, f64::INFINITY)
+    }
+
+    /// [`Self::evaluate`] where only an objective below `threshold` matters
+    /// ([`Screened::fitness_below`]): a candidate whose objective is `≥ threshold` may come
+    /// back with an objective `≥ threshold` that is not its own (and its other fields
+    /// unfinished); below it, everything is exact. The reach's bisection stops once its upper
+    /// end scores `≥ threshold`, the modes' surface bounds are decided below `threshold`.
+    fn candidate(&self, u: &[f64], threshold: f64) -> Candidate {
         let (mech, shortfall) = self.decode(u);
         let infeasible_geometry = Candidate {
             mechanism: mech,
@@ -227,23 +240,27 @@ impl DesignProblem {
             return infeasible_geometry;
         }
         if self.goal == Goal::Reach {
+            let score = |reach: f64| self.spec.xi_x_max - reach;
             let reach = self
                 .spec
                 .problem(&mech, self.resolution)
-                .reach(REACH_TOLERANCE);
+                .reach_screened(REACH_TOLERANCE, |above| score(above) >= threshold);
             return Candidate {
                 mechanism: Some(mech),
                 mode: None,
                 continuity_bound: None,
                 surface_bound: None,
                 reach,
-                objective: self.spec.xi_x_max - reach,
+                objective: score(reach),
             };
         }
+        let score = |reach: f64| INFEASIBLE * (2.0 - reach / self.spec.xi_x_max);
         let search = self
             .spec
             .problem(&mech, self.resolution)
-            .best_mode_or_reach(REACH_TOLERANCE);
+            .best_mode_or_reach_screened(REACH_TOLERANCE, threshold, |above| {
+                score(above) >= threshold
+            });
         match search.best {
             Some(b) => Candidate {
                 mechanism: Some(mech.with_elbows(b.mode.elbows())),
@@ -252,6 +269,16 @@ impl DesignProblem {
                 surface_bound: Some(b.surface),
                 reach: self.spec.xi_x_max,
                 objective: b.surface,
+            },
+            // Screened out (a finite threshold only): some mode has a surface bound, none
+            // below the threshold.
+            None if search.reach >= self.spec.xi_x_max => Candidate {
+                mechanism: Some(mech),
+                mode: None,
+                continuity_bound: None,
+                surface_bound: None,
+                reach: search.reach,
+                objective: score(search.reach).max(threshold),
             },
             None => {
                 // Infeasible: how far does a continuous field reach? (to REACH_TOLERANCE)
@@ -262,10 +289,16 @@ impl DesignProblem {
                     continuity_bound: None,
                     surface_bound: None,
                     reach,
-                    objective: INFEASIBLE * (2.0 - reach / self.spec.xi_x_max),
+                    objective: score(reach),
                 }
             }
         }
+    }
+}
+
+impl Screened for DesignProblem {
+    fn fitness_below(&self, xs: &[f64], threshold: f64) -> f64 {
+        self.candidate(xs, threshold).objective
     }
 }
 
@@ -334,6 +367,19 @@ pub struct Minimum {
     pub evaluations: usize,
 }
 
+/// An objective [`minimise`] can tell which values matter: differential evolution keeps a
+/// trial only when it scores below the individual it would replace, and the compass a probe only
+/// when it scores below the best, so an objective that can tell early that a point scores no
+/// better may skip the rest of its work. The search's path is the same either way.
+pub trait Screened: mh::ObjFunc<Ys = f64> {
+    /// The objective at `xs` when it is below `threshold`; otherwise any value `≥ threshold`
+    /// (by default the objective itself).
+    fn fitness_below(&self, xs: &[f64], threshold: f64) -> f64 {
+        let _ = threshold;
+        self.fitness(xs)
+    }
+}
+
 /// A problem with its evaluations counted (the count never feeds back into the search).
 struct Counted<'a, P> {
     inner: &'a P,
@@ -363,6 +409,93 @@ impl<P: mh::ObjFunc<Ys = f64>> mh::ObjFunc for Counted<'_, P> {
     }
 }
 
+impl<P: Screened> Screened for Counted<'_, P> {
+    fn fitness_below(&self, xs: &[f64], threshold: f64) -> f64 {
+        self.count.fetch_add(1, Ordering::Relaxed);
+        self.inner.fitness_below(xs, threshold)
+    }
+}
+
+/// The crate's differential evolution DE/best/1 with continued crossover (`mh::De::default()`:
+/// F = 0.6, CR = 0.9), its random streams drawn in the same order, so the same path for a seed,
+/// but each trial evaluated with [`Screened::fitness_below`] the value of the individual it
+/// would replace (which `mh::Solver` cannot pass on). `pop` individuals drawn uniformly over the
+/// box, or normally about `start` with standard deviations `spread` (not clamped: the crate's
+/// `gaussian_pool`), evaluated in parallel; `generations` generations; `observe` is called with
+/// the best value before each generation and after the last. Returns the best point and value.
+fn differential_evolution<P: Screened>(
+    problem: &P,
+    pop: usize,
+    generations: u64,
+    seed: u64,
+    start: Option<(&[f64], &[f64])>,
+    mut observe: impl FnMut(f64),
+) -> (Vec<f64>, f64) {
+    use mh::random::{Rng, SeedOpt};
+    const F: f64 = 0.6;
+    const CROSS: f64 = 0.9;
+    let bounds = problem.bound();
+    let dim = bounds.len();
+    let range = |s: usize| bounds[s][0]..=bounds[s][1];
+    let mut rng = Rng::new(SeedOpt::U64(seed));
+    let mut pool: Vec<Vec<f64>> = (0..pop)
+        .map(|_| {
+            (0..dim)
+                .map(|s| match start {
+                    Some((mean, spread)) => rng.normal(mean[s], spread[s]),
+                    None => rng.range(range(s)),
+                })
+                .collect()
+        })
+        .collect();
+    let mut pool_y: Vec<f64> = pool.par_iter().map(|x| problem.fitness(x)).collect();
+    // The best so far: the first, then each strictly better one in order.
+    let better = |best: &mut (Vec<f64>, f64), x: &[f64], y: f64| {
+        if y < best.1 {
+            *best = (x.to_vec(), y);
+        }
+    };
+    let mut best = (pool[0].clone(), pool_y[0]);
+    for (x, &y) in pool.iter().zip(&pool_y).skip(1) {
+        better(&mut best, x, y);
+    }
+    let mut generation = 0;
+    loop {
+        observe(best.1);
+        if generation >= generations {
+            break;
+        }
+        generation += 1;
+        let streams = rng.stream(pop);
+        let (old, leader) = (&pool, &best.0);
+        let kept: Vec<Option<(Vec<f64>, f64)>> = streams
+            .into_par_iter()
+            .zip(pool.par_iter().zip(&pool_y))
+            .map(|(mut rng, (xs, &ys))| {
+                let [v0, v1]: [usize; 2] = rng.array(0..pop);
+                let mut trial = xs.clone();
+                for (i, s) in (0..dim).cycle().skip(rng.ub(dim)).take(dim).enumerate() {
+                    // At least one variable is changed.
+                    if i >= 1 && !rng.maybe(CROSS) {
+                        break;
+                    }
+                    trial[s] = rng.clamp(leader[s] + F * (old[v0][s] - old[v1][s]), range(s));
+                }
+                let y = problem.fitness_below(&trial, ys);
+                (y < ys).then_some((trial, y))
+            })
+            .collect();
+        for (i, k) in kept.into_iter().enumerate() {
+            if let Some((x, y)) = k {
+                better(&mut best, &x, y);
+                pool[i] = x;
+                pool_y[i] = y;
+            }
+        }
+    }
+    best
+}
+
 /// Minimise a bounded objective: differential evolution (the crate's DE/best/1, F = 0.6,
 /// CR = 0.9) over the box, population evaluated in parallel, then a deterministic compass search
 /// from its best point with step halving. With `start`, the first population is drawn around it
@@ -374,7 +507,7 @@ pub fn minimise<P>(
     start: Option<&[f64]>,
 ) -> Minimum
 where
-    P: mh::ObjFunc<Ys = f64>,
+    P: Screened,
 {
     let pop = settings.population.max(5);
     let generations = settings.budget.div_ceil(pop).saturating_sub(1) as u64;
@@ -389,19 +522,14 @@ where
         .iter()
         .map(|[lo, hi]| 0.1 * (hi - lo))
         .collect();
-    let pool = match start {
-        Some(mean) => mh::Pool::Func(mh::gaussian_pool(mean, &spread)),
-        None => mh::Pool::Func(mh::uniform_pool()),
-    };
-    let solver = mh::Solver::build(mh::De::default(), counted.clone())
-        .seed(settings.seed)
-        .pop_num(pop)
-        .init_pool(pool)
-        .task(move |ctx| ctx.gen >= generations)
-        .callback(|ctx| observer.observe(count.load(Ordering::Relaxed), total, ctx.best.get_eval()))
-        .solve();
-    let mut x = solver.as_best_xs().to_vec();
-    let mut best = *solver.as_best_fit();
+    let (mut x, mut best) = differential_evolution(
+        &counted,
+        pop,
+        generations,
+        settings.seed,
+        start.map(|mean| (mean, spread.as_slice())),
+        |best| observer.observe(count.load(Ordering::Relaxed), total, best),
+    );
     let bounds = problem.bound().to_vec();
     let mut step: Vec<f64> = bounds.iter().map(|[lo, hi]| (hi - lo) * 0.02).collect();
     let mut used = 0;
@@ -425,7 +553,7 @@ where
         for chunk in probes.chunks(rayon::current_num_threads().max(1)) {
             let values: Vec<f64> = chunk
                 .par_iter()
-                .map(|y| mh::ObjFunc::fitness(problem, y))
+                .map(|y| problem.fitness_below(y, best))
                 .collect();
             match values.iter().position(|&v| v < best) {
                 Some(i) => {
@@ -509,6 +637,140 @@ mod tests {
         assert_eq!(floor_to_tolerance(0.0), 0.0);
     }
 
+    /// A multimodal test function on a box (Rastrigin-like, shifted), without screening.
+    struct Bumps {
+        b: Vec<[f64; 2]>,
+    }
+    impl mh::Bounded for Bumps {
+        fn bound(&self) -> &[[f64; 2]] {
+            &self.b
+        }
+    }
+    impl mh::ObjFunc for Bumps {
+        type Ys = f64;
+        fn fitness(&self, x: &[f64]) -> f64 {
+            x.iter()
+                .enumerate()
+                .map(|(i, v)| {
+                    let t = v - 0.3 * i as f64;
+                    t * t - 0.5 * (5.0 * t).cos()
+                })
+                .sum()
+        }
+    }
+    impl Screened for Bumps {}
+
+    /// Our differential evolution is the crate's: on a multimodal function in 2–5 variables,
+    /// several populations, generations and seeds, uniform and normal first populations, the
+    /// same best point and value, bit for bit, as `mh::Solver` with `mh::De::default()`.
+    #[test]
+    fn differential_evolution_follows_the_crates_path() {
+        for (dim, pop, generations, seed) in [(2, 5, 3, 1), (3, 12, 20, 7), (5, 24, 40, 42)] {
+            let p = Bumps {
+                b: (0..dim)
+                    .map(|i| [-1.0 - i as f64, 2.0 + 0.5 * i as f64])
+                    .collect(),
+            };
+            let mean: Vec<f64> = (0..dim).map(|i| 0.1 * i as f64).collect();
+            let spread = vec![0.4; dim];
+            for start in [None, Some((mean.as_slice(), spread.as_slice()))] {
+                let pool = match start {
+                    Some((m, s)) => mh::Pool::Func(mh::gaussian_pool(m, s)),
+                    None => mh::Pool::Func(mh::uniform_pool()),
+                };
+                let crate_de = mh::Solver::build(mh::De::default(), Bumps { b: p.b.clone() })
+                    .seed(seed)
+                    .pop_num(pop)
+                    .init_pool(pool)
+                    .task(move |ctx| ctx.gen >= generations)
+                    .solve();
+                let mut observed = 0;
+                let ours =
+                    differential_evolution(&p, pop, generations, seed, start, |_| observed += 1);
+                assert_eq!(
+                    ours.0,
+                    crate_de.as_best_xs(),
+                    "{dim} {pop} {generations} {seed}"
+                );
+                assert_eq!(ours.1.to_bits(), crate_de.as_best_fit().to_bits());
+                assert_eq!(observed, generations + 1);
+            }
+        }
+    }
+
+    /// A design problem that does not screen: the same objective, evaluated in full.
+    struct Unscreened<'a>(&'a DesignProblem);
+    impl mh::Bounded for Unscreened<'_> {
+        fn bound(&self) -> &[[f64; 2]] {
+            self.0.search_box()
+        }
+    }
+    impl mh::ObjFunc for Unscreened<'_> {
+        type Ys = f64;
+        fn fitness(&self, x: &[f64]) -> f64 {
+            self.0.evaluate(x).objective
+        }
+    }
+    impl Screened for Unscreened<'_> {}
+
+    /// Screening changes nothing but the work: below its threshold a screened objective is
+    /// the objective's bits, at or above it at least the threshold (random design vectors, and
+    /// thresholds just below, at and above their objective, on a workspace within and one
+    /// beyond the designs' reach, both goals, and with `zeta` free); and the search with
+    /// screening takes the path of the search without it (the same minimum, evaluations
+    /// counted alike).
+    #[test]
+    fn screening_keeps_the_search_path() {
+        use rand::{Rng, SeedableRng};
+        let res = BoundResolution {
+            n_rings: 4,
+            n_z: 12,
+            n_s: 24,
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(30);
+        let (mut below, mut above) = (0, 0);
+        for (xi_x_max, goal, free) in [
+            (0.6, Goal::Bound, false),
+            (1.5, Goal::Bound, false),
+            (1.5, Goal::Reach, false),
+            (1.0, Goal::Bound, true),
+        ] {
+            let spec = Spec {
+                xi_x_max,
+                zeta_range: free.then_some((-0.5, 0.5)),
+                budget: 60,
+                ..Spec::default()
+            };
+            let p = DesignProblem::new(spec.clone(), res, goal);
+            for _ in 0..25 {
+                let u: Vec<f64> = p
+                    .search_box()
+                    .iter()
+                    .map(|[lo, hi]| rng.gen_range(*lo..*hi))
+                    .collect();
+                let exact = p.evaluate(&u).objective;
+                let spread = exact.abs().max(1.0) * 0.05;
+                for t in [exact - spread, exact, exact + spread, f64::INFINITY] {
+                    let got = p.fitness_below(&u, t);
+                    if exact < t {
+                        assert_eq!(got.to_bits(), exact.to_bits(), "{u:?} below {t}");
+                        below += 1;
+                    } else {
+                        assert!(got >= t, "{u:?}: {got} under the threshold {t}");
+                        above += 1;
+                    }
+                }
+            }
+            let settings = SolverSettings::for_spec(8, 12, &spec);
+            assert_eq!(
+                minimise(&p, &settings, &Silent, None),
+                minimise(&Unscreened(&p), &settings, &Silent, None),
+                "{xi_x_max} {goal:?}"
+            );
+        }
+        assert!(below > 100 && above > 100, "{below} below, {above} above");
+    }
+
     /// The solver (global stage and compass refinement) finds the known minimum of a small
     /// synthetic problem: a shifted, scaled sphere plus a kink.
     #[test]
@@ -521,6 +783,7 @@ mod tests {
                 &self.b
             }
         }
+        impl Screened for Bowl {}
         impl mh::ObjFunc for Bowl {
             type Ys = f64;
             fn fitness(&self, x: &[f64]) -> f64 {

@@ -303,15 +303,29 @@ impl WorkspaceProblem {
     /// their outermost ring's level, and a mode's surface is decided only when its ring-wise
     /// bound is below the best surface so far (ring-wise ≤ surface). Deterministic.
     pub fn best_mode(&mut self) -> ModeSearch {
+        self.best_mode_below(f64::INFINITY)
+    }
+
+    /// Whether some mode admits a continuous field (with the rate limit) up to `xi_x_max`, so
+    /// has a surface bound: its rings admit a feasible labelling at level `+∞`.
+    fn any_surface(&mut self) -> bool {
+        let n = self.n;
+        Mode::all()
+            .into_iter()
+            .any(|m| self.ring_wise_reach(m) == n && self.surface_reach(m).rings == n)
+    }
+
+    /// [`Self::best_mode`] among the modes whose surface bound is below `cap`: the same answer
+    /// when the best mode's bound is below `cap` (modes are taken in the same order, and one is
+    /// kept only below the best so far), else no mode. The screened search's question
+    /// ([`crate::design::optimisation::Screened`]).
+    pub fn best_mode_below(&mut self, cap: f64) -> ModeSearch {
         let n = self.n;
         // A mode whose rings admit no feasible labelling even at level +∞ has no surface bound
         // below any cap. When no mode's do (a candidate beyond reach, most of what a search
         // beyond the designs' reach evaluates), the ordering's sorts and the ring-wise bounds
         // are not needed: the propagations that decide it are kept for `reach`.
-        let any_surface = Mode::all()
-            .into_iter()
-            .any(|m| self.ring_wise_reach(m) == n && self.surface_reach(m).rings == n);
-        if !any_surface {
+        if !self.any_surface() {
             return ModeSearch {
                 best: None,
                 reach: 0.0,
@@ -324,7 +338,7 @@ impl WorkspaceProblem {
         order.sort_by(|a, b| tie_key(a.1).total_cmp(&tie_key(b.1)));
         let mut best: Option<ModeBound> = None;
         for (mode, outer) in order {
-            let cap = best.map_or(f64::INFINITY, |b| b.surface);
+            let cap = best.map_or(cap, |b| b.surface);
             if outer >= cap {
                 break;
             }
@@ -348,14 +362,29 @@ impl WorkspaceProblem {
     /// [`Self::best_mode`], and when no mode works, the reach refined to `tolerance` (rad) by
     /// [`Self::reach`].
     pub fn best_mode_or_reach(&mut self, tolerance: f64) -> ModeSearch {
-        let search = self.best_mode();
+        self.best_mode_or_reach_screened(tolerance, f64::INFINITY, |_| false)
+    }
+
+    /// [`Self::best_mode_or_reach`] screened: the best mode only if its surface bound is below
+    /// `cap` ([`Self::best_mode_below`]), and when no mode has a surface bound, the reach
+    /// screened by `stop` ([`Self::reach_screened`]). When some mode has a bound but none below
+    /// `cap`, no mode and the reach `xi_x_max`.
+    pub fn best_mode_or_reach_screened(
+        &mut self,
+        tolerance: f64,
+        cap: f64,
+        stop: impl Fn(f64) -> bool,
+    ) -> ModeSearch {
+        let search = self.best_mode_below(cap);
         if search.best.is_some() {
             return search;
         }
-        ModeSearch {
-            best: None,
-            reach: self.reach(tolerance),
-        }
+        let reach = if self.any_surface() {
+            self.xi_x_max
+        } else {
+            self.reach_screened(tolerance, stop)
+        };
+        ModeSearch { best: None, reach }
     }
 
     /// The surface grid of `mode` over all rings (kernel values, the problem's margins: the
@@ -509,6 +538,14 @@ impl WorkspaceProblem {
     /// by its ring-wise reach, which is necessary), then the next interval is bisected with one
     /// extra ring (not kept) for the modes that got furthest. 0 if the vertical itself fails.
     pub fn reach(&mut self, tolerance: f64) -> f64 {
+        self.reach_screened(tolerance, |_| false)
+    }
+
+    /// [`Self::reach`], stopped early where only a reach beyond some inclination matters: as
+    /// soon as the reach is known to lie below an inclination `above` (rad) for which
+    /// `stop(above)` holds, that `above` is returned instead (not the reach, but above it). The
+    /// screened search's question ([`crate::design::optimisation::Screened`]).
+    pub fn reach_screened(&mut self, tolerance: f64, stop: impl Fn(f64) -> bool) -> f64 {
         let n = self.n;
         // Per mode, its ring-wise reach (rings 0..r hold a (1, 0) loop), which bounds its surface
         // reach; modes are decided in decreasing ring-wise reach and skipped once they cannot beat
@@ -519,6 +556,12 @@ impl WorkspaceProblem {
             .filter(|(_, r)| *r > 0)
             .collect();
         by_ring_wise.sort_by_key(|b| std::cmp::Reverse(b.1));
+        // Every mode stops before the ring past the furthest ring-wise reach.
+        if let Some(&(_, r)) = by_ring_wise.first() {
+            if r < n && stop(self.ring_x(r)) {
+                return self.ring_x(r);
+            }
+        }
         let mut best_k = 0;
         let mut reach: Vec<(Mode, usize)> = Vec::new();
         for (mode, r) in by_ring_wise {
@@ -536,6 +579,9 @@ impl WorkspaceProblem {
         }
         if best_k == n {
             return self.xi_x_max;
+        }
+        if stop(self.ring_x(best_k)) {
+            return self.ring_x(best_k);
         }
         // The modes that got furthest, in groups admissible in the same cells of rings
         // 0..best_k (so with the same least labelling there): each group with its first mode's
@@ -595,6 +641,9 @@ impl WorkspaceProblem {
                 alive.retain(|(_, modes)| !modes.is_empty());
             } else {
                 hi = mid;
+                if stop(hi) {
+                    return hi;
+                }
             }
         }
         lo
