@@ -4,7 +4,7 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use std::hint::black_box;
 use uru3::accuracy::error_model::error_index;
-use uru3::design::optimisation::{DesignProblem, Goal, Spec};
+use uru3::design::optimisation::{DesignProblem, Goal, Screened, Spec, INFEASIBLE};
 use uru3::eval::batch::{Batch, Columns};
 use uru3::eval::kernel::{evaluate_batch, KernelDesign, Poses, Simd, SIMD};
 use uru3::eval::workspace::{evaluate_workspace, Resolution};
@@ -120,6 +120,18 @@ fn workspace(c: &mut Criterion) {
     g.bench_function("design_objective_one_evaluation_beyond_reach", |b| {
         b.iter(|| unreachable.evaluate(black_box(&[0.59, 1.04, 1.07])))
     });
+    // The same candidates screened by a value they do not beat, what the search evaluates for
+    // the trials it drops (`Screened::fitness_below`): a parent 2 % better, and one that
+    // reaches 0.05 rad further.
+    let parent = 0.98 * problem.evaluate(&[0.55, 1.1, 1.05]).objective;
+    g.bench_function("design_objective_one_evaluation_screened", |b| {
+        b.iter(|| problem.fitness_below(black_box(&[0.55, 1.1, 1.05]), parent))
+    });
+    let parent = unreachable.evaluate(&[0.59, 1.04, 1.07]).objective - INFEASIBLE * 0.05 / 1.3;
+    g.bench_function(
+        "design_objective_one_evaluation_beyond_reach_screened",
+        |b| b.iter(|| unreachable.fitness_below(black_box(&[0.59, 1.04, 1.07]), parent)),
+    );
     g.bench_function("design_step_one_generation_of_24", |b| {
         b.iter_batched(
             || {
