@@ -728,7 +728,7 @@ mod tests {
             n_s: 24,
         };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(30);
-        let (mut below, mut above) = (0, 0);
+        let (mut below, mut above, mut screened) = (0, 0, 0);
         for (xi_x_max, goal, free) in [
             (0.6, Goal::Bound, false),
             (1.5, Goal::Bound, false),
@@ -758,6 +758,7 @@ mod tests {
                     } else {
                         assert!(got >= t, "{u:?}: {got} under the threshold {t}");
                         above += 1;
+                        screened += usize::from(got.to_bits() != exact.to_bits());
                     }
                 }
             }
@@ -769,6 +770,8 @@ mod tests {
             );
         }
         assert!(below > 100 && above > 100, "{below} below, {above} above");
+        // Some evaluations did stop early (their value is not their objective).
+        assert!(screened > 10, "only {screened} evaluations screened out");
     }
 
     /// The solver (global stage and compass refinement) finds the known minimum of a small

@@ -375,6 +375,12 @@ impl WorkspaceProblem {
         cap: f64,
         stop: impl Fn(f64) -> bool,
     ) -> ModeSearch {
+        if let Some(above) = self.screened_at_ring(&stop) {
+            return ModeSearch {
+                best: None,
+                reach: above,
+            };
+        }
         let search = self.best_mode_below(cap);
         if search.best.is_some() {
             return search;
@@ -495,6 +501,18 @@ impl WorkspaceProblem {
         self.reaches[key].as_ref().expect("just computed")
     }
 
+    /// The screened reach's first test: the outermost ring `j` whose inclination `stop` accepts
+    /// (`stop` holds below some inclination and not above it), evaluated first; when no mode
+    /// has a (1, 0) loop there, every mode's ring-wise reach, so its reach, stops below it, and
+    /// that inclination is returned (the rings inside it are then never evaluated). `None`:
+    /// the test does not decide.
+    fn screened_at_ring(&mut self, stop: &impl Fn(f64) -> bool) -> Option<f64> {
+        let j = (0..self.n).rev().find(|&j| stop(self.ring_x(j)))?;
+        let ring = self.ring(j);
+        let no_loop = Mode::all().into_iter().all(|m| !ring.has_loop(m));
+        no_loop.then(|| self.ring_x(j))
+    }
+
     /// Least (1, 0) level of `mode` on ring `i` if it is below `cap`, else `None`.
     fn level_below(&mut self, i: usize, mode: Mode, cap: f64) -> Option<f64> {
         self.ring(i).level_below(mode, cap)
@@ -546,6 +564,9 @@ impl WorkspaceProblem {
     /// `stop(above)` holds, that `above` is returned instead (not the reach, but above it). The
     /// screened search's question ([`crate::design::optimisation::Screened`]).
     pub fn reach_screened(&mut self, tolerance: f64, stop: impl Fn(f64) -> bool) -> f64 {
+        if let Some(above) = self.screened_at_ring(&stop) {
+            return above;
+        }
         let n = self.n;
         // Per mode, its ring-wise reach (rings 0..r hold a (1, 0) loop), which bounds its surface
         // reach; modes are decided in decreasing ring-wise reach and skipped once they cannot beat
