@@ -432,8 +432,9 @@ fn differential_evolution<P: Screened>(
     mut observe: impl FnMut(f64),
 ) -> (Vec<f64>, f64) {
     use mh::random::{Rng, SeedOpt};
-    const F: f64 = 0.6;
-    const CROSS: f64 = 0.9;
+    // The crate's defaults (its default strategy, DE/best/1 with continued crossover, is the one
+    // written out below).
+    let mh::De { f, cross, .. } = mh::De::default();
     let bounds = problem.bound();
     let dim = bounds.len();
     let range = |s: usize| bounds[s][0]..=bounds[s][1];
@@ -476,10 +477,10 @@ fn differential_evolution<P: Screened>(
                 let mut trial = xs.clone();
                 for (i, s) in (0..dim).cycle().skip(rng.ub(dim)).take(dim).enumerate() {
                     // At least one variable is changed.
-                    if i >= 1 && !rng.maybe(CROSS) {
+                    if i >= 1 && !rng.maybe(cross) {
                         break;
                     }
-                    trial[s] = rng.clamp(leader[s] + F * (old[v0][s] - old[v1][s]), range(s));
+                    trial[s] = rng.clamp(leader[s] + f * (old[v0][s] - old[v1][s]), range(s));
                 }
                 let y = problem.fitness_below(&trial, ys);
                 (y < ys).then_some((trial, y))

@@ -385,10 +385,11 @@ impl WorkspaceProblem {
         if search.best.is_some() {
             return search;
         }
+        // The ring test above was already asked.
         let reach = if self.any_surface() {
             self.xi_x_max
         } else {
-            self.reach_screened(tolerance, stop)
+            self.reach_past_the_ring_test(tolerance, stop)
         };
         ModeSearch { best: None, reach }
     }
@@ -564,9 +565,14 @@ impl WorkspaceProblem {
     /// `stop(above)` holds, that `above` is returned instead (not the reach, but above it). The
     /// screened search's question ([`crate::design::optimisation::Screened`]).
     pub fn reach_screened(&mut self, tolerance: f64, stop: impl Fn(f64) -> bool) -> f64 {
-        if let Some(above) = self.screened_at_ring(&stop) {
-            return above;
+        match self.screened_at_ring(&stop) {
+            Some(above) => above,
+            None => self.reach_past_the_ring_test(tolerance, stop),
         }
+    }
+
+    /// [`Self::reach_screened`] once [`Self::screened_at_ring`] did not decide.
+    fn reach_past_the_ring_test(&mut self, tolerance: f64, stop: impl Fn(f64) -> bool) -> f64 {
         let n = self.n;
         // Per mode, its ring-wise reach (rings 0..r hold a (1, 0) loop), which bounds its surface
         // reach; modes are decided in decreasing ring-wise reach and skipped once they cannot beat
@@ -613,14 +619,10 @@ impl WorkspaceProblem {
             if kk != k {
                 continue;
             }
-            let mut group = None;
-            for (i, (_, modes)) in alive.iter().enumerate() {
-                if self.same_admissible(modes[0], mode, k) {
-                    group = Some(i);
-                    break;
-                }
-            }
-            match group {
+            match alive
+                .iter()
+                .position(|(_, modes)| self.same_admissible(modes[0], mode, k))
+            {
                 Some(i) => alive[i].1.push(mode),
                 None => {
                     let g = self.surface_grid(mode, k - 1);

@@ -672,6 +672,8 @@ impl Surface {
             None => gu.hypot(gv),
             Some((x, sz, cz, sin_x)) => {
                 let (dx, dz) = (gu * cz + gv * sz, x * (gv * cz - gu * sz));
+                // xi_x / sin xi_x → 1 at the vertical: the xi_z partial already carries the
+                // factor xi_x.
                 dx.hypot(dz / sin_x)
             }
         }
@@ -916,9 +918,7 @@ impl Field {
     /// The same surface (extent, cells) with the control coefficients `p` in the order of
     /// [`Self::surface_parameters`].
     pub fn with_surface_parameters(&self, p: &[f64]) -> Result<Self, FieldError> {
-        let Form::Surface(s) = &self.form else {
-            return Err(FieldError::NotSurface(self.kind.as_str()));
-        };
+        let s = self.try_surface_form()?;
         let n = s.side();
         if p.len() != n * n {
             return Err(FieldError::BadParameterCount {
@@ -1085,9 +1085,7 @@ impl Field {
         phi_tilts: impl IntoIterator<Item = (f64, f64)>,
         rate_tilts: impl IntoIterator<Item = (f64, f64)>,
     ) -> Result<SurfaceStencils, FieldError> {
-        let Form::Surface(s) = &self.form else {
-            return Err(FieldError::NotSurface(self.kind.as_str()));
-        };
+        let s = self.try_surface_form()?;
         Ok(SurfaceStencils {
             extent: s.extent,
             cells: s.cells,
@@ -1109,10 +1107,7 @@ impl Field {
     /// (rad): the same numbers. [`FieldError::OtherStencils`] when the stencils were made for
     /// another extent or number of cells, [`FieldError::NotSurface`] for a Fourier kind.
     pub fn try_phi_at(&self, st: &SurfaceStencils, out: &mut Vec<f64>) -> Result<(), FieldError> {
-        let Form::Surface(s) = &self.form else {
-            return Err(FieldError::NotSurface(self.kind.as_str()));
-        };
-        s.check_stencils(st)?;
+        let s = self.try_surface_for(st)?;
         out.extend(
             st.phi
                 .iter()
@@ -1125,11 +1120,23 @@ impl Field {
     /// rate is NaN), as [`Self::max_torsion_rate`] takes it over its grid: the same number for
     /// the same tilts. Errors as [`Self::try_phi_at`].
     pub fn try_max_torsion_rate_at(&self, st: &SurfaceStencils) -> Result<f64, FieldError> {
-        let Form::Surface(s) = &self.form else {
-            return Err(FieldError::NotSurface(self.kind.as_str()));
-        };
-        s.check_stencils(st)?;
+        let s = self.try_surface_for(st)?;
         Ok(largest_rate(st.rate.iter().map(|r| s.rate_at(r))))
+    }
+
+    /// The surface of a surface-kind field; [`FieldError::NotSurface`] for a Fourier kind.
+    fn try_surface_form(&self) -> Result<&Surface, FieldError> {
+        match &self.form {
+            Form::Surface(s) => Ok(s),
+            Form::Fourier(_) => Err(FieldError::NotSurface(self.kind.as_str())),
+        }
+    }
+
+    /// The surface, if `st` was made for its extent and cells ([`Surface::check_stencils`]).
+    fn try_surface_for(&self, st: &SurfaceStencils) -> Result<&Surface, FieldError> {
+        let s = self.try_surface_form()?;
+        s.check_stencils(st)?;
+        Ok(s)
     }
 }
 
